@@ -19,7 +19,7 @@ from pfoa.equations import (
     eq6_alignment,
 )
 
-__all__ = ["HeadingController", "HeadingState"]
+__all__ = ["HeadingController", "HeadingState", "ir_sweep"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,10 +45,39 @@ class HeadingController:
         lim = self.max_omega_radps
         return -lim if omega < -lim else (lim if omega > lim else omega)
 
-    def update(self, pose: tuple[float, float, float], goal: tuple[float, float]) -> HeadingState:
+    def update(
+        self,
+        pose: tuple[float, float, float],
+        goal: tuple[float, float],
+        offset_rad: float = 0.0,
+        offset_rate_radps: float = 0.0,
+    ) -> HeadingState:
+        """One heading step; ``offset_rad`` shifts the target off the goal bearing.
+
+        The offset is the IR sweep (:func:`ir_sweep`); its rate is fed forward, so the body
+        follows the moving target instead of lagging it by eq. 5's time constant 1/k_ω.
+        """
         dx = eq1_dx(goal[0], pose[0])
         dy = eq2_dy(goal[1], pose[1])
-        theta_t = eq3_target_bearing(dx, dy)
+        theta_t = eq3_target_bearing(dx, dy) + offset_rad
         e = eq4_heading_error(theta_t, pose[2])
-        omega = self.saturate(eq5_angular_velocity(e, self.k_omega))
+        omega = self.saturate(eq5_angular_velocity(e, self.k_omega) + offset_rate_radps)
         return HeadingState(dx, dy, theta_t, e, omega, eq6_alignment(e))
+
+
+def ir_sweep(t_s: float, amplitude_rad: float, period_s: float) -> tuple[float, float]:
+    """The IR sweep's heading offset and its rate at time ``t_s``: a triangle wave.
+
+    The offset runs 0 → +A → 0 → −A → 0 over one period, at the constant rate ±4A/P, so every
+    bearing between two rays (A = half the ray spacing) is looked at twice per period.
+    Not in the paper (docs/paper-notes.md H5).  ``amplitude_rad = 0``: no sweep.
+    """
+    if amplitude_rad <= 0.0:
+        return 0.0, 0.0
+    phase = (t_s / period_s) % 1.0
+    rate = 4.0 * amplitude_rad / period_s
+    if phase < 0.25:
+        return rate * phase * period_s, rate
+    if phase < 0.75:
+        return amplitude_rad - rate * (phase - 0.25) * period_s, -rate
+    return -amplitude_rad + rate * (phase - 0.75) * period_s, rate

@@ -56,6 +56,11 @@ class PFOAParams:
     # --- heading control (eqs. 3-6) ------------------------------------------------------
     k_omega: float = 0.8  # eq. 5: k_ω = 0.8
     max_omega_radps: float = 1.5  # rate saturation of eq. 5's ω
+    # addition: the heading target of eq. 3 sweeps ± this about the goal bearing (a triangle
+    # wave, rate fed forward), so the 40° gaps between the IR rays are looked into: a wall end
+    # that falls between two rays is otherwise never seen (paper-notes H5).  0: no sweep.
+    ir_sweep_amplitude_deg: float = 0.0
+    ir_sweep_period_s: float = 4.0
 
     # --- translation ---------------------------------------------------------------------
     max_speed_mps: float = 0.6  # DESIGN.md §4, Table 2's ≈0.55 m/s
@@ -128,6 +133,7 @@ class PFOAParams:
             "sector_width_deg",
             "smoothing_sigma_sectors",
             "stall_window_s",
+            "ir_sweep_period_s",
         )
         for name in positive:
             value = getattr(self, name)
@@ -150,6 +156,7 @@ class PFOAParams:
             "steer_rate_radps",
             "grid_rep_hysteresis_m",
             "valley_loop_window_s",
+            "ir_sweep_amplitude_deg",
         )
         for name in non_negative:
             value = getattr(self, name)

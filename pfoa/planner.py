@@ -45,7 +45,7 @@ from pfoa.forces import (
 )
 from pfoa.geometry import StaticMap
 from pfoa.grid import CertaintyGrid
-from pfoa.heading import HeadingController
+from pfoa.heading import HeadingController, ir_sweep
 from pfoa.histogram import PolarHistogram, sector_of
 from pfoa.kinematics import KiwiDrive
 from pfoa.params import PFOAParams
@@ -186,7 +186,8 @@ class Planner:
         self._t += float(dt)
         t = self._t
 
-        hs = self._heading.update(pose_t, goal_t)  # eqs. 1-6
+        sweep, sweep_rate = ir_sweep(t, math.radians(p.ir_sweep_amplitude_deg), p.ir_sweep_period_s)
+        hs = self._heading.update(pose_t, goal_t, sweep, sweep_rate)  # eqs. 1-6
         dist = math.hypot(hs.dx, hs.dy)
         if goal_t != self._goal:  # a new goal: progress and valley memory start afresh
             self._goal = goal_t
