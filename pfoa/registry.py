@@ -16,7 +16,10 @@ from pfoa.robot import RobotParams
 
 __all__ = ["make_planner", "planner_names"]
 
-_NAMES = ("pfoa", "apf", "bug", "hybrid-astar")
+_NAMES = ("pfoa", "apf", "bug", "hybrid-astar", "hybrid-astar-sensed")
+# names that never get the known map: hybrid A* planning on its own certainty grid, with only
+# the nine IR rays PFOA has (docs/baselines.md, "Map source")
+_MAPLESS = frozenset({"hybrid-astar-sensed"})
 
 
 def planner_names() -> tuple[str, ...]:
@@ -38,7 +41,7 @@ def _classes(name: str) -> tuple[type[Any], type[Any]]:
         from pfoa.baselines.bug import BugParams, BugPlanner
 
         return BugPlanner, BugParams
-    if name == "hybrid-astar":
+    if name in ("hybrid-astar", "hybrid-astar-sensed"):
         from pfoa.baselines.hybrid_astar import HybridAStarParams, HybridAStarPlanner
 
         return HybridAStarPlanner, HybridAStarParams
@@ -57,7 +60,8 @@ def make_planner(
 
     ``paper_mode``: build the params with the class's ``paper_mode()`` constructor where it has
     one (PFOA: the certainty grid only accumulates, as in the paper's static scenes); planners
-    without one are unaffected.
+    without one are unaffected.  ``hybrid-astar-sensed`` is hybrid A* without ``world_map``
+    whatever is passed: it plans on what its rays have seen.
     """
     cls, params_cls = _classes(name)
     fields = {f.name for f in dataclasses.fields(params_cls)}
@@ -69,5 +73,6 @@ def make_planner(
         kwargs["robot"] = robot
     build = getattr(params_cls, "paper_mode", None) if paper_mode else None
     params = build(**kwargs) if callable(build) else params_cls(**kwargs)
-    planner: PlannerProtocol = cls(params, world_map=world_map)
+    known = None if name in _MAPLESS else world_map
+    planner: PlannerProtocol = cls(params, world_map=known)
     return planner

@@ -65,6 +65,7 @@ from sim.scenario import (
 )
 
 __all__ = [
+    "DYNAMIC_METHODS",
     "DYN_MOVERS",
     "DYN_NAVIGATED",
     "METHOD_LABELS",
@@ -99,7 +100,9 @@ FloatArray = npt.NDArray[np.float64]
 T = TypeVar("T")
 R = TypeVar("R")
 
-PAPER_METHODS: tuple[str, ...] = ("pfoa", "bug", "hybrid-astar", "apf")
+PAPER_METHODS: tuple[str, ...] = ("pfoa", "bug", "hybrid-astar", "hybrid-astar-sensed", "apf")
+# the dynamic scenes have no static obstacles to know, so the two hybrid A*s differ little there
+DYNAMIC_METHODS: tuple[str, ...] = ("pfoa", "bug", "hybrid-astar", "apf")
 PAPER_SCENARIOS: tuple[str, ...] = (
     "paper-arena-1",
     "paper-arena-2",
@@ -114,6 +117,7 @@ METHOD_LABELS: dict[str, str] = {
     "pfoa": "PFOA",
     "bug": "Bug",
     "hybrid-astar": "Hybrid A*",
+    "hybrid-astar-sensed": "Hybrid A* (sensed)",
     "apf": "Potential field",
 }
 

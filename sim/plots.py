@@ -59,6 +59,7 @@ METHOD_COLORS: dict[str, str] = {
     "pfoa": "tab:blue",
     "bug": "tab:orange",
     "hybrid-astar": "tab:green",
+    "hybrid-astar-sensed": "tab:olive",
     "apf": "tab:purple",
 }
 

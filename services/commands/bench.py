@@ -52,6 +52,7 @@ def register(sub: Any) -> None:
         DYN_DURATION_S,
         DYN_MOVERS,
         DYN_NAVIGATED,
+        DYNAMIC_METHODS,
         PAPER_METHODS,
         PAPER_SCENARIOS,
     )
@@ -63,15 +64,15 @@ def register(sub: Any) -> None:
     )
     bsub = p.add_subparsers(dest="bench", metavar="BENCH")
 
-    def _common(q: argparse.ArgumentParser) -> None:
+    def _common(q: argparse.ArgumentParser, methods: tuple[str, ...]) -> None:
         """The options both benchmarks take."""
         q.add_argument("--out", type=Path, required=True, metavar="DIR")
         q.add_argument(
             "--methods",
             nargs="+",
             choices=planner_names(),
-            default=list(PAPER_METHODS),
-            help=f"default: {' '.join(PAPER_METHODS)}",
+            default=list(methods),
+            help=f"default: {' '.join(methods)}",
         )
         q.add_argument("--jobs", type=_positive, default=2, help="worker processes, at most 2")
         q.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -82,7 +83,7 @@ def register(sub: Any) -> None:
         description="Writes DIR/table.md, DIR/table.json (mean ± sd over seeds, the paper's "
         "Table 2 beside ours) and the figures (PNG).",
     )
-    _common(pp)
+    _common(pp, PAPER_METHODS)
     pp.add_argument("--seeds", type=_positive, default=5, help="seeds 0..N-1 (default 5)")
     pp.add_argument(
         "--scenarios",
@@ -107,7 +108,7 @@ def register(sub: Any) -> None:
         "DIR/success_vs_k.png. Episodes run episode-major (every K and method of episode e "
         "before episode e+1), so a partial run is balanced.",
     )
-    _common(dp)
+    _common(dp, DYNAMIC_METHODS)
     dp.add_argument(
         "--episodes", type=_positive, default=100, help="episodes per K and method (default 100)"
     )

@@ -18,7 +18,7 @@ from pfoa.interface import PlannerProtocol
 
 
 def test_every_name_builds_a_planner_with_the_shared_interface() -> None:
-    assert planner_names() == ("pfoa", "apf", "bug", "hybrid-astar")
+    assert planner_names() == ("pfoa", "apf", "bug", "hybrid-astar", "hybrid-astar-sensed")
     for name in planner_names():
         planner = make_planner(name)
         assert isinstance(planner, PlannerProtocol)
@@ -53,3 +53,15 @@ def test_unknown_names_and_parameters_are_rejected() -> None:
         make_planner("vfh")
     with pytest.raises(ValueError, match=r"has no parameter\(s\) \['gain'\]"):
         make_planner("pfoa", gain=1.0)
+
+
+def test_sensed_hybrid_astar_ignores_the_known_map() -> None:
+    from pfoa.baselines.hybrid_astar import HybridAStarPlanner
+    from pfoa.geometry import StaticMap
+
+    wall = StaticMap.build(segments=[(1.0, -1.0, 1.0, 1.0)])
+    known = make_planner("hybrid-astar", world_map=wall)
+    sensed = make_planner("hybrid-astar-sensed", world_map=wall)
+    assert isinstance(known, HybridAStarPlanner) and isinstance(sensed, HybridAStarPlanner)
+    assert known.map_source == "known"
+    assert sensed.map_source == "sensed"

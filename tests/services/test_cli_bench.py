@@ -142,3 +142,15 @@ def test_bench_dynamic_rejects_bad_mover_counts(tmp_path: Path, movers: str) -> 
 def test_bench_without_a_benchmark_prints_help(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench"]) == 2
     assert "paper" in capsys.readouterr().out
+
+
+def test_paper_bench_compares_both_hybrid_astars_by_default() -> None:
+    """The paper bench adds hybrid A* on its own grid (the sensors PFOA has); the dynamic one,
+    with no static obstacles to know, keeps one hybrid A*."""
+    from services.cli import build_parser
+
+    parser = build_parser()
+    paper = parser.parse_args(["bench", "paper", "--out", "x"]).methods
+    dynamic = parser.parse_args(["bench", "dynamic", "--out", "x"]).methods
+    assert paper == ["pfoa", "bug", "hybrid-astar", "hybrid-astar-sensed", "apf"]
+    assert dynamic == ["pfoa", "bug", "hybrid-astar", "apf"]

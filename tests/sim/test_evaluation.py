@@ -202,7 +202,7 @@ def test_write_paper_table_files_columns_and_paper_values(tmp_path: Path) -> Non
     assert rows[("paper-arena-2", "pfoa")]["paper"]["time_s"] == 1.8
     assert rows[("paper-arena-2", "apf")]["paper"] is None
     assert rows[("paper-arena-2", "pfoa")]["ours"]["time_s"] == {"mean": 20.0, "sd": 0.0, "n": 1}
-    assert len(doc["episodes"]) == 4 and doc["targets"]
+    assert len(doc["episodes"]) == len(ev.PAPER_METHODS) and doc["targets"]
 
 
 # ------------------------------------------------------------------------ crash fouls
