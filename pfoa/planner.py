@@ -235,8 +235,10 @@ class Planner:
         # local minimum: the forces balance (eq. 15's F_total ≈ 0) away from the goal
         balanced = math.hypot(ftx, fty) < p.balance_ratio * fa and dist > p.slowdown_radius_m
         blocked = p.block_lookahead_m > 0.0 and self._path_blocked(x, y, hs.dx, hs.dy, dist)
+        # the goal's body bearing: e_θ is the error to the swept target (H5), less the sweep
+        e_goal = math.remainder(hs.e_theta_rad - sweep, 2.0 * math.pi)
         sector = self._update_mode(
-            t, x, y, dist, cv_risk, hist, hs.e_theta_rad, balanced=balanced, blocked=blocked
+            t, x, y, dist, cv_risk, hist, e_goal, balanced=balanced, blocked=blocked
         )
         # the steering direction: the goal bearing (eq. 7's direction) or the valley sector
         if self._mode is SteeringMode.VALLEY:
@@ -402,7 +404,7 @@ class Planner:
         dist: float,
         cv_risk: float,
         hist: FloatArray,
-        e_theta: float,
+        e_goal: float,
         *,
         balanced: bool = False,
         blocked: bool = False,
@@ -415,7 +417,7 @@ class Planner:
         """
         p = self.params
         n = p.n_sectors
-        goal_sector = sector_of(e_theta, n)  # the goal's body bearing is e_θ (eq. 4)
+        goal_sector = sector_of(e_goal, n)  # the goal's body bearing (eq. 4 without the sweep)
         if dist < self._progress[0] - p.stall_progress_m:
             self._progress = (dist, t)
         if self._mode is SteeringMode.FORCE:

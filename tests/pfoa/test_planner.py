@@ -215,6 +215,17 @@ def test_high_cv_risk_switches_to_valley_steering() -> None:
     assert cmd.vx > 0.0
 
 
+def test_valley_scans_from_the_goal_not_from_the_swept_target() -> None:
+    """With the IR sweep on (H5) the valley search still starts at the goal's bearing."""
+    pl = Planner(PFOAParams(ir_sweep_amplitude_deg=20.0, ir_sweep_period_s=4.0))
+    for _ in range(20):  # t = 1.0 s: the sweep is at its +20° top
+        cmd = pl.step(FREE, (0.0, 0.0, math.pi), (5.0, 0.0), 0.05)
+    assert cmd.diagnostics.heading_error_rad == pytest.approx(math.radians(-160.0), abs=1e-6)
+    assert cmd.diagnostics.mode is SteeringMode.VALLEY
+    # empty grid: the valley is the goal direction (body bearing 180°), not the target's 200°
+    assert cmd.diagnostics.sector == 36
+
+
 def test_stall_switches_to_valley_and_back() -> None:
     """No progress for stall_window_s → VALLEY; goal direction clear and closer → FORCE."""
     params = PFOAParams(stall_window_s=1.0, valley_min_time_s=0.5)
