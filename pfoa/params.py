@@ -93,6 +93,11 @@ class PFOAParams:
     valley_threshold: float = 0.25  # a smoothed sector with h' ≤ this is free
     valley_half_width_sectors: int = 3  # a valley direction needs ±this many free sectors
     goal_clear_half_width_sectors: int = 4  # goal direction clear = ±this many free sectors
+    # VFH's valley rule: the valley direction keeps ≥ this many sectors (40°: one IR ray spacing)
+    # from both edges of its opening (h' ≤ valley_threshold), as near the goal as that allows; a
+    # narrower opening is crossed through its centre.  ≤ valley_half_width_sectors: off (the
+    # free sector nearest the goal, 15° from the edge).  docs/paper-notes.md V11.
+    valley_margin_sectors: int = 8
     stall_window_s: float = 2.5  # local minimum: no progress over this long ...
     stall_progress_m: float = 0.15  # ... of at least this much (distance to goal)
     # local minimum of the field: ‖F_total‖ < balance_ratio·‖F_att‖ (forces balance) for
@@ -172,6 +177,8 @@ class PFOAParams:
             raise ValueError("PFOAParams.block_lookahead_m must lie within the histogram radius")
         if not 0.0 <= self.clear_factor <= 1.0:
             raise ValueError("PFOAParams.clear_factor must be within [0, 1]")
+        if self.valley_margin_sectors < 0:
+            raise ValueError("PFOAParams.valley_margin_sectors must be >= 0")
         if self.smoothing_m < 0:
             raise ValueError("PFOAParams.smoothing_m must be >= 0")
         n = 360.0 / self.sector_width_deg

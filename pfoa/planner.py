@@ -467,6 +467,6 @@ class Planner:
         if self._mode is not SteeringMode.VALLEY:
             return None
         sector, self._valley_side, _free = self._valleys.choose(
-            hist, goal_sector, p.valley_threshold, self._valley_side
+            hist, goal_sector, p.valley_threshold, self._valley_side, p.valley_margin_sectors
         )
         return sector

@@ -6,6 +6,10 @@
   ``|Δ(goal)| + continuity·|Δ(previous valley)|`` (angles in sectors): nearest the goal
   direction, with a pull toward the previously chosen direction so left/right ties do not
   flip-flop.  When nothing is free the minimum of h' is taken (the "minimum histogram").
+* With a ``margin`` (VFH's wide/narrow valley rule) the chosen direction keeps at least that
+  many sectors from both edges of its **opening** (the run of sectors with h' ≤ threshold
+  holding it), as near the goal direction as that allows; an opening too narrow for the margin
+  is steered through its centre.
 * A **stall** (local minimum) is no progress of at least ``progress_m`` toward the goal over
   ``window_s``.
 """
@@ -24,6 +28,7 @@ __all__ = [
     "circular_distance",
     "free_sectors",
     "is_clear",
+    "keep_margin",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -65,6 +70,7 @@ def choose_valley(
     threshold: float,
     half_width: int,
     side: int = 0,
+    margin: int = 0,
 ) -> tuple[int, int, bool]:
     """The valley sector nearest the goal direction: (sector, side, whether it is free).
 
@@ -73,7 +79,9 @@ def choose_valley(
     clockwise).  ``side`` = ±1: the first free sector met when scanning from the goal direction
     in that sense — the committed side keeps a trap escape from flip-flopping between left and
     right.  When nothing is free: the minimum of h' (the "minimum histogram"), side unchanged.
-    Sectors are in the histogram's (body) frame.
+    ``margin`` > ``half_width``: the free sector found is then moved to keep ``margin`` sectors
+    from both edges of its opening (:func:`keep_margin`).  Sectors are in the histogram's (body)
+    frame.
     """
     n = h_smooth.shape[0]
     free = free_sectors(h_smooth, threshold, half_width)
@@ -86,11 +94,36 @@ def choose_valley(
         cw = (goal_sector - sectors) % n
         cost = np.minimum(ccw, cw + 1e-6)  # equal distance: counter-clockwise wins
         k = int(np.argmin(np.where(free, cost, math.inf)))
-        chosen_side = 1 if ccw[k] <= cw[k] + 1e-6 else -1
-        return k, chosen_side, True
-    offset = ((sectors - goal_sector) * side) % n
-    k = int(np.argmin(np.where(free, offset, math.inf)))
+        side = 1 if ccw[k] <= cw[k] + 1e-6 else -1
+    else:
+        offset = ((sectors - goal_sector) * side) % n
+        k = int(np.argmin(np.where(free, offset, math.inf)))
+    if margin > half_width:
+        k = keep_margin(h_smooth > threshold, k, round(goal_sector), margin)
     return k, side, True
+
+
+def keep_margin(occupied: BoolArray, sector: int, goal_sector: int, margin: int) -> int:
+    """VFH's valley rule inside the opening (run of unoccupied sectors) holding ``sector``.
+
+    The sector nearest ``goal_sector`` that lies at least ``margin`` sectors from both edges of
+    the opening; an opening narrower than 2·margin + 1 sectors: its centre.  An all-free ring
+    (no edges) leaves ``sector`` as it is.
+    """
+    n = int(occupied.shape[0])
+    if not occupied.any():
+        return sector
+    lo = 0  # unoccupied sectors clockwise of ``sector`` within the opening
+    while not occupied[(sector - lo - 1) % n]:
+        lo += 1
+    hi = 0  # ... and counter-clockwise
+    while not occupied[(sector + hi + 1) % n]:
+        hi += 1
+    a, b = sector - lo, sector + hi  # the opening, unwrapped around ``sector``
+    if b - a < 2 * margin:
+        return ((a + b) // 2) % n
+    goal = sector + round(math.remainder(goal_sector - sector, n))  # unwrapped near ``sector``
+    return min(max(goal, a + margin), b - margin) % n
 
 
 class ValleyFinder:
@@ -130,7 +163,12 @@ class ValleyFinder:
         return bool(h_smooth.take(self._clear_win[sector % self.n]).max() <= threshold)
 
     def choose(
-        self, h_smooth: FloatArray, goal_sector: int, threshold: float, side: int = 0
+        self,
+        h_smooth: FloatArray,
+        goal_sector: int,
+        threshold: float,
+        side: int = 0,
+        margin: int = 0,
     ) -> tuple[int, int, bool]:
         """:func:`choose_valley` for an integer goal sector."""
         free = self.free(h_smooth, threshold)
@@ -143,9 +181,10 @@ class ValleyFinder:
         j_cw = int(free.take(cw_order).argmax())
         if side == 0:
             side = 1 if j_ccw <= j_cw else -1
-        if side > 0:
-            return int(ccw_order[j_ccw]), side, True
-        return int(cw_order[j_cw]), side, True
+        k = int(ccw_order[j_ccw]) if side > 0 else int(cw_order[j_cw])
+        if margin > self.half_width:
+            k = keep_margin(h_smooth > threshold, k, g, margin)
+        return k, side, True
 
 
 class StallDetector:

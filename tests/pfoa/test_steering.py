@@ -14,6 +14,7 @@ from pfoa.steering import (
     circular_distance,
     free_sectors,
     is_clear,
+    keep_margin,
 )
 
 
@@ -91,16 +92,46 @@ def test_circular_distance(a: int, b: int, d: int) -> None:
     assert circular_distance([a], b, 72)[0] == d
 
 
+def _opening(n: int, lo: int, hi: int) -> np.ndarray:
+    """Occupied everywhere but sectors lo..hi (mod n)."""
+    occ = np.ones(n, dtype=bool)
+    occ[np.arange(lo, hi + 1 if hi >= lo else hi + 1 + n) % n] = False
+    return occ
+
+
+def test_keep_margin_by_hand() -> None:
+    """Paper-notes V11 (VFH's valley rule): ≥ margin sectors from both edges of the opening."""
+    wide = _opening(72, 10, 40)  # 31 unoccupied sectors
+    # goal outside the opening (sector 5): the nearest direction 8 sectors inside its edge
+    assert keep_margin(wide, 13, 5, 8) == 18
+    assert keep_margin(wide, 37, 50, 8) == 32  # the other edge
+    assert keep_margin(wide, 25, 25, 8) == 25  # goal well inside: the goal itself
+    assert keep_margin(_opening(72, 10, 20), 13, 5, 8) == 15  # too narrow: its centre
+    assert keep_margin(_opening(72, 66, 12), 1, 60, 8) == 2  # an opening across sector 0
+    assert keep_margin(np.zeros(72, dtype=bool), 7, 0, 8) == 7  # no edges at all
+
+
+def test_valley_keeps_its_margin_from_the_opening_edge() -> None:
+    """Without the margin the valley hugs the edge (half_width = 3 sectors from it)."""
+    h = np.where(_opening(72, 10, 40), 1.0, 0.0)
+    assert choose_valley(h, 0, 0.25, 3, side=1) == (13, 1, True)
+    assert choose_valley(h, 0, 0.25, 3, side=1, margin=8) == (18, 1, True)
+    assert ValleyFinder(72, 3, 4).choose(h, 0, 0.25, 1, margin=8) == (18, 1, True)
+
+
 @settings(max_examples=150, deadline=None)
 @given(
     st.lists(st.sampled_from([0.0, 0.1, 0.3, 1.0]), min_size=72, max_size=72),
     st.integers(0, 71),
     st.sampled_from([-1, 0, 1]),
+    st.sampled_from([0, 8]),
 )
-def test_valley_finder_matches_the_reference(values: list[float], goal: int, side: int) -> None:
+def test_valley_finder_matches_the_reference(
+    values: list[float], goal: int, side: int, margin: int
+) -> None:
     """The planner's table-driven fast path gives the reference functions' answers."""
     h = np.asarray(values)
     vf = ValleyFinder(72, 3, 4)
     assert (vf.free(h, 0.25) == free_sectors(h, 0.25, 3)).all()
     assert vf.is_clear(h, goal, 0.25) == is_clear(h, goal, 0.25, 4)
-    assert vf.choose(h, goal, 0.25, side) == choose_valley(h, goal, 0.25, 3, side)
+    assert vf.choose(h, goal, 0.25, side, margin) == choose_valley(h, goal, 0.25, 3, side, margin)

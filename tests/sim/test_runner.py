@@ -298,3 +298,16 @@ def test_paper_mode_scenarios_get_paper_mode_planners() -> None:
     assert isinstance(b, Planner)
     assert (a.params.ray_clearing, a.params.time_decay) == (False, False)
     assert (b.params.ray_clearing, b.params.time_decay) == (True, True)
+
+
+def test_pfoa_keeps_clear_of_valley_edges_in_the_dense_arena() -> None:
+    """Paper-notes V11: in arena 3 (dense obstacles, paper mode) the valley direction keeps a
+    40° margin from its opening's edges, and the robot makes fewer sharp turns (DESIGN §9) than
+    the Bug baseline's 8 there (10 without the margin)."""
+    from sim.scenarios import load_scenario
+
+    res = run_inproc(load_scenario("paper-arena-3"), seed=0, planner="pfoa")
+    r = res.navigated[0]
+    assert r.reached, format_table(res)
+    assert r.collisions == 0, format_table(res)
+    assert r.sharp_turns <= 7, format_table(res)
