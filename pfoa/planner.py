@@ -8,7 +8,8 @@ One :meth:`Planner.step` per control tick:
    each hit;
 4. polar histogram (eq. 11) in the body frame, Gaussian-smoothed (eq. 12);
 5. forces: F_att (eq. 7, saturated), F_rep from the 9 ranges (eq. 8) plus the nearest recently
-   hit grid cell that the rays miss, faded near the goal; CV_self (eq. 9), CV_risk (eq. 13),
+   hit grid cells that the rays miss (a soft nearest, P10), faded near the goal; CV_self
+   (eq. 9), CV_risk (eq. 13),
    F'_rep = (1 + 0.7·clip((CV_risk − 0.8)/0.2, 0, 1))·F_rep (eq. 14),
    F_total = F_att − F'_rep (eq. 15) − damp·v_prev;
 6. steering mode: FORCE follows F_total; VALLEY (entered when CV_risk > 0.8, progress stalls,
@@ -107,6 +108,8 @@ class Planner:
         di, dj = self._hist.offsets
         self._near_dx: list[float] = (di[near] * cs).astype(np.float64).tolist()
         self._near_dy: list[float] = (dj[near] * cs).astype(np.float64).tolist()
+        self._near_dx_a: FloatArray = (di[near] * cs).astype(np.float64)
+        self._near_dy_a: FloatArray = (dj[near] * cs).astype(np.float64)
         self._near_di: npt.NDArray[np.intp] = di[near].astype(np.intp)
         self._near_dj: npt.NDArray[np.intp] = dj[near].astype(np.intp)
         self._near_r: FloatArray = self._hist.dist_m[near].astype(np.float64)
@@ -342,6 +345,8 @@ class Planner:
             return 0.0, 0.0
         center = self._grid.center_cell
         assert center is not None
+        if p.grid_rep_blend_m > 0.0:
+            return self._grid_repulsion_blend(x, y, yaw, ranges, occ, center)
         if self._grid_rep_cell is not None and p.grid_rep_hysteresis_m > 0.0:
             oi, oj = self._grid_rep_cell[0] - center[0], self._grid_rep_cell[1] - center[1]
             same = np.flatnonzero((self._near_di == oi) & (self._near_dj == oj) & occ)
@@ -365,6 +370,49 @@ class Planner:
             return 0.0, 0.0
         mag = p.k_rep * (1.0 / d - 1.0 / p.d0_m) / (d * d)
         return mag * cx / dist, mag * cy / dist
+
+    def _grid_repulsion_blend(
+        self,
+        x: float,
+        y: float,
+        yaw: float,
+        ranges: FloatArray,
+        occ: npt.NDArray[np.bool_],
+        center: tuple[int, int],
+    ) -> tuple[float, float]:
+        """The gap-filling term as a soft nearest cell (``grid_rep_blend_m`` > 0).
+
+        The certain cells within ``grid_rep_blend_m`` of the nearest one (surface distance d)
+        share the term: weights w = 1 − (d − d_near)/blend, normalised; each cell brings its
+        eq. 8 term, or none when the ray nearest its bearing sees it (eq. 8 has it already).
+        Two corners of a gap's mouth at (almost) the same distance push about equally, so their
+        sideways parts cancel and the robot is centred, and a cell gains or loses its share
+        gradually as the robot moves: no switching from one corner to the other (which pushed
+        the robot left, right, left) and no memory (which held it off the gap's centre).
+        """
+        p = self.params
+        cs = p.cell_size_m
+        idx = np.flatnonzero(occ)
+        cx = self._near_dx_a[idx] + ((center[0] + 0.5) * cs - x)
+        cy = self._near_dy_a[idx] + ((center[1] + 0.5) * cs - y)
+        dist = np.hypot(cx, cy)
+        d = dist - p.robot.radius_m
+        d_near = float(d.min())
+        if d_near >= p.grid_rep_reach_m:
+            return 0.0, 0.0
+        sel = np.flatnonzero((d < d_near + p.grid_rep_blend_m) & (dist > 1e-9))
+        if sel.size == 0:
+            return 0.0, 0.0
+        cx, cy, dist, d = cx[sel], cy[sel], dist[sel], d[sel]
+        w = 1.0 - (d - d_near) / p.grid_rep_blend_m
+        spacing = p.robot.ir_spacing_rad
+        rel = (np.arctan2(cy, cx) - yaw) % (2.0 * math.pi)
+        ray = np.rint(rel / spacing).astype(np.intp) % p.robot.n_ir
+        unseen = ranges.take(ray) > d + cs  # else the nearest ray sees it: eq. 8 has it
+        dc = np.maximum(d, p.d_min_m)
+        mag = np.where(unseen & (dc < p.d0_m), p.k_rep * (1.0 / dc - 1.0 / p.d0_m) / (dc * dc), 0.0)
+        scale = w * mag / (dist * float(w.sum()))
+        return float((scale * cx).sum()), float((scale * cy).sum())
 
     def _path_blocked(self, x: float, y: float, dx: float, dy: float, dist: float) -> bool:
         """Whether a certain cell lies on the straight path to the goal within the lookahead.

@@ -119,6 +119,56 @@ def test_grid_fills_the_gaps_between_rays() -> None:
     assert cmd.diagnostics.f_rep == 0.0
 
 
+def _with_cells(params: PFOAParams, cells: list[tuple[float, float]]) -> Planner:
+    """A planner at (0.05, 0.05) facing +x whose grid holds certain cells (bearing°, surface m)."""
+    pl = Planner(params)
+    pl.step([INF] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05)  # set up the window
+    for bearing_deg, surface_m in cells:
+        b, r = math.radians(bearing_deg), 0.2 + surface_m
+        pl.grid.add_hits(
+            np.array([0.05 + r * math.cos(b)]),
+            np.array([0.05 + r * math.sin(b)]),
+            np.array([1.0]),
+            t=pl.time_s,
+        )
+    return pl
+
+
+def test_grid_repulsion_blends_two_equidistant_corners() -> None:
+    """A gap's two corners, 60° either side of the heading (20° off the rays), equally near:
+    the blended term pushes straight back, where one nearest cell pushed the robot sideways
+    toward the other corner (paper-notes P10)."""
+    corners = [(60.0, 0.4), (-60.0, 0.4)]
+    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0}
+    blend = _with_cells(PFOAParams(**kw), corners)
+    cmd = blend.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+    assert cmd.diagnostics.f_rep > 0.3
+    assert abs(cmd.vy) < 1e-9
+    single = _with_cells(PFOAParams(grid_rep_blend_m=0.0, **kw), corners)
+    cmd = single.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+    assert abs(cmd.vy) > 0.1  # one corner only: a sideways push
+
+
+def test_grid_repulsion_blend_pushes_away_from_the_nearer_corner() -> None:
+    """The nearer corner (by less than the blend distance) weighs more and pushes harder; the
+    farther one, last step's nearest, is not held on to (no hysteresis memory)."""
+    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0}
+    for params, sign in ((PFOAParams(**kw), -1.0), (PFOAParams(grid_rep_blend_m=0.0, **kw), 1.0)):
+        pl = _with_cells(params, [(-60.0, 0.4)])  # the right-hand corner first ...
+        pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+        b, r = math.radians(60.0), 0.2 + 0.35  # ... then a left one 0.05 m nearer appears
+        pl.grid.add_hits(
+            np.array([0.05 + r * math.cos(b)]),
+            np.array([0.05 + r * math.sin(b)]),
+            np.array([1.0]),
+            t=pl.time_s,
+        )
+        cmd = pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+        # blended: away from the nearer (left) corner; hysteresis: held on the right one,
+        # pushed toward the nearer corner
+        assert sign * cmd.vy > 0.01
+
+
 def test_grid_repulsion_leaves_what_a_ray_sees_to_eq8() -> None:
     """The cell straight ahead, and ray 0 reads it: only eq. 8's term, no double counting."""
     ranges = [0.3] + [INF] * 8
