@@ -264,3 +264,32 @@ def test_lstar_through_a_gap_wider_than_the_inflated_robot() -> None:
     )
     length2, _ = _graph(ob2).shortest_path((5.0, 1.0), (5.0, 9.0))
     assert length2 > 2 * math.hypot(4.0 + 0.25, 3.8)
+
+
+def test_kb_u_trap_target_is_out_of_reach_of_the_rays() -> None:
+    """docs/results.md §1.2: the rays (R + d_max = 2.2 m from the centre) first reach the U's
+    bottom (y = 6.5) from y = 4.3, 0.8 m inside its mouth; before that the U is a corridor
+    toward the goal.  The shortest way on from there that keeps the 0.30 m clearance target,
+    driven at the 0.6 m/s cap with instant turns, already scores T/T* ≈ 1.57 > 1.5; grazing the
+    walls (0.05 m) it would score ≈ 1.47."""
+    from pfoa.params import PFOAParams
+    from sim.scenarios import load_scenario
+
+    sc = load_scenario("kb-u-trap")
+    spec = sc.robots[0]
+    start, goal = spec.start[:2], spec.goal
+    r = sc.robot.radius_m
+    graph = m.VisibilityGraph.build(sc.obstacles, sc.field, r + m.INFLATION_MARGIN_M)
+    t_star = graph.shortest_path(start, goal)[0] / m.max_speed_mps(sc.robot)
+    bottom_y = max(max(s[1], s[3]) for s in sc.obstacles.segments)
+    seen_from = (start[0], bottom_y - (r + sc.robot.ir_max_range_m))
+    cap = PFOAParams().max_speed_mps
+
+    def best_ratio(clearance_m: float) -> float:
+        g = m.VisibilityGraph.build(sc.obstacles, sc.field, r + clearance_m)
+        rest = g.shortest_path(seen_from, goal)[0]
+        return (seen_from[1] - start[1] + rest) / cap / t_star
+
+    assert best_ratio(0.30) == pytest.approx(1.57, abs=0.01)
+    assert best_ratio(0.30) > 1.5
+    assert best_ratio(m.INFLATION_MARGIN_M) == pytest.approx(1.47, abs=0.01)
