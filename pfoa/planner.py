@@ -384,7 +384,8 @@ class Planner:
 
         The certain cells within ``grid_rep_blend_m`` of the nearest one (surface distance d)
         share the term: weights w = 1 − (d − d_near)/blend, normalised; each cell brings its
-        eq. 8 term, or none when the ray nearest its bearing sees it (eq. 8 has it already).
+        eq. 8 term, or none when the ray nearest its bearing sees it (eq. 8 has it already);
+        when a ray sees the nearest cell itself there is no term at all (as with one cell).
         Two corners of a gap's mouth at (almost) the same distance push about equally, so their
         sideways parts cancel and the robot is centred, and a cell gains or loses its share
         gradually as the robot moves: no switching from one corner to the other (which pushed
@@ -409,6 +410,8 @@ class Planner:
         rel = (np.arctan2(cy, cx) - yaw) % (2.0 * math.pi)
         ray = np.rint(rel / spacing).astype(np.intp) % p.robot.n_ir
         unseen = ranges.take(ray) > d + cs  # else the nearest ray sees it: eq. 8 has it
+        if not unseen[int(d.argmin())]:
+            return 0.0, 0.0  # a ray sees the nearest obstacle: eq. 8 has it (as P9)
         dc = np.maximum(d, p.d_min_m)
         mag = np.where(unseen & (dc < p.d0_m), p.k_rep * (1.0 / dc - 1.0 / p.d0_m) / (dc * dc), 0.0)
         scale = w * mag / (dist * float(w.sum()))

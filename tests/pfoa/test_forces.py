@@ -169,6 +169,19 @@ def test_grid_repulsion_blend_pushes_away_from_the_nearer_corner() -> None:
         assert sign * cmd.vy > 0.01
 
 
+def test_grid_repulsion_blend_leaves_a_seen_nearest_cell_to_eq8() -> None:
+    """The nearest cell straight ahead, read by ray 0, and an unseen one 20° off and 0.05 m
+    farther: a ray sees the nearest obstacle, so only eq. 8 acts (no grid term, as P9)."""
+    kw = {"time_decay": False, "ray_clearing": False}
+    ranges = [0.3] + [INF] * 8
+    cells = [(0.0, 0.3), (20.0, 0.35)]
+    a = _with_cells(PFOAParams(**kw), cells).step(ranges, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+    off = PFOAParams(grid_repulsion=False, **kw)
+    b = _with_cells(off, cells).step(ranges, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+    assert a.diagnostics.f_rep == pytest.approx(b.diagnostics.f_rep)
+    assert a.diagnostics.f_rep > 0.0
+
+
 def test_grid_repulsion_leaves_what_a_ray_sees_to_eq8() -> None:
     """The cell straight ahead, and ray 0 reads it: only eq. 8's term, no double counting."""
     ranges = [0.3] + [INF] * 8
