@@ -46,14 +46,13 @@ class PFOAParams:
     grid_repulsion: bool = True
     grid_rep_reach_m: float = 0.6
     grid_rep_max_age_s: float = 2.0  # ... among cells hit within this long (inf: any)
-    # ... the cells within this of the nearest one share the term, weighted by how much nearer
-    # they are (a soft nearest cell: the grid cannot tell closer than one cell apart), so two
-    # gap corners push equally and no corner takes over abruptly (paper-notes P10).  0: one
-    # cell, with the hysteresis below
-    grid_rep_blend_m: float = 0.1
-    # ... (grid_rep_blend_m = 0 only) keeping last step's cell unless another is nearer by more
-    # than this (one cell); without it two gap corners take turns every step (P9)
+    # ... keeping last step's cell unless another is nearer by more than this (one cell: the
+    # grid cannot tell closer apart); without it two gap corners take turns every step
     grid_rep_hysteresis_m: float = 0.1
+    # ... unless > 0 (then the hysteresis is unused): the cells within this of the nearest one
+    # share the term, weighted by how much nearer they are — a soft nearest cell, so two gap
+    # corners push equally and neither takes over abruptly (paper-notes P10)
+    grid_rep_blend_m: float = 0.1
     occupied_cv: float = 0.1
     ray_gap_deg: float = 8.0  # unused (an earlier gap test); kept so existing overrides load
     damp: float = 0.03  # section 3: viscous damping, F_total −= damp·v_prev (N·s/m, tiny)
