@@ -49,6 +49,10 @@ class PFOAParams:
     # ... keeping last step's cell unless another is nearer by more than this (one cell: the
     # grid cannot tell closer apart); without it two gap corners take turns every step
     grid_rep_hysteresis_m: float = 0.1
+    # ... unless > 0 (then the hysteresis is unused): the cells within this of the nearest one
+    # share the term, weighted by how much nearer they are — a soft nearest cell, so two gap
+    # corners push equally and neither takes over abruptly (paper-notes P10)
+    grid_rep_blend_m: float = 0.1
     occupied_cv: float = 0.1
     ray_gap_deg: float = 8.0  # unused (an earlier gap test); kept so existing overrides load
     damp: float = 0.03  # section 3: viscous damping, F_total −= damp·v_prev (N·s/m, tiny)
@@ -160,6 +164,7 @@ class PFOAParams:
             "path_clearance_m",
             "steer_rate_radps",
             "grid_rep_hysteresis_m",
+            "grid_rep_blend_m",
             "valley_loop_window_s",
             "ir_sweep_amplitude_deg",
         )
