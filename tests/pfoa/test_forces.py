@@ -94,31 +94,6 @@ def test_damp_is_a_viscous_term_on_the_previous_velocity() -> None:
     assert b.diagnostics.f_total == pytest.approx(0.3 - 0.5 * v_prev)
 
 
-def _with_cell(params: PFOAParams, bearing_deg: float, surface_m: float) -> Planner:
-    """A planner at (0.05, 0.05) facing +x whose grid holds one certain cell."""
-    pl = Planner(params)
-    pl.step([INF] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05)  # set up the window
-    b, r = math.radians(bearing_deg), 0.2 + surface_m
-    pl.grid.add_hits(
-        np.array([0.05 + r * math.cos(b)]),
-        np.array([0.05 + r * math.sin(b)]),
-        np.array([1.0]),
-        t=pl.time_s,
-    )
-    return pl
-
-
-def test_grid_fills_the_gaps_between_rays() -> None:
-    """A certain cell 20° off every ray, 0.3 m from the surface: the rays miss it, it repels."""
-    params = PFOAParams(time_decay=False, ray_clearing=False)
-    cmd = _with_cell(params, 20.0, 0.3).step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
-    assert cmd.diagnostics.f_rep > 0.1
-    assert cmd.vy < 0.0  # pushed away from the cell (which is to the left)
-    off = PFOAParams(time_decay=False, ray_clearing=False, grid_repulsion=False)
-    cmd = _with_cell(off, 20.0, 0.3).step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
-    assert cmd.diagnostics.f_rep == 0.0
-
-
 def _with_cells(params: PFOAParams, cells: list[tuple[float, float]]) -> Planner:
     """A planner at (0.05, 0.05) facing +x whose grid holds certain cells (bearing°, surface m)."""
     pl = Planner(params)
@@ -132,6 +107,17 @@ def _with_cells(params: PFOAParams, cells: list[tuple[float, float]]) -> Planner
             t=pl.time_s,
         )
     return pl
+
+
+def test_grid_fills_the_gaps_between_rays() -> None:
+    """A certain cell 20° off every ray, 0.3 m from the surface: the rays miss it, it repels."""
+    params = PFOAParams(time_decay=False, ray_clearing=False)
+    cmd = _with_cells(params, [(20.0, 0.3)]).step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+    assert cmd.diagnostics.f_rep > 0.1
+    assert cmd.vy < 0.0  # pushed away from the cell (which is to the left)
+    off = PFOAParams(time_decay=False, ray_clearing=False, grid_repulsion=False)
+    cmd = _with_cells(off, [(20.0, 0.3)]).step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+    assert cmd.diagnostics.f_rep == 0.0
 
 
 def test_grid_repulsion_blends_two_equidistant_corners() -> None:
@@ -187,8 +173,8 @@ def test_grid_repulsion_leaves_what_a_ray_sees_to_eq8() -> None:
     ranges = [0.3] + [INF] * 8
     with_grid = PFOAParams(time_decay=False, ray_clearing=False)
     without = PFOAParams(time_decay=False, ray_clearing=False, grid_repulsion=False)
-    a = _with_cell(with_grid, 0.0, 0.3).step(ranges, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
-    b = _with_cell(without, 0.0, 0.3).step(ranges, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+    a = _with_cells(with_grid, [(0.0, 0.3)]).step(ranges, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+    b = _with_cells(without, [(0.0, 0.3)]).step(ranges, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert a.diagnostics.f_rep == pytest.approx(b.diagnostics.f_rep)
     assert a.diagnostics.f_rep > 0.0
 
@@ -211,13 +197,13 @@ def test_smoothing_never_delays_backing_off() -> None:
 def test_grid_repulsion_ignores_cells_not_hit_lately() -> None:
     """A cell last hit longer than grid_rep_max_age_s ago (a mover's ghost) does not repel."""
     params = PFOAParams(time_decay=False, ray_clearing=False, grid_rep_max_age_s=0.5)
-    pl = _with_cell(params, 20.0, 0.3)
+    pl = _with_cells(params, [(20.0, 0.3)])
     fresh = pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert fresh.diagnostics.f_rep > 0.1
     for _ in range(10):  # 0.5 s later, never seen again
         old = pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert old.diagnostics.f_rep == 0.0
-    paper = _with_cell(PFOAParams.paper_mode(), 20.0, 0.3)
+    paper = _with_cells(PFOAParams.paper_mode(), [(20.0, 0.3)])
     for _ in range(10):
         aged = paper.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert aged.diagnostics.f_rep > 0.1  # paper mode: any age
