@@ -267,7 +267,7 @@ def test_lstar_through_a_gap_wider_than_the_inflated_robot() -> None:
 
 
 def test_kb_u_trap_target_is_out_of_reach_of_the_rays() -> None:
-    """docs/results.md §1.2: the rays (R + d_max = 2.2 m from the centre) first reach the U's
+    """docs/results.md §5: the rays (R + d_max = 2.2 m from the centre) first reach the U's
     bottom (y = 6.5) from y = 4.3, 0.8 m inside its mouth; before that the U is a corridor
     toward the goal.  The shortest way on from there that keeps the 0.30 m clearance target,
     driven at the 0.6 m/s cap with instant turns, already scores T/T* ≈ 1.57 > 1.5; grazing the
