@@ -412,8 +412,10 @@ class Planner:
         rel = (np.arctan2(cy, cx) - yaw) % (2.0 * math.pi)
         ray = np.rint(rel / spacing).astype(np.intp) % p.robot.n_ir
         unseen = ranges.take(ray) > d + cs  # else the nearest ray sees it: eq. 8 has it
-        if not unseen[int(d.argmin())]:
-            return 0.0, 0.0  # a ray sees the nearest obstacle: eq. 8 has it (as P9)
+        if not unseen[d <= d_near + 1e-9].all():
+            # a ray sees a nearest obstacle: eq. 8 has it (as P9); every cell tied for nearest
+            # is asked, so a scene and its mirror image get mirrored terms
+            return 0.0, 0.0
         dc = np.maximum(d, p.d_min_m)
         mag = np.where(unseen & (dc < p.d0_m), p.k_rep * (1.0 / dc - 1.0 / p.d0_m) / (dc * dc), 0.0)
         scale = w * mag / (dist * float(w.sum()))

@@ -137,12 +137,14 @@ def test_grid_repulsion_blends_two_equidistant_corners() -> None:
 
 def test_grid_repulsion_blend_pushes_away_from_the_nearer_corner() -> None:
     """The nearer corner (by less than the blend distance) weighs more and pushes harder; the
-    farther one, last step's nearest, is not held on to (no hysteresis memory)."""
-    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0}
+    farther one, last step's nearest, is not held on to (no hysteresis memory).  The corners'
+    cells are 0.30 m and 0.38 m from the surface (after snapping to cells), and damping is off,
+    so the sideways command is the grid term's alone."""
+    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0, "damp": 0.0}
     for params, sign in ((PFOAParams(**kw), -1.0), (PFOAParams(grid_rep_blend_m=0.0, **kw), 1.0)):
         pl = _with_cells(params, [(-60.0, 0.4)])  # the right-hand corner first ...
         pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
-        b, r = math.radians(60.0), 0.2 + 0.35  # ... then a left one 0.05 m nearer appears
+        b, r = math.radians(60.0), 0.2 + 0.3  # ... then a left one 0.08 m nearer appears
         pl.grid.add_hits(
             np.array([0.05 + r * math.cos(b)]),
             np.array([0.05 + r * math.sin(b)]),
@@ -153,6 +155,45 @@ def test_grid_repulsion_blend_pushes_away_from_the_nearer_corner() -> None:
         # blended: away from the nearer (left) corner; hysteresis: held on the right one,
         # pushed toward the nearer corner
         assert sign * cmd.vy > 0.01
+
+
+def test_grid_repulsion_blend_weights_by_hand() -> None:
+    """P10's term for two corners whose cells sit at (0.30, 0.40) and (0.30, −0.50) m from the
+    robot (surface distances 0.300 and 0.383 m, within the 0.1 m blend): weights 1 and
+    1 − 0.083/0.1, each cell's eq. 8 term k_rep·(1/d − 1/d₀)/d² along its direction, normalised
+    by the weights' sum.  Uniform weights would give another vector."""
+    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0, "damp": 0.0}
+    pl = _with_cells(PFOAParams(**kw), [(60.0, 0.3), (-60.0, 0.4)])
+    pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+    gx, gy = pl._grid_repulsion(0.05, 0.05, 0.0, np.full(9, INF))
+    cells = [(0.3, 0.4), (0.3, -0.5)]
+    dist = [math.hypot(cx, cy) for cx, cy in cells]
+    d = [r - 0.2 for r in dist]
+    w = [1.0 - (di - d[0]) / 0.1 for di in d]
+    mag = [0.08 * (1.0 / di - 1.0 / 1.5) / di**2 for di in d]  # eq. 8, k_rep 0.08, d0 1.5 m
+    ex = sum(wi * mi * c[0] / r for wi, mi, c, r in zip(w, mag, cells, dist, strict=True))
+    ey = sum(wi * mi * c[1] / r for wi, mi, c, r in zip(w, mag, cells, dist, strict=True))
+    assert (gx, gy) == pytest.approx((ex / sum(w), ey / sum(w)))
+    assert gy > 0.0  # toward the nearer corner: F_total = F_att − F_rep pushes away from it
+    uniform_y = sum(mi * c[1] / r for mi, c, r in zip(mag, cells, dist, strict=True)) / 2.0
+    assert gy != pytest.approx(uniform_y, rel=0.05)
+
+
+def test_grid_repulsion_blend_is_mirror_symmetric_when_a_ray_sees_one_of_two_tied_corners() -> None:
+    """Two corners equally near at ±60° and a ray that reads one of them: the mirror image of
+    the scene (the other ray reading the other corner) must give the mirrored term — here none,
+    since a ray sees a nearest obstacle and eq. 8 has it."""
+    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0, "damp": 0.0}
+    corners = [(60.0, 0.4), (-60.0, 0.4)]
+    terms = []
+    for seen_ray in (1, 8):  # ray 1 at +40° reads the left corner, ray 8 at −40° the right one
+        pl = _with_cells(PFOAParams(**kw), corners)
+        pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+        ranges = np.full(9, INF)
+        ranges[seen_ray] = 0.35  # nearer than the corner's cell: that ray sees it
+        terms.append(pl._grid_repulsion(0.05, 0.05, 0.0, ranges))
+    (lx, ly), (rx, ry) = terms
+    assert (lx, ly) == pytest.approx((rx, -ry), abs=1e-12)
 
 
 def test_grid_repulsion_blend_leaves_a_seen_nearest_cell_to_eq8() -> None:
