@@ -106,9 +106,14 @@ def choose_valley(
 def keep_margin(occupied: BoolArray, sector: int, goal_sector: int, margin: int) -> int:
     """VFH's valley rule inside the opening (run of unoccupied sectors) holding ``sector``.
 
-    The sector nearest ``goal_sector`` that lies at least ``margin`` sectors from both edges of
-    the opening; an opening narrower than 2·margin + 1 sectors: its centre.  An all-free ring
-    (no edges) leaves ``sector`` as it is.
+    ``sector`` (the scan's free sector) is moved the least that keeps it at least ``margin``
+    sectors from both edges of its opening, toward the goal direction taken the short way round
+    from ``sector``: the clamp of that goal copy to [first + margin, last − margin].  An opening
+    narrower than 2·margin + 1 sectors: its centre.  An all-free ring (no edges) leaves
+    ``sector`` as it is.  Measuring the goal from ``sector`` keeps the side the scan committed
+    to: in an opening wider than half the ring, a scan that went the long way round stays on
+    that side (the goal's copy inside the opening would pull it back toward the goal, which
+    measured worse: `kb-u-trap` T/T* 2.10 → 3.22; paper-notes V11).
     """
     n = int(occupied.shape[0])
     if not occupied.any():

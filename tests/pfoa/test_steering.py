@@ -109,6 +109,24 @@ def test_keep_margin_by_hand() -> None:
     assert keep_margin(_opening(72, 10, 20), 13, 5, 8) == 15  # too narrow: its centre
     assert keep_margin(_opening(72, 66, 12), 1, 60, 8) == 2  # an opening across sector 0
     assert keep_margin(np.zeros(72, dtype=bool), 7, 0, 8) == 7  # no edges at all
+    # goal inside the opening but within the margin of an edge: 8 sectors in from that edge
+    assert keep_margin(wide, 37, 12, 8) == 18
+
+
+def test_keep_margin_measures_the_goal_the_short_way_round_from_the_scanned_sector() -> None:
+    """The goal (sector 12) inside an opening, near its clockwise edge (10), and a clockwise
+    scan that found the far edge's sector (hi − 3).  While the opening is narrower than half the
+    ring the goal is nearer going back, and the margin pulls the direction to 18; once it is
+    wider (10..60: 45 sectors back, 27 forward round the ring) the committed scan's side wins
+    and the direction keeps the margin from the far edge (52)."""
+    for hi in (40, 44):
+        assert keep_margin(_opening(72, 10, hi), hi - 3, 12, 8) == 18
+    assert keep_margin(_opening(72, 10, 60), 57, 12, 8) == 52
+    h = np.where(_opening(72, 10, 60), 1.0, 0.0)
+    assert choose_valley(h, 12, 0.25, 3, side=-1, margin=8) == (52, -1, True)
+    assert ValleyFinder(72, 3, 4).choose(h, 12, 0.25, -1, margin=8) == (52, -1, True)
+    # without a committed side the nearest free sector (13) is moved to 18
+    assert choose_valley(h, 12, 0.25, 3, side=0, margin=8) == (18, 1, True)
 
 
 def test_valley_keeps_its_margin_from_the_opening_edge() -> None:

@@ -302,12 +302,31 @@ def test_paper_mode_scenarios_get_paper_mode_planners() -> None:
 
 def test_pfoa_keeps_clear_of_valley_edges_in_the_dense_arena() -> None:
     """Paper-notes V11: in arena 3 (dense obstacles, paper mode) the valley direction keeps a
-    40° margin from its opening's edges, and the robot makes fewer sharp turns (DESIGN §9) than
-    the Bug baseline's 8 there (10 without the margin)."""
+    40° margin from its opening's edges; the same run without the margin
+    (``valley_margin_sectors = 0``) makes more sharp turns (DESIGN §9), and with it the robot
+    makes fewer than the Bug baseline's 8 there."""
+    from pfoa.registry import make_planner
     from sim.scenarios import load_scenario
 
-    res = run_inproc(load_scenario("paper-arena-3"), seed=0, planner="pfoa")
-    r = res.navigated[0]
-    assert r.reached, format_table(res)
-    assert r.collisions == 0, format_table(res)
-    assert r.sharp_turns <= 7, format_table(res)
+    sc = load_scenario("paper-arena-3")
+    turns = {}
+    for margin in (8, 0):
+
+        def factory(
+            name: str, spec: object, s: object, world_map: StaticMap, m: int = margin
+        ) -> PlannerProtocol:
+            return make_planner(
+                "pfoa",
+                robot=sc.robot,
+                world_map=world_map,
+                paper_mode=True,
+                valley_margin_sectors=m,
+            )
+
+        res = run_inproc(sc, seed=0, planner_factory=factory)
+        r = res.navigated[0]
+        assert r.reached, format_table(res)
+        assert r.collisions == 0, format_table(res)
+        turns[margin] = r.sharp_turns
+    assert turns[8] < turns[0], turns
+    assert turns[8] < 8, turns
