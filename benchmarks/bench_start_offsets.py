@@ -1,5 +1,5 @@
 """How robust a static-layout result is: each paper arena and Koren–Borenstein layout from its
-own start and from five starts offset by 0.05–0.21 m.
+own start and from five starts offset by 0.10–0.21 m.
 
 Run: ``.venv/bin/python benchmarks/bench_start_offsets.py [--method NAME] [--set K=V ...]
 [--scenarios NAME ...] [--jobs N] [--json PATH]``

@@ -54,7 +54,11 @@ class HeadingController:
     ) -> HeadingState:
         """One heading step; ``offset_rad`` shifts the target off the goal bearing.
 
-        The offset is the IR sweep (:func:`ir_sweep`); its rate is fed forward, so the body
+        θ_target = atan2(dy, dx) + s                          (eq. 3, plus the sweep offset s)
+        e_θ      = wrap(θ_target − θ)                          (eq. 4)
+        ω        = sat(k_ω·e_θ + ṡ, ±ω_max)                    (eq. 5 in our ccw yaw, plus ṡ)
+
+        The offset s is the IR sweep (:func:`ir_sweep`); its rate ṡ is fed forward, so the body
         follows the moving target instead of lagging it by eq. 5's time constant 1/k_ω.
         """
         dx = eq1_dx(goal[0], pose[0])

@@ -386,7 +386,9 @@ class Planner:
 
         The certain cells within ``grid_rep_blend_m`` of the nearest one (surface distance d)
         share the term: weights w = 1 − (d − d_near)/blend, normalised; each cell brings its
-        eq. 8 term, or none when the ray nearest its bearing sees it (eq. 8 has it already);
+        eq. 8 term k_rep·(1/d − 1/d₀)/d² along its direction (d ≥ d_min, 0 beyond d₀), or none
+        when the ray nearest its bearing sees it (eq. 8 has it already):
+        F_grid = Σᵢ wᵢ·k_rep·(1/dᵢ − 1/d₀)/dᵢ²·r̂ᵢ / Σᵢ wᵢ;
         when a ray sees the nearest cell itself there is no term at all (as with one cell).
         Two corners of a gap's mouth at (almost) the same distance push about equally, so their
         sideways parts cancel and the robot is centred, and a cell gains or loses its share
