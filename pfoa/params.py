@@ -72,6 +72,12 @@ class PFOAParams:
     arrival_tolerance_m: float = 0.15  # DESIGN.md §7
     # addition: first-order lag (time constant) on the commanded velocity; 0: none
     velocity_smoothing_s: float = 0.3
+    # addition: the planner's position is the given pose blended with the dead reckoning of its
+    # own velocity command (a complementary filter, time constant below; 0: the given pose), at
+    # most pose_blend_max_offset_m from the given pose.  The Kalman pose lags sideways reversals
+    # by up to 0.2 m, which moves the grid's wall cells toward the robot (paper-notes P11).
+    pose_blend_tau_s: float = 1.0
+    pose_blend_max_offset_m: float = 0.15
 
     # --- certainty grid (eq. 10) ---------------------------------------------------------
     cv_max: float = 1.0  # eq. 10: CV_max = 1.0; also the cap of a cell's certainty
@@ -154,6 +160,8 @@ class PFOAParams:
             "goal_fade_m",
             "damp",
             "velocity_smoothing_s",
+            "pose_blend_tau_s",
+            "pose_blend_max_offset_m",
             "cv_risk_hysteresis",
             "valley_threshold",
             "stall_progress_m",
@@ -235,7 +243,8 @@ class PFOAParams:
     @classmethod
     def paper_mode(cls, **overrides: Any) -> PFOAParams:
         """The paper-faithful variant: the certainty grid only accumulates (no clearing, no decay,
-        and the gap-filling repulsion uses cells of any age).
+        and the gap-filling repulsion uses cells of any age), and the pose is taken as given
+        (paper scenes give the true pose; no dead-reckoning blend, P11).
 
         The documented additions that the paper's own arenas need (attraction saturation, the
         goal fade) stay; pass ``att_saturation_m=None, goal_fade_m=0.0`` for the literal eqs.
@@ -244,6 +253,7 @@ class PFOAParams:
             "ray_clearing": False,
             "time_decay": False,
             "grid_rep_max_age_s": math.inf,
+            "pose_blend_tau_s": 0.0,
         }
         base.update(overrides)
         return cls(**base)

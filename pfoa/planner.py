@@ -49,6 +49,7 @@ from pfoa.grid import CertaintyGrid
 from pfoa.heading import HeadingController, ir_sweep
 from pfoa.histogram import PolarHistogram, sector_of
 from pfoa.kinematics import KiwiDrive
+from pfoa.odometry import DriveModel, PositionBlend
 from pfoa.params import PFOAParams
 from pfoa.robot import RobotParams
 from pfoa.steering import StallDetector, ValleyFinder
@@ -132,6 +133,13 @@ class Planner:
         self._steer: float | None = None
         self._v_prev = (0.0, 0.0)
         self._goal: tuple[float, float] | None = None
+        self._pos = (
+            PositionBlend(p.pose_blend_tau_s, p.pose_blend_max_offset_m)
+            if p.pose_blend_tau_s > 0.0
+            else None
+        )
+        self._wheels = DriveModel(self._drive)
+        self._last_cmd: tuple[tuple[float, float, float], float] = ((0.0, 0.0, 0.0), 0.0)
 
     # --- PlannerProtocol ---------------------------------------------------------------
     @property
@@ -175,6 +183,10 @@ class Planner:
         self._grid_rep_cell = None
         self._v_prev = (0.0, 0.0)
         self._goal = None
+        if self._pos is not None:
+            self._pos.reset()
+        self._wheels.reset()
+        self._last_cmd = ((0.0, 0.0, 0.0), 0.0)
 
     def step(
         self,
@@ -186,6 +198,10 @@ class Planner:
         p = self.params
         ranges, pose_t, goal_t = validate_step(ranges_m, pose, goal, dt, p.robot.n_ir)
         x, y, yaw = pose_t
+        if self._pos is not None:  # the given pose blended with dead reckoning (P11)
+            v_drive = self._wheels.advance(self._last_cmd[0], self._last_cmd[1], float(dt))
+            x, y = self._pos.update(x, y, v_drive, float(dt))
+            pose_t = (x, y, yaw)
         self._t += float(dt)
         t = self._t
 
@@ -232,6 +248,7 @@ class Planner:
 
         if dist <= p.arrival_tolerance_m:
             self._v_prev = (0.0, 0.0)
+            self._last_cmd = ((0.0, 0.0, 0.0), yaw)
             self._new_episode(t, dist)
             return stop_command(diagnostics(SteeringMode.ARRIVED, None, math.hypot(ftx, fty)))
 
@@ -264,6 +281,7 @@ class Planner:
         diag = diagnostics(self._mode, sector, math.hypot(dx_, dy_))
         cmd = self._cmd.build(vx, vy, hs.omega_radps, yaw, diag)
         self._v_prev = (cmd.vx, cmd.vy)
+        self._last_cmd = (cmd.wheel_speeds, yaw)
         return cmd
 
     # --- internals ---------------------------------------------------------------------

@@ -83,8 +83,9 @@ def test_velocity_smoothing_is_a_first_order_lag() -> None:
 def test_damp_is_a_viscous_term_on_the_previous_velocity() -> None:
     """Section 3's damp: F_total −= damp·v_prev (tiny at 0.03; visible at 0.5)."""
     goal = (0.3, 0.0)
-    plain = Planner(PFOAParams(damp=0.0, velocity_smoothing_s=0.0))
-    damped = Planner(PFOAParams(damp=0.5, velocity_smoothing_s=0.0))
+    # the robot stays put whatever the command: the pose is taken as given (no P11 blend)
+    plain = Planner(PFOAParams(damp=0.0, velocity_smoothing_s=0.0, pose_blend_tau_s=0.0))
+    damped = Planner(PFOAParams(damp=0.5, velocity_smoothing_s=0.0, pose_blend_tau_s=0.0))
     for pl in (plain, damped):
         pl.step([INF] * 9, (0.0, 0.0, 0.0), goal, 0.05)
     a = plain.step([INF] * 9, (0.0, 0.0, 0.0), goal, 0.05)
@@ -125,7 +126,13 @@ def test_grid_repulsion_blends_two_equidistant_corners() -> None:
     the blended term pushes straight back, where one nearest cell pushed the robot sideways
     toward the other corner (paper-notes P10)."""
     corners = [(60.0, 0.4), (-60.0, 0.4)]
-    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0}
+    # a pose stub that ignores the command: the planner takes it as given (no P11 blend)
+    kw = {
+        "time_decay": False,
+        "ray_clearing": False,
+        "velocity_smoothing_s": 0.0,
+        "pose_blend_tau_s": 0.0,
+    }
     blend = _with_cells(PFOAParams(**kw), corners)
     cmd = blend.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert cmd.diagnostics.f_rep > 0.3
@@ -138,7 +145,13 @@ def test_grid_repulsion_blends_two_equidistant_corners() -> None:
 def test_grid_repulsion_blend_pushes_away_from_the_nearer_corner() -> None:
     """The nearer corner (by less than the blend distance) weighs more and pushes harder; the
     farther one, last step's nearest, is not held on to (no hysteresis memory)."""
-    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0}
+    # a pose stub that ignores the command: the planner takes it as given (no P11 blend)
+    kw = {
+        "time_decay": False,
+        "ray_clearing": False,
+        "velocity_smoothing_s": 0.0,
+        "pose_blend_tau_s": 0.0,
+    }
     for params, sign in ((PFOAParams(**kw), -1.0), (PFOAParams(grid_rep_blend_m=0.0, **kw), 1.0)):
         pl = _with_cells(params, [(-60.0, 0.4)])  # the right-hand corner first ...
         pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)

@@ -1,0 +1,101 @@
+"""The planner's own position: the given pose blended with its dead-reckoned commands.
+
+A complementary filter (docs/paper-notes.md P11).  The pose the planner receives with noise on is
+the simulator's constant-velocity Kalman estimate over 10 Hz GPS (DESIGN.md §4); its process
+model (white acceleration, σ 1 m/s²) cannot follow an omni robot that reverses its sideways
+velocity within a tick, so during such manoeuvres the estimate lags the robot by up to ≈ 0.2 m.
+The certainty grid is registered with that pose, and the gap-filling grid term (P9, P10) reads
+cells laid down up to 2 s ago at the current pose: a lag that changes between the two moves a
+wall's cells 0.1–0.3 m toward the robot, where eq. 8's 1/d³ makes them push ≈ 20× harder than
+the rays say the wall does.
+
+The filter takes the high frequencies from the robot's own velocity command (which the drive
+follows) and the low frequencies from the given pose::
+
+    p⁻ = p + v_cmd·dt;   p = p⁻ + min(1, dt/τ)·(z − p⁻);   ‖p − z‖ ≤ max_offset
+
+``max_offset`` bounds the damage when the command is not followed (a robot blocked or pushed):
+the blended position is never farther than that from the given one.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pfoa.kinematics import KiwiDrive, body_to_field
+
+__all__ = ["DriveModel", "PositionBlend"]
+
+
+class DriveModel:
+    """What the wheels do with a command: they ramp toward it in wheel space, the fastest-changing
+    wheel at ``RobotParams.max_wheel_accel_radps2`` (the simulator's drive, DESIGN.md §4), so a
+    reversal of the sideways velocity takes ≈ 0.35 s rather than one tick."""
+
+    __slots__ = ("_accel", "_drive", "_w")
+
+    def __init__(self, drive: KiwiDrive) -> None:
+        self._drive = drive
+        self._accel = drive.robot.max_wheel_accel_radps2
+        self._w = (0.0, 0.0, 0.0)
+
+    def reset(self) -> None:
+        self._w = (0.0, 0.0, 0.0)
+
+    def advance(
+        self, wheels: tuple[float, float, float], yaw_rad: float, dt: float
+    ) -> tuple[float, float]:
+        """Ramp the modelled wheel speeds toward ``wheels`` for ``dt``: the mean field-frame
+        velocity (vx, vy) over that time."""
+        w0 = self._w
+        diff = (wheels[0] - w0[0], wheels[1] - w0[1], wheels[2] - w0[2])
+        peak = max(abs(diff[0]), abs(diff[1]), abs(diff[2]))
+        reach = self._accel * dt  # the largest wheel change within dt
+        if peak <= 1e-12:
+            end = mean = 1.0
+        elif reach < peak:  # still ramping at the end
+            end, mean = reach / peak, 0.5 * reach / peak
+        else:  # reaches the command after peak/accel
+            end, mean = 1.0, 1.0 - 0.5 * peak / reach
+        self._w = (w0[0] + end * diff[0], w0[1] + end * diff[1], w0[2] + end * diff[2])
+        bx, by, _ = self._drive.forward(
+            (w0[0] + mean * diff[0], w0[1] + mean * diff[1], w0[2] + mean * diff[2])
+        )
+        return body_to_field(bx, by, yaw_rad)
+
+
+class PositionBlend:
+    """Position (x, y): dead reckoning of the commanded velocity, pulled toward the measurement."""
+
+    __slots__ = ("_p", "max_offset_m", "tau_s")
+
+    def __init__(self, tau_s: float, max_offset_m: float) -> None:
+        if not (math.isfinite(tau_s) and tau_s > 0.0):
+            raise ValueError(f"tau_s must be finite and > 0, got {tau_s!r}")
+        if not (math.isfinite(max_offset_m) and max_offset_m >= 0.0):
+            raise ValueError(f"max_offset_m must be finite and >= 0, got {max_offset_m!r}")
+        self.tau_s = tau_s
+        self.max_offset_m = max_offset_m
+        self._p: tuple[float, float] | None = None
+
+    def reset(self) -> None:
+        self._p = None
+
+    def update(
+        self, x: float, y: float, v_cmd: tuple[float, float], dt: float
+    ) -> tuple[float, float]:
+        """The blended position after a step of ``dt`` at ``v_cmd`` (field frame) with the
+        measured position (x, y); the first call returns the measurement."""
+        if self._p is None:
+            self._p = (x, y)
+            return self._p
+        px = self._p[0] + v_cmd[0] * dt
+        py = self._p[1] + v_cmd[1] * dt
+        a = min(1.0, dt / self.tau_s)
+        ox, oy = (1.0 - a) * (px - x), (1.0 - a) * (py - y)  # offset from the measurement
+        r = math.hypot(ox, oy)
+        if r > self.max_offset_m:
+            s = self.max_offset_m / r
+            ox, oy = ox * s, oy * s
+        self._p = (x + ox, y + oy)
+        return self._p

@@ -1,0 +1,26 @@
+"""With sensor noise and the Kalman pose, PFOA drives the 1.25 m corridor without zigzagging.
+
+The Kalman pose lags the robot's sideways reversals by up to ≈ 0.2 m; the grid's wall cells,
+laid down with an earlier lag, then sit 0.1-0.3 m nearer than the rays read the wall, and the
+gap-filling grid term pushes the robot across the corridor at full speed, where the same
+happens from the other wall.  Blending the pose with the dead-reckoned command (paper-notes
+P11) breaks that loop: before it, seeds 1 and 2 scored T/T* 1.86 and 2.70 with min clearances
+0.245-0.27 m.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from sim.evaluation import paper_scenario
+from sim.runner import run_inproc
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_pfoa_does_not_zigzag_in_the_noisy_corridor(seed: int) -> None:
+    sc = paper_scenario("kb-corridor", noise=True)
+    r = run_inproc(sc, seed=seed, planner="pfoa").navigated[0]
+    assert r.reached
+    assert r.collisions == 0
+    assert r.t_over_tstar is not None and r.t_over_tstar < 1.7
+    assert r.min_clearance_m >= 0.30
