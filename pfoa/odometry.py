@@ -32,10 +32,12 @@ class DriveModel:
     wheel at ``RobotParams.max_wheel_accel_radps2`` (the simulator's drive, DESIGN.md §4), so a
     reversal of the sideways velocity takes ≈ 0.35 s rather than one tick."""
 
-    __slots__ = ("_accel", "_drive", "_w")
+    __slots__ = ("_accel", "_fwd", "_w")
 
     def __init__(self, drive: KiwiDrive) -> None:
-        self._drive = drive
+        # the forward kinematics' vx, vy rows as floats (read once from KiwiDrive.forward)
+        cols = [drive.forward(e) for e in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))]
+        self._fwd = ((cols[0][0], cols[1][0], cols[2][0]), (cols[0][1], cols[1][1], cols[2][1]))
         self._accel = drive.robot.max_wheel_accel_radps2
         self._w = (0.0, 0.0, 0.0)
 
@@ -58,10 +60,9 @@ class DriveModel:
         else:  # reaches the command after peak/accel
             end, mean = 1.0, 1.0 - 0.5 * peak / reach
         self._w = (w0[0] + end * diff[0], w0[1] + end * diff[1], w0[2] + end * diff[2])
-        bx, by, _ = self._drive.forward(
-            (w0[0] + mean * diff[0], w0[1] + mean * diff[1], w0[2] + mean * diff[2])
-        )
-        return body_to_field(bx, by, yaw_rad)
+        m0, m1, m2 = w0[0] + mean * diff[0], w0[1] + mean * diff[1], w0[2] + mean * diff[2]
+        (a0, a1, a2), (b0, b1, b2) = self._fwd
+        return body_to_field(a0 * m0 + a1 * m1 + a2 * m2, b0 * m0 + b1 * m1 + b2 * m2, yaw_rad)
 
 
 class PositionBlend:
