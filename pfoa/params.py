@@ -70,6 +70,10 @@ class PFOAParams:
     max_speed_mps: float = 0.6  # DESIGN.md §4, Table 2's ≈0.55 m/s
     slowdown_radius_m: float = 0.5  # speed ∝ distance to goal inside this radius
     arrival_tolerance_m: float = 0.15  # DESIGN.md §7
+    # addition: stop this much inside arrival_tolerance_m.  With an estimated pose (σ ≈ 0.02 m
+    # after P11) the robot otherwise parks where its estimate is inside the tolerance and the
+    # truth is not, and waits there; 0 in paper mode (true pose).  docs/paper-notes.md P12.
+    arrival_pose_margin_m: float = 0.05
     # addition: first-order lag (time constant) on the commanded velocity; 0: none
     velocity_smoothing_s: float = 0.3
     # addition: the planner's position is the given pose blended with the dead reckoning of its
@@ -162,6 +166,7 @@ class PFOAParams:
             "velocity_smoothing_s",
             "pose_blend_tau_s",
             "pose_blend_max_offset_m",
+            "arrival_pose_margin_m",
             "cv_risk_hysteresis",
             "valley_threshold",
             "stall_progress_m",
@@ -184,6 +189,8 @@ class PFOAParams:
             math.isfinite(self.att_saturation_m) and self.att_saturation_m > 0.0
         ):
             raise ValueError("PFOAParams.att_saturation_m must be None or finite and > 0")
+        if self.arrival_pose_margin_m >= self.arrival_tolerance_m:
+            raise ValueError("PFOAParams.arrival_pose_margin_m must be < arrival_tolerance_m")
         if not 0.0 <= self.rep_boost_onset < 1.0:
             raise ValueError("PFOAParams.rep_boost_onset must be within [0, 1)")
         if self.histogram_reach_m < self.block_lookahead_m + self.robot.radius_m:
@@ -244,7 +251,7 @@ class PFOAParams:
     def paper_mode(cls, **overrides: Any) -> PFOAParams:
         """The paper-faithful variant: the certainty grid only accumulates (no clearing, no decay,
         and the gap-filling repulsion uses cells of any age), and the pose is taken as given
-        (paper scenes give the true pose; no dead-reckoning blend, P11).
+        (paper scenes give the true pose: no dead-reckoning blend, P11, no arrival margin, P12).
 
         The documented additions that the paper's own arenas need (attraction saturation, the
         goal fade) stay; pass ``att_saturation_m=None, goal_fade_m=0.0`` for the literal eqs.
@@ -254,6 +261,7 @@ class PFOAParams:
             "time_decay": False,
             "grid_rep_max_age_s": math.inf,
             "pose_blend_tau_s": 0.0,
+            "arrival_pose_margin_m": 0.0,
         }
         base.update(overrides)
         return cls(**base)

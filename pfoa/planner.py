@@ -246,7 +246,7 @@ class Planner:
                 histogram=hist,
             )
 
-        if dist <= p.arrival_tolerance_m:
+        if dist <= p.arrival_tolerance_m - p.arrival_pose_margin_m:  # P12
             self._v_prev = (0.0, 0.0)
             self._last_cmd = ((0.0, 0.0, 0.0), yaw)
             self._new_episode(t, dist)

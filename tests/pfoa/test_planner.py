@@ -125,10 +125,21 @@ def test_accepts_numpy_and_tuples(planner: PlannerProtocol) -> None:
 
 
 def test_arrival_stops(planner: PlannerProtocol) -> None:
-    cmd = planner.step(FREE, (1.0, 1.0, 0.3), (1.1, 1.05), 0.05)
+    cmd = planner.step(FREE, (1.0, 1.0, 0.3), (1.07, 1.03), 0.05)
     assert cmd.diagnostics.mode is SteeringMode.ARRIVED
     assert (cmd.vx, cmd.vy, cmd.omega) == (0.0, 0.0, 0.0)
     assert cmd.wheel_speeds == (0.0, 0.0, 0.0)
+
+
+def test_arrival_stops_inside_the_tolerance_by_the_pose_margin() -> None:
+    """Paper-notes P12: with an estimated pose PFOA stops 0.05 m inside the 0.15 m tolerance
+    (0.12 m from the goal it still drives); in paper mode (true pose) at the tolerance."""
+    goal = (1.12, 1.0)
+    est = Planner().step(FREE, (1.0, 1.0, 0.0), goal, 0.05)
+    assert est.diagnostics.mode is not SteeringMode.ARRIVED
+    assert est.vx > 0.0
+    paper = Planner(PFOAParams.paper_mode()).step(FREE, (1.0, 1.0, 0.0), goal, 0.05)
+    assert paper.diagnostics.mode is SteeringMode.ARRIVED
 
 
 def test_repulsion_pushes_away_in_the_planner(planner: PlannerProtocol) -> None:
