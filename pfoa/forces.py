@@ -24,6 +24,7 @@ __all__ = [
     "goal_fade",
     "ray_directions",
     "repulsion",
+    "repulsion_total",
     "smooth_velocity",
     "stop_command",
     "travel_velocity",
@@ -75,6 +76,17 @@ def repulsion(
             fx += m * cx
             fy += m * cy
     return fx, fy
+
+
+def repulsion_total(ranges_m: FloatArray, k_rep: float, d0_m: float, d_min_m: float) -> float:
+    """Σ‖F_i‖ of eq. 8's terms (as :func:`repulsion`, without the directions)."""
+    total = 0.0
+    inv_d0 = 1.0 / d0_m
+    for d in ranges_m.tolist():
+        if d < d0_m:
+            d = max(d, d_min_m)
+            total += k_rep * (1.0 / d - inv_d0) / (d * d)
+    return total
 
 
 def goal_fade(distance_m: float, fade_m: float) -> float:

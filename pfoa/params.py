@@ -76,6 +76,12 @@ class PFOAParams:
     arrival_pose_margin_m: float = 0.05
     # addition: first-order lag (time constant) on the commanded velocity; 0: none
     velocity_smoothing_s: float = 0.3
+    # ... whose backing-off exception (P8) holds only while the repulsion is one-sided:
+    # ‖Σ F_i‖ ≥ this × Σ ‖F_i‖ over the eq. 8 terms and the grid term.  Between two opposing
+    # walls the net is a small difference of large noisy terms and its direction flips with
+    # each reading; there the lag applies (paper-notes P13: 0.5 halves the noisy sharp turns but
+    # is off, it failed the two-robot corridor swap).  0: always (the earlier rule).
+    backoff_one_sided_ratio: float = 0.0
     # addition: the planner's position is the given pose blended with the dead reckoning of its
     # own velocity command (a complementary filter, time constant below; 0: the given pose), at
     # most pose_blend_max_offset_m from the given pose.  The Kalman pose lags sideways reversals
@@ -191,6 +197,8 @@ class PFOAParams:
             raise ValueError("PFOAParams.att_saturation_m must be None or finite and > 0")
         if self.arrival_pose_margin_m >= self.arrival_tolerance_m:
             raise ValueError("PFOAParams.arrival_pose_margin_m must be < arrival_tolerance_m")
+        if not 0.0 <= self.backoff_one_sided_ratio <= 1.0:
+            raise ValueError("PFOAParams.backoff_one_sided_ratio must be within [0, 1]")
         if not 0.0 <= self.rep_boost_onset < 1.0:
             raise ValueError("PFOAParams.rep_boost_onset must be within [0, 1)")
         if self.histogram_reach_m < self.block_lookahead_m + self.robot.radius_m:

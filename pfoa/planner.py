@@ -20,7 +20,11 @@ One :meth:`Planner.step` per control tick:
    dwell, for a few consecutive steps); the direction the attraction points along (goal bearing
    or valley) turns at most 1 rad/s, the repulsion acts undelayed;
 7. translation along the driving force (omni robot) through a 0.3 s velocity lag that never
-   delays backing off; wheel speeds through the kiwi drive with common-scale saturation.
+   delays backing off (optionally only from a one-sided repulsion, P13, off); wheel speeds
+   through the kiwi drive with common-scale saturation.
+
+With an estimated pose the position is first blended with the dead-reckoned command (P11), and
+the robot stops 0.05 m inside the arrival tolerance (P12); paper mode takes the pose as given.
 
 All state lives on the instance; two planners with different parameters share a process freely.
 """
@@ -40,6 +44,7 @@ from pfoa.forces import (
     attraction,
     goal_fade,
     repulsion,
+    repulsion_total,
     smooth_velocity,
     stop_command,
     travel_velocity,
@@ -221,9 +226,16 @@ class Planner:
         # forces (eqs. 7, 8, 9, 13, 14, 15)
         fax, fay, fa = attraction(hs.dx, hs.dy, p.k_att, p.att_saturation_m)
         frx, fry = repulsion(ranges, ux, uy, p.k_rep, p.d0_m, p.d_min_m)
+        f_sum = 0.0
+        if p.backoff_one_sided_ratio > 0.0:
+            f_sum = repulsion_total(ranges, p.k_rep, p.d0_m, p.d_min_m)
         if p.grid_repulsion:
             gx, gy = self._grid_repulsion(x, y, yaw, ranges)
             frx, fry = frx + gx, fry + gy
+            f_sum += math.hypot(gx, gy)
+        # backing off is immediate (P8) only from a one-sided repulsion, not where opposing
+        # terms cancel (P13)
+        one_sided = math.hypot(frx, fry) >= p.backoff_one_sided_ratio * f_sum
         g = goal_fade(dist, p.goal_fade_m)
         frx, fry = frx * g, fry * g
         cv_self = eq9_cv_self(hs.e_theta_rad, fa, math.hypot(frx, fry), p.epsilon)
@@ -276,7 +288,11 @@ class Planner:
         vx, vy = travel_velocity(dx_, dy_, p.max_speed_mps, self._full_speed_force)
         if p.velocity_smoothing_s > 0.0:
             vx, vy = smooth_velocity(
-                (vx, vy), self._v_prev, (frx, fry), float(dt), p.velocity_smoothing_s
+                (vx, vy),
+                self._v_prev,
+                (frx, fry) if one_sided else (0.0, 0.0),
+                float(dt),
+                p.velocity_smoothing_s,
             )
         diag = diagnostics(self._mode, sector, math.hypot(dx_, dy_))
         cmd = self._cmd.build(vx, vy, hs.omega_radps, yaw, diag)

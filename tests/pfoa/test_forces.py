@@ -207,6 +207,28 @@ def test_smoothing_never_delays_backing_off() -> None:
     assert vx == pytest.approx(0.0) and vy == pytest.approx(a * 0.6)
 
 
+def _corridor_step(ratio: float, second: list[float]) -> float:
+    """Pushed off a wall on the right (+y velocity), then ``second``: the command's vy."""
+    params = PFOAParams(backoff_one_sided_ratio=ratio, grid_repulsion=False, pose_blend_tau_s=0.0)
+    pl = Planner(params)
+    right = [INF] * 7 + [0.30, INF]  # ray 7 (280°) reads a wall 0.30 m to the right
+    first = pl.step(right, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05)
+    assert first.vy > 0.1  # backed off it at once
+    return pl.step(second, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05).vy
+
+
+def test_backing_off_is_immediate_only_from_a_one_sided_repulsion() -> None:
+    """Paper-notes P13: between two walls (rays 2 and 7, 0.40 and 0.45 m) the net repulsion is
+    a small difference of two large terms; the velocity lag applies there instead of the
+    immediate reversal, and still does not apply to a one-sided push."""
+    corridor = [INF, INF, 0.40, INF, INF, INF, INF, 0.45, INF]
+    lagged, immediate = _corridor_step(0.5, corridor), _corridor_step(0.0, corridor)
+    assert immediate < lagged  # the earlier rule reverses at once, the lag only eases off
+    assert lagged > 0.0
+    one_wall = [INF, INF, 0.40] + [INF] * 6
+    assert _corridor_step(0.5, one_wall) == pytest.approx(_corridor_step(0.0, one_wall))
+
+
 def test_grid_repulsion_ignores_cells_not_hit_lately() -> None:
     """A cell last hit longer than grid_rep_max_age_s ago (a mover's ghost) does not repel."""
     params = PFOAParams(time_decay=False, ray_clearing=False, grid_rep_max_age_s=0.5)
