@@ -83,8 +83,9 @@ def test_velocity_smoothing_is_a_first_order_lag() -> None:
 def test_damp_is_a_viscous_term_on_the_previous_velocity() -> None:
     """Section 3's damp: F_total −= damp·v_prev (tiny at 0.03; visible at 0.5)."""
     goal = (0.3, 0.0)
-    plain = Planner(PFOAParams(damp=0.0, velocity_smoothing_s=0.0))
-    damped = Planner(PFOAParams(damp=0.5, velocity_smoothing_s=0.0))
+    # the robot stays put whatever the command: the pose is taken as given (no P11 blend)
+    plain = Planner(PFOAParams(damp=0.0, velocity_smoothing_s=0.0, pose_blend_tau_s=0.0))
+    damped = Planner(PFOAParams(damp=0.5, velocity_smoothing_s=0.0, pose_blend_tau_s=0.0))
     for pl in (plain, damped):
         pl.step([INF] * 9, (0.0, 0.0, 0.0), goal, 0.05)
     a = plain.step([INF] * 9, (0.0, 0.0, 0.0), goal, 0.05)
@@ -125,7 +126,13 @@ def test_grid_repulsion_blends_two_equidistant_corners() -> None:
     the blended term pushes straight back, where one nearest cell pushed the robot sideways
     toward the other corner (paper-notes P10)."""
     corners = [(60.0, 0.4), (-60.0, 0.4)]
-    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0}
+    # a pose stub that ignores the command: the planner takes it as given (no P11 blend)
+    kw = {
+        "time_decay": False,
+        "ray_clearing": False,
+        "velocity_smoothing_s": 0.0,
+        "pose_blend_tau_s": 0.0,
+    }
     blend = _with_cells(PFOAParams(**kw), corners)
     cmd = blend.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert cmd.diagnostics.f_rep > 0.3
@@ -139,8 +146,15 @@ def test_grid_repulsion_blend_pushes_away_from_the_nearer_corner() -> None:
     """The nearer corner (by less than the blend distance) weighs more and pushes harder; the
     farther one, last step's nearest, is not held on to (no hysteresis memory).  The corners'
     cells are 0.30 m and 0.38 m from the surface (after snapping to cells), and damping is off,
-    so the sideways command is the grid term's alone."""
-    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0, "damp": 0.0}
+    so the sideways command is the grid term's alone; the pose stub ignores the command, so the
+    planner takes it as given (no P11 blend)."""
+    kw = {
+        "time_decay": False,
+        "ray_clearing": False,
+        "velocity_smoothing_s": 0.0,
+        "damp": 0.0,
+        "pose_blend_tau_s": 0.0,
+    }
     for params, sign in ((PFOAParams(**kw), -1.0), (PFOAParams(grid_rep_blend_m=0.0, **kw), 1.0)):
         pl = _with_cells(params, [(-60.0, 0.4)])  # the right-hand corner first ...
         pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
@@ -233,6 +247,28 @@ def test_smoothing_never_delays_backing_off() -> None:
     # sideways components are still smoothed
     vx, vy = smooth_velocity((0.0, 0.6), (0.6, 0.0), (5.0, 0.0), 0.05, 0.3)
     assert vx == pytest.approx(0.0) and vy == pytest.approx(a * 0.6)
+
+
+def _corridor_step(ratio: float, second: list[float]) -> float:
+    """Pushed off a wall on the right (+y velocity), then ``second``: the command's vy."""
+    params = PFOAParams(backoff_one_sided_ratio=ratio, grid_repulsion=False, pose_blend_tau_s=0.0)
+    pl = Planner(params)
+    right = [INF] * 7 + [0.30, INF]  # ray 7 (280°) reads a wall 0.30 m to the right
+    first = pl.step(right, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05)
+    assert first.vy > 0.1  # backed off it at once
+    return pl.step(second, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05).vy
+
+
+def test_backing_off_is_immediate_only_from_a_one_sided_repulsion() -> None:
+    """Paper-notes P13: between two walls (rays 2 and 7, 0.40 and 0.45 m) the net repulsion is
+    a small difference of two large terms; the velocity lag applies there instead of the
+    immediate reversal, and still does not apply to a one-sided push."""
+    corridor = [INF, INF, 0.40, INF, INF, INF, INF, 0.45, INF]
+    lagged, immediate = _corridor_step(0.5, corridor), _corridor_step(0.0, corridor)
+    assert immediate < lagged  # the earlier rule reverses at once, the lag only eases off
+    assert lagged > 0.0
+    one_wall = [INF, INF, 0.40] + [INF] * 6
+    assert _corridor_step(0.5, one_wall) == pytest.approx(_corridor_step(0.0, one_wall))
 
 
 def test_grid_repulsion_ignores_cells_not_hit_lately() -> None:
