@@ -86,7 +86,9 @@ class PFOAParams:
     # own velocity command (a complementary filter, time constant below; 0: the given pose), at
     # most pose_blend_max_offset_m from the given pose.  The Kalman pose lags sideways reversals
     # by up to 0.2 m, which moves the grid's wall cells toward the robot (paper-notes P11).
-    pose_blend_tau_s: float = 1.0
+    # Off by default: 1 s ends the noisy corridor's zigzag but slows the soccer scenes, where
+    # robots meet face to face (soccer-movers: the last arrival 30-39 s → 45-51 s).
+    pose_blend_tau_s: float = 0.0
     pose_blend_max_offset_m: float = 0.15
 
     # --- certainty grid (eq. 10) ---------------------------------------------------------
