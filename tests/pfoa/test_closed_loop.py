@@ -118,7 +118,8 @@ def kb_gap_blocks() -> list[tuple[float, ...]]:
 def test_pfoa_passes_a_1_2_m_gap(paper: bool) -> None:
     """The gap's corners, remembered by the grid (paper mode: forever) and repelling through the
     gap-filling term, no longer stop the robot at the gap's mouth: eq. 14's boost starts only
-    above CV_risk = 0.8 (paper-notes P5)."""
+    above CV_risk = 0.8 (paper-notes P5).  The two corners share that term (P10), so the robot
+    crosses on the gap's centre line: 0.40 m from the blocks (P9's single held cell: 0.30 m)."""
     world = StaticMap.build(kb_gap_blocks() + ARENA)
     make = PFOAParams.paper_mode if paper else PFOAParams
     res = run_episode(
@@ -126,7 +127,7 @@ def test_pfoa_passes_a_1_2_m_gap(paper: bool) -> None:
     )
     assert res.reached and res.contacts == 0
     inner = StaticMap.build(kb_gap_blocks())
-    assert min(point_clearance(p[:2], inner) for p in res.path) - 0.2 > 0.25
+    assert min(point_clearance(p[:2], inner) for p in res.path) - 0.2 > 0.35
 
 
 @pytest.mark.parametrize(
