@@ -21,6 +21,29 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def _all_arrive(run_dir: Path) -> None:
+    """Wait (≤ 240 s) for the sim's results.json; every navigated robot arrived."""
+    results = run_dir / "results" / "results.json"
+    deadline = time.monotonic() + 240
+    while not results.exists() and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert results.exists(), (run_dir / "sim.log").read_text()
+    time.sleep(1.0)  # results.json is written before the sim exits
+    res = json.loads(results.read_text())
+    assert all(r["reached"] for r in res["robots"] if r["navigated"]), res["robots"]
+
+
+def _stop(env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    """Run deploy/stop.sh (the callers check it after their ``finally``)."""
+    return subprocess.run(["bash", str(ROOT / "deploy/stop.sh")], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+
+
+def _assert_stopped_cleanly(stop: subprocess.CompletedProcess[str]) -> None:
+    assert stop.returncode == 0, stop.stderr
+    assert "killing" not in stop.stdout, stop.stdout  # every service honoured SIGTERM
+
+
 def test_start_runs_a_lockstep_match_and_stop_ends_every_process(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     env = dict(os.environ, RUN_DIR=str(run_dir), PFOA=str(ROOT / ".venv/bin/pfoa-soccer"),
@@ -35,19 +58,10 @@ def test_start_runs_a_lockstep_match_and_stop_ends_every_process(tmp_path: Path)
         assert start.returncode == 0, start.stderr
         pids = {p.stem: int(p.read_text()) for p in run_dir.glob("*.pid")}
         assert set(pids) == {"router", "referee", "nav-b1", "nav-y1", "sim"}, pids
-        results = run_dir / "results" / "results.json"
-        deadline = time.monotonic() + 240
-        while not results.exists() and time.monotonic() < deadline:
-            time.sleep(0.5)
-        assert results.exists(), (run_dir / "sim.log").read_text()
-        time.sleep(1.0)  # results.json is written before the sim exits
-        res = json.loads(results.read_text())
-        assert all(r["reached"] for r in res["robots"] if r["navigated"]), res["robots"]
+        _all_arrive(run_dir)
     finally:
-        stop = subprocess.run(["bash", str(ROOT / "deploy/stop.sh")], cwd=ROOT, env=env,
-                              capture_output=True, text=True, timeout=120)  # fmt: skip
-    assert stop.returncode == 0, stop.stderr
-    assert "killing" not in stop.stdout, stop.stdout  # every service honoured SIGTERM
+        stop = _stop(env)
+    _assert_stopped_cleanly(stop)
     assert not list(run_dir.glob("*.pid"))
     for name, pid in pids.items():
         assert not _alive(pid), name
@@ -82,19 +96,10 @@ def test_start_secure_runs_the_match_in_the_secure_profile(tmp_path: Path) -> No
         for name in ("referee", "nav-b1", "nav-y1", "sim"):
             assert str(creds / f"{name}.json5").encode() in argv[name], argv[name]
             assert b"client" in argv[name] and f"tls/127.0.0.1:{port}".encode() in argv[name]
-        results = run_dir / "results" / "results.json"
-        deadline = time.monotonic() + 240
-        while not results.exists() and time.monotonic() < deadline:
-            time.sleep(0.5)
-        assert results.exists(), (run_dir / "sim.log").read_text()
-        time.sleep(1.0)
-        res = json.loads(results.read_text())
-        assert all(r["reached"] for r in res["robots"] if r["navigated"]), res["robots"]
+        _all_arrive(run_dir)
     finally:
-        stop = subprocess.run(["bash", str(ROOT / "deploy/stop.sh")], cwd=ROOT, env=env,
-                              capture_output=True, text=True, timeout=120)  # fmt: skip
-    assert stop.returncode == 0, stop.stderr
-    assert "killing" not in stop.stdout, stop.stdout
+        stop = _stop(env)
+    _assert_stopped_cleanly(stop)
     for name, pid in pids.items():
         assert not _alive(pid), name
     # the referee scored the match; no secret reached a log or the terminal

@@ -9,10 +9,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import re
 import signal
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -270,6 +272,24 @@ def _run_main(cfg: RefereeConfig, stop: threading.Event, rc: list[int]) -> None:
     rc.append(main(cfg, stop))
 
 
+@contextlib.contextmanager
+def _referee_in_thread(cfg: RefereeConfig, session: zenoh.Session) -> Iterator[None]:
+    """The referee's ``main(cfg)`` in a thread, alive on ``session``'s router, for the block;
+    then stopped, and it must end (within 15 s) with exit code 0."""
+    stop = threading.Event()
+    rc: list[int] = []
+    th = threading.Thread(target=_run_main, args=(cfg, stop, rc), daemon=True)
+    th.start()
+    try:
+        assert wait_alive(session, f"soccer/{cfg.field}/alive/referee/{cfg.match_id}", 20.0)
+        yield
+    finally:
+        stop.set()
+        th.join(timeout=15)
+    assert not th.is_alive()
+    assert rc == [0]
+
+
 def _in_thread_config(match_id: str, tmp_path: Path, port: int) -> RefereeConfig:
     """A referee run in this process (``_run_main``) for robot b1, on the router at ``port``."""
     return RefereeConfig(
@@ -291,12 +311,7 @@ def test_bad_payloads_are_dropped_counted_and_scoring_goes_on(tmp_path: Path) ->
     block = zenoh.CongestionControl.BLOCK
     with zenoh.open(router_config(port)) as session:
         for run in (1, 2):
-            stop = threading.Event()
-            rc: list[int] = []
-            th = threading.Thread(target=_run_main, args=(cfg, stop, rc), daemon=True)
-            th.start()
-            try:
-                assert wait_alive(session, f"soccer/{FIELD}/alive/referee/bad", 20.0)
+            with _referee_in_thread(cfg, session):
                 if run == 1:
                     bad = _bad_payloads()
                     for suffix, payload, _ in bad:
@@ -389,11 +404,6 @@ def test_bad_payloads_are_dropped_counted_and_scoring_goes_on(tmp_path: Path) ->
                 assert score["robots"]["b1"]["arrival_time_s"] == 0.15
                 assert score["finished"] is True  # b1, the only robot with a goal, arrived
                 assert score["robots"]["b1"]["points"] == pytest.approx(100 - 0.15 - 10 - 10 * 0.5)
-            finally:
-                stop.set()
-                th.join(timeout=15)
-            assert not th.is_alive()
-            assert rc == [0]
     with RefereeStore(cfg.db_path) as store:
         assert len(store.events("bad")) == 2
 
@@ -404,31 +414,20 @@ def test_score_reply_carries_its_own_key_for_a_wildcard_query(tmp_path: Path) ->
     zenoh-cli validates and names a reply by its key; the query's ``**`` says nothing)."""
     port = free_port()
     cfg = _in_thread_config("keys", tmp_path, port)
-    with zenoh.open(router_config(port)) as session:
-        stop = threading.Event()
-        rc: list[int] = []
-        th = threading.Thread(target=_run_main, args=(cfg, stop, rc), daemon=True)
-        th.start()
-        try:
-            assert wait_alive(session, f"soccer/{FIELD}/alive/referee/keys", 20.0)
-            for selector in (f"soccer/{FIELD}/**", f"soccer/{FIELD}/referee/*?match_id=keys"):
-                replies = [
-                    r.ok
-                    for r in session.get(
-                        selector, timeout=3.0, consolidation=zenoh.ConsolidationMode.NONE
-                    )
-                    if r.ok is not None
-                ]
-                by_key = {str(r.key_expr): r for r in replies}
-                want = {f"soccer/{FIELD}/referee/score"}
-                if "**" in selector:  # the events log answers too, on its own key
-                    want.add(f"soccer/{FIELD}/log/events")
-                assert set(by_key) == want and len(replies) == len(want)
-                for key, r in by_key.items():
-                    msg = schemas.decode(schemas.kind_for_key(key), r.payload.to_bytes())
-                    assert msg["match_id"] == "keys"
-        finally:
-            stop.set()
-            th.join(timeout=15)
-        assert not th.is_alive()
-        assert rc == [0]
+    with zenoh.open(router_config(port)) as session, _referee_in_thread(cfg, session):
+        for selector in (f"soccer/{FIELD}/**", f"soccer/{FIELD}/referee/*?match_id=keys"):
+            replies = [
+                r.ok
+                for r in session.get(
+                    selector, timeout=3.0, consolidation=zenoh.ConsolidationMode.NONE
+                )
+                if r.ok is not None
+            ]
+            by_key = {str(r.key_expr): r for r in replies}
+            want = {f"soccer/{FIELD}/referee/score"}
+            if "**" in selector:  # the events log answers too, on its own key
+                want.add(f"soccer/{FIELD}/log/events")
+            assert set(by_key) == want and len(replies) == len(want)
+            for key, r in by_key.items():
+                msg = schemas.decode(schemas.kind_for_key(key), r.payload.to_bytes())
+                assert msg["match_id"] == "keys"
