@@ -112,10 +112,8 @@ class Planner:
         di_h, dj_h = self._hist.offsets
         self._near_flat = self._grid.flat_offsets(di_h[near], dj_h[near])
         di, dj = self._hist.offsets
-        self._near_dx: list[float] = (di[near] * cs).astype(np.float64).tolist()
-        self._near_dy: list[float] = (dj[near] * cs).astype(np.float64).tolist()
-        self._near_dx_a: FloatArray = (di[near] * cs).astype(np.float64)
-        self._near_dy_a: FloatArray = (dj[near] * cs).astype(np.float64)
+        self._near_dx: FloatArray = (di[near] * cs).astype(np.float64)
+        self._near_dy: FloatArray = (dj[near] * cs).astype(np.float64)
         self._near_di: npt.NDArray[np.intp] = di[near].astype(np.intp)
         self._near_dj: npt.NDArray[np.intp] = dj[near].astype(np.intp)
         self._near_r: FloatArray = self._hist.dist_m[near].astype(np.float64)
@@ -390,8 +388,8 @@ class Planner:
                 k = int(same[0])
         self._grid_rep_cell = (center[0] + int(self._near_di[k]), center[1] + int(self._near_dj[k]))
         cs = p.cell_size_m
-        cx = self._near_dx[k] + (center[0] + 0.5) * cs - x
-        cy = self._near_dy[k] + (center[1] + 0.5) * cs - y
+        cx = float(self._near_dx[k]) + (center[0] + 0.5) * cs - x
+        cy = float(self._near_dy[k]) + (center[1] + 0.5) * cs - y
         dist = math.hypot(cx, cy)
         d = dist - p.robot.radius_m
         if d >= p.grid_rep_reach_m or dist < 1e-9:
@@ -432,8 +430,8 @@ class Planner:
         p = self.params
         cs = p.cell_size_m
         idx = np.flatnonzero(occ)
-        cx = self._near_dx_a[idx] + ((center[0] + 0.5) * cs - x)
-        cy = self._near_dy_a[idx] + ((center[1] + 0.5) * cs - y)
+        cx = self._near_dx[idx] + ((center[0] + 0.5) * cs - x)
+        cy = self._near_dy[idx] + ((center[1] + 0.5) * cs - y)
         dist = np.hypot(cx, cy)
         d = dist - p.robot.radius_m
         d_near = float(d.min())

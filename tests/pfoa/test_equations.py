@@ -139,8 +139,8 @@ def test_eq14_grows_repulsion_by_up_to_70_percent() -> None:
     assert eq.repulsion_weight(1.9, 0.7) == pytest.approx(1.7)  # CV_self < 0 → clipped
     assert eq.repulsion_weight(-0.2, 0.7) == pytest.approx(1.0)
     assert eq.eq14_weighted_repulsion((1.0, -2.0), 1.0, 0.7) == pytest.approx((1.7, -3.4))
-    for risk in np.linspace(0.8, 1.0, 5):
-        assert 1.5 < eq.repulsion_weight(float(risk), 0.7) <= 1.7
+    for risk in np.linspace(0.8, 1.0, 5):  # onset 0: the weight is 1 + 0.7·CV_risk by hand
+        assert eq.repulsion_weight(float(risk), 0.7) == pytest.approx(1.0 + 0.7 * float(risk))
 
 
 def test_eq14_boost_starts_at_the_cv_risk_threshold() -> None:
