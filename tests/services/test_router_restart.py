@@ -170,8 +170,12 @@ def test_router_restart_mid_match_loses_nothing_at_the_referee(
         # the services come back to the new router: their liveliness tokens reappear there
         want = {"nav/b1", "nav/y1"}
         seen: set[str] = set()
+
+        def back() -> bool:  # every nav and the referee (it may reconnect after the navs)
+            return want <= seen and any(s.startswith("referee/") for s in seen)
+
         deadline = time.monotonic() + 20
-        while not want <= seen and runner.is_alive() and time.monotonic() < deadline:
+        while not back() and runner.is_alive() and time.monotonic() < deadline:
             seen |= watcher.alive()
             time.sleep(0.1)
         runner.join(120)
