@@ -12,6 +12,7 @@ from pfoa.histogram import PolarHistogram
 from pfoa.interface import PlannerProtocol
 from pfoa.kinematics import KiwiDrive
 from pfoa.params import PFOAParams
+from pfoa.peers import Peer, PeerParams
 from pfoa.planner import Planner
 from pfoa.registry import make_planner, planner_names
 from pfoa.robot import RobotParams
@@ -22,6 +23,8 @@ __all__ = [
     "Diagnostics",
     "KiwiDrive",
     "PFOAParams",
+    "Peer",
+    "PeerParams",
     "Planner",
     "PlannerProtocol",
     "PolarHistogram",
