@@ -26,11 +26,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
+if TYPE_CHECKING:
+    from pfoa.command import Command
+    from pfoa.interface import PlannerProtocol
+
 __all__ = [
+    "Estimate",
     "Peer",
     "PeerParams",
     "body_cells",
@@ -41,8 +47,10 @@ __all__ = [
     "peer_from_estimate",
     "peers_force",
     "peers_from_estimates",
+    "planner_peer_params",
     "position_sigma_m",
     "side_force",
+    "step_with_peers",
     "time_to_collision",
     "ttc_force",
     "usable",
@@ -400,3 +408,28 @@ def peers_from_estimates(
         if peer is not None:
             out.append(peer)
     return tuple(out)
+
+
+def planner_peer_params(planner: object) -> PeerParams | None:
+    """The :class:`PeerParams` a planner plans its peers with (its ``peer_params`` attribute),
+    or ``None`` when it does not take peers (IR-only planners, fleet awareness off): callers
+    then neither gather peers for it nor pass ``peers=`` to its ``step``."""
+    params = getattr(planner, "peer_params", None)
+    return params if isinstance(params, PeerParams) else None
+
+
+def step_with_peers(
+    planner: PlannerProtocol,
+    ranges_m: Any,
+    pose: Sequence[float],
+    goal: Sequence[float],
+    dt: float,
+    peers: Sequence[Peer] | None,
+) -> Command:
+    """``planner.step(...)``, with ``peers=`` when there are peers to hand (``None``: the
+    planner does not take peers, see :func:`planner_peer_params`)."""
+    if peers is None:
+        return planner.step(ranges_m, pose, goal, dt)
+    step: Any = planner.step
+    result: Command = step(ranges_m, pose, goal, dt, peers=peers)
+    return result

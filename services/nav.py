@@ -23,8 +23,10 @@ import numpy as np
 import zenoh
 
 from pfoa import PlannerProtocol, RobotParams, StaticMap, make_planner
+from pfoa.peers import planner_peer_params, step_with_peers
 from schemas import keys
 from services.lifecycle import StopFlag
+from services.peers import PeerFeed
 from services.safety import SafetyParams, assess
 from services.transport import (
     DropCounter,
@@ -72,6 +74,7 @@ class NavInstance:
         lockstep: bool = False,
         safety: SafetyParams | None = None,
         arrival_tolerance_m: float = 0.15,
+        peer_feed: PeerFeed | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.field = field_name
@@ -118,6 +121,10 @@ class NavInstance:
         self._token = session.liveliness().declare_token(
             keys.alive_key(field_name, "nav", robot_id)
         )
+        # peers (services.peers) only for a planner that takes them
+        self._peers = peer_feed if planner_peer_params(planner) is not None else None
+        if self._peers is not None:
+            self._peers.add_listener(self._on_peers)
 
     # -- handlers (Zenoh threads) ------------------------------------------------------------
     def _on_ir(self, key: str, msg: dict[str, Any]) -> None:
@@ -126,10 +133,23 @@ class NavInstance:
             self._have_ir = True
             self._ir_tick = int(msg["tick"])
             self._ir_time_s = float(msg["time_s"])
-            pending = self._pending_pose
-            if pending is not None and int(pending["tick"]) <= self._ir_tick:
-                self._pending_pose = None
-                self._step(pending)
+            self._step_pending()
+
+    def _ready(self, tick: int) -> bool:
+        """Lockstep: tick ``tick`` may be planned once its IR (and its peers' poses) are here."""
+        return self._ir_tick >= tick and (
+            self._peers is None or self._peers.ready(self.robot_id, tick)
+        )
+
+    def _step_pending(self) -> None:
+        pending = self._pending_pose
+        if pending is not None and self._ready(int(pending["tick"])):
+            self._pending_pose = None
+            self._step(pending)
+
+    def _on_peers(self) -> None:
+        with self._lock:
+            self._step_pending()
 
     def _on_goal(self, key: str, msg: dict[str, Any]) -> None:
         with self._lock:
@@ -145,7 +165,7 @@ class NavInstance:
         """Plan on every pose.  In lockstep, tick k's pose waits for tick k's IR: the two arrive
         on separate subscriber threads, so their order is not guaranteed."""
         with self._lock:
-            if self._lockstep and self._ir_tick < int(msg["tick"]):
+            if self._lockstep and not self._ready(int(msg["tick"])):
                 self._pending_pose = msg
                 return
             self._pending_pose = None
@@ -170,7 +190,8 @@ class NavInstance:
             status["mode"] = "no-ir"
         else:
             try:
-                cmd = self.planner.step(self._ranges, pose, goal, self._dt_s)
+                peers = None if self._peers is None else self._peers.peers_for(self.robot_id, t)
+                cmd = step_with_peers(self.planner, self._ranges, pose, goal, self._dt_s, peers)
             except ValueError as exc:
                 self.drops.add("planner: invalid input")
                 log.warning("nav %s: planner rejected input: %s", self.robot_id, exc)
@@ -249,6 +270,8 @@ class NavInstance:
             log.exception("nav %s: state reply failed", self.robot_id)
 
     def close(self) -> None:
+        if self._peers is not None:
+            self._peers.remove_listener(self._on_peers)
         for s in self._subs:
             s.undeclare()
         self._state_q.undeclare()
@@ -315,24 +338,38 @@ def _static_map(info: dict[str, Any] | None) -> StaticMap | None:
     return StaticMap.build(segments=sm.get("segments", ()), circles=sm.get("circles", ()))
 
 
-def build_instances(session: zenoh.Session, config: NavConfig) -> list[NavInstance]:
+def build_instances(
+    session: zenoh.Session, config: NavConfig, feeds: list[PeerFeed] | None = None
+) -> list[NavInstance]:
+    """One instance per robot of ``config``; when a planner takes peers, one :class:`PeerFeed`
+    for them all (appended to ``feeds``, which the caller closes after the instances)."""
     info = fetch_scenario(session, config.field, config.scenario_timeout_s)
     robots_info = {r["id"]: r for r in (info or {}).get("robots", [])}
     robot = config.robot or _robot_params(info)
     world_map = _static_map(info)
-    out = []
+    planners = {}
     for rid in config.robots:
         rinfo = robots_info.get(rid, {})
         name = config.planner or rinfo.get("planner") or "pfoa"
+        planners[rid] = (
+            name,
+            make_planner(
+                name,
+                robot=robot,
+                world_map=world_map,
+                paper_mode=bool((info or {}).get("paper_mode", False)),
+            ),
+        )
+    feed = _peer_feed(session, config, info, robot, [p for _, p in planners.values()])
+    if feed is not None and feeds is not None:
+        feeds.append(feed)
+    out = []
+    for rid in config.robots:
+        name, planner = planners[rid]
         goal = config.goal
+        rinfo = robots_info.get(rid, {})
         if goal is None and rinfo.get("goal") is not None:
             goal = (float(rinfo["goal"][0]), float(rinfo["goal"][1]))
-        planner = make_planner(
-            name,
-            robot=robot,
-            world_map=world_map,
-            paper_mode=bool((info or {}).get("paper_mode", False)),
-        )
         out.append(
             NavInstance(
                 session,
@@ -345,10 +382,34 @@ def build_instances(session: zenoh.Session, config: NavConfig) -> list[NavInstan
                 lockstep=(info or {}).get("timing") == "lockstep",
                 safety=config.safety,
                 arrival_tolerance_m=float((info or {}).get("arrival_tolerance_m") or 0.15),
+                peer_feed=feed,
             )
         )
         log.info("nav %s: planner %s, goal %s", rid, name, goal)
     return out
+
+
+def _peer_feed(
+    session: zenoh.Session,
+    config: NavConfig,
+    info: dict[str, Any] | None,
+    robot: RobotParams,
+    planners: list[PlannerProtocol],
+) -> PeerFeed | None:
+    """The peers' subscription, when one of ``planners`` takes peers: the scenario's scripted
+    robots are not peers; in lockstep its navigated robots are the ones to wait for."""
+    params = [pp for pp in map(planner_peer_params, planners) if pp is not None]
+    if not params:
+        return None
+    robots = (info or {}).get("robots", [])
+    return PeerFeed(
+        session,
+        config.field,
+        radius_m=robot.radius_m,
+        params=params[0],
+        scripted=[r["id"] for r in robots if not r.get("navigated")],
+        expected=[r["id"] for r in robots if r.get("navigated")],
+    )
 
 
 def main(config: NavConfig, stop: StopFlag | None = None) -> int:
@@ -360,7 +421,8 @@ def main(config: NavConfig, stop: StopFlag | None = None) -> int:
         keys.robot_key(config.field, rid, "ir")  # validates the id
     stop = stop or StopFlag()
     with zenoh.open(make_config(config.zenoh)) as session:
-        instances = build_instances(session, config)
+        feeds: list[PeerFeed] = []
+        instances = build_instances(session, config, feeds)
         print(f"nav ready: {', '.join(config.robots)}", flush=True)
         try:
             while not stop.wait(0.5):
@@ -368,4 +430,6 @@ def main(config: NavConfig, stop: StopFlag | None = None) -> int:
         finally:
             for inst in instances:
                 inst.close()
+            for feed in feeds:
+                feed.close()
     return 0

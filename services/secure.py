@@ -8,7 +8,8 @@ principal           may
 ``sim``             put every robot's ir/gps/imu/pose/goal and the field's clock/truth/contacts;
                     subscribe ``robot/*/cmd/wheels``; answer scenario, robot state, log queries
 ``nav-{id}``        put only ``robot/{id}/cmd/**`` and ``robot/{id}/nav/**``; subscribe its own
-                    ir/pose/goal/imu and the clock; query the scenario; answer its state
+                    ir/goal/imu, every robot's pose (its peers) and the clock; query the
+                    scenario; answer its state
 ``robot-{id}``      a real robot: put its own ir/gps/imu/pose; subscribe its own cmd/wheels
 ``localize-{id}``   subscribe its own gps/imu; put its own pose
 ``referee``         put only ``referee/**``; subscribe truth/contacts; query ``log/**``; answer
@@ -237,7 +238,8 @@ def _grants(p: Principal, fld: str) -> list[tuple[str, list[str], list[str], lis
         return [
             ("publish", ["ingress"], _PUT, [f"{R}/cmd/**", f"{R}/nav/**"]),
             see_subs,
-            *listen([f"{R}/ir", f"{R}/pose", f"{R}/goal", f"{R}/imu", f"{F}/clock"]),
+            # every robot's pose: its own, and its peers' (services.peers)
+            *listen([f"{R}/ir", f"{F}/robot/*/pose", f"{R}/goal", f"{R}/imu", f"{F}/clock"]),
             *ask([f"{F}/scenario"]),
             see_qbls,
             *serve([f"{R}/state"]),

@@ -23,7 +23,9 @@ import numpy as np
 
 from pfoa.geometry import StaticMap
 from pfoa.interface import PlannerProtocol
+from pfoa.peers import step_with_peers
 from pfoa.registry import make_planner
+from sim.peers import fleet_peers
 from sim.recorder import Recorder, RobotResult, RunResult, Trajectory, has_arrived
 from sim.scenario import RobotSpec, Scenario
 
@@ -88,6 +90,7 @@ def run_inproc(
                         arrived.add(r.id)
             wheels: dict[str, tuple[float, float, float]] = {}
             cvs: dict[str, float] = {}
+            fleet = fleet_peers(scenario, obs, t, planners)
             for r in navigated:
                 if r.id in arrived:
                     wheels[r.id] = zero
@@ -96,7 +99,9 @@ def run_inproc(
                 pose = (o.pose.x_m, o.pose.y_m, o.pose.yaw_rad)
                 assert r.goal is not None  # navigated
                 try:
-                    cmd = planners[r.id].step(o.ir_ranges_m.tolist(), pose, r.goal, dt)
+                    cmd = step_with_peers(
+                        planners[r.id], o.ir_ranges_m.tolist(), pose, r.goal, dt, fleet.get(r.id)
+                    )
                 except Exception as exc:
                     raise RuntimeError(
                         f"{scenario.name}: planner of robot {r.id!r} failed at tick {tick}: {exc}"

@@ -1,0 +1,173 @@
+"""The peer table of a nav process: every other robot's latest ``pose`` on the field.
+
+One :class:`PeerFeed` per nav process (shared by the :class:`~services.nav.NavInstance` objects
+in it, so each pose is decoded once): it subscribes ``soccer/{field}/robot/*/pose``, keeps the
+newest pose per robot (tick, time, position, velocity, covariance) and hands a robot its peers as
+:class:`pfoa.Peer` through :func:`pfoa.peers.peers_from_estimates` — the same function, on the
+same numbers, as the in-process runner, so a lockstep match over Zenoh plans on the same peers.
+
+- Robots the scenario lists as scripted (movers) are not peers: they stay IR obstacles.
+- A pose older than ``max_age_s`` (at the asking robot's pose time) or with a position σ above
+  ``max_position_sigma_m`` is left out: that robot is then seen by IR only.
+- Lockstep: the sim publishes every robot's tick-k pose before it waits for tick-k commands, so
+  a nav plans tick k once it holds tick k of every *expected* peer (the scenario's other
+  navigated robots) — :meth:`PeerFeed.ready`.  A peer that does not come within ``wait_s`` (wall
+  clock) is given up on for that tick (counted as ``peers: late``), so a lost message costs one
+  late tick, not a robot driving on its last command.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import zenoh
+
+from pfoa.peers import Estimate, Peer, PeerParams, peers_from_estimates
+from schemas import keys
+from services.transport import DropCounter, declare_decoded_subscriber
+
+__all__ = ["PeerFeed", "PoseEntry"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PoseEntry:
+    """The newest pose message of one robot, as published."""
+
+    tick: int
+    time_s: float
+    estimate: Estimate
+
+
+def entry_from_msg(msg: dict[str, Any]) -> PoseEntry:
+    """A decoded ``pose`` message → its entry (the floats as they travelled)."""
+    est: Estimate = (
+        float(msg["x_m"]),
+        float(msg["y_m"]),
+        float(msg["vx_mps"]),
+        float(msg["vy_mps"]),
+        [float(v) for v in msg["cov"]],
+        float(msg["time_s"]),
+    )
+    return PoseEntry(int(msg["tick"]), float(msg["time_s"]), est)
+
+
+class PeerFeed:
+    """Every robot's newest pose on ``field``, and the peers of a robot from them."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        field_name: str,
+        *,
+        radius_m: float,
+        params: PeerParams | None = None,
+        scripted: Iterable[str] = (),
+        expected: Iterable[str] = (),
+        wait_s: float = 0.5,
+        drops: DropCounter | None = None,
+    ) -> None:
+        self.field = field_name
+        self.radius_m = float(radius_m)
+        self.params = params or PeerParams()
+        self.scripted = frozenset(scripted)
+        self.expected = frozenset(expected) - self.scripted
+        self.wait_s = float(wait_s)
+        self.drops = drops or DropCounter()
+        self._lock = threading.Lock()
+        self._table: dict[str, PoseEntry] = {}
+        self._listeners: list[Callable[[], None]] = []
+        self._waiting: dict[tuple[str, int], float] = {}  # (robot, tick) → when it began waiting
+        self._closed = threading.Event()
+        self._sub = declare_decoded_subscriber(
+            session,
+            keys.robot_pattern(field_name, "pose"),
+            "pose",
+            self._on_pose,
+            self.drops,
+            name="peers",
+        )
+        # wakes the listeners while someone waits, so that a lost pose ends in wait_s
+        self._ticker = threading.Thread(target=self._tick_loop, name="peers-wait", daemon=True)
+        self._ticker.start()
+
+    # -- Zenoh thread ----------------------------------------------------------------------
+    def _on_pose(self, key: str, msg: dict[str, Any]) -> None:
+        rid = key.split("/")[3]
+        if rid in self.scripted:
+            return
+        entry = entry_from_msg(msg)
+        with self._lock:
+            self._table[rid] = entry  # the newest received (a restarted robot counts anew)
+            listeners = list(self._listeners)
+        for cb in listeners:  # outside the lock: a listener takes its own
+            cb()
+
+    def _tick_loop(self) -> None:
+        period = max(0.01, self.wait_s / 4.0)
+        while not self._closed.wait(period):
+            with self._lock:
+                listeners = list(self._listeners) if self._waiting else []
+            for cb in listeners:
+                try:
+                    cb()
+                except Exception:
+                    log.exception("peers: listener failed")
+
+    # -- navs ------------------------------------------------------------------------------
+    def add_listener(self, cb: Callable[[], None]) -> None:
+        """``cb()`` after every pose (and periodically while a robot waits): recheck
+        :meth:`ready`."""
+        with self._lock:
+            self._listeners.append(cb)
+
+    def remove_listener(self, cb: Callable[[], None]) -> None:
+        with self._lock:
+            if cb in self._listeners:
+                self._listeners.remove(cb)
+
+    def ready(self, robot_id: str, tick: int) -> bool:
+        """Whether ``robot_id`` may plan ``tick``: every expected peer's pose of tick ≥ ``tick``
+        is here, or the wait for them has lasted ``wait_s`` (then the missing are counted)."""
+        with self._lock:
+            missing = [
+                p for p in self.expected if p != robot_id and self._table.get(p, _NONE).tick < tick
+            ]
+            key = (robot_id, tick)
+            if not missing:
+                self._waiting.pop(key, None)
+                return True
+            now = time.monotonic()
+            began = self._waiting.setdefault(key, now)
+            if now - began < self.wait_s:
+                return False
+            del self._waiting[key]
+        self.drops.add("peers: late")
+        log.warning("peers: %s tick %d: no pose of %s in time", robot_id, tick, sorted(missing))
+        return True
+
+    def peers_for(self, robot_id: str, now_s: float) -> tuple[Peer, ...]:
+        """The peers of ``robot_id`` at its pose time ``now_s`` (sorted by id)."""
+        with self._lock:
+            est = {rid: e.estimate for rid, e in self._table.items()}
+        return peers_from_estimates(robot_id, est, now_s, self.radius_m, self.params)
+
+    def snapshot(self) -> dict[str, dict[str, float]]:
+        """Per robot: tick and time of its newest pose (for state queries)."""
+        with self._lock:
+            return {rid: {"tick": e.tick, "time_s": e.time_s} for rid, e in self._table.items()}
+
+    def close(self) -> None:
+        self._closed.set()
+        self._sub.undeclare()
+        self._ticker.join(timeout=1.0)
+
+
+_NONE = PoseEntry(-1, -math.inf, (math.nan, math.nan, math.nan, math.nan, (), -math.inf))

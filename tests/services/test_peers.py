@@ -1,0 +1,189 @@
+"""Peers over real Zenoh: the peer table, its staleness and lockstep wait, and Zenoh = in-process.
+
+The lockstep comparison uses a planner that takes peers and records them (the planner's own use
+of peers is tested in tests/pfoa): a nav over Zenoh and the in-process runner must hand every
+robot the same peers, float for float, at every tick.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+import schemas
+from pfoa import Command, Peer, PeerParams, PlannerProtocol, RobotParams, make_planner
+from schemas import keys
+from services.lifecycle import StopFlag
+from services.nav import NavInstance
+from services.peers import PeerFeed
+from services.sim_service import SimServiceConfig
+from services.sim_service import main as sim_main
+from services.transport import ZenohEndpoints
+from sim.runner import run_inproc, write_results
+from sim.scenario import MoverSpec, RobotSpec, Scenario
+from sim.scenarios import load_scenario
+from tests.services.helpers import wait_until
+
+_ENC = zenoh.Encoding("application/msgpack")
+_COV = [0.0025, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 0.0001]
+
+
+def _pose(tick: int, t: float, x: float, cov: Sequence[float] = _COV) -> dict[str, Any]:
+    return {
+        "tick": tick,
+        "time_s": t,
+        "x_m": x,
+        "y_m": 1.0,
+        "yaw_rad": 0.0,
+        "vx_mps": 0.5,
+        "vy_mps": 0.0,
+        "cov": list(cov),
+    }
+
+
+def _put(session: zenoh.Session, rid: str, msg: dict[str, Any]) -> None:
+    session.put(keys.robot_key("field0", rid, "pose"), schemas.encode("pose", msg), encoding=_ENC)
+
+
+def test_feed_keeps_peers_drops_stale_uncertain_and_scripted(
+    client_session: zenoh.Session,
+) -> None:
+    feed = PeerFeed(
+        client_session,
+        "field0",
+        radius_m=0.2,
+        params=PeerParams(max_age_s=0.5, max_position_sigma_m=0.25),
+        scripted=["m1"],
+        expected=["b1", "b2", "b3"],
+        wait_s=0.3,
+    )
+    try:
+        time.sleep(0.3)  # the subscription reaches the router
+        _put(client_session, "b1", _pose(4, 2.0, 0.0))
+        _put(client_session, "b2", _pose(4, 2.0, 3.0))
+        _put(client_session, "m1", _pose(4, 2.0, 5.0))  # a scripted mover: IR only
+        vague = [0.09, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.0]  # σ = 0.3 m
+        _put(client_session, "b3", _pose(4, 2.0, 6.0, vague))
+        assert wait_until(lambda: len(feed.snapshot()) == 3, 5.0), feed.snapshot()
+        assert "m1" not in feed.snapshot()
+        # b1 at t = 2.2: b2's pose is 0.2 s old; b3 is too uncertain
+        assert feed.peers_for("b1", 2.2) == (Peer(3.0, 1.0, 0.5, 0.0, 0.2, 2.2 - 2.0, "b2"),)
+        assert [p.id for p in feed.peers_for("b2", 2.0)] == ["b1"]
+        assert feed.peers_for("b1", 2.6) == ()  # 0.6 s > max_age_s: IR only
+        # lockstep: tick 4 is complete for everyone expected; tick 5 is not — until wait_s
+        assert feed.ready("b1", 4)
+        assert not feed.ready("b1", 5)
+        time.sleep(0.35)
+        assert feed.ready("b1", 5)
+        assert feed.drops.snapshot().get("peers: late") == 1
+    finally:
+        feed.close()
+
+
+class _Recording:
+    """PFOA with a peer log: takes peers (``peer_params``), records them, plans without them."""
+
+    def __init__(self, inner: PlannerProtocol, log: list[Any]) -> None:
+        self.inner = inner
+        self.log = log
+        self.peer_params = PeerParams()
+
+    @property
+    def robot(self) -> RobotParams:
+        return self.inner.robot
+
+    def step(
+        self,
+        ranges_m: Sequence[float],
+        pose: Sequence[float],
+        goal: Sequence[float],
+        dt: float,
+        peers: Sequence[Peer] = (),
+    ) -> Command:
+        self.log.append((tuple(float(v) for v in pose), tuple(peers)))
+        return self.inner.step(ranges_m, pose, goal, dt)
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+
+def _scenario() -> Scenario:
+    """soccer-swap-6 for 3 s, with one scripted mover that must not become a peer."""
+    sc = load_scenario("soccer-swap-6")
+    bounce = MoverSpec(kind="bounce", speed_mps=0.3, heading_rad=0.5)
+    mover = RobotSpec(id="m1", start=(0.0, 3.5, 0.0), planner=None, mover=bounce)
+    return dataclasses.replace(sc, duration_s=3.0, robots=(*sc.robots, mover))
+
+
+def test_lockstep_over_zenoh_hands_the_inproc_peers(
+    router_endpoint: str, client_session: zenoh.Session, tmp_path: Path
+) -> None:
+    sc = _scenario()
+    nav_ids = [r.id for r in sc.navigated]
+    logs_in: dict[str, list[Any]] = {rid: [] for rid in nav_ids}
+    logs_z: dict[str, list[Any]] = {rid: [] for rid in nav_ids}
+
+    def factory(name: str, spec: RobotSpec, scenario: Scenario, world_map: Any) -> Any:
+        inner = make_planner(name, robot=scenario.robot, world_map=world_map)
+        return _Recording(inner, logs_in[spec.id])
+
+    write_results(run_inproc(sc, seed=3, planner_factory=factory), tmp_path / "inproc")
+
+    feed = PeerFeed(
+        client_session, "field0", radius_m=sc.robot.radius_m, scripted=["m1"], expected=nav_ids
+    )
+    navs = [
+        NavInstance(
+            client_session,
+            "field0",
+            r.id,
+            _Recording(make_planner("pfoa", robot=sc.robot), logs_z[r.id]),  # type: ignore[arg-type]
+            "pfoa",
+            goal=r.goal,
+            lockstep=True,
+            peer_feed=feed,
+        )
+        for r in sc.navigated
+    ]
+    stop = StopFlag(install_signals=False)
+    cfg = SimServiceConfig(
+        scenario=sc,
+        seed=3,
+        zenoh=ZenohEndpoints(mode="peer", connect=(router_endpoint,)),
+        command_timeout_s=10.0,
+        wait_for_nav_s=20.0,
+        out_dir=tmp_path / "zenoh",
+        linger_s=0.0,
+    )
+    rc: list[int] = []
+    sim = threading.Thread(target=lambda: rc.append(sim_main(cfg, stop)), daemon=True)
+    sim.start()
+    try:
+        sim.join(120.0)
+        assert not sim.is_alive() and rc == [0]
+    finally:
+        stop.event.set()
+        sim.join(10.0)
+        for n in navs:
+            n.close()
+        feed.close()
+    assert "peers: late" not in feed.drops.snapshot()
+    for rid in nav_ids:
+        assert logs_in[rid], rid
+        # five peers per step (the mover is not one), at age 0 in lockstep
+        assert all(len(peers) == 5 and peers[0].age_s == 0.0 for _, peers in logs_in[rid])
+        assert all(rid not in {p.id for p in peers} for _, peers in logs_in[rid])
+        n = len(logs_in[rid])
+        assert logs_z[rid][:n] == logs_in[rid], rid
+    a = json.loads((tmp_path / "inproc" / "results.json").read_text())
+    b = json.loads((tmp_path / "zenoh" / "results.json").read_text())
+    assert a == b
+    assert math.isfinite(a["end_time_s"])
