@@ -144,6 +144,10 @@ def register(sub: Any) -> None:
     )
     dp.set_defaults(func=_dynamic)
 
+    from services.commands.bench_swap import register_swap
+
+    register_swap(bsub, _common, _ints, _positive)
+
     def _help(args: argparse.Namespace) -> int:
         p.print_help()
         return 2
