@@ -1,0 +1,41 @@
+"""The reciprocal rule in isolation (sim.fleet_demo): symmetric encounters of discs."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pfoa.peers import PeerParams
+from sim.fleet_demo import CROSS_4, HEAD_ON, min_gap_m, plot_reciprocal_rule, simulate_discs
+
+
+def _arrived(traj: np.ndarray, goals: object) -> np.ndarray:
+    return np.asarray(np.hypot(*(traj[-1] - np.asarray(goals)).T) <= 0.06)
+
+
+@pytest.mark.parametrize("layout", [HEAD_ON, CROSS_4], ids=["head-on", "cross-4"])
+def test_keep_right_resolves_the_symmetric_encounter(layout: object) -> None:
+    """Exactly symmetric starts: with the rule every disc arrives and none touches another."""
+    starts, goals = layout  # type: ignore[misc]
+    traj = simulate_discs(starts, goals, PeerParams())
+    assert _arrived(traj, goals).all()
+    assert min_gap_m(traj) > 0.05
+    # each passes on its own right: disc 0 drives +x and dips to −y on the way
+    assert traj[:, 0, 1].min() < -0.1 and traj[:, 0, 1].max() <= 1e-9
+
+
+@pytest.mark.parametrize("layout", [HEAD_ON, CROSS_4], ids=["head-on", "cross-4"])
+def test_without_the_rule_symmetric_discs_deadlock(layout: object) -> None:
+    """The TTC term alone pushes along the line of centres: the discs brake and stand."""
+    starts, goals = layout  # type: ignore[misc]
+    traj = simulate_discs(starts, goals, dataclasses.replace(PeerParams(), side_gain=0.0))
+    assert not _arrived(traj, goals).any()
+    assert min_gap_m(traj) > 0.05  # stopped, not crashed
+
+
+def test_figure_is_written(tmp_path: Path) -> None:
+    out = plot_reciprocal_rule(tmp_path / "rule.png")
+    assert out.is_file() and out.stat().st_size > 10_000
