@@ -35,7 +35,15 @@ from pfoa.geometry import StaticMap
 from pfoa.interface import PlannerProtocol
 from pfoa.registry import make_planner
 from sim import metrics as m
-from sim.evaluation import METHOD_LABELS, NOISY_SENSORS, Stat, _md_head, _md_table, stat
+from sim.evaluation import (
+    METHOD_LABELS,
+    NOISY_SENSORS,
+    Stat,
+    _md_head,
+    _md_table,
+    _write_json,
+    stat,
+)
 from sim.recorder import RunResult
 from sim.scenario import FieldSpec, ObstacleSpec, RobotSpec, Scenario
 
@@ -282,18 +290,11 @@ def write_swap_table(
     meta: Mapping[str, Any] | None = None,
 ) -> tuple[Path, Path]:
     """``out_dir/table.md`` and ``out_dir/table.json`` of the swap benchmark."""
-    import json
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = swap_rows(records)
-
-    def jrow(r: Mapping[str, Any]) -> dict[str, Any]:
-        return {k: (v.to_dict() if isinstance(v, Stat) else v) for k, v in r.items()}
-
-    doc = {"benchmark": "swap", "meta": dict(meta or {}), "rows": [jrow(r) for r in rows]}
-    jpath = out / "table.json"
-    jpath.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    jrows = [{k: (v.to_dict() if isinstance(v, Stat) else v) for k, v in r.items()} for r in rows]
+    jpath = _write_json(out, {"benchmark": "swap", "meta": dict(meta or {}), "rows": jrows})
     lines = _md_head("Swap benchmark (robots exchanging places)", dict(meta or {}))
     lines.append(
         "all arrived: episodes in which every robot arrives within the time limit; robot "
