@@ -373,11 +373,14 @@ def peer_from_estimate(
     peer_id: str = "",
 ) -> Peer | None:
     """A pose estimate stamped ``stamp_s`` as a :class:`Peer` at ``now_s``; ``None`` when it is
-    older than ``max_age_s`` (or from the future) or its position σ exceeds
-    ``max_position_sigma_m`` — that robot then stays an IR obstacle."""
+    more than ``max_age_s`` old — or as far ahead (clocks that disagree) — or its position σ
+    exceeds ``max_position_sigma_m``: that robot then stays an IR obstacle.  A pose stamped a
+    little after ``now_s`` (a peer's next message that overtook the robot's own, or a clock
+    slightly ahead) is taken as current: age 0."""
     age = now_s - stamp_s
-    if not (0.0 <= age <= params.max_age_s):
+    if not (abs(age) <= params.max_age_s):
         return None
+    age = max(age, 0.0)
     sigma = position_sigma_m(cov)
     if not (sigma <= params.max_position_sigma_m):
         return None

@@ -124,7 +124,9 @@ def test_sigma_and_peer_from_estimate() -> None:
     p = peer_from_estimate(1.0, 2.0, 0.5, 0.0, ok, 10.0, 10.25, 0.2, P, "b3")
     assert p == Peer(1.0, 2.0, 0.5, 0.0, 0.2, 0.25, "b3")
     assert peer_from_estimate(1.0, 2.0, 0.5, 0.0, ok, 10.0, 10.6, 0.2, P) is None  # stale
-    assert peer_from_estimate(1.0, 2.0, 0.5, 0.0, ok, 10.1, 10.0, 0.2, P) is None  # future
+    ahead = peer_from_estimate(1.0, 2.0, 0.5, 0.0, ok, 10.1, 10.0, 0.2, P)  # overtook ours
+    assert ahead is not None and ahead.age_s == 0.0
+    assert peer_from_estimate(1.0, 2.0, 0.5, 0.0, ok, 10.6, 10.0, 0.2, P) is None  # clock off
     vague = [0.09, 0, 0, 0, 0.01, 0, 0, 0, 0.0]  # σ = 0.3 m > 0.25 m
     assert peer_from_estimate(1.0, 2.0, 0.5, 0.0, vague, 10.0, 10.0, 0.2, P) is None
     bad = [math.nan] * 9
