@@ -37,7 +37,7 @@ case "$job" in
     export MPLBACKEND=Agg
     echo "== ruff check"; .venv/bin/ruff check .
     echo "== ruff format --check"; .venv/bin/ruff format --check .
-    echo "== mypy (pfoa, schemas)"; .venv/bin/mypy
+    echo "== mypy (pfoa, estimation, schemas)"; .venv/bin/mypy
     echo "== pytest"
     set +e
     .venv/bin/python -m pytest "$@"

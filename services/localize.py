@@ -1,7 +1,7 @@
 """Localization service for real robots: raw ``gps`` + ``imu`` in, Kalman ``pose`` out.
 
 The simulator publishes ``pose`` itself; a real robot publishes only its raw fixes, and this
-service runs the same constant-velocity Kalman filter (:class:`sim.kalman.PoseFilter`, filterpy)
+service runs the same constant-velocity Kalman filter (:class:`estimation.PoseFilter`, filterpy)
 for it.  It predicts to each IMU sample's time, fuses the yaw, fuses GPS fixes when they come,
 and publishes ``pose`` after every IMU sample (the pose is what triggers navigation).
 """
@@ -16,6 +16,7 @@ from typing import Any
 
 import zenoh
 
+from estimation import PoseFilter
 from schemas import keys
 from services.lifecycle import StopFlag
 from services.transport import (
@@ -47,8 +48,6 @@ class RobotLocalizer:
     def __init__(
         self, session: zenoh.Session, field_name: str, robot_id: str, cfg: LocalizeConfig
     ) -> None:
-        from sim.kalman import PoseFilter
-
         self.robot_id = robot_id
         self.field = field_name
         self.cfg = cfg

@@ -22,10 +22,6 @@ __all__ = [
     "MoverSpec",
     "Observation",
     "ObstacleSpec",
-    "PoseEstimate",
-    "PoseFilter",
-    "PoseFilterBank",
-    "PoseFilterParams",
     "RandomWalkMover",
     "RayCaster",
     "Recorder",
@@ -59,10 +55,6 @@ _WHERE = {
     "MoverSpec": "sim.scenario",
     "Observation": "sim.world",
     "ObstacleSpec": "sim.scenario",
-    "PoseEstimate": "sim.kalman",
-    "PoseFilter": "sim.kalman",
-    "PoseFilterBank": "sim.kalman",
-    "PoseFilterParams": "sim.kalman",
     "RandomWalkMover": "sim.movers",
     "RayCaster": "sim.sensors",
     "Recorder": "sim.recorder",
@@ -86,7 +78,6 @@ _WHERE = {
 if TYPE_CHECKING:
     from sim.bodies import BodyParams
     from sim.contacts import ContactEvent
-    from sim.kalman import PoseEstimate, PoseFilter, PoseFilterBank, PoseFilterParams
     from sim.metrics import VisibilityGraph
     from sim.movers import BounceMover, RandomWalkMover, WaypointMover
     from sim.recorder import Recorder, RobotResult, RunResult, Trajectory

@@ -7,7 +7,7 @@
     obs = world.step({"b1": (w0, w1, w2)})  # one control tick
     world.truth(); world.drain_contacts(); world.static_map
 
-Timing (DESIGN.md §6): one ``step`` is one control tick of ``scenario.control_dt_s``, made of
+Timing: one ``step`` is one control tick of ``scenario.control_dt_s``, made of
 ``round(control_dt_s / physics_dt_s)`` physics steps of ``physics_dt_s``.  Wheel commands are
 saturated by a common factor (``KiwiDrive.saturate``); the wheel speeds then ramp towards the
 command along a straight line in wheel space, the fastest-changing wheel at
@@ -23,7 +23,7 @@ depend on which other robots exist.  ``reset(seed=None)`` replays the current se
 
 Observations are computed at the end of each tick (and by ``reset``) and kept: ``observe()``
 returns them again without drawing noise.  ``pose`` is the Kalman estimate (one filterpy
-``KalmanFilter`` over all robots, ``sim.kalman.PoseFilterBank``), or the true pose with zero
+``KalmanFilter`` over all robots, ``estimation.PoseFilterBank``), or the true pose with zero
 covariance when ``sensors.use_kalman_pose`` is False or in paper mode.
 
 Contacts (``sim.contacts``): ``drain_contacts()`` returns the begin/end events since the last
@@ -45,11 +45,11 @@ import numpy.typing as npt
 import pymunk
 import pymunk.batch as pbatch
 
+from estimation import PoseEstimate, PoseFilterBank, PoseFilterParams
 from pfoa.geometry import StaticMap
 from pfoa.kinematics import KiwiDrive
 from sim.bodies import BodyParams, build_static, make_robot
 from sim.contacts import STATIC_ORDER, ContactEvent, ContactLog, install_contact_handlers
-from sim.kalman import PoseEstimate, PoseFilterBank, PoseFilterParams
 from sim.movers import Mover, make_mover
 from sim.scenario import Scenario
 from sim.sensors import GpsFix, GpsModel, ImuModel, ImuReading, IrModel, RayCaster

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.kalman import PoseFilter, PoseFilterBank, PoseFilterParams
+from estimation import PoseFilter, PoseFilterBank, PoseFilterParams
 from sim.scenario import FieldSpec, RobotSpec, Scenario, SensorSpec
 from sim.world import World
 
