@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses as dc
-import json
 import logging
 import queue
 import signal
@@ -40,6 +39,7 @@ from typing import Any
 import zenoh
 
 import schemas
+from schemas import keys
 from services.referee.rules import (
     RefereeEvent,
     RefereeRules,
@@ -49,12 +49,17 @@ from services.referee.rules import (
     format_scoreboard,
 )
 from services.referee.store import RefereeStore
+from services.transport import (
+    DropCounter,
+    ZenohEndpoints,
+    declare_msgpack_publisher,
+    make_config,
+    reply_msg,
+)
 
-__all__ = ["RefereeConfig", "RefereeService", "main", "score_reply", "zenoh_config"]
+__all__ = ["RefereeConfig", "RefereeService", "main", "score_reply"]
 
 log = logging.getLogger(__name__)
-
-_MSGPACK = zenoh.Encoding(schemas.ENCODING)
 
 
 @dataclass(frozen=True)
@@ -64,12 +69,7 @@ class RefereeConfig:
     match_id: str
     field: str = "field0"
     db_path: Path = Path("referee.sqlite")
-    # zenoh
-    mode: str = "peer"
-    connect: tuple[str, ...] = ()
-    listen: tuple[str, ...] = ()
-    zenoh_config_file: Path | None = None
-    multicast: bool = False
+    zenoh: ZenohEndpoints = dc.field(default_factory=ZenohEndpoints)
     # the match
     goals: Mapping[str, tuple[float, float]] = dc.field(default_factory=dict)
     teams: Mapping[str, str] = dc.field(default_factory=dict)
@@ -90,23 +90,6 @@ class RefereeConfig:
         for name in ("match_id", "field"):
             if not schemas.keys.is_valid_id(getattr(self, name)):
                 raise ValueError(f"{name} {getattr(self, name)!r} must match [a-z0-9_-]+ (≤ 64)")
-        if self.mode not in ("peer", "client", "router"):
-            raise ValueError(f"zenoh mode must be peer, client or router, not {self.mode!r}")
-
-
-def zenoh_config(cfg: RefereeConfig) -> zenoh.Config:
-    conf = (
-        zenoh.Config.from_file(str(cfg.zenoh_config_file))
-        if cfg.zenoh_config_file
-        else (zenoh.Config())
-    )
-    conf.insert_json5("mode", json.dumps(cfg.mode))
-    conf.insert_json5("scouting/multicast/enabled", json.dumps(cfg.multicast))
-    if cfg.connect:
-        conf.insert_json5("connect/endpoints", json.dumps(list(cfg.connect)))
-    if cfg.listen:
-        conf.insert_json5("listen/endpoints", json.dumps(list(cfg.listen)))
-    return conf
 
 
 def _settings(cfg: RefereeConfig) -> dict[str, Any]:
@@ -177,9 +160,8 @@ class RefereeService:
             robots=info.robots,
         )
         self.truth_time_s = 0.0
-        self.dropped: Counter[str] = Counter()
+        self.dropped = DropCounter()  # written by Zenoh callbacks (inbox full) and the loop
         self.inbox: queue.Queue[tuple[str, Any]] = queue.Queue(maxsize=cfg.inbox_max)
-        self.prefix = f"soccer/{cfg.field}"
         self.session: zenoh.Session | None = None
         self.publisher: zenoh.Publisher | None = None
         self._saved = (info.truth_tick, info.contact_seq, tuple(sorted(info.robots)))
@@ -202,7 +184,7 @@ class RefereeService:
         try:
             self.inbox.put_nowait(item)
         except queue.Full:
-            self.dropped[f"{item[0]}: inbox full"] += 1  # Counter += is atomic enough under GIL
+            self.dropped.add(f"{item[0]}: inbox full")
 
     def _on_sample(self, kind: str) -> Any:
         def cb(sample: zenoh.Sample) -> None:
@@ -219,7 +201,7 @@ class RefereeService:
             return msg
         except schemas.SchemaError as exc:
             reason = _drop_reason(kind, exc)
-            self.dropped[reason] += 1
+            self.dropped.add(reason)
             log.warning("referee: dropped %s payload (%d bytes): %s", kind, len(payload), exc)
             return None
 
@@ -311,17 +293,17 @@ class RefereeService:
         except sqlite3.Error:
             raise  # the store is the point: no event may be counted without being on disk
         except (KeyError, TypeError, ValueError) as exc:  # schema-valid but unusable
-            self.dropped[f"{kind}: unusable: {type(exc).__name__}"] += 1
+            self.dropped.add(f"{kind}: unusable: {type(exc).__name__}")
             log.warning("referee: dropped %s message: %r", kind, exc)
         except Exception as exc:  # a bug on a strange message must not stop the referee
-            self.dropped[f"{kind}: internal error: {type(exc).__name__}"] += 1
+            self.dropped.add(f"{kind}: internal error: {type(exc).__name__}")
             log.exception("referee: failed on a %s message", kind)
 
     # ------------------------------------------------------------------ catch-up
     def _query_log(self, what: str, since: int) -> list[dict[str, Any]]:
         assert self.session is not None
         kind = f"{what}_log"
-        selector = f"{self.prefix}/log/{what}?since={since}"
+        selector = f"{keys.field_key(self.cfg.field, kind)}?since={since}"
         out: list[dict[str, Any]] = []
         try:
             replies = self.session.get(
@@ -331,13 +313,13 @@ class RefereeService:
             )
             for reply in replies:
                 if reply.ok is None:
-                    self.dropped[f"{kind}: error reply"] += 1
+                    self.dropped.add(f"{kind}: error reply")
                     continue
                 msg = self._decode(kind, reply.ok.payload.to_bytes())
                 if msg is not None:
                     out.append(msg)
         except zenoh.ZError as exc:
-            self.dropped[f"{kind}: query failed"] += 1
+            self.dropped.add(f"{kind}: query failed")
             log.warning("referee: %s failed: %s", selector, exc)
         return out
 
@@ -395,7 +377,7 @@ class RefereeService:
             truth_tick=self.state.truth_tick,
             time_s=self.truth_time_s,
             contact_seq=self.state.contact_seq,
-            dropped=dict(self.dropped),
+            dropped=self.dropped.snapshot(),
             duplicates=self.state.duplicates,
             received=dict(self.received),
             finished=bool(self.cfg.goals) and set(self.cfg.goals) <= self.state.arrived,
@@ -405,14 +387,14 @@ class RefereeService:
         """``referee/score[?match_id=M][;sync]``: the score (only M's referee answers; ``sync``
         catches up from the simulator's logs first), on its own key, so that a wildcard query
         (``soccer/**``) knows the kind."""
-        self._reply(query, "referee/score", "referee_score", self._score_page)
+        self._reply(query, "referee_score", self._score_page)
 
     def answer_events(self, query: zenoh.Query) -> None:
         """``log/events?since=CURSOR[;match_id=M]``: the stored events of this match (or of
         match M in the same store; a referee whose store lacks M stays silent) recorded after
         CURSOR, a page at a time; the reply's ``since`` is the cursor to ask from next, ``more``
         says whether to."""
-        self._reply(query, "log/events", "events_log", self._events_page)
+        self._reply(query, "events_log", self._events_page)
 
     def _score_page(self, params: Any) -> dict[str, Any] | None:
         want = params.get("match_id")
@@ -441,18 +423,17 @@ class RefereeService:
     def _reply(
         self,
         query: zenoh.Query,
-        what: str,
         kind: str,
         page: Callable[[Any], dict[str, Any] | None],
     ) -> None:
-        """Answer ``query`` with ``page(parameters)`` encoded as ``kind`` on ``{prefix}/{what}``
+        """Answer ``query`` with ``page(parameters)`` encoded as ``kind`` on ``kind``'s own key
         (nothing when it returns None); a failure is logged, never raised into the loop."""
         try:
             msg = page(query.parameters)
             if msg is not None:
-                query.reply(f"{self.prefix}/{what}", schemas.encode(kind, msg), encoding=_MSGPACK)
+                reply_msg(query, kind, msg, keys.field_key(self.cfg.field, kind))
         except Exception:
-            log.exception("referee: %s query failed", what)
+            log.exception("referee: %s query failed", kind)
         finally:
             with contextlib.suppress(Exception):
                 query.drop()
@@ -460,26 +441,24 @@ class RefereeService:
     # ------------------------------------------------------------------ loop
     def run(self, session: zenoh.Session) -> None:
         self.session = session
-        p = self.prefix
+        fld = self.cfg.field
         subs = [
-            session.declare_subscriber(f"{p}/truth", self._on_sample("truth")),
-            session.declare_subscriber(f"{p}/contacts", self._on_sample("contacts")),
+            session.declare_subscriber(keys.field_key(fld, kind), self._on_sample(kind))
+            for kind in ("truth", "contacts")
         ]
         queryable = session.declare_queryable(
-            f"{p}/referee/score", lambda q: self._push(("query", q))
+            keys.field_key(fld, "referee_score"), lambda q: self._push(("query", q))
         )
         events_log = session.declare_queryable(
-            f"{p}/log/events", lambda q: self._push(("events_query", q))
+            keys.field_key(fld, "events_log"), lambda q: self._push(("events_query", q))
         )
-        self.publisher = session.declare_publisher(
-            f"{p}/referee/events",
-            encoding=_MSGPACK,
-            congestion_control=zenoh.CongestionControl.BLOCK,
-        )
+        self.publisher = declare_msgpack_publisher(session, keys.field_key(fld, "referee_event"))
         try:
             self._publish(self.store.events(self.cfg.match_id, unpublished_only=True))
             self.catch_up()
-            token = session.liveliness().declare_token(f"{p}/alive/referee/{self.cfg.match_id}")
+            token = session.liveliness().declare_token(
+                keys.alive_key(fld, "referee", self.cfg.match_id)
+            )
             try:
                 self._loop()
             finally:
@@ -545,7 +524,7 @@ def _serve(config: RefereeConfig, stop: threading.Event) -> int:
     with RefereeStore(config.db_path) as store:
         service = RefereeService(config, store, stop)
         try:
-            session_cm = zenoh.open(zenoh_config(config))
+            session_cm = zenoh.open(make_config(config.zenoh))
         except zenoh.ZError as exc:
             log.error("referee: cannot open a Zenoh session: %s", exc)
             return 1
@@ -556,10 +535,10 @@ def _serve(config: RefereeConfig, stop: threading.Event) -> int:
             "referee %s: %d events, dropped %s",
             config.match_id,
             board.events,
-            dict(service.dropped),
+            service.dropped.snapshot(),
         )
         if config.print_scoreboard:
             print(format_scoreboard(board), flush=True)
-            if service.dropped:
-                print(f"dropped messages: {dict(service.dropped)}", file=sys.stderr)
+            if service.dropped.total:
+                print(f"dropped messages: {service.dropped.snapshot()}", file=sys.stderr)
     return 0

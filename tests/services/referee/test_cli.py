@@ -43,7 +43,7 @@ def test_serve_is_the_default_and_takes_endpoints(serve: list[str], tmp_path: Pa
     assert cfg.match_id == "m7"
     assert cfg.field == "f2"
     assert cfg.db_path == db
-    assert cfg.connect == ("tcp/127.0.0.1:7999",)
+    assert cfg.zenoh.connect == ("tcp/127.0.0.1:7999",)
     assert dict(cfg.goals) == {"b1": (1.5, -2.0)}
     assert cfg.rules.arrival_tolerance_m == 0.2
     assert cfg.rules.crash_speed_mps == 1.5
@@ -80,8 +80,6 @@ def test_config_refuses_ids_outside_the_key_space() -> None:
             RefereeConfig(match_id=bad)
     with pytest.raises(ValueError, match="field"):
         RefereeConfig(match_id="m", field="f/0")
-    with pytest.raises(ValueError, match="mode"):
-        RefereeConfig(match_id="m", mode="server")
 
 
 def test_unusable_database_exits_nonzero(tmp_path: Path) -> None:

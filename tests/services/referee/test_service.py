@@ -32,6 +32,7 @@ from services.referee.rules import (
 )
 from services.referee.service import RefereeConfig, main
 from services.referee.store import RefereeStore
+from services.transport import ZenohEndpoints
 from tests.services.referee import fakesim
 from tests.services.referee.zhelp import (
     RefereeProcess,
@@ -296,7 +297,7 @@ def _in_thread_config(match_id: str, tmp_path: Path, port: int) -> RefereeConfig
         match_id=match_id,
         field=FIELD,
         db_path=tmp_path / "ref.sqlite",
-        connect=(f"tcp/127.0.0.1:{port}",),
+        zenoh=ZenohEndpoints(connect=(f"tcp/127.0.0.1:{port}",)),
         goals={"b1": (0.0, 0.0)},
         query_timeout_s=0.5,
         print_scoreboard=False,
