@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
 from services.cli import build_parser
 from services.commands.referee import build_config
+from services.transport import make_config
 from sim.scenarios import load_scenario
 
 
@@ -44,6 +46,9 @@ def test_serve_is_the_default_and_takes_endpoints(serve: list[str], tmp_path: Pa
     assert cfg.field == "f2"
     assert cfg.db_path == db
     assert cfg.zenoh.connect == ("tcp/127.0.0.1:7999",)
+    # the referee's session is built like every service's: a peer of a loopback router listens
+    # on loopback only
+    assert json.loads(make_config(cfg.zenoh).get_json("listen/endpoints")) == ["tcp/127.0.0.1:0"]
     assert dict(cfg.goals) == {"b1": (1.5, -2.0)}
     assert cfg.rules.arrival_tolerance_m == 0.2
     assert cfg.rules.crash_speed_mps == 1.5
