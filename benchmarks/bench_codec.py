@@ -4,7 +4,7 @@ Run: ``.venv/bin/python benchmarks/bench_codec.py [--rounds N] [--batch B]``
 
 The verdict is on the median (the codec's cost); p99 also shows scheduling noise.
 Each sample is the mean of ``batch`` back-to-back ``decode(kind, encode(kind, msg))`` calls
-(timer resolution); ``rounds`` samples per kind. The target (issue 5): IR encode + decode ≤ 20 µs.
+(timer resolution); ``rounds`` samples per kind. The target: IR encode + decode ≤ 20 µs.
 """
 
 from __future__ import annotations

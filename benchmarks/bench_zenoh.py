@@ -9,7 +9,7 @@ Everything runs on loopback through a router process (zenoh-python, mode router)
   (msgpack, validated) — and waits for the nav service process's tick-k ``cmd/wheels``.
 - planner: ``pfoa.Planner.step`` in this process on the same inputs.
 
-Target (issue 5): pipeline p99 ≤ 2 × (bare p99 + planner p99).
+Target: pipeline p99 ≤ 2 × (bare p99 + planner p99).
 
 Then lockstep real-time factors of full matches (router, one nav process per robot up to 6, sim):
 6 navigated robots at 20 Hz, and 22 robots at a 50 Hz control rate (target ≥ 20× and ≥ 1×).

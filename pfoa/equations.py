@@ -4,7 +4,7 @@ Zidan, Alvina, Sucipto, "Potential Field Obstacle Avoidance Powered by Grid Cert
 Minimum Histogram" (2026), section 2.  Every function cites its equation; where the paper is
 ambiguous the resolution is stated beside the code and argued in ``docs/paper-notes.md``.
 
-Frames (DESIGN.md §3): the paper's (x, z) plane is our (x, y); yaw is counter-clockwise from +x;
+Frames: the paper's (x, z) plane is our (x, y); yaw is counter-clockwise from +x;
 angles are radians (the paper's eq. 6 takes degrees).
 
 These are the reference forms, scalar and easy to check by hand.  The planner's hot path uses

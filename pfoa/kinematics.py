@@ -2,7 +2,7 @@
 
 Wheel i at body angle θᵢ, centre distance L, wheel radius r, driving tangentially:
 
-    φ̇ᵢ = (−sin θᵢ · vₓ + cos θᵢ · v_y + L · ω) / r        (body frame; DESIGN.md §12)
+    φ̇ᵢ = (−sin θᵢ · vₓ + cos θᵢ · v_y + L · ω) / r        (body frame)
 
 Saturation scales all three wheel speeds by one common factor φ̇_max / max|φ̇ᵢ| (when that is
 < 1), which keeps both the direction of travel and the ratio v/ω.

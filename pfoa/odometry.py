@@ -1,7 +1,7 @@
 """The planner's own position: the given pose blended with its dead-reckoned commands.
 
 A complementary filter (docs/paper-notes.md P11).  The pose the planner receives with noise on is
-the simulator's constant-velocity Kalman estimate over 10 Hz GPS (DESIGN.md §4); its process
+the simulator's constant-velocity Kalman estimate over 10 Hz GPS (``estimation``); its process
 model (white acceleration, σ 1 m/s²) cannot follow an omni robot that reverses its sideways
 velocity within a tick, so during such manoeuvres the estimate lags the robot by up to ≈ 0.2 m.
 The certainty grid is registered with that pose, and the gap-filling grid term (P9, P10) reads
@@ -29,7 +29,7 @@ __all__ = ["DriveModel", "PositionBlend"]
 
 class DriveModel:
     """What the wheels do with a command: they ramp toward it in wheel space, the fastest-changing
-    wheel at ``RobotParams.max_wheel_accel_radps2`` (the simulator's drive, DESIGN.md §4), so a
+    wheel at ``RobotParams.max_wheel_accel_radps2`` (as the simulator's drive does), so a
     reversal of the sideways velocity takes ≈ 0.35 s rather than one tick."""
 
     __slots__ = ("_accel", "_fwd", "_w")

@@ -67,9 +67,9 @@ class PFOAParams:
     ir_sweep_period_s: float = 4.0
 
     # --- translation ---------------------------------------------------------------------
-    max_speed_mps: float = 0.6  # DESIGN.md §4, Table 2's ≈0.55 m/s
+    max_speed_mps: float = 0.6  # Table 2's ≈0.55 m/s
     slowdown_radius_m: float = 0.5  # speed ∝ distance to goal inside this radius
-    arrival_tolerance_m: float = 0.15  # DESIGN.md §7
+    arrival_tolerance_m: float = 0.15  # the referee's arrival rule (docs/referee.md)
     # addition: stop this much inside arrival_tolerance_m.  With an estimated pose (σ ≈ 0.02 m
     # after P11) the robot otherwise parks where its estimate is inside the tolerance and the
     # truth is not, and waits there; 0 in paper mode (true pose).  docs/paper-notes.md P12.

@@ -1,6 +1,6 @@
 """Robot geometry and drive limits shared by the planners, the simulator and real robots.
 
-Frames (DESIGN.md §3): field frame x, y in metres, yaw counter-clockwise from +x; body frame +x
+Frames: field frame x, y in metres, yaw counter-clockwise from +x; body frame +x
 forward.  IR sensor i (i = 0..8) points at body angle i·40° (the paper's "distributed
 circumferentially at 40° angular intervals", section 2).
 """
@@ -23,7 +23,7 @@ class RobotParams:
 
     ``max_wheel_speed_radps`` = 12 rad/s with a 0.05 m wheel gives a 0.6 m/s rim speed: the robot
     can then translate at ≥ 0.6 m/s in every direction (worst direction: 0.6 / cos 30° ≥ 0.6), the
-    ≈0.6 m/s of the paper arenas (DESIGN.md §4).
+    ≈0.6 m/s of the paper arenas.
     """
 
     radius_m: float = 0.20

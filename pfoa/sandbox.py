@@ -2,7 +2,7 @@
 
 For closed-loop tests of the planners and for trying a planner on a laptop.  The robot moves with
 the forward kinematics of its saturated wheel speeds (no traction limits, no dynamics); IR ranges
-are cast from each sensor on the body's edge along its ray (DESIGN.md §4), clipped to
+are cast from each sensor on the body's edge along its ray, clipped to
 [d_min, d_max] and ``inf`` beyond d_max.  Contact with an obstacle is recorded, not resolved: a
 robot that touches a wall is stopped there and ``contacts`` counts it.
 """

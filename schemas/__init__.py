@@ -2,7 +2,7 @@
 
 ``encode(kind, msg) -> bytes`` / ``decode(kind, payload) -> dict`` validate against the JSON
 Schema documents in ``schemas/json/<kind>.json`` and raise ``SchemaError`` (a ``ValueError``
-naming the field). ``kind_for_key(key)`` maps a key of DESIGN.md §5 to its kind; ``keys`` builds
+naming the field). ``kind_for_key(key)`` maps a key of the key space to its kind; ``keys`` builds
 and parses keys. See docs/messages.md.
 """
 

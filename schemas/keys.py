@@ -1,4 +1,4 @@
-"""The key space of DESIGN.md §5: key builders and a parser.
+"""The key space (docs/messages.md): key builders and a parser.
 
 Every key starts ``soccer/{field}/``; ``{field}`` and robot ``{id}`` match ``[a-z0-9_-]+``.
 Robot keys are ``soccer/{field}/robot/{id}/<suffix>``; field keys ``soccer/{field}/<suffix>``.

@@ -4,7 +4,7 @@ Hosts a :class:`sim.world.World`; every control tick it publishes each robot's `
 (when a fix is due), ``ir`` and ``pose`` (pose last — it is what triggers navigation), the field's
 ``clock``, ``truth`` and ``contacts``, and applies the ``cmd/wheels`` it receives.
 
-Timing (DESIGN.md §6):
+Timing (docs/architecture.md):
 
 - lockstep: after publishing tick k it waits (bounded) for tick k's command of every navigated
   robot still under way; a late robot is counted and its last command held.  Same scenario and

@@ -2,7 +2,7 @@
 
 Field walls and static obstacles are shapes on the space's static body; robots are dynamic discs.
 
-Top-down traction (DESIGN.md §11): each robot has a kinematic *drive body* whose velocity is the
+Top-down traction: each robot has a kinematic *drive body* whose velocity is the
 velocity its wheels ask for.  A ``PivotJoint`` and a ``GearJoint`` (both ``max_bias = 0``) tie the
 robot to it, so the joints only correct *velocity* error, with a force limited to the traction
 μ·m·g (and a torque μ·m·g·L).  The robot thus tracks its wheels on free ground, while a collision

@@ -19,7 +19,7 @@ aggregate (:func:`dynamic_rows`) gives the success rate (fraction of navigated-r
 arrive in time, with a Wilson 95 % interval), the all-arrived episode rate, collisions, crash
 fouls and T/T*.
 
-Crash fouls (DESIGN.md §7, the RoboCup SSL crashing rule) come from the recorded contact
+Crash fouls (the RoboCup SSL crashing rule, docs/referee.md) come from the recorded contact
 ``begin`` events through :func:`sim.metrics.crash_fouls` (the recorder's per-robot count over the
 robot's active window, and an episode total over all events attributed to navigated robots and
 to movers).  It is the same rule as ``services.referee.rules.classify_contact`` (a test checks
@@ -396,7 +396,7 @@ class Target:
 
 
 def paper_targets(rows: Sequence[Mapping[str, Any]]) -> list[Target]:
-    """Issue 7 item 5 for PFOA on each scenario: reached with 0 collisions, min clearance ≥
+    """Targets for PFOA on each scenario: reached with 0 collisions, min clearance ≥
     0.30 m, T/T* ≤ 1.5, and (paper arenas) fewer sharp turns than Bug and hybrid A*."""
     by = {(r["scenario"], r["method"]): r for r in rows}
     out: list[Target] = []
@@ -497,7 +497,7 @@ def _md_head(title: str, meta: Mapping[str, Any]) -> list[str]:
 
 def _md_targets(targets: Sequence[Target]) -> list[str]:
     rows = [[t.name, "yes" if t.met else "**no**", t.detail] for t in targets]
-    return ["", "## Targets (issue 7, item 5)", "", *_md_table(["target", "met", "measured"], rows)]
+    return ["", "## Targets", "", *_md_table(["target", "met", "measured"], rows)]
 
 
 def write_paper_table(
@@ -803,7 +803,7 @@ def dynamic_rows(records: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 
 def dynamic_targets(rows: Sequence[Mapping[str, Any]]) -> list[Target]:
-    """Issue 7 item 5: PFOA with 5 movers, success ≥ 95 % and no crash foul by a PFOA robot."""
+    """The dynamic target: PFOA with 5 movers, success ≥ 95 % and no crash foul by a PFOA robot."""
     out = []
     for r in rows:
         if r["method"] != "pfoa" or r["k_movers"] != 5:
@@ -856,7 +856,7 @@ def write_dynamic_table(
         "success: navigated-robot runs that arrive within the time limit (Wilson 95 % interval); "
         "all arrived: episodes in which every navigated robot arrives; clean: arrived with no "
         "contact at all. Collisions and contacts per robot run (mean ± sd); crash fouls summed "
-        "over all episodes (DESIGN.md §7). T/T* over arrived runs."
+        "over all episodes (RoboCup SSL crashing rule). T/T* over arrived runs."
     )
     lines.append("")
     header = [

@@ -1,4 +1,4 @@
-"""Run metrics (DESIGN.md §9), computed from true state.
+"""Run metrics (docs/outputs.md), computed from true state.
 
 Pure functions on numpy arrays, so that hand-made trajectories can be checked and the in-process
 runner and the Zenoh sim service produce the same numbers:
@@ -9,7 +9,7 @@ runner and the Zenoh sim service produce the same numbers:
 - angle over length: Σ|Δψ| / L in rad/m;
 - clearance: robot surface to obstacle surface (static obstacles; field walls and other robots
   reported separately);
-- crash fouls from contact events (DESIGN.md §7);
+- crash fouls from contact events (docs/referee.md);
 - L*: shortest path through a visibility graph over the obstacles inflated by robot radius +
   0.05 m (a segment also by half its thickness), each round end replaced by a circumscribed
   polygon (so L* is never short of the true value by more than the polygon's 0.5 % excess
@@ -264,7 +264,7 @@ def _get(ev: Any, key: str) -> Any:
 
 
 def crash_fouls(events: Iterable[Any], robot_ids: Iterable[str]) -> dict[str, int]:
-    """Crash fouls per robot from contact ``begin`` events (DESIGN.md §7, RoboCup SSL).
+    """Crash fouls per robot from contact ``begin`` events (RoboCup SSL crashing, docs/referee.md).
 
     Robot–robot only: closing speed > 1.5 m/s is a foul for the faster robot, or for both when
     their speeds differ by less than 0.3 m/s.

@@ -6,7 +6,7 @@ the same ``results.json`` for the same scenario and seed.  Per control tick k, c
     recorder.record(k, time_s, world.truth(), contacts_of_tick_k, cv_self_of_tick_k)
 
 where ``cv_self`` maps a robot id to the CV_self of the command computed from tick k's sensors.
-Arrival (DESIGN.md §7) is decided here from truth: the first recorded tick at which a navigated
+Arrival (docs/referee.md) is decided here from truth: the first recorded tick at which a navigated
 robot's centre is within ``scenario.arrival_tolerance_m`` of its goal (:func:`has_arrived`).
 
 A robot's metrics cover its active window: from tick 0 to its arrival (inclusive), or the whole
@@ -76,7 +76,7 @@ class RobotResult:
     collisions: int  # contact begins of any kind
     static_collisions: int  # with a wall or an obstacle
     robot_contacts: int  # with another robot
-    crash_fouls: int  # DESIGN.md §7
+    crash_fouls: int  # RoboCup SSL crashing rule (docs/referee.md)
     mean_cv: float | None  # mean CV_self (eq. 9) over the recorded commands
     final_distance_m: float | None  # centre to goal at the end of the window
     l_star_m: float | None
@@ -347,7 +347,7 @@ class Recorder:
         )
 
     def finish(self) -> RunResult:
-        """Compute every robot's metrics (DESIGN.md §9) and return the run's result."""
+        """Compute every robot's metrics (docs/outputs.md) and return the run's result."""
         sc = self.scenario
         traj = self.trajectory()
         radius = sc.robot.radius_m

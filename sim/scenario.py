@@ -84,7 +84,7 @@ class RobotSpec:
 
 @dataclass(frozen=True)
 class IrNoise:
-    """DESIGN.md §4: σ = sigma0 + k·d² (m), dropouts, a cone sampled by ``cone_rays`` rays."""
+    """IR noise: σ = sigma0 + k·d² (m), dropouts, a cone sampled by ``cone_rays`` rays."""
 
     enabled: bool = False
     sigma0_m: float = 0.005

@@ -1,6 +1,6 @@
 """Sensor models: IR range rays (vectorised over all robots), GPS fixes, IMU yaw.
 
-IR (DESIGN.md §4): sensor i of a robot sits on the robot's edge at body angle i·40° and measures
+IR: sensor i of a robot sits on the robot's edge at body angle i·40° and measures
 along that bearing.  The rays are cast with numpy against the same primitives pymunk collides
 (capsule walls and segments, circles, polygon edges, every other robot's disc), all rays of all
 robots in one batch; ``tests/sim/test_sensors.py`` checks them against pymunk's

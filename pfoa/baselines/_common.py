@@ -34,7 +34,7 @@ def sensed_points(
 ) -> tuple[FloatArray, FloatArray]:
     """Field-frame hit points of the finite IR ranges and, per ray, the hit (NaN where free).
 
-    Each range is measured from its sensor on the body's edge along its ray (DESIGN.md §4), so a
+    Each range is measured from its sensor on the body's edge along its ray, so a
     hit lies at ``centre + (radius + range)·u``.  Returns ``(hits (K, 2), per_ray (n_ir, 2))``.
     """
     x, y, yaw = pose

@@ -48,7 +48,7 @@ class BugParams:
 
     robot: RobotParams = field(default_factory=RobotParams)
     max_speed_mps: float = 0.6  # constant travel speed (section 3: "constant magnitude")
-    arrival_tolerance_m: float = 0.15  # DESIGN.md §7
+    arrival_tolerance_m: float = 0.15  # the referee's arrival rule
     safety_margin_m: float = 0.10  # corridor half-width = radius + this (CP reachability)
     follow_clearance_m: float = 0.25  # boundary following: robot surface ↔ obstacle
     follow_gain_per_m: float = 2.5  # boundary following: pull toward the follow distance

@@ -57,7 +57,7 @@ class HybridAStarParams:
 
     robot: RobotParams = field(default_factory=RobotParams)
     max_speed_mps: float = 0.6
-    arrival_tolerance_m: float = 0.15  # DESIGN.md §7
+    arrival_tolerance_m: float = 0.15  # the referee's arrival rule
     # --- configuration space -----------------------------------------------------------
     safety_margin_m: float = 0.10  # obstacles inflated by robot radius + this
     map_cell_m: float = 0.05  # clearance map resolution

@@ -1,6 +1,6 @@
 """Pure referee logic: rules, events, deterministic ids and the score table (no I/O, no Zenoh).
 
-The rules are DESIGN.md §7:
+The rules (docs/referee.md):
 
 * **arrival** — the first ``truth`` tick at which a robot's centre is within
   ``arrival_tolerance_m`` of its goal; scored with that tick's time;
@@ -56,7 +56,7 @@ _YELLOW = re.compile(r"^y\d+$")
 
 @dataclass(frozen=True)
 class RefereeRules:
-    """Rule thresholds (DESIGN.md §7); strict inequalities as written there."""
+    """Rule thresholds; the inequalities are strict (docs/referee.md)."""
 
     arrival_tolerance_m: float = 0.15
     crash_speed_mps: float = 1.5  # projected relative speed above which a contact is a foul

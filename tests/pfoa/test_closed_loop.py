@@ -12,7 +12,7 @@ from pfoa import PFOAParams, Planner, PotentialFieldPlanner, SteeringMode
 from pfoa.geometry import StaticMap, point_clearance
 from pfoa.sandbox import KinematicWorld, run_episode
 
-ARENA = StaticMap.box(-0.3, -0.3, 10.3, 10.3)  # DESIGN.md §8: walls at −0.3 and 10.3
+ARENA = StaticMap.box(-0.3, -0.3, 10.3, 10.3)  # the paper arenas' walls at −0.3 and 10.3
 START = (0.0, 0.0, math.pi / 4)
 GOAL = (9.5, 9.8)
 

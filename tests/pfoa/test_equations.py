@@ -1,4 +1,4 @@
-"""Hand-computed values for each paper equation (1)-(15) and the resolutions of DESIGN.md §10."""
+"""Hand-computed values for each paper equation (1)-(15) and paper-notes' resolutions."""
 
 from __future__ import annotations
 
@@ -131,7 +131,7 @@ def test_eq14_grows_repulsion_by_up_to_70_percent() -> None:
     """Section 3: when CV_risk > 0.8, F_rep grows by up to 70 %.
 
     With onset 0 (the function's default): the earlier reading, growing from CV_risk = 0; the
-    planner's reading since issue 7 (onset 0.8) is pinned by the next test.
+    planner's reading (onset 0.8) is pinned by the next test.
     """
     assert eq.repulsion_weight(0.0, 0.7) == pytest.approx(1.0)
     assert eq.repulsion_weight(0.8, 0.7) == pytest.approx(1.56)

@@ -158,7 +158,7 @@ def test_eq14_weighting_in_the_planner() -> None:
     raw_norm = math.hypot(*raw)
     cv_self = eq9_cv_self(0.0, 1.0, raw_norm, 0.01)
     assert cmd.diagnostics.cv_self == pytest.approx(cv_self)
-    # eq. 14 as read since issue 7 (paper-notes P5): the boost starts at CV_risk = 0.8, so at
+    # eq. 14 as read in paper-notes P5: the boost starts at CV_risk = 0.8, so at
     # this moderate risk (≈ 0.2) the weight is 1 (it was 1 + 0.7·CV_risk before)
     w = repulsion_weight(1 - cv_self, 0.7, 0.8)
     assert w == 1.0

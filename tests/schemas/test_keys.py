@@ -1,4 +1,4 @@
-"""Key builders, the parser and kind_for_key over the key space of DESIGN.md §5."""
+"""Key builders, the parser and kind_for_key over the key space."""
 
 from __future__ import annotations
 

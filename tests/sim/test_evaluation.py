@@ -102,7 +102,7 @@ def test_paper_record_of_a_slow_detour_with_two_corners() -> None:
     res = _record_polyline(sc, pts, 0.4)
     rec = ev.paper_record(res)
     l_star = rec["l_star_m"]
-    # arrival is 0.15 m short of the goal (DESIGN.md §7)
+    # arrival is 0.15 m short of the goal (the arrival tolerance)
     assert rec["time_s"] == pytest.approx((14.0 - 0.15) / 0.4, abs=0.06)
     assert rec["l_over_lstar"] == pytest.approx((14.0 - 0.15) / l_star, rel=0.01)
     assert rec["t_over_tstar"] == pytest.approx(

@@ -1,4 +1,4 @@
-"""Metric functions on hand-made trajectories (DESIGN.md §9)."""
+"""Metric functions on hand-made trajectories."""
 
 from __future__ import annotations
 

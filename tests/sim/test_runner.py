@@ -273,7 +273,7 @@ goal = [-4.0, 0.0]
 
 
 def test_two_pfoa_robots_swap_places_in_a_corridor() -> None:
-    """Issue 4 item 9: two robots swapping places in a corridor with ``pfoa`` both arrive."""
+    """Two robots swapping places in a corridor with ``pfoa`` both arrive."""
     sc = parse_scenario(CORRIDOR_SWAP)
     res = run_inproc(sc, seed=0, planner="pfoa")
     for r in res.navigated:
@@ -303,7 +303,7 @@ def test_paper_mode_scenarios_get_paper_mode_planners() -> None:
 def test_pfoa_keeps_clear_of_valley_edges_in_the_dense_arena() -> None:
     """Paper-notes V11: in arena 3 (dense obstacles, paper mode) the valley direction keeps a
     40° margin from its opening's edges; the same run without the margin
-    (``valley_margin_sectors = 0``) makes more sharp turns (DESIGN §9), and with it the robot
+    (``valley_margin_sectors = 0``) makes more sharp turns, and with it the robot
     makes fewer than the Bug baseline's 8 there."""
     from pfoa.registry import make_planner
     from sim.scenarios import load_scenario
