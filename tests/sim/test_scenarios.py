@@ -220,3 +220,55 @@ def test_minimal_is_valid() -> None:
     sc = parse_scenario(MINIMAL)
     assert sc.robots[0].start == pytest.approx((0.0, 0.0, math.pi / 4))
     assert sc.robots[0].planner == "pfoa"
+
+
+DOC = Path(__file__).resolve().parents[2] / "docs" / "scenarios.md"
+
+
+def _documented_keys() -> set[str]:
+    import re
+
+    # `key`, and the tables as `[sensors.ir]`, `[[robots]]`
+    found = re.findall(r"`\[*([a-z_0-9.]+)\]*`", DOC.read_text(encoding="utf-8"))
+    return {part for token in found for part in token.split(".")}
+
+
+def _person_key(name: str) -> str:
+    return name[: -len("_rad")] + "_deg" if name.endswith("_rad") else name
+
+
+def test_docs_list_every_scenario_key() -> None:
+    # docs/scenarios.md is the format's reference: a key the loader accepts must be in it
+    import dataclasses as dc
+
+    from pfoa.robot import RobotParams
+    from sim.scenario import (
+        FieldSpec,
+        GpsNoise,
+        ImuNoise,
+        IrNoise,
+        MoverSpec,
+        ObstacleSpec,
+        RobotSpec,
+        SensorSpec,
+    )
+
+    classes = (
+        Scenario, FieldSpec, ObstacleSpec, RobotParams, SensorSpec, IrNoise, GpsNoise, ImuNoise,
+        RobotSpec, MoverSpec,
+    )  # fmt: skip
+    keys = {_person_key(f.name) for cls in classes for f in dc.fields(cls) if f.init}
+    keys.add("start_yaw_deg")
+    missing = sorted(keys - _documented_keys())
+    assert not missing, f"docs/scenarios.md does not describe {missing}"
+
+
+def test_docs_example_loads() -> None:
+    import re
+
+    block = re.search(r"```toml\n(.*?)```", DOC.read_text(encoding="utf-8"), re.S)
+    assert block is not None
+    sc = parse_scenario(block.group(1))
+    assert sc.name == "wall-and-shuttle"
+    assert [r.id for r in sc.navigated] == ["b1"]
+    assert sc.robots[1].mover is not None
