@@ -237,28 +237,28 @@ def _person_key(name: str) -> str:
     return name[: -len("_rad")] + "_deg" if name.endswith("_rad") else name
 
 
+def _format_keys(cls: type, out: set[str]) -> set[str]:
+    """Every init field of ``cls`` and of the dataclasses its fields hold, as a file spells it."""
+    import dataclasses as dc
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    for f in dc.fields(cls):
+        if f.init:
+            out.add(_person_key(f.name))
+            stack = [hints[f.name]]
+            while stack:
+                h = stack.pop()
+                if isinstance(h, type) and dc.is_dataclass(h):
+                    _format_keys(h, out)
+                stack.extend(typing.get_args(h))
+    return out
+
+
 def test_docs_list_every_scenario_key() -> None:
     # docs/scenarios.md is the format's reference: a key the loader accepts must be in it
-    import dataclasses as dc
-
-    from pfoa.robot import RobotParams
-    from sim.scenario import (
-        FieldSpec,
-        GpsNoise,
-        ImuNoise,
-        IrNoise,
-        MoverSpec,
-        ObstacleSpec,
-        RobotSpec,
-        SensorSpec,
-    )
-
-    classes = (
-        Scenario, FieldSpec, ObstacleSpec, RobotParams, SensorSpec, IrNoise, GpsNoise, ImuNoise,
-        RobotSpec, MoverSpec,
-    )  # fmt: skip
-    keys = {_person_key(f.name) for cls in classes for f in dc.fields(cls) if f.init}
-    keys.add("start_yaw_deg")
+    keys = _format_keys(Scenario, {"start_yaw_deg"})
+    assert {"cone_rays", "wheel_angles_deg", "turn_interval_s"} <= keys  # the walk reaches down
     missing = sorted(keys - _documented_keys())
     assert not missing, f"docs/scenarios.md does not describe {missing}"
 
