@@ -7,7 +7,7 @@ liveliness token ``soccer/{field}/alive/referee/{match_id}``.
 
 Threads: Zenoh callbacks only push raw samples and queries into one bounded inbox; a single main
 loop decodes, scores, stores, publishes and replies — so truth is processed in tick order and no
-lock guards the state.
+lock guards the state (docs/services.md, "Threads and callbacks", compares the services).
 
 Catch-up ("nothing lost"): on start (or restart) the referee loads its match's events and
 watermarks (last truth tick, last contact seq) from SQLite, subscribes, then pages through the
