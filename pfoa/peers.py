@@ -139,7 +139,7 @@ def closest_approach(
     (t* = 0 when |v| = 0: the distance never changes.)
     """
     vv = vx * vx + vy * vy
-    t = 0.0 if vv <= _EPS else min(max(-(px * vx + py * vy) / vv, 0.0), horizon_s)
+    t = 0.0 if vv == 0.0 else min(max(-(px * vx + py * vy) / vv, 0.0), horizon_s)
     return t, math.hypot(px + vx * t, py + vy * t)
 
 
@@ -151,19 +151,21 @@ def time_to_collision(
     |p + v·t|² = R² is the quadratic a·t² + 2b·t + c = 0 with a = |v|², b = p·v,
     c = |p|² − R²; the discs approach only while b < 0, and touch first at
 
-        τ = (−b − √(b² − a·c)) / a     (when b² ≥ a·c)
+        τ = (−b − √(b² − a·c)) / a = c / (−b + √(b² − a·c))     (when b² ≥ a·c)
+
+    (the second form, which has no cancellation when |v| is small, is the one computed).
     """
     c = px * px + py * py - contact_m * contact_m
     if c <= 0.0:
         return 0.0
     a = vx * vx + vy * vy
     b = px * vx + py * vy
-    if a <= _EPS or b >= 0.0:
+    if a == 0.0 or b >= 0.0:
         return math.inf
     disc = b * b - a * c
     if disc < 0.0:
         return math.inf
-    tau = (-b - math.sqrt(disc)) / a
+    tau = c / (-b + math.sqrt(disc))
     return tau if tau <= horizon_s else math.inf
 
 
