@@ -1,0 +1,66 @@
+"""pfoa.peer_stage: the grid mask, the grid forgetting and the force of one step's peers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pfoa.grid import CertaintyGrid
+from pfoa.peer_stage import PeerStage
+from pfoa.peers import Peer, PeerParams, peers_force
+
+P = PeerParams()
+
+
+def test_begin_keeps_the_usable_peers() -> None:
+    stage = PeerStage(P, 0.2, 1.0)
+    fresh = Peer(1.0, 0.0, 0.0, 0.0, 0.2, 0.1, "b2")
+    stale = Peer(2.0, 0.0, 0.0, 0.0, 0.2, 0.9, "b3")
+    assert stage.begin([fresh, stale]) == (fresh,)
+    assert stage.peers == (fresh,)
+    assert stage.begin([]) == ()
+
+
+def test_explained_rays_by_hand() -> None:
+    """Robot at (0, 0), radius 0.2 m; ray 0 along +x reads 0.5 m: the hit is at (0.7, 0).  A
+    peer at (0.9, 0), r = 0.2 m: 0.2 m ≤ r + margin = 0.3 m → explained.  Ray 1 along +y reads
+    0.5 m → (0, 0.7), 1.14 m from the peer → not; ray 2 reads inf → never."""
+    stage = PeerStage(P, 0.2, 1.0)
+    ranges = np.array([0.5, 0.5, math.inf])
+    ux, uy = np.array([1.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])
+    assert stage.explained_rays(ranges, 0.0, 0.0, ux, uy) is None  # no peers yet
+    stage.begin([Peer(0.9, 0.0, 0.0, 0.0, 0.2, 0.0)])
+    got = stage.explained_rays(ranges, 0.0, 0.0, ux, uy)
+    assert got is not None and got.tolist() == [True, False, False]
+    # a pose 0.5 s old of a peer at (0.5, 0) moving +x at 0.4 m/s: it is at (0.7, 0) now
+    stage.begin([Peer(0.5, 0.0, 0.4, 0.0, 0.2, 0.5)])
+    assert stage.explained_rays(ranges, 0.0, 0.0, ux, uy).tolist() == [True, False, False]  # type: ignore[union-attr]
+
+
+def test_forget_empties_the_cells_under_a_peer_only() -> None:
+    grid = CertaintyGrid(0.1, 64, 3.0)
+    grid.recenter(0.0, 0.0)
+    pts = np.array([1.05 + 0.05j, 1.25 + 0.05j, 2.05 + 0.05j])
+    grid.add_points(pts, np.array([2.0, 2.0, 2.0]))
+    stage = PeerStage(P, 0.2, 1.0)
+    stage.forget(grid)  # no peers: nothing
+    assert grid.value_at(1.05, 0.05) == 2.0
+    stage.begin([Peer(1.0, 0.0, 0.0, 0.0, 0.2, 0.0)])
+    stage.forget(grid)
+    assert grid.value_at(1.05, 0.05) == 0.0 and grid.value_at(1.25, 0.05) == 0.0  # 0.25 ≤ 0.3
+    assert grid.value_at(2.05, 0.05) == 2.0
+    fresh = CertaintyGrid(0.1, 64, 3.0)
+    stage.forget(fresh)  # never centred: nothing to forget, no error
+    assert fresh.total() == 0.0
+
+
+def test_force_is_the_scaled_peer_force() -> None:
+    peer = Peer(3.0, 0.0, -1.0, 0.0, 0.2, 0.0)
+    stage = PeerStage(P, 0.2, 2.0)
+    assert stage.force(0.0, 0.0, 1.0, 0.0) == (0.0, 0.0)  # begin not called: no peers
+    stage.begin([peer])
+    fx, fy = peers_force(0.0, 0.0, 1.0, 0.0, 0.2, [peer], P)
+    assert stage.force(0.0, 0.0, 1.0, 0.0) == pytest.approx((2.0 * fx, 2.0 * fy))
+    assert (fx, fy) == pytest.approx((-7 / 6, -7 / 12))  # the head-on pair of test_peers
