@@ -21,7 +21,7 @@ from sim.scenarios import (
 
 PAPER = ("paper-arena-1", "paper-arena-2", "paper-arena-3")
 KB = ("kb-u-trap", "kb-gap", "kb-corridor", "kb-long-wall")
-SOCCER = ("soccer-2", "soccer-swap-6", "soccer-movers", "soccer-22")
+SOCCER = ("soccer-2", "soccer-swap-6", "soccer-swap-8", "soccer-movers", "soccer-22")
 
 MINIMAL = """
 name = "mini"
