@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from pfoa.registry import make_planner, planner_names
-from sim.evaluation import PAPER_SCENARIOS
+from sim.bench.paper import PAPER_SCENARIOS
 from sim.runner import run_inproc
 from sim.scenarios import load_scenario
 

@@ -11,7 +11,7 @@
   each robot ended, contacts marked (written by ``pfoa-soccer run`` next to results.json);
 - :func:`animate_match` — the same run as an animated GIF (``pfoa-soccer run --animate``).
 
-Traces come from :func:`sim.evaluation.trace_run`; trajectories from the paper bench.
+Traces come from :func:`sim.bench.traces.trace_run`; trajectories from the paper bench.
 """
 
 from __future__ import annotations
@@ -33,7 +33,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Polygon
 
-from sim.evaluation import METHOD_LABELS, Trace
+from sim.bench.tables import METHOD_LABELS
+from sim.bench.traces import Trace
 from sim.recorder import RunResult
 from sim.scenario import Scenario
 

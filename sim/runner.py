@@ -1,10 +1,8 @@
-"""The in-process runner: step the world with each robot's planner called directly.
+"""The in-process runner: the tick loop (:mod:`sim.loop`) with each robot's planner called
+directly and a recorder watching.
 
-Per control tick k (the same order as the Zenoh sim service in lockstep, so both write the same
-``results.json``): read truth and tick k's contacts, mark arrivals, ask every navigated robot that
-has not arrived for a command from its tick-k observation (an arrived robot gets zero wheel
-speeds), record the tick, stop when every navigated robot has arrived, else step the world.
-The run lasts at most ``scenario.duration_s``.
+The Zenoh simulator service in lockstep runs the same loop, so both write the same
+``results.json``.
 
 ``write_results`` writes ``DIR/results.json`` and ``DIR/trajectory.npz``; ``load_results`` reads
 them back; ``format_table`` is the per-robot table the command line prints.
@@ -13,25 +11,35 @@ them back; ``format_table`` is the per-robot table the command line prints.
 from __future__ import annotations
 
 import json
-import math
-import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from pfoa.geometry import StaticMap
 from pfoa.interface import PlannerProtocol
 from pfoa.registry import make_planner
-from sim.recorder import Recorder, RobotResult, RunResult, Trajectory, has_arrived
+from sim.loop import (
+    Observer,
+    PlannerSource,
+    ProgressObserver,
+    RecorderObserver,
+    TickLoop,
+    n_ticks,
+)
+from sim.recorder import Recorder, RobotResult, RunResult, Trajectory
 from sim.scenario import RobotSpec, Scenario
+
+if TYPE_CHECKING:
+    from sim.world import World
 
 __all__ = [
     "PlannerFactory",
     "default_planner_factory",
     "format_table",
     "load_results",
+    "make_planners",
     "run_inproc",
     "write_results",
 ]
@@ -62,69 +70,29 @@ def run_inproc(
     """Run ``scenario`` in this process; ``planner`` overrides every navigated robot's planner."""
     from sim.world import World
 
-    factory = planner_factory or default_planner_factory
     world = World(scenario, seed=seed)
     obs = world.reset(seed=seed)
-    navigated = scenario.navigated
-    planners = {
-        r.id: factory(planner or str(r.planner), r, scenario, world.static_map) for r in navigated
-    }
+    source = PlannerSource(scenario, make_planners(scenario, world, planner, planner_factory))
     recorder = Recorder(scenario, seed=seed, planner=planner)
-    dt = scenario.control_dt_s
-    n_ticks = round(scenario.duration_s / dt)
-    tol = scenario.arrival_tolerance_m
-    arrived: set[str] = set()
-    zero = (0.0, 0.0, 0.0)
-    bar = _progress_bar(progress, n_ticks, scenario.name)
-    try:
-        for _ in range(n_ticks):
-            tick, t = world.tick, world.time_s
-            truth = world.truth()
-            contacts = [c.to_dict() for c in world.drain_contacts()]
-            for r in navigated:
-                if r.id not in arrived:
-                    tr = truth[r.id]
-                    if has_arrived(tr.x_m, tr.y_m, r.goal, tol):
-                        arrived.add(r.id)
-            wheels: dict[str, tuple[float, float, float]] = {}
-            cvs: dict[str, float] = {}
-            for r in navigated:
-                if r.id in arrived:
-                    wheels[r.id] = zero
-                    continue
-                o = obs[r.id]
-                pose = (o.pose.x_m, o.pose.y_m, o.pose.yaw_rad)
-                assert r.goal is not None  # navigated
-                try:
-                    cmd = planners[r.id].step(o.ir_ranges_m.tolist(), pose, r.goal, dt)
-                except Exception as exc:
-                    raise RuntimeError(
-                        f"{scenario.name}: planner of robot {r.id!r} failed at tick {tick}: {exc}"
-                    ) from exc
-                w0, w1, w2 = (float(v) for v in cmd.wheel_speeds)
-                wheels[r.id] = (w0, w1, w2)
-                cv = float(cmd.diagnostics.cv_self)
-                if math.isfinite(cv):
-                    cvs[r.id] = cv
-            recorder.record(tick, t, truth, contacts, cvs, wheels)
-            if bar is not None:
-                bar.update(1)
-            if navigated and len(arrived) == len(navigated):
-                break
-            obs = world.step(wheels)
-    finally:
-        if bar is not None:
-            bar.close()
+    observers: list[Observer] = [RecorderObserver(recorder)]
+    if progress:
+        observers.append(ProgressObserver(n_ticks(scenario), scenario.name))
+    TickLoop(world, obs, source, observers).run()
     return recorder.finish()
 
 
-def _progress_bar(enabled: bool, total: int, name: str) -> Any:
-    if not enabled:
-        return None
-    from tqdm import tqdm  # type: ignore[import-untyped]
-
-    # shown only once a run has lasted a couple of seconds
-    return tqdm(total=total, desc=name, unit="tick", file=sys.stderr, delay=2.0, leave=False)
+def make_planners(
+    scenario: Scenario,
+    world: World,
+    planner: str | None = None,
+    planner_factory: PlannerFactory | None = None,
+) -> dict[str, PlannerProtocol]:
+    """A fresh planner per navigated robot: ``planner`` (or the robot's own) from the factory."""
+    factory = planner_factory or default_planner_factory
+    return {
+        r.id: factory(planner or str(r.planner), r, scenario, world.static_map)
+        for r in scenario.navigated
+    }
 
 
 # ------------------------------------------------------------------------------------------

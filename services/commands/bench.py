@@ -4,7 +4,7 @@
 (lockstep, fixed seeds 0..N−1) and writes ``DIR/table.md``, ``DIR/table.json`` and the figures;
 ``bench dynamic --out DIR`` runs the soccer-field scenes with K scripted movers and writes
 ``DIR/episodes.jsonl`` (one line per episode, as they finish), ``DIR/table.md``,
-``DIR/table.json`` and ``DIR/success_vs_k.png``.  See ``sim.evaluation`` and docs/results.md.
+``DIR/table.json`` and ``DIR/success_vs_k.png``.  See ``sim.bench`` and docs/results.md.
 """
 
 from __future__ import annotations
@@ -48,14 +48,8 @@ def _positive(text: str) -> int:
 
 def register(sub: Any) -> None:
     from pfoa.registry import planner_names
-    from sim.evaluation import (
-        DYN_DURATION_S,
-        DYN_MOVERS,
-        DYN_NAVIGATED,
-        DYNAMIC_METHODS,
-        PAPER_METHODS,
-        PAPER_SCENARIOS,
-    )
+    from sim.bench.dynamic import DYN_DURATION_S, DYN_MOVERS, DYN_NAVIGATED, DYNAMIC_METHODS
+    from sim.bench.paper import PAPER_METHODS, PAPER_SCENARIOS
 
     p = sub.add_parser(
         "bench",
@@ -152,7 +146,7 @@ def register(sub: Any) -> None:
 
 
 def _meta(extra: dict[str, Any]) -> dict[str, Any]:
-    from sim.evaluation import git_commit
+    from sim.bench.tables import git_commit
 
     argv = ["pfoa-soccer", *sys.argv[1:]] if sys.argv[0].endswith("pfoa-soccer") else None
     meta: dict[str, Any] = {"commit": git_commit()}
@@ -167,13 +161,8 @@ def _meta(extra: dict[str, Any]) -> dict[str, Any]:
 
 
 def _paper(args: argparse.Namespace) -> int:
-    from sim.evaluation import (
-        PaperTask,
-        paper_scenario,
-        run_paper_task,
-        run_tasks,
-        write_paper_table,
-    )
+    from sim.bench.paper import PaperTask, paper_scenario, run_paper_task, write_paper_table
+    from sim.bench.pool import run_tasks
     from sim.scenarios import ScenarioError
 
     try:
@@ -233,7 +222,8 @@ def _paper_figures(
     noise: bool,
 ) -> list[Path]:
     from sim import plots
-    from sim.evaluation import PAPER_ARENAS, trace_run
+    from sim.bench.paper import PAPER_ARENAS
+    from sim.bench.traces import trace_run
 
     figs: list[Path] = []
     arenas = [scenarios[n] for n in scenarios if n in PAPER_ARENAS]
@@ -289,14 +279,14 @@ def _read_jsonl(path: Path) -> list[dict[str, Any]]:
 
 def _dynamic(args: argparse.Namespace) -> int:
     from sim import plots
-    from sim.evaluation import (
+    from sim.bench.dynamic import (
         DYN_DURATION_S,
         DynamicTask,
         dynamic_rows,
         run_dynamic_task,
-        run_tasks,
         write_dynamic_table,
     )
+    from sim.bench.pool import run_tasks
 
     if not args.time_limit > 0.0:
         print("error: --time-limit must be > 0", file=sys.stderr)

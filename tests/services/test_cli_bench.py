@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from services.cli import main
-from sim.evaluation import PAPER_TABLE2
+from sim.bench.paper import PAPER_TABLE2
 
 PAPER_COLUMNS = (
     "time s",

@@ -16,7 +16,7 @@ import pytest
 
 from pfoa.interface import PlannerProtocol
 from pfoa.registry import make_planner
-from sim.evaluation import paper_scenario
+from sim.bench.paper import paper_scenario
 from sim.runner import run_inproc
 
 
