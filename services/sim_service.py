@@ -1,18 +1,23 @@
 """The field simulator as a Zenoh service.
 
-Hosts a :class:`sim.world.World`; every control tick it publishes each robot's ``imu``, ``gps``
-(when a fix is due), ``ir`` and ``pose`` (pose last — it is what triggers navigation), the field's
-``clock``, ``truth`` and ``contacts``, and applies the ``cmd/wheels`` it receives.
+Hosts a :class:`sim.world.World` and runs the tick loop of :mod:`sim.loop` — the one the
+in-process runner runs — with Zenoh at both ends: every control tick the
+:class:`services.sim_publish.FieldPublisher` observer publishes each robot's ``imu``, ``gps``
+(when a fix is due), ``ir`` and ``pose`` (pose last — it is what triggers navigation), the
+field's ``clock``, ``truth`` and ``contacts``; the command source applies the ``cmd/wheels`` it
+receives (:mod:`services.sim_commands`).
 
 Timing (DESIGN.md §6):
 
-- lockstep: after publishing tick k it waits (bounded) for tick k's command of every navigated
-  robot still under way; a late robot is counted and its last command held.  Same scenario and
-  seed → the same results as the in-process runner.
-- realtime: wall-clock ticks; a robot whose latest command is older than ``watchdog_s`` is
-  stopped.
+- lockstep (:class:`~services.sim_commands.LockstepSource`): after publishing tick k it waits
+  (bounded) for tick k's command of every navigated robot still under way; a late robot is
+  counted and its last command held.  Same scenario and seed → the same results as the
+  in-process runner.
+- realtime (:class:`~services.sim_commands.RealtimeSource`): wall-clock ticks; a robot whose
+  latest command is older than ``watchdog_s`` is stopped.
 
-Queryables: ``scenario``, ``robot/{id}/state`` (source "sim"), ``log/contacts?since=SEQ`` and
+Queryables: ``scenario``, ``robot/{id}/state`` (source "sim": the robot's
+:class:`~services.sim_commands.RobotCounters`), ``log/contacts?since=SEQ`` and
 ``log/truth?since=TICK`` (bounded logs for catch-up).  Liveliness: ``alive/sim/{match_id}``.
 """
 
@@ -35,15 +40,17 @@ import zenoh
 import schemas
 from schemas import keys
 from services.lifecycle import StopFlag
+from services.sim_commands import CommandInbox, LockstepSource, RealtimeSource, SimCounters
+from services.sim_publish import FieldPublisher
 from services.transport import (
     DropCounter,
     ZenohEndpoints,
     declare_decoded_subscriber,
-    declare_msgpack_publisher,
     make_config,
     put_msg,
     reply_msg,
 )
+from sim.loop import Observer, ProgressObserver, RecorderObserver, TickLoop, n_ticks
 from sim.scenario import Scenario
 
 __all__ = ["SimServiceConfig", "main", "scenario_info"]
@@ -109,41 +116,6 @@ def scenario_info(sc: Scenario, world: Any, cfg: SimServiceConfig) -> dict[str, 
     }
 
 
-class _Commands:
-    """Latest wheel command per robot, with the tick it answers and when it arrived."""
-
-    def __init__(self) -> None:
-        self.cond = threading.Condition()
-        self.latest: dict[str, tuple[int, tuple[float, float, float], float]] = {}
-        self.cv_self: dict[tuple[str, int], float] = {}
-
-    def on_wheels(self, key: str, msg: dict[str, Any]) -> None:
-        rid = key.split("/")[3]
-        w = msg["wheel_speeds_radps"]
-        cv = msg.get("cv_self")
-        with self.cond:
-            if cv is not None:
-                self.cv_self[(rid, int(msg["tick"]))] = float(cv)
-            self.latest[rid] = (
-                int(msg["tick"]),
-                (float(w[0]), float(w[1]), float(w[2])),
-                time.monotonic(),
-            )
-            self.cond.notify_all()
-
-    def wait_tick(self, robots: Iterable[str], tick: int, timeout_s: float) -> set[str]:
-        """Wait until every robot has answered ``tick``; return the late ones."""
-        want = set(robots)
-        deadline = time.monotonic() + timeout_s
-        with self.cond:
-            while True:
-                late = {r for r in want if self.latest.get(r, (-1,))[0] < tick}
-                remaining = deadline - time.monotonic()
-                if not late or remaining <= 0:
-                    return late
-                self.cond.wait(remaining)
-
-
 class _Logs:
     """Bounded catch-up logs: contact events by seq, truth frames by tick.
 
@@ -207,11 +179,11 @@ class _Logs:
 
 
 def _wait_tokens(
-    session: zenoh.Session, keys: list[str], timeout_s: float, stop: StopFlag
+    session: zenoh.Session, wanted: list[str], timeout_s: float, stop: StopFlag
 ) -> list[str]:
     """Wait until a liveliness token exists for every key expression; return the missing ones."""
     deadline = time.monotonic() + timeout_s
-    missing = list(keys)
+    missing = list(wanted)
     while missing and time.monotonic() < deadline and not stop.is_set():
         still = []
         for k in missing:
@@ -239,360 +211,206 @@ def _wait_matching(pubs: list[zenoh.Publisher], timeout_s: float, stop: StopFlag
 
 
 def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
-    from sim.recorder import Recorder, has_arrived
-    from sim.runner import write_results
-    from sim.world import World
-
-    stop = stop or StopFlag()
-    sc = config.scenario
-    mode = config.mode or sc.timing
-    fld = config.field
-    world = World(sc, seed=config.seed)
-    obs = world.reset(seed=config.seed)
-    info = scenario_info(sc, world, config)
-    navigated = [r.id for r in sc.navigated]
-    goals = {r.id: r.goal for r in sc.navigated}
-    commands = _Commands()
-    logs = _Logs(config.log_capacity, config.log_reply_limit)
-    drops = DropCounter()
-    recorder = Recorder(sc, seed=config.seed, planner=config.planner)
-    late_counts: collections.Counter[str] = collections.Counter()
-    arrived: set[str] = set()
-    watchdog_stopped: set[str] = set()
-    watchdog_count: collections.Counter[str] = collections.Counter()
-    applied: dict[str, tuple[tuple[float, float, float], float | None]] = {}
-    stopped_after: dict[str, float] = {}  # age of the last command when the watchdog stopped
-    max_applied_age: collections.Counter[str] = collections.Counter()
-    n_ticks = round(sc.duration_s / sc.control_dt_s)
-
+    """Serve ``config``'s match until its last tick (or ``stop``); 0, or 3 when a nav service
+    never came up."""
+    service = _SimService(config, stop or StopFlag())
     with zenoh.open(make_config(config.zenoh)) as session:
+        return service.serve(session)
 
-        def pub(key: str) -> zenoh.Publisher:
-            return declare_msgpack_publisher(session, key)
 
-        pubs = {
-            (rid, s): pub(keys.robot_key(fld, rid, s))
+# the wall-time split of the loop's phases (sim.loop.TickLoop.times_s) as sim_stats.json names it
+_SPLIT_NAMES = {
+    "read_s": "publish_s",
+    "commands_s": "wait_commands_s",
+    "observe_s": "record_s",
+    "world_step_s": "world_step_s",
+}
+
+
+class _SimService:
+    """One match: the world, the tick loop and its Zenoh ends (publisher, command source,
+    queryables)."""
+
+    def __init__(self, config: SimServiceConfig, stop: StopFlag) -> None:
+        from sim.recorder import Recorder
+        from sim.world import World
+
+        sc = config.scenario
+        self.config, self.stop, self.scenario = config, stop, sc
+        self.mode = config.mode or sc.timing
+        self.world = World(sc, seed=config.seed)
+        self.first_obs = self.world.reset(seed=config.seed)
+        self.info = scenario_info(sc, self.world, config)
+        self.inbox = CommandInbox()
+        self.logs = _Logs(config.log_capacity, config.log_reply_limit)
+        self.drops = DropCounter()
+        self.counters = SimCounters(sc.robot_ids)
+        self.recorder = Recorder(sc, seed=config.seed, planner=config.planner)
+        self.loop: TickLoop | None = None
+        self.state_keys = {
+            rid: zenoh.KeyExpr(keys.robot_key(config.field, rid, "robot_state"))
             for rid in sc.robot_ids
-            for s in ("ir", "gps", "imu", "pose", "goal")
         }
-        clock_pub, truth_pub, contacts_pub = (
-            pub(keys.field_key(fld, n)) for n in ("clock", "truth", "contacts")
+
+    # ---------------------------------------------------------------------------- serving
+
+    def serve(self, session: zenoh.Session) -> int:
+        cfg, sc = self.config, self.scenario
+        publisher = FieldPublisher(
+            session,
+            cfg.field,
+            sc.robot_ids,
+            logs=self.logs,
+            counters=self.counters,
+            clock_fields={"dt_s": sc.control_dt_s, "mode": self.mode, "match_id": cfg.match_id},
         )
-        subs = [
-            declare_decoded_subscriber(
-                session,
-                keys.robot_pattern(fld, "wheels"),
-                "wheels",
-                commands.on_wheels,
-                drops,
-                name="sim",
-            ),
-        ]
-
-        def answer_scenario(q: zenoh.Query) -> None:
-            reply_msg(q, "scenario", info, keys.field_key(fld, "scenario"))
-
-        state_keys = {
-            rid: zenoh.KeyExpr(keys.robot_key(fld, rid, "robot_state")) for rid in sc.robot_ids
-        }
-
-        def answer_state(q: zenoh.Query) -> None:
-            """One reply per robot the query names (``robot/b1/state``, ``robot/*/state``,
-            ``soccer/**``), each on the robot's own key."""
-            for rid, key in state_keys.items():
-                if key.intersects(q.key_expr):
-                    answer_robot_state(q, rid, str(key))
-
-        def answer_robot_state(q: zenoh.Query, rid: str, key: str) -> None:
-            with state_lock:
-                tr = last_truth.get(rid)
-                cmd, age = applied.get(rid, ((0.0, 0.0, 0.0), None))
-            if tr is None:
-                return
-            reply_msg(
-                q,
-                "state",
-                {
-                    "source": "sim",
-                    "robot": rid,
-                    "truth": tr,
-                    "arrived": rid in arrived,
-                    "late_commands": late_counts.get(rid, 0),
-                    "wheels_applied_radps": list(cmd),
-                    "command_age_s": age,
-                    "watchdog_stopped": rid in watchdog_stopped,
-                    "watchdog_stops": watchdog_count.get(rid, 0),
-                    "watchdog_stopped_after_s": stopped_after.get(rid),
-                    "max_applied_command_age_s": max_applied_age.get(rid, 0.0),
-                },
-                key,
-            )
-
-        def answer_log_contacts(q: zenoh.Query) -> None:
-            items, more = logs.contacts_since(logs._since(q))
-            reply_msg(
-                q,
-                "contacts_log",
-                {"events": items, "more": more},
-                keys.field_key(fld, "contacts_log"),
-            )
-
-        def answer_log_truth(q: zenoh.Query) -> None:
-            items, more = logs.truth_since(logs._since(q))
-            reply_msg(
-                q, "truth_log", {"frames": items, "more": more}, keys.field_key(fld, "truth_log")
-            )
-
-        state_lock = threading.Lock()
-        last_truth: dict[str, dict[str, Any]] = {}
-        queryables = [
-            session.declare_queryable(keys.field_key(fld, "scenario"), answer_scenario),
-            session.declare_queryable(keys.robot_pattern(fld, "robot_state"), answer_state),
-            session.declare_queryable(keys.field_key(fld, "contacts_log"), answer_log_contacts),
-            session.declare_queryable(keys.field_key(fld, "truth_log"), answer_log_truth),
-        ]
-        token = session.liveliness().declare_token(keys.alive_key(fld, "sim", config.match_id))
+        declared = self._declare(session)
         try:
-            wait_keys = [keys.alive_key(fld, "nav", rid) for rid in navigated]
-            wait_keys += [f"soccer/{config.field}/alive/{w}" for w in config.wait_for]
-            missing = _wait_tokens(session, wait_keys, config.wait_for_nav_s, stop)
-            if missing:
-                log.error("sim: gave up waiting for %s", ", ".join(missing))
-                print(
-                    f"sim: missing after {config.wait_for_nav_s:.0f} s: {', '.join(missing)}",
-                    flush=True,
-                )
+            if not self._wait_for_nav(session, publisher):
                 return 3
-            # liveliness says a nav is up; matching says its subscriptions have reached us
-            sensor_pubs = [pubs[(rid, kind)] for rid in navigated for kind in ("ir", "pose")]
-            unmatched = _wait_matching(sensor_pubs, config.wait_for_nav_s, stop)
-            if unmatched:
-                log.error("sim: no subscriber for %s", ", ".join(unmatched))
-                return 3
-            for rid, g in goals.items():
-                if g is not None:
-                    put_msg(pubs[(rid, "goal")], "goal", {"x_m": g[0], "y_m": g[1]})
-            print(f"sim ready: {sc.name}, {len(sc.robots)} robots, {mode}", flush=True)
-            bar = _progress(config.progress, n_ticks, sc.name)
+            for r in sc.navigated:
+                if r.goal is not None:
+                    goal = {"x_m": r.goal[0], "y_m": r.goal[1]}
+                    put_msg(publisher.robot[(r.id, "goal")], "goal", goal)
+            print(f"sim ready: {sc.name}, {len(sc.robots)} robots, {self.mode}", flush=True)
             t_wall0 = time.monotonic()
-            timers = collections.Counter[str]()
-            last_tick_published, last_seq_published = -1, -1
-            for _ in range(n_ticks):
-                if stop.is_set():
-                    break
-                t_a = time.perf_counter()
-                tick, t = world.tick, world.time_s
-                truth = world.truth()
-                truth_msg = {
-                    "tick": tick,
-                    "time_s": t,
-                    "robots": [dict(id=rid, **_truth_fields(tr)) for rid, tr in truth.items()],
-                }
-                contacts = [c.to_dict() for c in world.drain_contacts()]
-                with state_lock:
-                    last_truth.update({r["id"]: r for r in truth_msg["robots"]})
-                truth_payload = schemas.encode("truth", truth_msg)  # logged, and published
-                logs.add(tick, truth_payload, contacts)
-                last_tick_published = tick
-                if contacts:
-                    last_seq_published = int(contacts[-1]["seq"])
-                put_msg(
-                    clock_pub,
-                    "clock",
-                    {
-                        "tick": tick,
-                        "time_s": t,
-                        "dt_s": sc.control_dt_s,
-                        "mode": mode,
-                        "match_id": config.match_id,
-                        "running": True,
-                    },
-                )
-                for rid, o in obs.items():
-                    # encode only what someone listens to (raw gps/imu are for localize and
-                    # tools; movers' sensors often go unheard)
-                    listened = {
-                        kind
-                        for kind in ("imu", "gps", "ir", "pose")
-                        if pubs[(rid, kind)].matching_status.matching
-                    }
-                    if "imu" in listened:
-                        put_msg(
-                            pubs[(rid, "imu")],
-                            "imu",
-                            {
-                                "tick": tick,
-                                "time_s": t,
-                                "yaw_rad": o.imu.yaw_rad,
-                                "yaw_rate_radps": o.imu.yaw_rate_radps,
-                            },
-                        )
-                    if o.gps is not None and "gps" in listened:
-                        put_msg(
-                            pubs[(rid, "gps")],
-                            "gps",
-                            {
-                                "tick": tick,
-                                "time_s": t,
-                                "x_m": o.gps.x_m,
-                                "y_m": o.gps.y_m,
-                                "sigma_m": o.gps.sigma_m,
-                            },
-                        )
-                    if "ir" in listened:
-                        put_msg(
-                            pubs[(rid, "ir")],
-                            "ir",
-                            {"tick": tick, "time_s": t, "ranges_m": o.ir_ranges_m.tolist()},
-                        )
-                    p = o.pose
-                    if "pose" in listened:
-                        put_msg(
-                            pubs[(rid, "pose")],
-                            "pose",
-                            {
-                                "tick": tick,
-                                "time_s": t,
-                                "x_m": p.x_m,
-                                "y_m": p.y_m,
-                                "yaw_rad": p.yaw_rad,
-                                "vx_mps": p.vx_mps,
-                                "vy_mps": p.vy_mps,
-                                "cov": [float(v) for v in p.cov.reshape(-1)],
-                            },
-                        )
-                truth_pub.put(truth_payload)
-                t_b = time.perf_counter()
-                timers["publish_s"] += t_b - t_a
-                if contacts:
-                    put_msg(
-                        contacts_pub, "contacts", {"tick": tick, "time_s": t, "events": contacts}
-                    )
-
-                for rid in navigated:
-                    if rid not in arrived:
-                        tr = truth[rid]
-                        if has_arrived(tr.x_m, tr.y_m, goals[rid], sc.arrival_tolerance_m):
-                            arrived.add(rid)
-                active = [r for r in navigated if r not in arrived]
-                if mode == "lockstep":
-                    late = commands.wait_tick(active, tick, config.command_timeout_s)
-                    for r in late:
-                        late_counts[r] += 1
-                    if late:
-                        log.warning(
-                            "sim: tick %d: late commands from %s (held)",
-                            tick,
-                            ", ".join(sorted(late)),
-                        )
-                else:
-                    target = t_wall0 + (t + sc.control_dt_s) / config.realtime_factor
-                    stop.wait(max(0.0, target - time.monotonic()))
-                now = time.monotonic()
-                t_c = time.perf_counter()
-                timers["wait_commands_s"] += t_c - t_b
-                wheel_cmds: dict[str, tuple[float, float, float]] = {}
-                cvs: dict[str, float] = {}
-                with commands.cond:
-                    for rid in navigated:
-                        if rid in arrived:
-                            wheel_cmds[rid] = (0.0, 0.0, 0.0)
-                            continue
-                        entry = commands.latest.get(rid)
-                        # realtime watchdog: a command that will be older than watchdog_s before
-                        # the next tick is not applied, so no robot runs on a command older
-                        # than watchdog_s
-                        stale = entry is None or (
-                            mode == "realtime"
-                            and now - entry[2] + sc.control_dt_s > config.watchdog_s
-                        )
-                        wheel_cmds[rid] = (0.0, 0.0, 0.0) if stale else entry[1]  # type: ignore[index]
-                        if stale and entry is not None and rid not in watchdog_stopped:
-                            watchdog_stopped.add(rid)
-                            watchdog_count[rid] += 1
-                            stopped_after[rid] = now - entry[2]
-                            log.warning(
-                                "sim: watchdog stopped %s (command %.3f s old)", rid, now - entry[2]
-                            )
-                        elif not stale and entry is not None:
-                            watchdog_stopped.discard(rid)
-                            max_applied_age[rid] = max(max_applied_age[rid], now - entry[2])
-                        with state_lock:
-                            applied[rid] = (
-                                wheel_cmds[rid],
-                                (now - entry[2]) if entry is not None else None,
-                            )
-                        cv = commands.cv_self.pop((rid, tick), None)
-                        if cv is not None:
-                            cvs[rid] = cv
-                recorder.record(tick, t, truth, contacts, cvs, wheel_cmds)
-                if bar is not None:
-                    bar.update(1)
-                if config.stop_when_done and navigated and len(arrived) == len(navigated):
-                    break
-                t_d = time.perf_counter()
-                obs = world.step(wheel_cmds)
-                timers["world_step_s"] += time.perf_counter() - t_d
-                timers["record_s"] += t_d - t_c
-            if bar is not None:
-                bar.close()
-            result = recorder.finish()
-            if config.out_dir is not None:
-                write_results(result, config.out_dir)
-                loop_wall_s = time.monotonic() - t_wall0
-                stats = {
-                    "match_id": config.match_id,
-                    "mode": mode,
-                    "ticks": world.tick,
-                    "last_truth_tick": last_tick_published,
-                    "last_contact_seq": last_seq_published,
-                    "sim_time_s": world.time_s,
-                    "loop_wall_s": loop_wall_s,
-                    "real_time_factor": world.time_s / loop_wall_s if loop_wall_s > 0 else None,
-                    "loop_time_split_s": dict(timers),
-                    "dropped": drops.snapshot(),
-                    "late_commands": dict(late_counts),
-                    "watchdog_stops": dict(watchdog_count),
-                }
-                (config.out_dir / "sim_stats.json").write_text(json.dumps(stats, indent=2))
-            put_msg(
-                clock_pub,
-                "clock",
-                {
-                    "tick": world.tick,
-                    "time_s": world.time_s,
-                    "dt_s": sc.control_dt_s,
-                    "mode": mode,
-                    "match_id": config.match_id,
-                    "running": False,
-                },
-            )
-            stop.wait(config.linger_s)
+            self._run(publisher)
+            result = self.recorder.finish()
+            if cfg.out_dir is not None:
+                self._write(result, publisher, time.monotonic() - t_wall0)
+            publisher.put_clock(self.world.tick, self.world.time_s, running=False)
+            self.stop.wait(cfg.linger_s)
         finally:
-            token.undeclare()
-            for q in queryables:
-                q.undeclare()
-            for s in subs:
-                s.undeclare()
-    if late_counts:
-        log.warning("sim: late commands: %s", dict(late_counts))
-    return 0
+            for d in declared:
+                d.undeclare()
+        late = self.counters.totals("late_commands")
+        if late:
+            log.warning("sim: late commands: %s", late)
+        return 0
 
+    def _run(self, publisher: FieldPublisher) -> None:
+        """The tick loop with this service's command source and observers."""
+        cfg, sc = self.config, self.scenario
+        source: LockstepSource | RealtimeSource
+        if self.mode == "lockstep":
+            source = LockstepSource(
+                self.inbox, self.counters, sc.control_dt_s, cfg.command_timeout_s
+            )
+        else:
+            source = RealtimeSource(
+                self.inbox,
+                self.counters,
+                sc.control_dt_s,
+                watchdog_s=cfg.watchdog_s,
+                realtime_factor=cfg.realtime_factor,
+                stop=self.stop,
+            )
+        observers: list[Observer] = [publisher, RecorderObserver(self.recorder)]
+        if cfg.progress:
+            observers.append(ProgressObserver(n_ticks(sc), sc.name))
+        self.loop = TickLoop(
+            self.world,
+            self.first_obs,
+            source,
+            observers,
+            stop_when_done=cfg.stop_when_done,
+            should_stop=self.stop.is_set,
+        )
+        if isinstance(source, RealtimeSource):
+            source.start()
+        self.loop.run()
 
-def _truth_fields(tr: Any) -> dict[str, float]:
-    return {
-        "x_m": float(tr.x_m),
-        "y_m": float(tr.y_m),
-        "yaw_rad": float(tr.yaw_rad),
-        "vx_mps": float(tr.vx_mps),
-        "vy_mps": float(tr.vy_mps),
-        "omega_radps": float(tr.omega_radps),
-    }
+    def _write(self, result: Any, publisher: FieldPublisher, loop_wall_s: float) -> None:
+        """``out_dir/results.json`` (and the trajectory) and ``out_dir/sim_stats.json``."""
+        from sim.runner import write_results
 
+        out_dir = self.config.out_dir
+        assert out_dir is not None and self.loop is not None
+        write_results(result, out_dir)
+        world = self.world
+        stats = {
+            "match_id": self.config.match_id,
+            "mode": self.mode,
+            "ticks": world.tick,
+            "last_truth_tick": publisher.last_truth_tick,
+            "last_contact_seq": publisher.last_contact_seq,
+            "sim_time_s": world.time_s,
+            "loop_wall_s": loop_wall_s,
+            "real_time_factor": world.time_s / loop_wall_s if loop_wall_s > 0 else None,
+            "loop_time_split_s": {_SPLIT_NAMES[k]: v for k, v in self.loop.times_s.items()},
+            "dropped": self.drops.snapshot(),
+            "late_commands": self.counters.totals("late_commands"),
+            "watchdog_stops": self.counters.totals("watchdog_stops"),
+        }
+        (out_dir / "sim_stats.json").write_text(json.dumps(stats, indent=2))
 
-def _progress(enabled: bool, total: int, name: str) -> Any:
-    if not enabled:
-        return None
-    from tqdm import tqdm
+    def _wait_for_nav(self, session: zenoh.Session, publisher: FieldPublisher) -> bool:
+        """Wait for every navigated robot's nav token (and ``wait_for``'s), then for the navs'
+        subscriptions to reach the sensor publishers; False (logged) on a timeout."""
+        cfg, fld = self.config, self.config.field
+        navigated = [r.id for r in self.scenario.navigated]
+        wait_keys = [keys.alive_key(fld, "nav", rid) for rid in navigated]
+        wait_keys += [f"soccer/{fld}/alive/{w}" for w in cfg.wait_for]
+        missing = _wait_tokens(session, wait_keys, cfg.wait_for_nav_s, self.stop)
+        if missing:
+            log.error("sim: gave up waiting for %s", ", ".join(missing))
+            print(
+                f"sim: missing after {cfg.wait_for_nav_s:.0f} s: {', '.join(missing)}", flush=True
+            )
+            return False
+        # liveliness says a nav is up; matching says its subscriptions have reached us
+        sensor_pubs = [publisher.robot[(rid, kind)] for rid in navigated for kind in ("ir", "pose")]
+        unmatched = _wait_matching(sensor_pubs, cfg.wait_for_nav_s, self.stop)
+        if unmatched:
+            log.error("sim: no subscriber for %s", ", ".join(unmatched))
+            return False
+        return True
 
-    return tqdm(total=total, desc=name, unit="tick", leave=False)
+    # ------------------------------------------------------------------------ the queryables
+
+    def _declare(self, session: zenoh.Session) -> list[Any]:
+        """The wheels subscriber, the queryables and the liveliness token (undeclare in order:
+        the token first)."""
+        fld = self.config.field
+        sub = declare_decoded_subscriber(
+            session,
+            keys.robot_pattern(fld, "wheels"),
+            "wheels",
+            self.inbox.on_wheels,
+            self.drops,
+            name="sim",
+        )
+        queryables = [
+            session.declare_queryable(keys.field_key(fld, "scenario"), self._answer_scenario),
+            session.declare_queryable(keys.robot_pattern(fld, "robot_state"), self._answer_state),
+            session.declare_queryable(
+                keys.field_key(fld, "contacts_log"), self._answer_log_contacts
+            ),
+            session.declare_queryable(keys.field_key(fld, "truth_log"), self._answer_log_truth),
+        ]
+        token = session.liveliness().declare_token(keys.alive_key(fld, "sim", self.config.match_id))
+        return [token, *queryables, sub]
+
+    def _answer_scenario(self, q: zenoh.Query) -> None:
+        reply_msg(q, "scenario", self.info, keys.field_key(self.config.field, "scenario"))
+
+    def _answer_state(self, q: zenoh.Query) -> None:
+        """One reply per robot the query names (``robot/b1/state``, ``robot/*/state``,
+        ``soccer/**``), each on the robot's own key."""
+        for rid, key in self.state_keys.items():
+            if not key.intersects(q.key_expr):
+                continue
+            arrived = self.loop is not None and rid in self.loop.arrived
+            body = self.counters.state_reply(rid, arrived)
+            if body is not None:
+                reply_msg(q, "state", body, str(key))
+
+    def _answer_log_contacts(self, q: zenoh.Query) -> None:
+        items, more = self.logs.contacts_since(self.logs._since(q))
+        key = keys.field_key(self.config.field, "contacts_log")
+        reply_msg(q, "contacts_log", {"events": items, "more": more}, key)
+
+    def _answer_log_truth(self, q: zenoh.Query) -> None:
+        items, more = self.logs.truth_since(self.logs._since(q))
+        key = keys.field_key(self.config.field, "truth_log")
+        reply_msg(q, "truth_log", {"frames": items, "more": more}, key)

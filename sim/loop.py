@@ -33,7 +33,6 @@ An :class:`Observer` overrides the hooks it needs; :class:`RecorderObserver` fee
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import math
 import sys
@@ -63,6 +62,7 @@ __all__ = [
 ]
 
 Wheels = tuple[float, float, float]
+_PHASES = ("read_s", "commands_s", "observe_s", "world_step_s")
 ZERO_WHEELS: Wheels = (0.0, 0.0, 0.0)
 
 
@@ -138,7 +138,7 @@ class TickLoop:
         self.arrived: dict[str, float] = {}
         # wall seconds per phase: read (world + on_frame), commands, observe (on_commands),
         # world_step
-        self.times_s: collections.Counter[str] = collections.Counter()
+        self.times_s: dict[str, float] = dict.fromkeys(_PHASES, 0.0)
         self._obs = first_obs
 
     def run(self) -> int:

@@ -1,0 +1,215 @@
+"""The simulator service's command sources: wheel commands from the nav services over Zenoh.
+
+Both feed :class:`sim.loop.TickLoop` (the same loop the in-process runner runs):
+
+- :class:`LockstepSource` — after the tick's messages are published, wait (bounded by
+  ``command_timeout_s``) until every navigated robot still under way has answered this tick;
+  a late robot is counted (``late_commands``) and its last command held.  Same scenario and
+  seed → the same results as the in-process runner.
+- :class:`RealtimeSource` — wait for the tick's wall-clock time; the watchdog does not apply a
+  command that would be older than ``watchdog_s`` before the next tick (the robot gets zero
+  wheel speeds, counted in ``watchdog_stops``), so no robot runs on a command older than
+  ``watchdog_s``.
+
+:class:`CommandInbox` holds the latest ``cmd/wheels`` per robot (the subscriber's callback
+writes it); :class:`RobotCounters` is what the service knows of one robot (the ``state``
+reply, the counts in ``sim_stats.json``), kept in a :class:`SimCounters` under one lock.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import threading
+import time
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from services.lifecycle import StopFlag
+from sim.loop import ZERO_WHEELS, Frame, TickCommands, Wheels
+from sim.scenario import RobotSpec
+
+__all__ = [
+    "CommandInbox",
+    "LockstepSource",
+    "RealtimeSource",
+    "RobotCounters",
+    "SimCounters",
+]
+
+log = logging.getLogger("services.sim_service")
+
+
+class CommandInbox:
+    """Latest wheel command per robot, with the tick it answers and when it arrived."""
+
+    def __init__(self) -> None:
+        self.cond = threading.Condition()
+        self.latest: dict[str, tuple[int, Wheels, float]] = {}
+        self.cv_self: dict[tuple[str, int], float] = {}
+
+    def on_wheels(self, key: str, msg: dict[str, Any]) -> None:
+        rid = key.split("/")[3]
+        w = msg["wheel_speeds_radps"]
+        cv = msg.get("cv_self")
+        with self.cond:
+            if cv is not None:
+                self.cv_self[(rid, int(msg["tick"]))] = float(cv)
+            self.latest[rid] = (
+                int(msg["tick"]),
+                (float(w[0]), float(w[1]), float(w[2])),
+                time.monotonic(),
+            )
+            self.cond.notify_all()
+
+    def wait_tick(self, robots: Iterable[str], tick: int, timeout_s: float) -> set[str]:
+        """Wait until every robot has answered ``tick``; return the late ones."""
+        want = set(robots)
+        deadline = time.monotonic() + timeout_s
+        with self.cond:
+            while True:
+                late = {r for r in want if self.latest.get(r, (-1,))[0] < tick}
+                remaining = deadline - time.monotonic()
+                if not late or remaining <= 0:
+                    return late
+                self.cond.wait(remaining)
+
+
+@dataclasses.dataclass
+class RobotCounters:
+    """What the simulator knows of one robot beyond the world: the last truth it published,
+    the command it applied and the counts of the timing rules."""
+
+    truth: dict[str, Any] | None = None  # the robot's entry of the last truth message
+    wheels_applied_radps: Wheels = ZERO_WHEELS
+    command_age_s: float | None = None  # age of the applied command when applied
+    late_commands: int = 0  # lockstep: ticks it missed
+    watchdog_stopped: bool = False  # realtime: stopped now
+    watchdog_stops: int = 0
+    watchdog_stopped_after_s: float | None = None  # command age at the last stop
+    max_applied_command_age_s: float = 0.0
+
+
+class SimCounters:
+    """A :class:`RobotCounters` per robot, read by the query thread, written by the loop."""
+
+    def __init__(self, robot_ids: Iterable[str]) -> None:
+        self.lock = threading.Lock()
+        self.robots: dict[str, RobotCounters] = {rid: RobotCounters() for rid in robot_ids}
+
+    def state_reply(self, rid: str, arrived: bool) -> dict[str, Any] | None:
+        """The body of robot ``rid``'s ``state`` reply (source "sim"); None before tick 0."""
+        with self.lock:
+            c = dataclasses.replace(self.robots[rid])
+        if c.truth is None:
+            return None
+        return {
+            "source": "sim",
+            "robot": rid,
+            "truth": c.truth,
+            "arrived": arrived,
+            "late_commands": c.late_commands,
+            "wheels_applied_radps": list(c.wheels_applied_radps),
+            "command_age_s": c.command_age_s,
+            "watchdog_stopped": c.watchdog_stopped,
+            "watchdog_stops": c.watchdog_stops,
+            "watchdog_stopped_after_s": c.watchdog_stopped_after_s,
+            "max_applied_command_age_s": c.max_applied_command_age_s,
+        }
+
+    def totals(self, name: str) -> dict[str, int]:
+        """The non-zero count ``name`` (``late_commands``, ``watchdog_stops``) per robot."""
+        with self.lock:
+            return {rid: getattr(c, name) for rid, c in self.robots.items() if getattr(c, name)}
+
+
+class _ZenohSource:
+    """Applies the latest command of every robot under way (the two timing modes' shared part)."""
+
+    watchdog_s: float | None = None  # None: no watchdog (lockstep)
+
+    def __init__(self, inbox: CommandInbox, counters: SimCounters, control_dt_s: float) -> None:
+        self.inbox = inbox
+        self.counters = counters
+        self.control_dt_s = control_dt_s
+
+    def _apply(self, frame: Frame, active: Sequence[RobotSpec]) -> TickCommands:
+        now = time.monotonic()
+        out = TickCommands()
+        with self.inbox.cond:
+            for r in active:
+                entry = self.inbox.latest.get(r.id)
+                age = None if entry is None else now - entry[2]
+                stale = age is None or (
+                    self.watchdog_s is not None and age + self.control_dt_s > self.watchdog_s
+                )
+                out.wheels[r.id] = ZERO_WHEELS if stale or entry is None else entry[1]
+                self._count(r.id, out.wheels[r.id], age, stale)
+                cv = self.inbox.cv_self.pop((r.id, frame.tick), None)
+                if cv is not None:
+                    out.cv_self[r.id] = cv
+        return out
+
+    def _count(self, rid: str, wheels: Wheels, age: float | None, stale: bool) -> None:
+        with self.counters.lock:
+            c = self.counters.robots[rid]
+            if stale and age is not None and not c.watchdog_stopped:
+                c.watchdog_stopped = True
+                c.watchdog_stops += 1
+                c.watchdog_stopped_after_s = age
+                log.warning("sim: watchdog stopped %s (command %.3f s old)", rid, age)
+            elif not stale and age is not None:
+                c.watchdog_stopped = False
+                c.max_applied_command_age_s = max(c.max_applied_command_age_s, age)
+            c.wheels_applied_radps = wheels
+            c.command_age_s = age
+
+
+class LockstepSource(_ZenohSource):
+    """Wait (≤ ``timeout_s``) for this tick's command of every robot under way, then apply."""
+
+    def __init__(
+        self, inbox: CommandInbox, counters: SimCounters, control_dt_s: float, timeout_s: float
+    ) -> None:
+        super().__init__(inbox, counters, control_dt_s)
+        self.timeout_s = timeout_s
+
+    def commands(self, frame: Frame, active: Sequence[RobotSpec]) -> TickCommands:
+        late = self.inbox.wait_tick([r.id for r in active], frame.tick, self.timeout_s)
+        if late:
+            with self.counters.lock:
+                for rid in late:
+                    self.counters.robots[rid].late_commands += 1
+            log.warning(
+                "sim: tick %d: late commands from %s (held)", frame.tick, ", ".join(sorted(late))
+            )
+        return self._apply(frame, active)
+
+
+class RealtimeSource(_ZenohSource):
+    """Wait until the tick's end in wall-clock time (``realtime_factor`` sim s per wall s),
+    then apply the latest commands through the watchdog."""
+
+    def __init__(
+        self,
+        inbox: CommandInbox,
+        counters: SimCounters,
+        control_dt_s: float,
+        *,
+        watchdog_s: float,
+        realtime_factor: float,
+        stop: StopFlag,
+    ) -> None:
+        super().__init__(inbox, counters, control_dt_s)
+        self.watchdog_s = watchdog_s
+        self.realtime_factor = realtime_factor
+        self.stop = stop
+        self.t_wall0 = time.monotonic()  # sim time 0; reset by start()
+
+    def start(self) -> None:
+        self.t_wall0 = time.monotonic()
+
+    def commands(self, frame: Frame, active: Sequence[RobotSpec]) -> TickCommands:
+        target = self.t_wall0 + (frame.time_s + self.control_dt_s) / self.realtime_factor
+        self.stop.wait(max(0.0, target - time.monotonic()))
+        return self._apply(frame, active)
