@@ -1,0 +1,88 @@
+"""services.sim_commands: the lockstep wait, the realtime watchdog and the per-robot counters,
+fed by hand (no Zenoh)."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from services.lifecycle import StopFlag
+from services.sim_commands import CommandInbox, LockstepSource, RealtimeSource, SimCounters
+from sim.loop import ZERO_WHEELS, Frame
+from sim.scenario import RobotSpec
+
+DT = 0.05
+B1 = RobotSpec(id="b1", start=(0.0, 0.0, 0.0), goal=(1.0, 0.0), planner="pfoa")
+Y1 = RobotSpec(id="y1", start=(0.0, 1.0, 0.0), goal=(1.0, 1.0), planner="pfoa")
+
+
+def _frame(tick: int) -> Frame:
+    return Frame(tick, tick * DT, {}, [], {})
+
+
+def _wheels(inbox: CommandInbox, rid: str, tick: int, w: float, cv: float | None = None) -> None:
+    msg: dict[str, object] = {"tick": tick, "wheel_speeds_radps": [w, -w, 0.5 * w]}
+    if cv is not None:
+        msg["cv_self"] = cv
+    inbox.on_wheels(f"soccer/field0/robot/{rid}/cmd/wheels", msg)
+
+
+def test_lockstep_holds_a_late_robots_last_command_and_counts_it() -> None:
+    inbox, counters = CommandInbox(), SimCounters(["b1", "y1", "m1"])
+    src = LockstepSource(inbox, counters, DT, timeout_s=0.05)
+    _wheels(inbox, "b1", 2, 1.0)
+    _wheels(inbox, "y1", 2, 2.0)
+    _wheels(inbox, "b1", 3, 3.0, cv=0.4)
+    t0 = time.monotonic()
+    got = src.commands(_frame(3), [B1, Y1])
+    assert time.monotonic() - t0 >= 0.05  # waited for y1 to the timeout
+    assert got.wheels == {"b1": (3.0, -3.0, 1.5), "y1": (2.0, -2.0, 1.0)}  # y1's held
+    assert got.cv_self == {"b1": 0.4}
+    assert counters.totals("late_commands") == {"y1": 1}
+    assert counters.robots["b1"].wheels_applied_radps == (3.0, -3.0, 1.5)
+    # a robot that never sent anything gets zero wheel speeds, and no command age
+    got = src.commands(_frame(4), [B1, Y1])
+    assert counters.totals("late_commands") == {"b1": 1, "y1": 2}
+    inbox.latest.pop("y1")
+    got = src.commands(_frame(5), [Y1])
+    assert got.wheels == {"y1": ZERO_WHEELS}
+    assert counters.robots["y1"].command_age_s is None
+    assert counters.totals("watchdog_stops") == {}  # no watchdog in lockstep
+
+
+def test_realtime_watchdog_stops_a_stale_robot_once_and_a_fresh_command_restarts_it() -> None:
+    inbox, counters = CommandInbox(), SimCounters(["b1"])
+    src = RealtimeSource(inbox, counters, DT, watchdog_s=0.25, realtime_factor=1.0, stop=StopFlag())
+    src.t_wall0 = time.monotonic() - 1000.0  # every tick is already due: no wait
+    _wheels(inbox, "b1", 0, 1.0)
+    assert src.commands(_frame(0), [B1]).wheels == {"b1": (1.0, -1.0, 0.5)}
+    assert not counters.robots["b1"].watchdog_stopped
+    # 0.21 s old: it would be 0.26 s old before the next tick → not applied
+    tick, w, _ = inbox.latest["b1"]
+    inbox.latest["b1"] = (tick, w, time.monotonic() - 0.21)
+    assert src.commands(_frame(1), [B1]).wheels == {"b1": ZERO_WHEELS}
+    assert src.commands(_frame(2), [B1]).wheels == {"b1": ZERO_WHEELS}
+    c = counters.robots["b1"]
+    assert c.watchdog_stopped and c.watchdog_stops == 1  # one stop, however long it lasts
+    assert c.watchdog_stopped_after_s == pytest.approx(0.21, abs=0.05)
+    _wheels(inbox, "b1", 3, 2.0)
+    assert src.commands(_frame(3), [B1]).wheels == {"b1": (2.0, -2.0, 1.0)}
+    assert not c.watchdog_stopped and c.watchdog_stops == 1
+    assert c.max_applied_command_age_s < 0.2
+    reply = counters.state_reply("b1", arrived=False)
+    assert reply is None  # no truth published yet
+    c.truth = {"id": "b1", "x_m": 0.0}
+    reply = counters.state_reply("b1", arrived=True)
+    assert reply is not None
+    assert reply["arrived"] and reply["watchdog_stops"] == 1 and not reply["watchdog_stopped"]
+    assert reply["wheels_applied_radps"] == [2.0, -2.0, 1.0]
+
+
+def test_realtime_waits_for_the_ticks_wall_clock_end() -> None:
+    inbox, counters = CommandInbox(), SimCounters(["b1"])
+    src = RealtimeSource(inbox, counters, DT, watchdog_s=0.25, realtime_factor=2.0, stop=StopFlag())
+    src.start()
+    t0 = src.t_wall0
+    src.commands(_frame(3), [B1])  # tick 3 ends at 0.2 sim s = 0.1 wall s at 2×
+    assert time.monotonic() - t0 >= 0.1
