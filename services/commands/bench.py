@@ -10,14 +10,14 @@
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["register"]
+__all__ = ["add_common_options", "register"]
 
 
 def _csv(text: str) -> list[str]:
@@ -47,29 +47,40 @@ def _positive(text: str) -> int:
 
 
 def register(sub: Any) -> None:
-    from pfoa.registry import planner_names
-    from sim.bench.dynamic import DYN_DURATION_S, DYN_MOVERS, DYN_NAVIGATED, DYNAMIC_METHODS
-    from sim.bench.paper import PAPER_METHODS, PAPER_SCENARIOS
-
     p = sub.add_parser(
         "bench",
         help="the paper's evaluation (Table 2, figures) and the dynamic-obstacle benchmark",
         description="Benchmarks run in this process, lockstep, with fixed seeds.",
     )
     bsub = p.add_subparsers(dest="bench", metavar="BENCH")
+    _register_paper(bsub)
+    _register_dynamic(bsub)
 
-    def _common(q: argparse.ArgumentParser, methods: tuple[str, ...]) -> None:
-        """The options both benchmarks take."""
-        q.add_argument("--out", type=Path, required=True, metavar="DIR")
-        q.add_argument(
-            "--methods",
-            nargs="+",
-            choices=planner_names(),
-            default=list(methods),
-            help=f"default: {' '.join(methods)}",
-        )
-        q.add_argument("--jobs", type=_positive, default=2, help="worker processes, at most 2")
-        q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    def _help(args: argparse.Namespace) -> int:
+        p.print_help()
+        return 2
+
+    p.set_defaults(func=_help)
+
+
+def add_common_options(q: argparse.ArgumentParser, methods: Sequence[str]) -> None:
+    """The options every bench takes: ``--out``, ``--methods``, ``--jobs``, ``--no-progress``."""
+    from pfoa.registry import planner_names
+
+    q.add_argument("--out", type=Path, required=True, metavar="DIR")
+    q.add_argument(
+        "--methods",
+        nargs="+",
+        choices=planner_names(),
+        default=list(methods),
+        help=f"default: {' '.join(methods)}",
+    )
+    q.add_argument("--jobs", type=_positive, default=2, help="worker processes, at most 2")
+    q.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _register_paper(bsub: Any) -> None:
+    from sim.bench.paper import PAPER_METHODS, PAPER_SCENARIOS
 
     pp = bsub.add_parser(
         "paper",
@@ -77,7 +88,7 @@ def register(sub: Any) -> None:
         description="Writes DIR/table.md, DIR/table.json (mean ± sd over seeds, the paper's "
         "Table 2 beside ours) and the figures (PNG).",
     )
-    _common(pp, PAPER_METHODS)
+    add_common_options(pp, PAPER_METHODS)
     pp.add_argument("--seeds", type=_positive, default=5, help="seeds 0..N-1 (default 5)")
     pp.add_argument(
         "--scenarios",
@@ -95,6 +106,10 @@ def register(sub: Any) -> None:
     pp.add_argument("--no-figures", action="store_true", help="tables only")
     pp.set_defaults(func=_paper)
 
+
+def _register_dynamic(bsub: Any) -> None:
+    from sim.bench.dynamic import DYN_DURATION_S, DYN_MOVERS, DYN_NAVIGATED, DYNAMIC_METHODS
+
     dp = bsub.add_parser(
         "dynamic",
         help="soccer-field scenes with K scripted movers",
@@ -102,7 +117,7 @@ def register(sub: Any) -> None:
         "DIR/success_vs_k.png. Episodes run episode-major (every K and method of episode e "
         "before episode e+1), so a partial run is balanced.",
     )
-    _common(dp, DYNAMIC_METHODS)
+    add_common_options(dp, DYNAMIC_METHODS)
     dp.add_argument(
         "--episodes", type=_positive, default=100, help="episodes per K and method (default 100)"
     )
@@ -137,12 +152,6 @@ def register(sub: Any) -> None:
         help="run nothing: rebuild the table and plot from DIR/episodes.jsonl",
     )
     dp.set_defaults(func=_dynamic)
-
-    def _help(args: argparse.Namespace) -> int:
-        p.print_help()
-        return 2
-
-    p.set_defaults(func=_help)
 
 
 def _meta(extra: dict[str, Any]) -> dict[str, Any]:
@@ -262,31 +271,10 @@ def _paper_figures(
 # --------------------------------------------------------------------------------- dynamic
 
 
-def _read_jsonl(path: Path) -> list[dict[str, Any]]:
-    out: list[dict[str, Any]] = []
-    if not path.is_file():
-        return out
-    for line in path.read_text(encoding="utf-8").splitlines():
-        line = line.strip()
-        if not line:
-            continue
-        try:
-            out.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue  # a line cut short by an interrupted run
-    return out
-
-
 def _dynamic(args: argparse.Namespace) -> int:
     from sim import plots
-    from sim.bench.dynamic import (
-        DYN_DURATION_S,
-        DynamicTask,
-        dynamic_rows,
-        run_dynamic_task,
-        write_dynamic_table,
-    )
-    from sim.bench.pool import run_tasks
+    from sim.bench.dynamic import DYN_DURATION_S, dynamic_rows, write_dynamic_table
+    from sim.bench.pool import read_jsonl
 
     if not args.time_limit > 0.0:
         print("error: --time-limit must be > 0", file=sys.stderr)
@@ -294,56 +282,14 @@ def _dynamic(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     jsonl = out / "episodes.jsonl"
-    keep: list[dict[str, Any]] = []
     wall = 0.0
     if args.table_only:
-        keep = _read_jsonl(jsonl)
+        keep = read_jsonl(jsonl)
         if not keep:
             print(f"error: no episodes in {jsonl}", file=sys.stderr)
             return 2
     else:
-        tasks = [
-            DynamicTask(k, meth, e, n_navigated=args.navigated, duration_s=args.time_limit)
-            for e in range(args.episodes)
-            for k in args.movers
-            for meth in args.methods
-        ]
-        if args.resume:
-            wanted = {t.key for t in tasks}
-            keep = [
-                r
-                for r in _read_jsonl(jsonl)
-                if (int(r["k_movers"]), str(r["method"]), int(r["episode"])) in wanted
-                and int(r.get("n_navigated", args.navigated)) == args.navigated
-                and float(r.get("time_limit_s", args.time_limit)) == args.time_limit
-            ]
-            done = {(int(r["k_movers"]), str(r["method"]), int(r["episode"])) for r in keep}
-            tasks = [t for t in tasks if t.key not in done]
-            text = "".join(json.dumps(r, allow_nan=False) + "\n" for r in keep)
-            jsonl.write_text(text, encoding="utf-8")
-        else:
-            jsonl.write_text("", encoding="utf-8")
-        fh = jsonl.open("a", encoding="utf-8")
-
-        def append(rec: dict[str, Any]) -> None:
-            fh.write(json.dumps(rec, allow_nan=False) + "\n")
-            fh.flush()
-
-        t0 = time.perf_counter()
-        try:
-            new = run_tasks(
-                run_dynamic_task,
-                tasks,
-                jobs=args.jobs,
-                progress=not args.no_progress,
-                desc="bench dynamic",
-                on_result=append,
-            )
-        finally:
-            fh.close()
-        wall = time.perf_counter() - t0
-        keep = keep + new
-        print(f"{len(new)} episodes in {wall:.1f} s", file=sys.stderr)
+        keep, wall = _run_dynamic(args, jsonl)
     key = {m: i for i, m in enumerate(args.methods)}
     keep.sort(key=lambda r: (key.get(r["method"], 99), r["k_movers"], r["episode"]))
     counts: dict[tuple[str, int], int] = {}
@@ -364,3 +310,41 @@ def _dynamic(args: argparse.Namespace) -> int:
     print(md.read_text())
     print(f"table: {md}\njson: {js}\nfigure: {fig}")
     return 0
+
+
+def _run_dynamic(args: argparse.Namespace, jsonl: Path) -> tuple[list[dict[str, Any]], float]:
+    """Run the episodes (``--resume``: those not yet in ``jsonl``); every record, wall s."""
+    from sim.bench.dynamic import DynamicTask, run_dynamic_task
+    from sim.bench.pool import read_jsonl, run_tasks_to_jsonl
+
+    tasks = [
+        DynamicTask(k, meth, e, n_navigated=args.navigated, duration_s=args.time_limit)
+        for e in range(args.episodes)
+        for k in args.movers
+        for meth in args.methods
+    ]
+    keep: list[dict[str, Any]] = []
+    if args.resume:
+        wanted = {t.key for t in tasks}
+        keep = [
+            r
+            for r in read_jsonl(jsonl)
+            if (int(r["k_movers"]), str(r["method"]), int(r["episode"])) in wanted
+            and int(r.get("n_navigated", args.navigated)) == args.navigated
+            and float(r.get("time_limit_s", args.time_limit)) == args.time_limit
+        ]
+        done = {(int(r["k_movers"]), str(r["method"]), int(r["episode"])) for r in keep}
+        tasks = [t for t in tasks if t.key not in done]
+    t0 = time.perf_counter()
+    new = run_tasks_to_jsonl(
+        run_dynamic_task,
+        tasks,
+        jsonl,
+        keep=keep,
+        jobs=args.jobs,
+        progress=not args.no_progress,
+        desc="bench dynamic",
+    )
+    wall = time.perf_counter() - t0
+    print(f"{len(new)} episodes in {wall:.1f} s", file=sys.stderr)
+    return keep + new, wall
