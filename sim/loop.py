@@ -26,7 +26,7 @@ The small API::
 ``CommandSource.commands(frame, active)`` returns a :class:`TickCommands` for the robots in
 ``active`` (wheel speeds, and CV_self and the planner's diagnostics where it has them).
 :class:`PlannerSource` is the in-process source (every navigated robot's planner called
-directly); the Zenoh lockstep and realtime sources live in ``services.sim_service``.
+directly); the Zenoh lockstep and realtime sources live in ``services.sim_commands``.
 An :class:`Observer` overrides the hooks it needs; :class:`RecorderObserver` feeds a
 :class:`sim.recorder.Recorder`, :class:`ProgressObserver` draws a progress bar.
 """
