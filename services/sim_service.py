@@ -7,7 +7,7 @@ in-process runner runs — with Zenoh at both ends: every control tick the
 field's ``clock``, ``truth`` and ``contacts``; the command source applies the ``cmd/wheels`` it
 receives (:mod:`services.sim_commands`).
 
-Timing (DESIGN.md §6):
+Timing (docs/architecture.md):
 
 - lockstep (:class:`~services.sim_commands.LockstepSource`): after publishing tick k it waits
   (bounded) for tick k's command of every navigated robot still under way; a late robot is

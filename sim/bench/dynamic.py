@@ -225,7 +225,7 @@ def dynamic_rows(records: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 
 def dynamic_targets(rows: Sequence[Mapping[str, Any]]) -> list[Target]:
-    """Issue 7 item 5: PFOA with 5 movers, success ≥ 95 % and no crash foul by a PFOA robot."""
+    """The dynamic target: PFOA with 5 movers, success ≥ 95 % and no crash foul by a PFOA robot."""
     out = []
     for r in rows:
         if r["method"] != "pfoa" or r["k_movers"] != 5:
@@ -271,7 +271,7 @@ def write_dynamic_table(
         "success: navigated-robot runs that arrive within the time limit (Wilson 95 % interval); "
         "all arrived: episodes in which every navigated robot arrives; clean: arrived with no "
         "contact at all. Collisions and contacts per robot run (mean ± sd); crash fouls summed "
-        "over all episodes (DESIGN.md §7). T/T* over arrived runs."
+        "over all episodes (RoboCup SSL crashing rule). T/T* over arrived runs."
     )
     lines.append("")
     lines += _md_dynamic_rows(rows)

@@ -16,11 +16,11 @@
   group a table row.
 - ``with_noise(scenario)``: sensor noise (IR, GPS, IMU) and the Kalman pose on.
 
-Crash fouls (the RoboCup SSL crashing rule) come from the recorded contact ``begin`` events
-through :func:`sim.metrics.crash_fouls`: the recorder's per-robot count over the robot's active
-window, and the episode totals over all events attributed to navigated robots and to movers. It
-is the same rule as ``services.referee.rules.classify_contact`` (a test checks that the two
-agree on recorded contacts); ``sim`` does not import ``services``.
+Crash fouls (the RoboCup SSL crashing rule, docs/referee.md) come from the recorded contact
+``begin`` events through :func:`sim.metrics.crash_fouls`: the recorder's per-robot count over
+the robot's active window, and the episode totals over all events attributed to navigated robots
+and to movers. It is the same rule as ``services.referee.rules.classify_contact`` (a test checks
+that the two agree on recorded contacts); ``sim`` does not import ``services``.
 """
 
 from __future__ import annotations

@@ -200,7 +200,7 @@ def paper_rows(records: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 
 def paper_targets(rows: Sequence[Mapping[str, Any]]) -> list[Target]:
-    """Issue 7 item 5 for PFOA on each scenario: reached with 0 collisions, min clearance ≥
+    """Targets for PFOA on each scenario: reached with 0 collisions, min clearance ≥
     0.30 m, T/T* ≤ 1.5, and (paper arenas) fewer sharp turns than Bug and hybrid A*."""
     by = {(r["scenario"], r["method"]): r for r in rows}
     out: list[Target] = []

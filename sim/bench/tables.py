@@ -74,7 +74,7 @@ def md_head(title: str, meta: Mapping[str, Any]) -> list[str]:
     return lines
 
 
-def md_targets(targets: Sequence[Target], title: str = "Targets (issue 7, item 5)") -> list[str]:
+def md_targets(targets: Sequence[Target], title: str = "Targets") -> list[str]:
     rows = [[t.name, "yes" if t.met else "**no**", t.detail] for t in targets]
     return ["", f"## {title}", "", *md_table(["target", "met", "measured"], rows)]
 
