@@ -1,10 +1,10 @@
 """The dynamic benchmark with fleet awareness off and on, beside the plain potential field.
 
 ``pfoa-soccer bench dynamic`` runs each method as the registry builds it; this runs the same
-scenes (``sim.evaluation.dynamic_scenario``, episode e = seed e) with PFOA built with fleet
-awareness off and on (``sim.swap.fleet_factory``) and the plain potential field, episode-major,
-appending one JSON line per episode to ``--out`` as it finishes, then prints the table over the
-episodes every cell has (so a stopped run still gives a balanced table)::
+scenes (``sim.bench.dynamic.dynamic_scenario``, episode e = seed e) with PFOA built with
+fleet awareness off and on (``sim.bench.swap.fleet_factory``) and the plain potential field,
+episode-major, appending one JSON line per episode to ``--out`` as it finishes, then prints the
+table over the episodes every cell has (so a stopped run still gives a balanced table)::
 
     .venv/bin/python benchmarks/bench_fleet_dynamic.py --episodes 4 --out runs/fleet-dynamic.jsonl
 """
@@ -18,9 +18,10 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from sim.evaluation import DynamicTask, dynamic_record, dynamic_rows, dynamic_scenario, run_tasks
+from sim.bench.dynamic import DynamicTask, dynamic_record, dynamic_rows, dynamic_scenario
+from sim.bench.pool import run_tasks
+from sim.bench.swap import fleet_factory
 from sim.runner import run_inproc
-from sim.swap import fleet_factory
 
 CELLS = (("pfoa", "off"), ("pfoa", "on"), ("apf", "off"))
 

@@ -1,7 +1,7 @@
 """``pfoa-soccer bench swap``: robots exchanging places across a circle, and head-on in a corridor.
 
 Writes ``DIR/episodes.jsonl`` (one line per episode, as they finish), ``DIR/table.md`` and
-``DIR/table.json``; see :mod:`sim.swap` and docs/results.md.
+``DIR/table.json``; see :mod:`sim.bench.swap` and docs/results.md.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ def register_swap(
     ints: Callable[[str], list[int]],
     positive: Callable[[str], int],
 ) -> None:
-    from sim.swap import SWAP_DURATION_S, SWAP_FLEET, SWAP_METHODS, SWAP_SIZES
+    from sim.bench.swap import SWAP_DURATION_S, SWAP_FLEET, SWAP_METHODS, SWAP_SIZES
 
     sp = bsub.add_parser(
         "swap",
@@ -64,8 +64,8 @@ def register_swap(
 
 def _swap(args: argparse.Namespace) -> int:
     from services.commands.bench import _meta
-    from sim.evaluation import run_tasks
-    from sim.swap import run_swap_task, tasks, write_swap_table
+    from sim.bench.pool import run_tasks
+    from sim.bench.swap import run_swap_task, tasks, write_swap_table
 
     if not args.time_limit > 0.0:
         print("error: --time-limit must be > 0", file=sys.stderr)

@@ -1,4 +1,4 @@
-"""sim.swap: the swap layouts, the episode record and the table's aggregates."""
+"""sim.bench.swap: the swap layouts, the episode record and the table's aggregates."""
 
 from __future__ import annotations
 
@@ -8,8 +8,7 @@ from typing import Any
 import pytest
 
 from pfoa.peers import planner_peer_params
-from sim.scenarios import load_scenario
-from sim.swap import (
+from sim.bench.swap import (
     CIRCLE_RADIUS_M,
     SwapTask,
     circle_scenario,
@@ -20,6 +19,7 @@ from sim.swap import (
     tasks,
     write_swap_table,
 )
+from sim.scenarios import load_scenario
 
 
 @pytest.mark.parametrize("n", [4, 8, 12])

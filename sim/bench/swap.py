@@ -35,15 +35,9 @@ from pfoa.geometry import StaticMap
 from pfoa.interface import PlannerProtocol
 from pfoa.registry import make_planner
 from sim import metrics as m
-from sim.evaluation import (
-    METHOD_LABELS,
-    NOISY_SENSORS,
-    Stat,
-    _md_head,
-    _md_table,
-    _write_json,
-    stat,
-)
+from sim.bench.episode import NOISY_SENSORS
+from sim.bench.stats import stat
+from sim.bench.tables import METHOD_LABELS, json_row, md_head, md_table, write_table
 from sim.recorder import RunResult
 from sim.scenario import FieldSpec, ObstacleSpec, RobotSpec, Scenario
 
@@ -209,7 +203,9 @@ def swap_record(result: RunResult, task: SwapTask, scenario: Scenario) -> dict[s
             }
         )
     clearances = [
-        b["min_robot_clearance_m"] for b in robots if b["min_robot_clearance_m"] is not None
+        float(r.min_robot_clearance_m)
+        for r in result.navigated
+        if r.min_robot_clearance_m is not None
     ]
     return {
         "layout": task.layout,
@@ -290,12 +286,9 @@ def write_swap_table(
     meta: Mapping[str, Any] | None = None,
 ) -> tuple[Path, Path]:
     """``out_dir/table.md`` and ``out_dir/table.json`` of the swap benchmark."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     rows = swap_rows(records)
-    jrows = [{k: (v.to_dict() if isinstance(v, Stat) else v) for k, v in r.items()} for r in rows]
-    jpath = _write_json(out, {"benchmark": "swap", "meta": dict(meta or {}), "rows": jrows})
-    lines = _md_head("Swap benchmark (robots exchanging places)", dict(meta or {}))
+    doc = {"benchmark": "swap", "meta": dict(meta or {}), "rows": [json_row(r) for r in rows]}
+    lines = md_head("Swap benchmark (robots exchanging places)", dict(meta or {}))
     lines.append(
         "all arrived: episodes in which every robot arrives within the time limit; robot "
         "contacts: robot–robot contact begins summed over episodes (contacts: of any kind); "
@@ -336,10 +329,8 @@ def write_swap_table(
         ]
         for r in rows
     ]
-    lines += _md_table(header, body)
-    mpath = out / "table.md"
-    mpath.write_text("\n".join(lines) + "\n")
-    return mpath, jpath
+    lines += md_table(header, body)
+    return write_table(out_dir, doc, lines)
 
 
 def tasks(
