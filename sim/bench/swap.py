@@ -18,8 +18,9 @@ v_max, v_max from :func:`sim.metrics.max_speed_mps`) and the smallest robot–ro
 fleet), :func:`write_swap_table` writes ``table.md`` and ``table.json``.
 
 ``fleet``: whether the planners get their peers (the other robots' published poses, see
-:mod:`pfoa.peers`) — ``on`` asks the planner for fleet awareness through its ``peers``
-parameter, ``off`` builds it without; a planner without that parameter can only run ``off``.
+:mod:`pfoa.peers`) — ``on`` asks the planner for fleet awareness through its
+``peers.enabled`` parameter, ``off`` builds it without; a planner without that parameter can
+only run ``off``.
 """
 
 from __future__ import annotations
@@ -157,26 +158,22 @@ class SwapTask:
 
 def fleet_factory(fleet: str) -> Any:
     """A planner factory for :func:`sim.runner.run_inproc`: ``on`` builds every planner with
-    its ``peers`` parameter set (fleet awareness), ``off`` with ``peers=None`` where the planner
-    has that parameter (and as the registry builds it otherwise)."""
+    fleet awareness (``peers.enabled``), ``off`` without it (a planner that has no ``peers``
+    parameters is IR-only anyway: ``off`` builds it as the registry does, ``on`` is an error)."""
     if fleet not in ("on", "off"):
         raise ValueError(f"fleet must be 'on' or 'off', not {fleet!r}")
 
     def factory(
         name: str, spec: RobotSpec, scenario: Scenario, world_map: StaticMap
     ) -> PlannerProtocol:
-        kwargs: dict[str, Any] = {}
-        if fleet == "on":
-            from pfoa.peers import PeerParams
-
-            kwargs["peers"] = PeerParams()
-        return make_planner(
-            name,
-            robot=scenario.robot,
-            world_map=world_map,
-            paper_mode=scenario.paper_mode,
-            **kwargs,
-        )
+        kw: dict[str, Any] = {"robot": scenario.robot, "world_map": world_map}
+        kw["paper_mode"] = scenario.paper_mode
+        try:
+            return make_planner(name, **kw, **{"peers.enabled": fleet == "on"})
+        except ValueError:
+            if fleet == "on":
+                raise
+            return make_planner(name, **kw)
 
     return factory
 
@@ -342,12 +339,23 @@ def tasks(
     corridor: bool = True,
     duration_s: float = SWAP_DURATION_S,
 ) -> list[SwapTask]:
-    """Episode-major: every layout, method and fleet setting of episode e before e + 1."""
+    """Episode-major: every layout, method and fleet setting of episode e before e + 1; an
+    IR-only method (no peers) runs ``off`` only."""
     layouts = [("circle", n) for n in sizes] + ([("corridor", 2)] if corridor else [])
     return [
         SwapTask(layout, n, meth, fl, e, duration_s)
         for e in range(episodes)
         for layout, n in layouts
         for meth in methods
-        for fl in fleet
+        for fl in _fleet_settings(meth, fleet)
     ]
+
+
+def _fleet_settings(method: str, fleet: Sequence[str]) -> list[str]:
+    """The fleet settings a method runs: all for one that takes peers; for one that does not
+    (IR-only), ``off`` alone when asked for, else as asked (``on`` then fails, as it should)."""
+    from pfoa.peers import planner_peer_params
+
+    if planner_peer_params(make_planner(method)) is not None or "off" not in fleet:
+        return list(fleet)
+    return ["off"]

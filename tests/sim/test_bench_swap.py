@@ -117,3 +117,6 @@ def test_tasks_are_episode_major() -> None:
     assert len(ts) == 2 * 3 * 2
     assert [t.episode for t in ts[:6]] == [0] * 6
     assert {t.layout for t in ts} == {"circle", "corridor"}
+    # the plain potential field takes no peers: off only
+    both = tasks([4], ["apf"], ["off", "on"], 1, corridor=False)
+    assert [(t.method, t.fleet) for t in both] == [("apf", "off")]
