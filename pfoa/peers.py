@@ -93,6 +93,7 @@ class Peer:
 class PeerParams:
     """Parameters of the peer term (none is in the paper, which knows no peers).
 
+    - ``enabled``: fleet awareness on (a planner with these params takes peers) or off.
     - ``horizon_s``: predictions look this far ahead; a collision predicted later is ignored.
     - ``margin_m``: added to the two radii for the contact distance R of the prediction.
     - ``ttc_gain``, ``ttc_softening_s``: the TTC force's scale k and τ₀ (see :func:`ttc_force`).
@@ -104,6 +105,7 @@ class PeerParams:
       its body (:func:`explained_points`, :func:`body_cells`).
     """
 
+    enabled: bool = True
     horizon_s: float = 3.0
     margin_m: float = 0.10
     ttc_gain: float = 1.0
@@ -420,7 +422,7 @@ def planner_peer_params(planner: object) -> PeerParams | None:
     or ``None`` when it does not take peers (IR-only planners, fleet awareness off): callers
     then neither gather peers for it nor pass ``peers=`` to its ``step``."""
     params = getattr(planner, "peer_params", None)
-    return params if isinstance(params, PeerParams) else None
+    return params if isinstance(params, PeerParams) and params.enabled else None
 
 
 def step_with_peers(

@@ -20,6 +20,7 @@ from pfoa.peers import (
     peer_force,
     peer_from_estimate,
     peers_force,
+    planner_peer_params,
     position_sigma_m,
     time_to_collision,
     ttc_force,
@@ -255,6 +256,16 @@ def test_sum_and_points_in_cells(
     )
     if hit:
         assert in_cells
+
+
+def test_planner_peer_params_only_when_enabled() -> None:
+    class _Takes:
+        def __init__(self, params: PeerParams) -> None:
+            self.peer_params = params
+
+    assert planner_peer_params(_Takes(PeerParams())) == PeerParams()
+    assert planner_peer_params(_Takes(PeerParams(enabled=False))) is None
+    assert planner_peer_params(object()) is None  # an IR-only planner
 
 
 def test_params_validated() -> None:
