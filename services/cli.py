@@ -16,7 +16,19 @@ from collections.abc import Sequence
 __all__ = ["main"]
 
 # module names under services.commands, in the order ``--help`` lists them
-_COMMANDS = ("run", "scenarios", "router", "sim", "nav", "localize", "referee", "bench")
+_COMMANDS = (
+    "run",
+    "scenarios",
+    "router",
+    "sim",
+    "nav",
+    "localize",
+    "referee",
+    "record",
+    "view",
+    "animate",
+    "bench",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -51,6 +51,7 @@ class MatchConfig:
     # secure profile (services.secure): the credentials directory; TLS router, per-principal
     # configs, one nav process per robot (each its own principal)
     secure: Path | None = None
+    record: Path | None = None  # record the field to this MCAP file (services.recording)
 
 
 def _chunks(items: list[str], n: int) -> list[list[str]]:
@@ -110,6 +111,11 @@ def run_match_config(scenario: Scenario, cfg: MatchConfig) -> Any:
             if not wait_port("127.0.0.1", port, cfg.startup_timeout_s, router.alive):
                 raise MatchError(f"router did not open {endpoint}; see {router.log_path}")
         common = ["--connect", endpoint, "--field", cfg.field]
+        if cfg.record is not None:
+            if profile is not None:
+                raise MatchError("recording is not available in the secure profile")
+            rec_args = ["record", *common, "--out", str(cfg.record), "--id", match_id]
+            procs.append(ServiceProcess("recorder", rec_args, log_dir, cfg.env).start())
         if cfg.referee and _referee_available():
             db = cfg.db_path or out_dir / "referee.sqlite"
             ref = ServiceProcess(
@@ -157,6 +163,7 @@ def run_match_config(scenario: Scenario, cfg: MatchConfig) -> Any:
                 if cfg.referee and _referee_available()
                 else []
             ),
+            *(["--wait-for", f"recorder/{match_id}"] if cfg.record is not None else []),
             *([] if cfg.progress else ["--no-progress"]),
             *as_("sim"),
             *cfg.extra_sim_args,

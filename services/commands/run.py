@@ -60,6 +60,12 @@ def register(sub: Any) -> None:
         "takes ~20 s for the default match)",
     )
     p.add_argument(
+        "--record",
+        action="store_true",
+        help="zenoh transport only: also record the match to DIR/match.mcap "
+        "(`pfoa-soccer replay`, `pfoa-soccer view --open`)",
+    )
+    p.add_argument(
         "--secure",
         nargs="?",
         type=Path,
@@ -88,6 +94,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.transport == "inproc" and args.secure is not None:
         print("error: --secure needs --transport zenoh", file=sys.stderr)
         return 2
+    if args.transport == "inproc" and args.record:
+        print("error: --record needs --transport zenoh", file=sys.stderr)
+        return 2
     if args.transport == "inproc":
         from sim.runner import run_inproc
 
@@ -112,6 +121,7 @@ def _run(args: argparse.Namespace) -> int:
                 progress=progress,
                 scenario_ref=str(args.scenario),
                 **({"secure": args.secure} if args.secure is not None else {}),
+                **({"record": out_dir / "match.mcap"} if args.record else {}),
             )
         except RuntimeError as exc:
             print(f"error: {exc}", file=sys.stderr)
@@ -133,6 +143,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"picture: {picture}")
     if movie is not None:
         print(f"animation: {movie}")
+    if args.record:
+        print(f"recording: {out_dir / 'match.mcap'}")
     return 0
 
 

@@ -1,0 +1,82 @@
+"""``pfoa-soccer record`` and ``pfoa-soccer replay``: a field to MCAP and back onto Zenoh."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from services.commands.common import DEFAULT_ROUTER, add_zenoh_args, zenoh_endpoints
+
+
+def register(sub: Any) -> None:
+    r = sub.add_parser(
+        "record",
+        help="record every sample on soccer/{field}/** to an MCAP file",
+        description="Record every sample on soccer/{field}/** to MCAP: one channel per key, the "
+        "payload as published, the key's JSON Schema attached, Zenoh timestamps. Stops on "
+        "Ctrl-C / SIGTERM, after --duration, or at the referee's match_end event.",
+    )
+    add_zenoh_args(r)
+    r.add_argument("--out", type=Path, required=True, metavar="FILE.mcap")
+    r.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    r.add_argument(
+        "--until-match-end",
+        action="store_true",
+        help="stop once the referee publishes its match_end event",
+    )
+    r.add_argument(
+        "--id",
+        default="recorder",
+        help="holds the liveliness token alive/recorder/ID while recording (a sim started with "
+        "--wait-for recorder/ID waits for it)",
+    )
+    r.set_defaults(func=_record)
+    p = sub.add_parser(
+        "replay",
+        help="republish an MCAP recording on Zenoh with its timing",
+        description="Republish a recording made by `pfoa-soccer record` on Zenoh, each message "
+        "at its recorded time (divided by --speed), and answer the recorded scenario, so viewers, "
+        "referees and `zenoh get` see it as live.",
+    )
+    add_zenoh_args(p)
+    p.set_defaults(field=None)
+    p.add_argument("file", type=Path, metavar="FILE.mcap")
+    p.add_argument(
+        "--speed", type=float, default=1.0, help="time factor (2: twice as fast; 0: no waits)"
+    )
+    p.set_defaults(func=_replay)
+
+
+def _record(args: argparse.Namespace) -> int:
+    from services.recording import RecordConfig, main_record
+
+    return main_record(
+        RecordConfig(
+            out=args.out,
+            field=args.field,
+            zenoh=zenoh_endpoints(args, default_connect=(DEFAULT_ROUTER,)),
+            max_duration_s=args.duration,
+            until_match_end=args.until_match_end,
+            token_id=args.id,
+        )
+    )
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from services.recording import ReplayConfig, main_replay
+
+    if not args.file.is_file():
+        print(f"error: no such recording: {args.file}")
+        return 2
+    if args.speed < 0:
+        print("error: --speed must be >= 0")
+        return 2
+    return main_replay(
+        ReplayConfig(
+            path=args.file,
+            speed=args.speed,
+            field=args.field,
+            zenoh=zenoh_endpoints(args, default_connect=(DEFAULT_ROUTER,)),
+        )
+    )
