@@ -38,6 +38,7 @@ ROBOT_KINDS: Final[dict[str, str]] = {
     "goal": "goal",
     "wheels": "cmd/wheels",
     "nav_status": "nav/status",
+    "nav_debug": "nav/debug",
     "robot_state": "state",
 }
 

@@ -25,6 +25,7 @@ import zenoh
 from pfoa import PlannerProtocol, RobotParams, StaticMap, make_planner
 from schemas import keys
 from services.lifecycle import StopFlag
+from services.nav_debug import NavDebugPublisher
 from services.safety import SafetyParams, assess
 from services.transport import (
     DropCounter,
@@ -101,6 +102,7 @@ class NavInstance:
         self._status_pub = declare_msgpack_publisher(
             session, keys.robot_key(field_name, robot_id, "nav_status")
         )
+        self._debug = NavDebugPublisher(session, field_name, robot_id)
         name = f"nav {robot_id}"
         subscriptions = (
             (keys.robot_key(field_name, robot_id, "ir"), "ir", self._on_ir),
@@ -228,6 +230,10 @@ class NavInstance:
                 "cv_self": status["cv_self"],
             },
         )
+        # after the command: a viewer's look does not delay the lockstep tick
+        self._debug.maybe_publish(
+            self.planner, self.planner_name, tick, t, pose, goal, status["mode"], diag
+        )
 
     def _on_state_query(self, query: zenoh.Query) -> None:
         with self._lock:
@@ -255,6 +261,7 @@ class NavInstance:
         self._token.undeclare()
         self._wheels_pub.undeclare()
         self._status_pub.undeclare()
+        self._debug.close()
 
 
 def _percentiles_us(samples: collections.deque[float]) -> dict[str, float] | None:

@@ -112,7 +112,7 @@ def _check_shape(s: Any, where: str, root: dict[str, Any]) -> None:
 
 def test_one_document_per_kind() -> None:
     assert set(DOCS) == set(schemas.KINDS)
-    assert len(DOCS) == 17
+    assert len(DOCS) == 18
 
 
 @pytest.mark.parametrize("kind", sorted(DOCS))

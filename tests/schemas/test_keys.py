@@ -24,6 +24,7 @@ EXPECTED = {
     "soccer/field0/robot/b1/goal": ("field0", "b1", "goal"),
     "soccer/field0/robot/mover_3/cmd/wheels": ("field0", "mover_3", "wheels"),
     "soccer/field0/robot/b1/nav/status": ("field0", "b1", "nav_status"),
+    "soccer/field0/robot/b1/nav/debug": ("field0", "b1", "nav_debug"),
     "soccer/field0/robot/b1/state": ("field0", "b1", "robot_state"),
 }
 

@@ -1,0 +1,127 @@
+"""``robot/{id}/nav/debug``: what a robot's planner sees, for whoever is looking.
+
+The certainty grid, the polar histogram with the chosen valley sector and the planned route of
+one robot, published by its nav service only while a subscriber matches the key (a viewer showing
+that robot), and at most every ``min_interval_s`` of the robot's clock.  Nobody looking costs one
+matching-status read per step.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from schemas import keys
+from services.transport import declare_msgpack_publisher, put_msg
+
+__all__ = ["NavDebugPublisher", "debug_message"]
+
+
+class NavDebugPublisher:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        field_name: str,
+        robot_id: str,
+        *,
+        min_interval_s: float = 0.1,
+    ) -> None:
+        self.robot_id = robot_id
+        self.min_interval_s = min_interval_s
+        self._last_t = -math.inf
+        self._pub = declare_msgpack_publisher(
+            session, keys.robot_key(field_name, robot_id, "nav_debug")
+        )
+
+    def maybe_publish(
+        self,
+        planner: Any,
+        planner_name: str,
+        tick: int,
+        time_s: float,
+        pose: tuple[float, float, float],
+        goal: tuple[float, float] | None,
+        mode: str,
+        diagnostics: Any,
+    ) -> bool:
+        """Publish one debug message if someone listens and the interval has passed."""
+        if not self._pub.matching_status.matching:
+            return False
+        if self._last_t <= time_s < self._last_t + self.min_interval_s:
+            return False
+        self._last_t = time_s
+        msg = debug_message(
+            planner, planner_name, self.robot_id, tick, time_s, pose, goal, mode, diagnostics
+        )
+        put_msg(self._pub, "nav_debug", msg)
+        return True
+
+    def close(self) -> None:
+        self._pub.undeclare()
+
+
+def debug_message(
+    planner: Any,
+    planner_name: str,
+    robot_id: str,
+    tick: int,
+    time_s: float,
+    pose: tuple[float, float, float],
+    goal: tuple[float, float] | None,
+    mode: str,
+    diagnostics: Any,
+) -> dict[str, Any]:
+    """The ``nav_debug`` body from what the planner exposes (grid, histogram, path): each part
+    is nil for a planner without it."""
+    return {
+        "tick": tick,
+        "time_s": time_s,
+        "robot": robot_id,
+        "planner": planner_name,
+        "mode": mode[:32],
+        "pose": [float(pose[0]), float(pose[1]), float(pose[2])],
+        "goal": [float(goal[0]), float(goal[1])] if goal is not None else None,
+        "grid": _grid(getattr(planner, "grid", None)),
+        "histogram": _histogram(planner, diagnostics),
+        "route": _route(getattr(planner, "path", None)),
+    }
+
+
+def _grid(grid: Any) -> dict[str, Any] | None:
+    cv = getattr(grid, "cv", None)
+    if cv is None or grid.center_cell is None:
+        return None
+    i, j = np.nonzero(cv > 0.0)
+    origin = complex(grid.origin_m)
+    return {
+        "cell_size_m": float(grid.cell_size_m),
+        "window_cells": int(grid.window_cells),
+        "origin_m": [origin.real, origin.imag],
+        "cv_max": float(grid.cv_max),
+        "cells": np.column_stack((i, j, np.round(cv[i, j], 3))).tolist(),
+    }
+
+
+def _histogram(planner: Any, diagnostics: Any) -> dict[str, Any] | None:
+    hist = getattr(diagnostics, "histogram", None)
+    params = getattr(planner, "params", None)
+    if hist is None or params is None or not hasattr(params, "sector_width_deg"):
+        return None
+    sector = getattr(diagnostics, "sector", None)
+    return {
+        "sector_width_deg": float(params.sector_width_deg),
+        "values": np.round(np.asarray(hist, dtype=np.float64), 4).tolist(),
+        "threshold": float(params.valley_threshold),
+        "chosen": int(sector) if sector is not None else None,
+    }
+
+
+def _route(path: Any) -> list[list[float]] | None:
+    points = getattr(path, "points", None)
+    if points is None:
+        return None
+    pts = np.asarray(points, dtype=np.float64)[:4096, :2]
+    return pts.tolist()  # type: ignore[no-any-return]

@@ -1,0 +1,78 @@
+"""``robot/{id}/nav/debug``: built from the planner's own grid and histogram, published only
+while someone subscribes."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import zenoh
+
+import schemas
+from pfoa import make_planner
+from services.nav_debug import NavDebugPublisher, debug_message
+from tests.services.helpers import wait_until
+
+
+def _planner_with_a_wall() -> tuple[object, object]:
+    planner = make_planner("pfoa")
+    ranges = np.full(9, math.inf)
+    ranges[0] = 0.3  # something 0.3 m ahead (sensor 0 looks along +x at yaw 0)
+    cmd = None
+    for _ in range(5):
+        cmd = planner.step(ranges, (1.0, 1.0, 0.0), (5.0, 1.0), 0.05)
+    return planner, cmd
+
+
+def test_debug_message_is_the_planners_grid_and_histogram() -> None:
+    planner, cmd = _planner_with_a_wall()
+    msg = debug_message(
+        planner, "pfoa", "b1", 4, 0.25, (1.0, 1.0, 0.0), (5.0, 1.0), "force", cmd.diagnostics
+    )
+    schemas.encode("nav_debug", msg)  # valid
+    grid = planner.grid  # type: ignore[attr-defined]
+    cells = msg["grid"]["cells"]
+    assert len(cells) == int((grid.cv > 0).sum()) > 0
+    cs = msg["grid"]["cell_size_m"]
+    ox, oy = msg["grid"]["origin_m"]
+    # the hit cells lie ahead of the robot, about 0.3 m + its radius from its centre
+    r = planner.robot.radius_m  # type: ignore[attr-defined]
+    for i, j, cv in cells:
+        assert cv > 0
+        x, y = ox + (i + 0.5) * cs, oy + (j + 0.5) * cs
+        assert x > 1.0 and abs(math.hypot(x - 1.0, y - 1.0) - (0.3 + r)) < 2 * cs
+    hist = msg["histogram"]
+    assert len(hist["values"]) == round(360 / hist["sector_width_deg"])
+    assert hist["values"][0] == max(hist["values"]) > 0  # the obstacle is at body angle 0
+    assert msg["route"] is None  # PFOA plans no route
+
+
+def test_published_only_while_someone_subscribes(client_session: zenoh.Session) -> None:
+    planner, cmd = _planner_with_a_wall()
+    pub = NavDebugPublisher(client_session, "field0", "b1", min_interval_s=0.1)
+    args = (planner, "pfoa", 0, 0.0, (1.0, 1.0, 0.0), (5.0, 1.0), "force", cmd.diagnostics)
+    assert not pub.maybe_publish(*args)  # nobody looks
+    got: list[dict[str, object]] = []
+    lock = threading.Lock()
+
+    def on_sample(s: zenoh.Sample) -> None:
+        with lock:
+            got.append(schemas.decode("nav_debug", s.payload.to_bytes()))
+
+    sub = client_session.declare_subscriber("soccer/field0/robot/b1/nav/debug", on_sample)
+    try:
+        assert wait_until(lambda: pub._pub.matching_status.matching, 5.0)
+        assert pub.maybe_publish(*args)
+        # within the interval: skipped; after it: published
+        assert not pub.maybe_publish(*args[:3], 0.05, *args[4:])
+        assert pub.maybe_publish(*args[:3], 0.1, *args[4:])
+        assert wait_until(lambda: len(got) == 2, 5.0)
+    finally:
+        sub.undeclare()
+    assert wait_until(lambda: not pub._pub.matching_status.matching, 5.0)
+    assert not pub.maybe_publish(*args[:3], 10.0, *args[4:])
+    time.sleep(0.2)
+    assert len(got) == 2
+    pub.close()
