@@ -9,9 +9,12 @@ its ``log_time`` is the recorder's wall clock on arrival, in nanoseconds since t
 The field's ``scenario`` is a queryable, not a publication: the recorder asks it (until the sim
 answers) and writes the reply on the channel ``soccer/{field}/scenario``.
 
+The referee's ``referee/score`` (a queryable too) is asked once a second and recorded the same way.
+
 ``replay``: the messages in the order they arrived, each put on its key (optionally on another
 field) at its ``log_time`` offset divided by ``speed``; the recorded scenario reply is answered
-on the replayed field's ``scenario`` key.  Viewers, referees and ``zenoh get`` see it as live.
+on the replayed field's ``scenario`` key (recorded scores are not: a referee scoring the replay
+answers its own).  Viewers, referees and ``zenoh get`` see it as live.
 """
 
 from __future__ import annotations
@@ -124,21 +127,29 @@ class Recorder:
         payload = sample.payload.to_bytes()
         self._inbox.put((key, payload, time.time_ns(), timestamp_ns(ts)))
 
-    def _fetch_scenario(self) -> None:
-        """Ask the scenario queryable until it answers (the sim may start after the recorder)."""
-        key = keys.field_key(self.field, "scenario")
-        while not self._closing.is_set():
-            try:
-                replies = list(self._session.get(key, timeout=1.0))
-            except Exception:  # the session is closing
-                return
-            for reply in replies:
-                if reply.ok is None:
-                    continue
+    def _ask(self, key: str) -> bool:
+        """Record the first reply to ``key`` (a queryable); False when nobody answered."""
+        try:
+            replies = list(self._session.get(key, timeout=1.0))
+        except Exception:  # the session is closing
+            return False
+        for reply in replies:
+            if reply.ok is not None:
                 ts = timestamp_ns(self._session.new_timestamp())
                 self._inbox.put((key, reply.ok.payload.to_bytes(), time.time_ns(), ts))
-                return
-            self._closing.wait(0.3)
+                return True
+        return False
+
+    def _fetch_scenario(self) -> None:
+        """Ask the scenario until it answers (the sim may start after the recorder), and the
+        referee's score once a second (both are queryables, not publications)."""
+        scenario = keys.field_key(self.field, "scenario")
+        score = keys.field_key(self.field, "referee_score")
+        have_scenario = False
+        while not self._closing.wait(0.3 if not have_scenario else 1.0):
+            if not have_scenario:
+                have_scenario = self._ask(scenario)
+            self._ask(score)
 
     def _channel(self, key: str) -> int:
         ch = self._channels.get(key)
@@ -262,9 +273,12 @@ def replay_messages(
             wait = due - clock()
             if wait > 0:
                 sleep(wait)
-        if _kind_of(key) == "scenario":
+        kind = _kind_of(key)
+        if kind == "scenario":
             if on_scenario is not None:
                 on_scenario(key, m.payload)
+            continue
+        if kind == "referee_score":  # a recorded reply: the replayed field's referee answers
             continue
         put(key, m.payload)
         n += 1

@@ -1,0 +1,1 @@
+"""The field console: a live web view of a field over Zenoh, or of a recording."""
