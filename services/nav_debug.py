@@ -2,13 +2,16 @@
 
 The certainty grid, the polar histogram with the chosen valley sector and the planned route of
 one robot, published by its nav service only while a subscriber matches the key (a viewer showing
-that robot), and at most every ``min_interval_s`` of the robot's clock.  Nobody looking costs one
-matching-status read per step.
+that robot), and at most every ``min_interval_s`` of the robot's clock and ``min_wall_interval_s``
+of wall time (a lockstep match may run many times faster than real time).  Nobody looking costs
+one matching-status read per step.
 """
 
 from __future__ import annotations
 
+import base64
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -28,10 +31,13 @@ class NavDebugPublisher:
         robot_id: str,
         *,
         min_interval_s: float = 0.1,
+        min_wall_interval_s: float = 0.2,
     ) -> None:
         self.robot_id = robot_id
         self.min_interval_s = min_interval_s
+        self.min_wall_interval_s = min_wall_interval_s
         self._last_t = -math.inf
+        self._last_wall = -math.inf
         self._pub = declare_msgpack_publisher(
             session, keys.robot_key(field_name, robot_id, "nav_debug")
         )
@@ -52,7 +58,10 @@ class NavDebugPublisher:
             return False
         if self._last_t <= time_s < self._last_t + self.min_interval_s:
             return False
-        self._last_t = time_s
+        wall = time.monotonic()
+        if wall < self._last_wall + self.min_wall_interval_s:  # a fast lockstep match
+            return False
+        self._last_t, self._last_wall = time_s, wall
         msg = debug_message(
             planner, planner_name, self.robot_id, tick, time_s, pose, goal, mode, diagnostics
         )
@@ -91,17 +100,19 @@ def debug_message(
 
 
 def _grid(grid: Any) -> dict[str, Any] | None:
+    """The window as one byte per cell (base64): 64 × 64 cells are 5.5 kB, checked in one go."""
     cv = getattr(grid, "cv", None)
     if cv is None or grid.center_cell is None:
         return None
-    i, j = np.nonzero(cv > 0.0)
     origin = complex(grid.origin_m)
+    cv_max = float(grid.cv_max)
+    u8 = np.clip(np.rint(np.asarray(cv) * (255.0 / cv_max)), 0, 255).astype(np.uint8)
     return {
         "cell_size_m": float(grid.cell_size_m),
         "window_cells": int(grid.window_cells),
         "origin_m": [origin.real, origin.imag],
-        "cv_max": float(grid.cv_max),
-        "cells": np.column_stack((i, j, np.round(cv[i, j], 3))).tolist(),
+        "cv_max": cv_max,
+        "cv_u8": base64.b64encode(u8.tobytes()).decode("ascii"),
     }
 
 

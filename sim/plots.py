@@ -75,8 +75,9 @@ def _save(fig: Figure, path: str | Path) -> Path:
     return p
 
 
-def draw_layout(ax: Axes, scenario: Scenario) -> None:
-    """The field boundary, segments (the paper's red lines), circles and polygons."""
+def draw_layout(ax: Axes, scenario: Scenario, *, goals: bool = True) -> None:
+    """The field boundary, segments (the paper's red lines), circles and polygons, axes in
+    metres; with ``goals``, each navigated robot's start (dot) and goal (star) in black."""
     f = scenario.field
     ax.plot(
         [f.x_min_m, f.x_max_m, f.x_max_m, f.x_min_m, f.x_min_m],
@@ -91,11 +92,13 @@ def draw_layout(ax: Axes, scenario: Scenario) -> None:
         ax.add_patch(Circle((cx, cy), r, color="red", alpha=0.6))
     for poly in ob.polygons:
         ax.add_patch(Polygon(poly, closed=True, color="red", alpha=0.6))
-    for rb in scenario.navigated:
+    for rb in scenario.navigated if goals else ():
         ax.plot(rb.start[0], rb.start[1], "ko", ms=4)
         if rb.goal is not None:
             ax.plot(rb.goal[0], rb.goal[1], "k*", ms=8)
     ax.set_aspect("equal")
+    ax.set_xlabel("x (m)", fontsize=7)
+    ax.set_ylabel("y (m)", fontsize=7)
     ax.set_xlim(f.x_min_m - 0.2, f.x_max_m + 0.2)
     ax.set_ylim(f.y_min_m - 0.2, f.y_max_m + 0.2)
     ax.tick_params(labelsize=7)
@@ -176,13 +179,15 @@ def plot_heading_error(path: str | Path, traces: Sequence[Trace]) -> Path:
 
 
 def plot_forces(path: str | Path, traces: Sequence[Trace]) -> Path:
-    """|F_att| (green), |F_rep| (red), |F_total| (blue) over time, one panel per trace (Fig. 8)."""
+    """|F_att| (green, eq. 7), |F_rep| (red, eq. 8 weighted by eq. 14), |F_total| (blue, eq. 15)
+    over time, one panel per trace (Fig. 8).  Forces are in the planner's force units (k_att ·
+    metres); a panel whose start spikes is clipped, and says so."""
     n = len(traces)
     fig, axes = plt.subplots(n, 1, figsize=(6.0, 1.9 * n), squeeze=False)
     for k, (ax, tr) in enumerate(zip(axes[:, 0], traces, strict=True)):
-        ax.plot(tr.t_s, tr.f_att, color="green", lw=1.0, label="F_att")
-        ax.plot(tr.t_s, tr.f_rep, color="red", lw=1.0, label="F_rep")
-        ax.plot(tr.t_s, tr.f_total, color="blue", lw=1.0, label="F_total")
+        ax.plot(tr.t_s, tr.f_att, color="green", lw=1.0, label="|F_att| (eq. 7)")
+        ax.plot(tr.t_s, tr.f_rep, color="red", lw=1.0, label="|F_rep| (eqs. 8, 14)")
+        ax.plot(tr.t_s, tr.f_total, color="blue", lw=1.0, label="|F_total| (eq. 15)")
         # the start sits next to two walls: scale to the rest of the run, say so when clipped
         away = np.hypot(*(tr.xy - tr.xy[0]).T) > _START_ZONE_M if len(tr.xy) else None
         if away is not None and away.any():
@@ -193,12 +198,12 @@ def plot_forces(path: str | Path, traces: Sequence[Trace]) -> Path:
                 ax.text(
                     0.01,
                     0.92,
-                    f"clipped (start: {full:.0f})",
+                    f"clipped: {full:.0f} at the start (two walls within {_START_ZONE_M:g} m)",
                     transform=ax.transAxes,
                     fontsize=6,
                     va="top",
                 )
-        ax.set_ylabel("|F|", fontsize=8)
+        ax.set_ylabel("|F| (force units)", fontsize=8)
         ax.set_title(f"({chr(97 + k)}) {tr.scenario}", fontsize=8)
         ax.tick_params(labelsize=7)
     axes[0, 0].legend(fontsize=7, loc="upper right")
@@ -231,7 +236,8 @@ def plot_cv_histograms(path: str | Path, traces: Sequence[Trace]) -> Path:
     """A polar CV histogram (eq. 12) snapshot per trace, in the field frame (Fig. 9).
 
     The bars are the smoothed sector values at :func:`snapshot_index`; the dashed line is the
-    goal bearing, the red line the chosen valley sector (when in valley mode).
+    goal bearing, the grey line the heading, the red line the chosen valley sector (when in
+    valley mode) — all named in the first panel's legend; bearings in degrees from +x.
     """
     n = len(traces)
     fig = plt.figure(figsize=(3.2 * n, 3.6))
@@ -245,21 +251,27 @@ def plot_cv_histograms(path: str | Path, traces: Sequence[Trace]) -> Path:
         ns = h.shape[0]
         width = 2.0 * math.pi / ns
         theta = tr.yaw[i] + np.arange(ns) * width  # body sector k → field bearing
-        ax.bar(theta, h, width=width, color="tab:blue", alpha=0.7, edgecolor="none")
+        ax.bar(theta, h, width=width, color="tab:blue", alpha=0.7, edgecolor="none",
+               label="h' per sector (eq. 12)")  # fmt: skip
         gx, gy = tr.goal[0] - tr.xy[i, 0], tr.goal[1] - tr.xy[i, 1]
         top = float(np.nanmax(h)) if np.nanmax(h) > 0 else 1.0
-        ax.plot([math.atan2(gy, gx)] * 2, [0.0, top], "k--", lw=1.0)
+        ax.plot([math.atan2(gy, gx)] * 2, [0.0, top], "k--", lw=1.0, label="goal bearing")
+        ax.plot([tr.yaw[i]] * 2, [0.0, top], color="0.5", lw=1.0, label="heading")
         sec = tr.sector[i]
         if sec is not None:
-            ax.plot([tr.yaw[i] + sec * width] * 2, [0.0, top], color="red", lw=1.5)
+            ax.plot([tr.yaw[i] + sec * width] * 2, [0.0, top], color="red", lw=1.5,
+                    label="chosen valley sector")  # fmt: skip
+        if k == 0:
+            ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(-0.15, -0.08), ncol=2)
         ax.set_title(
             f"({chr(97 + k)}) {tr.scenario}\nt = {tr.t_s[i]:.1f} s, "
             f"CV_risk = {tr.cv_risk[i]:.2f}, {tr.mode[i]}",
             fontsize=7,
         )
         ax.tick_params(labelsize=6)
-    fig.suptitle("CV histogram snapshots (field-frame bearings)", fontsize=9)
-    fig.tight_layout()
+    fig.suptitle("CV histogram snapshots (field-frame bearings, ° from +x; radius: h')",
+                 fontsize=9)  # fmt: skip
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.94))
     return _save(fig, path)
 
 
@@ -298,30 +310,205 @@ def plot_success_vs_k(path: str | Path, rows: Sequence[Mapping[str, Any]]) -> Pa
     return _save(fig, path)
 
 
+def robot_colors(scenario: Scenario) -> dict[str, Any]:
+    """One colour per robot: shades of its team's colour (blue, yellow), other teams from a
+    qualitative map, scripted movers grey — so 11 robots of a team stay tellable apart."""
+    maps = {"blue": plt.get_cmap("Blues"), "yellow": plt.get_cmap("YlOrBr")}
+    out: dict[str, Any] = {}
+    others = plt.get_cmap("tab10")
+    nav = [r for r in scenario.robots if r.navigated]
+    for team in dict.fromkeys(r.team for r in nav):
+        mates = [r for r in nav if r.team == team]
+        for k, r in enumerate(mates):
+            if team in maps:
+                shade = 0.75 if len(mates) == 1 else 0.95 - 0.5 * k / (len(mates) - 1)
+                if team == "yellow":
+                    shade = 0.55 if len(mates) == 1 else 0.4 + 0.45 * k / (len(mates) - 1)
+                out[r.id] = maps[team](shade)
+            else:
+                out[r.id] = others(len(out) % 10)
+    for r in scenario.robots:
+        out.setdefault(r.id, "0.55")
+    return out
+
+
+def _time_step_s(span_s: float) -> float:
+    """Time marks along the paths: about six per run, at a round number of seconds."""
+    for step in (1.0, 2.0, 5.0, 10.0, 15.0, 20.0, 30.0, 60.0):
+        if span_s / step <= 7:
+            return step
+    return 120.0
+
+
+def _draw_path(
+    ax: Axes,
+    t: FloatArray,
+    state: FloatArray,
+    color: Any,
+    *,
+    navigated: bool,
+    step_s: float,
+    label_times: bool,
+    radius_m: float,
+    until_s: float | None = None,
+) -> None:
+    """A path with a heading tick and a time mark every ``step_s`` of sim time (up to
+    ``until_s``, the arrival; a mark closer than 1.5 radii to the last one is left out, so a
+    robot standing still does not pile them up)."""
+    xy = state[:, 0:2]
+    thin = step_s <= 0.0  # an overview of many robots
+    ax.plot(xy[:, 0], xy[:, 1], "-" if navigated else "--", color=color,
+            lw=(0.8 if thin else 1.3) if navigated else 0.9,
+            alpha=(0.75 if thin else 0.9) if navigated else 0.7)  # fmt: skip
+    if thin:
+        return
+    until = t[-1] if until_s is None else min(until_s, t[-1])
+    marks = np.searchsorted(t, np.arange(t[0] + step_s, until + 1e-9, step_s))
+    marks = _spread(marks[marks < len(t)], xy, 1.5 * radius_m)
+    if not navigated or not len(marks):
+        return
+    yaw = state[marks, 2]
+    ax.quiver(xy[marks, 0], xy[marks, 1], np.cos(yaw), np.sin(yaw), color=color, angles="xy",
+              scale_units="xy", scale=1.0 / (2.5 * radius_m), width=0.004, headwidth=3,
+              headlength=3, zorder=3)  # fmt: skip
+    ax.plot(xy[marks, 0], xy[marks, 1], "o", ms=2.5, color="k", zorder=4)
+    if label_times:
+        for k in marks:
+            ax.annotate(f"{t[k]:.0f}", (xy[k, 0], xy[k, 1]), fontsize=5.5, color="0.25",
+                        xytext=(2, -7), textcoords="offset points")  # fmt: skip
+
+
+def _spread(marks: npt.NDArray[np.intp], xy: FloatArray, min_gap_m: float) -> list[int]:
+    kept: list[int] = []
+    for k in marks:
+        if not kept or math.dist(xy[k], xy[kept[-1]]) >= min_gap_m:
+            kept.append(int(k))
+    return kept
+
+
+def _match_title(scenario: Scenario, result: RunResult, n_contacts: int) -> str:
+    planners = sorted({r.planner for r in result.navigated if r.planner})
+    planner = result.planner or ", ".join(planners) or "-"
+    arrived = sum(1 for r in result.navigated if r.reached)
+    return (
+        f"{scenario.name} — planner {planner}, seed {result.seed}\n"
+        f"{arrived}/{len(result.navigated)} arrived, {n_contacts} contacts, "
+        f"{result.end_time_s:.1f} s of {result.duration_s:.0f} s"
+    )
+
+
 def plot_match(path: str | Path, scenario: Scenario, result: RunResult) -> Path:
-    """One run on its field: each robot's true path (navigated robots solid in their team's
-    colour, scripted movers grey and dashed), a dot where it ended (filled when it arrived, hollow
-    when it did not), and a red ✕ at every contact begin (at the first robot of the pair)."""
+    """One run on its field, axes in metres: each robot's true path in its own colour (shades of
+    its team's; scripted movers grey and dashed), a heading tick and a time mark every few
+    seconds along it, its goal (a star in its colour, labelled with its id, joined to where it
+    ended by a thin dotted line), a filled dot where it ended when it arrived and a red-ringed
+    hollow one when it did not, and a red ✕ at every contact begin.
+
+    With more than 8 navigated robots the paths tangle: the overview then draws them thin and
+    without marks, and one small panel per navigated robot below shows its path alone, marked.
+    """
     traj = result.trajectory
     if traj is None:
         raise ValueError("plot_match needs the run's trajectory (results.json alone has none)")
-    fig, ax = plt.subplots(figsize=(7.0, 7.0 * _aspect(scenario)))
-    draw_layout(ax, scenario)
-    specs = {r.id: r for r in scenario.robots}
+    nav = [r for r in result.robots if r.navigated]
+    many = len(nav) > 8
+    w = 12.0 if many else 10.0
+    h_over = w * (0.75 if many else 0.8) * _aspect(scenario)
+    cols = 6
+    grid_rows = math.ceil(len(nav) / cols) if many else 0
+    small_h = (w / cols) * _aspect(scenario) + 0.35
+    fig = plt.figure(figsize=(w, h_over + grid_rows * small_h))
+    gs = fig.add_gridspec(1 + grid_rows, cols, height_ratios=[h_over] + [small_h] * grid_rows)
+    ax = fig.add_subplot(gs[0, :])
+    ends = [r.time_s if r.reached and r.time_s else result.end_time_s for r in nav]
+    step_s = _time_step_s(float(np.median(ends)) if ends else result.end_time_s)
+    n_contacts = _match_panel(ax, scenario, result, step_s, marks=not many)
+    ax.legend(handles=_match_legend(step_s), fontsize=7, loc="upper left",
+              bbox_to_anchor=(1.01, 1.0))  # fmt: skip
+    ax.set_title(_match_title(scenario, result, n_contacts), fontsize=10)
+    for k, rr in enumerate(nav if many else ()):
+        sub = fig.add_subplot(gs[1 + k // cols, k % cols])
+        own_s = _time_step_s(rr.time_s if rr.reached and rr.time_s else result.end_time_s)
+        _match_panel(sub, scenario, result, own_s, marks=True, only=rr.id)
+        when = f"arrived {rr.time_s:.1f} s" if rr.reached else "did not arrive"
+        when += f", dots every {own_s:g} s"
+        sub.set_title(f"{rr.id}: {when}", fontsize=8, color="k" if rr.reached else "red")
+        sub.set_xlabel("")
+        sub.set_ylabel("")
+        sub.tick_params(labelsize=5)
+    if many:
+        fig.text(0.5, 0.005, "small panels: one robot each (the others grey), x and y in metres",
+                 ha="center", fontsize=7)  # fmt: skip
+    return _save(fig, path)
+
+
+def _match_legend(step_s: float) -> list[Line2D]:
+    return [
+        Line2D([], [], color=TEAM_COLORS["blue"], label="blue team"),
+        Line2D([], [], color=TEAM_COLORS["yellow"], label="yellow team"),
+        Line2D([], [], color="0.55", ls="--", label="scripted mover"),
+        Line2D([], [], color="k", marker="*", ls="", label="goal (robot's colour)"),
+        Line2D([], [], color="k", marker="o", ls="", label="end: arrived"),
+        Line2D([], [], color="red", marker="o", mfc="none", ls="", ms=9, label="end: not arrived"),
+        Line2D([], [], color="k", marker=r"$\rightarrow$", ls="", label="heading"),
+        Line2D([], [], color="k", marker="o", ms=2.5, ls="", label=f"every {step_s:g} s"),
+        Line2D([], [], color="red", marker="x", ls="", label="contact"),
+    ]
+
+
+def _match_panel(
+    ax: Axes,
+    scenario: Scenario,
+    result: RunResult,
+    step_s: float,
+    *,
+    marks: bool,
+    only: str | None = None,
+) -> int:
+    """Draw the run (or robot ``only``, the others faint) on ``ax``; return the contacts drawn."""
+    traj = result.trajectory
+    assert traj is not None
+    draw_layout(ax, scenario, goals=False)
+    colors = robot_colors(scenario)
     rows = {rid: i for i, rid in enumerate(traj.robot_ids)}
     for rr in result.robots:
         i = rows[rr.id]
-        xy = traj.state[:, i, 0:2]
-        color = TEAM_COLORS.get(specs[rr.id].team, "tab:gray") if rr.navigated else "0.55"
-        style = "-" if rr.navigated else "--"
-        ax.plot(xy[:, 0], xy[:, 1], style, color=color, lw=1.3 if rr.navigated else 0.9)
-        face = color if (rr.reached or not rr.navigated) else "none"
-        ax.plot(xy[-1, 0], xy[-1, 1], "o", ms=6, mec=color, mfc=face)
+        st = traj.state[:, i, :]
+        if only is not None and rr.id != only:
+            ax.plot(st[:, 0], st[:, 1], "-", color="0.8", lw=0.4)
+            continue
+        c = colors[rr.id]
+        _draw_path(ax, traj.t_s, st, c, navigated=rr.navigated, step_s=step_s if marks else 0.0,
+                   label_times=marks and only is None, radius_m=scenario.robot.radius_m,
+                   until_s=rr.time_s if rr.reached else None)  # fmt: skip
         if rr.navigated:
-            ax.annotate(rr.id, (xy[0, 0], xy[0, 1]), fontsize=7, xytext=(3, 3),
-                        textcoords="offset points")  # fmt: skip
+            _draw_goal_and_end(ax, rr, st, traj.goals[i], c, many=not marks)
+    return _draw_contacts(ax, result, traj, rows) if only is None else 0
+
+
+def _draw_goal_and_end(
+    ax: Axes, rr: Any, st: FloatArray, goal: FloatArray, color: Any, *, many: bool
+) -> None:
+    end = st[-1, 0:2]
+    if np.all(np.isfinite(goal)):
+        ax.plot(goal[0], goal[1], "*", ms=11 if not many else 9, color=color, mec="k", mew=0.5)
+        ax.annotate(rr.id, (goal[0], goal[1]), fontsize=7, color="k", xytext=(5, 3),
+                    textcoords="offset points")  # fmt: skip
+        ax.plot([end[0], goal[0]], [end[1], goal[1]], ":", color=color, lw=0.8)
+    ax.annotate(rr.id, (st[0, 0], st[0, 1]), fontsize=7, xytext=(3, 3),
+                textcoords="offset points", color="0.2")  # fmt: skip
+    if rr.reached:
+        ax.plot(end[0], end[1], "o", ms=6, color=color, mec="k", mew=0.5)
+    else:
+        ax.plot(end[0], end[1], "o", ms=6, mec=color, mfc="none", mew=1.5)
+        ax.plot(end[0], end[1], "o", ms=11, mec="red", mfc="none", mew=1.2)
+        ax.annotate(f"{rr.id} did not arrive", (end[0], end[1]), fontsize=6.5, color="red",
+                    xytext=(6, -9), textcoords="offset points")  # fmt: skip
+
+
+def _draw_contacts(ax: Axes, result: RunResult, traj: Any, rows: Mapping[str, int]) -> int:
     ticks = {int(t): k for k, t in enumerate(traj.tick)}
-    n_contacts = 0
+    n = 0
     for ev in result.events:
         if ev.get("type") != "contact" or ev.get("kind") != "begin":
             continue
@@ -329,22 +516,8 @@ def plot_match(path: str | Path, scenario: Scenario, result: RunResult) -> Path:
         if k is None or i is None:
             continue
         ax.plot(traj.state[k, i, 0], traj.state[k, i, 1], "x", color="red", ms=8, mew=2)
-        n_contacts += 1
-    legend = [
-        Line2D([], [], color=TEAM_COLORS["blue"], label="blue"),
-        Line2D([], [], color=TEAM_COLORS["yellow"], label="yellow"),
-        Line2D([], [], color="0.55", ls="--", label="mover"),
-        Line2D([], [], color="red", marker="x", ls="", label="contact"),
-        Line2D([], [], color="k", marker="*", ls="", label="goal"),
-    ]
-    ax.legend(handles=legend, fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    arrived = sum(1 for r in result.navigated if r.reached)
-    ax.set_title(
-        f"{scenario.name}, seed {result.seed}: {arrived}/{len(result.navigated)} arrived, "
-        f"{n_contacts} contacts, {result.end_time_s:.1f} s",
-        fontsize=9,
-    )
-    return _save(fig, path)
+        n += 1
+    return n
 
 
 def _aspect(scenario: Scenario) -> float:
@@ -362,8 +535,9 @@ def animate_match(
     trail_s: float = 3.0,
     progress: bool = False,
 ) -> Path:
-    """The run as an animated GIF: robots as discs of their true radius (team colours, movers
-    grey), a ``trail_s`` trail behind each, a contact ring where a contact began in the last
+    """The run as an animated GIF: robots as discs of their true radius (each in its colour, as
+    in :func:`plot_match`; movers grey) with their id and a heading line, their goals as stars,
+    a ``trail_s`` trail behind each, a contact ring where a contact began in the last
     second, and the sim time.  One frame per ``1/fps`` s of sim time, at most ``max_frames``
     (longer runs are played faster; the title says by how much)."""
     from matplotlib.animation import FuncAnimation, PillowWriter
@@ -382,16 +556,22 @@ def animate_match(
     specs = {r.id: r for r in scenario.robots}
     radius = scenario.robot.radius_m
     fig, ax = plt.subplots(figsize=(6.0, 6.0 * _aspect(scenario)))
-    draw_layout(ax, scenario)
-    discs, trails = [], []
+    draw_layout(ax, scenario, goals=False)
+    discs, trails, headings, labels = [], [], [], []
+    colors = robot_colors(scenario)
     for rid in traj.robot_ids:
-        spec = specs[rid]
-        color = TEAM_COLORS.get(spec.team, "tab:gray") if spec.goal is not None else "0.55"
+        color = colors.get(rid, "0.55")
         disc = Circle((0.0, 0.0), radius, color=color, alpha=0.85)
         ax.add_patch(disc)
         discs.append(disc)
         (trail,) = ax.plot([], [], "-", color=color, lw=1.0, alpha=0.6)
         trails.append(trail)
+        (heading,) = ax.plot([], [], "-", color="k", lw=1.2)
+        headings.append(heading)
+        labels.append(ax.text(0.0, 0.0, rid, fontsize=6, ha="center", va="bottom"))
+        if specs[rid].goal is not None:
+            gx, gy = specs[rid].goal[0], specs[rid].goal[1]
+            ax.plot(gx, gy, "*", ms=9, color=color, mec="k", mew=0.4)
     rings = ax.plot([], [], "o", ms=16, mfc="none", mec="red", mew=2)[0]
     clock = ax.text(0.01, 0.99, "", transform=ax.transAxes, va="top", fontsize=8)
     begins = [
@@ -410,15 +590,18 @@ def animate_match(
         k = int(frame_k[j])
         lo = max(0, k - trail_ticks)
         for i, (disc, trail) in enumerate(zip(discs, trails, strict=True)):
-            disc.center = (float(traj.state[k, i, 0]), float(traj.state[k, i, 1]))
+            x, y, yaw = (float(v) for v in traj.state[k, i, 0:3])
+            disc.center = (x, y)
             trail.set_data(traj.state[lo : k + 1, i, 0], traj.state[lo : k + 1, i, 1])
+            headings[i].set_data([x, x + radius * math.cos(yaw)], [y, y + radius * math.sin(yaw)])
+            labels[i].set_position((x, y + 1.1 * radius))
         now = float(t[k])
         hits = [rows[a] for ts, a in begins if now - 1.0 <= ts <= now and a in rows]
         rings.set_data(traj.state[k, hits, 0], traj.state[k, hits, 1])
         clock.set_text(f"t = {now:5.1f} s")
         if bar is not None:
             bar.update(1)
-        return [*discs, *trails, rings, clock]
+        return [*discs, *trails, *headings, *labels, rings, clock]
 
     anim = FuncAnimation(fig, draw, frames=n_frames, blit=False)
     out = Path(path)

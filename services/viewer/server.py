@@ -41,7 +41,7 @@ class ViewerConfig:
     http_host: str = "127.0.0.1"
     http_port: int = 8080
     open_path: Path | None = None  # a recording (.mcap) or a run folder: play it, no Zenoh
-    push_hz: float = 15.0
+    push_hz: float = 10.0
     goal_confirm_s: float = 2.0
 
 
@@ -145,6 +145,7 @@ class Console:
             self.source.advance(now - last)
             last = now
             if not self.clients:
+                self.state.absorb()  # keeps the scenario current for the source
                 continue
             text = _dumps(self._frame())
             version = self.state.scenario_version

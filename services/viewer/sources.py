@@ -54,11 +54,11 @@ class LiveSource:
             f"{p}/truth",
             f"{p}/contacts",
             f"{p}/referee/events",
-            f"{p}/robot/*/ir",
-            f"{p}/robot/*/pose",
             f"{p}/robot/*/goal",
         ]
         self._subs = [session.declare_subscriber(k, self._on_sample) for k in wanted]
+        self._started = time.monotonic()
+        self._sensor_subs: dict[str, zenoh.Subscriber] = {}
         self._poller = threading.Thread(target=self._poll, args=(poll_s,), daemon=True)
         self._poller.start()
 
@@ -82,6 +82,28 @@ class LiveSource:
                     if r.ok is not None:
                         self.state.feed(key, r.ok.payload.to_bytes(), time.monotonic())
                         break
+            self._adjust_sensors()
+
+    def _adjust_sensors(self) -> None:
+        """Subscribe what the page needs and nothing more, as the field turns out to be.
+
+        IR: the navigated robots' (the sim publishes a mover's sensors only when someone
+        listens: a viewer should not make it); every robot's when no scenario answers (a field
+        of real robots).  Poses: only while no sim truth arrives (real robots)."""
+        p = f"soccer/{self.field}/robot"
+        scen = self.state.scenario
+        waited = time.monotonic() - self._started > 3.0
+        want: set[str] = set()
+        if scen is not None:
+            want |= {f"{p}/{r['id']}/ir" for r in scen.get("robots", []) if r.get("navigated")}
+        elif waited:
+            want.add(f"{p}/*/ir")
+        if waited and time.monotonic() - self.state.last_truth_wall > 2.0:
+            want.add(f"{p}/*/pose")
+        for key in set(self._sensor_subs) - want:
+            self._sensor_subs.pop(key).undeclare()
+        for key in want - set(self._sensor_subs):
+            self._sensor_subs[key] = self.session.declare_subscriber(key, self._on_sample)
 
     def select(self, robot: str | None) -> None:
         """Show one robot's planner (its nav/debug and nav/status) — nobody else's costs."""
@@ -158,10 +180,10 @@ class LiveSource:
 
     def close(self) -> None:
         self._closing.set()
-        self.select(None)
-        for s in self._subs:
-            s.undeclare()
         self._poller.join(2.0)
+        self.select(None)
+        for s in [*self._subs, *self._sensor_subs.values()]:
+            s.undeclare()
 
 
 def _close(a: list[Any], b: tuple[float, float]) -> bool:

@@ -26,7 +26,7 @@ LATEST_ONLY = frozenset({"truth", "ir", "pose", "clock", "nav_debug", "nav_statu
 @dataclass(frozen=True)
 class StateParams:
     trail_s: float = 8.0  # sim seconds of path behind each robot
-    trail_step_s: float = 0.1  # at most one trail point per this much sim time
+    trail_step_s: float = 0.2  # at most one trail point per this much sim time
     flash_s: float = 1.0  # a contact flashes this long (sim time)
     max_events: int = 40  # referee events kept for the page
     rtf_window_s: float = 3.0  # real-time factor over this much wall time
@@ -69,6 +69,7 @@ class FieldState:
         self._rtf: collections.deque[tuple[float, float]] = collections.deque()
         self.dropped = 0
         self.samples = 0
+        self.last_truth_wall = -math.inf
 
     # -- any thread ----------------------------------------------------------------------------
     def feed(self, key: str, payload: bytes, wall_s: float) -> None:
@@ -79,6 +80,8 @@ class FieldState:
             return
         with self._lock:
             self.samples += 1
+            if kind == "truth":
+                self.last_truth_wall = wall_s
             if kind in LATEST_ONLY:
                 self._latest[key] = (payload, wall_s)
             else:

@@ -81,10 +81,10 @@ GOOD: dict[str, dict[str, Any]] = {
         "goal": [9.0, 9.0],
         "grid": {
             "cell_size_m": 0.1,
-            "window_cells": 64,
+            "window_cells": 2,
             "origin_m": [-2.2, -1.2],
             "cv_max": 10.0,
-            "cells": [[30, 33, 2.0], [31, 33, 10.0]],
+            "cv_u8": "AAD/gA==",
         },
         "histogram": {"sector_width_deg": 90.0, "values": [0.0, 1.5, 0.3, 0.0], "chosen": 3},
         "route": [[1.0, 2.0], [9.0, 9.0]],

@@ -76,6 +76,32 @@ def test_run_animate_writes_the_gif(
     assert f"animation: {out / 'match.gif'}" in capsys.readouterr().out
 
 
+def test_animate_makes_the_gif_of_a_run_folder_after_the_fact(
+    short_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    argv = ["run", "--transport", "inproc", "--scenario", str(short_file)]
+    assert main([*argv, "--out", str(out), "--no-progress"]) == 0
+    assert not (out / "match.gif").exists()
+    # the scenario was a file: results.json names it, not where it is
+    assert main(["animate", str(out), "--no-progress"]) == 2
+    assert "--scenario" in capsys.readouterr().err
+    gif = tmp_path / "later.gif"
+    rc = main(["animate", str(out), "--scenario", str(short_file), "--out", str(gif),
+               "--max-frames", "5", "--no-progress"])  # fmt: skip
+    assert rc == 0 and gif.read_bytes()[:6] == b"GIF89a"
+    assert f"animation: {gif}" in capsys.readouterr().out
+    assert main(["animate", str(tmp_path / "nothing")]) == 2
+
+
+def test_run_record_needs_the_zenoh_transport(
+    short_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["run", "--transport", "inproc", "--scenario", str(short_file), "--record"]
+    assert main([*argv, "--out", str(tmp_path)]) == 2
+    assert "--record needs --transport zenoh" in capsys.readouterr().err
+
+
 def test_run_rejects_a_bad_scenario_with_file_and_field(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -3,6 +3,7 @@ while someone subscribes."""
 
 from __future__ import annotations
 
+import base64
 import math
 import threading
 import time
@@ -33,14 +34,18 @@ def test_debug_message_is_the_planners_grid_and_histogram() -> None:
     )
     schemas.encode("nav_debug", msg)  # valid
     grid = planner.grid  # type: ignore[attr-defined]
-    cells = msg["grid"]["cells"]
-    assert len(cells) == int((grid.cv > 0).sum()) > 0
-    cs = msg["grid"]["cell_size_m"]
-    ox, oy = msg["grid"]["origin_m"]
+    g = msg["grid"]
+    w = g["window_cells"]
+    u8 = np.frombuffer(base64.b64decode(g["cv_u8"]), dtype=np.uint8).reshape(w, w)
+    assert np.array_equal(u8 > 0, grid.cv > g["cv_max"] / 510)  # the same cells, to a byte
+    assert np.allclose(u8 * g["cv_max"] / 255, grid.cv, atol=g["cv_max"] / 510 + 1e-9)
+    cs = g["cell_size_m"]
+    ox, oy = g["origin_m"]
     # the hit cells lie ahead of the robot, about 0.3 m + its radius from its centre
     r = planner.robot.radius_m  # type: ignore[attr-defined]
-    for i, j, cv in cells:
-        assert cv > 0
+    hits = np.argwhere(u8 > 0)
+    assert len(hits) > 0
+    for i, j in hits:
         x, y = ox + (i + 0.5) * cs, oy + (j + 0.5) * cs
         assert x > 1.0 and abs(math.hypot(x - 1.0, y - 1.0) - (0.3 + r)) < 2 * cs
     hist = msg["histogram"]
@@ -51,7 +56,9 @@ def test_debug_message_is_the_planners_grid_and_histogram() -> None:
 
 def test_published_only_while_someone_subscribes(client_session: zenoh.Session) -> None:
     planner, cmd = _planner_with_a_wall()
-    pub = NavDebugPublisher(client_session, "field0", "b1", min_interval_s=0.1)
+    pub = NavDebugPublisher(
+        client_session, "field0", "b1", min_interval_s=0.1, min_wall_interval_s=0.0
+    )
     args = (planner, "pfoa", 0, 0.0, (1.0, 1.0, 0.0), (5.0, 1.0), "force", cmd.diagnostics)
     assert not pub.maybe_publish(*args)  # nobody looks
     got: list[dict[str, object]] = []

@@ -110,10 +110,14 @@ function drawStatic() {
 function drawGrid(dbg) {
   const g = dbg.grid;
   if (!g || !$("show-grid").checked) return;
-  const cs = g.cell_size_m * view.s;
-  for (const [i, j, cv] of g.cells) {
+  const cs = g.cell_size_m * view.s, w = g.window_cells;
+  if (g._bytes === undefined) g._bytes = Uint8Array.from(atob(g.cv_u8), (c) => c.charCodeAt(0));
+  const b = g._bytes;
+  for (let n = 0; n < b.length; n++) {
+    if (!b[n]) continue;
+    const i = Math.floor(n / w), j = n % w; // row-major: i along x, j along y
     const [px, py] = toScreen(g.origin_m[0] + i * g.cell_size_m, g.origin_m[1] + (j + 1) * g.cell_size_m);
-    ctx.fillStyle = `rgba(200, 30, 30, ${Math.min(1, 0.15 + 0.85 * cv / g.cv_max)})`;
+    ctx.fillStyle = `rgba(200, 30, 30, ${Math.min(1, 0.15 + 0.85 * b[n] / 255)})`;
     ctx.fillRect(px, py, cs + 0.5, cs + 0.5);
   }
 }
