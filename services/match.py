@@ -52,6 +52,7 @@ class MatchConfig:
     # configs, one nav process per robot (each its own principal)
     secure: Path | None = None
     record: Path | None = None  # record the field to this MCAP file (services.recording)
+    view: str | None = None  # serve the field console on this HOST:PORT during the match
 
 
 def _chunks(items: list[str], n: int) -> list[list[str]]:
@@ -111,6 +112,17 @@ def run_match_config(scenario: Scenario, cfg: MatchConfig) -> Any:
             if not wait_port("127.0.0.1", port, cfg.startup_timeout_s, router.alive):
                 raise MatchError(f"router did not open {endpoint}; see {router.log_path}")
         common = ["--connect", endpoint, "--field", cfg.field]
+        if cfg.view is not None:
+            viewer = ServiceProcess(
+                "viewer", ["view", *common, "--http", cfg.view, *as_("viewer")], log_dir, cfg.env
+            )
+            procs.append(viewer.start())
+            host, _, port = cfg.view.rpartition(":")
+            if not wait_port(host or "127.0.0.1", int(port), cfg.startup_timeout_s, viewer.alive):
+                raise MatchError(
+                    f"the field console did not open {cfg.view}; see {viewer.log_path}"
+                )
+            print(f"field console: http://{cfg.view}/", flush=True)
         if cfg.record is not None:
             if profile is not None:
                 raise MatchError("recording is not available in the secure profile")

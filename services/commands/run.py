@@ -60,6 +60,15 @@ def register(sub: Any) -> None:
         "takes ~20 s for the default match)",
     )
     p.add_argument(
+        "--view",
+        nargs="?",
+        const="127.0.0.1:8080",
+        default=None,
+        metavar="HOST:PORT",
+        help="zenoh transport only: serve the field console during the match (default "
+        "127.0.0.1:8080; open the printed address in a browser; docs/viewer.md)",
+    )
+    p.add_argument(
         "--record",
         action="store_true",
         help="zenoh transport only: also record the match to DIR/match.mcap "
@@ -94,8 +103,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.transport == "inproc" and args.secure is not None:
         print("error: --secure needs --transport zenoh", file=sys.stderr)
         return 2
-    if args.transport == "inproc" and args.record:
-        print("error: --record needs --transport zenoh", file=sys.stderr)
+    if args.transport == "inproc" and (args.record or args.view):
+        print("error: --record and --view need --transport zenoh", file=sys.stderr)
         return 2
     if args.transport == "inproc":
         from sim.runner import run_inproc
@@ -122,6 +131,7 @@ def _run(args: argparse.Namespace) -> int:
                 scenario_ref=str(args.scenario),
                 **({"secure": args.secure} if args.secure is not None else {}),
                 **({"record": out_dir / "match.mcap"} if args.record else {}),
+                **({"view": args.view} if args.view else {}),
             )
         except RuntimeError as exc:
             print(f"error: {exc}", file=sys.stderr)

@@ -151,7 +151,7 @@ class Console:
             version = self.state.scenario_version
             for ws, seen in list(self.clients.items()):
                 try:
-                    if seen != version:
+                    if seen != version and version > 0:  # the scenario, once it is known
                         scen = {"type": "scenario", "scenario": self.state.scenario}
                         await ws.send_str(_dumps(scen))
                         self.clients[ws] = version

@@ -125,13 +125,14 @@ class LiveSource:
         """Put a goal on the robot's goal key and wait for its nav to report it.
 
         A put the ACL denies is dropped by the router without a word, so the confirmation is
-        the nav's own ``robot/{id}/state`` (its ``goal``)."""
+        the nav's own ``robot/{id}/state`` (its ``goal``); only then does the page show it."""
         try:
             key = keys.robot_key(self.field, robot, "goal")
             payload = schemas.encode("goal", {"x_m": x_m, "y_m": y_m})
         except (ValueError, schemas.SchemaError) as exc:
             return {"type": "goal_result", "robot": robot, "ok": False, "message": str(exc)}
-        self.session.put(key, payload, encoding=MSGPACK)
+        # not to this session's own goal subscriber: the page shows a goal once the nav has it
+        self.session.put(key, payload, encoding=MSGPACK, allowed_destination=zenoh.Locality.REMOTE)
         state_key = keys.robot_key(self.field, robot, "robot_state")
         deadline = time.monotonic() + self.goal_confirm_s
         last: Any = "no answer"
@@ -149,6 +150,7 @@ class LiveSource:
                     continue
                 last = st.get("goal")
                 if isinstance(last, list) and _close(last, (x_m, y_m)):
+                    self.state.feed(key, payload, time.monotonic())
                     return {
                         "type": "goal_result",
                         "robot": robot,

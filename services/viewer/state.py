@@ -157,7 +157,7 @@ class FieldState:
         r.pose_t = t
         if r.trail and t < r.trail[-1][2]:  # time went back: a new match or a seek
             r.trail.clear()
-        if not r.trail or t - r.trail[-1][2] >= self.p.trail_step_s:
+        if not r.trail or t - r.trail[-1][2] >= self.p.trail_step_s - 1e-9:
             r.trail.append((r.pose[0], r.pose[1], t))
         while r.trail and r.trail[0][2] < t - self.p.trail_s:
             r.trail.popleft()

@@ -99,7 +99,7 @@ def test_run_record_needs_the_zenoh_transport(
 ) -> None:
     argv = ["run", "--transport", "inproc", "--scenario", str(short_file), "--record"]
     assert main([*argv, "--out", str(tmp_path)]) == 2
-    assert "--record needs --transport zenoh" in capsys.readouterr().err
+    assert "--record and --view need --transport zenoh" in capsys.readouterr().err
 
 
 def test_run_rejects_a_bad_scenario_with_file_and_field(
@@ -138,6 +138,14 @@ def test_run_zenoh_calls_the_match_runner(
     assert call["out_dir"] == out and call["progress"] is True
     assert json.loads((out / "results.json").read_text())["seed"] == 2
     assert "cli-short" in capsys.readouterr().out
+    assert "view" not in call and "record" not in call
+    # --view serves the console on its default address, --record writes DIR/match.mcap
+    argv = ["run", "--scenario", str(short_file), "--out", str(out), "--view", "--record"]
+    assert main(argv) == 0
+    assert calls[-1]["view"] == "127.0.0.1:8080"
+    assert calls[-1]["record"] == out / "match.mcap"
+    assert main([*argv[:-2], "--view", "0.0.0.0:9000"]) == 0
+    assert calls[-1]["view"] == "0.0.0.0:9000" and "record" not in calls[-1]
 
 
 def test_run_zenoh_without_the_match_module_says_so(

@@ -171,6 +171,11 @@ def test_live_match_in_the_browser(browser: Any, tmp_path: Path) -> None:
                     timeout=10_000,
                 )
                 assert "took the goal" in page.inner_text("#goal-status")
+                page.wait_for_function(
+                    "(p) => { const b1 = fieldConsole.state().robots.find((r) => r.id === 'b1');"
+                    " return Math.hypot(b1.goal[0] - p[0], b1.goal[1] - p[1]) < 0.05; }",
+                    arg=list(target),
+                )
                 runner.join(240.0)
                 assert not runner.is_alive() and not errors, errors
                 page.wait_for_timeout(1500)
@@ -244,3 +249,76 @@ def _replay_checks(browser: Any, tmp_path: Path, ids: list[str]) -> None:
         finally:
             replay.stop()
             viewer.stop()
+
+
+def test_secure_profile_the_page_shows_the_refused_goal(browser: Any, tmp_path: Path) -> None:
+    """The viewer principal may read the field but put nothing: its goal is refused."""
+    from services import secure
+
+    scenario = load_scenario("soccer-2")
+    profile = secure.ensure_credentials(tmp_path / "creds", ["b1", "y1"], "field0")
+    endpoint = f"tls/127.0.0.1:{free_port()}"
+    router = ServiceProcess(
+        "router",
+        ["router", "--listen", endpoint, "--config", str(profile.router_config)],
+        tmp_path / "logs",
+    ).start()
+    port = int(endpoint.rsplit(":", 1)[1])
+    assert wait_port("127.0.0.1", port, 30.0, router.alive), router.output()
+    viewer_conf = ["--config", str(profile.viewer), "--zenoh-mode", "client", "--connect", endpoint]
+    viewer, url = _viewer(tmp_path, "view", *viewer_conf)
+    errors: list[BaseException] = []
+
+    def match() -> None:
+        try:
+            run_match(
+                scenario,
+                seed=0,
+                out_dir=tmp_path / "run",
+                progress=False,
+                router=endpoint,
+                secure=profile.dir,
+            )
+        except BaseException as exc:
+            errors.append(exc)
+
+    runner = threading.Thread(target=match, daemon=True)
+    goals: list[bytes] = []
+    conf = make_config(
+        ZenohEndpoints(mode="client", connect=(endpoint,), config_file=profile.viewer)
+    )
+    try:
+        with zenoh.open(conf) as session:
+            sub = session.declare_subscriber(
+                "soccer/field0/robot/b1/goal", lambda s: goals.append(s.payload.to_bytes())
+            )
+            page = browser.new_page()
+            page.goto(url)
+            runner.start()
+            page.wait_for_function(
+                "() => document.querySelector('#robot-count').textContent === '2 robots'",
+                timeout=90_000,
+            )
+            page.mouse.click(*_robot_on_page(page, "b1"))
+            page.wait_for_function("() => fieldConsole.selected() === 'b1'")
+            page.mouse.click(*page.evaluate("() => fieldConsole.worldToPage(0.0, 3.0)"))
+            page.wait_for_function(
+                "() => document.querySelector('#goal-status').className === 'refused'",
+                timeout=20_000,
+            )
+            assert "refused" in page.inner_text("#goal-status")
+            shown = page.evaluate(
+                "() => fieldConsole.state().robots.find((r) => r.id === 'b1').goal"
+            )
+            assert shown != [0.0, 3.0]  # the page keeps the goal b1 has
+            _shot(page, tmp_path / "viewer-refused.png")
+            # the sim's own goal may pass; the viewer's (0, 3) never reached the goal key
+            put = [schemas.decode("goal", g) for g in goals]
+            assert not [g for g in put if abs(g["x_m"]) < 0.1 and abs(g["y_m"] - 3.0) < 0.1]
+            runner.join(240.0)
+            assert not runner.is_alive() and not errors, errors
+            page.close()
+            sub.undeclare()
+    finally:
+        viewer.stop()
+        router.stop()

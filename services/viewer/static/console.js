@@ -14,26 +14,33 @@ let selected = null;
 let view = { s: 50, ox: 0, oy: 0 }; // px per metre and the screen position of (0, 0)
 
 const TEAM_HUES = { blue: 215, yellow: 45, red: 0, green: 130 };
-const colours = {};
+let palette = {}; // robot id → colour, from the scenario (the same on every page of a match)
+
+function makePalette(sc) {
+  const out = {};
+  const robots = (sc && sc.robots) || [];
+  robots.forEach((r, all) => {
+    const mates = robots.filter((x) => x.team === r.team && x.navigated !== false);
+    const k = Math.max(0, mates.findIndex((x) => x.id === r.id));
+    const n = Math.max(1, mates.length);
+    if (r.navigated === false) {
+      out[r.id] = "hsl(0, 0%, 45%)"; // scripted movers: grey
+    } else if (r.team in TEAM_HUES) {
+      const light = n === 1 ? 45 : 32 + (30 * k) / (n - 1); // shades of the team's colour
+      out[r.id] = `hsl(${TEAM_HUES[r.team] + ((k * 7) % 21) - 10}, 75%, ${light}%)`;
+    } else {
+      out[r.id] = `hsl(${(all * 137.5) % 360}, 65%, 42%)`;
+    }
+  });
+  return out;
+}
 
 function robotColour(r) {
-  if (colours[r.id]) return colours[r.id];
-  const robots = (scenario && scenario.robots) || [];
-  const mates = robots.filter((x) => x.team === r.team && x.navigated !== false);
-  const k = Math.max(0, mates.findIndex((x) => x.id === r.id));
-  let c;
-  if (r.navigated === false) {
-    c = "hsl(0, 0%, 45%)"; // movers: grey
-  } else if (r.team in TEAM_HUES) {
-    const n = Math.max(1, mates.length);
-    const light = n === 1 ? 45 : 32 + (30 * k) / (n - 1);
-    c = `hsl(${TEAM_HUES[r.team] + ((k * 7) % 21) - 10}, 75%, ${light}%)`;
-  } else {
-    const all = robots.findIndex((x) => x.id === r.id);
-    c = `hsl(${(all * 137.5) % 360}, 65%, 42%)`;
-  }
-  colours[r.id] = c;
-  return c;
+  if (palette[r.id]) return palette[r.id];
+  if (r.navigated === false) return "hsl(0, 0%, 45%)";
+  let h = 0; // a robot the scenario does not list (a real robot): a colour from its id
+  for (const ch of r.id) h = (h * 31 + ch.charCodeAt(0)) % 360;
+  return `hsl(${h}, 65%, 42%)`;
 }
 
 function bounds() {
@@ -271,7 +278,7 @@ function renderPanel() {
   if (sc) {
     const teams = Object.entries(sc.teams || {}).map(([t, p]) => `<tr><td>${t}</td><td>${fmt(p)}</td></tr>`).join("");
     const robots = Object.values(sc.robots || {}).map((r) =>
-      `<tr><td><span class="swatch" style="background:${robotColour({ id: r.robot, team: r.team, navigated: true })}"></span>${r.robot}</td>` +
+      `<tr><td><span class="swatch" style="background:${robotColour({ id: r.robot })}"></span>${r.robot}</td>` +
       `<td>${r.arrived ? "✔ " + fmt(r.arrival_time_s, 1) + " s" : "—"}</td><td>${r.fouls}</td><td>${r.collisions}</td><td>${fmt(r.points)}</td></tr>`).join("");
     $("score").innerHTML = `<table id="score-teams"><tr><th>team</th><th>points</th></tr>${teams}</table>` +
       `<table id="score-robots"><tr><th>robot</th><th>arrived</th><th>fouls</th><th>coll.</th><th>points</th></tr>${robots}</table>` +
@@ -361,7 +368,7 @@ function connect() {
     const msg = JSON.parse(ev.data);
     if (msg.type === "scenario") {
       scenario = msg.scenario;
-      for (const k of Object.keys(colours)) delete colours[k];
+      palette = makePalette(scenario);
     } else if (msg.type === "state") {
       state = msg;
       renderPanel();
