@@ -323,40 +323,18 @@ def load_run(path: Path) -> tuple[list[RecordedMessage], str]:
 
 
 def _from_trajectory(run_dir: Path) -> list[RecordedMessage]:
-    import dataclasses
     import json
 
+    from services.sim_service import SimServiceConfig, scenario_info
     from sim.scenarios import load_scenario
     from sim.world import World
 
     results = json.loads((run_dir / "results.json").read_text())
     sc = load_scenario(results["scenario"])
-    world = World(sc, seed=int(results.get("seed", 0)))
+    seed = int(results.get("seed", 0))
+    info = scenario_info(sc, World(sc, seed=seed), SimServiceConfig(scenario=sc, seed=seed))
+    info["match_id"] = None  # what the sim answered is not in the folder
     field_name = keys.DEFAULT_FIELD
-    info = {
-        "name": sc.name,
-        "seed": int(results.get("seed", 0)),
-        "timing": sc.timing,
-        "control_dt_s": sc.control_dt_s,
-        "duration_s": sc.duration_s,
-        "arrival_tolerance_m": sc.arrival_tolerance_m,
-        "field": dataclasses.asdict(sc.field),
-        "robots": [
-            {
-                "id": r.id,
-                "team": r.team,
-                "start": list(r.start),
-                "goal": list(r.goal) if r.goal is not None else None,
-                "planner": r.planner if r.navigated else None,
-                "navigated": r.navigated,
-            }
-            for r in sc.robots
-        ],
-        "static_map": {
-            "segments": world.static_map.segments.tolist(),
-            "circles": world.static_map.circles.tolist(),
-        },
-    }
     out = [
         RecordedMessage(
             keys.field_key(field_name, "scenario"), schemas.encode("scenario", info), 0, 0

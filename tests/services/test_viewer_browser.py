@@ -94,6 +94,21 @@ def _ids_on_page(page: Any) -> list[str]:
     return sorted(page.eval_on_selector_all("#robots li", "els => els.map(e => e.dataset.id)"))
 
 
+def _match_thread(
+    scenario: Any, out: Path, endpoint: str, **kw: Any
+) -> tuple[threading.Thread, list[BaseException]]:
+    """A lockstep match on the router at ``endpoint``, to be started (the page opens first)."""
+    errors: list[BaseException] = []
+
+    def match() -> None:
+        try:
+            run_match(scenario, seed=0, out_dir=out, progress=False, router=endpoint, **kw)
+        except BaseException as exc:
+            errors.append(exc)
+
+    return threading.Thread(target=match, daemon=True), errors
+
+
 def test_live_match_in_the_browser(browser: Any, tmp_path: Path) -> None:
     scenario = load_scenario(SCENARIO)
     ids = sorted(r.id for r in scenario.robots)
@@ -102,22 +117,9 @@ def test_live_match_in_the_browser(browser: Any, tmp_path: Path) -> None:
         viewer, url = _viewer(tmp_path, "view", "--connect", endpoint)
         goals: list[dict[str, Any]] = []
         conf = make_config(ZenohEndpoints(mode="peer", connect=(endpoint,)))
-        errors: list[BaseException] = []
-
-        def match() -> None:
-            try:
-                run_match(
-                    scenario,
-                    seed=0,
-                    out_dir=tmp_path / "run",
-                    progress=False,
-                    router=endpoint,
-                    record=tmp_path / "match.mcap",
-                )
-            except BaseException as exc:
-                errors.append(exc)
-
-        runner = threading.Thread(target=match, daemon=True)
+        runner, errors = _match_thread(
+            scenario, tmp_path / "run", endpoint, record=tmp_path / "match.mcap"
+        )
         try:
             with zenoh.open(conf) as session:
                 sub = session.declare_subscriber(
@@ -267,22 +269,7 @@ def test_secure_profile_the_page_shows_the_refused_goal(browser: Any, tmp_path: 
     assert wait_port("127.0.0.1", port, 30.0, router.alive), router.output()
     viewer_conf = ["--config", str(profile.viewer), "--zenoh-mode", "client", "--connect", endpoint]
     viewer, url = _viewer(tmp_path, "view", *viewer_conf)
-    errors: list[BaseException] = []
-
-    def match() -> None:
-        try:
-            run_match(
-                scenario,
-                seed=0,
-                out_dir=tmp_path / "run",
-                progress=False,
-                router=endpoint,
-                secure=profile.dir,
-            )
-        except BaseException as exc:
-            errors.append(exc)
-
-    runner = threading.Thread(target=match, daemon=True)
+    runner, errors = _match_thread(scenario, tmp_path / "run", endpoint, secure=profile.dir)
     goals: list[bytes] = []
     conf = make_config(
         ZenohEndpoints(mode="client", connect=(endpoint,), config_file=profile.viewer)
