@@ -40,6 +40,13 @@ def register(sub: Any) -> None:
         metavar="FILE.mcap|RUN_DIR",
         help="play a recording or a run folder instead of a live field",
     )
+    p.add_argument(
+        "--nice",
+        type=int,
+        default=10,
+        help="lower the console's CPU priority by this much (default 10: on a busy machine the "
+        "match it watches goes first; 0 leaves it as is)",
+    )
     p.set_defaults(func=_view)
 
 
@@ -57,5 +64,6 @@ def _view(args: argparse.Namespace) -> int:
             http_host=host,
             http_port=port,
             open_path=args.open,
+            nice=max(0, args.nice),
         )
     )

@@ -14,6 +14,7 @@ import dataclasses
 import json
 import logging
 import math
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +44,7 @@ class ViewerConfig:
     open_path: Path | None = None  # a recording (.mcap) or a run folder: play it, no Zenoh
     push_hz: float = 10.0
     goal_confirm_s: float = 2.0
+    nice: int = 10  # the console yields the CPU to the match it watches (os.nice; 0: as is)
 
 
 def _clean(x: Any) -> Any:
@@ -182,6 +184,8 @@ async def _serve(config: ViewerConfig, console: Console, stop: StopFlag) -> None
 def main(config: ViewerConfig, stop: StopFlag | None = None) -> int:
     """Serve the console until stopped: live over Zenoh, or playing ``open_path``."""
     stop = stop or StopFlag()
+    if config.nice > 0:
+        os.nice(config.nice)  # an observer: under load the control loops go first
     state = FieldState(config.field)
     with contextlib.ExitStack() as stack:
         source: Any
