@@ -112,22 +112,7 @@ def run_match_config(scenario: Scenario, cfg: MatchConfig) -> Any:
             if not wait_port("127.0.0.1", port, cfg.startup_timeout_s, router.alive):
                 raise MatchError(f"router did not open {endpoint}; see {router.log_path}")
         common = ["--connect", endpoint, "--field", cfg.field]
-        if cfg.view is not None:
-            viewer = ServiceProcess(
-                "viewer", ["view", *common, "--http", cfg.view, *as_("viewer")], log_dir, cfg.env
-            )
-            procs.append(viewer.start())
-            host, _, port = cfg.view.rpartition(":")
-            if not wait_port(host or "127.0.0.1", int(port), cfg.startup_timeout_s, viewer.alive):
-                raise MatchError(
-                    f"the field console did not open {cfg.view}; see {viewer.log_path}"
-                )
-            print(f"field console: http://{cfg.view}/", flush=True)
-        if cfg.record is not None:
-            if profile is not None:
-                raise MatchError("recording is not available in the secure profile")
-            rec_args = ["record", *common, "--out", str(cfg.record), "--id", match_id]
-            procs.append(ServiceProcess("recorder", rec_args, log_dir, cfg.env).start())
+        procs += _observers(cfg, common, match_id, log_dir, as_)
         if cfg.referee and _referee_available():
             db = cfg.db_path or out_dir / "referee.sqlite"
             ref = ServiceProcess(
@@ -220,6 +205,32 @@ def run_match_config(scenario: Scenario, cfg: MatchConfig) -> Any:
     finally:
         for p in reversed(procs):
             p.stop()
+
+
+def _observers(
+    cfg: MatchConfig, common: list[str], match_id: str, log_dir: Path, as_: Any
+) -> list[ServiceProcess]:
+    """The field console (``view``) and the recorder, when asked for, started and ready."""
+    out: list[ServiceProcess] = []
+    if cfg.view is not None:
+        viewer = ServiceProcess(
+            "viewer", ["view", *common, "--http", cfg.view, *as_("viewer")], log_dir, cfg.env
+        )
+        out.append(viewer.start())
+        host, _, port = cfg.view.rpartition(":")
+        if not wait_port(host or "127.0.0.1", int(port), cfg.startup_timeout_s, viewer.alive):
+            for p in out:
+                p.stop()
+            raise MatchError(f"the field console did not open {cfg.view}; see {viewer.log_path}")
+        print(f"field console: http://{cfg.view}/", flush=True)
+    if cfg.record is not None:
+        if cfg.secure is not None:
+            for p in out:
+                p.stop()
+            raise MatchError("recording is not available in the secure profile")
+        rec_args = ["record", *common, "--out", str(cfg.record), "--id", match_id]
+        out.append(ServiceProcess("recorder", rec_args, log_dir, cfg.env).start())
+    return out
 
 
 def _referee_available() -> bool:

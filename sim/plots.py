@@ -553,25 +553,10 @@ def animate_match(
     frame_t = np.linspace(float(t[0]), float(t[-1]), n_frames)
     frame_k = np.searchsorted(t, frame_t).clip(0, len(t) - 1)
     speedup = span_s / (n_frames / fps) if n_frames > 1 else 1.0
-    specs = {r.id: r for r in scenario.robots}
     radius = scenario.robot.radius_m
     fig, ax = plt.subplots(figsize=(6.0, 6.0 * _aspect(scenario)))
     draw_layout(ax, scenario, goals=False)
-    discs, trails, headings, labels = [], [], [], []
-    colors = robot_colors(scenario)
-    for rid in traj.robot_ids:
-        color = colors.get(rid, "0.55")
-        disc = Circle((0.0, 0.0), radius, color=color, alpha=0.85)
-        ax.add_patch(disc)
-        discs.append(disc)
-        (trail,) = ax.plot([], [], "-", color=color, lw=1.0, alpha=0.6)
-        trails.append(trail)
-        (heading,) = ax.plot([], [], "-", color="k", lw=1.2)
-        headings.append(heading)
-        labels.append(ax.text(0.0, 0.0, rid, fontsize=6, ha="center", va="bottom"))
-        if specs[rid].goal is not None:
-            gx, gy = specs[rid].goal[0], specs[rid].goal[1]
-            ax.plot(gx, gy, "*", ms=9, color=color, mec="k", mew=0.4)
+    discs, trails, headings, labels = _gif_artists(ax, scenario, traj.robot_ids)
     rings = ax.plot([], [], "o", ms=16, mfc="none", mec="red", mew=2)[0]
     clock = ax.text(0.01, 0.99, "", transform=ax.transAxes, va="top", fontsize=8)
     begins = [
@@ -613,6 +598,28 @@ def animate_match(
         if bar is not None:
             bar.close()
     return out
+
+
+def _gif_artists(ax: Axes, scenario: Scenario, robot_ids: Sequence[str]) -> tuple[list[Any], ...]:
+    """Per robot: its disc, trail, heading line and id label; each goal as a star."""
+    specs = {r.id: r for r in scenario.robots}
+    radius = scenario.robot.radius_m
+    discs, trails, headings, labels = [], [], [], []
+    colors = robot_colors(scenario)
+    for rid in robot_ids:
+        color = colors.get(rid, "0.55")
+        disc = Circle((0.0, 0.0), radius, color=color, alpha=0.85)
+        ax.add_patch(disc)
+        discs.append(disc)
+        (trail,) = ax.plot([], [], "-", color=color, lw=1.0, alpha=0.6)
+        trails.append(trail)
+        (heading,) = ax.plot([], [], "-", color="k", lw=1.2)
+        headings.append(heading)
+        labels.append(ax.text(0.0, 0.0, rid, fontsize=6, ha="center", va="bottom"))
+        goal = specs[rid].goal
+        if goal is not None:
+            ax.plot(goal[0], goal[1], "*", ms=9, color=color, mec="k", mew=0.4)
+    return discs, trails, headings, labels
 
 
 def _frames_bar(enabled: bool, total: int, name: str) -> Any:
