@@ -90,6 +90,19 @@ def _robot_on_page(page: Any, rid: str) -> tuple[float, float]:
     return float(xy[0]), float(xy[1])
 
 
+def _click_robot(page: Any, rid: str, tries: int = 10) -> None:
+    """Click the robot where the page draws it; it moves (several times real time in lockstep),
+    so a click that lands where it just was is tried again."""
+    for _ in range(tries):
+        page.mouse.click(*_robot_on_page(page, rid))
+        try:
+            page.wait_for_function(f"() => fieldConsole.selected() === '{rid}'", timeout=1500)
+            return
+        except playwright_api.TimeoutError:
+            continue
+    raise AssertionError(f"{rid} not selected after {tries} clicks on it")
+
+
 def _ids_on_page(page: Any) -> list[str]:
     return sorted(page.eval_on_selector_all("#robots li", "els => els.map(e => e.dataset.id)"))
 
@@ -150,8 +163,7 @@ def test_live_match_in_the_browser(browser: Any, tmp_path: Path) -> None:
                 score = page.inner_text("#score")
                 assert "blue" in score and "yellow" in score and "points" in score
                 # select b1: its planner's grid and histogram come over nav/debug
-                page.mouse.click(*_robot_on_page(page, "b1"))
-                page.wait_for_function("() => fieldConsole.selected() === 'b1'")
+                _click_robot(page, "b1")
                 page.wait_for_function(
                     "() => { const d = fieldConsole.state().debug;"
                     " return d && d.robot === 'b1' && d.histogram && d.grid; }",
@@ -286,8 +298,7 @@ def test_secure_profile_the_page_shows_the_refused_goal(browser: Any, tmp_path: 
                 "() => document.querySelector('#robot-count').textContent === '2 robots'",
                 timeout=90_000,
             )
-            page.mouse.click(*_robot_on_page(page, "b1"))
-            page.wait_for_function("() => fieldConsole.selected() === 'b1'")
+            _click_robot(page, "b1")
             page.mouse.click(*page.evaluate("() => fieldConsole.worldToPage(0.0, 3.0)"))
             page.wait_for_function(
                 "() => document.querySelector('#goal-status').className === 'refused'",
