@@ -25,7 +25,7 @@ import zenoh
 from pfoa import PlannerProtocol, RobotParams, StaticMap, make_planner
 from schemas import keys
 from services.lifecycle import StopFlag
-from services.nav_debug import NavDebugPublisher
+from services.nav_debug import NavDebugPublisher, debug_message
 from services.safety import SafetyParams, assess
 from services.transport import (
     DropCounter,
@@ -232,8 +232,12 @@ class NavInstance:
         )
         # after the command: a viewer's look does not delay the lockstep tick
         self._debug.maybe_publish(
-            self.planner, self.planner_name, tick, t, pose, goal, status["mode"], diag
-        )
+            t,
+            lambda: debug_message(
+                self.planner, self.planner_name, self.robot_id, tick, t, pose, goal,
+                status["mode"], diag,
+            ),
+        )  # fmt: skip
 
     def _on_state_query(self, query: zenoh.Query) -> None:
         with self._lock:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import math
 import time
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -42,18 +43,9 @@ class NavDebugPublisher:
             session, keys.robot_key(field_name, robot_id, "nav_debug")
         )
 
-    def maybe_publish(
-        self,
-        planner: Any,
-        planner_name: str,
-        tick: int,
-        time_s: float,
-        pose: tuple[float, float, float],
-        goal: tuple[float, float] | None,
-        mode: str,
-        diagnostics: Any,
-    ) -> bool:
-        """Publish one debug message if someone listens and the interval has passed."""
+    def maybe_publish(self, time_s: float, build: Callable[[], Mapping[str, Any]]) -> bool:
+        """Publish ``build()`` (a :func:`debug_message`) if someone listens and the interval has
+        passed; ``build`` runs only then."""
         if not self._pub.matching_status.matching:
             return False
         if self._last_t <= time_s < self._last_t + self.min_interval_s:
@@ -62,10 +54,7 @@ class NavDebugPublisher:
         if wall < self._last_wall + self.min_wall_interval_s:  # a fast lockstep match
             return False
         self._last_t, self._last_wall = time_s, wall
-        msg = debug_message(
-            planner, planner_name, self.robot_id, tick, time_s, pose, goal, mode, diagnostics
-        )
-        put_msg(self._pub, "nav_debug", msg)
+        put_msg(self._pub, "nav_debug", build())
         return True
 
     def close(self) -> None:

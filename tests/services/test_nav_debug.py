@@ -7,6 +7,7 @@ import base64
 import math
 import threading
 import time
+from typing import Any
 
 import numpy as np
 import zenoh
@@ -59,8 +60,18 @@ def test_published_only_while_someone_subscribes(client_session: zenoh.Session) 
     pub = NavDebugPublisher(
         client_session, "field0", "b1", min_interval_s=0.1, min_wall_interval_s=0.0
     )
-    args = (planner, "pfoa", 0, 0.0, (1.0, 1.0, 0.0), (5.0, 1.0), "force", cmd.diagnostics)
-    assert not pub.maybe_publish(*args)  # nobody looks
+    built: list[float] = []
+
+    def at(t: float) -> tuple[float, Any]:
+        def build() -> dict[str, Any]:
+            built.append(t)
+            return debug_message(
+                planner, "pfoa", "b1", 0, t, (1.0, 1.0, 0.0), (5.0, 1.0), "force", cmd.diagnostics
+            )
+
+        return t, build
+
+    assert not pub.maybe_publish(*at(0.0))  # nobody looks
     got: list[dict[str, object]] = []
     lock = threading.Lock()
 
@@ -71,15 +82,16 @@ def test_published_only_while_someone_subscribes(client_session: zenoh.Session) 
     sub = client_session.declare_subscriber("soccer/field0/robot/b1/nav/debug", on_sample)
     try:
         assert wait_until(lambda: pub._pub.matching_status.matching, 5.0)
-        assert pub.maybe_publish(*args)
+        assert pub.maybe_publish(*at(0.0))
         # within the interval: skipped; after it: published
-        assert not pub.maybe_publish(*args[:3], 0.05, *args[4:])
-        assert pub.maybe_publish(*args[:3], 0.1, *args[4:])
+        assert not pub.maybe_publish(*at(0.05))
+        assert pub.maybe_publish(*at(0.1))
         assert wait_until(lambda: len(got) == 2, 5.0)
     finally:
         sub.undeclare()
     assert wait_until(lambda: not pub._pub.matching_status.matching, 5.0)
-    assert not pub.maybe_publish(*args[:3], 10.0, *args[4:])
+    assert not pub.maybe_publish(*at(10.0))
     time.sleep(0.2)
     assert len(got) == 2
+    assert built == [0.0, 0.1]  # built only when published
     pub.close()
