@@ -231,13 +231,7 @@ class NavInstance:
             },
         )
         # after the command: a viewer's look does not delay the lockstep tick
-        self._debug.maybe_publish(
-            t,
-            lambda: debug_message(
-                self.planner, self.planner_name, self.robot_id, tick, t, pose, goal,
-                status["mode"], diag,
-            ),
-        )  # fmt: skip
+        self._debug.maybe_publish(t, lambda: self._debug_view(tick, t, pose, goal, status, diag))
 
     def _on_state_query(self, query: zenoh.Query) -> None:
         with self._lock:
@@ -266,6 +260,13 @@ class NavInstance:
         self._wheels_pub.undeclare()
         self._status_pub.undeclare()
         self._debug.close()
+
+    def _debug_view(
+        self, tick: int, t: float, pose: Any, goal: Any, status: dict[str, Any], diag: Any
+    ) -> dict[str, Any]:
+        """``nav/debug`` (services.nav_debug): built only while someone looks."""
+        name, rid = self.planner_name, self.robot_id
+        return debug_message(self.planner, name, rid, tick, t, pose, goal, status["mode"], diag)
 
 
 def _percentiles_us(samples: collections.deque[float]) -> dict[str, float] | None:
