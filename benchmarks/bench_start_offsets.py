@@ -8,8 +8,9 @@ In paper mode every seed gives the same run, so ``bench paper`` reports one path
 small change of the planner can flip which way round an obstacle that one path goes.  This runs
 every layout from six starts (the scenario's and five offset ones, heading unchanged) and prints,
 per layout, the arrivals, runs with a contact, T/T* (mean and max over arrived runs), sharp turns
-(mean) and min clearance (min and mean).  ``--set`` overrides a planner parameter (a JSON value),
-e.g. ``--set ir_sweep_amplitude_deg=20``, to compare a change against the defaults.
+(mean) and min clearance (min and mean).  ``--set`` overrides a planner parameter (a JSON value;
+a dotted key names the parameter group), e.g. ``--set motion.ir_sweep_amplitude_deg=20``, to
+compare a change against the defaults.
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ it slows too where attraction and repulsion balance (instead of dithering at ful
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -19,15 +20,16 @@ from pfoa.kinematics import KiwiDrive, field_to_body
 
 __all__ = [
     "CommandBuilder",
+    "NoLag",
+    "VelocityLag",
     "attraction",
-    "build_command",
     "goal_fade",
     "ray_directions",
     "repulsion",
-    "repulsion_total",
     "smooth_velocity",
     "stop_command",
     "travel_velocity",
+    "velocity_lag",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -57,36 +59,26 @@ def ray_directions(
 
 def repulsion(
     ranges_m: FloatArray,
-    ux: FloatArray,
-    uy: FloatArray,
+    ux: Sequence[float],
+    uy: Sequence[float],
     k_rep: float,
     d0_m: float,
     d_min_m: float,
 ) -> tuple[float, float]:
     """Eq. 8 along the rays (toward the obstacles; eq. 15 subtracts it), readings ≥ d_min.
 
-    A plain-Python loop: for 9 rays it is several times cheaper than numpy's per-call overhead.
+    ``ux``, ``uy``: the rays' field-frame unit vectors as Python floats.  A plain-Python loop:
+    for 9 rays it is several times cheaper than numpy's per-call overhead.
     """
     fx = fy = 0.0
     inv_d0 = 1.0 / d0_m
-    for d, cx, cy in zip(ranges_m.tolist(), ux.tolist(), uy.tolist(), strict=True):
+    for d, cx, cy in zip(ranges_m.tolist(), ux, uy, strict=True):
         if d < d0_m:
             d = max(d, d_min_m)
             m = k_rep * (1.0 / d - inv_d0) / (d * d)
             fx += m * cx
             fy += m * cy
     return fx, fy
-
-
-def repulsion_total(ranges_m: FloatArray, k_rep: float, d0_m: float, d_min_m: float) -> float:
-    """Σ‖F_i‖ of eq. 8's terms (as :func:`repulsion`, without the directions)."""
-    total = 0.0
-    inv_d0 = 1.0 / d0_m
-    for d in ranges_m.tolist():
-        if d < d0_m:
-            d = max(d, d_min_m)
-            total += k_rep * (1.0 / d - inv_d0) / (d * d)
-    return total
 
 
 def goal_fade(distance_m: float, fade_m: float) -> float:
@@ -166,26 +158,43 @@ def smooth_velocity(
     return vx, vy
 
 
-def build_command(
-    drive: KiwiDrive,
-    vx: float,
-    vy: float,
-    omega: float,
-    yaw_rad: float,
-    diagnostics: Diagnostics,
-) -> Command:
-    """Field velocity + ω → saturated wheel speeds; vx, vy, ω reported after the common scale."""
-    bx, by = field_to_body(vx, vy, yaw_rad)
-    phi = drive.inverse(bx, by, omega)
-    peak = float(np.max(np.abs(phi)))
-    limit = drive.robot.max_wheel_speed_radps
-    if peak > limit:
-        s = limit / peak
-        phi = phi * s
-        vx, vy, omega = vx * s, vy * s, omega * s
-    w0, w1, w2 = phi.tolist()
-    return Command(vx, vy, omega, (w0, w1, w2), diagnostics)
-
-
 def stop_command(diagnostics: Diagnostics) -> Command:
     return Command(0.0, 0.0, 0.0, (0.0, 0.0, 0.0), diagnostics)
+
+
+class VelocityLag:
+    """:func:`smooth_velocity` with time constant ``tau_s`` (> 0)."""
+
+    __slots__ = ("tau_s",)
+
+    def __init__(self, tau_s: float) -> None:
+        self.tau_s = tau_s
+
+    def apply(
+        self,
+        v_cmd: tuple[float, float],
+        v_prev: tuple[float, float],
+        f_rep: tuple[float, float],
+        dt: float,
+    ) -> tuple[float, float]:
+        return smooth_velocity(v_cmd, v_prev, f_rep, dt, self.tau_s)
+
+
+class NoLag:
+    """``velocity_smoothing_s`` = 0: the command as it is."""
+
+    __slots__ = ()
+
+    def apply(
+        self,
+        v_cmd: tuple[float, float],
+        v_prev: tuple[float, float],
+        f_rep: tuple[float, float],
+        dt: float,
+    ) -> tuple[float, float]:
+        return v_cmd
+
+
+def velocity_lag(tau_s: float) -> VelocityLag | NoLag:
+    """The velocity lag for a time constant (0: none)."""
+    return VelocityLag(tau_s) if tau_s > 0.0 else NoLag()

@@ -24,7 +24,7 @@ import math
 
 from pfoa.kinematics import KiwiDrive, body_to_field
 
-__all__ = ["DriveModel", "PositionBlend"]
+__all__ = ["BlendedPosition", "DriveModel", "GivenPosition", "PositionBlend"]
 
 
 class DriveModel:
@@ -100,3 +100,38 @@ class PositionBlend:
             ox, oy = ox * s, oy * s
         self._p = (x + ox, y + oy)
         return self._p
+
+
+class GivenPosition:
+    """The planner's position is the given pose (``pose_blend_tau_s`` = 0, the default)."""
+
+    __slots__ = ()
+
+    def reset(self) -> None:
+        """No memory."""
+
+    def position(
+        self, x: float, y: float, last_cmd: tuple[tuple[float, float, float], float], dt: float
+    ) -> tuple[float, float]:
+        return x, y
+
+
+class BlendedPosition:
+    """The given pose blended with the dead reckoning of the last command (P11)."""
+
+    __slots__ = ("_blend", "_wheels")
+
+    def __init__(self, drive: KiwiDrive, tau_s: float, max_offset_m: float) -> None:
+        self._wheels = DriveModel(drive)
+        self._blend = PositionBlend(tau_s, max_offset_m)
+
+    def reset(self) -> None:
+        self._wheels.reset()
+        self._blend.reset()
+
+    def position(
+        self, x: float, y: float, last_cmd: tuple[tuple[float, float, float], float], dt: float
+    ) -> tuple[float, float]:
+        """The blended position, after the last command's wheels (and its yaw) for ``dt``."""
+        v_drive = self._wheels.advance(last_cmd[0], last_cmd[1], dt)
+        return self._blend.update(x, y, v_drive, dt)

@@ -1,225 +1,289 @@
-"""PFOA parameters: paper defaults (cited by equation) and the project's documented additions.
+"""PFOA parameters in groups: paper defaults (cited by equation) and the documented additions.
 
-Everything is a frozen dataclass field with its unit in the name; derived values are properties.
-:meth:`PFOAParams.paper_mode` returns the paper-faithful variant (the grid never forgets).
-See ``docs/paper-notes.md`` for every interpretation.
+:class:`PFOAParams` holds one frozen dataclass per part of the planner — :class:`ForceParams`,
+:class:`GridParams`, :class:`HistogramParams`, :class:`SteeringParams`, :class:`MotionParams` —
+and the robot (:class:`~pfoa.robot.RobotParams`).  Every field carries its unit in its name and
+its own check in its metadata (:func:`param`); a group validates its fields from that metadata,
+:class:`PFOAParams` the constraints between groups.  Derived values are properties.
+
+Overrides are written with dotted keys, ``forces.d0_m`` or ``histogram.smoothing_sectors``
+(:func:`with_overrides`, :meth:`PFOAParams.paper_mode`); an unknown key is a ``ValueError`` that
+names the key and the keys its group has.  :meth:`PFOAParams.paper_mode` returns the
+paper-faithful variant (the grid never forgets).  See ``docs/paper-notes.md`` for every
+interpretation.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 from pfoa.robot import RobotParams
 
-__all__ = ["PFOAParams"]
+__all__ = [
+    "ForceParams",
+    "GridParams",
+    "HistogramParams",
+    "MotionParams",
+    "PFOAParams",
+    "SteeringParams",
+    "flat_keys",
+    "param",
+    "with_overrides",
+]
+
+T = TypeVar("T")
+
+# --- field checks -----------------------------------------------------------------------------
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _positive(v: Any) -> bool:
+    return _is_number(v) and math.isfinite(v) and v > 0.0
+
+
+def _non_negative(v: Any) -> bool:
+    return _is_number(v) and math.isfinite(v) and v >= 0.0
+
+
+def _count(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+# check name → (test, what it requires)
+_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "positive": (_positive, "finite and > 0"),
+    "non_negative": (_non_negative, "finite and >= 0"),
+    "positive_or_inf": (lambda v: _is_number(v) and v > 0.0, "> 0 (inf: no limit)"),
+    "positive_or_none": (lambda v: v is None or _positive(v), "None or finite and > 0"),
+    "fraction": (lambda v: _is_number(v) and 0.0 <= v <= 1.0, "within [0, 1]"),
+    "onset": (lambda v: _is_number(v) and 0.0 <= v < 1.0, "within [0, 1)"),
+    "count": (_count, "an int >= 0"),
+    "switch": (lambda v: isinstance(v, bool), "a bool"),
+    "any": (lambda v: _is_number(v) and math.isfinite(v), "a finite number"),
+}
+
+
+def param(default: Any, check: str) -> Any:
+    """A parameter field with its default and the name of its check (see ``_CHECKS``)."""
+    if check not in _CHECKS:
+        raise ValueError(f"unknown parameter check {check!r}")
+    return field(default=default, metadata={"check": check})
+
+
+class _Group:
+    """Validates every field of a parameter group from its ``check`` metadata."""
+
+    __slots__ = ()
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            check = f.metadata.get("check")
+            if check is None:
+                continue
+            ok, what = _CHECKS[check]
+            value = getattr(self, f.name)
+            if not ok(value):
+                raise ValueError(f"{type(self).__name__}.{f.name} must be {what}, got {value!r}")
+        self._validate()
+
+    def _validate(self) -> None:
+        """Constraints between fields of the group (override where there are some)."""
+
+    def replace(self: T, **changes: Any) -> T:
+        return dataclasses.replace(self, **changes)  # type: ignore[type-var]
+
+
+# --- the groups -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class ForceParams(_Group):
+    """The force field: eqs. 7, 8, 9, 14, damping, and the grid's gap-filling repulsion."""
+
+    k_att: float = param(1.0, "positive")  # eq. 7, section 3: k_att = 1.0
+    k_rep: float = param(0.08, "non_negative")  # eq. 8: k_rep = 0.08
+    d0_m: float = param(1.5, "positive")  # eq. 8: influence distance d₀ = 1.5 m
+    epsilon: float = param(0.01, "positive")  # eq. 9: ε = 0.01
+    # eq. 14: F_rep grows by up to 70 % with CV_risk (section 3) ...
+    rep_boost_max_ratio: float = param(0.7, "non_negative")
+    # ... once CV_risk exceeds this (section 3: "when CV_risk > 0.8, F_rep increases by up to
+    # 70 %"): no boost below it, +70 % at CV_risk = 1.  0: grows from CV_risk = 0.
+    # docs/paper-notes.md P5.
+    rep_boost_onset_cv_risk: float = param(0.8, "onset")
+    # addition: ‖F_att‖ ≤ k_att·att_saturation_m (None: eq. 7 unbounded).  Without it eq. 7's
+    # attraction far from the goal overwhelms eq. 8 and the robot brushes walls (P3).
+    att_saturation_m: float | None = param(1.0, "positive_or_none")
+    # addition: repulsion fades as (ρ/goal_fade_m)² within goal_fade_m of the goal, so a goal
+    # near a wall stays reachable (P4).  0: off.
+    goal_fade_m: float = param(0.8, "non_negative")
+    # section 3: viscous damping, F_total −= damp·v_prev (N·s/m, tiny)
+    damp_ns_per_m: float = param(0.03, "non_negative")
+    # addition: the grid fills the 40° gaps between the IR rays — the nearest certain cells
+    # (CV ≥ grid.occupied_cv) within grid_rep_reach_m of the robot's surface repel like one
+    # more eq. 8 reading when the ray nearest their bearing reads farther (paper-notes P9).
+    # False: IR rays only.
+    grid_repulsion: bool = param(True, "switch")
+    grid_rep_reach_m: float = param(0.6, "non_negative")
+    grid_rep_max_age_s: float = param(2.0, "positive_or_inf")  # ... among cells hit this recently
+    # ... the cells within this of the nearest one share the term, weighted by how much nearer
+    # they are — a soft nearest cell, so two gap corners push equally (paper-notes P10)
+    grid_rep_blend_m: float = param(0.1, "positive")
+
+
+@dataclass(frozen=True, slots=True)
+class GridParams(_Group):
+    """The certainty grid (eq. 10) and its forgetting."""
+
+    cv_max: float = param(1.0, "positive")  # eq. 10: CV_max = 1.0; also the cap of a cell
+    cell_size_m: float = param(0.1, "positive")  # section 2: 0.1 m × 0.1 m cells
+    window_m: float = param(6.4, "positive")  # rolling (toroidal) window around the robot
+    ray_clearing: bool = param(True, "switch")  # addition: cells a ray passes lose certainty
+    clear_factor: float = param(0.6, "fraction")  # ... multiplied by this per pass
+    time_decay: bool = param(True, "switch")  # addition: every cell decays with decay_tau_s
+    decay_tau_s: float = param(10.0, "positive")
+    occupied_cv: float = param(0.1, "any")  # a cell with CV ≥ this is an obstacle (P9, V9)
+
+    @property
+    def window_cells(self) -> int:
+        return round(self.window_m / self.cell_size_m)
+
+    def _validate(self) -> None:
+        if self.window_cells < 8:
+            raise ValueError("GridParams.window_m must span at least 8 cells")
+
+
+@dataclass(frozen=True, slots=True)
+class HistogramParams(_Group):
+    """The polar histogram (eqs. 11, 12)."""
+
+    sector_width_deg: float = param(5.0, "positive")  # not in the paper; Fig. 9's ~5° steps
+    smoothing_sectors: int = param(2, "count")  # eq. 12: M = 2 sectors either side
+    smoothing_sigma_sectors: float = param(1.0, "positive")  # eq. 12's Gaussian ωⱼ: σ = M/2
+    # cells up to this distance from the robot centre enter the histogram (None: R + d_max).
+    # 3 m > R + d_max = 2.2 m: the grid's memory of what was seen from elsewhere counts too,
+    # so the bottom of a 2.5 m deep U still blocks the goal direction from its mouth.
+    radius_m: float | None = param(3.0, "positive_or_none")
+
+    @property
+    def n_sectors(self) -> int:
+        return round(360.0 / self.sector_width_deg)
+
+    @property
+    def sector_width_rad(self) -> float:
+        return math.radians(self.sector_width_deg)
+
+    def _validate(self) -> None:
+        n = 360.0 / self.sector_width_deg
+        if abs(n - round(n)) > 1e-9:
+            raise ValueError("HistogramParams.sector_width_deg must divide 360°")
+        if 2 * self.smoothing_sectors + 1 > self.n_sectors:
+            raise ValueError("HistogramParams.smoothing_sectors is too wide for the sector count")
+
+
+@dataclass(frozen=True, slots=True)
+class SteeringParams(_Group):
+    """Minimum-histogram steering: the FORCE ⇄ VALLEY machine and the steering direction."""
+
+    cv_risk_threshold: float = param(0.8, "any")  # section 3: valley search when CV_risk > 0.8
+    cv_risk_hysteresis: float = param(0.15, "non_negative")  # leave once < threshold − this
+    valley_threshold_cv: float = param(0.25, "non_negative")  # a sector with h' ≤ this is free
+    valley_half_width_sectors: int = param(3, "count")  # a valley needs ±this many free sectors
+    goal_clear_half_width_sectors: int = param(4, "count")  # goal clear: ±this many free
+    # VFH's valley rule: the valley direction keeps ≥ this many sectors (40°: one IR ray spacing)
+    # from both edges of its opening, as near the goal as that allows; a narrower opening is
+    # crossed through its centre.  ≤ valley_half_width_sectors: off.  docs/paper-notes.md V11.
+    valley_margin_sectors: int = param(8, "count")
+    stall_window_s: float = param(2.5, "positive")  # local minimum: no progress this long ...
+    stall_progress_m: float = param(0.15, "non_negative")  # ... of at least this much
+    # local minimum of the field: ‖F_total‖ < balance_ratio·‖F_att‖ (forces balance) for
+    # balance_window_s, farther than motion.slowdown_radius_m from the goal → VALLEY (0: off)
+    balance_ratio: float = param(0.2, "non_negative")
+    balance_window_s: float = param(0.5, "non_negative")
+    # the straight path to the goal is blocked: a certain cell lies within R + path_clearance_m
+    # of the line to the goal, less than block_lookahead_m ahead (eq. 8's d₀: what the
+    # repulsion will react to) → VALLEY, which is not left while it is (0: off)
+    block_lookahead_m: float = param(1.5, "non_negative")
+    path_clearance_m: float = param(0.1, "non_negative")
+    # the steering direction (goal bearing in FORCE, valley sector in VALLEY) that the
+    # attraction points along turns at most this fast; repulsion is not delayed (0: no limit)
+    steer_rate_radps: float = param(1.0, "non_negative")
+    valley_min_time_s: float = param(1.5, "non_negative")  # dwell in VALLEY at least this long
+    valley_exit_steps: int = param(4, "count")  # goal clear for this many steps to leave VALLEY
+    valley_leave_closer: bool = param(True, "switch")  # ... and only once closer than at entry
+    valley_stuck_window_s: float = param(3.0, "non_negative")  # no move of the radius below in
+    valley_stuck_radius_m: float = param(0.25, "non_negative")  # this long → flip the scan side
+    # in VALLEY, no new closest approach to the goal (by stall_progress_m) for this long: a loop
+    # round a dead end on the committed side → flip it (0: off)
+    valley_loop_window_s: float = param(20.0, "non_negative")
+
+
+@dataclass(frozen=True, slots=True)
+class MotionParams(_Group):
+    """Heading control (eqs. 3-6), translation, arrival and the planner's own position."""
+
+    k_omega: float = param(0.8, "positive")  # eq. 5: k_ω = 0.8
+    max_omega_radps: float = param(1.5, "positive")  # rate saturation of eq. 5's ω
+    # addition: the heading target of eq. 3 sweeps ± this about the goal bearing (a triangle
+    # wave, rate fed forward), so the 40° gaps between the IR rays are looked into
+    # (paper-notes H5).  0: no sweep.
+    ir_sweep_amplitude_deg: float = param(0.0, "non_negative")
+    ir_sweep_period_s: float = param(4.0, "positive")
+    max_speed_mps: float = param(0.6, "positive")  # Table 2's ≈0.55 m/s
+    slowdown_radius_m: float = param(0.5, "positive")  # speed ∝ distance to goal inside this
+    arrival_tolerance_m: float = param(0.15, "positive")
+    # addition: stop this much inside arrival_tolerance_m, so that a robot with an estimated
+    # pose stops where the truth is inside the tolerance too; 0 in paper mode (true pose).
+    # docs/paper-notes.md P12.
+    arrival_pose_margin_m: float = param(0.05, "non_negative")
+    # addition: first-order lag (time constant) on the commanded velocity that never delays
+    # backing off an obstacle (P8); 0: none
+    velocity_smoothing_s: float = param(0.3, "non_negative")
+    # addition: the planner's position is the given pose blended with the dead reckoning of its
+    # own velocity command (a complementary filter, time constant below; 0: the given pose), at
+    # most pose_blend_max_offset_m from the given pose (paper-notes P11; off by default).
+    pose_blend_tau_s: float = param(0.0, "non_negative")
+    pose_blend_max_offset_m: float = param(0.15, "non_negative")
+
+    @property
+    def stop_distance_m(self) -> float:
+        """The planner stops (ARRIVED) this close to the goal by its own position (P12)."""
+        return self.arrival_tolerance_m - self.arrival_pose_margin_m
+
+    def _validate(self) -> None:
+        if self.arrival_pose_margin_m >= self.arrival_tolerance_m:
+            raise ValueError("MotionParams.arrival_pose_margin_m must be < arrival_tolerance_m")
 
 
 @dataclass(frozen=True, slots=True)
 class PFOAParams:
-    """Parameters of :class:`pfoa.planner.Planner`."""
+    """Parameters of :class:`pfoa.planner.Planner`, one group per part of it."""
 
     robot: RobotParams = field(default_factory=RobotParams)
-
-    # --- forces (eqs. 7, 8, 9, 14) -------------------------------------------------------
-    k_att: float = 1.0  # eq. 7, section 3: k_att = 1.0
-    k_rep: float = 0.08  # eq. 8: k_rep = 0.08
-    d0_m: float = 1.5  # eq. 8: influence distance d₀ = 1.5 m
-    epsilon: float = 0.01  # eq. 9: ε = 0.01
-    rep_boost_max: float = 0.7  # eq. 14: F_rep grows by up to 70 % with CV_risk (section 3)
-    # ... once CV_risk exceeds this (section 3: "when CV_risk > 0.8, F_rep increases by up to
-    # 70 %"): no boost below it, +70 % at CV_risk = 1.  0: grows from CV_risk = 0 (the earlier
-    # reading).  docs/paper-notes.md P5.
-    rep_boost_onset: float = 0.8
-    # addition: ‖F_att‖ ≤ k_att·att_saturation_m (None: eq. 7 unbounded).  Without it eq. 7's
-    # 13.65 m attraction overwhelms eq. 8 far from the goal and the robot brushes walls.
-    att_saturation_m: float | None = 1.0
-    # addition: repulsion fades as (ρ/goal_fade_m)² within goal_fade_m of the goal, so a goal
-    # near a wall (the arenas' (9.5, 9.8) sits 0.5 m from one) stays reachable.  0: off.
-    goal_fade_m: float = 0.8
-    # addition: the grid fills the 40° gaps between the IR rays — the nearest certain cell
-    # (CV ≥ occupied_cv) within grid_rep_reach_m of the robot's surface repels like one more
-    # eq. 8 reading when the ray nearest its bearing reads farther than it (paper-notes P9).
-    # False: IR rays only.
-    grid_repulsion: bool = True
-    grid_rep_reach_m: float = 0.6
-    grid_rep_max_age_s: float = 2.0  # ... among cells hit within this long (inf: any)
-    # ... keeping last step's cell unless another is nearer by more than this (one cell: the
-    # grid cannot tell closer apart); without it two gap corners take turns every step
-    grid_rep_hysteresis_m: float = 0.1
-    # ... unless > 0 (then the hysteresis is unused): the cells within this of the nearest one
-    # share the term, weighted by how much nearer they are — a soft nearest cell, so two gap
-    # corners push equally and neither takes over abruptly (paper-notes P10)
-    grid_rep_blend_m: float = 0.1
-    occupied_cv: float = 0.1
-    ray_gap_deg: float = 8.0  # unused (an earlier gap test); kept so existing overrides load
-    damp: float = 0.03  # section 3: viscous damping, F_total −= damp·v_prev (N·s/m, tiny)
-
-    # --- heading control (eqs. 3-6) ------------------------------------------------------
-    k_omega: float = 0.8  # eq. 5: k_ω = 0.8
-    max_omega_radps: float = 1.5  # rate saturation of eq. 5's ω
-    # addition: the heading target of eq. 3 sweeps ± this about the goal bearing (a triangle
-    # wave, rate fed forward), so the 40° gaps between the IR rays are looked into: a wall end
-    # that falls between two rays is otherwise never seen (paper-notes H5).  0: no sweep.
-    ir_sweep_amplitude_deg: float = 0.0
-    ir_sweep_period_s: float = 4.0
-
-    # --- translation ---------------------------------------------------------------------
-    max_speed_mps: float = 0.6  # DESIGN.md §4, Table 2's ≈0.55 m/s
-    slowdown_radius_m: float = 0.5  # speed ∝ distance to goal inside this radius
-    arrival_tolerance_m: float = 0.15  # DESIGN.md §7
-    # addition: stop this much inside arrival_tolerance_m.  With an estimated pose (σ ≈ 0.02 m
-    # after P11) the robot otherwise parks where its estimate is inside the tolerance and the
-    # truth is not, and waits there; 0 in paper mode (true pose).  docs/paper-notes.md P12.
-    arrival_pose_margin_m: float = 0.05
-    # addition: first-order lag (time constant) on the commanded velocity; 0: none
-    velocity_smoothing_s: float = 0.3
-    # ... whose backing-off exception (P8) holds only while the repulsion is one-sided:
-    # ‖Σ F_i‖ ≥ this × Σ ‖F_i‖ over the eq. 8 terms and the grid term.  Between two opposing
-    # walls the net is a small difference of large noisy terms and its direction flips with
-    # each reading; there the lag applies (paper-notes P13: 0.5 halves the noisy sharp turns but
-    # is off, it failed the two-robot corridor swap).  0: always (the earlier rule).
-    backoff_one_sided_ratio: float = 0.0
-    # addition: the planner's position is the given pose blended with the dead reckoning of its
-    # own velocity command (a complementary filter, time constant below; 0: the given pose), at
-    # most pose_blend_max_offset_m from the given pose.  The Kalman pose lags sideways reversals
-    # by up to 0.2 m, which moves the grid's wall cells toward the robot (paper-notes P11).
-    # Off by default: 1 s ends the noisy corridor's zigzag but slows the soccer scenes, where
-    # robots meet face to face (soccer-movers: the last arrival 30-39 s → 45-51 s).
-    pose_blend_tau_s: float = 0.0
-    pose_blend_max_offset_m: float = 0.15
-
-    # --- certainty grid (eq. 10) ---------------------------------------------------------
-    cv_max: float = 1.0  # eq. 10: CV_max = 1.0; also the cap of a cell's certainty
-    cell_size_m: float = 0.1  # section 2: 0.1 m × 0.1 m cells
-    grid_window_m: float = 6.4  # rolling (toroidal) window around the robot
-    ray_clearing: bool = True  # addition: cells a ray passes through lose certainty
-    clear_factor: float = 0.6  # ... multiplied by this each time a ray passes them
-    time_decay: bool = True  # addition: every cell decays with time constant decay_tau_s
-    decay_tau_s: float = 10.0
-
-    # --- polar histogram (eqs. 11, 12) ---------------------------------------------------
-    sector_width_deg: float = 5.0  # not in the paper; Fig. 9 reads in ~5° steps
-    smoothing_m: int = 2  # eq. 12: M = 2
-    smoothing_sigma_sectors: float = 1.0  # eq. 12's Gaussian ωⱼ: σ = M/2 sectors
-    # cells up to this distance from the robot centre enter the histogram (None: R + d_max).
-    # 3 m > R + d_max = 2.2 m: the grid's memory of what was seen from elsewhere counts too,
-    # so the bottom of a 2.5 m deep U still blocks the goal direction from its mouth.
-    histogram_radius_m: float | None = 3.0
-
-    # --- minimum-histogram steering ------------------------------------------------------
-    cv_risk_threshold: float = 0.8  # section 3: valley search when CV_risk > 0.8
-    cv_risk_hysteresis: float = 0.15  # leave only once CV_risk < threshold − this
-    valley_threshold: float = 0.25  # a smoothed sector with h' ≤ this is free
-    valley_half_width_sectors: int = 3  # a valley direction needs ±this many free sectors
-    goal_clear_half_width_sectors: int = 4  # goal direction clear = ±this many free sectors
-    # VFH's valley rule: the valley direction keeps ≥ this many sectors (40°: one IR ray spacing)
-    # from both edges of its opening (h' ≤ valley_threshold), as near the goal as that allows; a
-    # narrower opening is crossed through its centre.  ≤ valley_half_width_sectors: off (the
-    # free sector nearest the goal, 15° from the edge).  docs/paper-notes.md V11.
-    valley_margin_sectors: int = 8
-    stall_window_s: float = 2.5  # local minimum: no progress over this long ...
-    stall_progress_m: float = 0.15  # ... of at least this much (distance to goal)
-    # local minimum of the field: ‖F_total‖ < balance_ratio·‖F_att‖ (forces balance) for
-    # balance_window_s, farther than slowdown_radius_m from the goal → VALLEY (0: off)
-    balance_ratio: float = 0.2
-    balance_window_s: float = 0.5
-    # the straight path to the goal is blocked: a certain cell (CV ≥ occupied_cv) lies within
-    # R + path_clearance_m of the line to the goal, less than block_lookahead_m ahead (eq. 8's
-    # d₀: what the repulsion will react to) → VALLEY, which is not left while it is (0: off)
-    block_lookahead_m: float = 1.5
-    path_clearance_m: float = 0.1
-    # the steering direction (goal bearing in FORCE, valley sector in VALLEY) that the
-    # attraction points along turns at most this fast; repulsion is not delayed (0: no limit)
-    steer_rate_radps: float = 1.0
-    valley_min_time_s: float = 1.5  # dwell in VALLEY at least this long (no chatter)
-    valley_exit_steps: int = 4  # goal direction clear for this many steps to leave VALLEY
-    valley_leave_closer: bool = True  # ... and only once closer to the goal than at entry
-    valley_stuck_window_s: float = 3.0  # in VALLEY, no move of valley_stuck_radius_m in this
-    valley_stuck_radius_m: float = 0.25  # long → flip the committed scan side
-    # in VALLEY, no new closest approach to the goal (by stall_progress_m) for this long: a loop
-    # round a dead end on the committed side → flip it (0: off)
-    valley_loop_window_s: float = 20.0
+    forces: ForceParams = field(default_factory=ForceParams)
+    grid: GridParams = field(default_factory=GridParams)
+    histogram: HistogramParams = field(default_factory=HistogramParams)
+    steering: SteeringParams = field(default_factory=SteeringParams)
+    motion: MotionParams = field(default_factory=MotionParams)
 
     def __post_init__(self) -> None:
-        positive = (
-            "k_att",
-            "d0_m",
-            "epsilon",
-            "k_omega",
-            "max_omega_radps",
-            "max_speed_mps",
-            "slowdown_radius_m",
-            "arrival_tolerance_m",
-            "cv_max",
-            "cell_size_m",
-            "grid_window_m",
-            "decay_tau_s",
-            "sector_width_deg",
-            "smoothing_sigma_sectors",
-            "stall_window_s",
-            "ir_sweep_period_s",
-        )
-        for name in positive:
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
-                raise ValueError(f"PFOAParams.{name} must be finite and > 0, got {value!r}")
-        non_negative = (
-            "k_rep",
-            "rep_boost_max",
-            "goal_fade_m",
-            "damp",
-            "velocity_smoothing_s",
-            "pose_blend_tau_s",
-            "pose_blend_max_offset_m",
-            "arrival_pose_margin_m",
-            "cv_risk_hysteresis",
-            "valley_threshold",
-            "stall_progress_m",
-            "valley_min_time_s",
-            "balance_ratio",
-            "balance_window_s",
-            "block_lookahead_m",
-            "path_clearance_m",
-            "steer_rate_radps",
-            "grid_rep_hysteresis_m",
-            "grid_rep_blend_m",
-            "valley_loop_window_s",
-            "ir_sweep_amplitude_deg",
-        )
-        for name in non_negative:
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"PFOAParams.{name} must be finite and >= 0, got {value!r}")
-        if self.att_saturation_m is not None and not (
-            math.isfinite(self.att_saturation_m) and self.att_saturation_m > 0.0
-        ):
-            raise ValueError("PFOAParams.att_saturation_m must be None or finite and > 0")
-        if self.arrival_pose_margin_m >= self.arrival_tolerance_m:
-            raise ValueError("PFOAParams.arrival_pose_margin_m must be < arrival_tolerance_m")
-        if not 0.0 <= self.backoff_one_sided_ratio <= 1.0:
-            raise ValueError("PFOAParams.backoff_one_sided_ratio must be within [0, 1]")
-        if not 0.0 <= self.rep_boost_onset < 1.0:
-            raise ValueError("PFOAParams.rep_boost_onset must be within [0, 1)")
-        if self.histogram_reach_m < self.block_lookahead_m + self.robot.radius_m:
-            raise ValueError("PFOAParams.block_lookahead_m must lie within the histogram radius")
-        if not 0.0 <= self.clear_factor <= 1.0:
-            raise ValueError("PFOAParams.clear_factor must be within [0, 1]")
-        if self.valley_margin_sectors < 0:
-            raise ValueError("PFOAParams.valley_margin_sectors must be >= 0")
-        if self.smoothing_m < 0:
-            raise ValueError("PFOAParams.smoothing_m must be >= 0")
-        n = 360.0 / self.sector_width_deg
-        if abs(n - round(n)) > 1e-9:
-            raise ValueError("PFOAParams.sector_width_deg must divide 360°")
-        if 2 * self.smoothing_m + 1 > self.n_sectors:
-            raise ValueError("PFOAParams.smoothing_m is too wide for the sector count")
-        if self.grid_window_cells < 8:
-            raise ValueError("PFOAParams.grid_window_m must span at least 8 cells")
-        if self.histogram_reach_m * 2.0 > self.grid_window_m:
-            raise ValueError("PFOAParams.grid_window_m must cover twice the histogram radius")
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, _GROUP_TYPES[f.name]):
+                raise ValueError(
+                    f"PFOAParams.{f.name} must be a {_GROUP_TYPES[f.name].__name__}, got {value!r}"
+                )
+        if self.histogram_reach_m < self.steering.block_lookahead_m + self.robot.radius_m:
+            raise ValueError("steering.block_lookahead_m must lie within the histogram radius")
+        if self.histogram_reach_m * 2.0 > self.grid.window_m:
+            raise ValueError("grid.window_m must cover twice the histogram radius")
 
     # --- derived values ------------------------------------------------------------------
     @property
@@ -233,48 +297,110 @@ class PFOAParams:
         return self.robot.ir_max_range_m
 
     @property
-    def n_sectors(self) -> int:
-        return round(360.0 / self.sector_width_deg)
-
-    @property
-    def sector_width_rad(self) -> float:
-        return math.radians(self.sector_width_deg)
-
-    @property
-    def grid_window_cells(self) -> int:
-        return round(self.grid_window_m / self.cell_size_m)
-
-    @property
     def histogram_reach_m(self) -> float:
         """Cells within this distance of the robot centre enter eq. 11 (default R + d_max)."""
-        if self.histogram_radius_m is not None:
-            return self.histogram_radius_m
+        if self.histogram.radius_m is not None:
+            return self.histogram.radius_m
         return self.robot.radius_m + self.robot.ir_max_range_m
 
     @property
     def forgetting(self) -> bool:
         """Whether the grid forgets (ray clearing, time decay or an age limit on grid repulsion)."""
-        return self.ray_clearing or self.time_decay or self.grid_rep_max_age_s < math.inf
+        g = self.grid
+        return g.ray_clearing or g.time_decay or self.forces.grid_rep_max_age_s < math.inf
 
     # --- variants ------------------------------------------------------------------------
     @classmethod
-    def paper_mode(cls, **overrides: Any) -> PFOAParams:
+    def paper_mode(cls, overrides: Mapping[str, Any] | None = None, **kw: Any) -> PFOAParams:
         """The paper-faithful variant: the certainty grid only accumulates (no clearing, no decay,
         and the gap-filling repulsion uses cells of any age), and the pose is taken as given
         (paper scenes give the true pose: no dead-reckoning blend, P11, no arrival margin, P12).
 
         The documented additions that the paper's own arenas need (attraction saturation, the
-        goal fade) stay; pass ``att_saturation_m=None, goal_fade_m=0.0`` for the literal eqs.
+        goal fade) stay; pass ``{"forces.att_saturation_m": None, "forces.goal_fade_m": 0.0}``
+        for the literal eqs.  ``overrides`` (dotted keys) and ``kw`` (group names, ``robot``)
+        are applied on top, as by :func:`with_overrides`.
         """
         base: dict[str, Any] = {
-            "ray_clearing": False,
-            "time_decay": False,
-            "grid_rep_max_age_s": math.inf,
-            "pose_blend_tau_s": 0.0,
-            "arrival_pose_margin_m": 0.0,
+            "grid.ray_clearing": False,
+            "grid.time_decay": False,
+            "forces.grid_rep_max_age_s": math.inf,
+            "motion.pose_blend_tau_s": 0.0,
+            "motion.arrival_pose_margin_m": 0.0,
         }
-        base.update(overrides)
-        return cls(**base)
+        base.update(overrides or {})
+        base.update(kw)
+        return with_overrides(cls(), base)
 
     def replace(self, **changes: Any) -> PFOAParams:
-        return dataclasses.replace(self, **changes)
+        """A copy with the given fields (groups, ``robot``) or dotted keys replaced."""
+        return with_overrides(self, changes)
+
+
+_GROUP_TYPES: dict[str, type] = {
+    "robot": RobotParams,
+    "forces": ForceParams,
+    "grid": GridParams,
+    "histogram": HistogramParams,
+    "steering": SteeringParams,
+    "motion": MotionParams,
+}
+
+
+# --- dotted keys ------------------------------------------------------------------------------
+
+
+def flat_keys(params: object, prefix: str = "") -> dict[str, Any]:
+    """Every leaf parameter of a (nested) params dataclass by dotted key, with its value."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(params):  # type: ignore[arg-type]
+        value = getattr(params, f.name)
+        key = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            out.update(flat_keys(value, key + "."))
+        else:
+            out[key] = value
+    return out
+
+
+def _unknown(params: object, key: str, path: str) -> ValueError:
+    names = [f.name for f in dataclasses.fields(params)]  # type: ignore[arg-type]
+    close = difflib.get_close_matches(key, names, n=1)
+    hint = f" (did you mean {path}{close[0]}?)" if close else ""
+    return ValueError(
+        f"{type(params).__name__} has no parameter {path}{key}{hint}; "
+        f"known: {', '.join(path + n for n in names)}"
+    )
+
+
+def with_overrides(params: T, overrides: Mapping[str, Any], _path: str = "") -> T:
+    """``params`` with ``overrides`` applied; keys are field names or dotted paths into groups.
+
+    ``{"forces.d0_m": 1.2, "grid.time_decay": False}`` replaces two leaves (each group is
+    rebuilt once, so its checks see all of its new values together); a group's own name with a
+    group instance (or a mapping of its fields) replaces or updates the whole group.  An unknown
+    key raises ``ValueError`` naming the key and the fields that exist there.
+    """
+    if not overrides:
+        return params
+    names = {f.name for f in dataclasses.fields(params)}  # type: ignore[arg-type]
+    direct: dict[str, Any] = {}
+    nested: dict[str, dict[str, Any]] = {}
+    for key, value in overrides.items():
+        head, _, rest = key.partition(".")
+        if head not in names:
+            raise _unknown(params, head, _path)
+        current = getattr(params, head)
+        is_group = dataclasses.is_dataclass(current) and not isinstance(current, type)
+        if rest:
+            if not is_group:
+                raise ValueError(f"parameter {_path}{head} has no fields (got key {key!r})")
+            nested.setdefault(head, {})[rest] = value
+        elif is_group and isinstance(value, Mapping):
+            nested.setdefault(head, {}).update(value)
+        else:
+            direct[head] = value
+    for head, sub in nested.items():
+        base = direct.get(head, getattr(params, head))
+        direct[head] = with_overrides(base, sub, f"{_path}{head}.")
+    return dataclasses.replace(params, **direct)  # type: ignore[type-var]

@@ -7,11 +7,11 @@ planners such as hybrid A*).  Each params dataclass has a ``robot: RobotParams``
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 from pfoa.geometry import StaticMap
 from pfoa.interface import PlannerProtocol
+from pfoa.params import with_overrides
 from pfoa.robot import RobotParams
 
 __all__ = ["make_planner", "planner_names"]
@@ -58,21 +58,24 @@ def make_planner(
 ) -> PlannerProtocol:
     """Construct planner ``name`` with default params, the given robot and any overrides.
 
+    ``overrides``: parameter names, or dotted keys into parameter groups
+    (``make_planner("pfoa", **{"forces.d0_m": 1.2})``); an unknown one is a ``ValueError``.
+
     ``paper_mode``: build the params with the class's ``paper_mode()`` constructor where it has
     one (PFOA: the certainty grid only accumulates, as in the paper's static scenes); planners
     without one are unaffected.  ``hybrid-astar-sensed`` is hybrid A* without ``world_map``
     whatever is passed: it plans on what its rays have seen.
     """
     cls, params_cls = _classes(name)
-    fields = {f.name for f in dataclasses.fields(params_cls)}
-    unknown = set(overrides) - fields
-    if unknown:
-        raise ValueError(f"planner {name!r} has no parameter(s) {sorted(unknown)}")
-    kwargs = dict(overrides)
-    if robot is not None:
-        kwargs["robot"] = robot
     build = getattr(params_cls, "paper_mode", None) if paper_mode else None
-    params = build(**kwargs) if callable(build) else params_cls(**kwargs)
+    params = build() if callable(build) else params_cls()
+    changes: dict[str, Any] = dict(overrides)
+    if robot is not None:
+        changes["robot"] = robot
+    try:
+        params = with_overrides(params, changes)
+    except ValueError as exc:
+        raise ValueError(f"planner {name!r}: {exc}") from None
     known = None if name in _MAPLESS else world_map
     planner: PlannerProtocol = cls(params, world_map=known)
     return planner

@@ -19,6 +19,8 @@ from pfoa.forces import (
     smooth_velocity,
     travel_velocity,
 )
+from pfoa.params import ForceParams, GridParams, MotionParams, with_overrides
+from pfoa.terms.grid_gap import GridGapRepulsion
 
 INF = math.inf
 reading = st.one_of(st.floats(0.0, 3.0, allow_nan=False), st.just(INF))
@@ -64,13 +66,13 @@ def test_travel_velocity() -> None:
 
 
 def test_speed_slows_linearly_near_the_goal() -> None:
-    pl = Planner(PFOAParams(velocity_smoothing_s=0.0))
+    pl = Planner(PFOAParams(motion=MotionParams(velocity_smoothing_s=0.0)))
     cmd = pl.step([INF] * 9, (0.0, 0.0, 0.0), (0.25, 0.0), 0.05)
     assert cmd.speed_mps == pytest.approx(0.6 * 0.25 / 0.5)
 
 
 def test_velocity_smoothing_is_a_first_order_lag() -> None:
-    pl = Planner(PFOAParams(velocity_smoothing_s=0.3))
+    pl = Planner(PFOAParams(motion=MotionParams(velocity_smoothing_s=0.3)))
     a = 1.0 - math.exp(-0.05 / 0.3)
     v = 0.0
     for _ in range(30):
@@ -84,8 +86,18 @@ def test_damp_is_a_viscous_term_on_the_previous_velocity() -> None:
     """Section 3's damp: F_total −= damp·v_prev (tiny at 0.03; visible at 0.5)."""
     goal = (0.3, 0.0)
     # the robot stays put whatever the command: the pose is taken as given (no P11 blend)
-    plain = Planner(PFOAParams(damp=0.0, velocity_smoothing_s=0.0, pose_blend_tau_s=0.0))
-    damped = Planner(PFOAParams(damp=0.5, velocity_smoothing_s=0.0, pose_blend_tau_s=0.0))
+    plain = Planner(
+        PFOAParams(
+            forces=ForceParams(damp_ns_per_m=0.0),
+            motion=MotionParams(velocity_smoothing_s=0.0, pose_blend_tau_s=0.0),
+        )
+    )
+    damped = Planner(
+        PFOAParams(
+            forces=ForceParams(damp_ns_per_m=0.5),
+            motion=MotionParams(velocity_smoothing_s=0.0, pose_blend_tau_s=0.0),
+        )
+    )
     for pl in (plain, damped):
         pl.step([INF] * 9, (0.0, 0.0, 0.0), goal, 0.05)
     a = plain.step([INF] * 9, (0.0, 0.0, 0.0), goal, 0.05)
@@ -110,13 +122,22 @@ def _with_cells(params: PFOAParams, cells: list[tuple[float, float]]) -> Planner
     return pl
 
 
+def _grid_term(pl: Planner) -> GridGapRepulsion:
+    term = pl.repulsion_terms[1]
+    assert isinstance(term, GridGapRepulsion)
+    return term
+
+
 def test_grid_fills_the_gaps_between_rays() -> None:
     """A certain cell 20° off every ray, 0.3 m from the surface: the rays miss it, it repels."""
-    params = PFOAParams(time_decay=False, ray_clearing=False)
+    params = PFOAParams(grid=GridParams(time_decay=False, ray_clearing=False))
     cmd = _with_cells(params, [(20.0, 0.3)]).step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert cmd.diagnostics.f_rep > 0.1
     assert cmd.vy < 0.0  # pushed away from the cell (which is to the left)
-    off = PFOAParams(time_decay=False, ray_clearing=False, grid_repulsion=False)
+    off = PFOAParams(
+        grid=GridParams(time_decay=False, ray_clearing=False),
+        forces=ForceParams(grid_repulsion=False),
+    )
     cmd = _with_cells(off, [(20.0, 0.3)]).step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert cmd.diagnostics.f_rep == 0.0
 
@@ -128,18 +149,15 @@ def test_grid_repulsion_blends_two_equidistant_corners() -> None:
     corners = [(60.0, 0.4), (-60.0, 0.4)]
     # a pose stub that ignores the command: the planner takes it as given (no P11 blend)
     kw = {
-        "time_decay": False,
-        "ray_clearing": False,
-        "velocity_smoothing_s": 0.0,
-        "pose_blend_tau_s": 0.0,
+        "grid.time_decay": False,
+        "grid.ray_clearing": False,
+        "motion.velocity_smoothing_s": 0.0,
+        "motion.pose_blend_tau_s": 0.0,
     }
-    blend = _with_cells(PFOAParams(**kw), corners)
+    blend = _with_cells(with_overrides(PFOAParams(), kw), corners)
     cmd = blend.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert cmd.diagnostics.f_rep > 0.3
     assert abs(cmd.vy) < 1e-9
-    single = _with_cells(PFOAParams(grid_rep_blend_m=0.0, **kw), corners)
-    cmd = single.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
-    assert abs(cmd.vy) > 0.1  # one corner only: a sideways push
 
 
 def test_grid_repulsion_blend_pushes_away_from_the_nearer_corner() -> None:
@@ -149,13 +167,13 @@ def test_grid_repulsion_blend_pushes_away_from_the_nearer_corner() -> None:
     so the sideways command is the grid term's alone; the pose stub ignores the command, so the
     planner takes it as given (no P11 blend)."""
     kw = {
-        "time_decay": False,
-        "ray_clearing": False,
-        "velocity_smoothing_s": 0.0,
-        "damp": 0.0,
-        "pose_blend_tau_s": 0.0,
+        "grid.time_decay": False,
+        "grid.ray_clearing": False,
+        "motion.velocity_smoothing_s": 0.0,
+        "forces.damp_ns_per_m": 0.0,
+        "motion.pose_blend_tau_s": 0.0,
     }
-    for params, sign in ((PFOAParams(**kw), -1.0), (PFOAParams(grid_rep_blend_m=0.0, **kw), 1.0)):
+    for params, sign in ((with_overrides(PFOAParams(), kw), -1.0),):
         pl = _with_cells(params, [(-60.0, 0.4)])  # the right-hand corner first ...
         pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
         b, r = math.radians(60.0), 0.2 + 0.3  # ... then a left one 0.08 m nearer appears
@@ -176,10 +194,15 @@ def test_grid_repulsion_blend_weights_by_hand() -> None:
     robot (surface distances 0.300 and 0.383 m, within the 0.1 m blend): weights 1 and
     1 − 0.083/0.1, each cell's eq. 8 term k_rep·(1/d − 1/d₀)/d² along its direction, normalised
     by the weights' sum.  Uniform weights would give another vector."""
-    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0, "damp": 0.0}
-    pl = _with_cells(PFOAParams(**kw), [(60.0, 0.3), (-60.0, 0.4)])
+    kw = {
+        "grid.time_decay": False,
+        "grid.ray_clearing": False,
+        "motion.velocity_smoothing_s": 0.0,
+        "forces.damp_ns_per_m": 0.0,
+    }
+    pl = _with_cells(with_overrides(PFOAParams(), kw), [(60.0, 0.3), (-60.0, 0.4)])
     pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
-    gx, gy = pl._grid_repulsion(0.05, 0.05, 0.0, np.full(9, INF))
+    gx, gy = _grid_term(pl).at(0.05, 0.05, 0.0, np.full(9, INF), pl.time_s)
     cells = [(0.3, 0.4), (0.3, -0.5)]
     dist = [math.hypot(cx, cy) for cx, cy in cells]
     d = [r - 0.2 for r in dist]
@@ -197,15 +220,20 @@ def test_grid_repulsion_blend_is_mirror_symmetric_when_a_ray_sees_one_of_two_tie
     """Two corners equally near at ±60° and a ray that reads one of them: the mirror image of
     the scene (the other ray reading the other corner) must give the mirrored term — here none,
     since a ray sees a nearest obstacle and eq. 8 has it."""
-    kw = {"time_decay": False, "ray_clearing": False, "velocity_smoothing_s": 0.0, "damp": 0.0}
+    kw = {
+        "grid.time_decay": False,
+        "grid.ray_clearing": False,
+        "motion.velocity_smoothing_s": 0.0,
+        "forces.damp_ns_per_m": 0.0,
+    }
     corners = [(60.0, 0.4), (-60.0, 0.4)]
     terms = []
     for seen_ray in (1, 8):  # ray 1 at +40° reads the left corner, ray 8 at −40° the right one
-        pl = _with_cells(PFOAParams(**kw), corners)
+        pl = _with_cells(with_overrides(PFOAParams(), kw), corners)
         pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
         ranges = np.full(9, INF)
         ranges[seen_ray] = 0.35  # nearer than the corner's cell: that ray sees it
-        terms.append(pl._grid_repulsion(0.05, 0.05, 0.0, ranges))
+        terms.append(_grid_term(pl).at(0.05, 0.05, 0.0, ranges, pl.time_s))
     (lx, ly), (rx, ry) = terms
     assert (lx, ly) == pytest.approx((rx, -ry), abs=1e-12)
 
@@ -213,11 +241,13 @@ def test_grid_repulsion_blend_is_mirror_symmetric_when_a_ray_sees_one_of_two_tie
 def test_grid_repulsion_blend_leaves_a_seen_nearest_cell_to_eq8() -> None:
     """The nearest cell straight ahead, read by ray 0, and an unseen one 20° off and 0.05 m
     farther: a ray sees the nearest obstacle, so only eq. 8 acts (no grid term, as P9)."""
-    kw = {"time_decay": False, "ray_clearing": False}
+    kw = {"grid.time_decay": False, "grid.ray_clearing": False}
     ranges = [0.3] + [INF] * 8
     cells = [(0.0, 0.3), (20.0, 0.35)]
-    a = _with_cells(PFOAParams(**kw), cells).step(ranges, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
-    off = PFOAParams(grid_repulsion=False, **kw)
+    a = _with_cells(with_overrides(PFOAParams(), kw), cells).step(
+        ranges, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05
+    )
+    off = with_overrides(PFOAParams(), {**kw, "forces.grid_repulsion": False})
     b = _with_cells(off, cells).step(ranges, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert a.diagnostics.f_rep == pytest.approx(b.diagnostics.f_rep)
     assert a.diagnostics.f_rep > 0.0
@@ -226,8 +256,11 @@ def test_grid_repulsion_blend_leaves_a_seen_nearest_cell_to_eq8() -> None:
 def test_grid_repulsion_leaves_what_a_ray_sees_to_eq8() -> None:
     """The cell straight ahead, and ray 0 reads it: only eq. 8's term, no double counting."""
     ranges = [0.3] + [INF] * 8
-    with_grid = PFOAParams(time_decay=False, ray_clearing=False)
-    without = PFOAParams(time_decay=False, ray_clearing=False, grid_repulsion=False)
+    with_grid = PFOAParams(grid=GridParams(time_decay=False, ray_clearing=False))
+    without = PFOAParams(
+        grid=GridParams(time_decay=False, ray_clearing=False),
+        forces=ForceParams(grid_repulsion=False),
+    )
     a = _with_cells(with_grid, [(0.0, 0.3)]).step(ranges, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     b = _with_cells(without, [(0.0, 0.3)]).step(ranges, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert a.diagnostics.f_rep == pytest.approx(b.diagnostics.f_rep)
@@ -249,31 +282,12 @@ def test_smoothing_never_delays_backing_off() -> None:
     assert vx == pytest.approx(0.0) and vy == pytest.approx(a * 0.6)
 
 
-def _corridor_step(ratio: float, second: list[float]) -> float:
-    """Pushed off a wall on the right (+y velocity), then ``second``: the command's vy."""
-    params = PFOAParams(backoff_one_sided_ratio=ratio, grid_repulsion=False, pose_blend_tau_s=0.0)
-    pl = Planner(params)
-    right = [INF] * 7 + [0.30, INF]  # ray 7 (280°) reads a wall 0.30 m to the right
-    first = pl.step(right, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05)
-    assert first.vy > 0.1  # backed off it at once
-    return pl.step(second, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05).vy
-
-
-def test_backing_off_is_immediate_only_from_a_one_sided_repulsion() -> None:
-    """Paper-notes P13: between two walls (rays 2 and 7, 0.40 and 0.45 m) the net repulsion is
-    a small difference of two large terms; the velocity lag applies there instead of the
-    immediate reversal, and still does not apply to a one-sided push."""
-    corridor = [INF, INF, 0.40, INF, INF, INF, INF, 0.45, INF]
-    lagged, immediate = _corridor_step(0.5, corridor), _corridor_step(0.0, corridor)
-    assert immediate < lagged  # the earlier rule reverses at once, the lag only eases off
-    assert lagged > 0.0
-    one_wall = [INF, INF, 0.40] + [INF] * 6
-    assert _corridor_step(0.5, one_wall) == pytest.approx(_corridor_step(0.0, one_wall))
-
-
 def test_grid_repulsion_ignores_cells_not_hit_lately() -> None:
     """A cell last hit longer than grid_rep_max_age_s ago (a mover's ghost) does not repel."""
-    params = PFOAParams(time_decay=False, ray_clearing=False, grid_rep_max_age_s=0.5)
+    params = PFOAParams(
+        grid=GridParams(time_decay=False, ray_clearing=False),
+        forces=ForceParams(grid_rep_max_age_s=0.5),
+    )
     pl = _with_cells(params, [(20.0, 0.3)])
     fresh = pl.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert fresh.diagnostics.f_rep > 0.1

@@ -13,6 +13,7 @@ from pfoa import PFOAParams, Planner, RobotParams
 from pfoa.equations import eq10_delta_cv, eq12_smooth, gaussian_weights
 from pfoa.grid import CertaintyGrid
 from pfoa.histogram import PolarHistogram, sector_of
+from pfoa.params import ForceParams, GridParams
 
 INF = math.inf
 
@@ -90,7 +91,12 @@ def _ranges(front: float) -> list[float]:
 
 
 def test_planner_records_eq10_at_the_hit() -> None:
-    pl = Planner(PFOAParams(time_decay=False, ray_clearing=False, grid_repulsion=False))
+    pl = Planner(
+        PFOAParams(
+            grid=GridParams(time_decay=False, ray_clearing=False),
+            forces=ForceParams(grid_repulsion=False),
+        )
+    )
     pl.step(_ranges(1.05), (0.0, 0.0, 0.0), (5.0, 0.0), 0.05)
     hit_x = 0.2 + 1.05  # sensor on the body edge, range measured from it
     assert pl.grid.value_at(hit_x, 0.0) == pytest.approx(
@@ -101,7 +107,7 @@ def test_planner_records_eq10_at_the_hit() -> None:
 
 def test_ray_clearing_removes_a_ghost() -> None:
     """An obstacle that moved away: rays that now pass through its cell clear it."""
-    pl = Planner(PFOAParams(time_decay=False))
+    pl = Planner(PFOAParams(grid=GridParams(time_decay=False)))
     pose = (0.0, 0.0, 0.0)
     for _ in range(5):
         pl.step(_ranges(1.0), pose, (5.0, 3.0), 0.05)
@@ -112,14 +118,14 @@ def test_ray_clearing_removes_a_ghost() -> None:
 
 
 def test_ray_clearing_keeps_the_hit_cell() -> None:
-    pl = Planner(PFOAParams(time_decay=False))
+    pl = Planner(PFOAParams(grid=GridParams(time_decay=False)))
     for _ in range(20):
         pl.step(_ranges(1.0), (0.0, 0.0, 0.0), (5.0, 3.0), 0.05)
     assert pl.grid.value_at(1.2, 0.0) == pytest.approx(1.0)
 
 
 def test_time_decay_rate() -> None:
-    pl = Planner(PFOAParams(ray_clearing=False, decay_tau_s=2.0))
+    pl = Planner(PFOAParams(grid=GridParams(ray_clearing=False, decay_tau_s=2.0)))
     pl.step(_ranges(1.05), (0.0, 0.0, 0.0), (5.0, 3.0), 0.05)
     v0 = pl.grid.value_at(1.25, 0.0)
     for _ in range(40):  # 2 s of nothing seen

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from pfoa.heading import HeadingController, ir_sweep
-from pfoa.params import PFOAParams
+from pfoa.params import MotionParams, PFOAParams
 
 
 def test_ir_sweep_triangle_by_hand() -> None:
@@ -69,6 +69,6 @@ def test_body_follows_the_sweep_in_closed_loop() -> None:
 def test_sweep_params_validate() -> None:
     assert PFOAParams().ir_sweep_amplitude_deg == 0.0  # off by default (paper-notes H5)
     with pytest.raises(ValueError, match="ir_sweep_amplitude_deg"):
-        PFOAParams(ir_sweep_amplitude_deg=-1.0)
+        PFOAParams(motion=MotionParams(ir_sweep_amplitude_deg=-1.0))
     with pytest.raises(ValueError, match="ir_sweep_period_s"):
-        PFOAParams(ir_sweep_period_s=0.0)
+        PFOAParams(motion=MotionParams(ir_sweep_period_s=0.0))

@@ -8,7 +8,8 @@ import pytest
 
 from pfoa import PFOAParams, Planner
 from pfoa.kinematics import KiwiDrive
-from pfoa.odometry import DriveModel, PositionBlend
+from pfoa.odometry import BlendedPosition, DriveModel, GivenPosition, PositionBlend
+from pfoa.params import MotionParams
 from pfoa.robot import RobotParams
 
 DT = 0.05
@@ -77,13 +78,15 @@ def test_drive_model_ramps_like_the_wheels() -> None:
 
 
 def test_paper_mode_takes_the_pose_as_given() -> None:
-    assert PFOAParams.paper_mode().pose_blend_tau_s == 0.0
-    assert PFOAParams().pose_blend_tau_s == 0.0  # off by default too (paper-notes P11)
+    assert PFOAParams.paper_mode().motion.pose_blend_tau_s == 0.0
+    assert PFOAParams().motion.pose_blend_tau_s == 0.0  # off by default too (paper-notes P11)
     pl = Planner(PFOAParams.paper_mode())
     pl.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), DT)
     pl.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), DT)
-    assert pl._pos is None
-    on = Planner(PFOAParams(pose_blend_tau_s=1.0))  # switched on: the planner keeps its own
+    assert isinstance(pl._pos, GivenPosition)
+    on = Planner(
+        PFOAParams(motion=MotionParams(pose_blend_tau_s=1.0))
+    )  # switched on: the planner keeps its own
     on.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), DT)
     on.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), DT)
-    assert on._pos is not None
+    assert isinstance(on._pos, BlendedPosition)

@@ -19,6 +19,7 @@ from pfoa import (
     make_planner,
 )
 from pfoa.equations import eq8_repulsive_force, eq9_cv_self, repulsion_weight
+from pfoa.params import ForceParams, GridParams, HistogramParams, MotionParams, SteeringParams
 
 INF = math.inf
 FREE = [INF] * 9
@@ -35,14 +36,15 @@ def test_public_construction() -> None:
     assert Planner(PFOAParams(), world_map=None).robot == p.robot
     assert isinstance(p, PlannerProtocol)
     assert isinstance(PotentialFieldPlanner(PotentialFieldParams()), PlannerProtocol)
-    assert isinstance(make_planner("pfoa", k_rep=0.1), Planner)
+    assert isinstance(make_planner("pfoa", **{"forces.k_rep": 0.1}), Planner)
     assert isinstance(make_planner("apf"), PotentialFieldPlanner)
     assert PFOAParams().robot == RobotParams()
 
 
 def test_paper_defaults() -> None:
     p = PFOAParams()
-    assert (p.k_att, p.k_rep, p.d0_m, p.k_omega, p.epsilon, p.cv_max) == (
+    f, g, h, st, m = p.forces, p.grid, p.histogram, p.steering, p.motion
+    assert (f.k_att, f.k_rep, f.d0_m, m.k_omega, f.epsilon, g.cv_max) == (
         1.0,
         0.08,
         1.5,
@@ -51,20 +53,25 @@ def test_paper_defaults() -> None:
         1.0,
     )
     assert (p.d_min_m, p.d_max_m) == (0.1, 2.0)
-    assert (p.cell_size_m, p.sector_width_deg, p.n_sectors, p.smoothing_m) == (0.1, 5.0, 72, 2)
-    assert (p.cv_risk_threshold, p.max_speed_mps, p.arrival_tolerance_m) == (0.8, 0.6, 0.15)
-    assert (p.rep_boost_max, p.rep_boost_onset) == (0.7, 0.8)  # section 3, eq. 14
-    assert p.block_lookahead_m == p.d0_m  # the straight-path check looks as far as eq. 8 acts
-    assert p.sector_width_rad == pytest.approx(math.radians(5.0))
+    assert (g.cell_size_m, h.sector_width_deg, h.n_sectors, h.smoothing_sectors) == (
+        0.1,
+        5.0,
+        72,
+        2,
+    )
+    assert (st.cv_risk_threshold, m.max_speed_mps, m.arrival_tolerance_m) == (0.8, 0.6, 0.15)
+    assert (f.rep_boost_max_ratio, f.rep_boost_onset_cv_risk) == (0.7, 0.8)  # section 3, eq. 14
+    assert st.block_lookahead_m == f.d0_m  # the straight-path check looks as far as eq. 8 acts
+    assert h.sector_width_rad == pytest.approx(math.radians(5.0))
 
 
 def test_bad_params_are_rejected() -> None:
     with pytest.raises(ValueError, match="sector_width_deg"):
-        PFOAParams(sector_width_deg=7.0)
+        PFOAParams(histogram=HistogramParams(sector_width_deg=7.0))
     with pytest.raises(ValueError, match="d0_m"):
-        PFOAParams(d0_m=-1.0)
-    with pytest.raises(ValueError, match="grid_window_m"):
-        PFOAParams(grid_window_m=3.0)
+        PFOAParams(forces=ForceParams(d0_m=-1.0))
+    with pytest.raises(ValueError, match="window_m"):
+        PFOAParams(grid=GridParams(window_m=3.0))
     with pytest.raises(ValueError, match="k_att"):
         PotentialFieldParams(k_att=0.0)
 
@@ -83,7 +90,7 @@ def test_command_shape(planner: PlannerProtocol) -> None:
 
 
 def test_pfoa_diagnostics() -> None:
-    cmd = Planner(PFOAParams(velocity_smoothing_s=0.0)).step(
+    cmd = Planner(PFOAParams(motion=MotionParams(velocity_smoothing_s=0.0))).step(
         FREE, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05
     )
     d = cmd.diagnostics
@@ -149,7 +156,7 @@ def test_repulsion_pushes_away_in_the_planner(planner: PlannerProtocol) -> None:
 
 
 def test_eq14_weighting_in_the_planner() -> None:
-    params = PFOAParams(grid_repulsion=False, goal_fade_m=0.0)
+    params = PFOAParams(forces=ForceParams(grid_repulsion=False, goal_fade_m=0.0))
     pl = Planner(params)
     ranges = [0.6, INF, INF, INF, INF, INF, INF, INF, 0.9]
     cmd = pl.step(ranges, (0.0, 0.0, 0.0), (3.0, 0.0), 0.05)
@@ -186,7 +193,14 @@ def test_wheel_speeds_are_saturated(planner: PlannerProtocol) -> None:
 
 def test_two_planners_share_a_process() -> None:
     """Different gains, interleaved: each behaves exactly as it does alone."""
-    a_params, b_params = PFOAParams(), PFOAParams(k_rep=0.3, max_speed_mps=0.4, decay_tau_s=3.0)
+    a_params, b_params = (
+        PFOAParams(),
+        PFOAParams(
+            forces=ForceParams(k_rep=0.3),
+            motion=MotionParams(max_speed_mps=0.4),
+            grid=GridParams(decay_tau_s=3.0),
+        ),
+    )
     inputs = [
         ([0.8, 1.2, INF, INF, 0.5, INF, INF, 1.9, 0.4], (0.1 * k, 0.05 * k, 0.02 * k), (6.0, 2.0))
         for k in range(40)
@@ -228,7 +242,9 @@ def test_high_cv_risk_switches_to_valley_steering() -> None:
 
 def test_valley_scans_from_the_goal_not_from_the_swept_target() -> None:
     """With the IR sweep on (H5) the valley search still starts at the goal's bearing."""
-    pl = Planner(PFOAParams(ir_sweep_amplitude_deg=20.0, ir_sweep_period_s=4.0))
+    pl = Planner(
+        PFOAParams(motion=MotionParams(ir_sweep_amplitude_deg=20.0, ir_sweep_period_s=4.0))
+    )
     for _ in range(20):  # t = 1.0 s: the sweep is at its +20° top
         cmd = pl.step(FREE, (0.0, 0.0, math.pi), (5.0, 0.0), 0.05)
     assert cmd.diagnostics.heading_error_rad == pytest.approx(math.radians(-160.0), abs=1e-6)
@@ -239,7 +255,7 @@ def test_valley_scans_from_the_goal_not_from_the_swept_target() -> None:
 
 def test_stall_switches_to_valley_and_back() -> None:
     """No progress for stall_window_s → VALLEY; goal direction clear and closer → FORCE."""
-    params = PFOAParams(stall_window_s=1.0, valley_min_time_s=0.5)
+    params = PFOAParams(steering=SteeringParams(stall_window_s=1.0, valley_min_time_s=0.5))
     pl = Planner(params)
     modes = []
     x = 0.0
@@ -260,18 +276,24 @@ def test_stall_switches_to_valley_and_back() -> None:
 
 def test_valley_is_kept_until_closer_than_at_entry() -> None:
     """Bug2-like leave condition: a clear goal direction alone does not end VALLEY."""
-    pl = Planner(PFOAParams(stall_window_s=1.0, valley_min_time_s=0.5))
+    pl = Planner(PFOAParams(steering=SteeringParams(stall_window_s=1.0, valley_min_time_s=0.5)))
     modes = [pl.step(FREE, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05).diagnostics.mode for _ in range(80)]
     first_valley = modes.index(SteeringMode.VALLEY)
     assert all(m is SteeringMode.VALLEY for m in modes[first_valley:])
-    off = Planner(PFOAParams(stall_window_s=1.0, valley_min_time_s=0.5, valley_leave_closer=False))
+    off = Planner(
+        PFOAParams(
+            steering=SteeringParams(
+                stall_window_s=1.0, valley_min_time_s=0.5, valley_leave_closer=False
+            )
+        )
+    )
     modes = [off.step(FREE, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05).diagnostics.mode for _ in range(80)]
     first_valley = modes.index(SteeringMode.VALLEY)
     assert SteeringMode.FORCE in modes[first_valley:]
 
 
 def test_stuck_in_valley_flips_the_scan_side() -> None:
-    pl = Planner(PFOAParams(stall_window_s=1.0, valley_stuck_window_s=2.0))
+    pl = Planner(PFOAParams(steering=SteeringParams(stall_window_s=1.0, valley_stuck_window_s=2.0)))
     sides = []
     for _ in range(140):
         pl.step(FREE, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05)
@@ -284,7 +306,11 @@ def test_stuck_in_valley_flips_the_scan_side() -> None:
 def test_a_new_goal_starts_a_fresh_progress_window() -> None:
     """Drive to goal A, park, get goal B: FORCE, no instant 'stall' left over from goal A."""
     # scripted poses, not the drive's response to the commands: taken as given (no P11 blend)
-    pl = Planner(PFOAParams(stall_window_s=1.0, pose_blend_tau_s=0.0))
+    pl = Planner(
+        PFOAParams(
+            steering=SteeringParams(stall_window_s=1.0), motion=MotionParams(pose_blend_tau_s=0.0)
+        )
+    )
     for k in range(40):  # approach A from 1.2 m, making progress
         pl.step(FREE, (0.0 + 0.03 * k, 1.0, 0.0), (1.3, 1.0), 0.05)
     for _ in range(60):  # 3 s parked at A
@@ -299,18 +325,21 @@ def test_a_new_goal_starts_a_fresh_progress_window() -> None:
 
 def _balance_range(params: PFOAParams) -> float:
     """The ray-0 reading at which eq. 8 equals the saturated attraction (F_total = 0)."""
-    lo, hi = params.d_min_m, params.d0_m
+    fp = params.forces
+    lo, hi = params.d_min_m, fp.d0_m
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        f = params.k_rep * (1.0 / mid - 1.0 / params.d0_m) / (mid * mid)
-        lo, hi = (mid, hi) if f > params.k_att * 1.0 else (lo, mid)
+        f = fp.k_rep * (1.0 / mid - 1.0 / fp.d0_m) / (mid * mid)
+        lo, hi = (mid, hi) if f > fp.k_att * 1.0 else (lo, mid)
     return 0.5 * (lo + hi)
 
 
 def test_balanced_forces_switch_to_valley_quickly() -> None:
     """Paper-notes V1: F_total ≈ 0 away from the goal (a local minimum of the field) → VALLEY
     after balance_window_s (0.5 s), long before the 2.5 s stall window."""
-    base = PFOAParams(grid_repulsion=False, block_lookahead_m=0.0)
+    base = PFOAParams(
+        forces=ForceParams(grid_repulsion=False), steering=SteeringParams(block_lookahead_m=0.0)
+    )
     ranges = [_balance_range(base)] + [INF] * 8
 
     def modes(params: PFOAParams, n: int) -> list[SteeringMode]:
@@ -337,7 +366,10 @@ def test_a_blocked_straight_path_switches_to_valley() -> None:
 
     ahead = [1.0] + [INF] * 8  # a hit 1.2 m ahead of the centre
     assert first_mode(ahead) is SteeringMode.VALLEY
-    assert first_mode(ahead, PFOAParams(block_lookahead_m=0.0)) is SteeringMode.FORCE
+    assert (
+        first_mode(ahead, PFOAParams(steering=SteeringParams(block_lookahead_m=0.0)))
+        is SteeringMode.FORCE
+    )
     beside = [INF, INF, 1.0] + [INF] * 6  # the same distance at 80°
     assert first_mode(beside) is SteeringMode.FORCE
     far = [1.6] + [INF] * 8  # 1.8 m ahead: beyond d₀ + R
@@ -357,5 +389,5 @@ def test_steering_direction_turns_at_a_limited_rate() -> None:
 
     limited = second_direction(PFOAParams())
     assert -0.05 - 1e-9 <= limited < 0.0  # 1 rad/s × 0.05 s
-    unlimited = second_direction(PFOAParams(steer_rate_radps=0.0))
+    unlimited = second_direction(PFOAParams(steering=SteeringParams(steer_rate_radps=0.0)))
     assert unlimited < -0.1

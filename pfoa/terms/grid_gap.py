@@ -1,0 +1,138 @@
+"""Eq. 8 for the certain grid cells that fall between the IR rays (paper-notes P9, P10).
+
+The rays are 40° apart: a wall's tip between two of them is invisible to eq. 8.  The nearest
+certain cells (CV ≥ ``occupied_cv``, hit within ``max_age_s``) within ``reach_m`` of the
+robot's surface add eq. 8 terms when the ray nearest each cell's bearing reads farther than it:
+the ray passes beside the cell, so eq. 8 misses it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from pfoa.context import StepContext
+from pfoa.grid import CertaintyGrid
+from pfoa.histogram import PolarHistogram
+from pfoa.params import PFOAParams
+
+__all__ = ["GridGapRepulsion"]
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+class GridGapRepulsion:
+    """The gap-filling term as a soft nearest cell.
+
+    The certain cells within ``blend_m`` of the nearest one (surface distance d) share the term:
+    weights w = 1 − (d − d_near)/blend, normalised; each cell brings its eq. 8 term
+    k_rep·(1/d − 1/d₀)/d² along its direction (d ≥ d_min, 0 beyond d₀), or none when the ray
+    nearest its bearing sees it (eq. 8 has it already):
+    F_grid = Σᵢ wᵢ·k_rep·(1/dᵢ − 1/d₀)/dᵢ²·r̂ᵢ / Σᵢ wᵢ;
+    when a ray sees a nearest cell itself there is no term at all.  Two corners of a gap's
+    mouth at (almost) the same distance push about equally, so their sideways parts cancel,
+    and a cell gains or loses its share gradually as the robot moves.
+
+    Reads the cell values the histogram gathered this step (``PolarHistogram.last_values``).
+    """
+
+    __slots__ = (
+        "_blend_m",
+        "_cell_m",
+        "_d0_m",
+        "_d_min_m",
+        "_grid",
+        "_hist",
+        "_k_rep",
+        "_max_age_s",
+        "_n_ir",
+        "_near",
+        "_near_dx",
+        "_near_dy",
+        "_near_flat",
+        "_occupied_cv",
+        "_radius_m",
+        "_reach_m",
+        "_spacing_rad",
+    )
+
+    def __init__(self, p: PFOAParams, grid: CertaintyGrid, hist: PolarHistogram) -> None:
+        f, cs = p.forces, p.grid.cell_size_m
+        self._grid, self._hist = grid, hist
+        self._k_rep, self._d0_m, self._d_min_m = f.k_rep, f.d0_m, p.d_min_m
+        self._reach_m, self._blend_m, self._max_age_s = (
+            f.grid_rep_reach_m,
+            f.grid_rep_blend_m,
+            f.grid_rep_max_age_s,
+        )
+        self._occupied_cv, self._cell_m = p.grid.occupied_cv, cs
+        self._radius_m = p.robot.radius_m
+        self._spacing_rad, self._n_ir = p.robot.ir_spacing_rad, p.robot.n_ir
+        # the histogram's cells near the robot, nearest first (by cell-centre distance)
+        near = np.flatnonzero(hist.dist_m <= p.robot.radius_m + f.grid_rep_reach_m + 0.5 * cs)
+        near = near[np.argsort(hist.dist_m[near], kind="stable")]
+        di, dj = hist.offsets
+        self._near: npt.NDArray[np.intp] = near.astype(np.intp)
+        self._near_flat = grid.flat_offsets(di[near], dj[near])
+        self._near_dx: FloatArray = (di[near] * cs).astype(np.float64)
+        self._near_dy: FloatArray = (dj[near] * cs).astype(np.float64)
+
+    def reset(self) -> None:
+        """No memory (the grid is the planner's)."""
+
+    def _occupied(self, t_s: float) -> BoolArray:
+        """Which near cells are certain (and, with an age limit, hit within it)."""
+        occ: BoolArray = self._hist.last_values.take(self._near) >= self._occupied_cv
+        if self._max_age_s < math.inf:  # only cells hit recently: no ghosts of movers
+            stamps = self._grid.stamp.reshape(-1).take(self._near_flat)
+            occ &= stamps >= t_s - self._max_age_s
+        return occ
+
+    def force(self, ctx: StepContext) -> tuple[float, float]:
+        return self.at(ctx.x_m, ctx.y_m, ctx.yaw_rad, ctx.ranges_m, ctx.t_s)
+
+    def at(
+        self, x: float, y: float, yaw: float, ranges: FloatArray, t_s: float
+    ) -> tuple[float, float]:
+        """The term for a robot at (x, y, yaw) reading ``ranges`` at time ``t_s``, from the
+        cells the histogram gathered last."""
+        occ = self._occupied(t_s)
+        if not occ.any():
+            return 0.0, 0.0
+        return self.blend(x, y, yaw, ranges, occ)
+
+    def blend(
+        self, x: float, y: float, yaw: float, ranges: FloatArray, occ: BoolArray
+    ) -> tuple[float, float]:
+        """The soft-nearest-cell term for the occupied near cells ``occ``."""
+        center = self._grid.center_cell
+        assert center is not None
+        cs = self._cell_m
+        idx = np.flatnonzero(occ)
+        cx = self._near_dx[idx] + ((center[0] + 0.5) * cs - x)
+        cy = self._near_dy[idx] + ((center[1] + 0.5) * cs - y)
+        dist = np.hypot(cx, cy)
+        d = dist - self._radius_m
+        d_near = float(d.min())
+        if d_near >= self._reach_m:
+            return 0.0, 0.0
+        sel = np.flatnonzero((d < d_near + self._blend_m) & (dist > 1e-9))
+        if sel.size == 0:
+            return 0.0, 0.0
+        cx, cy, dist, d = cx[sel], cy[sel], dist[sel], d[sel]
+        w = 1.0 - (d - d_near) / self._blend_m
+        rel = (np.arctan2(cy, cx) - yaw) % (2.0 * math.pi)
+        ray = np.rint(rel / self._spacing_rad).astype(np.intp) % self._n_ir
+        unseen = ranges.take(ray) > d + cs  # else the nearest ray sees it: eq. 8 has it
+        if not unseen[d <= d_near + 1e-9].all():
+            # a ray sees a nearest obstacle: eq. 8 has it (as P9); every cell tied for nearest
+            # is asked, so a scene and its mirror image get mirrored terms
+            return 0.0, 0.0
+        d0 = self._d0_m
+        dc = np.maximum(d, self._d_min_m)
+        mag = np.where(unseen & (dc < d0), self._k_rep * (1.0 / dc - 1.0 / d0) / (dc * dc), 0.0)
+        scale = w * mag / (dist * float(w.sum()))
+        return float((scale * cx).sum()), float((scale * cy).sum())
