@@ -118,7 +118,9 @@ class PotentialFieldPlanner:
         dist = math.hypot(hs.dx, hs.dy)
         fax, fay, fa = attraction(hs.dx, hs.dy, p.k_att, p.att_saturation_m)
         ux, uy = ray_directions(yaw, self._ir_cos, self._ir_sin)
-        frx, fry = repulsion(ranges, ux, uy, p.k_rep, p.d0_m, p.robot.ir_min_range_m)
+        frx, fry = repulsion(
+            ranges, ux.tolist(), uy.tolist(), p.k_rep, p.d0_m, p.robot.ir_min_range_m
+        )
         g = goal_fade(dist, p.goal_fade_m)
         frx, fry = frx * g, fry * g
         ftx, fty = fax - frx, fay - fry  # eq. 15

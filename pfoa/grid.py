@@ -197,21 +197,6 @@ class CertaintyGrid:
         """Field position of the window's lower-left corner, x + iy (moves with the robot)."""
         return self._origin_m
 
-    def update(
-        self,
-        clear_pts: ComplexArray,
-        factor: float,
-        hit_pts: ComplexArray,
-        delta_cv: FloatArray,
-    ) -> None:
-        """One step's ray clearing then hits, with one index computation (all points inside).
-
-        Equivalent to ``scale_points(clear_pts, factor)`` then ``add_points(hit_pts, delta_cv)``.
-        """
-        inv = 1.0 / self.cell_size_m
-        q = (np.concatenate((clear_pts, hit_pts)) - self._origin_m) * inv
-        self.update_cells(q[: clear_pts.shape[0]], factor, q[clear_pts.shape[0] :], delta_cv)
-
     def update_cells(
         self,
         clear_q: ComplexArray,
@@ -222,12 +207,12 @@ class CertaintyGrid:
         distinct_hits: bool = False,
         t: float | None = None,
     ) -> None:
-        """:meth:`update` with points already in window cell units: q = (p − origin) / cell.
+        """One step's ray clearing then hits (``scale_points`` then ``add_points``), with the
+        points already in window cell units: q = (p − origin) / cell, every q in [0, W)².
 
-        Every q must lie in [0, W)².  ``distinct_hits``: the caller guarantees the hit cells are
-        distinct (the planner checks that its rays' hits are always more than a cell diagonal
-        apart), which lets ΔCV be added without ``np.add.at``.  ``t``: stamp the hit cells
-        (those with ΔCV > 0) with this time.
+        ``distinct_hits``: the caller guarantees the hit cells are distinct (the planner checks
+        that its rays' hits are always more than a cell diagonal apart), which lets ΔCV be added
+        without ``np.add.at``.  ``t``: stamp the hit cells (those with ΔCV > 0) with this time.
         """
         w = self._w
         cells = self.cv.reshape(-1)

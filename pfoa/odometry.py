@@ -3,11 +3,11 @@
 A complementary filter (docs/paper-notes.md P11).  The pose the planner receives with noise on is
 the simulator's constant-velocity Kalman estimate over 10 Hz GPS (DESIGN.md §4); its process
 model (white acceleration, σ 1 m/s²) cannot follow an omni robot that reverses its sideways
-velocity within a tick, so during such manoeuvres the estimate lags the robot by up to ≈ 0.2 m.
-The certainty grid is registered with that pose, and the gap-filling grid term (P9, P10) reads
-cells laid down up to 2 s ago at the current pose: a lag that changes between the two moves a
-wall's cells 0.1–0.3 m toward the robot, where eq. 8's 1/d³ makes them push ≈ 20× harder than
-the rays say the wall does.
+velocity within a tick, so during such manoeuvres the estimate lags the robot.  The certainty
+grid is registered with that pose, and the gap-filling grid term (P9, P10) reads cells laid down
+up to ``grid_rep_max_age_s`` ago at the current pose: a lag that changes between the two moves a
+wall's cells toward the robot, where eq. 8's 1/d³ makes them push much harder than the rays say
+the wall does (docs/results.md has the measurements).
 
 The filter takes the high frequencies from the robot's own velocity command (which the drive
 follows) and the low frequencies from the given pose::

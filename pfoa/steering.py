@@ -113,7 +113,7 @@ def keep_margin(occupied: BoolArray, sector: int, goal_sector: int, margin: int)
     ``sector`` as it is.  Measuring the goal from ``sector`` keeps the side the scan committed
     to: in an opening wider than half the ring, a scan that went the long way round stays on
     that side (the goal's copy inside the opening would pull it back toward the goal, which
-    measured worse: `kb-u-trap` T/T* 2.10 → 3.22; paper-notes V11).
+    measured worse; paper-notes V11).
     """
     n = int(occupied.shape[0])
     if not occupied.any():

@@ -33,7 +33,9 @@ def test_fast_repulsion_is_eq8(ranges: list[float], yaw: float) -> None:
     ux, uy = ray_directions(yaw, np.cos(ang), np.sin(ang))
     clipped = np.maximum(np.asarray(ranges), 0.1)
     ref = eq8_repulsive_force(clipped, np.stack([ux, uy], axis=1), 0.08, 1.5)
-    assert repulsion(np.asarray(ranges), ux, uy, 0.08, 1.5, 0.1) == pytest.approx(ref, rel=1e-9)
+    assert repulsion(np.asarray(ranges), ux.tolist(), uy.tolist(), 0.08, 1.5, 0.1) == pytest.approx(
+        ref, rel=1e-9
+    )
 
 
 def test_ray_directions_rotate_with_the_body() -> None:

@@ -244,7 +244,8 @@ def test_planner_histogram_sees_a_wall_ahead() -> None:
     assert ahead > 0.5 and behind == 0.0
 
 
-def test_update_is_clearing_then_hits() -> None:
+def test_update_cells_is_clearing_then_hits() -> None:
+    """The planner's one-call update (window cell units) equals clearing, then the hits."""
     rng = np.random.default_rng(5)
     a, b = _grid(), _grid()
     xs, ys = rng.uniform(3, 7, 50), rng.uniform(3, 7, 50)
@@ -253,7 +254,8 @@ def test_update_is_clearing_then_hits() -> None:
     clear = rng.uniform(3, 7, 40) + 1j * rng.uniform(3, 7, 40)
     hits = np.array([5.55 + 5.55j, 5.55 + 5.55j, 4.05 + 6.25j])  # a duplicate hit
     dcv = np.array([0.3, 0.4, 0.2])
-    a.update(clear, 0.5, hits, dcv)
+    inv = 1.0 / a.cell_size_m
+    a.update_cells((clear - a.origin_m) * inv, 0.5, (hits - a.origin_m) * inv, dcv)
     b.scale_points(clear, 0.5)
     b.add_points(hits, dcv)
     assert a.cv == pytest.approx(b.cv)

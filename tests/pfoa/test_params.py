@@ -1,0 +1,125 @@
+"""PFOAParams' groups: each validates its own fields from their metadata; dotted-key overrides."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from pfoa import PFOAParams, RobotParams, make_planner
+from pfoa.params import (
+    _CHECKS,
+    ForceParams,
+    GridParams,
+    HistogramParams,
+    MotionParams,
+    SteeringParams,
+    flat_keys,
+    with_overrides,
+)
+
+GROUPS = (ForceParams, GridParams, HistogramParams, SteeringParams, MotionParams)
+
+# one value each check refuses (what a typo or a sign error would give)
+BAD = {
+    "positive": [0.0, -1.0, math.inf, math.nan, True],
+    "non_negative": [-0.1, math.inf, math.nan],
+    "positive_or_inf": [0.0, -1.0],
+    "positive_or_none": [0.0, math.inf],
+    "fraction": [-0.1, 1.1],
+    "onset": [1.0, -0.1],
+    "count": [-1, 1.5, True],
+    "switch": [1, "yes"],
+    "any": [math.nan, math.inf, "1"],
+}
+
+
+def test_every_field_of_every_group_has_a_check() -> None:
+    for cls in GROUPS:
+        for f in dataclasses.fields(cls):
+            assert f.metadata.get("check") in _CHECKS, f"{cls.__name__}.{f.name}"
+    assert set(BAD) == set(_CHECKS)
+
+
+@pytest.mark.parametrize("cls", GROUPS, ids=lambda c: c.__name__)
+def test_each_group_rejects_bad_values_by_its_field_metadata(cls: type) -> None:
+    cls()  # the defaults are valid
+    for f in dataclasses.fields(cls):
+        for bad in BAD[f.metadata["check"]]:
+            with pytest.raises(ValueError, match=f"{cls.__name__}.{f.name} must be"):
+                cls(**{f.name: bad})
+
+
+def test_constraints_within_and_between_groups() -> None:
+    with pytest.raises(ValueError, match="arrival_pose_margin_m"):
+        MotionParams(arrival_tolerance_m=0.1, arrival_pose_margin_m=0.1)
+    with pytest.raises(ValueError, match="smoothing_sectors"):
+        HistogramParams(sector_width_deg=90.0, smoothing_sectors=2)
+    with pytest.raises(ValueError, match="block_lookahead_m"):
+        PFOAParams(steering=SteeringParams(block_lookahead_m=3.0))
+    with pytest.raises(ValueError, match="window_m"):
+        PFOAParams(grid=GridParams(window_m=5.0))
+    with pytest.raises(ValueError, match=r"PFOAParams\.forces must be a ForceParams"):
+        PFOAParams(forces=GridParams())  # type: ignore[arg-type]
+
+
+def test_the_papers_m_is_a_sector_count() -> None:
+    """Eq. 12's M = 2 is the smoothing half-width in sectors (5° each)."""
+    h = PFOAParams().histogram
+    assert (h.smoothing_sectors, h.sector_width_deg, h.n_sectors) == (2, 5.0, 72)
+
+
+def test_dotted_keys_replace_leaves_and_keep_the_rest() -> None:
+    base = PFOAParams()
+    p = with_overrides(base, {"forces.d0_m": 1.2, "grid.time_decay": False})
+    assert (p.forces.d0_m, p.grid.time_decay) == (1.2, False)
+    assert p.forces.k_rep == base.forces.k_rep and p.motion == base.motion
+    assert base.forces.d0_m == 1.5  # frozen: the original is untouched
+    assert p.replace(**{"forces.d0_m": 1.5}) == with_overrides(p, {"forces.d0_m": 1.5})
+    # a group's own name: a whole instance, or a mapping of its fields
+    q = with_overrides(base, {"motion": MotionParams(max_speed_mps=0.4)})
+    assert q.motion.max_speed_mps == 0.4
+    r = with_overrides(base, {"motion": {"max_speed_mps": 0.4}, "robot.radius_m": 0.25})
+    assert (r.motion.max_speed_mps, r.robot.radius_m) == (0.4, 0.25)
+    # one rebuild per group: values that only fit together are accepted together
+    s = with_overrides(
+        base, {"motion.arrival_tolerance_m": 0.04, "motion.arrival_pose_margin_m": 0.02}
+    )
+    assert s.motion.stop_distance_m == pytest.approx(0.02)
+
+
+def test_unknown_keys_are_refused_by_name() -> None:
+    with pytest.raises(ValueError, match=r"ForceParams has no parameter forces\.d0 \(did you"):
+        with_overrides(PFOAParams(), {"forces.d0": 1.0})
+    with pytest.raises(ValueError, match="PFOAParams has no parameter force"):
+        with_overrides(PFOAParams(), {"force.d0_m": 1.0})
+    with pytest.raises(ValueError, match="PFOAParams has no parameter d0_m"):
+        with_overrides(PFOAParams(), {"d0_m": 1.0})  # a leaf needs its group
+    with pytest.raises(ValueError, match="has no fields"):
+        with_overrides(PFOAParams(), {"forces.d0_m.x": 1.0})
+    with pytest.raises(ValueError, match=r"ForceParams\.d0_m must be"):
+        with_overrides(PFOAParams(), {"forces.d0_m": -1.0})
+
+
+def test_flat_keys_round_trip() -> None:
+    p = PFOAParams.paper_mode()
+    keys = flat_keys(p)
+    assert keys["forces.d0_m"] == 1.5 and keys["histogram.smoothing_sectors"] == 2
+    assert "robot.radius_m" in keys
+    assert with_overrides(PFOAParams(), keys) == p
+
+
+def test_paper_mode_with_dotted_overrides() -> None:
+    p = PFOAParams.paper_mode({"forces.att_saturation_m": None, "forces.goal_fade_m": 0.0})
+    assert (p.forces.att_saturation_m, p.forces.goal_fade_m) == (None, 0.0)
+    assert (p.grid.ray_clearing, p.grid.time_decay, p.forgetting) == (False, False, False)
+    assert PFOAParams.paper_mode(robot=RobotParams(radius_m=0.25)).robot.radius_m == 0.25
+
+
+def test_make_planner_takes_dotted_keys() -> None:
+    pl = make_planner("pfoa", paper_mode=True, **{"forces.k_rep": 0.1})
+    params = pl.params  # type: ignore[attr-defined]
+    assert params.forces.k_rep == 0.1 and not params.grid.time_decay
+    with pytest.raises(ValueError, match="planner 'pfoa': ForceParams has no parameter"):
+        make_planner("pfoa", **{"forces.kk_rep": 0.1})
