@@ -30,7 +30,6 @@ class GridMapper:
         "_d_min_m",
         "_dcv_scale",
         "_decay_tau_s",
-        "_distinct_hits",
         "_grid",
         "_no_points",
         "_radius_m",
@@ -38,6 +37,7 @@ class GridMapper:
         "_ray_t",
         "clearing",
         "decaying",
+        "distinct_hits",
     )
 
     def __init__(self, p: PFOAParams, grid: CertaintyGrid) -> None:
@@ -58,7 +58,7 @@ class GridMapper:
         # beyond a cell diagonal they never share a cell
         r_min = p.robot.radius_m + p.d_min_m
         gap = min(p.robot.ir_spacing_rad, math.pi) if p.robot.n_ir > 1 else math.pi
-        self._distinct_hits = 2.0 * r_min * math.sin(gap / 2.0) > math.sqrt(2.0) * cs * 1.001
+        self.distinct_hits = 2.0 * r_min * math.sin(gap / 2.0) > math.sqrt(2.0) * cs * 1.001
         self._no_points: ComplexArray = np.zeros(0, dtype=np.complex128)
 
     def update(
@@ -88,6 +88,4 @@ class GridMapper:
             pts = (zq + self._ray_r * uq[:, None])[mask]
         else:
             pts = self._no_points
-        grid.update_cells(
-            pts, self._clear_factor, hits, dcv, distinct_hits=self._distinct_hits, t=t
-        )
+        grid.update_cells(pts, self._clear_factor, hits, dcv, distinct_hits=self.distinct_hits, t=t)

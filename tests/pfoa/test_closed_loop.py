@@ -99,7 +99,11 @@ def test_a_valley_loop_flips_the_side(paper: bool) -> None:
     res = run_episode(Planner(make()), world, START, GOAL, time_limit_s=75.0)
     assert res.reached and res.contacts == 0
     looping = run_episode(
-        Planner(make(valley_loop_window_s=0.0)), world, START, GOAL, time_limit_s=75.0
+        Planner(make().replace(**{"steering.valley_loop_window_s": 0.0})),
+        world,
+        START,
+        GOAL,
+        time_limit_s=75.0,
     )
     assert not looping.reached
     x, y, _ = looping.path[-1]

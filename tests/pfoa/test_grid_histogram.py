@@ -13,6 +13,7 @@ from pfoa import PFOAParams, Planner, RobotParams
 from pfoa.equations import eq10_delta_cv, eq12_smooth, gaussian_weights
 from pfoa.grid import CertaintyGrid
 from pfoa.histogram import PolarHistogram, sector_of
+from pfoa.mapping import GridMapper
 from pfoa.params import ForceParams, GridParams
 
 INF = math.inf
@@ -135,7 +136,7 @@ def test_time_decay_rate() -> None:
 
 def test_paper_mode_never_forgets() -> None:
     params = PFOAParams.paper_mode()
-    assert not params.ray_clearing and not params.time_decay and not params.forgetting
+    assert not params.grid.ray_clearing and not params.grid.time_decay and not params.forgetting
     pl = Planner(params)
     pl.step(_ranges(1.05), (0.0, 0.0, 0.0), (5.0, 3.0), 0.05)
     for _ in range(100):
@@ -263,9 +264,13 @@ def test_update_cells_is_clearing_then_hits() -> None:
 
 
 def test_planner_knows_when_its_hits_are_distinct() -> None:
-    assert Planner()._distinct_hits  # R + d_min = 0.3 m, 40° apart: 0.205 m > 0.141 m
+    assert GridMapper(
+        PFOAParams(), Planner().grid
+    ).distinct_hits  # R + d_min = 0.3 m, 40° apart: 0.205 m > 0.141 m
     small = PFOAParams(robot=RobotParams(radius_m=0.05))
-    assert not Planner(small)._distinct_hits  # 0.15 m, 40° apart: 0.10 m — may share a cell
+    assert not GridMapper(
+        small, Planner(small).grid
+    ).distinct_hits  # 0.15 m, 40° apart: 0.10 m — may share a cell
 
 
 def test_hit_stamps_move_with_the_window() -> None:

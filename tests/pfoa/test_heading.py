@@ -67,7 +67,7 @@ def test_body_follows_the_sweep_in_closed_loop() -> None:
 
 
 def test_sweep_params_validate() -> None:
-    assert PFOAParams().ir_sweep_amplitude_deg == 0.0  # off by default (paper-notes H5)
+    assert PFOAParams().motion.ir_sweep_amplitude_deg == 0.0  # off by default (paper-notes H5)
     with pytest.raises(ValueError, match="ir_sweep_amplitude_deg"):
         PFOAParams(motion=MotionParams(ir_sweep_amplitude_deg=-1.0))
     with pytest.raises(ValueError, match="ir_sweep_period_s"):

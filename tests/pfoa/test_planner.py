@@ -170,7 +170,7 @@ def test_eq14_weighting_in_the_planner() -> None:
     w = repulsion_weight(1 - cv_self, 0.7, 0.8)
     assert w == 1.0
     assert cmd.diagnostics.f_rep == pytest.approx(raw_norm * w)
-    earlier = Planner(params.replace(rep_boost_onset=0.0))
+    earlier = Planner(params.replace(**{"forces.rep_boost_onset_cv_risk": 0.0}))
     cmd = earlier.step(ranges, (0.0, 0.0, 0.0), (3.0, 0.0), 0.05)
     assert cmd.diagnostics.f_rep == pytest.approx(raw_norm * repulsion_weight(1 - cv_self, 0.7))
 
@@ -352,7 +352,7 @@ def test_balanced_forces_switch_to_valley_quickly() -> None:
     assert quick[0] is SteeringMode.FORCE
     first = quick.index(SteeringMode.VALLEY)
     assert 9 <= first <= 12  # 0.5 s of balance
-    slow = modes(base.replace(balance_ratio=0.0), 20)
+    slow = modes(base.replace(**{"steering.balance_ratio": 0.0}), 20)
     assert all(m is SteeringMode.FORCE for m in slow)  # only the stall window (2.5 s) is left
 
 

@@ -28,22 +28,22 @@ def test_every_name_builds_a_planner_with_the_shared_interface() -> None:
 
 def test_robot_and_overrides_reach_the_params() -> None:
     robot = RobotParams(max_wheel_speed_radps=20.0)
-    p = make_planner("pfoa", robot=robot, k_att=2.0)
+    p = make_planner("pfoa", robot=robot, **{"forces.k_att": 2.0})
     assert isinstance(p, Planner)
     assert p.params.robot is robot
-    assert p.params.k_att == 2.0
+    assert p.params.forces.k_att == 2.0
 
 
 def test_paper_mode_turns_forgetting_off_for_pfoa_only() -> None:
     p = make_planner("pfoa", paper_mode=True)
     assert isinstance(p, Planner)
     assert p.params == PFOAParams.paper_mode()
-    assert not p.params.ray_clearing
-    assert not p.params.time_decay
+    assert not p.params.grid.ray_clearing
+    assert not p.params.grid.time_decay
     default = make_planner("pfoa")
     assert isinstance(default, Planner)
-    assert default.params.ray_clearing
-    assert default.params.time_decay
+    assert default.params.grid.ray_clearing
+    assert default.params.grid.time_decay
     # a planner without a paper mode is built as usual
     assert isinstance(make_planner("apf", paper_mode=True), PotentialFieldPlanner)
 
@@ -51,8 +51,10 @@ def test_paper_mode_turns_forgetting_off_for_pfoa_only() -> None:
 def test_unknown_names_and_parameters_are_rejected() -> None:
     with pytest.raises(ValueError, match="unknown planner 'vfh'"):
         make_planner("vfh")
-    with pytest.raises(ValueError, match=r"has no parameter\(s\) \['gain'\]"):
+    with pytest.raises(ValueError, match="planner 'pfoa': PFOAParams has no parameter gain"):
         make_planner("pfoa", gain=1.0)
+    with pytest.raises(ValueError, match="planner 'apf': PotentialFieldParams has no parameter"):
+        make_planner("apf", **{"forces.k_att": 1.0})
 
 
 def test_sensed_hybrid_astar_ignores_the_known_map() -> None:
