@@ -283,7 +283,7 @@ def test_kb_u_trap_target_is_out_of_reach_of_the_rays() -> None:
     t_star = graph.shortest_path(start, goal)[0] / m.max_speed_mps(sc.robot)
     bottom_y = max(max(s[1], s[3]) for s in sc.obstacles.segments)
     seen_from = (start[0], bottom_y - (r + sc.robot.ir_max_range_m))
-    cap = PFOAParams().max_speed_mps
+    cap = PFOAParams().motion.max_speed_mps
 
     def best_ratio(clearance_m: float) -> float:
         g = m.VisibilityGraph.build(sc.obstacles, sc.field, r + clearance_m)

@@ -27,7 +27,7 @@ def _blend(tau_s: float) -> Any:
             robot=sc.robot,
             world_map=world_map,
             paper_mode=sc.paper_mode,
-            pose_blend_tau_s=tau_s,
+            **{"motion.pose_blend_tau_s": tau_s},
         )
 
     return factory

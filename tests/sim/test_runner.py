@@ -320,7 +320,7 @@ def test_pfoa_keeps_clear_of_valley_edges_in_the_dense_arena() -> None:
                 robot=sc.robot,
                 world_map=world_map,
                 paper_mode=True,
-                valley_margin_sectors=m,
+                **{"steering.valley_margin_sectors": m},
             )
 
         res = run_inproc(sc, seed=0, planner_factory=factory)
