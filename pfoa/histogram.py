@@ -16,7 +16,7 @@ from typing import cast
 import numpy as np
 import numpy.typing as npt
 
-from pfoa.equations import eq12_smooth, gaussian_weights
+from pfoa.equations import gaussian_weights
 from pfoa.grid import CertaintyGrid
 
 __all__ = ["PolarHistogram", "sector_of"]
@@ -48,6 +48,8 @@ class PolarHistogram:
         "_dj",
         "_fine_bin",
         "_fine_w",
+        "_pad",
+        "_rot",
         "dist_m",
         "fine_per_sector",
         "last_values",
@@ -86,6 +88,12 @@ class PolarHistogram:
         # fine bin b is centred on b·fine_w
         self._fine_bin: IntArray = (np.floor(ang / self._fine_w + 0.5).astype(np.intp)) % n_fine
         self.weights: FloatArray = gaussian_weights(smoothing_m, sigma_sectors)
+        # per-step tables: the circular padding of eq. 12 (sector indices −M … n−1+M), and for
+        # each field fine bin where the body frame starts, the fine bins of every body sector
+        self._pad: IntArray = np.arange(-smoothing_m, self.n_sectors + smoothing_m) % self.n_sectors
+        f = self.fine_per_sector
+        body = np.arange(n_fine).reshape(self.n_sectors, f)
+        self._rot: IntArray = (np.arange(n_fine)[:, None, None] + body[None, :, :]) % n_fine
         self._cache_key: int | None = None
         self._cache_flat: IntArray = np.zeros(0, dtype=np.intp)
         self.last_values: FloatArray = np.zeros(self._di.shape[0])
@@ -116,12 +124,17 @@ class PolarHistogram:
         fine = np.bincount(self._fine_bin, weights=cv, minlength=n_fine)
         # body fine bin β is field fine bin β + shift; sector k = body bins k·f − f//2 … + f//2
         start = (math.floor(yaw_rad / self._fine_w + 0.5) - self.fine_per_sector // 2) % n_fine
-        body = np.concatenate((fine[start:], fine[:start]))
-        return cast(FloatArray, body.reshape(self.n_sectors, self.fine_per_sector).sum(axis=1))
+        # the fine bins from ``start`` on, as (sector, fine bin) rows: one gather
+        return cast(FloatArray, fine.take(self._rot[start]).sum(axis=1))
 
     def smooth(self, h: FloatArray) -> FloatArray:
-        """Eq. 12 with circular boundaries (keeps the histogram's mass)."""
-        return eq12_smooth(h, self.weights)
+        """Eq. 12 with circular boundaries (keeps the histogram's mass).
+
+        :func:`pfoa.equations.eq12_smooth` with the padding gathered by one precomputed index
+        and the symmetric kernel correlated (the same products and sums; pinned by the tests).
+        """
+        out: FloatArray = np.correlate(h.take(self._pad), self.weights, "valid")
+        return out
 
     def compute(self, grid: CertaintyGrid, yaw_rad: float) -> FloatArray:
         """The smoothed polar histogram h' (eqs. 11, 12)."""

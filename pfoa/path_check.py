@@ -57,7 +57,7 @@ class PathCheck:
         assert center is not None
         cs = self._cell_m
         occ = self._hist.last_values.take(self._ahead) >= self._occupied_cv
-        if not occ.any():
+        if not np.count_nonzero(occ):
             return False
         rx = self._ahead_dx[occ] + ((center[0] + 0.5) * cs - x)
         ry = self._ahead_dy[occ] + ((center[1] + 0.5) * cs - y)
@@ -66,7 +66,7 @@ class PathCheck:
         perp = np.abs(rx * gy - ry * gx)
         reach = min(self._lookahead_m, dist) + self._radius_m
         hit = (proj > 0.0) & (proj <= reach) & (perp < self._radius_m + self._clearance_m)
-        return bool(hit.any())
+        return bool(np.count_nonzero(hit))
 
 
 class NoPathCheck:

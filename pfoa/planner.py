@@ -111,6 +111,13 @@ class Planner:
             if m.pose_blend_tau_s > 0.0
             else GivenPosition()
         )
+        # scalars the step reads, looked up once
+        self._n_ir = p.robot.n_ir
+        self._goal_fade_m = f.goal_fade_m
+        self._stop_m = m.stop_distance_m
+        self._balance_ratio = st.balance_ratio
+        self._slowdown_m = m.slowdown_radius_m
+        self._max_speed_mps = m.max_speed_mps
         self._ctx = StepContext()
         self._t = 0.0
         self._goal: tuple[float, float] | None = None
@@ -167,7 +174,7 @@ class Planner:
         peers: Sequence[Peer] = (),
     ) -> Command:
         """One control tick; ``peers``: other robots, for stages that react to them."""
-        ranges, pose_t, goal_t = validate_step(ranges_m, pose, goal, dt, self.params.robot.n_ir)
+        ranges, pose_t, goal_t = validate_step(ranges_m, pose, goal, dt, self._n_ir)
         dt = float(dt)
         ctx = self._sense(ranges, pose_t, goal_t, dt, peers)
         # forces (eqs. 7, 8, 9, 13, 14, 15)
@@ -176,7 +183,7 @@ class Planner:
         for term in self._repulsions[1:]:
             gx, gy = term.force(ctx)
             frx, fry = frx + gx, fry + gy
-        g = goal_fade(ctx.goal_dist_m, self.params.forces.goal_fade_m)
+        g = goal_fade(ctx.goal_dist_m, self._goal_fade_m)
         ctx.f_rep = (frx * g, fry * g)
         frx, fry = self._weighting.force(ctx)  # eq. 14's F'_rep
         damp_x, damp_y = self._damping.force(ctx)
@@ -184,12 +191,12 @@ class Planner:
         f_total = math.hypot(ftx, fty)
         f_rep = math.hypot(frx, fry)
         dist = ctx.goal_dist_m
-        if dist <= self.params.motion.stop_distance_m:  # P12
+        if dist <= self._stop_m:  # P12
             ctx.v_prev = (0.0, 0.0)
             self._last_cmd = ((0.0, 0.0, 0.0), ctx.yaw_rad)
             self._modes.new_episode(ctx.t_s, dist)
             return stop_command(self._diagnostics(SteeringMode.ARRIVED, None, f_rep, f_total))
-        balanced = f_total < self.params.steering.balance_ratio * ctx.f_att_norm
+        balanced = f_total < self._balance_ratio * ctx.f_att_norm
         sector = self._steering_sector(ctx, balanced)
         dx_, dy_ = self._steer.drive(
             sector,
@@ -199,7 +206,7 @@ class Planner:
             (ftx, fty),
             dt,
         )
-        v = travel_velocity(dx_, dy_, self.params.motion.max_speed_mps, self._full_speed_force)
+        v = travel_velocity(dx_, dy_, self._max_speed_mps, self._full_speed_force)
         vx, vy = self._lag.apply(v, ctx.v_prev, (frx, fry), dt)
         diag = self._diagnostics(self._modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))
         cmd = self._cmd.build(vx, vy, ctx.omega_radps, ctx.yaw_rad, diag)
@@ -236,8 +243,9 @@ class Planner:
         ctx.goal_dist_m = dist
         ctx.e_theta_rad = hs.e_theta_rad
         ctx.ranges_m = ranges
-        ctx.ray_x, ctx.ray_y = u.real.tolist(), u.imag.tolist()
-        ctx.peers = tuple(peers)
+        xy = u.view(np.float64).tolist()  # x0, y0, x1, y1, …
+        ctx.ray_x, ctx.ray_y = xy[0::2], xy[1::2]
+        ctx.peers = peers if type(peers) is tuple else tuple(peers)
         ctx.omega_radps = hs.omega_radps
         # the goal's body bearing: e_θ is the error to the swept target (H5), less the sweep
         ctx.goal_bearing_rad = math.remainder(hs.e_theta_rad - sweep, 2.0 * math.pi)
@@ -248,7 +256,7 @@ class Planner:
         """The FORCE/VALLEY step: the valley sector in VALLEY, else None."""
         dist = ctx.goal_dist_m
         # local minimum: the forces balance (eq. 15's F_total ≈ 0) away from the goal
-        balanced = balanced_forces and dist > self.params.motion.slowdown_radius_m
+        balanced = balanced_forces and dist > self._slowdown_m
         blocked = self._path.blocked(ctx.x_m, ctx.y_m, ctx.goal_dx_m, ctx.goal_dy_m, dist)
         return self._modes.update(
             ctx.t_s,

@@ -116,13 +116,14 @@ def keep_margin(occupied: BoolArray, sector: int, goal_sector: int, margin: int)
     measured worse; paper-notes V11).
     """
     n = int(occupied.shape[0])
-    if not occupied.any():
+    if not np.count_nonzero(occupied):
         return sector
+    occ = occupied.tolist()  # Python bools: the scans below index one at a time
     lo = 0  # unoccupied sectors clockwise of ``sector`` within the opening
-    while not occupied[(sector - lo - 1) % n]:
+    while not occ[(sector - lo - 1) % n]:
         lo += 1
     hi = 0  # ... and counter-clockwise
-    while not occupied[(sector + hi + 1) % n]:
+    while not occ[(sector + hi + 1) % n]:
         hi += 1
     a, b = sector - lo, sector + hi  # the opening, unwrapped around ``sector``
     if b - a < 2 * margin:
@@ -138,7 +139,16 @@ class ValleyFinder:
     orders from every goal sector, counter-clockwise and clockwise, are precomputed n × n tables.
     """
 
-    __slots__ = ("_ccw", "_clear_win", "_cw", "_kernel", "clear_half_width", "half_width", "n")
+    __slots__ = (
+        "_ccw",
+        "_clear_win",
+        "_cw",
+        "_kernel",
+        "_pad",
+        "clear_half_width",
+        "half_width",
+        "n",
+    )
 
     def __init__(self, n_sectors: int, half_width: int, clear_half_width: int) -> None:
         n = int(n_sectors)
@@ -146,6 +156,7 @@ class ValleyFinder:
         self.half_width = min(int(half_width), (n - 1) // 2)
         self.clear_half_width = min(int(clear_half_width), (n - 1) // 2)
         self._kernel: FloatArray = np.ones(2 * self.half_width + 1)
+        self._pad: npt.NDArray[np.intp] = np.arange(-self.half_width, n + self.half_width) % n
         j = np.arange(n, dtype=np.intp)
         self._ccw: npt.NDArray[np.intp] = (j[:, None] + j[None, :]) % n  # row g: g, g+1, …
         self._cw: npt.NDArray[np.intp] = (j[:, None] - j[None, :]) % n  # row g: g, g−1, …
@@ -158,9 +169,8 @@ class ValleyFinder:
         if hw <= 0:
             out0: BoolArray = h_smooth <= threshold
             return out0
-        occ = (h_smooth > threshold).astype(np.float64)
-        padded = np.concatenate((occ[-hw:], occ, occ[:hw]))
-        out: BoolArray = np.convolve(padded, self._kernel, mode="valid") < 0.5
+        occ = (h_smooth > threshold).astype(np.float64).take(self._pad)  # circular padding
+        out: BoolArray = np.correlate(occ, self._kernel, "valid") < 0.5  # occupied count 0
         return out
 
     def is_clear(self, h_smooth: FloatArray, sector: int, threshold: float) -> bool:
@@ -178,7 +188,7 @@ class ValleyFinder:
         """:func:`choose_valley` for an integer goal sector."""
         free = self.free(h_smooth, threshold)
         g = goal_sector % self.n
-        if not free.any():
+        if not np.count_nonzero(free):
             cost = circular_distance(np.arange(self.n), g, self.n)
             return int(np.argmin(h_smooth + 1e-9 * cost)), side, False
         ccw_order, cw_order = self._ccw[g], self._cw[g]

@@ -24,6 +24,38 @@ def validate_step(
     values are rejected.  ``pose`` = (x, y, yaw), ``goal`` = (x, y[, yaw]), all finite; ``dt`` > 0
     and finite.
     """
+    ranges = _fast_ranges(ranges_m, n_ir)
+    if ranges is None:
+        ranges = _checked_ranges(ranges_m, n_ir)
+    pose_t, goal_t = _pose(pose), _goal(goal)
+    _dt(dt)
+    return ranges, pose_t, goal_t
+
+
+def _fast_ranges(ranges_m: object, n_ir: int) -> npt.NDArray[np.float64] | None:
+    """The ranges when they are plainly valid (a list/tuple of numbers or a float64 vector, none
+    NaN or negative), checked in Python floats — cheaper than numpy for nine values; else None
+    (then :func:`_checked_ranges` finds the problem)."""
+    if isinstance(ranges_m, np.ndarray):
+        if ranges_m.dtype != np.float64 or ranges_m.shape != (n_ir,):
+            return None
+        vals = ranges_m.tolist()
+        arr = ranges_m
+    elif type(ranges_m) in (list, tuple):
+        seq: Sequence[object] = ranges_m  # type: ignore[assignment]
+        if len(seq) != n_ir or not all(isinstance(v, float) for v in seq):
+            return None
+        vals = list(seq)
+        arr = None
+    else:
+        return None
+    for v in vals:
+        if not v >= 0.0:  # NaN or negative (−inf too)
+            return None
+    return arr if arr is not None else np.array(vals, dtype=np.float64)
+
+
+def _checked_ranges(ranges_m: object, n_ir: int) -> npt.NDArray[np.float64]:
     try:
         ranges = np.asarray(ranges_m, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -37,12 +69,20 @@ def validate_step(
         raise ValueError(f"ranges_m[{i}] is negative ({float(ranges[i])!r})")
     if (ranges == -np.inf).any():
         raise ValueError("ranges_m holds -inf")
+    return ranges
+
+
+def _pose(pose: Sequence[float]) -> tuple[float, float, float]:
     try:
         px, py, pyaw = (float(v) for v in pose)
     except (TypeError, ValueError):
         raise ValueError(f"pose must be (x, y, yaw), got {pose!r}") from None
-    if not all(math.isfinite(v) for v in (px, py, pyaw)):
+    if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pyaw)):
         raise ValueError(f"pose must be finite, got {(px, py, pyaw)!r}")
+    return px, py, pyaw
+
+
+def _goal(goal: Sequence[float]) -> tuple[float, float]:
     try:
         g = [float(v) for v in goal]
     except (TypeError, ValueError):
@@ -51,7 +91,11 @@ def validate_step(
         raise ValueError(f"goal must be (x, y) or (x, y, yaw), got {len(g)} values")
     if not all(math.isfinite(v) for v in g):
         raise ValueError(f"goal must be finite, got {tuple(g)!r}")
+    return g[0], g[1]
+
+
+def _dt(dt: float) -> float:
     dt_f = float(dt)
     if not (math.isfinite(dt_f) and dt_f > 0.0):
         raise ValueError(f"dt must be finite and > 0, got {dt!r}")
-    return ranges, (px, py, pyaw), (g[0], g[1])
+    return dt_f

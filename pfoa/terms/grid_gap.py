@@ -100,7 +100,7 @@ class GridGapRepulsion:
         """The term for a robot at (x, y, yaw) reading ``ranges`` at time ``t_s``, from the
         cells the histogram gathered last."""
         occ = self._occupied(t_s)
-        if not occ.any():
+        if not np.count_nonzero(occ):
             return 0.0, 0.0
         return self.blend(x, y, yaw, ranges, occ)
 
@@ -111,7 +111,7 @@ class GridGapRepulsion:
         center = self._grid.center_cell
         assert center is not None
         cs = self._cell_m
-        idx = np.flatnonzero(occ)
+        idx = occ.nonzero()[0]
         cx = self._near_dx[idx] + ((center[0] + 0.5) * cs - x)
         cy = self._near_dy[idx] + ((center[1] + 0.5) * cs - y)
         dist = np.hypot(cx, cy)
@@ -119,7 +119,7 @@ class GridGapRepulsion:
         d_near = float(d.min())
         if d_near >= self._reach_m:
             return 0.0, 0.0
-        sel = np.flatnonzero((d < d_near + self._blend_m) & (dist > 1e-9))
+        sel = ((d < d_near + self._blend_m) & (dist > 1e-9)).nonzero()[0]
         if sel.size == 0:
             return 0.0, 0.0
         cx, cy, dist, d = cx[sel], cy[sel], dist[sel], d[sel]
@@ -127,7 +127,8 @@ class GridGapRepulsion:
         rel = (np.arctan2(cy, cx) - yaw) % (2.0 * math.pi)
         ray = np.rint(rel / self._spacing_rad).astype(np.intp) % self._n_ir
         unseen = ranges.take(ray) > d + cs  # else the nearest ray sees it: eq. 8 has it
-        if not unseen[d <= d_near + 1e-9].all():
+        nearest = unseen[d <= d_near + 1e-9]
+        if np.count_nonzero(nearest) != nearest.shape[0]:
             # a ray sees a nearest obstacle: eq. 8 has it (as P9); every cell tied for nearest
             # is asked, so a scene and its mirror image get mirrored terms
             return 0.0, 0.0

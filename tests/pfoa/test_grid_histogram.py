@@ -288,3 +288,16 @@ def test_hit_stamps_move_with_the_window() -> None:
     assert g.value_at(6.05, 5.25) == pytest.approx(0.6)
     assert stamp_at(6.15, 5.25) == -math.inf
     assert np.isneginf(g.stamp).sum() == 64 * 64 - 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(0.0, 20.0), min_size=72, max_size=72),
+    st.integers(0, 4),
+    st.floats(0.5, 3.0),
+)
+def test_histogram_smoothing_is_eq12_bit_for_bit(h: list[float], m: int, sigma: float) -> None:
+    """The fast path (precomputed padding, correlation) gives eq. 12's values exactly."""
+    hist = PolarHistogram(0.1, 3.0, 72, m, sigma)
+    arr = np.asarray(h)
+    assert np.array_equal(hist.smooth(arr), eq12_smooth(arr, gaussian_weights(m, sigma)))
