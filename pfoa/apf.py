@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from pfoa.command import Command, Diagnostics, SteeringMode
+from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
 from pfoa.forces import (
     CommandBuilder,
     attraction,
@@ -25,7 +25,6 @@ from pfoa.forces import (
     ray_directions,
     repulsion,
     smooth_velocity,
-    stop_command,
     travel_velocity,
 )
 from pfoa.geometry import StaticMap

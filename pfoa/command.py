@@ -8,7 +8,7 @@ from enum import Enum
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Command", "Diagnostics", "SteeringMode"]
+__all__ = ["Command", "Diagnostics", "SteeringMode", "stop_command"]
 
 
 class SteeringMode(str, Enum):  # noqa: UP042 — str(mode) stays "SteeringMode.X"
@@ -49,3 +49,8 @@ class Command:
     @property
     def speed_mps(self) -> float:
         return float(np.hypot(self.vx, self.vy))
+
+
+def stop_command(diagnostics: Diagnostics | None = None) -> Command:
+    """Zero velocity and zero wheel speeds, with the diagnostics that say why."""
+    return Command(0.0, 0.0, 0.0, (0.0, 0.0, 0.0), diagnostics or Diagnostics())

@@ -15,7 +15,7 @@ same values.
 from __future__ import annotations
 
 import math
-from typing import cast
+from typing import TypeVar, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -28,6 +28,7 @@ __all__ = [
     "eq5_angular_velocity",
     "eq6_alignment",
     "eq7_attractive_force",
+    "eq8_magnitude",
     "eq8_repulsive_force",
     "eq9_cv_self",
     "eq10_delta_cv",
@@ -42,6 +43,7 @@ __all__ = [
 ]
 
 FloatArray = npt.NDArray[np.float64]
+F = TypeVar("F", float, FloatArray)
 
 
 def wrap_angle(a: float) -> float:
@@ -92,6 +94,12 @@ def eq7_attractive_force(dx: float, dy: float, k_att: float) -> tuple[float, flo
     return k_att * dx, k_att * dy
 
 
+def eq8_magnitude(d_m: F, k_rep: float, d0_m: float) -> F:
+    """Eq. 8's magnitude for a reading d (metres; a float or an array, elementwise):
+    k_rep · (1/d − 1/d₀) · (1/d²).  The callers keep d ≥ d_min and d < d₀ (P2)."""
+    return k_rep * (1.0 / d_m - 1.0 / d0_m) / (d_m * d_m)
+
+
 def eq8_repulsive_force(
     ranges_m: npt.ArrayLike,
     directions: npt.ArrayLike,
@@ -110,7 +118,7 @@ def eq8_repulsive_force(
     d = np.asarray(ranges_m, dtype=np.float64)
     u = np.asarray(directions, dtype=np.float64).reshape(-1, 2)
     with np.errstate(divide="ignore"):
-        mag = np.where(d < d0_m, k_rep * (1.0 / d - 1.0 / d0_m) / (d * d), 0.0)
+        mag = np.where(d < d0_m, eq8_magnitude(d, k_rep, d0_m), 0.0)
     f = mag @ u
     return float(f[0]), float(f[1])
 

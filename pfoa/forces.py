@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pfoa.command import Command, Diagnostics
+from pfoa.equations import eq8_magnitude
 from pfoa.kinematics import KiwiDrive, field_to_body
 
 __all__ = [
@@ -27,7 +28,6 @@ __all__ = [
     "ray_directions",
     "repulsion",
     "smooth_velocity",
-    "stop_command",
     "travel_velocity",
     "velocity_lag",
 ]
@@ -71,11 +71,9 @@ def repulsion(
     for 9 rays it is several times cheaper than numpy's per-call overhead.
     """
     fx = fy = 0.0
-    inv_d0 = 1.0 / d0_m
     for d, cx, cy in zip(ranges_m.tolist(), ux, uy, strict=True):
         if d < d0_m:
-            d = max(d, d_min_m)
-            m = k_rep * (1.0 / d - inv_d0) / (d * d)
+            m = eq8_magnitude(max(d, d_min_m), k_rep, d0_m)
             fx += m * cx
             fy += m * cy
     return fx, fy
@@ -156,10 +154,6 @@ def smooth_velocity(
         if excess > 0.0:
             vx, vy = vx - excess * nx, vy - excess * ny
     return vx, vy
-
-
-def stop_command(diagnostics: Diagnostics) -> Command:
-    return Command(0.0, 0.0, 0.0, (0.0, 0.0, 0.0), diagnostics)
 
 
 class VelocityLag:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["StaticMap", "cast_rays", "point_clearance"]
+__all__ = ["StaticMap", "cast_rays", "has_arrived", "point_clearance"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -67,6 +67,13 @@ class StaticMap:
         return StaticMap(
             np.vstack([self.segments, other.segments]), np.vstack([self.circles, other.circles])
         )
+
+
+def has_arrived(x_m: float, y_m: float, goal: Sequence[float] | None, tolerance_m: float) -> bool:
+    """The arrival test: the robot's centre within ``tolerance_m`` of the goal (None: never)."""
+    if goal is None:
+        return False
+    return math.hypot(x_m - goal[0], y_m - goal[1]) <= tolerance_m
 
 
 def cast_rays(

@@ -35,9 +35,9 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from pfoa.command import Command, Diagnostics, SteeringMode
+from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
 from pfoa.context import Peer, StepContext
-from pfoa.forces import CommandBuilder, goal_fade, stop_command, travel_velocity, velocity_lag
+from pfoa.forces import CommandBuilder, goal_fade, travel_velocity, velocity_lag
 from pfoa.geometry import StaticMap
 from pfoa.grid import CertaintyGrid
 from pfoa.heading import HeadingController, ir_sweep

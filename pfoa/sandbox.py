@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from pfoa.geometry import StaticMap, cast_rays, point_clearance
+from pfoa.geometry import StaticMap, cast_rays, has_arrived, point_clearance
 from pfoa.interface import PlannerProtocol
 from pfoa.kinematics import KiwiDrive, body_to_field
 from pfoa.robot import RobotParams
@@ -95,12 +95,12 @@ def run_episode(
     t = 0.0
     steps = round(time_limit_s / dt_s)
     for _ in range(steps):
-        if math.hypot(sim.pose[0] - goal[0], sim.pose[1] - goal[1]) <= tolerance_m:
+        if has_arrived(sim.pose[0], sim.pose[1], goal, tolerance_m):
             return EpisodeResult(True, t, sim.contacts, min_clear, np.array(path))
         cmd = planner.step(sim.ranges().tolist(), sim.pose, goal, dt_s)
         sim.step(cmd.wheel_speeds, dt_s)
         t += dt_s
         path.append(sim.pose)
         min_clear = min(min_clear, sim.clearance())
-    reached = math.hypot(sim.pose[0] - goal[0], sim.pose[1] - goal[1]) <= tolerance_m
+    reached = has_arrived(sim.pose[0], sim.pose[1], goal, tolerance_m)
     return EpisodeResult(reached, t, sim.contacts, min_clear, np.array(path))

@@ -23,6 +23,7 @@ import numpy as np
 import zenoh
 
 from pfoa import PlannerProtocol, RobotParams, StaticMap, make_planner
+from pfoa.geometry import has_arrived
 from schemas import keys
 from services.lifecycle import StopFlag
 from services.safety import SafetyParams, assess
@@ -198,9 +199,7 @@ class NavInstance:
                 self._fault = verdict.mode
         self._last_time_s = t
         self._steps += 1
-        reached = goal is not None and math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= (
-            self._tolerance_m
-        )
+        reached = has_arrived(pose[0], pose[1], goal, self._tolerance_m)
         status.update(
             tick=tick,
             time_s=t,

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from pfoa.geometry import has_arrived  # the arrival test (one copy, in pfoa); re-exported
 from sim import metrics as m
 from sim.scenario import RobotSpec, Scenario
 
@@ -46,13 +47,6 @@ def scenario_graph(scenario: Scenario) -> m.VisibilityGraph:
     return m.VisibilityGraph.build(
         scenario.obstacles, scenario.field, scenario.robot.radius_m + m.INFLATION_MARGIN_M
     )
-
-
-def has_arrived(x_m: float, y_m: float, goal: Sequence[float] | None, tolerance_m: float) -> bool:
-    """Centre within ``tolerance_m`` of the goal (the referee's rule)."""
-    if goal is None:
-        return False
-    return math.hypot(x_m - goal[0], y_m - goal[1]) <= tolerance_m
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from pfoa.command import Command, Diagnostics, SteeringMode
+from pfoa.command import Command, Diagnostics
 from pfoa.kinematics import KiwiDrive, body_to_field
 from pfoa.robot import RobotParams
 
@@ -105,13 +105,6 @@ def make_command(
     )
 
 
-def stop_command(mode: SteeringMode, heading_error_rad: float = 0.0) -> Command:
-    """Zero velocity and zero wheel speeds."""
-    return Command(
-        0.0, 0.0, 0.0, (0.0, 0.0, 0.0), Diagnostics(heading_error_rad=heading_error_rad, mode=mode)
-    )
-
-
 def yaw_rate(gain_per_s: float, yaw: float, vx: float, vy: float, max_radps: float) -> float:
     """Optional body rotation toward the direction of travel: ω = k·wrap(ψ_v − yaw), saturated."""
     if gain_per_s <= 0.0 or math.hypot(vx, vy) < 1e-9:
@@ -128,7 +121,6 @@ __all__ = [
     "ray_directions",
     "segment_clear",
     "sensed_points",
-    "stop_command",
     "wrap_angle",
     "yaw_rate",
 ]

@@ -29,11 +29,10 @@ from pfoa.baselines._common import (
     make_command,
     ray_directions,
     sensed_points,
-    stop_command,
     wrap_angle,
     yaw_rate,
 )
-from pfoa.command import Command, Diagnostics, SteeringMode
+from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
 from pfoa.geometry import StaticMap
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
@@ -265,10 +264,14 @@ class BugPlanner:
         self._detect_bump(moved, self._cmd_dist, x, y)
         self._cmd_dist = 0.0
         if dist <= p.arrival_tolerance_m:
-            return stop_command(SteeringMode.ARRIVED)
+            return stop_command(Diagnostics(mode=SteeringMode.ARRIVED))
         if self._state == "stopped":
             if p.retry_after_s is None or self._time_s - self._stopped_at_s < p.retry_after_s:
-                return stop_command(SteeringMode.STOPPED, wrap_angle(heading_goal - yaw))
+                return stop_command(
+                    Diagnostics(
+                        heading_error_rad=wrap_angle(heading_goal - yaw), mode=SteeringMode.STOPPED
+                    )
+                )
             self._new_run()
             self._mem_pts, self._mem_t = np.zeros((0, 2)), np.zeros(0)
             self._remember(ranges, pose3)
@@ -335,7 +338,9 @@ class BugPlanner:
     def _stop(self, heading_error: float) -> Command:
         self._state = "stopped"
         self._stopped_at_s = self._time_s
-        return stop_command(SteeringMode.STOPPED, wrap_angle(heading_error))
+        return stop_command(
+            Diagnostics(heading_error_rad=wrap_angle(heading_error), mode=SteeringMode.STOPPED)
+        )
 
     def _command(
         self, vx: float, vy: float, yaw: float, heading_goal: float, mode: SteeringMode, dt: float

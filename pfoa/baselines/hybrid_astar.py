@@ -28,7 +28,6 @@ from pfoa.baselines._common import (
     make_command,
     ray_directions,
     sensed_points,
-    stop_command,
     wrap_angle,
     yaw_rate,
 )
@@ -40,7 +39,7 @@ from pfoa.baselines.search import (
     grid_astar,
     hybrid_astar_search,
 )
-from pfoa.command import Command, Diagnostics, SteeringMode
+from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
 from pfoa.equations import eq10_delta_cv
 from pfoa.geometry import StaticMap
 from pfoa.grid import CertaintyGrid
@@ -268,7 +267,7 @@ class HybridAStarPlanner:
         dist = math.hypot(goal2[0] - x, goal2[1] - y)
         heading_goal = math.atan2(goal2[1] - y, goal2[0] - x)
         if dist <= p.arrival_tolerance_m:
-            return stop_command(SteeringMode.ARRIVED)
+            return stop_command(Diagnostics(mode=SteeringMode.ARRIVED))
 
         replan = self._path is None or bump is not None
         if not replan:
@@ -276,11 +275,19 @@ class HybridAStarPlanner:
             replan = dev > p.deviation_replan_m or self._blocked(blocking)
         if replan:
             if self._path is None and self._time_s - self._last_fail_s < p.retry_interval_s:
-                return stop_command(SteeringMode.STOPPED, wrap_angle(heading_goal - yaw))
+                return stop_command(
+                    Diagnostics(
+                        heading_error_rad=wrap_angle(heading_goal - yaw), mode=SteeringMode.STOPPED
+                    )
+                )
             self._adopt(self.plan((x, y), goal2))
             if self._path is None:
                 self._last_fail_s = self._time_s
-                return stop_command(SteeringMode.STOPPED, wrap_angle(heading_goal - yaw))
+                return stop_command(
+                    Diagnostics(
+                        heading_error_rad=wrap_angle(heading_goal - yaw), mode=SteeringMode.STOPPED
+                    )
+                )
             self._update_progress(x, y)
 
         vx, vy = self._pursuit(x, y, dist, dt)

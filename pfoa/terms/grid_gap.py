@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pfoa.context import StepContext
+from pfoa.equations import eq8_magnitude
 from pfoa.grid import CertaintyGrid
 from pfoa.histogram import PolarHistogram
 from pfoa.params import PFOAParams
@@ -134,6 +135,6 @@ class GridGapRepulsion:
             return 0.0, 0.0
         d0 = self._d0_m
         dc = np.maximum(d, self._d_min_m)
-        mag = np.where(unseen & (dc < d0), self._k_rep * (1.0 / dc - 1.0 / d0) / (dc * dc), 0.0)
+        mag = np.where(unseen & (dc < d0), eq8_magnitude(dc, self._k_rep, d0), 0.0)
         scale = w * mag / (dist * float(w.sum()))
         return float((scale * cx).sum()), float((scale * cy).sum())

@@ -27,6 +27,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from pfoa.geometry import has_arrived
+
 __all__ = [
     "ArrivalRule",
     "EventKind",
@@ -227,8 +229,9 @@ def detect_arrivals(
         if rid in done or rid not in goals:
             continue
         gx, gy = goals[rid]
-        dist = math.hypot(float(r["x_m"]) - gx, float(r["y_m"]) - gy)
-        if dist <= rules.arrival_tolerance_m:
+        x, y = float(r["x_m"]), float(r["y_m"])
+        if has_arrived(x, y, (gx, gy), rules.arrival_tolerance_m):
+            dist = math.hypot(x - gx, y - gy)
             source = f"arrival:{rid}"
             details = {"source": source, "distance_m": dist, "goal_m": [gx, gy]}
             out.append(
