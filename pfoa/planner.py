@@ -37,30 +37,19 @@ import numpy.typing as npt
 
 from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
 from pfoa.context import Peer, StepContext
-from pfoa.forces import CommandBuilder, goal_fade, travel_velocity, velocity_lag
+from pfoa.forces import goal_fade, travel_velocity
 from pfoa.geometry import StaticMap
 from pfoa.grid import CertaintyGrid
-from pfoa.heading import HeadingController, ir_sweep
-from pfoa.histogram import PolarHistogram
-from pfoa.kinematics import KiwiDrive
-from pfoa.mapping import GridMapper
-from pfoa.modes import DirectSteering, ModeMachine, RateLimitedSteering
-from pfoa.odometry import BlendedPosition, GivenPosition
+from pfoa.heading import ir_sweep
 from pfoa.params import PFOAParams
-from pfoa.path_check import make_path_check
+from pfoa.pipeline import build_stages
 from pfoa.robot import RobotParams
 from pfoa.terms import ForceTerm
-from pfoa.terms.attraction import Attraction
-from pfoa.terms.damping import Damping
-from pfoa.terms.grid_gap import GridGapRepulsion
-from pfoa.terms.ray_repulsion import RayRepulsion
-from pfoa.terms.risk_weighting import RiskWeighting
 from pfoa.validation import validate_step
 
 __all__ = ["Planner"]
 
 FloatArray = npt.NDArray[np.float64]
-ComplexArray = npt.NDArray[np.complex128]
 
 
 class Planner:
@@ -69,55 +58,8 @@ class Planner:
     def __init__(self, params: PFOAParams | None = None, *, world_map: StaticMap | None = None):
         # world_map is accepted for the registry's uniform signature and ignored: PFOA is local.
         del world_map
-        p = params if params is not None else PFOAParams()
-        self.params = p
-        f, m, st = p.forces, p.motion, p.steering
-        drive = KiwiDrive(p.robot)
-        self._heading = HeadingController(m.k_omega, m.max_omega_radps)
-        self._grid = CertaintyGrid(p.grid.cell_size_m, p.grid.window_cells, p.grid.cv_max)
-        h = p.histogram
-        self._hist = PolarHistogram(
-            p.grid.cell_size_m,
-            p.histogram_reach_m,
-            h.n_sectors,
-            h.smoothing_sectors,
-            h.smoothing_sigma_sectors,
-            min_radius_m=0.5 * p.robot.radius_m,
-        )
-        self._mapper = GridMapper(p, self._grid)
-        self._ir_c: ComplexArray = np.exp(1j * np.asarray(p.robot.ir_angles_rad))
-        self._sweep = (math.radians(m.ir_sweep_amplitude_deg), m.ir_sweep_period_s)
-        # the force terms (pfoa.terms), present or absent by the parameters
-        self._attraction = Attraction(f.k_att, f.att_saturation_m)
-        repulsions: list[ForceTerm] = [RayRepulsion(f.k_rep, f.d0_m, p.d_min_m)]
-        if f.grid_repulsion:
-            repulsions.append(GridGapRepulsion(p, self._grid, self._hist))
-        self._repulsions: tuple[ForceTerm, ...] = tuple(repulsions)
-        self._weighting = RiskWeighting(f.epsilon, f.rep_boost_max_ratio, f.rep_boost_onset_cv_risk)
-        self._damping = Damping(f.damp_ns_per_m)
-        # steering and motion
-        self._modes = ModeMachine(st, h.n_sectors)
-        self._path = make_path_check(p, self._grid, self._hist)
-        self._steer = (
-            RateLimitedSteering(h.sector_width_rad, st.steer_rate_radps, self._modes)
-            if st.steer_rate_radps > 0.0
-            else DirectSteering(h.sector_width_rad)
-        )
-        self._lag = velocity_lag(m.velocity_smoothing_s)
-        self._full_speed_force = f.k_att * m.slowdown_radius_m
-        self._cmd = CommandBuilder(drive)
-        self._pos = (
-            BlendedPosition(drive, m.pose_blend_tau_s, m.pose_blend_max_offset_m)
-            if m.pose_blend_tau_s > 0.0
-            else GivenPosition()
-        )
-        # scalars the step reads, looked up once
-        self._n_ir = p.robot.n_ir
-        self._goal_fade_m = f.goal_fade_m
-        self._stop_m = m.stop_distance_m
-        self._balance_ratio = st.balance_ratio
-        self._slowdown_m = m.slowdown_radius_m
-        self._max_speed_mps = m.max_speed_mps
+        self.params = params if params is not None else PFOAParams()
+        self._s = build_stages(self.params)  # pfoa.pipeline: which stages, decided here
         self._ctx = StepContext()
         self._t = 0.0
         self._goal: tuple[float, float] | None = None
@@ -131,11 +73,11 @@ class Planner:
     @property
     def grid(self) -> CertaintyGrid:
         """The certainty grid (read it; the planner owns it)."""
-        return self._grid
+        return self._s.grid
 
     @property
     def mode(self) -> SteeringMode:
-        return self._modes.state.mode
+        return self._s.modes.state.mode
 
     @property
     def time_s(self) -> float:
@@ -145,20 +87,21 @@ class Planner:
     @property
     def valley_side(self) -> int:
         """The committed valley scan sense: +1 counter-clockwise, −1 clockwise, 0 none."""
-        return self._modes.state.valley_side
+        return self._s.modes.state.valley_side
 
     @property
     def repulsion_terms(self) -> tuple[ForceTerm, ...]:
         """The repulsion terms, summed in this order (the rays first)."""
-        return self._repulsions
+        return self._s.repulsions
 
     def reset(self) -> None:
         """Forget the grid, the steering mode and the progress memory."""
-        self._grid.reset()
-        self._modes.reset()
-        for term in (self._attraction, *self._repulsions, self._weighting, self._damping):
+        s = self._s
+        s.grid.reset()
+        s.modes.reset()
+        for term in s.terms():
             term.reset()
-        self._pos.reset()
+        s.position.reset()
         self._ctx = StepContext()
         self._t = 0.0
         self._goal = None
@@ -174,42 +117,51 @@ class Planner:
         peers: Sequence[Peer] = (),
     ) -> Command:
         """One control tick; ``peers``: other robots, for stages that react to them."""
-        ranges, pose_t, goal_t = validate_step(ranges_m, pose, goal, dt, self._n_ir)
+        s = self._s
+        ranges, pose_t, goal_t = validate_step(ranges_m, pose, goal, dt, s.n_ir)
         dt = float(dt)
         ctx = self._sense(ranges, pose_t, goal_t, dt, peers)
         # forces (eqs. 7, 8, 9, 13, 14, 15)
-        fax, fay = self._attraction.force(ctx)
-        frx, fry = self._repulsions[0].force(ctx)
-        for term in self._repulsions[1:]:
+        fax, fay = s.attraction.force(ctx)
+        frx, fry = s.repulsions[0].force(ctx)
+        for term in s.repulsions[1:]:
             gx, gy = term.force(ctx)
             frx, fry = frx + gx, fry + gy
-        g = goal_fade(ctx.goal_dist_m, self._goal_fade_m)
+        g = goal_fade(ctx.goal_dist_m, s.goal_fade_m)
         ctx.f_rep = (frx * g, fry * g)
-        frx, fry = self._weighting.force(ctx)  # eq. 14's F'_rep
-        damp_x, damp_y = self._damping.force(ctx)
+        frx, fry = s.weighting.force(ctx)  # eq. 14's F'_rep
+        damp_x, damp_y = s.damping.force(ctx)
         ftx, fty = fax - frx - damp_x, fay - fry - damp_y  # eq. 15
         f_total = math.hypot(ftx, fty)
         f_rep = math.hypot(frx, fry)
         dist = ctx.goal_dist_m
-        if dist <= self._stop_m:  # P12
+        if dist <= s.stop_distance_m:  # arrived (P12)
             ctx.v_prev = (0.0, 0.0)
             self._last_cmd = ((0.0, 0.0, 0.0), ctx.yaw_rad)
-            self._modes.new_episode(ctx.t_s, dist)
+            s.modes.new_episode(ctx.t_s, dist)
             return stop_command(self._diagnostics(SteeringMode.ARRIVED, None, f_rep, f_total))
-        balanced = f_total < self._balance_ratio * ctx.f_att_norm
-        sector = self._steering_sector(ctx, balanced)
-        dx_, dy_ = self._steer.drive(
-            sector,
-            ctx.yaw_rad,
-            (fax, fay, ctx.f_att_norm),
-            (frx, fry, damp_x, damp_y),
-            (ftx, fty),
-            dt,
+        # FORCE ⇄ VALLEY; a local minimum: the forces balance (F_total ≈ 0) away from the goal
+        balanced = f_total < s.balance_ratio * ctx.f_att_norm and dist > s.slowdown_radius_m
+        blocked = s.path.blocked(ctx.x_m, ctx.y_m, ctx.goal_dx_m, ctx.goal_dy_m, dist)
+        sector = s.modes.update(
+            ctx.t_s,
+            ctx.x_m,
+            ctx.y_m,
+            dist,
+            ctx.cv_risk,
+            ctx.histogram,
+            ctx.goal_bearing_rad,
+            balanced=balanced,
+            blocked=blocked,
         )
-        v = travel_velocity(dx_, dy_, self._max_speed_mps, self._full_speed_force)
-        vx, vy = self._lag.apply(v, ctx.v_prev, (frx, fry), dt)
-        diag = self._diagnostics(self._modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))
-        cmd = self._cmd.build(vx, vy, ctx.omega_radps, ctx.yaw_rad, diag)
+        f_att = (fax, fay, ctx.f_att_norm)
+        dx_, dy_ = s.steer.drive(
+            sector, ctx.yaw_rad, f_att, (frx, fry, damp_x, damp_y), (ftx, fty), dt
+        )
+        v = travel_velocity(dx_, dy_, s.max_speed_mps, s.full_speed_force)
+        vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
+        diag = self._diagnostics(s.modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))
+        cmd = s.command.build(vx, vy, ctx.omega_radps, ctx.yaw_rad, diag)
         ctx.v_prev = (cmd.vx, cmd.vy)
         self._last_cmd = (cmd.wheel_speeds, ctx.yaw_rad)
         return cmd
@@ -224,51 +176,31 @@ class Planner:
         peers: Sequence[Peer],
     ) -> StepContext:
         """Position, heading (eqs. 1-6), grid (eq. 10) and histogram (eqs. 11, 12) into ctx."""
-        ctx = self._ctx
-        x, y = self._pos.position(pose[0], pose[1], self._last_cmd, dt)
+        s, ctx = self._s, self._ctx
+        x, y = s.position.position(pose[0], pose[1], self._last_cmd, dt)
         yaw = pose[2]
         self._t += dt
         t = self._t
-        sweep, sweep_rate = ir_sweep(t, *self._sweep)
-        hs = self._heading.update((x, y, yaw), goal, sweep, sweep_rate)  # eqs. 1-6
+        sweep, sweep_rate = ir_sweep(t, *s.sweep)
+        hs = s.heading.update((x, y, yaw), goal, sweep, sweep_rate)  # eqs. 1-6
         dist = math.hypot(hs.dx, hs.dy)
         if goal != self._goal:  # a new goal: progress and valley memory start afresh
             self._goal = goal
-            self._modes.new_episode(t, dist)
-        u = self._ir_c * complex(math.cos(yaw), math.sin(yaw))  # field-frame ray directions
-        self._mapper.update(ranges, x, y, u, dt, t)
-        ctx.histogram = self._hist.compute(self._grid, yaw)  # eqs. 11, 12
+            s.modes.new_episode(t, dist)
+        u = s.ir_body * complex(math.cos(yaw), math.sin(yaw))  # field-frame ray directions
+        s.mapper.update(ranges, x, y, u, dt, t)
+        ctx.histogram = s.histogram.compute(s.grid, yaw)  # eqs. 11, 12
         ctx.t_s, ctx.dt_s, ctx.x_m, ctx.y_m, ctx.yaw_rad = t, dt, x, y, yaw
         ctx.goal = ctx.target = goal
-        ctx.goal_dist_m = dist
-        ctx.e_theta_rad = hs.e_theta_rad
+        ctx.goal_dx_m, ctx.goal_dy_m, ctx.goal_dist_m = hs.dx, hs.dy, dist
+        ctx.e_theta_rad, ctx.omega_radps = hs.e_theta_rad, hs.omega_radps
+        # the goal's body bearing: e_θ is the error to the swept target (H5), less the sweep
+        ctx.goal_bearing_rad = math.remainder(hs.e_theta_rad - sweep, 2.0 * math.pi)
         ctx.ranges_m = ranges
         xy = u.view(np.float64).tolist()  # x0, y0, x1, y1, …
         ctx.ray_x, ctx.ray_y = xy[0::2], xy[1::2]
         ctx.peers = peers if type(peers) is tuple else tuple(peers)
-        ctx.omega_radps = hs.omega_radps
-        # the goal's body bearing: e_θ is the error to the swept target (H5), less the sweep
-        ctx.goal_bearing_rad = math.remainder(hs.e_theta_rad - sweep, 2.0 * math.pi)
-        ctx.goal_dx_m, ctx.goal_dy_m = hs.dx, hs.dy
         return ctx
-
-    def _steering_sector(self, ctx: StepContext, balanced_forces: bool) -> int | None:
-        """The FORCE/VALLEY step: the valley sector in VALLEY, else None."""
-        dist = ctx.goal_dist_m
-        # local minimum: the forces balance (eq. 15's F_total ≈ 0) away from the goal
-        balanced = balanced_forces and dist > self._slowdown_m
-        blocked = self._path.blocked(ctx.x_m, ctx.y_m, ctx.goal_dx_m, ctx.goal_dy_m, dist)
-        return self._modes.update(
-            ctx.t_s,
-            ctx.x_m,
-            ctx.y_m,
-            dist,
-            ctx.cv_risk,
-            ctx.histogram,
-            ctx.goal_bearing_rad,
-            balanced=balanced,
-            blocked=blocked,
-        )
 
     def _diagnostics(
         self, mode: SteeringMode, sector: int | None, f_rep: float, f_total: float

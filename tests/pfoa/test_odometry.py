@@ -83,10 +83,10 @@ def test_paper_mode_takes_the_pose_as_given() -> None:
     pl = Planner(PFOAParams.paper_mode())
     pl.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), DT)
     pl.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), DT)
-    assert isinstance(pl._pos, GivenPosition)
+    assert isinstance(pl._s.position, GivenPosition)
     on = Planner(
         PFOAParams(motion=MotionParams(pose_blend_tau_s=1.0))
     )  # switched on: the planner keeps its own
     on.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), DT)
     on.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), DT)
-    assert isinstance(on._pos, BlendedPosition)
+    assert isinstance(on._s.position, BlendedPosition)

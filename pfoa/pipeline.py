@@ -1,0 +1,123 @@
+"""The stages of one :class:`~pfoa.planner.Planner`, built from its parameters.
+
+Which optional stages are present — the gap-filling grid repulsion, the straight-path check, the
+rate limit on the steering direction, the velocity lag, the pose blend — is decided here, once;
+the planner's step runs whatever it is given, with no switch on parameters.  A new stage is a new
+field here and a line in the step (a repulsion term: one more entry of ``repulsions``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pfoa.forces import CommandBuilder, NoLag, VelocityLag, velocity_lag
+from pfoa.grid import CertaintyGrid
+from pfoa.heading import HeadingController
+from pfoa.histogram import PolarHistogram
+from pfoa.kinematics import KiwiDrive
+from pfoa.mapping import GridMapper
+from pfoa.modes import DirectSteering, ModeMachine, RateLimitedSteering
+from pfoa.odometry import BlendedPosition, GivenPosition
+from pfoa.params import PFOAParams
+from pfoa.path_check import NoPathCheck, PathCheck, make_path_check
+from pfoa.terms import ForceTerm
+from pfoa.terms.attraction import Attraction
+from pfoa.terms.damping import Damping
+from pfoa.terms.grid_gap import GridGapRepulsion
+from pfoa.terms.ray_repulsion import RayRepulsion
+from pfoa.terms.risk_weighting import RiskWeighting
+
+__all__ = ["Stages", "build_stages"]
+
+ComplexArray = npt.NDArray[np.complex128]
+
+
+@dataclass(slots=True)
+class Stages:
+    """Everything a planner step runs, in pipeline order, and the constants it reads."""
+
+    position: GivenPosition | BlendedPosition  # the given pose, or its blend (P11)
+    heading: HeadingController  # eqs. 1-6
+    sweep: tuple[float, float]  # the IR sweep's amplitude (rad) and period (s), H5
+    ir_body: ComplexArray  # body-frame ray directions as complex numbers
+    grid: CertaintyGrid
+    mapper: GridMapper  # eq. 10 and forgetting
+    histogram: PolarHistogram  # eqs. 11, 12
+    attraction: Attraction  # eq. 7
+    repulsions: tuple[ForceTerm, ...]  # eq. 8 terms, summed in this order (rays first)
+    weighting: RiskWeighting  # eqs. 9, 13, 14
+    damping: Damping
+    modes: ModeMachine  # FORCE ⇄ VALLEY
+    path: PathCheck | NoPathCheck
+    steer: DirectSteering | RateLimitedSteering
+    lag: VelocityLag | NoLag
+    command: CommandBuilder
+    n_ir: int
+    goal_fade_m: float
+    stop_distance_m: float
+    balance_ratio: float
+    slowdown_radius_m: float
+    max_speed_mps: float
+    full_speed_force: float
+
+    def terms(self) -> tuple[ForceTerm, ...]:
+        """Every force term, for ``reset``."""
+        return (self.attraction, *self.repulsions, self.weighting, self.damping)
+
+
+def build_stages(p: PFOAParams) -> Stages:
+    """The stages for ``p``: optional ones present or absent by its parameters."""
+    f, m, st, h = p.forces, p.motion, p.steering, p.histogram
+    drive = KiwiDrive(p.robot)
+    grid = CertaintyGrid(p.grid.cell_size_m, p.grid.window_cells, p.grid.cv_max)
+    hist = PolarHistogram(
+        p.grid.cell_size_m,
+        p.histogram_reach_m,
+        h.n_sectors,
+        h.smoothing_sectors,
+        h.smoothing_sigma_sectors,
+        min_radius_m=0.5 * p.robot.radius_m,
+    )
+    repulsions: list[ForceTerm] = [RayRepulsion(f.k_rep, f.d0_m, p.d_min_m)]
+    if f.grid_repulsion:
+        repulsions.append(GridGapRepulsion(p, grid, hist))
+    modes = ModeMachine(st, h.n_sectors)
+    steer: DirectSteering | RateLimitedSteering = (
+        RateLimitedSteering(h.sector_width_rad, st.steer_rate_radps, modes)
+        if st.steer_rate_radps > 0.0
+        else DirectSteering(h.sector_width_rad)
+    )
+    position: GivenPosition | BlendedPosition = (
+        BlendedPosition(drive, m.pose_blend_tau_s, m.pose_blend_max_offset_m)
+        if m.pose_blend_tau_s > 0.0
+        else GivenPosition()
+    )
+    return Stages(
+        position=position,
+        heading=HeadingController(m.k_omega, m.max_omega_radps),
+        sweep=(math.radians(m.ir_sweep_amplitude_deg), m.ir_sweep_period_s),
+        ir_body=np.exp(1j * np.asarray(p.robot.ir_angles_rad)),
+        grid=grid,
+        mapper=GridMapper(p, grid),
+        histogram=hist,
+        attraction=Attraction(f.k_att, f.att_saturation_m),
+        repulsions=tuple(repulsions),
+        weighting=RiskWeighting(f.epsilon, f.rep_boost_max_ratio, f.rep_boost_onset_cv_risk),
+        damping=Damping(f.damp_ns_per_m),
+        modes=modes,
+        path=make_path_check(p, grid, hist),
+        steer=steer,
+        lag=velocity_lag(m.velocity_smoothing_s),
+        command=CommandBuilder(drive),
+        n_ir=p.robot.n_ir,
+        goal_fade_m=f.goal_fade_m,
+        stop_distance_m=m.stop_distance_m,
+        balance_ratio=st.balance_ratio,
+        slowdown_radius_m=m.slowdown_radius_m,
+        max_speed_mps=m.max_speed_mps,
+        full_speed_force=f.k_att * m.slowdown_radius_m,
+    )
