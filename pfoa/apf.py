@@ -22,12 +22,11 @@ from pfoa.forces import (
     CommandBuilder,
     attraction,
     goal_fade,
-    ray_directions,
     repulsion,
     smooth_velocity,
     travel_velocity,
 )
-from pfoa.geometry import StaticMap
+from pfoa.geometry import StaticMap, ray_directions
 from pfoa.heading import HeadingController
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
@@ -89,9 +88,6 @@ class PotentialFieldPlanner:
         self._drive = KiwiDrive(p.robot)
         self._heading = HeadingController(p.k_omega, p.max_omega_radps)
         self._cmd = CommandBuilder(self._drive)
-        ir = np.asarray(p.robot.ir_angles_rad, dtype=np.float64)
-        self._ir_cos: FloatArray = np.cos(ir)
-        self._ir_sin: FloatArray = np.sin(ir)
         self._full_speed_force = p.k_att * p.slowdown_radius_m
         self._v_prev = (0.0, 0.0)
 
@@ -116,7 +112,7 @@ class PotentialFieldPlanner:
         hs = self._heading.update(pose_t, goal_t)
         dist = math.hypot(hs.dx, hs.dy)
         fax, fay, fa = attraction(hs.dx, hs.dy, p.k_att, p.att_saturation_m)
-        ux, uy = ray_directions(yaw, self._ir_cos, self._ir_sin)
+        ux, uy = ray_directions(p.robot, yaw).T
         frx, fry = repulsion(
             ranges, ux.tolist(), uy.tolist(), p.k_rep, p.d0_m, p.robot.ir_min_range_m
         )

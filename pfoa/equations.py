@@ -47,8 +47,11 @@ F = TypeVar("F", float, FloatArray)
 
 
 def wrap_angle(a: float) -> float:
-    """Wrap an angle to (−π, π]."""
-    w = math.atan2(math.sin(a), math.cos(a))
+    """Wrap an angle to (−π, π]: a − 2πn for the nearest integer n (exact), −π taken as π.
+
+    The one copy: the planners, the simulator and the services all use this.
+    """
+    w = math.remainder(a, 2.0 * math.pi)
     return math.pi if w == -math.pi else w
 
 

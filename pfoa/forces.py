@@ -25,7 +25,6 @@ __all__ = [
     "VelocityLag",
     "attraction",
     "goal_fade",
-    "ray_directions",
     "repulsion",
     "smooth_velocity",
     "travel_velocity",
@@ -47,14 +46,6 @@ def attraction(
             s = cap / norm
             fx, fy, norm = fx * s, fy * s, cap
     return fx, fy, norm
-
-
-def ray_directions(
-    yaw_rad: float, ir_cos: FloatArray, ir_sin: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Field-frame unit vectors (ux, uy) of the IR rays of a robot at ``yaw_rad``."""
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    return c * ir_cos - s * ir_sin, s * ir_cos + c * ir_sin
 
 
 def repulsion(

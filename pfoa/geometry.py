@@ -10,11 +10,14 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["StaticMap", "cast_rays", "has_arrived", "point_clearance"]
+from pfoa.robot import RobotParams
+
+__all__ = ["StaticMap", "cast_rays", "has_arrived", "point_clearance", "ray_directions"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -67,6 +70,24 @@ class StaticMap:
         return StaticMap(
             np.vstack([self.segments, other.segments]), np.vstack([self.circles, other.circles])
         )
+
+
+@lru_cache(maxsize=64)
+def _body_rays(robot: RobotParams) -> tuple[FloatArray, FloatArray]:
+    ang = np.asarray(robot.ir_angles_rad, dtype=np.float64)
+    return np.cos(ang), np.sin(ang)
+
+
+def ray_directions(robot: RobotParams, yaw_rad: float) -> FloatArray:
+    """(n_ir, 2) field-frame unit vectors of the IR rays of a robot at ``yaw_rad``.
+
+    The body-frame directions (cos aᵢ, sin aᵢ), aᵢ = i·40° (section 2), rotated by the yaw:
+    u = (c·cos aᵢ − s·sin aᵢ, s·cos aᵢ + c·sin aᵢ) with c, s = cos yaw, sin yaw.  The one copy;
+    :class:`pfoa.Planner` forms the same products as a complex rotation.
+    """
+    ir_cos, ir_sin = _body_rays(robot)
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.stack((c * ir_cos - s * ir_sin, s * ir_cos + c * ir_sin), axis=1)
 
 
 def has_arrived(x_m: float, y_m: float, goal: Sequence[float] | None, tolerance_m: float) -> bool:

@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pfoa.command import SteeringMode
+from pfoa.equations import wrap_angle
 from pfoa.histogram import sector_of
 from pfoa.params import SteeringParams
 from pfoa.steering import StallDetector, ValleyFinder
@@ -239,8 +240,8 @@ class RateLimitedSteering:
             s.steer_rad = ang
         else:
             step = self._rate * dt
-            err = math.remainder(ang - s.steer_rad, 2.0 * math.pi)
-            s.steer_rad = math.remainder(s.steer_rad + max(-step, min(step, err)), 2.0 * math.pi)
+            err = wrap_angle(ang - s.steer_rad)
+            s.steer_rad = wrap_angle(s.steer_rad + max(-step, min(step, err)))
         ang = s.steer_rad
         rx, ry, dx, dy = f_sub
         return fa * math.cos(ang) - rx - dx, fa * math.sin(ang) - ry - dy

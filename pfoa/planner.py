@@ -37,6 +37,7 @@ import numpy.typing as npt
 
 from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
 from pfoa.context import Peer, StepContext
+from pfoa.equations import wrap_angle
 from pfoa.forces import goal_fade, travel_velocity
 from pfoa.geometry import StaticMap
 from pfoa.grid import CertaintyGrid
@@ -195,7 +196,7 @@ class Planner:
         ctx.goal_dx_m, ctx.goal_dy_m, ctx.goal_dist_m = hs.dx, hs.dy, dist
         ctx.e_theta_rad, ctx.omega_radps = hs.e_theta_rad, hs.omega_radps
         # the goal's body bearing: e_θ is the error to the swept target (H5), less the sweep
-        ctx.goal_bearing_rad = math.remainder(hs.e_theta_rad - sweep, 2.0 * math.pi)
+        ctx.goal_bearing_rad = wrap_angle(hs.e_theta_rad - sweep)
         ctx.ranges_m = ranges
         xy = u.view(np.float64).tolist()  # x0, y0, x1, y1, …
         ctx.ray_x, ctx.ray_y = xy[0::2], xy[1::2]

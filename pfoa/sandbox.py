@@ -9,12 +9,12 @@ robot that touches a wall is stopped there and ``contacts`` counts it.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
+from pfoa.equations import wrap_angle
 from pfoa.geometry import StaticMap, cast_rays, has_arrived, point_clearance
 from pfoa.interface import PlannerProtocol
 from pfoa.kinematics import KiwiDrive, body_to_field
@@ -57,7 +57,7 @@ class KinematicWorld:
             nxt = (
                 x + vx * h,
                 y + vy * h,
-                math.atan2(math.sin(yaw + omega * h), math.cos(yaw + omega * h)),
+                wrap_angle(yaw + omega * h),
             )
             if point_clearance(nxt[:2], self.world) < self.robot.radius_m:
                 if not self._in_contact:

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from pfoa.equations import wrap_angle
 from sim.scenario import MoverSpec
 
 __all__ = [
@@ -28,10 +29,6 @@ __all__ = [
 _YAW_GAIN = 2.0  # 1/s
 _WAYPOINT_TOL_M = 0.10
 _STOP_GAIN = 1.5  # 1/s: speed = gain · distance near the last waypoint of an open path
-
-
-def _wrap(a: float) -> float:
-    return math.remainder(a, 2.0 * math.pi)
 
 
 def _reflect(heading: float, normals: Sequence[tuple[float, float]]) -> float:
@@ -56,7 +53,7 @@ class Mover:
         self.yaw_ref_rad = start_yaw_rad
 
     def _omega(self, yaw_rad: float) -> float:
-        return -_YAW_GAIN * _wrap(yaw_rad - self.yaw_ref_rad)
+        return -_YAW_GAIN * wrap_angle(yaw_rad - self.yaw_ref_rad)
 
     def command(
         self,

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pfoa.equations import wrap_angle
 from pfoa.robot import RobotParams
 from sim.bodies import RayGeometry
 from sim.scenario import GpsNoise, ImuNoise, IrNoise
@@ -46,12 +47,6 @@ __all__ = [
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
-
-
-def wrap_angle(a: float) -> float:
-    """Angle into (−π, π]."""
-    w = math.remainder(a, 2.0 * math.pi)
-    return math.pi if w == -math.pi else w
 
 
 def rate_sample_index(time_s: float, rate_hz: float) -> int:

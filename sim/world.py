@@ -34,7 +34,6 @@ obstacle or another robot (by more than 1 mm) is rejected with ``ValueError``.
 
 from __future__ import annotations
 
-import math
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -45,6 +44,7 @@ import numpy.typing as npt
 import pymunk
 import pymunk.batch as pbatch
 
+from pfoa.equations import wrap_angle
 from pfoa.geometry import StaticMap
 from pfoa.kinematics import KiwiDrive
 from sim.bodies import BodyParams, build_static, make_robot
@@ -105,11 +105,6 @@ def _stream_seed(seed: int, robot_id: str, stream: int) -> np.random.SeedSequenc
     """Robot ``robot_id``'s stream ``stream`` of run ``seed`` (any int; taken mod 2**64)."""
     s = seed % (1 << 64)
     return np.random.SeedSequence([s & 0xFFFFFFFF, s >> 32, zlib.crc32(robot_id.encode()), stream])
-
-
-def _wrap(a: float) -> float:
-    w = math.remainder(a, 2.0 * math.pi)
-    return math.pi if w == -math.pi else w
 
 
 def _collect_normal(arbiter: pymunk.Arbiter, out: list[tuple[float, float]]) -> None:
@@ -415,7 +410,7 @@ class World:
         for rid, (x, y, yaw, vx, vy, w) in zip(
             self.robot_ids, self._truth_arr.tolist(), strict=True
         ):
-            out[rid] = TruthState(x, y, _wrap(yaw), vx, vy, w)
+            out[rid] = TruthState(x, y, wrap_angle(yaw), vx, vy, w)
         return out
 
     def drain_contacts(self) -> list[ContactEvent]:
@@ -465,7 +460,7 @@ class World:
         else:
             zero = np.zeros((3, 3))
             poses = [
-                PoseEstimate(x, y, _wrap(yaw), vx, vy, zero.copy())
+                PoseEstimate(x, y, wrap_angle(yaw), vx, vy, zero.copy())
                 for x, y, yaw, vx, vy, _ in truth.tolist()
             ]
         gps_list = gps_xy.tolist() if gps_xy is not None else None

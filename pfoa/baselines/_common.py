@@ -11,22 +11,13 @@ import numpy as np
 import numpy.typing as npt
 
 from pfoa.command import Command, Diagnostics
+from pfoa.equations import wrap_angle
+from pfoa.geometry import ray_directions
 from pfoa.kinematics import KiwiDrive, body_to_field
 from pfoa.robot import RobotParams
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
-
-
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to (−π, π]."""
-    return math.atan2(math.sin(a), math.cos(a))
-
-
-def ray_directions(robot: RobotParams, yaw: float) -> FloatArray:
-    """(n_ir, 2) field-frame unit vectors of the IR rays (sensor i at body angle i·40°)."""
-    ang = yaw + np.asarray(robot.ir_angles_rad, dtype=np.float64)
-    return np.stack([np.cos(ang), np.sin(ang)], axis=1)
 
 
 def sensed_points(
@@ -118,9 +109,7 @@ __all__ = [
     "FloatArray",
     "corridor_free_length",
     "make_command",
-    "ray_directions",
     "segment_clear",
     "sensed_points",
-    "wrap_angle",
     "yaw_rate",
 ]

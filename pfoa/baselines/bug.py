@@ -27,13 +27,12 @@ from pfoa.baselines._common import (
     FloatArray,
     corridor_free_length,
     make_command,
-    ray_directions,
     sensed_points,
-    wrap_angle,
     yaw_rate,
 )
 from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
-from pfoa.geometry import StaticMap
+from pfoa.equations import wrap_angle
+from pfoa.geometry import StaticMap, ray_directions
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
 from pfoa.validation import validate_step

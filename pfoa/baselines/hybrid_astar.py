@@ -26,9 +26,7 @@ import numpy as np
 from pfoa.baselines._common import (
     FloatArray,
     make_command,
-    ray_directions,
     sensed_points,
-    wrap_angle,
     yaw_rate,
 )
 from pfoa.baselines.search import (
@@ -40,8 +38,8 @@ from pfoa.baselines.search import (
     hybrid_astar_search,
 )
 from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
-from pfoa.equations import eq10_delta_cv
-from pfoa.geometry import StaticMap
+from pfoa.equations import eq10_delta_cv, wrap_angle
+from pfoa.geometry import StaticMap, ray_directions
 from pfoa.grid import CertaintyGrid
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams

@@ -9,16 +9,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pfoa import PFOAParams, Planner
+from pfoa import PFOAParams, Planner, RobotParams
 from pfoa.equations import eq7_attractive_force, eq8_repulsive_force
 from pfoa.forces import (
     attraction,
     goal_fade,
-    ray_directions,
     repulsion,
     smooth_velocity,
     travel_velocity,
 )
+from pfoa.geometry import ray_directions
 from pfoa.params import ForceParams, GridParams, MotionParams, with_overrides
 from pfoa.terms.grid_gap import GridGapRepulsion
 
@@ -29,8 +29,7 @@ reading = st.one_of(st.floats(0.0, 3.0, allow_nan=False), st.just(INF))
 @settings(max_examples=80)
 @given(st.lists(reading, min_size=9, max_size=9), st.floats(-4.0, 4.0, allow_nan=False))
 def test_fast_repulsion_is_eq8(ranges: list[float], yaw: float) -> None:
-    ang = np.arange(9) * math.radians(40.0)
-    ux, uy = ray_directions(yaw, np.cos(ang), np.sin(ang))
+    ux, uy = ray_directions(RobotParams(), yaw).T
     clipped = np.maximum(np.asarray(ranges), 0.1)
     ref = eq8_repulsive_force(clipped, np.stack([ux, uy], axis=1), 0.08, 1.5)
     assert repulsion(np.asarray(ranges), ux.tolist(), uy.tolist(), 0.08, 1.5, 0.1) == pytest.approx(
@@ -40,7 +39,7 @@ def test_fast_repulsion_is_eq8(ranges: list[float], yaw: float) -> None:
 
 def test_ray_directions_rotate_with_the_body() -> None:
     ang = np.arange(9) * math.radians(40.0)
-    ux, uy = ray_directions(math.pi / 2, np.cos(ang), np.sin(ang))
+    ux, uy = ray_directions(RobotParams(), math.pi / 2).T
     assert (ux[0], uy[0]) == pytest.approx((0.0, 1.0), abs=1e-12)  # sensor 0 looks along +y
     assert (ux[1], uy[1]) == pytest.approx((-math.sin(ang[1]), math.cos(ang[1])))
 
