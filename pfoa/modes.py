@@ -27,7 +27,13 @@ from pfoa.histogram import sector_of
 from pfoa.params import SteeringParams
 from pfoa.steering import StallDetector, ValleyFinder
 
-__all__ = ["DirectSteering", "ModeMachine", "RateLimitedSteering", "SteeringState"]
+__all__ = [
+    "DirectSteering",
+    "ModeMachine",
+    "RateLimitedSteering",
+    "SteeringState",
+    "driving_force",
+]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -189,23 +195,11 @@ class DirectSteering:
     def __init__(self, sector_width_rad: float) -> None:
         self._sector_rad = sector_width_rad
 
-    def drive(
-        self,
-        sector: int | None,
-        yaw: float,
-        f_att: tuple[float, float, float],
-        f_sub: tuple[float, float, float, float],
-        f_total: tuple[float, float],
-        dt: float,
-    ) -> tuple[float, float]:
-        """The driving force: in FORCE ``f_total`` (eq. 15); in VALLEY ‖F_att‖ along the valley
-        sector minus ``f_sub`` = (F'_rep, F_damp) as (x, y, x, y)."""
-        if sector is None:
-            return f_total
-        fa = f_att[2]
-        rx, ry, dx, dy = f_sub
-        ang = yaw + sector * self._sector_rad
-        return fa * math.cos(ang) - rx - dx, fa * math.sin(ang) - ry - dy
+    def direction(
+        self, sector: int | None, yaw: float, fax: float, fay: float, dt: float
+    ) -> float | None:
+        """The valley sector's field bearing in VALLEY; None in FORCE (drive along F_total)."""
+        return None if sector is None else yaw + sector * self._sector_rad
 
 
 class RateLimitedSteering:
@@ -215,33 +209,36 @@ class RateLimitedSteering:
     starts it afresh.
     """
 
-    __slots__ = ("_rate", "_sector_rad", "_state")
+    __slots__ = ("_modes", "_rate", "_sector_rad")
 
     def __init__(self, sector_width_rad: float, rate_radps: float, modes: ModeMachine) -> None:
         self._sector_rad = sector_width_rad
         self._rate = rate_radps
-        self._state = modes
+        self._modes = modes
 
-    def drive(
-        self,
-        sector: int | None,
-        yaw: float,
-        f_att: tuple[float, float, float],
-        f_sub: tuple[float, float, float, float],
-        f_total: tuple[float, float],
-        dt: float,
-    ) -> tuple[float, float]:
-        """‖F_att‖ along the rate-limited steering direction minus ``f_sub`` = (F'_rep, F_damp)
-        as (x, y, x, y), which act undelayed."""
-        fax, fay, fa = f_att
+    def direction(self, sector: int | None, yaw: float, fax: float, fay: float, dt: float) -> float:
+        """F_att's bearing (FORCE) or the valley sector's (VALLEY), approached at the rate."""
         ang = math.atan2(fay, fax) if sector is None else yaw + sector * self._sector_rad
-        s = self._state.state
+        s = self._modes.state
         if s.steer_rad is None:
             s.steer_rad = ang
         else:
             step = self._rate * dt
             err = wrap_angle(ang - s.steer_rad)
             s.steer_rad = wrap_angle(s.steer_rad + max(-step, min(step, err)))
-        ang = s.steer_rad
-        rx, ry, dx, dy = f_sub
-        return fa * math.cos(ang) - rx - dx, fa * math.sin(ang) - ry - dy
+        return s.steer_rad
+
+
+def driving_force(
+    angle: float | None,
+    f_att_norm: float,
+    f_sub: tuple[float, float, float, float],
+    f_total: tuple[float, float],
+) -> tuple[float, float]:
+    """What the robot translates along: ``f_total`` (eq. 15) when there is no steering
+    direction, else ‖F_att‖ along ``angle`` minus ``f_sub`` = (F'_rep, F_damp) as (x, y, x, y),
+    which act undelayed."""
+    if angle is None:
+        return f_total
+    rx, ry, dx, dy = f_sub
+    return f_att_norm * math.cos(angle) - rx - dx, f_att_norm * math.sin(angle) - ry - dy

@@ -42,6 +42,7 @@ from pfoa.forces import goal_fade, travel_velocity
 from pfoa.geometry import StaticMap
 from pfoa.grid import CertaintyGrid
 from pfoa.heading import ir_sweep
+from pfoa.modes import driving_force
 from pfoa.params import PFOAParams
 from pfoa.pipeline import build_stages
 from pfoa.robot import RobotParams
@@ -155,10 +156,8 @@ class Planner:
             balanced=balanced,
             blocked=blocked,
         )
-        f_att = (fax, fay, ctx.f_att_norm)
-        dx_, dy_ = s.steer.drive(
-            sector, ctx.yaw_rad, f_att, (frx, fry, damp_x, damp_y), (ftx, fty), dt
-        )
+        ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt)
+        dx_, dy_ = driving_force(ang, ctx.f_att_norm, (frx, fry, damp_x, damp_y), (ftx, fty))
         v = travel_velocity(dx_, dy_, s.max_speed_mps, s.full_speed_force)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
         diag = self._diagnostics(s.modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))

@@ -236,6 +236,8 @@ class BugPlanner:
         self._cmd_dist = 0.0  # distance commanded by the previous step (v·dt)
         self._blocked_steps = 0
 
+    # Over 80 lines on purpose: one Bug2 step reads top to bottom as its state machine (arrived,
+    # stopped and retry, bump, go-to-goal, boundary following) with the transitions in order.
     def step(
         self, ranges_m: Sequence[float], pose: Sequence[float], goal: Sequence[float], dt: float
     ) -> Command:

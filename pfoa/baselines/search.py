@@ -370,6 +370,8 @@ class _Primitives:
             self.samples.append([(dx * t / m, dy * t / m) for t in range(1, m + 1)])
 
 
+# Over 80 lines on purpose: the expansion loop keeps its tables and constants in locals of one
+# frame — it runs once per expanded state, and a helper call per expansion is the search's cost.
 def hybrid_astar_search(
     grid: ClearanceGrid,
     start: tuple[float, float],
