@@ -238,7 +238,7 @@ class MotionParams(_Group):
     ir_sweep_period_s: float = param(4.0, "positive")
     max_speed_mps: float = param(0.6, "positive")  # Table 2's ≈0.55 m/s
     slowdown_radius_m: float = param(0.5, "positive")  # speed ∝ distance to goal inside this
-    arrival_tolerance_m: float = param(0.15, "positive")
+    arrival_tolerance_m: float = param(0.15, "positive")  # the referee's rule (docs/referee.md)
     # addition: stop this much inside arrival_tolerance_m, so that a robot with an estimated
     # pose stops where the truth is inside the tolerance too; 0 in paper mode (true pose).
     # docs/paper-notes.md P12.

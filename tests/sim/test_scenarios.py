@@ -220,3 +220,55 @@ def test_minimal_is_valid() -> None:
     sc = parse_scenario(MINIMAL)
     assert sc.robots[0].start == pytest.approx((0.0, 0.0, math.pi / 4))
     assert sc.robots[0].planner == "pfoa"
+
+
+DOC = Path(__file__).resolve().parents[2] / "docs" / "scenarios.md"
+
+
+def _documented_keys() -> set[str]:
+    import re
+
+    # `key`, and the tables as `[sensors.ir]`, `[[robots]]`
+    found = re.findall(r"`\[*([a-z_0-9.]+)\]*`", DOC.read_text(encoding="utf-8"))
+    return {part for token in found for part in token.split(".")}
+
+
+def _person_key(name: str) -> str:
+    return name[: -len("_rad")] + "_deg" if name.endswith("_rad") else name
+
+
+def _format_keys(cls: type, out: set[str]) -> set[str]:
+    """Every init field of ``cls`` and of the dataclasses its fields hold, as a file spells it."""
+    import dataclasses as dc
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    for f in dc.fields(cls):
+        if f.init:
+            out.add(_person_key(f.name))
+            stack = [hints[f.name]]
+            while stack:
+                h = stack.pop()
+                if isinstance(h, type) and dc.is_dataclass(h):
+                    _format_keys(h, out)
+                stack.extend(typing.get_args(h))
+    return out
+
+
+def test_docs_list_every_scenario_key() -> None:
+    # docs/scenarios.md is the format's reference: a key the loader accepts must be in it
+    keys = _format_keys(Scenario, {"start_yaw_deg"})
+    assert {"cone_rays", "wheel_angles_deg", "turn_interval_s"} <= keys  # the walk reaches down
+    missing = sorted(keys - _documented_keys())
+    assert not missing, f"docs/scenarios.md does not describe {missing}"
+
+
+def test_docs_example_loads() -> None:
+    import re
+
+    block = re.search(r"```toml\n(.*?)```", DOC.read_text(encoding="utf-8"), re.S)
+    assert block is not None
+    sc = parse_scenario(block.group(1))
+    assert sc.name == "wall-and-shuttle"
+    assert [r.id for r in sc.navigated] == ["b1"]
+    assert sc.robots[1].mover is not None
