@@ -18,10 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-import numpy.typing as npt
-
 from pfoa.command import SteeringMode
+from pfoa.context import StepContext
 from pfoa.equations import wrap_angle
 from pfoa.histogram import sector_of
 from pfoa.params import SteeringParams
@@ -34,8 +32,6 @@ __all__ = [
     "SteeringState",
     "driving_force",
 ]
-
-FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(slots=True)
@@ -88,50 +84,38 @@ class ModeMachine:
         self.state.new_episode(t, dist)
 
     def update(
-        self,
-        t: float,
-        x: float,
-        y: float,
-        dist: float,
-        cv_risk: float,
-        hist: FloatArray,
-        e_goal: float,
-        *,
-        balanced: bool = False,
-        blocked: bool = False,
+        self, ctx: StepContext, *, balanced: bool = False, blocked: bool = False
     ) -> int | None:
         """One step: the chosen body-frame sector in VALLEY, else None.
 
-        ``e_goal``: the goal's body bearing; ``balanced``: the forces balance away from the
-        goal this step; ``blocked``: a certain cell lies on the straight path to the goal.
+        Reads the context's time, position, distance to the goal, CV_risk, histogram and the
+        goal's body bearing; ``balanced``: the forces balance away from the goal this step;
+        ``blocked``: a certain cell lies on the straight path to the goal.
         """
         p, s = self._p, self.state
-        goal_sector = sector_of(e_goal, self._n)
+        t, dist = ctx.t_s, ctx.goal_dist_m
+        goal_sector = sector_of(ctx.goal_bearing_rad, self._n)
         if dist < s.progress[0] - p.stall_progress_m:
             s.progress = (dist, t)
         if s.mode is SteeringMode.FORCE:
-            self._in_force(t, x, y, dist, cv_risk, balanced, blocked)
-        elif self._in_valley(t, x, y, dist, cv_risk, hist, goal_sector, blocked):
+            self._in_force(ctx, balanced, blocked)
+        elif self._in_valley(ctx, goal_sector, blocked):
             return None
         if s.mode is not SteeringMode.VALLEY:
             return None
         sector, s.valley_side, _free = self._valleys.choose(
-            hist, goal_sector, p.valley_threshold_cv, s.valley_side, p.valley_margin_sectors
+            ctx.histogram,
+            goal_sector,
+            p.valley_threshold_cv,
+            s.valley_side,
+            p.valley_margin_sectors,
         )
         return sector
 
-    def _in_force(
-        self,
-        t: float,
-        x: float,
-        y: float,
-        dist: float,
-        cv_risk: float,
-        balanced: bool,
-        blocked: bool,
-    ) -> None:
+    def _in_force(self, ctx: StepContext, balanced: bool, blocked: bool) -> None:
         """FORCE: enter VALLEY on risk, a stall, balanced forces (for a while) or a block."""
         p, s = self._p, self.state
+        t, dist = ctx.t_s, ctx.goal_dist_m
         stalled = self._stall.update(t, dist)
         if balanced:
             if s.balanced_since_s is None:
@@ -139,28 +123,20 @@ class ModeMachine:
         else:
             s.balanced_since_s = None
         trapped = s.balanced_since_s is not None and t - s.balanced_since_s >= p.balance_window_s
-        if cv_risk > p.cv_risk_threshold or stalled or trapped or blocked:
+        if ctx.cv_risk > p.cv_risk_threshold or stalled or trapped or blocked:
             s.balanced_since_s = None
             s.mode = SteeringMode.VALLEY
             s.valley_since_s = t
             s.exit_count = 0
             s.valley_side = s.preferred_side  # 0 (choose) unless a loop flipped it
             s.valley_entry_dist_m = dist
-            s.anchor = (x, y, t)
+            s.anchor = (ctx.x_m, ctx.y_m, t)
 
-    def _in_valley(
-        self,
-        t: float,
-        x: float,
-        y: float,
-        dist: float,
-        cv_risk: float,
-        hist: FloatArray,
-        goal_sector: int,
-        blocked: bool,
-    ) -> bool:
+    def _in_valley(self, ctx: StepContext, goal_sector: int, blocked: bool) -> bool:
         """VALLEY: flip the scan side when stuck or looping; True when it is left (to FORCE)."""
         p, s = self._p, self.state
+        t, x, y, dist, cv_risk = ctx.t_s, ctx.x_m, ctx.y_m, ctx.goal_dist_m, ctx.cv_risk
+        hist = ctx.histogram
         clear = self._valleys.is_clear(hist, goal_sector, p.valley_threshold_cv) and not blocked
         calm = cv_risk < p.cv_risk_threshold - p.cv_risk_hysteresis
         # Bug2-like leave condition: only once closer to the goal than where VALLEY began

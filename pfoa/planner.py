@@ -145,17 +145,7 @@ class Planner:
         # FORCE ⇄ VALLEY; a local minimum: the forces balance (F_total ≈ 0) away from the goal
         balanced = f_total < s.balance_ratio * ctx.f_att_norm and dist > s.slowdown_radius_m
         blocked = s.path.blocked(ctx.x_m, ctx.y_m, ctx.goal_dx_m, ctx.goal_dy_m, dist)
-        sector = s.modes.update(
-            ctx.t_s,
-            ctx.x_m,
-            ctx.y_m,
-            dist,
-            ctx.cv_risk,
-            ctx.histogram,
-            ctx.goal_bearing_rad,
-            balanced=balanced,
-            blocked=blocked,
-        )
+        sector = s.modes.update(ctx, balanced=balanced, blocked=blocked)
         ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt)
         dx_, dy_ = driving_force(ang, ctx.f_att_norm, (frx, fry, damp_x, damp_y), (ftx, fty))
         v = travel_velocity(dx_, dy_, s.max_speed_mps, s.full_speed_force)
