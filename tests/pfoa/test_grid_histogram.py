@@ -13,6 +13,8 @@ from pfoa import PFOAParams, Planner, RobotParams
 from pfoa.equations import eq10_delta_cv, eq12_smooth, gaussian_weights
 from pfoa.grid import CertaintyGrid
 from pfoa.histogram import PolarHistogram, sector_of
+from pfoa.mapping import GridMapper
+from pfoa.params import ForceParams, GridParams
 
 INF = math.inf
 
@@ -90,7 +92,12 @@ def _ranges(front: float) -> list[float]:
 
 
 def test_planner_records_eq10_at_the_hit() -> None:
-    pl = Planner(PFOAParams(time_decay=False, ray_clearing=False, grid_repulsion=False))
+    pl = Planner(
+        PFOAParams(
+            grid=GridParams(time_decay=False, ray_clearing=False),
+            forces=ForceParams(grid_repulsion=False),
+        )
+    )
     pl.step(_ranges(1.05), (0.0, 0.0, 0.0), (5.0, 0.0), 0.05)
     hit_x = 0.2 + 1.05  # sensor on the body edge, range measured from it
     assert pl.grid.value_at(hit_x, 0.0) == pytest.approx(
@@ -101,7 +108,7 @@ def test_planner_records_eq10_at_the_hit() -> None:
 
 def test_ray_clearing_removes_a_ghost() -> None:
     """An obstacle that moved away: rays that now pass through its cell clear it."""
-    pl = Planner(PFOAParams(time_decay=False))
+    pl = Planner(PFOAParams(grid=GridParams(time_decay=False)))
     pose = (0.0, 0.0, 0.0)
     for _ in range(5):
         pl.step(_ranges(1.0), pose, (5.0, 3.0), 0.05)
@@ -112,14 +119,14 @@ def test_ray_clearing_removes_a_ghost() -> None:
 
 
 def test_ray_clearing_keeps_the_hit_cell() -> None:
-    pl = Planner(PFOAParams(time_decay=False))
+    pl = Planner(PFOAParams(grid=GridParams(time_decay=False)))
     for _ in range(20):
         pl.step(_ranges(1.0), (0.0, 0.0, 0.0), (5.0, 3.0), 0.05)
     assert pl.grid.value_at(1.2, 0.0) == pytest.approx(1.0)
 
 
 def test_time_decay_rate() -> None:
-    pl = Planner(PFOAParams(ray_clearing=False, decay_tau_s=2.0))
+    pl = Planner(PFOAParams(grid=GridParams(ray_clearing=False, decay_tau_s=2.0)))
     pl.step(_ranges(1.05), (0.0, 0.0, 0.0), (5.0, 3.0), 0.05)
     v0 = pl.grid.value_at(1.25, 0.0)
     for _ in range(40):  # 2 s of nothing seen
@@ -129,7 +136,7 @@ def test_time_decay_rate() -> None:
 
 def test_paper_mode_never_forgets() -> None:
     params = PFOAParams.paper_mode()
-    assert not params.ray_clearing and not params.time_decay and not params.forgetting
+    assert not params.grid.ray_clearing and not params.grid.time_decay and not params.forgetting
     pl = Planner(params)
     pl.step(_ranges(1.05), (0.0, 0.0, 0.0), (5.0, 3.0), 0.05)
     for _ in range(100):
@@ -238,7 +245,8 @@ def test_planner_histogram_sees_a_wall_ahead() -> None:
     assert ahead > 0.5 and behind == 0.0
 
 
-def test_update_is_clearing_then_hits() -> None:
+def test_update_cells_is_clearing_then_hits() -> None:
+    """The planner's one-call update (window cell units) equals clearing, then the hits."""
     rng = np.random.default_rng(5)
     a, b = _grid(), _grid()
     xs, ys = rng.uniform(3, 7, 50), rng.uniform(3, 7, 50)
@@ -247,7 +255,8 @@ def test_update_is_clearing_then_hits() -> None:
     clear = rng.uniform(3, 7, 40) + 1j * rng.uniform(3, 7, 40)
     hits = np.array([5.55 + 5.55j, 5.55 + 5.55j, 4.05 + 6.25j])  # a duplicate hit
     dcv = np.array([0.3, 0.4, 0.2])
-    a.update(clear, 0.5, hits, dcv)
+    inv = 1.0 / a.cell_size_m
+    a.update_cells((clear - a.origin_m) * inv, 0.5, (hits - a.origin_m) * inv, dcv)
     b.scale_points(clear, 0.5)
     b.add_points(hits, dcv)
     assert a.cv == pytest.approx(b.cv)
@@ -255,9 +264,13 @@ def test_update_is_clearing_then_hits() -> None:
 
 
 def test_planner_knows_when_its_hits_are_distinct() -> None:
-    assert Planner()._distinct_hits  # R + d_min = 0.3 m, 40° apart: 0.205 m > 0.141 m
+    assert GridMapper(
+        PFOAParams(), Planner().grid
+    ).distinct_hits  # R + d_min = 0.3 m, 40° apart: 0.205 m > 0.141 m
     small = PFOAParams(robot=RobotParams(radius_m=0.05))
-    assert not Planner(small)._distinct_hits  # 0.15 m, 40° apart: 0.10 m — may share a cell
+    assert not GridMapper(
+        small, Planner(small).grid
+    ).distinct_hits  # 0.15 m, 40° apart: 0.10 m — may share a cell
 
 
 def test_hit_stamps_move_with_the_window() -> None:
@@ -275,3 +288,16 @@ def test_hit_stamps_move_with_the_window() -> None:
     assert g.value_at(6.05, 5.25) == pytest.approx(0.6)
     assert stamp_at(6.15, 5.25) == -math.inf
     assert np.isneginf(g.stamp).sum() == 64 * 64 - 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(0.0, 20.0), min_size=72, max_size=72),
+    st.integers(0, 4),
+    st.floats(0.5, 3.0),
+)
+def test_histogram_smoothing_is_eq12_bit_for_bit(h: list[float], m: int, sigma: float) -> None:
+    """The fast path (precomputed padding, correlation) gives eq. 12's values exactly."""
+    hist = PolarHistogram(0.1, 3.0, 72, m, sigma)
+    arr = np.asarray(h)
+    assert np.array_equal(hist.smooth(arr), eq12_smooth(arr, gaussian_weights(m, sigma)))
