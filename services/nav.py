@@ -23,9 +23,11 @@ import numpy as np
 import zenoh
 
 from pfoa import PlannerProtocol, RobotParams, StaticMap, make_planner
+from pfoa.geometry import has_arrived
 from pfoa.peers import planner_peer_params, step_with_peers
 from schemas import keys
 from services.lifecycle import StopFlag
+from services.nav_debug import NavDebugPublisher, debug_message
 from services.peers import PeerFeed
 from services.safety import SafetyParams, assess
 from services.transport import (
@@ -104,6 +106,7 @@ class NavInstance:
         self._status_pub = declare_msgpack_publisher(
             session, keys.robot_key(field_name, robot_id, "nav_status")
         )
+        self._debug = NavDebugPublisher(session, field_name, robot_id)
         name = f"nav {robot_id}"
         subscriptions = (
             (keys.robot_key(field_name, robot_id, "ir"), "ir", self._on_ir),
@@ -219,9 +222,7 @@ class NavInstance:
                 self._fault = verdict.mode
         self._last_time_s = t
         self._steps += 1
-        reached = goal is not None and math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= (
-            self._tolerance_m
-        )
+        reached = has_arrived(pose[0], pose[1], goal, self._tolerance_m)
         status.update(
             tick=tick,
             time_s=t,
@@ -249,6 +250,8 @@ class NavInstance:
                 "cv_self": status["cv_self"],
             },
         )
+        # after the command: a viewer's look does not delay the lockstep tick
+        self._debug.maybe_publish(t, lambda: self._debug_view(tick, t, pose, goal, status, diag))
 
     def _on_state_query(self, query: zenoh.Query) -> None:
         with self._lock:
@@ -278,6 +281,14 @@ class NavInstance:
         self._token.undeclare()
         self._wheels_pub.undeclare()
         self._status_pub.undeclare()
+        self._debug.close()
+
+    def _debug_view(
+        self, tick: int, t: float, pose: Any, goal: Any, status: dict[str, Any], diag: Any
+    ) -> dict[str, Any]:
+        """``nav/debug`` (services.nav_debug): built only while someone looks."""
+        name, rid = self.planner_name, self.robot_id
+        return debug_message(self.planner, name, rid, tick, t, pose, goal, status["mode"], diag)
 
 
 def _percentiles_us(samples: collections.deque[float]) -> dict[str, float] | None:
