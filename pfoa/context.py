@@ -17,20 +17,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from pfoa.peers import Peer
+
 __all__ = ["Peer", "StepContext"]
 
 FloatArray = npt.NDArray[np.float64]
-
-
-@dataclass(frozen=True, slots=True)
-class Peer:
-    """Another robot as the planner is told of it: position, velocity (field frame), radius."""
-
-    x_m: float
-    y_m: float
-    vx_mps: float = 0.0
-    vy_mps: float = 0.0
-    radius_m: float = 0.2
 
 
 def _empty() -> FloatArray:

@@ -62,12 +62,21 @@ class GridMapper:
         self._no_points: ComplexArray = np.zeros(0, dtype=np.complex128)
 
     def update(
-        self, ranges: FloatArray, x: float, y: float, u: ComplexArray, dt: float, t: float
+        self,
+        ranges: FloatArray,
+        x: float,
+        y: float,
+        u: ComplexArray,
+        dt: float,
+        t: float,
+        explained: npt.NDArray[np.bool_] | None = None,
     ) -> None:
         """One step's grid update for a robot at (x, y) whose rays point along ``u``.
 
         ``u``: field-frame ray directions as complex numbers.  Every point touched lies within
         R + d_max of the robot, inside the window by construction (params check it).
+        ``explained``: rays whose hit is a peer's body (:mod:`pfoa.peer_stage`): they clear the
+        cells before the hit as usual but add no ΔCV.
         """
         grid = self._grid
         grid.recenter(x, y)
@@ -82,6 +91,8 @@ class GridMapper:
         d = np.minimum(np.maximum(ranges, self._d_min_m), self._d_max_m + cs)
         hits = zq + (self._radius_m + d) * uq
         dcv = np.maximum(self._d_max_m - d, 0.0) * self._dcv_scale  # eq. 10
+        if explained is not None:
+            dcv[explained] = 0.0
         if self.clearing:
             # clear up to one cell before each hit
             mask = self._ray_t < (d - cs)[:, None]

@@ -22,6 +22,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
+from pfoa.peers import PeerParams
 from pfoa.robot import RobotParams
 
 __all__ = [
@@ -272,6 +273,8 @@ class PFOAParams:
     histogram: HistogramParams = field(default_factory=HistogramParams)
     steering: SteeringParams = field(default_factory=SteeringParams)
     motion: MotionParams = field(default_factory=MotionParams)
+    # fleet awareness: the other robots handed to the step as peers (pfoa.peers); not the paper's
+    peers: PeerParams = field(default_factory=PeerParams)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -327,6 +330,7 @@ class PFOAParams:
             "forces.grid_rep_max_age_s": math.inf,
             "motion.pose_blend_tau_s": 0.0,
             "motion.arrival_pose_margin_m": 0.0,
+            "peers.enabled": False,
         }
         base.update(overrides or {})
         base.update(kw)
@@ -344,6 +348,7 @@ _GROUP_TYPES: dict[str, type] = {
     "histogram": HistogramParams,
     "steering": SteeringParams,
     "motion": MotionParams,
+    "peers": PeerParams,
 }
 
 

@@ -24,6 +24,7 @@ from pfoa.modes import DirectSteering, ModeMachine, RateLimitedSteering
 from pfoa.odometry import BlendedPosition, GivenPosition
 from pfoa.params import PFOAParams
 from pfoa.path_check import NoPathCheck, PathCheck, make_path_check
+from pfoa.peer_stage import PeerStage
 from pfoa.terms import ForceTerm
 from pfoa.terms.attraction import Attraction
 from pfoa.terms.damping import Damping
@@ -63,6 +64,8 @@ class Stages:
     slowdown_radius_m: float
     max_speed_mps: float
     full_speed_force: float
+    # fleet awareness (pfoa.peer_stage): peers kept out of the grid, TTC + keep right; None: off
+    peers: PeerStage | None
 
     def terms(self) -> tuple[ForceTerm, ...]:
         """Every force term, for ``reset``."""
@@ -120,4 +123,9 @@ def build_stages(p: PFOAParams) -> Stages:
         slowdown_radius_m=m.slowdown_radius_m,
         max_speed_mps=m.max_speed_mps,
         full_speed_force=f.k_att * m.slowdown_radius_m,
+        peers=(
+            PeerStage(p.peers, p.robot.radius_m, f.k_att * (f.att_saturation_m or 1.0))
+            if p.peers.enabled
+            else None
+        ),
     )

@@ -36,7 +36,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
-from pfoa.context import Peer, StepContext
+from pfoa.context import StepContext
 from pfoa.equations import wrap_angle
 from pfoa.forces import goal_fade, travel_velocity
 from pfoa.geometry import StaticMap
@@ -44,6 +44,7 @@ from pfoa.grid import CertaintyGrid
 from pfoa.heading import ir_sweep
 from pfoa.modes import driving_force
 from pfoa.params import PFOAParams
+from pfoa.peers import Peer, PeerParams
 from pfoa.pipeline import build_stages
 from pfoa.robot import RobotParams
 from pfoa.terms import ForceTerm
@@ -71,6 +72,11 @@ class Planner:
     @property
     def robot(self) -> RobotParams:
         return self.params.robot
+
+    @property
+    def peer_params(self) -> PeerParams | None:
+        """The peer parameters when fleet awareness is on (the step then uses its peers)."""
+        return self._s.peers.params if self._s.peers is not None else None
 
     @property
     def grid(self) -> CertaintyGrid:
@@ -132,6 +138,9 @@ class Planner:
         g = goal_fade(ctx.goal_dist_m, s.goal_fade_m)
         ctx.f_rep = (frx * g, fry * g)
         frx, fry = s.weighting.force(ctx)  # eq. 14's F'_rep
+        if s.peers is not None:  # the peers' push, undelayed, neither faded nor weighted
+            px, py = s.peers.force(ctx.x_m, ctx.y_m, *ctx.v_prev)
+            frx, fry = frx - px, fry - py
         damp_x, damp_y = s.damping.force(ctx)
         ftx, fty = fax - frx - damp_x, fay - fry - damp_y  # eq. 15
         f_total = math.hypot(ftx, fty)
@@ -178,7 +187,12 @@ class Planner:
             self._goal = goal
             s.modes.new_episode(t, dist)
         u = s.ir_body * complex(math.cos(yaw), math.sin(yaw))  # field-frame ray directions
-        s.mapper.update(ranges, x, y, u, dt, t)
+        if s.peers is not None and s.peers.begin(peers):
+            explained = s.peers.explained_rays(ranges, x, y, u.real, u.imag)
+            s.mapper.update(ranges, x, y, u, dt, t, explained)
+            s.peers.forget(s.grid)
+        else:
+            s.mapper.update(ranges, x, y, u, dt, t)
         ctx.histogram = s.histogram.compute(s.grid, yaw)  # eqs. 11, 12
         ctx.t_s, ctx.dt_s, ctx.x_m, ctx.y_m, ctx.yaw_rad = t, dt, x, y, yaw
         ctx.goal = ctx.target = goal

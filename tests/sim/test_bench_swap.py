@@ -118,5 +118,15 @@ def test_tasks_are_episode_major() -> None:
     assert [t.episode for t in ts[:6]] == [0] * 6
     assert {t.layout for t in ts} == {"circle", "corridor"}
     # the plain potential field takes no peers: off only
-    both = tasks([4], ["apf"], ["off", "on"], 1, corridor=False)
-    assert [(t.method, t.fleet) for t in both] == [("apf", "off")]
+    both = tasks([4], ["pfoa", "apf"], ["off", "on"], 1, corridor=False)
+    assert [(t.method, t.fleet) for t in both] == [("pfoa", "off"), ("pfoa", "on"), ("apf", "off")]
+
+
+@pytest.mark.parametrize("n", [2, 4])
+def test_fleet_aware_pfoa_passes_head_on_and_the_cross(n: int) -> None:
+    """The reciprocal rule with the planner and the simulator: two robots head-on, four in a
+    cross (all meeting at the centre spot), sensor noise on: all arrive, no contact."""
+    rec = run_swap_task(SwapTask("circle", n, "pfoa", "on", 0, duration_s=30.0))
+    assert rec["all_arrived"], rec["robots"]
+    assert rec["contact_begins"] == 0
+    assert rec["min_robot_clearance_m"] > 0.1
