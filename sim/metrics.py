@@ -333,13 +333,16 @@ def _inflated_polygons(obstacles: ObstacleSpec, inflate_m: float) -> list[FloatA
         out.append(_circle_polygon(cx, cy, r + inflate_m))
     for poly in obstacles.polygons:
         v = np.asarray(poly, dtype=np.float64)
+        if _is_convex(v):
+            # the grown convex polygon is the hull of its grown vertices (the same region as
+            # the union of its grown edges and itself, in one polygon instead of n + 1)
+            out.append(_convex_hull(np.vstack([_circle_polygon(x, y, inflate_m) for x, y in v])))
+            continue
         for a, b in zip(v, np.roll(v, -1, axis=0), strict=True):
             pts = np.vstack(
                 [_circle_polygon(a[0], a[1], inflate_m), _circle_polygon(b[0], b[1], inflate_m)]
             )
             out.append(_convex_hull(pts))
-        if _is_convex(v):
-            out.append(_convex_hull(v))
     return out
 
 

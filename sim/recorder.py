@@ -352,9 +352,9 @@ class Recorder:
         traj = self.trajectory()
         radius = sc.robot.radius_m
         vmax = m.max_speed_mps(sc.robot)
-        graph = None
-        if sc.navigated:
-            graph = m.VisibilityGraph.build(sc.obstacles, sc.field, radius + m.INFLATION_MARGIN_M)
+        graph = self._graph
+        if graph is None and sc.navigated:
+            graph = scenario_graph(sc)
         robot_clear = m.robot_clearance_m(traj.state[:, :, 0:2], radius) if traj.t_s.size else None
         robots = []
         for i, rid in enumerate(self._ids):
