@@ -64,6 +64,7 @@ __all__ = [
     "check_layout",
     "generate_family",
     "generate_layout",
+    "generate_layout_and_graph",
     "generate_layouts",
     "layout_family",
     "with_noise",
@@ -106,8 +107,8 @@ class LayoutParams:
     passage_width_m: tuple[float, float] = (0.9, 1.3)
     end_margin_m: float = 0.7  # start / goal this far from the arena's end walls
     wall_thickness_m: float = 0.05
-    time_limit_factor: float = 3.0  # time limit = factor · T* + extra
-    time_limit_extra_s: float = 10.0
+    time_limit_factor: float = 2.0  # time limit = factor · T* + extra
+    time_limit_extra_s: float = 8.0
 
     @property
     def field(self) -> FieldSpec:
@@ -189,15 +190,15 @@ def _rect(x0: float, y0: float, x1: float, y1: float) -> Poly:
 
 def _shape_spec(shape: Circle | Poly) -> ObstacleSpec:
     if isinstance(shape[0], tuple):
-        return ObstacleSpec(polygons=(shape,))  # type: ignore[arg-type]
-    return ObstacleSpec(circles=(shape,))  # type: ignore[arg-type]
+        return ObstacleSpec(polygons=(shape,))
+    return ObstacleSpec(circles=(shape,))
 
 
 def _shape_points(shape: Circle | Poly) -> tuple[FloatArray, float]:
     """(points, radius): a disc is its centre and radius, a polygon its vertices and 0."""
     if isinstance(shape[0], tuple):
         return np.asarray(shape, dtype=np.float64), 0.0
-    cx, cy, r = shape  # type: ignore[misc]
+    cx, cy, r = shape
     return np.asarray([[cx, cy]], dtype=np.float64), float(r)
 
 
@@ -589,6 +590,18 @@ def generate_layout(
     Attempts are drawn from ``numpy.random.default_rng([seed, family number, index, attempt])``
     until one passes :func:`check_layout`.
     """
+    return generate_layout_and_graph(family, index, seed=seed, noise=noise, params=params)[0]
+
+
+def generate_layout_and_graph(
+    family: str,
+    index: int,
+    *,
+    seed: int = 0,
+    noise: bool = False,
+    params: LayoutParams | None = None,
+) -> tuple[Scenario, m.VisibilityGraph]:
+    """:func:`generate_layout` and the layout's :func:`sim.recorder.scenario_graph` (for L*)."""
     from sim.recorder import scenario_graph
 
     if family not in FAMILIES:
@@ -612,10 +625,11 @@ def generate_layout(
         )
         if not check_layout(sc, p.clearance_m, p.check_tolerance_m).solvable:
             continue
-        l_star, _ = scenario_graph(sc).shortest_path(s, g)
+        graph = scenario_graph(sc)
+        l_star, _ = graph.shortest_path(s, g)
         t_star = l_star / m.max_speed_mps(sc.robot)
         duration = p.time_limit_factor * t_star + p.time_limit_extra_s
-        return with_noise(dc.replace(sc, duration_s=round(duration, 1)), noise)
+        return with_noise(dc.replace(sc, duration_s=round(duration, 1)), noise), graph
     raise RuntimeError(f"{family} {index} (seed {seed}): no solvable layout in {_MAX_ATTEMPTS}")
 
 

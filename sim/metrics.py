@@ -7,6 +7,8 @@ runner and the Zenoh sim service produce the same numbers:
 - sharp turns: the direction of travel (taken only while speed > 0.05 m/s) turning by more than
   45° within 0.5 s; one unbroken stretch of such turning is one event;
 - angle over length: Σ|Δψ| / L in rad/m;
+- time stuck: the time during which the robot is less than 0.10 m from where it was 2 s before
+  (net progress under 0.05 m/s: parked, dithering or jittering in place);
 - clearance: robot surface to obstacle surface (static obstacles; field walls and other robots
   reported separately);
 - crash fouls from contact events (DESIGN.md §7);
@@ -37,6 +39,8 @@ __all__ = [
     "SHARP_TURN_ANGLE_RAD",
     "SHARP_TURN_MIN_SPEED_MPS",
     "SHARP_TURN_WINDOW_S",
+    "STUCK_MIN_PROGRESS_M",
+    "STUCK_WINDOW_S",
     "VisibilityGraph",
     "angle_over_length",
     "crash_fouls",
@@ -46,6 +50,7 @@ __all__ = [
     "polyline_length_m",
     "robot_clearance_m",
     "sharp_turns",
+    "stuck_time_s",
     "total_turn_rad",
     "velocities_from_positions",
     "wall_clearance_m",
@@ -57,6 +62,8 @@ SHARP_TURN_ANGLE_RAD = math.radians(45.0)
 SHARP_TURN_WINDOW_S = 0.5
 SHARP_TURN_MIN_SPEED_MPS = 0.05
 INFLATION_MARGIN_M = 0.05
+STUCK_WINDOW_S = 2.0
+STUCK_MIN_PROGRESS_M = 0.10
 CRASH_REL_SPEED_MPS = 1.5
 CRASH_SAME_SPEED_MPS = 0.3
 _ARC_SIDES = 32  # sides of the polygon that stands in for a full circle in the visibility graph
@@ -134,6 +141,34 @@ def sharp_turns(
         turning[lag:] |= within & (np.abs(psi[lag:] - psi[:-lag]) > angle_rad)
         lag += 1
     return int(np.count_nonzero(turning[1:] & ~turning[:-1])) if n > 1 else 0
+
+
+def stuck_time_s(
+    t_s: npt.ArrayLike,
+    xy: npt.ArrayLike,
+    *,
+    window_s: float = STUCK_WINDOW_S,
+    min_progress_m: float = STUCK_MIN_PROGRESS_M,
+) -> float:
+    """Seconds during which the robot is within ``min_progress_m`` of where it was ``window_s``
+    earlier (net speed under min_progress / window: parked, dithering or jittering in place).
+
+    Sample k (t ≥ t₀ + window) is stuck when |p(t_k) − p(t_k − window)| < ``min_progress_m``
+    (the earlier position linearly interpolated); each stuck sample counts for its interval to
+    the next sample.  The first ``window_s`` of the run never counts.
+    """
+    t = np.asarray(t_s, dtype=np.float64)
+    p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    if t.shape[0] < 2:
+        return 0.0
+    later = t >= t[0] + window_s - 1e-9
+    back = t[later] - window_s
+    px = np.interp(back, t, p[:, 0])
+    py = np.interp(back, t, p[:, 1])
+    stuck = np.zeros(t.shape[0], dtype=bool)
+    stuck[later] = np.hypot(p[later, 0] - px, p[later, 1] - py) < min_progress_m
+    dt = np.diff(t)
+    return float(np.sum(dt[stuck[:-1]]))
 
 
 def total_turn_rad(

@@ -24,6 +24,7 @@ import numpy as np
 from pfoa.geometry import StaticMap
 from pfoa.interface import PlannerProtocol
 from pfoa.registry import make_planner
+from sim.metrics import VisibilityGraph
 from sim.recorder import Recorder, RobotResult, RunResult, Trajectory, has_arrived
 from sim.scenario import RobotSpec, Scenario
 
@@ -58,8 +59,13 @@ def run_inproc(
     planner: str | None = None,
     progress: bool = False,
     planner_factory: PlannerFactory | None = None,
+    graph: VisibilityGraph | None = None,
 ) -> RunResult:
-    """Run ``scenario`` in this process; ``planner`` overrides every navigated robot's planner."""
+    """Run ``scenario`` in this process; ``planner`` overrides every navigated robot's planner.
+
+    ``graph``: the scenario's :func:`sim.recorder.scenario_graph`, when the caller has it (L*
+    for several runs of one layout without rebuilding it).
+    """
     from sim.world import World
 
     factory = planner_factory or default_planner_factory
@@ -69,7 +75,7 @@ def run_inproc(
     planners = {
         r.id: factory(planner or str(r.planner), r, scenario, world.static_map) for r in navigated
     }
-    recorder = Recorder(scenario, seed=seed, planner=planner)
+    recorder = Recorder(scenario, seed=seed, planner=planner, graph=graph)
     dt = scenario.control_dt_s
     n_ticks = round(scenario.duration_s / dt)
     tol = scenario.arrival_tolerance_m

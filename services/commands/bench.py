@@ -4,7 +4,10 @@
 (lockstep, fixed seeds 0..N−1) and writes ``DIR/table.md``, ``DIR/table.json`` and the figures;
 ``bench dynamic --out DIR`` runs the soccer-field scenes with K scripted movers and writes
 ``DIR/episodes.jsonl`` (one line per episode, as they finish), ``DIR/table.md``,
-``DIR/table.json`` and ``DIR/success_vs_k.png``.  See ``sim.evaluation`` and docs/results.md.
+``DIR/table.json`` and ``DIR/success_vs_k.png``; ``bench generalize --out DIR`` runs every
+method on generated layouts in families (``sim.layouts``) and writes ``DIR/episodes.jsonl``,
+``DIR/table.md``, ``DIR/table.json`` and one figure per family.  See ``sim.evaluation``,
+``sim.generalize`` and docs/results.md.
 """
 
 from __future__ import annotations
@@ -144,11 +147,42 @@ def register(sub: Any) -> None:
     )
     dp.set_defaults(func=_dynamic)
 
+    _register_generalize(bsub, _common)
+
     def _help(args: argparse.Namespace) -> int:
         p.print_help()
         return 2
 
     p.set_defaults(func=_help)
+
+
+def _register_generalize(bsub: Any, common: Any) -> None:
+    from sim.generalize import default_methods
+    from sim.layouts import FAMILIES
+
+    gp = bsub.add_parser(
+        "generalize",
+        help="every method on generated layouts in families (forests, doors, rooms, ...)",
+        description="Writes DIR/episodes.jsonl, DIR/table.md, DIR/table.json (by family and "
+        "method) and DIR/FAMILY.png (a sample of layouts with every method's path). The "
+        "layouts depend only on --seed, the family and the index: the same for every method "
+        "and for noise off and on.",
+    )
+    common(gp, default_methods())
+    gp.add_argument("--layouts", type=_positive, default=50, help="layouts per family (default 50)")
+    gp.add_argument(
+        "--families",
+        nargs="+",
+        choices=FAMILIES,
+        default=list(FAMILIES),
+        help=f"default: {' '.join(FAMILIES)}",
+    )
+    gp.add_argument("--seed", type=int, default=0, help="the layouts' stream (default 0)")
+    gp.add_argument(
+        "--noise", action="store_true", help="sensor noise and the Kalman pose on (default off)"
+    )
+    gp.add_argument("--no-figures", action="store_true", help="tables only")
+    gp.set_defaults(func=_generalize)
 
 
 def _meta(extra: dict[str, Any]) -> dict[str, Any]:
@@ -373,4 +407,89 @@ def _dynamic(args: argparse.Namespace) -> int:
     fig = plots.plot_success_vs_k(out / "success_vs_k.png", dynamic_rows(keep))
     print(md.read_text())
     print(f"table: {md}\njson: {js}\nfigure: {fig}")
+    return 0
+
+
+# ------------------------------------------------------------------------------ generalize
+
+
+def _generalize(args: argparse.Namespace) -> int:
+    from sim import plots
+    from sim.evaluation import run_tasks
+    from sim.generalize import (
+        FIGURE_LAYOUTS,
+        GeneralizeTask,
+        run_generalize_task,
+        write_generalize_table,
+    )
+
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    methods = tuple(args.methods)
+    # layout-major: layout i of every family before layout i + 1, so a partial run is balanced
+    tasks = [
+        GeneralizeTask(
+            fam, i, methods, seed=args.seed, noise=args.noise, keep_paths=i < FIGURE_LAYOUTS
+        )
+        for i in range(args.layouts)
+        for fam in args.families
+    ]
+    jsonl = out / "episodes.jsonl"
+    samples: dict[str, list[Any]] = {}
+    paths: dict[tuple[str, str], Any] = {}
+    with jsonl.open("w", encoding="utf-8") as fh:
+
+        def keep(res: dict[str, Any]) -> None:
+            for rec in res["records"]:
+                fh.write(json.dumps(rec, allow_nan=False) + "\n")
+            fh.flush()
+            sc = res["scenario"]
+            if sc is not None:
+                samples.setdefault(res["records"][0]["family"], []).append(sc)
+                for meth, xy in res["paths"].items():
+                    paths[(sc.name, meth)] = xy
+
+        t0 = time.perf_counter()
+        results = run_tasks(
+            run_generalize_task,
+            tasks,
+            jobs=args.jobs,
+            progress=not args.no_progress,
+            desc="bench generalize",
+            on_result=keep,
+        )
+        wall = time.perf_counter() - t0
+    order = {m: i for i, m in enumerate(methods)}
+    records = sorted(
+        (rec for res in results for rec in res["records"]),
+        key=lambda r: (r["family"], r["layout"], order[r["method"]]),
+    )
+    meta = _meta(
+        {
+            "layouts_per_family": args.layouts,
+            "families": " ".join(args.families),
+            "seed": args.seed,
+            "noise": args.noise,
+            "episodes": len(records),
+            "wall_s": round(wall, 1),
+            "cpu_s": round(sum(float(r["cpu_s"]) for r in records), 1),
+            "jobs": args.jobs,
+        }
+    )
+    md, js = write_generalize_table(out, records, meta=meta)
+    print(md.read_text())
+    if not args.no_figures:
+        for fam in args.families:
+            scs = sorted(samples.get(fam, []), key=lambda sc: sc.name)
+            if not scs:
+                continue
+            fig = plots.plot_overlay(
+                out / f"{fam}.png",
+                scs,
+                paths,
+                list(methods),
+                title=f"{fam}: layouts 0–{len(scs) - 1}" + (" (noise on)" if args.noise else ""),
+            )
+            print(f"figure: {fig}")
+    print(f"table: {md}\njson: {js}\n{len(records)} episodes in {wall:.1f} s")
     return 0
