@@ -97,8 +97,8 @@ _MAX_ATTEMPTS = 200
 class LayoutParams:
     """The arena, the clearance check and the time limit of generated layouts."""
 
-    arena_width_m: float = 8.0
-    arena_height_m: float = 5.0
+    arena_width_m: float = 7.0
+    arena_height_m: float = 4.5
     clearance_m: float = 0.25  # every layout solvable with this robot-surface clearance
     check_tolerance_m: float = 0.005  # the check's allowance for polygon round ends
     min_gap_m: float = 0.9  # forests: surface-to-surface gap between obstacles
