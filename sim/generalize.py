@@ -44,6 +44,7 @@ __all__ = [
     "EXCLUDED_METHODS",
     "FIGURE_LAYOUTS",
     "GeneralizeTask",
+    "complete_layouts",
     "default_methods",
     "episode_record",
     "generalize_rows",
@@ -89,6 +90,7 @@ def episode_record(result: Any, task: GeneralizeTask, method: str) -> dict[str, 
     return {
         "family": task.family,
         "layout": task.index,
+        "layout_seed": task.seed,
         "method": method,
         "noise": task.noise,
         "seed": result.seed,
@@ -161,6 +163,18 @@ def _row(family: str, method: str, recs: Sequence[Mapping[str, Any]]) -> dict[st
         "stuck_s_per_run": _mean([r["stuck_s"] for r in recs]),
         "cpu_s_per_run": _mean([r.get("cpu_s") for r in recs]),
     }
+
+
+def complete_layouts(records: Sequence[Mapping[str, Any]]) -> int:
+    """The largest n such that every (family, method) seen has layouts 0..n−1 (a partial run
+    is cut there, so every family and method is scored on the same layouts)."""
+    fams = {str(r["family"]) for r in records}
+    meths = {str(r["method"]) for r in records}
+    have = {(str(r["family"]), str(r["method"]), int(r["layout"])) for r in records}
+    n = 0
+    while all((f, mt, n) in have for f in fams for mt in meths):
+        n += 1
+    return n
 
 
 def generalize_rows(records: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:

@@ -182,6 +182,12 @@ def _register_generalize(bsub: Any, common: Any) -> None:
         "--noise", action="store_true", help="sensor noise and the Kalman pose on (default off)"
     )
     gp.add_argument("--no-figures", action="store_true", help="tables only")
+    gp.add_argument(
+        "--table-only",
+        action="store_true",
+        help="run nothing: rebuild the table and figures from DIR/episodes.jsonl and "
+        "DIR/paths.jsonl (of a partial run: the layouts every family and method completed)",
+    )
     gp.set_defaults(func=_generalize)
 
 
@@ -414,17 +420,54 @@ def _dynamic(args: argparse.Namespace) -> int:
 
 
 def _generalize(args: argparse.Namespace) -> int:
-    from sim import plots
-    from sim.evaluation import run_tasks
-    from sim.generalize import (
-        FIGURE_LAYOUTS,
-        GeneralizeTask,
-        run_generalize_task,
-        write_generalize_table,
-    )
-
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
+    wall = 0.0
+    if args.table_only:
+        records = _read_jsonl(out / "episodes.jsonl")
+        if not records:
+            print(f"error: no episodes in {out / 'episodes.jsonl'}", file=sys.stderr)
+            return 2
+    else:
+        records, wall = _generalize_run(args, out)
+    from sim.generalize import complete_layouts, write_generalize_table
+    from sim.layouts import FAMILIES
+
+    methods = list(dict.fromkeys(str(r["method"]) for r in records))
+    seen = {str(r["family"]) for r in records}
+    families = [f for f in FAMILIES if f in seen]
+    n_done = complete_layouts(records)
+    records = [r for r in records if int(r["layout"]) < n_done]
+    order = {m: i for i, m in enumerate(methods)}
+    records.sort(key=lambda r: (r["family"], r["layout"], order[r["method"]]))
+    noise = bool(records[0]["noise"]) if records else args.noise
+    seed = int(records[0].get("layout_seed", args.seed)) if records else args.seed
+    meta = _meta(
+        {
+            "layouts_per_family": n_done,
+            "families": " ".join(families),
+            "seed": seed,
+            "noise": noise,
+            "episodes": len(records),
+            "wall_s_this_call": round(wall, 1),
+            "cpu_s": round(sum(float(r.get("cpu_s", 0.0)) for r in records), 1),
+            "jobs": args.jobs,
+        }
+    )
+    md, js = write_generalize_table(out, records, meta=meta)
+    print(md.read_text())
+    if not args.no_figures:
+        for fig in _generalize_figures(out, families, methods, seed=seed, noise=noise):
+            print(f"figure: {fig}")
+    print(f"table: {md}\njson: {js}\n{len(records)} episodes")
+    return 0
+
+
+def _generalize_run(args: argparse.Namespace, out: Path) -> tuple[list[dict[str, Any]], float]:
+    """Run the tasks, appending to DIR/episodes.jsonl and DIR/paths.jsonl as they finish."""
+    from sim.evaluation import run_tasks
+    from sim.generalize import FIGURE_LAYOUTS, GeneralizeTask, run_generalize_task
+
     methods = tuple(args.methods)
     # layout-major: layout i of every family before layout i + 1, so a partial run is balanced
     tasks = [
@@ -434,20 +477,21 @@ def _generalize(args: argparse.Namespace) -> int:
         for i in range(args.layouts)
         for fam in args.families
     ]
-    jsonl = out / "episodes.jsonl"
-    samples: dict[str, list[Any]] = {}
-    paths: dict[tuple[str, str], Any] = {}
-    with jsonl.open("w", encoding="utf-8") as fh:
+    with (
+        (out / "episodes.jsonl").open("w", encoding="utf-8") as fh,
+        (out / "paths.jsonl").open("w", encoding="utf-8") as fp,
+    ):
 
         def keep(res: dict[str, Any]) -> None:
             for rec in res["records"]:
                 fh.write(json.dumps(rec, allow_nan=False) + "\n")
             fh.flush()
-            sc = res["scenario"]
-            if sc is not None:
-                samples.setdefault(res["records"][0]["family"], []).append(sc)
-                for meth, xy in res["paths"].items():
-                    paths[(sc.name, meth)] = xy
+            first = res["records"][0]
+            for meth, xy in res["paths"].items():
+                line = {"family": first["family"], "layout": first["layout"], "method": meth}
+                line["xy"] = [[round(float(x), 3), round(float(y), 3)] for x, y in xy]
+                fp.write(json.dumps(line, allow_nan=False) + "\n")
+            fp.flush()
 
         t0 = time.perf_counter()
         results = run_tasks(
@@ -459,37 +503,30 @@ def _generalize(args: argparse.Namespace) -> int:
             on_result=keep,
         )
         wall = time.perf_counter() - t0
-    order = {m: i for i, m in enumerate(methods)}
-    records = sorted(
-        (rec for res in results for rec in res["records"]),
-        key=lambda r: (r["family"], r["layout"], order[r["method"]]),
-    )
-    meta = _meta(
-        {
-            "layouts_per_family": args.layouts,
-            "families": " ".join(args.families),
-            "seed": args.seed,
-            "noise": args.noise,
-            "episodes": len(records),
-            "wall_s": round(wall, 1),
-            "cpu_s": round(sum(float(r["cpu_s"]) for r in records), 1),
-            "jobs": args.jobs,
-        }
-    )
-    md, js = write_generalize_table(out, records, meta=meta)
-    print(md.read_text())
-    if not args.no_figures:
-        for fam in args.families:
-            scs = sorted(samples.get(fam, []), key=lambda sc: sc.name)
-            if not scs:
-                continue
-            fig = plots.plot_overlay(
-                out / f"{fam}.png",
-                scs,
-                paths,
-                list(methods),
-                title=f"{fam}: layouts 0–{len(scs) - 1}" + (" (noise on)" if args.noise else ""),
-            )
-            print(f"figure: {fig}")
-    print(f"table: {md}\njson: {js}\n{len(records)} episodes in {wall:.1f} s")
-    return 0
+    return [rec for res in results for rec in res["records"]], wall
+
+
+def _generalize_figures(
+    out: Path, families: list[str], methods: list[str], *, seed: int, noise: bool
+) -> list[Path]:
+    """DIR/FAMILY.png: the sample layouts (regenerated) with the paths in DIR/paths.jsonl."""
+    import numpy as np
+
+    from sim import plots
+    from sim.layouts import generate_layout
+
+    paths: dict[tuple[str, str], Any] = {}
+    layouts: dict[str, set[int]] = {}
+    for line in _read_jsonl(out / "paths.jsonl"):
+        name = f"{line['family']}-{int(line['layout']):03d}"
+        paths[(name, str(line["method"]))] = np.asarray(line["xy"], dtype=np.float64)
+        layouts.setdefault(str(line["family"]), set()).add(int(line["layout"]))
+    figs = []
+    for fam in families:
+        idx = sorted(layouts.get(fam, ()))
+        if not idx:
+            continue
+        scs = [generate_layout(fam, i, seed=seed) for i in idx]
+        title = f"{fam}: layouts {idx[0]}–{idx[-1]}" + (", noise on" if noise else "")
+        figs.append(plots.plot_overlay(out / f"{fam}.png", scs, paths, methods, title=title))
+    return figs

@@ -293,3 +293,31 @@ def test_kb_u_trap_target_is_out_of_reach_of_the_rays() -> None:
     assert best_ratio(0.30) == pytest.approx(1.57, abs=0.01)
     assert best_ratio(0.30) > 1.5
     assert best_ratio(m.INFLATION_MARGIN_M) == pytest.approx(1.47, abs=0.01)
+
+
+def test_lstar_round_a_box_is_tangent_arc_edge_arc_tangent() -> None:
+    # a solid 2 x 2 box grown by 0.25 m (one hull for a convex polygon): over its top edge
+    box = ((4.0, -1.0), (6.0, -1.0), (6.0, 1.0), (4.0, 1.0))
+    length, path = _graph(ObstacleSpec(polygons=(box,))).shortest_path((0.0, 0.0), (10.0, 0.0))
+    R, d = 0.25, math.hypot(4.0, 1.0)
+    alpha = math.atan2(1.0, 4.0) + math.asin(R / d)  # the tangent's climb, turned back on the arc
+    exact = 2 * (math.sqrt(d * d - R * R) + R * alpha) + 2.0
+    assert exact <= length <= exact * 1.005
+    assert np.all(path[1:-1, 1] > 1.0) or np.all(path[1:-1, 1] < -1.0)
+
+
+def test_time_stuck_counts_parking_and_jitter_not_slow_progress() -> None:
+    t = np.round(np.arange(0.0, 10.0 + 1e-9, 0.05), 10)
+    # 0.3 m/s for 4 s, then parked at 1.2 m: stuck once 1.2 − 0.3 (t − 2) < 0.10, i.e. from
+    # t > 5.667 s: samples 5.70 .. 9.95, 86 intervals of 0.05 s
+    x = np.where(t < 4.0, 0.3 * t, 1.2)
+    xy = np.stack([x, np.zeros_like(x)], axis=1)
+    assert m.stuck_time_s(t, xy) == pytest.approx(86 * 0.05)
+    # jittering ±0.02 m in place for the whole run: stuck from t = 2 s on
+    jitter = np.stack([0.02 * np.sin(40.0 * t), np.zeros_like(t)], axis=1)
+    assert m.stuck_time_s(t, jitter) == pytest.approx(8.0)
+    # 0.06 m/s steady: 0.12 m in 2 s, never stuck; 0.04 m/s: always after 2 s
+    slow = np.stack([0.06 * t, np.zeros_like(t)], axis=1)
+    assert m.stuck_time_s(t, slow) == 0.0
+    assert m.stuck_time_s(t, 2 / 3 * slow) == pytest.approx(8.0)
+    assert m.stuck_time_s(t[:1], xy[:1]) == 0.0
