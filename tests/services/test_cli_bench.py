@@ -154,3 +154,52 @@ def test_paper_bench_compares_both_hybrid_astars_by_default() -> None:
     dynamic = parser.parse_args(["bench", "dynamic", "--out", "x"]).methods
     assert paper == ["pfoa", "bug", "hybrid-astar", "hybrid-astar-sensed", "apf"]
     assert dynamic == ["pfoa", "bug", "hybrid-astar", "apf"]
+
+
+def test_bench_generalize_smoke_then_table_only_of_a_partial_run(tmp_path: Path) -> None:
+    out = tmp_path / "gen"
+    args = ["bench", "generalize", "--out", str(out), "--no-progress"]
+    rc = main(
+        [*args, "--layouts", "2", "--families", "trap", "wall-doors", "--methods", "pfoa", "bug"]
+    )
+    assert rc == 0
+    doc = json.loads((out / "table.json").read_text())
+    assert doc["benchmark"] == "generalize" and doc["meta"]["layouts_per_family"] == 2
+    eps = doc["episodes"]
+    assert len(eps) == 2 * 2 * 2  # layouts x families x methods
+    # the same layouts for every method: one L* per (family, layout)
+    for fam in ("trap", "wall-doors"):
+        for i in (0, 1):
+            ls = {e["l_star_m"] for e in eps if e["family"] == fam and e["layout"] == i}
+            assert len(ls) == 1
+    rows = {(r["family"], r["method"]): r for r in doc["rows"]}
+    assert set(rows) == {(f, m) for f in ("trap", "wall-doors", "all") for m in ("pfoa", "bug")}
+    for r in rows.values():
+        lo, hi = r["success_ci95"]
+        assert 0.0 <= lo <= r["success"] <= hi <= 1.0
+        assert r["runs"] == (4 if r["family"] == "all" else 2)
+    md = (out / "table.md").read_text()
+    assert "| family | method | success | 95 % CI |" in md and "stuck s/run" in md
+    assert (out / "trap.png").stat().st_size > 0 and (out / "wall-doors.png").stat().st_size > 0
+    # cut the run short: layout 1 of one (family, method) missing → scored on layout 0 only
+    lines = (out / "episodes.jsonl").read_text().splitlines()
+    recs = [json.loads(ln) for ln in lines]
+    keep = [
+        ln
+        for ln, r in zip(lines, recs, strict=True)
+        if not (r["family"] == "trap" and r["layout"] == 1 and r["method"] == "bug")
+    ]
+    (out / "episodes.jsonl").write_text("\n".join(keep) + "\n")
+    assert main([*args, "--table-only", "--no-figures"]) == 0
+    doc = json.loads((out / "table.json").read_text())
+    assert doc["meta"]["layouts_per_family"] == 1 and len(doc["episodes"]) == 4
+
+
+def test_generalize_methods_come_from_the_registry() -> None:
+    from pfoa.registry import planner_names
+    from sim.generalize import default_methods
+
+    meths = default_methods()
+    assert "pfoa" in meths and "bug" in meths and "hybrid-astar-sensed" in meths
+    assert "hybrid-astar" not in meths  # it is handed the scene's map
+    assert set(meths) == set(planner_names()) - {"hybrid-astar"}
