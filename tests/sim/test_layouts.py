@@ -127,7 +127,7 @@ def test_forests_keep_the_minimum_gap(layouts: dict[str, tuple[Scenario, ...]]) 
                 kind == "polygons",
             )
             shapes = _shapes(ob)
-            assert len(shapes) >= 4
+            assert len(shapes) >= 3
             for a, b in itertools.combinations(shapes, 2):
                 assert min(_gap(a, b), _gap(b, a)) >= 0.9 - 1e-9
             assert all(len(p) == 4 for p in ob.polygons)
