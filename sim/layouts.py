@@ -46,6 +46,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sim import metrics as m
+from sim.bench.episode import NOISY_SENSORS
 from sim.scenario import (
     FieldSpec,
     GpsNoise,
@@ -141,17 +142,11 @@ _QUIET = SensorSpec(
     imu=ImuNoise(enabled=False),
     use_kalman_pose=False,
 )
-_NOISY = SensorSpec(
-    ir=IrNoise(enabled=True),
-    gps=GpsNoise(enabled=True),
-    imu=ImuNoise(enabled=True),
-    use_kalman_pose=True,
-)
 
 
 def with_noise(scenario: Scenario, noise: bool) -> Scenario:
     """The same layout with sensor noise and the Kalman pose on (``noise``) or all off."""
-    return dc.replace(scenario, sensors=_NOISY if noise else _QUIET, paper_mode=False)
+    return dc.replace(scenario, sensors=NOISY_SENSORS if noise else _QUIET, paper_mode=False)
 
 
 # ------------------------------------------------------------------------------ geometry

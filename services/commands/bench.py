@@ -4,23 +4,22 @@
 (lockstep, fixed seeds 0..N−1) and writes ``DIR/table.md``, ``DIR/table.json`` and the figures;
 ``bench dynamic --out DIR`` runs the soccer-field scenes with K scripted movers and writes
 ``DIR/episodes.jsonl`` (one line per episode, as they finish), ``DIR/table.md``,
-``DIR/table.json`` and ``DIR/success_vs_k.png``; ``bench generalize --out DIR`` runs every
-method on generated layouts in families (``sim.layouts``) and writes ``DIR/episodes.jsonl``,
-``DIR/table.md``, ``DIR/table.json`` and one figure per family.  See ``sim.evaluation``,
-``sim.generalize`` and docs/results.md.
+``DIR/table.json`` and ``DIR/success_vs_k.png``; ``bench generalize`` (in
+``services.commands.bench_generalize``) runs every method on generated layouts.  See
+``sim.bench`` and docs/results.md.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["register"]
+__all__ = ["add_common_options", "register"]
 
 
 def _csv(text: str) -> list[str]:
@@ -50,35 +49,43 @@ def _positive(text: str) -> int:
 
 
 def register(sub: Any) -> None:
-    from pfoa.registry import planner_names
-    from sim.evaluation import (
-        DYN_DURATION_S,
-        DYN_MOVERS,
-        DYN_NAVIGATED,
-        DYNAMIC_METHODS,
-        PAPER_METHODS,
-        PAPER_SCENARIOS,
-    )
-
     p = sub.add_parser(
         "bench",
         help="the paper's evaluation (Table 2, figures) and the dynamic-obstacle benchmark",
         description="Benchmarks run in this process, lockstep, with fixed seeds.",
     )
     bsub = p.add_subparsers(dest="bench", metavar="BENCH")
+    _register_paper(bsub)
+    _register_dynamic(bsub)
+    from services.commands.bench_generalize import register_generalize
 
-    def _common(q: argparse.ArgumentParser, methods: tuple[str, ...]) -> None:
-        """The options both benchmarks take."""
-        q.add_argument("--out", type=Path, required=True, metavar="DIR")
-        q.add_argument(
-            "--methods",
-            nargs="+",
-            choices=planner_names(),
-            default=list(methods),
-            help=f"default: {' '.join(methods)}",
-        )
-        q.add_argument("--jobs", type=_positive, default=2, help="worker processes, at most 2")
-        q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    register_generalize(bsub)
+
+    def _help(args: argparse.Namespace) -> int:
+        p.print_help()
+        return 2
+
+    p.set_defaults(func=_help)
+
+
+def add_common_options(q: argparse.ArgumentParser, methods: Sequence[str]) -> None:
+    """The options every bench takes: ``--out``, ``--methods``, ``--jobs``, ``--no-progress``."""
+    from pfoa.registry import planner_names
+
+    q.add_argument("--out", type=Path, required=True, metavar="DIR")
+    q.add_argument(
+        "--methods",
+        nargs="+",
+        choices=planner_names(),
+        default=list(methods),
+        help=f"default: {' '.join(methods)}",
+    )
+    q.add_argument("--jobs", type=_positive, default=2, help="worker processes, at most 2")
+    q.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _register_paper(bsub: Any) -> None:
+    from sim.bench.paper import PAPER_METHODS, PAPER_SCENARIOS
 
     pp = bsub.add_parser(
         "paper",
@@ -86,7 +93,7 @@ def register(sub: Any) -> None:
         description="Writes DIR/table.md, DIR/table.json (mean ± sd over seeds, the paper's "
         "Table 2 beside ours) and the figures (PNG).",
     )
-    _common(pp, PAPER_METHODS)
+    add_common_options(pp, PAPER_METHODS)
     pp.add_argument("--seeds", type=_positive, default=5, help="seeds 0..N-1 (default 5)")
     pp.add_argument(
         "--scenarios",
@@ -104,6 +111,10 @@ def register(sub: Any) -> None:
     pp.add_argument("--no-figures", action="store_true", help="tables only")
     pp.set_defaults(func=_paper)
 
+
+def _register_dynamic(bsub: Any) -> None:
+    from sim.bench.dynamic import DYN_DURATION_S, DYN_MOVERS, DYN_NAVIGATED, DYNAMIC_METHODS
+
     dp = bsub.add_parser(
         "dynamic",
         help="soccer-field scenes with K scripted movers",
@@ -111,7 +122,7 @@ def register(sub: Any) -> None:
         "DIR/success_vs_k.png. Episodes run episode-major (every K and method of episode e "
         "before episode e+1), so a partial run is balanced.",
     )
-    _common(dp, DYNAMIC_METHODS)
+    add_common_options(dp, DYNAMIC_METHODS)
     dp.add_argument(
         "--episodes", type=_positive, default=100, help="episodes per K and method (default 100)"
     )
@@ -147,52 +158,9 @@ def register(sub: Any) -> None:
     )
     dp.set_defaults(func=_dynamic)
 
-    _register_generalize(bsub, _common)
-
-    def _help(args: argparse.Namespace) -> int:
-        p.print_help()
-        return 2
-
-    p.set_defaults(func=_help)
-
-
-def _register_generalize(bsub: Any, common: Any) -> None:
-    from sim.generalize import default_methods
-    from sim.layouts import FAMILIES
-
-    gp = bsub.add_parser(
-        "generalize",
-        help="every method on generated layouts in families (forests, doors, rooms, ...)",
-        description="Writes DIR/episodes.jsonl, DIR/table.md, DIR/table.json (by family and "
-        "method) and DIR/FAMILY.png (a sample of layouts with every method's path). The "
-        "layouts depend only on --seed, the family and the index: the same for every method "
-        "and for noise off and on.",
-    )
-    common(gp, default_methods())
-    gp.add_argument("--layouts", type=_positive, default=50, help="layouts per family (default 50)")
-    gp.add_argument(
-        "--families",
-        nargs="+",
-        choices=FAMILIES,
-        default=list(FAMILIES),
-        help=f"default: {' '.join(FAMILIES)}",
-    )
-    gp.add_argument("--seed", type=int, default=0, help="the layouts' stream (default 0)")
-    gp.add_argument(
-        "--noise", action="store_true", help="sensor noise and the Kalman pose on (default off)"
-    )
-    gp.add_argument("--no-figures", action="store_true", help="tables only")
-    gp.add_argument(
-        "--table-only",
-        action="store_true",
-        help="run nothing: rebuild the table and figures from DIR/episodes.jsonl and "
-        "DIR/paths.jsonl (of a partial run: the layouts every family and method completed)",
-    )
-    gp.set_defaults(func=_generalize)
-
 
 def _meta(extra: dict[str, Any]) -> dict[str, Any]:
-    from sim.evaluation import git_commit
+    from sim.bench.tables import git_commit
 
     argv = ["pfoa-soccer", *sys.argv[1:]] if sys.argv[0].endswith("pfoa-soccer") else None
     meta: dict[str, Any] = {"commit": git_commit()}
@@ -207,13 +175,8 @@ def _meta(extra: dict[str, Any]) -> dict[str, Any]:
 
 
 def _paper(args: argparse.Namespace) -> int:
-    from sim.evaluation import (
-        PaperTask,
-        paper_scenario,
-        run_paper_task,
-        run_tasks,
-        write_paper_table,
-    )
+    from sim.bench.paper import PaperTask, paper_scenario, run_paper_task, write_paper_table
+    from sim.bench.pool import run_tasks
     from sim.scenarios import ScenarioError
 
     try:
@@ -273,7 +236,8 @@ def _paper_figures(
     noise: bool,
 ) -> list[Path]:
     from sim import plots
-    from sim.evaluation import PAPER_ARENAS, trace_run
+    from sim.bench.paper import PAPER_ARENAS
+    from sim.bench.traces import trace_run
 
     figs: list[Path] = []
     arenas = [scenarios[n] for n in scenarios if n in PAPER_ARENAS]
@@ -312,31 +276,10 @@ def _paper_figures(
 # --------------------------------------------------------------------------------- dynamic
 
 
-def _read_jsonl(path: Path) -> list[dict[str, Any]]:
-    out: list[dict[str, Any]] = []
-    if not path.is_file():
-        return out
-    for line in path.read_text(encoding="utf-8").splitlines():
-        line = line.strip()
-        if not line:
-            continue
-        try:
-            out.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue  # a line cut short by an interrupted run
-    return out
-
-
 def _dynamic(args: argparse.Namespace) -> int:
     from sim import plots
-    from sim.evaluation import (
-        DYN_DURATION_S,
-        DynamicTask,
-        dynamic_rows,
-        run_dynamic_task,
-        run_tasks,
-        write_dynamic_table,
-    )
+    from sim.bench.dynamic import DYN_DURATION_S, dynamic_rows, write_dynamic_table
+    from sim.bench.pool import read_jsonl
 
     if not args.time_limit > 0.0:
         print("error: --time-limit must be > 0", file=sys.stderr)
@@ -344,56 +287,14 @@ def _dynamic(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     jsonl = out / "episodes.jsonl"
-    keep: list[dict[str, Any]] = []
     wall = 0.0
     if args.table_only:
-        keep = _read_jsonl(jsonl)
+        keep = read_jsonl(jsonl)
         if not keep:
             print(f"error: no episodes in {jsonl}", file=sys.stderr)
             return 2
     else:
-        tasks = [
-            DynamicTask(k, meth, e, n_navigated=args.navigated, duration_s=args.time_limit)
-            for e in range(args.episodes)
-            for k in args.movers
-            for meth in args.methods
-        ]
-        if args.resume:
-            wanted = {t.key for t in tasks}
-            keep = [
-                r
-                for r in _read_jsonl(jsonl)
-                if (int(r["k_movers"]), str(r["method"]), int(r["episode"])) in wanted
-                and int(r.get("n_navigated", args.navigated)) == args.navigated
-                and float(r.get("time_limit_s", args.time_limit)) == args.time_limit
-            ]
-            done = {(int(r["k_movers"]), str(r["method"]), int(r["episode"])) for r in keep}
-            tasks = [t for t in tasks if t.key not in done]
-            text = "".join(json.dumps(r, allow_nan=False) + "\n" for r in keep)
-            jsonl.write_text(text, encoding="utf-8")
-        else:
-            jsonl.write_text("", encoding="utf-8")
-        fh = jsonl.open("a", encoding="utf-8")
-
-        def append(rec: dict[str, Any]) -> None:
-            fh.write(json.dumps(rec, allow_nan=False) + "\n")
-            fh.flush()
-
-        t0 = time.perf_counter()
-        try:
-            new = run_tasks(
-                run_dynamic_task,
-                tasks,
-                jobs=args.jobs,
-                progress=not args.no_progress,
-                desc="bench dynamic",
-                on_result=append,
-            )
-        finally:
-            fh.close()
-        wall = time.perf_counter() - t0
-        keep = keep + new
-        print(f"{len(new)} episodes in {wall:.1f} s", file=sys.stderr)
+        keep, wall = _run_dynamic(args, jsonl)
     key = {m: i for i, m in enumerate(args.methods)}
     keep.sort(key=lambda r: (key.get(r["method"], 99), r["k_movers"], r["episode"]))
     counts: dict[tuple[str, int], int] = {}
@@ -416,117 +317,39 @@ def _dynamic(args: argparse.Namespace) -> int:
     return 0
 
 
-# ------------------------------------------------------------------------------ generalize
+def _run_dynamic(args: argparse.Namespace, jsonl: Path) -> tuple[list[dict[str, Any]], float]:
+    """Run the episodes (``--resume``: those not yet in ``jsonl``); every record, wall s."""
+    from sim.bench.dynamic import DynamicTask, run_dynamic_task
+    from sim.bench.pool import read_jsonl, run_tasks_to_jsonl
 
-
-def _generalize(args: argparse.Namespace) -> int:
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    wall = 0.0
-    if args.table_only:
-        records = _read_jsonl(out / "episodes.jsonl")
-        if not records:
-            print(f"error: no episodes in {out / 'episodes.jsonl'}", file=sys.stderr)
-            return 2
-    else:
-        records, wall = _generalize_run(args, out)
-    from sim.generalize import complete_layouts, write_generalize_table
-    from sim.layouts import FAMILIES
-
-    methods = list(dict.fromkeys(str(r["method"]) for r in records))
-    seen = {str(r["family"]) for r in records}
-    families = [f for f in FAMILIES if f in seen]
-    n_done = complete_layouts(records)
-    records = [r for r in records if int(r["layout"]) < n_done]
-    order = {m: i for i, m in enumerate(methods)}
-    records.sort(key=lambda r: (r["family"], r["layout"], order[r["method"]]))
-    noise = bool(records[0]["noise"]) if records else args.noise
-    seed = int(records[0].get("layout_seed", args.seed)) if records else args.seed
-    meta = _meta(
-        {
-            "layouts_per_family": n_done,
-            "families": " ".join(families),
-            "seed": seed,
-            "noise": noise,
-            "episodes": len(records),
-            "wall_s_this_call": round(wall, 1),
-            "cpu_s": round(sum(float(r.get("cpu_s", 0.0)) for r in records), 1),
-            "jobs": args.jobs,
-        }
-    )
-    md, js = write_generalize_table(out, records, meta=meta)
-    print(md.read_text())
-    if not args.no_figures:
-        for fig in _generalize_figures(out, families, methods, seed=seed, noise=noise):
-            print(f"figure: {fig}")
-    print(f"table: {md}\njson: {js}\n{len(records)} episodes")
-    return 0
-
-
-def _generalize_run(args: argparse.Namespace, out: Path) -> tuple[list[dict[str, Any]], float]:
-    """Run the tasks, appending to DIR/episodes.jsonl and DIR/paths.jsonl as they finish."""
-    from sim.evaluation import run_tasks
-    from sim.generalize import FIGURE_LAYOUTS, GeneralizeTask, run_generalize_task
-
-    methods = tuple(args.methods)
-    # layout-major: layout i of every family before layout i + 1, so a partial run is balanced
     tasks = [
-        GeneralizeTask(
-            fam, i, methods, seed=args.seed, noise=args.noise, keep_paths=i < FIGURE_LAYOUTS
-        )
-        for i in range(args.layouts)
-        for fam in args.families
+        DynamicTask(k, meth, e, n_navigated=args.navigated, duration_s=args.time_limit)
+        for e in range(args.episodes)
+        for k in args.movers
+        for meth in args.methods
     ]
-    with (
-        (out / "episodes.jsonl").open("w", encoding="utf-8") as fh,
-        (out / "paths.jsonl").open("w", encoding="utf-8") as fp,
-    ):
-
-        def keep(res: dict[str, Any]) -> None:
-            for rec in res["records"]:
-                fh.write(json.dumps(rec, allow_nan=False) + "\n")
-            fh.flush()
-            first = res["records"][0]
-            for meth, xy in res["paths"].items():
-                line = {"family": first["family"], "layout": first["layout"], "method": meth}
-                line["xy"] = [[round(float(x), 3), round(float(y), 3)] for x, y in xy]
-                fp.write(json.dumps(line, allow_nan=False) + "\n")
-            fp.flush()
-
-        t0 = time.perf_counter()
-        results = run_tasks(
-            run_generalize_task,
-            tasks,
-            jobs=args.jobs,
-            progress=not args.no_progress,
-            desc="bench generalize",
-            on_result=keep,
-        )
-        wall = time.perf_counter() - t0
-    return [rec for res in results for rec in res["records"]], wall
-
-
-def _generalize_figures(
-    out: Path, families: list[str], methods: list[str], *, seed: int, noise: bool
-) -> list[Path]:
-    """DIR/FAMILY.png: the sample layouts (regenerated) with the paths in DIR/paths.jsonl."""
-    import numpy as np
-
-    from sim import plots
-    from sim.layouts import generate_layout
-
-    paths: dict[tuple[str, str], Any] = {}
-    layouts: dict[str, set[int]] = {}
-    for line in _read_jsonl(out / "paths.jsonl"):
-        name = f"{line['family']}-{int(line['layout']):03d}"
-        paths[(name, str(line["method"]))] = np.asarray(line["xy"], dtype=np.float64)
-        layouts.setdefault(str(line["family"]), set()).add(int(line["layout"]))
-    figs = []
-    for fam in families:
-        idx = sorted(layouts.get(fam, ()))
-        if not idx:
-            continue
-        scs = [generate_layout(fam, i, seed=seed) for i in idx]
-        title = f"{fam}: layouts {idx[0]}–{idx[-1]}" + (", noise on" if noise else "")
-        figs.append(plots.plot_overlay(out / f"{fam}.png", scs, paths, methods, title=title))
-    return figs
+    keep: list[dict[str, Any]] = []
+    if args.resume:
+        wanted = {t.key for t in tasks}
+        keep = [
+            r
+            for r in read_jsonl(jsonl)
+            if (int(r["k_movers"]), str(r["method"]), int(r["episode"])) in wanted
+            and int(r.get("n_navigated", args.navigated)) == args.navigated
+            and float(r.get("time_limit_s", args.time_limit)) == args.time_limit
+        ]
+        done = {(int(r["k_movers"]), str(r["method"]), int(r["episode"])) for r in keep}
+        tasks = [t for t in tasks if t.key not in done]
+    t0 = time.perf_counter()
+    new = run_tasks_to_jsonl(
+        run_dynamic_task,
+        tasks,
+        jsonl,
+        keep=keep,
+        jobs=args.jobs,
+        progress=not args.no_progress,
+        desc="bench dynamic",
+    )
+    wall = time.perf_counter() - t0
+    print(f"{len(new)} episodes in {wall:.1f} s", file=sys.stderr)
+    return keep + new, wall

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from services.cli import main
-from sim.evaluation import PAPER_TABLE2
+from sim.bench.paper import PAPER_TABLE2
 
 PAPER_COLUMNS = (
     "time s",
@@ -197,7 +197,7 @@ def test_bench_generalize_smoke_then_table_only_of_a_partial_run(tmp_path: Path)
 
 def test_generalize_methods_come_from_the_registry() -> None:
     from pfoa.registry import planner_names
-    from sim.generalize import default_methods
+    from sim.bench.generalize import default_methods
 
     meths = default_methods()
     assert "pfoa" in meths and "bug" in meths and "hybrid-astar-sensed" in meths

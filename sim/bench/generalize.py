@@ -31,13 +31,8 @@ import numpy as np
 import numpy.typing as npt
 
 from sim import metrics as m
-from sim.evaluation import (
-    METHOD_LABELS,
-    _md_head,
-    _md_table,
-    _write_json,
-    wilson_interval,
-)
+from sim.bench.stats import wilson_interval
+from sim.bench.tables import METHOD_LABELS, md_head, md_table, write_table
 from sim.layouts import FAMILIES, LayoutParams, generate_layout_and_graph
 
 __all__ = [
@@ -204,8 +199,6 @@ def write_generalize_table(
     meta: Mapping[str, Any] | None = None,
 ) -> tuple[Path, Path]:
     """``out_dir/table.md`` and ``out_dir/table.json`` (rows and every episode)."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     rows = generalize_rows(records)
     meta = dict(meta or {})
     p = LayoutParams()
@@ -216,8 +209,7 @@ def write_generalize_table(
         "rows": rows,
         "episodes": [dict(r) for r in records],
     }
-    jpath = _write_json(out, doc)
-    lines = _md_head("Generalization benchmark (generated layouts)", meta)
+    lines = md_head("Generalization benchmark (generated layouts)", meta)
     lines.append(
         "success: arrived within the layout's time limit (Wilson 95 % interval); contacts per "
         "run (runs with any); min clearance: robot surface to the nearest obstacle or arena "
@@ -258,7 +250,5 @@ def write_generalize_table(
                 _f(r["cpu_s_per_run"], 2),
             ]
         )
-    lines += _md_table(header, body)
-    mpath = out / "table.md"
-    mpath.write_text("\n".join(lines) + "\n")
-    return mpath, jpath
+    lines += md_table(header, body)
+    return write_table(out_dir, doc, lines)
