@@ -28,6 +28,7 @@ from sim.loop import (
     TickLoop,
     n_ticks,
 )
+from sim.metrics import VisibilityGraph
 from sim.recorder import Recorder, RobotResult, RunResult, Trajectory
 from sim.scenario import RobotSpec, Scenario
 
@@ -66,14 +67,19 @@ def run_inproc(
     planner: str | None = None,
     progress: bool = False,
     planner_factory: PlannerFactory | None = None,
+    graph: VisibilityGraph | None = None,
 ) -> RunResult:
-    """Run ``scenario`` in this process; ``planner`` overrides every navigated robot's planner."""
+    """Run ``scenario`` in this process; ``planner`` overrides every navigated robot's planner.
+
+    ``graph``: the scenario's :func:`sim.recorder.scenario_graph`, when the caller has it (L*
+    for several runs of one layout without rebuilding it).
+    """
     from sim.world import World
 
     world = World(scenario, seed=seed)
     obs = world.reset(seed=seed)
     source = PlannerSource(scenario, make_planners(scenario, world, planner, planner_factory))
-    recorder = Recorder(scenario, seed=seed, planner=planner)
+    recorder = Recorder(scenario, seed=seed, planner=planner, graph=graph)
     observers: list[Observer] = [RecorderObserver(recorder)]
     if progress:
         observers.append(ProgressObserver(n_ticks(scenario), scenario.name))

@@ -4,7 +4,9 @@
 (lockstep, fixed seeds 0..N−1) and writes ``DIR/table.md``, ``DIR/table.json`` and the figures;
 ``bench dynamic --out DIR`` runs the soccer-field scenes with K scripted movers and writes
 ``DIR/episodes.jsonl`` (one line per episode, as they finish), ``DIR/table.md``,
-``DIR/table.json`` and ``DIR/success_vs_k.png``.  See ``sim.bench`` and docs/results.md.
+``DIR/table.json`` and ``DIR/success_vs_k.png``; ``bench generalize`` (in
+``services.commands.bench_generalize``) runs every method on generated layouts.  See
+``sim.bench`` and docs/results.md.
 """
 
 from __future__ import annotations
@@ -55,6 +57,9 @@ def register(sub: Any) -> None:
     bsub = p.add_subparsers(dest="bench", metavar="BENCH")
     _register_paper(bsub)
     _register_dynamic(bsub)
+    from services.commands.bench_generalize import register_generalize
+
+    register_generalize(bsub)
 
     def _help(args: argparse.Namespace) -> int:
         p.print_help()

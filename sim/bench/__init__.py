@@ -3,7 +3,8 @@
 The benches (lockstep and seeded: the same arguments give the same numbers):
 
 - :mod:`sim.bench.paper` — the paper's Table 2 and the Koren–Borenstein layouts;
-- :mod:`sim.bench.dynamic` — soccer-field scenes with K scripted movers.
+- :mod:`sim.bench.dynamic` — soccer-field scenes with K scripted movers;
+- :mod:`sim.bench.generalize` — generated layouts in families (:mod:`sim.layouts`).
 
 The pieces (each module's docstring gives its small API):
 
