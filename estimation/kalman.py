@@ -1,13 +1,42 @@
-"""Pose filter: a constant-velocity Kalman filter (filterpy ``KalmanFilter``) over GPS and IMU.
+"""Pose filter: a Kalman filter (filterpy ``KalmanFilter``) over GPS and IMU, driven by the
+commanded velocity.
 
-State ``[x, y, yaw, vx, vy, omega]`` (field frame, SI).  Process noise: piecewise-constant white
-acceleration (σ_a linear, σ_α angular) per axis.  Measurements: GPS (x, y) with its σ, IMU (yaw,
-yaw rate); the yaw innovation is wrapped to (−π, π] and the yaw state kept there.
+State ``x = [x, y, yaw, vx, vy, omega]`` (field frame, SI).  Measurements: GPS (x, y) with its σ,
+IMU (yaw, yaw rate); the yaw innovation is wrapped to (−π, π] and the yaw state kept there.
+
+**Predict step with the command as control input.**  The drive follows its wheel command with
+a lag (the wheels ramp toward it at a bounded acceleration), so the velocity states are pulled
+toward the commanded velocity ``u = [u_x, u_y, u_ω]`` — the forward kinematics of the wheel
+speeds last sent, rotated into the field frame with the yaw at mid-step,
+``ψ_m = yaw + ω·dt/2`` — as a first-order lag of time constant τ (``command_lag_s``)::
+
+    v̇ = (u − v)/τ + w,        ṗ = v                    (p = x, y, yaw;  v = vx, vy, ω)
+
+held constant over the step (zero-order hold), with a = e^(−dt/τ) and b = τ(1 − a)::
+
+    x⁻ = F x + B u,   P⁻ = F P Fᵀ + Q
+
+        ⎡ I   b·I ⎤        ⎡ (dt − b)·I ⎤
+    F = ⎢         ⎥,   B = ⎢            ⎥          (I: 3×3, one row per axis)
+        ⎣ 0   a·I ⎦        ⎣ (1 − a)·I  ⎦
+
+i.e. p⁻ = p + b·v + (dt − b)·u and v⁻ = a·v + (1 − a)·u, the exact solution of the lag over dt.
+Q is piecewise-constant white acceleration per axis, G = [dt²/2, dt]ᵀ, Q = σ² G Gᵀ, with the
+σ's of the commanded model (``cmd_accel_sigma_mps2``, ``cmd_ang_accel_sigma_radps2``): what the
+lag does not explain — the ramp's shape (a bounded acceleration, not an exponential), wheel
+slip, pushes and contacts.  τ → ∞ gives a = 1, b = dt, B = 0: the constant-velocity model.
+
+**Without a command** (``predict(dt)``: none received yet, or the last one too old to trust) the
+filter predicts with that constant-velocity model and the white-acceleration σ's
+``accel_sigma_mps2``, ``ang_accel_sigma_radps2``::
+
+    F = ⎡ I  dt·I ⎤,   B u = 0
+        ⎣ 0    I  ⎦
 
 Used by the simulator for every robot and stand-alone by the "localize" service for real robots::
 
     f = PoseFilter()
-    f.predict(dt_s)            # before each measurement batch
+    f.predict(dt_s, cmd)       # before each measurement batch; cmd = body (vx, vy, ω) or None
     f.update_gps(x, y, sigma)  # when a fix arrives
     f.update_imu(yaw, yaw_rate)
     est = f.estimate()         # PoseEstimate(x_m, y_m, yaw_rad, vx_mps, vy_mps, cov 3×3)
@@ -18,8 +47,11 @@ zero); ``predict`` before that only ages the covariance.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -45,6 +77,19 @@ class PoseFilterParams:
     init_omega_sigma_radps: float = 1.0
     default_yaw_sigma_rad: float = 0.01
     default_yaw_rate_sigma_radps: float = 0.01
+    # the commanded-velocity model (predict with a command): the velocity's lag behind the
+    # command, and the white acceleration the lag does not explain
+    command_lag_s: float = 0.1
+    cmd_accel_sigma_mps2: float = 1.0
+    cmd_ang_accel_sigma_radps2: float = 6.0
+    use_command: bool = True  # False: every predict is constant-velocity (commands ignored)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.command_lag_s) and self.command_lag_s > 0.0):
+            raise ValueError(f"command_lag_s must be finite and > 0, got {self.command_lag_s!r}")
+
+    def replace(self, **changes: Any) -> PoseFilterParams:
+        return dataclasses.replace(self, **changes)
 
 
 @dataclass(frozen=True)
@@ -63,17 +108,38 @@ class PoseEstimate:
         return [float(v) for v in np.asarray(self.cov).reshape(9)]
 
 
-def _cv_matrices(dt: float, p: PoseFilterParams) -> tuple[FloatArray, FloatArray]:
-    """Constant-velocity F and piecewise-white-acceleration Q for step ``dt``."""
-    F = np.eye(6)
-    F[_IX, _IVX] = F[_IY, _IVY] = F[_IYAW, _IW] = dt
-    qa = p.accel_sigma_mps2**2
-    qw = p.ang_accel_sigma_radps2**2
+def _white_accel_q(dt: float, sigma_a: float, sigma_alpha: float) -> FloatArray:
+    """Piecewise-constant white acceleration per axis: Q = σ² G Gᵀ, G = [dt²/2, dt]ᵀ."""
     block = np.array([[dt**4 / 4.0, dt**3 / 2.0], [dt**3 / 2.0, dt**2]])
     Q = np.zeros((6, 6))
-    for (i, j), q in (((_IX, _IVX), qa), ((_IY, _IVY), qa), ((_IYAW, _IW), qw)):
-        Q[np.ix_([i, j], [i, j])] = q * block
-    return F, Q
+    pairs = ((_IX, _IVX), (_IY, _IVY), (_IYAW, _IW))
+    for (i, j), s in zip(pairs, (sigma_a, sigma_a, sigma_alpha), strict=True):
+        Q[np.ix_([i, j], [i, j])] = s**2 * block
+    return Q
+
+
+def _cv_matrices(dt: float, p: PoseFilterParams) -> tuple[FloatArray, FloatArray]:
+    """Constant-velocity F (p⁻ = p + dt·v, v⁻ = v) and its Q for step ``dt``."""
+    F = np.eye(6)
+    F[_IX, _IVX] = F[_IY, _IVY] = F[_IYAW, _IW] = dt
+    return F, _white_accel_q(dt, p.accel_sigma_mps2, p.ang_accel_sigma_radps2)
+
+
+def _cmd_matrices(dt: float, p: PoseFilterParams) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """F, B and Q of the commanded-velocity model for step ``dt`` (module docstring)::
+
+    a = e^(−dt/τ),  b = τ(1 − a);   p⁻ = p + b·v + (dt − b)·u,   v⁻ = a·v + (1 − a)·u
+    """
+    a = math.exp(-dt / p.command_lag_s)
+    b = p.command_lag_s * (1.0 - a)
+    F = np.eye(6)
+    B = np.zeros((6, 3))
+    for k, (i, j) in enumerate(((_IX, _IVX), (_IY, _IVY), (_IYAW, _IW))):
+        F[i, j] = b
+        F[j, j] = a
+        B[i, k] = dt - b
+        B[j, k] = 1.0 - a
+    return F, B, _white_accel_q(dt, p.cmd_accel_sigma_mps2, p.cmd_ang_accel_sigma_radps2)
 
 
 def _initial_cov(p: PoseFilterParams) -> FloatArray:
@@ -89,6 +155,19 @@ _H_BOTH: FloatArray = np.vstack([_H_GPS, _H_IMU])
 for _h in (_H_GPS, _H_IMU, _H_BOTH):
     _h.setflags(write=False)  # module-level constants stay constant
 del _h
+
+
+_M = TypeVar("_M")
+
+
+def _cached(cache: dict[float, _M], dt_s: float, make: Callable[[], _M]) -> _M:
+    """The model matrices for step ``dt_s``, made once (a few distinct steps are kept)."""
+    got = cache.get(dt_s)
+    if got is None:
+        got = make()
+        if len(cache) < 16:
+            cache[dt_s] = got
+    return got
 
 
 class PoseFilter:
@@ -111,8 +190,11 @@ class PoseFilter:
     def initialized(self) -> bool:
         return self._bank.initialized
 
-    def predict(self, dt_s: float) -> None:
-        self._bank.predict(dt_s)
+    def predict(self, dt_s: float, cmd_body: tuple[float, float, float] | None = None) -> None:
+        """Advance ``dt_s``; ``cmd_body``: the commanded body velocity (vx, vy, ω) over the step
+        (the forward kinematics of the wheel speeds last sent), or None (constant velocity)."""
+        u = None if cmd_body is None else np.asarray(cmd_body, dtype=np.float64).reshape(1, 3)
+        self._bank.predict(dt_s, u)
 
     def _imu_sigmas(
         self, yaw_sigma_rad: float | None, rate_sigma: float | None
@@ -175,13 +257,14 @@ class PoseFilterBank:
     equal to N separate ``PoseFilter`` s (tested).  ``estimate(i)`` is robot i's pose.
     """
 
-    __slots__ = ("_F_cache", "_has_pos", "_has_yaw", "_kf", "n", "params")
+    __slots__ = ("_cmd_cache", "_cv_cache", "_has_pos", "_has_yaw", "_kf", "n", "params")
 
     def __init__(self, n: int, params: PoseFilterParams | None = None) -> None:
         self.params = params or PoseFilterParams()
         self.n = n
         self._kf = KalmanFilter(dim_x=6, dim_z=2)
-        self._F_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
+        self._cv_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
+        self._cmd_cache: dict[float, tuple[FloatArray, FloatArray, FloatArray]] = {}
         self._has_pos = False
         self._has_yaw = False
         self.reset()
@@ -196,18 +279,31 @@ class PoseFilterBank:
     def initialized(self) -> bool:
         return self._has_pos and self._has_yaw
 
-    def predict(self, dt_s: float) -> None:
+    def predict(self, dt_s: float, cmd_body: FloatArray | None = None) -> None:
+        """Advance every robot by ``dt_s``.  ``cmd_body`` (N, 3): each robot's commanded body
+        velocity (vx, vy, ω) over the step — the control input u, rotated here into the field
+        frame at the mid-step yaw; None, before the first GPS fix and IMU reading, or with
+        ``params.use_command`` False: the constant-velocity model (module docstring)."""
         _check_dt(dt_s)
         if dt_s == 0.0:
             return
-        cached = self._F_cache.get(dt_s)
-        if cached is None:
-            cached = _cv_matrices(dt_s, self.params)
-            if len(self._F_cache) < 16:
-                self._F_cache[dt_s] = cached
-        F, Q = cached
-        self._kf.predict(F=F, Q=Q)
+        if cmd_body is None or not self.params.use_command or not self.initialized:
+            F, Q = _cached(self._cv_cache, dt_s, lambda: _cv_matrices(dt_s, self.params))
+            self._kf.predict(F=F, Q=Q)
+        else:
+            F, B, Q = _cached(self._cmd_cache, dt_s, lambda: _cmd_matrices(dt_s, self.params))
+            self._kf.predict(u=self._field_command(cmd_body, dt_s), B=B, F=F, Q=Q)
         self._wrap_yaw()
+
+    def _field_command(self, cmd_body: FloatArray, dt_s: float) -> FloatArray:
+        """(3, N) u: body (vx, vy) rotated by ψ_m = yaw + ω·dt/2 into the field frame, and ω."""
+        c = np.asarray(cmd_body, dtype=np.float64)
+        if c.shape != (self.n, 3) or not np.isfinite(c).all():
+            raise ValueError(f"cmd_body must be {self.n}×3 finite floats, got shape {c.shape}")
+        x = self._kf.x
+        psi = x[_IYAW] + 0.5 * dt_s * x[_IW]
+        cos, sin = np.cos(psi), np.sin(psi)
+        return np.vstack([cos * c[:, 0] - sin * c[:, 1], sin * c[:, 0] + cos * c[:, 1], c[:, 2]])
 
     def _wrap_yaw(self) -> None:
         yaw = self._kf.x[_IYAW]

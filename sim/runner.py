@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from estimation import PoseFilterParams
 from pfoa.geometry import StaticMap
 from pfoa.interface import PlannerProtocol
 from pfoa.registry import make_planner
@@ -58,12 +59,14 @@ def run_inproc(
     planner: str | None = None,
     progress: bool = False,
     planner_factory: PlannerFactory | None = None,
+    filter_params: PoseFilterParams | None = None,
 ) -> RunResult:
-    """Run ``scenario`` in this process; ``planner`` overrides every navigated robot's planner."""
+    """Run ``scenario`` in this process; ``planner`` overrides every navigated robot's planner;
+    ``filter_params``: the simulator's pose filter (default ``PoseFilterParams()``)."""
     from sim.world import World
 
     factory = planner_factory or default_planner_factory
-    world = World(scenario, seed=seed)
+    world = World(scenario, seed=seed, filter_params=filter_params)
     obs = world.reset(seed=seed)
     navigated = scenario.navigated
     planners = {

@@ -23,8 +23,9 @@ depend on which other robots exist.  ``reset(seed=None)`` replays the current se
 
 Observations are computed at the end of each tick (and by ``reset``) and kept: ``observe()``
 returns them again without drawing noise.  ``pose`` is the Kalman estimate (one filterpy
-``KalmanFilter`` over all robots, ``estimation.PoseFilterBank``), or the true pose with zero
-covariance when ``sensors.use_kalman_pose`` is False or in paper mode.
+``KalmanFilter`` over all robots, ``estimation.PoseFilterBank``, predicting with each robot's
+commanded velocity — the forward kinematics of its wheel command — as control input), or the
+true pose with zero covariance when ``sensors.use_kalman_pose`` is False or in paper mode.
 
 Contacts (``sim.contacts``): ``drain_contacts()`` returns the begin/end events since the last
 call; drain every tick (the queue is not bounded).  ``truth()`` wraps yaw to (−π, π];
@@ -453,8 +454,8 @@ class World:
         imu_sy, imu_sw = self._imu.yaw_sigma_rad, self._imu.yaw_rate_sigma_radps
         if self._use_kalman and n:
             bank = self._filters
-            if prev_time_s is not None:
-                bank.predict(sc.control_dt_s)
+            if prev_time_s is not None:  # control input: the commanded body velocity
+                bank.predict(sc.control_dt_s, self._cmd @ self._fwd_T)
             if gps_xy is not None:
                 bank.update_gps_imu(
                     gps_xy[:, 0], gps_xy[:, 1], sigma, imu_yaw, imu_rate, imu_sy, imu_sw
