@@ -7,6 +7,7 @@ here, so a robot's own software can use it as it is.
 
 from __future__ import annotations
 
+from estimation.drive import DriveRamp
 from estimation.kalman import PoseEstimate, PoseFilter, PoseFilterBank, PoseFilterParams
 
-__all__ = ["PoseEstimate", "PoseFilter", "PoseFilterBank", "PoseFilterParams"]
+__all__ = ["DriveRamp", "PoseEstimate", "PoseFilter", "PoseFilterBank", "PoseFilterParams"]

@@ -5,10 +5,13 @@ State ``x = [x, y, yaw, vx, vy, omega]`` (field frame, SI).  Measurements: GPS (
 IMU (yaw, yaw rate); the yaw innovation is wrapped to (−π, π] and the yaw state kept there.
 
 **Predict step with the command as control input.**  The drive follows its wheel command with
-a lag (the wheels ramp toward it at a bounded acceleration), so the velocity states are pulled
-toward the commanded velocity ``u = [u_x, u_y, u_ω]`` — the forward kinematics of the wheel
-speeds last sent, rotated into the field frame with the yaw at mid-step,
-``ψ_m = yaw + ω·dt/2`` — as a first-order lag of time constant τ (``command_lag_s``)::
+a lag: the wheels ramp toward it at a bounded acceleration (modelled by
+:class:`estimation.DriveRamp`, whose forward kinematics give the commanded body velocity over the
+step), and what that model leaves out — traction, a drive that differs from it — is a short
+residual lag.  So the velocity states are pulled toward the commanded velocity
+``u = [u_x, u_y, u_ω]`` — the body velocity the caller gives, rotated into the field frame with
+the yaw at mid-step, ``ψ_m = yaw + ω·dt/2`` — as a first-order lag of time constant τ
+(``command_lag_s``)::
 
     v̇ = (u − v)/τ + w,        ṗ = v                    (p = x, y, yaw;  v = vx, vy, ω)
 
@@ -23,8 +26,8 @@ held constant over the step (zero-order hold), with a = e^(−dt/τ) and b = τ(
 i.e. p⁻ = p + b·v + (dt − b)·u and v⁻ = a·v + (1 − a)·u, the exact solution of the lag over dt.
 Q is piecewise-constant white acceleration per axis, G = [dt²/2, dt]ᵀ, Q = σ² G Gᵀ, with the
 σ's of the commanded model (``cmd_accel_sigma_mps2``, ``cmd_ang_accel_sigma_radps2``): what the
-lag does not explain — the ramp's shape (a bounded acceleration, not an exponential), wheel
-slip, pushes and contacts.  τ → ∞ gives a = 1, b = dt, B = 0: the constant-velocity model.
+model does not explain — wheel slip, pushes and contacts, a ramp that differs from the model.
+τ → ∞ gives a = 1, b = dt, B = 0: the constant-velocity model.
 
 **Without a command** (``predict(dt)``: none received yet, or the last one too old to trust) the
 filter predicts with that constant-velocity model and the white-acceleration σ's
@@ -77,9 +80,9 @@ class PoseFilterParams:
     init_omega_sigma_radps: float = 1.0
     default_yaw_sigma_rad: float = 0.01
     default_yaw_rate_sigma_radps: float = 0.01
-    # the commanded-velocity model (predict with a command): the velocity's lag behind the
-    # command, and the white acceleration the lag does not explain
-    command_lag_s: float = 0.1
+    # the commanded-velocity model (predict with a command): the velocity's residual lag
+    # behind the commanded (ramped) velocity, and the white acceleration it does not explain
+    command_lag_s: float = 0.02
     cmd_accel_sigma_mps2: float = 1.0
     cmd_ang_accel_sigma_radps2: float = 6.0
     use_command: bool = True  # False: every predict is constant-velocity (commands ignored)

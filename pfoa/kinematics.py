@@ -53,6 +53,12 @@ class KiwiDrive:
         out: FloatArray = self._inverse @ np.array([vx_mps, vy_mps, omega_radps])
         return out
 
+    @property
+    def forward_matrix(self) -> FloatArray:
+        """A copy of the 3×3 forward kinematics: body (vₓ, v_y, ω) = M · φ̇."""
+        out: FloatArray = self._forward.copy()
+        return out
+
     def forward(self, wheel_speeds_radps: npt.ArrayLike) -> tuple[float, float, float]:
         """Wheel speeds φ̇ (rad/s) → body velocity (vₓ, v_y, ω)."""
         phi = np.asarray(wheel_speeds_radps, dtype=np.float64).reshape(3)

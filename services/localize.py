@@ -1,9 +1,19 @@
-"""Localization service for real robots: raw ``gps`` + ``imu`` in, Kalman ``pose`` out.
+"""Localization service for real robots: raw ``gps`` + ``imu`` (and ``cmd/wheels``) in, Kalman
+``pose`` out.
 
 The simulator publishes ``pose`` itself; a real robot publishes only its raw fixes, and this
-service runs the same constant-velocity Kalman filter (:class:`estimation.PoseFilter`, filterpy)
-for it.  It predicts to each IMU sample's time, fuses the yaw, fuses GPS fixes when they come,
-and publishes ``pose`` after every IMU sample (the pose is what triggers navigation).
+service runs the same Kalman filter (:class:`estimation.PoseFilter`, filterpy) for it.  It
+predicts to each IMU sample's time, fuses the yaw, fuses GPS fixes when they come, and publishes
+``pose`` after every IMU sample (the pose is what triggers navigation).
+
+The predict step's control input is the robot's commanded velocity: the service subscribes to
+the robot's ``cmd/wheels`` and keeps the last command, saturated as the drive saturates it,
+ramps a model of the wheels toward it (:class:`estimation.DriveRamp`, the acceleration limit of
+``LocalizeConfig.robot``) and gives the filter the forward kinematics of the modelled wheel
+speeds.  A command is used while it is at most ``command_max_age_s`` older (by its ``time_s``,
+the robot's clock) than the step it predicts to; after that the robot's watchdog stops the
+wheels, so the model ramps them toward zero, but the filter predicts with constant velocity (as
+before the first command): whether the robot really stopped is not known.
 """
 
 from __future__ import annotations
@@ -14,9 +24,12 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import zenoh
 
-from estimation import PoseFilter
+from estimation import DriveRamp, PoseFilter
+from pfoa.kinematics import KiwiDrive
+from pfoa.robot import RobotParams
 from schemas import keys
 from services.lifecycle import StopFlag
 from services.transport import (
@@ -40,6 +53,8 @@ class LocalizeConfig:
     field: str = "field0"
     zenoh: ZenohEndpoints = dataclasses.field(default_factory=ZenohEndpoints)
     gps_sigma_floor_m: float = 0.01  # a fix claiming less is clamped to this
+    robot: RobotParams = dataclasses.field(default_factory=RobotParams)  # its kinematics
+    command_max_age_s: float = 0.25  # an older wheel command is not used (the robot's watchdog)
 
 
 class RobotLocalizer:
@@ -54,9 +69,15 @@ class RobotLocalizer:
         self.drops = DropCounter()
         self._lock = threading.Lock()
         self._filter = PoseFilter()
+        self._kiwi = KiwiDrive(cfg.robot)
+        self._drive = DriveRamp(1, self._kiwi.forward_matrix, cfg.robot.max_wheel_accel_radps2)
         self._have_fix = False
         self._last_time_s: float | None = None
+        self._cmd_wheels: np.ndarray | None = None
+        self._cmd_time_s = 0.0
         self._published = 0
+        self._commands = 0
+        self._fixes = 0
         self._pose_pub = declare_msgpack_publisher(
             session, keys.robot_key(field_name, robot_id, "pose")
         )
@@ -66,7 +87,9 @@ class RobotLocalizer:
                 session, keys.robot_key(field_name, robot_id, kind), kind, handler, self.drops,
                 name=name,
             )
-            for kind, handler in (("gps", self._on_gps), ("imu", self._on_imu))
+            for kind, handler in (
+                ("gps", self._on_gps), ("imu", self._on_imu), ("wheels", self._on_wheels),
+            )
         ]  # fmt: skip
         self._q = session.declare_queryable(
             keys.robot_key(field_name, robot_id, "robot_state"), self._on_state
@@ -81,10 +104,27 @@ class RobotLocalizer:
             self._advance(float(msg["time_s"]))
             self._filter.update_gps(float(msg["x_m"]), float(msg["y_m"]), sigma)
             self._have_fix = True
+            self._fixes += 1
+
+    def _on_wheels(self, key: str, msg: dict[str, Any]) -> None:
+        wheels = self._kiwi.saturate([float(w) for w in msg["wheel_speeds_radps"]])
+        with self._lock:
+            self._cmd_wheels = wheels
+            self._cmd_time_s = float(msg["time_s"])
+            self._commands += 1
 
     def _advance(self, t: float) -> None:
         if self._last_time_s is not None and t > self._last_time_s:
-            self._filter.predict(t - self._last_time_s)
+            dt = t - self._last_time_s
+            cmd: tuple[float, float, float] | None = None
+            if self._cmd_wheels is None:
+                pass
+            elif t - self._cmd_time_s > self.cfg.command_max_age_s:  # stale: the watchdog
+                self._drive.advance(np.zeros(3), dt)
+            else:
+                u = self._drive.advance(self._cmd_wheels, dt)[0]
+                cmd = (float(u[0]), float(u[1]), float(u[2]))
+            self._filter.predict(dt, cmd)
             self._last_time_s = t
         elif self._last_time_s is None:
             self._last_time_s = t
@@ -120,6 +160,8 @@ class RobotLocalizer:
                 "source": "localize",
                 "robot": self.robot_id,
                 "poses_published": self._published,
+                "fixes_received": self._fixes,
+                "commands_received": self._commands,
                 "dropped": self.drops.snapshot(),
             }
         reply_msg(query, "state", state, keys.robot_key(self.field, self.robot_id, "robot_state"))

@@ -24,8 +24,9 @@ depend on which other robots exist.  ``reset(seed=None)`` replays the current se
 Observations are computed at the end of each tick (and by ``reset``) and kept: ``observe()``
 returns them again without drawing noise.  ``pose`` is the Kalman estimate (one filterpy
 ``KalmanFilter`` over all robots, ``estimation.PoseFilterBank``, predicting with each robot's
-commanded velocity — the forward kinematics of its wheel command — as control input), or the
-true pose with zero covariance when ``sensors.use_kalman_pose`` is False or in paper mode.
+commanded velocity as control input: its wheel command ramped by ``estimation.DriveRamp``, through
+the forward kinematics), or the true pose with zero covariance when ``sensors.use_kalman_pose`` is
+False or in paper mode.
 
 Contacts (``sim.contacts``): ``drain_contacts()`` returns the begin/end events since the last
 call; drain every tick (the queue is not bounded).  ``truth()`` wraps yaw to (−π, π];
@@ -46,7 +47,7 @@ import numpy.typing as npt
 import pymunk
 import pymunk.batch as pbatch
 
-from estimation import PoseEstimate, PoseFilterBank, PoseFilterParams
+from estimation import DriveRamp, PoseEstimate, PoseFilterBank, PoseFilterParams
 from pfoa.geometry import StaticMap
 from pfoa.kinematics import KiwiDrive
 from sim.bodies import BodyParams, build_static, make_robot
@@ -233,6 +234,8 @@ class World:
                 self._movers[i] = make_mover(spec.mover, float(spec.start[2]), rng)
         # one filterpy KalmanFilter for all robots (same schedule → same covariance)
         self._filters = PoseFilterBank(n, self.filter_params)
+        # the filter's model of the wheels (it knows the commands, not the wheels' speeds)
+        self._drive_model = DriveRamp(n, self.kiwi.forward_matrix, sc.robot.max_wheel_accel_radps2)
         self._tick = 0
         self._ir_last: FloatArray = np.full((n, sc.robot.n_ir), np.inf)
         self._truth_arr: FloatArray = np.zeros((n, 6))
@@ -454,8 +457,9 @@ class World:
         imu_sy, imu_sw = self._imu.yaw_sigma_rad, self._imu.yaw_rate_sigma_radps
         if self._use_kalman and n:
             bank = self._filters
-            if prev_time_s is not None:  # control input: the commanded body velocity
-                bank.predict(sc.control_dt_s, self._cmd @ self._fwd_T)
+            if prev_time_s is not None:  # control input: the modelled drive's body velocity
+                u = self._drive_model.advance(self._cmd, sc.control_dt_s)
+                bank.predict(sc.control_dt_s, u)
             if gps_xy is not None:
                 bank.update_gps_imu(
                     gps_xy[:, 0], gps_xy[:, 1], sigma, imu_yaw, imu_rate, imu_sy, imu_sw

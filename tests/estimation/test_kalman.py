@@ -154,3 +154,140 @@ def test_filter_bank_equals_separate_filters() -> None:
         np.testing.assert_allclose(d, 0.0, atol=1e-9)
         np.testing.assert_allclose(bank.estimate(i).cov, f.estimate().cov, atol=1e-12)
     assert len(bank.estimates()) == n
+
+
+# --------------------------------------------------------------------------- control input
+
+
+def _at(x: float, y: float, yaw: float, params: PoseFilterParams) -> PoseFilter:
+    """A filter at rest at (x, y, yaw): position σ 0.1 m, yaw σ 0.01, ω σ 0.02."""
+    f = PoseFilter(params)
+    f.update_gps(x, y, 0.1)
+    f.update_imu(yaw, 0.0, 0.01, 0.02)
+    return f
+
+
+def test_predict_with_a_command_by_hand() -> None:
+    """x⁻ = F x + B u, P⁻ = F P Fᵀ + Q with τ = 0.1/ln 2 s and dt = 0.1 s, so a = e^(−dt/τ) = ½
+    and b = τ(1 − a) = 0.05/ln 2: facing +y (yaw π/2), a body command of 0.6 m/s forward is
+    u = (0, 0.6) in the field frame; the velocity goes halfway to it, v⁻ = a·0 + ½·0.6 = 0.3,
+    and y⁻ = 2 + b·0 + (dt − b)·0.6."""
+    tau, dt = 0.1 / math.log(2.0), 0.1
+    p = PoseFilterParams(command_lag_s=tau, cmd_accel_sigma_mps2=0.5)
+    f = _at(1.0, 2.0, math.pi / 2, p)
+    f.predict(dt, (0.6, 0.0, 0.0))
+    b = 0.05 / math.log(2.0)
+    x, y, yaw, vx, vy, w = f.state
+    assert vy == pytest.approx(0.3, abs=1e-12)
+    assert vx == pytest.approx(0.0, abs=1e-12)
+    assert y == pytest.approx(2.0 + (dt - b) * 0.6, abs=1e-12)  # 2.0167...
+    assert y == pytest.approx(2.016719, abs=1e-6)
+    assert x == pytest.approx(1.0, abs=1e-12)
+    assert (yaw, w) == pytest.approx((math.pi / 2, 0.0), abs=1e-12)
+    cov = f.estimate().cov
+    # P⁻_xx = P_xx + b²·P_vxvx + σ²·dt⁴/4 (0.5 m/s initial speed σ)
+    assert cov[0, 0] == pytest.approx(0.1**2 + b**2 * 0.5**2 + 0.5**2 * dt**4 / 4, abs=1e-15)
+    # the velocity's variance shrinks by a² (the command pulls it) and gains σ²·dt²
+    f2 = _at(1.0, 2.0, math.pi / 2, p)
+    f2.predict(dt, (0.6, 0.0, 0.0))
+    kf = f2._bank._kf
+    assert kf.P[4, 4] == pytest.approx(0.25 * 0.5**2 + 0.5**2 * dt**2, abs=1e-15)
+    assert kf.P[1, 4] == pytest.approx(b * 0.5 * 0.5**2 + 0.5**2 * dt**3 / 2, abs=1e-15)
+
+
+def test_the_command_is_rotated_at_the_mid_step_yaw() -> None:
+    """While turning at ω, the body command is rotated by ψ + ω·dt/2."""
+    p = PoseFilterParams(command_lag_s=1e-6)  # a ≈ 0: the velocity becomes the command
+    f = PoseFilter(p)
+    f.update_gps(0.0, 0.0, 0.1)
+    f.update_imu(0.3, 1.0, 0.01, 0.02)
+    f.predict(0.2, (0.5, 0.0, 1.0))
+    _, _, yaw, vx, vy, w = f.state
+    psi = 0.3 + 0.5 * 0.2 * 1.0
+    assert (vx, vy) == pytest.approx((0.5 * math.cos(psi), 0.5 * math.sin(psi)), abs=1e-9)
+    assert w == pytest.approx(1.0, abs=1e-9)
+    assert yaw == pytest.approx(0.3 + 0.2 * 1.0, abs=1e-6)
+
+
+def test_no_command_and_switched_off_are_constant_velocity() -> None:
+    """``predict(dt)`` and ``use_command=False`` give the constant-velocity model, bit for bit;
+    before the filter is initialised the command is not used either."""
+    rng = np.random.default_rng(3)
+    fs = [PoseFilter(), PoseFilter(), PoseFilter(PoseFilterParams(use_command=False))]
+    for k in range(40):
+        if k:
+            fs[0].predict(0.05)
+            fs[1].predict(0.05, (0.3, -0.2, 0.5))
+            fs[2].predict(0.05, (0.3, -0.2, 0.5))
+        z = rng.normal(size=4) * 0.05 + np.array([1.0, 2.0, 0.3, 0.1])
+        for f in fs:
+            f.update_gps_imu(z[0], z[1], 0.05, z[2], z[3], 0.01, 0.02)
+    np.testing.assert_array_equal(fs[2].state, fs[0].state)
+    assert not np.array_equal(fs[1].state, fs[0].state)
+    g = PoseFilter()
+    g.predict(0.1, (0.6, 0.0, 0.0))  # not initialised: ages the covariance only
+    np.testing.assert_array_equal(g.state, np.zeros(6))
+
+
+def test_a_long_lag_tends_to_constant_velocity() -> None:
+    """τ → ∞: a → 1, b → dt, B → 0 — the command no longer matters."""
+    f = _at(0.0, 0.0, 0.0, PoseFilterParams(command_lag_s=1e9))
+    g = _at(0.0, 0.0, 0.0, PoseFilterParams())
+    for h in (f, g):
+        h.update_gps(0.1, 0.0, 0.1)  # some velocity in the state
+    f.predict(0.1, (0.6, 0.3, 1.0))
+    g.predict(0.1)
+    np.testing.assert_allclose(f.state, g.state, atol=1e-8)
+
+
+def test_bank_with_commands_equals_separate_filters() -> None:
+    n = 3
+    rng = np.random.default_rng(4)
+    bank = PoseFilterBank(n)
+    singles = [PoseFilter() for _ in range(n)]
+    for k in range(30):
+        cmd = rng.normal(size=(n, 3)) * 0.3
+        if k:
+            bank.predict(0.05, cmd)
+            for i, f in enumerate(singles):
+                f.predict(0.05, tuple(cmd[i]))
+        x, y = rng.normal(size=n), rng.normal(size=n)
+        yaw, rate = rng.uniform(-3, 3, n), rng.normal(size=n)
+        bank.update_gps_imu(x, y, 0.05, yaw, rate, 0.01, 0.02)
+        for i, f in enumerate(singles):
+            f.update_gps_imu(x[i], y[i], 0.05, yaw[i], rate[i], 0.01, 0.02)
+    for i, f in enumerate(singles):
+        np.testing.assert_allclose(bank.states[i], f.state, atol=1e-9)
+    with pytest.raises(ValueError, match="cmd_body"):
+        bank.predict(0.05, np.zeros((n + 1, 3)))
+    with pytest.raises(ValueError, match="command_lag_s"):
+        PoseFilterParams(command_lag_s=0.0)
+
+
+def _reversal_error(seed: int, params: PoseFilterParams) -> tuple[float, float]:
+    """A robot shuttling sideways at 0.5 m/s, reversing every second: the position error (mean,
+    max) of the simulator's Kalman pose over the 0.5 s after each reversal."""
+    sc = Scenario(
+        name="t",
+        field=FieldSpec(0.0, 0.0, 6.0, 4.0),
+        robots=(RobotSpec("a", (3.0, 2.0, 0.0)),),
+        sensors=SensorSpec(),  # GPS σ 0.05 m at 10 Hz, IMU on, Kalman pose
+    )
+    w = World(sc, seed=seed, filter_params=params)
+    legs = [tuple(w.kiwi.inverse(0.0, v, 0.0)) for v in (0.5, -0.5)]
+    errs = []
+    for k in range(240):
+        obs = w.step({"a": legs[(k // 20) % 2]})["a"]
+        t = w.truth()["a"]
+        if k >= 40 and (k + 1) % 20 < 10:  # the first 0.5 s of each leg, after the first two
+            errs.append(math.hypot(obs.pose.x_m - t.x_m, obs.pose.y_m - t.y_m))
+    return float(np.mean(errs)), float(np.max(errs))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_command_shortens_the_lag_after_a_sideways_reversal(seed: int) -> None:
+    with_cmd = _reversal_error(seed, PoseFilterParams())
+    without = _reversal_error(seed, PoseFilterParams(use_command=False))
+    assert without[0] > 0.06  # the constant-velocity pose trails each reversal
+    assert with_cmd[0] < 0.5 * without[0]
+    assert with_cmd[1] < without[1]
