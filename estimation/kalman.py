@@ -29,12 +29,18 @@ Q is piecewise-constant white acceleration per axis, G = [dt²/2, dt]ᵀ, Q = σ
 model does not explain — wheel slip, pushes and contacts, a ramp that differs from the model.
 τ → ∞ gives a = 1, b = dt, B = 0: the constant-velocity model.
 
-**Without a command** (``predict(dt)``: none received yet, or the last one too old to trust) the
-filter predicts with that constant-velocity model and the white-acceleration σ's
+**Without a command** (``predict(dt)``: none received yet, or the last one too old to trust),
+and through a GPS dropout once the last fix is older than ``command_max_fix_age_s``, the
+filter predicts with the constant-velocity model and the white-acceleration σ's
 ``accel_sigma_mps2``, ``ang_accel_sigma_radps2``::
 
     F = ⎡ I  dt·I ⎤,   B u = 0
         ⎣ 0    I  ⎦
+
+The dropout rule: the commanded model's small process noise says what the drive does between
+fixes, not how far dead reckoning drifts over many seconds (slip, a blocked robot, a drive unlike
+its model), so without fixes its position σ would barely grow and the safety layer's
+pose-uncertain stop would never come.  The constant-velocity model's σ grows as before.
 
 Used by the simulator for every robot and stand-alone by the "localize" service for real robots::
 
@@ -86,6 +92,8 @@ class PoseFilterParams:
     cmd_accel_sigma_mps2: float = 1.0
     cmd_ang_accel_sigma_radps2: float = 6.0
     use_command: bool = True  # False: every predict is constant-velocity (commands ignored)
+    # the command is used only while the last GPS fix is at most this old (module docstring)
+    command_max_fix_age_s: float = 1.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.command_lag_s) and self.command_lag_s > 0.0):
@@ -260,7 +268,9 @@ class PoseFilterBank:
     equal to N separate ``PoseFilter`` s (tested).  ``estimate(i)`` is robot i's pose.
     """
 
-    __slots__ = ("_cmd_cache", "_cv_cache", "_has_pos", "_has_yaw", "_kf", "n", "params")
+    __slots__ = (
+        "_cmd_cache", "_cv_cache", "_has_pos", "_has_yaw", "_kf", "_since_fix_s", "n", "params",
+    )  # fmt: skip
 
     def __init__(self, n: int, params: PoseFilterParams | None = None) -> None:
         self.params = params or PoseFilterParams()
@@ -270,6 +280,7 @@ class PoseFilterBank:
         self._cmd_cache: dict[float, tuple[FloatArray, FloatArray, FloatArray]] = {}
         self._has_pos = False
         self._has_yaw = False
+        self._since_fix_s = 0.0
         self.reset()
 
     def reset(self) -> None:
@@ -277,6 +288,7 @@ class PoseFilterBank:
         self._kf.P = _initial_cov(self.params)
         self._has_pos = False
         self._has_yaw = False
+        self._since_fix_s = 0.0
 
     @property
     def initialized(self) -> bool:
@@ -290,7 +302,9 @@ class PoseFilterBank:
         _check_dt(dt_s)
         if dt_s == 0.0:
             return
-        if cmd_body is None or not self.params.use_command or not self.initialized:
+        self._since_fix_s += dt_s
+        stale = self._since_fix_s > self.params.command_max_fix_age_s  # a GPS dropout
+        if cmd_body is None or not self.params.use_command or not self.initialized or stale:
             F, Q = _cached(self._cv_cache, dt_s, lambda: _cv_matrices(dt_s, self.params))
             self._kf.predict(F=F, Q=Q)
         else:
@@ -318,6 +332,7 @@ class PoseFilterBank:
         return out
 
     def update_gps(self, x_m: FloatArray, y_m: FloatArray, sigma_m: float) -> None:
+        self._since_fix_s = 0.0
         if not self._has_pos:
             self._kf.x[_IX], self._kf.x[_IY] = x_m, y_m
             self._kf.P[_IX, _IX] = self._kf.P[_IY, _IY] = sigma_m**2
@@ -352,6 +367,7 @@ class PoseFilterBank:
             self.update_gps(x_m, y_m, sigma_m)
             self.update_imu(yaw_rad, yaw_rate_radps, yaw_sigma_rad, yaw_rate_sigma_radps)
             return
+        self._since_fix_s = 0.0
         r = sigma_m**2
         z = np.vstack([x_m, y_m, self._yaw_z(yaw_rad), yaw_rate_radps])
         R = np.diag([r, r, yaw_sigma_rad**2, yaw_rate_sigma_radps**2])

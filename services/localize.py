@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from estimation import DriveRamp, PoseFilter
+from estimation import DriveRamp, PoseFilter, PoseFilterParams
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
 from schemas import keys
@@ -54,6 +54,7 @@ class LocalizeConfig:
     zenoh: ZenohEndpoints = dataclasses.field(default_factory=ZenohEndpoints)
     gps_sigma_floor_m: float = 0.01  # a fix claiming less is clamped to this
     robot: RobotParams = dataclasses.field(default_factory=RobotParams)  # its kinematics
+    filter: PoseFilterParams = dataclasses.field(default_factory=PoseFilterParams)
     command_max_age_s: float = 0.25  # an older wheel command is not used (the robot's watchdog)
 
 
@@ -68,7 +69,7 @@ class RobotLocalizer:
         self.cfg = cfg
         self.drops = DropCounter()
         self._lock = threading.Lock()
-        self._filter = PoseFilter()
+        self._filter = PoseFilter(cfg.filter)
         self._kiwi = KiwiDrive(cfg.robot)
         self._drive = DriveRamp(1, self._kiwi.forward_matrix, cfg.robot.max_wheel_accel_radps2)
         self._have_fix = False

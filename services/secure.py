@@ -10,7 +10,7 @@ principal           may
 ``nav-{id}``        put only ``robot/{id}/cmd/**`` and ``robot/{id}/nav/**``; subscribe its own
                     ir/pose/goal/imu and the clock; query the scenario; answer its state
 ``robot-{id}``      a real robot: put its own ir/gps/imu/pose; subscribe its own cmd/wheels
-``localize-{id}``   subscribe its own gps/imu; put its own pose
+``localize-{id}``   subscribe its own gps/imu/cmd/wheels; put its own pose
 ``referee``         put only ``referee/**``; subscribe truth/contacts; query ``log/**``; answer
                     ``referee/**``
 ``viewer``          subscribe and query anything under ``soccer/{field}/``; put nothing
@@ -255,7 +255,7 @@ def _grants(p: Principal, fld: str) -> list[tuple[str, list[str], list[str], lis
         return [
             ("publish", ["ingress"], _PUT, [f"{R}/pose"]),
             see_subs,
-            *listen([f"{R}/gps", f"{R}/imu"]),
+            *listen([f"{R}/gps", f"{R}/imu", f"{R}/cmd/wheels"]),
             *serve([f"{R}/state"]),
             token(f"{F}/alive/localize/{p.robot}"),
         ]

@@ -291,3 +291,34 @@ def test_the_command_shortens_the_lag_after_a_sideways_reversal(seed: int) -> No
     assert without[0] > 0.06  # the constant-velocity pose trails each reversal
     assert with_cmd[0] < 0.5 * without[0]
     assert with_cmd[1] < without[1]
+
+
+def test_a_gps_dropout_falls_back_to_constant_velocity() -> None:
+    """Past ``command_max_fix_age_s`` without a fix the filter predicts as without commands, so
+    its position σ passes the safety layer's 0.5 m within seconds; a fix brings the command back."""
+    p = PoseFilterParams(command_max_fix_age_s=1.0)
+    f = _at(0.0, 0.0, 0.0, p)
+    for k in range(1, 41):  # 2 s at 0.5 m/s with 10 Hz fixes
+        f.predict(0.05, (0.5, 0.0, 0.0))
+        f.update_imu(0.0, 0.0)
+        if k % 2 == 0:
+            f.update_gps(0.025 * k, 0.0, 0.05)
+    sigma = []
+    for _ in range(100):  # then 5 s without
+        f.predict(0.05, (0.5, 0.0, 0.0))
+        f.update_imu(0.0, 0.0)
+        sigma.append(math.sqrt(f.estimate().cov[0, 0]))
+    assert sigma[19] < 0.1  # the first second: dead reckoning on the command
+    assert sigma[-1] > 0.5  # then constant velocity: σ grows
+    g = PoseFilter(PoseFilterParams(use_command=False))  # the same, never with commands
+    g._bank._kf.x = f._bank._kf.x.copy()
+    g._bank._kf.P = f._bank._kf.P.copy()
+    g._bank._has_pos = g._bank._has_yaw = True
+    f.predict(0.05, (0.5, 0.0, 0.0))
+    g.predict(0.05)
+    np.testing.assert_array_equal(f.state, g.state)
+    f.update_gps(2.5, 0.0, 0.05)
+    f.predict(0.05, (0.5, 0.0, 0.0))
+    g.update_gps(2.5, 0.0, 0.05)
+    g.predict(0.05)
+    assert not np.array_equal(f.state, g.state)  # a fix: the command is used again

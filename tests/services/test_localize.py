@@ -21,7 +21,7 @@ import pytest
 import zenoh
 
 import schemas
-from estimation import DriveRamp, PoseFilter
+from estimation import DriveRamp, PoseFilter, PoseFilterParams
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
 from schemas import keys
@@ -128,7 +128,7 @@ def test_localize_predicts_with_the_wheel_commands(
     kiwi = KiwiDrive(RobotParams())
     legs = [kiwi.inverse(0.0, v, 0.0) for v in (0.4, -0.4)]
     rng = np.random.default_rng(0)
-    ref, ref_cv = PoseFilter(), PoseFilter()
+    ref, ref_cv = PoseFilter(), PoseFilter(PoseFilterParams(use_command=False))
     ramp = DriveRamp(1, kiwi.forward_matrix, kiwi.robot.max_wheel_accel_radps2)
     state, wheels, cmd = [2.0, 1.0, 0.0], np.zeros(3), np.zeros(3)
     errs: dict[str, list[float]] = {"service": [], "ref": [], "cv": []}
@@ -167,4 +167,4 @@ def test_localize_predicts_with_the_wheel_commands(
                 errs["cv"].append(math.hypot(c.x_m - state[0], c.y_m - state[1]))
     finally:
         sub.undeclare()
-    assert np.mean(errs["service"]) < 0.6 * np.mean(errs["cv"])
+    assert np.mean(errs["service"]) < 0.5 * np.mean(errs["cv"])

@@ -553,6 +553,7 @@ def test_a_real_robot_and_its_localize_stick_to_their_own_keys(
         subs = [
             loc.declare_subscriber(f"soccer/{F}/robot/*/gps", at_wide),  # wider than allowed
             loc.declare_subscriber(k[("b1", "imu")], at_loc),
+            loc.declare_subscriber(k[("b1", "wheels")], at_loc),  # its filter's control input
             nav.declare_subscriber(k[("b1", "pose")], at_nav),
             nav.declare_subscriber(k[("b1", "ir")], at_nav),
             robot.declare_subscriber(k[("b1", "wheels")], at_robot),
@@ -569,7 +570,7 @@ def test_a_real_robot_and_its_localize_stick_to_their_own_keys(
             loc.put(k[("b2", "pose")], b"other")
             nav.put(k[("b1", "wheels")], b"cmd")
             time.sleep(0.02)
-        want_loc = {k[("b1", "imu")]}
+        want_loc = {k[("b1", "imu")], k[("b1", "wheels")]}
         want_nav = {k[("b1", "pose")], k[("b1", "ir")]}
         assert _wait(
             lambda: (
