@@ -134,7 +134,14 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                     (r["min_clearance_m"] for r in rr if r["min_clearance_m"] is not None),
                     default=math.nan,
                 ),
-                "last_arrival_s_mean": statistics.fmean(arrive) if arrive else math.nan,
+                "arrival_s_mean": statistics.fmean(arrive) if arrive else math.nan,
+                # per seed, the last robot's arrival (None when one did not arrive)
+                "last_arrival_s": [
+                    None
+                    if not all(r["reached"] for r in rr if r["seed"] == s)
+                    else max(r["time_s"] for r in rr if r["seed"] == s)
+                    for s in sorted({r["seed"] for r in rr})
+                ],
             }
         )
     return out
