@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
 
 from estimation import PoseFilterParams
 from pfoa.command import Command
@@ -144,19 +145,6 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 ],
             }
         )
-    return out
-
-
-def parse_overrides(items: list[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise SystemExit(f"--set wants KEY=VALUE, got {item!r}")
-        try:
-            out[key] = json.loads(value)
-        except json.JSONDecodeError as exc:
-            raise SystemExit(f"--set {key}: {value!r} is not a JSON value ({exc})") from None
     return out
 
 

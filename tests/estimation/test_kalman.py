@@ -123,16 +123,19 @@ def test_predict_rejects_bad_dt() -> None:
         f.predict(math.nan)
 
 
-def test_filter_bank_equals_separate_filters() -> None:
+@pytest.mark.parametrize("commands", [False, True])
+def test_filter_bank_equals_separate_filters(commands: bool) -> None:
+    """With and without commands (each robot its own) as control input."""
     n = 5
     rng = np.random.default_rng(9)
     bank = PoseFilterBank(n)
     singles = [PoseFilter() for _ in range(n)]
     for k in range(60):
+        cmd = rng.normal(size=(n, 3)) * 0.3 if commands else None
         if k:
-            bank.predict(0.05)
-            for f in singles:
-                f.predict(0.05)
+            bank.predict(0.05, cmd)
+            for i, f in enumerate(singles):
+                f.predict(0.05, None if cmd is None else tuple(cmd[i]))
         yaw = rng.uniform(-math.pi, math.pi, n)
         rate = rng.normal(size=n)
         if k % 2 == 0:
@@ -240,26 +243,13 @@ def test_a_long_lag_tends_to_constant_velocity() -> None:
     np.testing.assert_allclose(f.state, g.state, atol=1e-8)
 
 
-def test_bank_with_commands_equals_separate_filters() -> None:
-    n = 3
-    rng = np.random.default_rng(4)
-    bank = PoseFilterBank(n)
-    singles = [PoseFilter() for _ in range(n)]
-    for k in range(30):
-        cmd = rng.normal(size=(n, 3)) * 0.3
-        if k:
-            bank.predict(0.05, cmd)
-            for i, f in enumerate(singles):
-                f.predict(0.05, tuple(cmd[i]))
-        x, y = rng.normal(size=n), rng.normal(size=n)
-        yaw, rate = rng.uniform(-3, 3, n), rng.normal(size=n)
-        bank.update_gps_imu(x, y, 0.05, yaw, rate, 0.01, 0.02)
-        for i, f in enumerate(singles):
-            f.update_gps_imu(x[i], y[i], 0.05, yaw[i], rate[i], 0.01, 0.02)
-    for i, f in enumerate(singles):
-        np.testing.assert_allclose(bank.states[i], f.state, atol=1e-9)
+def test_bad_commands_and_params_are_rejected() -> None:
+    bank = PoseFilterBank(3)
+    bank.update_gps_imu(np.zeros(3), np.zeros(3), 0.05, np.zeros(3), np.zeros(3), 0.01, 0.02)
     with pytest.raises(ValueError, match="cmd_body"):
-        bank.predict(0.05, np.zeros((n + 1, 3)))
+        bank.predict(0.05, np.zeros((4, 3)))
+    with pytest.raises(ValueError, match="cmd_body"):
+        bank.predict(0.05, np.full((3, 3), np.nan))
     with pytest.raises(ValueError, match="command_lag_s"):
         PoseFilterParams(command_lag_s=0.0)
 
