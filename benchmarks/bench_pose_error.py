@@ -37,7 +37,7 @@ from pfoa.command import Command
 from pfoa.interface import PlannerProtocol
 from pfoa.registry import make_planner
 from pfoa.robot import RobotParams
-from sim.evaluation import paper_scenario
+from sim.bench.paper import paper_scenario
 from sim.runner import run_inproc
 
 FILTERS: dict[str, PoseFilterParams] = {

@@ -13,7 +13,7 @@ from __future__ import annotations
 import pytest
 
 from estimation import PoseFilterParams
-from sim.evaluation import paper_scenario
+from sim.bench.paper import paper_scenario
 from sim.runner import run_inproc
 
 
