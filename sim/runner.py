@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from estimation import PoseFilterParams
 from pfoa.geometry import StaticMap
 from pfoa.interface import PlannerProtocol
 from pfoa.registry import make_planner
@@ -68,15 +69,17 @@ def run_inproc(
     progress: bool = False,
     planner_factory: PlannerFactory | None = None,
     graph: VisibilityGraph | None = None,
+    filter_params: PoseFilterParams | None = None,
 ) -> RunResult:
     """Run ``scenario`` in this process; ``planner`` overrides every navigated robot's planner.
 
     ``graph``: the scenario's :func:`sim.recorder.scenario_graph`, when the caller has it (L*
-    for several runs of one layout without rebuilding it).
+    for several runs of one layout without rebuilding it). ``filter_params``: the simulator's pose
+    filter (default ``PoseFilterParams()``).
     """
     from sim.world import World
 
-    world = World(scenario, seed=seed)
+    world = World(scenario, seed=seed, filter_params=filter_params)
     obs = world.reset(seed=seed)
     source = PlannerSource(scenario, make_planners(scenario, world, planner, planner_factory))
     recorder = Recorder(scenario, seed=seed, planner=planner, graph=graph)
