@@ -11,7 +11,7 @@ principal           may
                     ir/goal/imu, every robot's pose (its peers) and the clock; query the
                     scenario; answer its state
 ``robot-{id}``      a real robot: put its own ir/gps/imu/pose; subscribe its own cmd/wheels
-``localize-{id}``   subscribe its own gps/imu; put its own pose
+``localize-{id}``   subscribe its own gps/imu/cmd/wheels; put its own pose
 ``referee``         put only ``referee/**``; subscribe truth/contacts; query ``log/**``; answer
                     ``referee/**``
 ``viewer``          subscribe and query anything under ``soccer/{field}/``; put nothing
@@ -257,7 +257,7 @@ def _grants(p: Principal, fld: str) -> list[tuple[str, list[str], list[str], lis
         return [
             ("publish", ["ingress"], _PUT, [f"{R}/pose"]),
             see_subs,
-            *listen([f"{R}/gps", f"{R}/imu"]),
+            *listen([f"{R}/gps", f"{R}/imu", f"{R}/cmd/wheels"]),
             *serve([f"{R}/state"]),
             token(f"{F}/alive/localize/{p.robot}"),
         ]
