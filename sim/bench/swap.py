@@ -354,8 +354,8 @@ def tasks(
 def _fleet_settings(method: str, fleet: Sequence[str]) -> list[str]:
     """The fleet settings a method runs: all for one that takes peers; for one that does not
     (IR-only), ``off`` alone when asked for, else as asked (``on`` then fails, as it should)."""
-    from pfoa.peers import planner_peer_params
-
-    if planner_peer_params(make_planner(method)) is not None or "off" not in fleet:
-        return list(fleet)
-    return ["off"]
+    try:
+        make_planner(method, **{"peers.enabled": True})
+    except ValueError:
+        return ["off"] if "off" in fleet else list(fleet)
+    return list(fleet)

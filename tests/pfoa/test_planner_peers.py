@@ -27,26 +27,33 @@ def _run(planner: Planner, peers: tuple[Peer, ...], n: int = 40) -> list[tuple[f
     return out
 
 
+def _on() -> Planner:
+    return Planner(PFOAParams().replace(**{"peers.enabled": True}))
+
+
 def test_no_peers_and_fleet_off_are_todays_planner() -> None:
-    base = _run(Planner(PFOAParams().replace(**{"peers.enabled": False})), ())
-    assert _run(Planner(), ()) == base  # on, but nobody handed
+    base = _run(Planner(), ())  # fleet awareness is off by default
+    assert Planner().peer_params is None
+    assert _run(_on(), ()) == base  # on, but nobody handed
     ahead = (Peer(1.5, 0.0, -0.5, 0.0, 0.2, 0.0, "y1"),)
-    off = Planner(PFOAParams().replace(**{"peers.enabled": False}))
-    assert _run(off, ahead) == base  # off: peers ignored
-    assert _run(Planner(), ahead) != base  # on: they count
+    assert _run(Planner(), ahead) == base  # off: peers ignored
+    assert _run(_on(), ahead) != base  # on: they count
 
 
 def test_paper_mode_and_baselines_take_no_peers() -> None:
     assert planner_peer_params(make_planner("pfoa", paper_mode=True)) is None
     assert planner_peer_params(make_planner("apf")) is None
-    assert planner_peer_params(make_planner("pfoa")) == PeerParams()
+    assert planner_peer_params(make_planner("pfoa")) is None  # off by default
+    on = make_planner("pfoa", **{"peers.enabled": True})
+    assert planner_peer_params(on) == PeerParams()
+    assert planner_peer_params(make_planner("pfoa", paper_mode=True, **{"peers.enabled": True}))
 
 
 def test_a_peer_is_kept_out_of_the_grid() -> None:
     """Ray 0 reads 0.8 m: the hit (1.0, 0) lies on a peer at (1.1, 0) → no certainty there; the
     same reading without the peer leaves a certain cell."""
     peer = (Peer(1.1, 0.0, 0.0, 0.0, 0.2, 0.0, "y1"),)
-    with_peer, without = Planner(), Planner()
+    with_peer, without = _on(), _on()
     for _ in range(5):
         with_peer.step([0.8, *FREE[1:]], (0.0, 0.0, 0.0), (5.0, 0.0), 0.05, peers=peer)
         without.step([0.8, *FREE[1:]], (0.0, 0.0, 0.0), (5.0, 0.0), 0.05)
@@ -54,7 +61,7 @@ def test_a_peer_is_kept_out_of_the_grid() -> None:
     assert with_peer.grid.value_at(1.0, 0.0) == 0.0
     # a stale peer (0.6 s > max_age_s) is an IR obstacle again
     stale = (Peer(1.1, 0.0, 0.0, 0.0, 0.2, 0.6, "y1"),)
-    again = Planner()
+    again = _on()
     for _ in range(5):
         again.step([0.8, *FREE[1:]], (0.0, 0.0, 0.0), (5.0, 0.0), 0.05, peers=stale)
     assert again.grid.value_at(1.0, 0.0) == pytest.approx(without.grid.value_at(1.0, 0.0))
@@ -63,7 +70,7 @@ def test_a_peer_is_kept_out_of_the_grid() -> None:
 def test_an_oncoming_peer_turns_the_robot_right() -> None:
     """Free rays, goal straight ahead, a peer 2.5 m ahead driving at the robot: after the robot
     is under way it is pushed to its right (−y) and slowed compared with the same run alone."""
-    p_alone, p_peer = Planner(), Planner()
+    p_alone, p_peer = _on(), _on()
     va = vp = (0.0, 0.0)
     for k in range(30):
         oncoming = (Peer(2.5 - 0.5 * 0.05 * k, 0.0, -0.5, 0.0, 0.2, 0.0, "y1"),)
