@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import json
 import multiprocessing as mp
+import signal
 import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -54,7 +55,7 @@ def run_tasks(
                 results: Iterator[R] = map(fn, tasks)
             else:
                 ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-                pool = stack.enter_context(ctx.Pool(jobs))
+                pool = stack.enter_context(ctx.Pool(jobs, initializer=_default_signals))
                 results = pool.imap_unordered(fn, tasks, chunksize=1)
             for r in results:
                 out.append(r)
@@ -66,6 +67,14 @@ def run_tasks(
         if bar is not None:
             bar.close()
     return out
+
+
+def _default_signals() -> None:
+    """In a worker: SIGTERM and SIGINT back to their defaults.  A forked worker inherits its
+    parent's handlers (a service's stop flag only sets an event), and the pool's terminate()
+    then could not stop a worker blocked on the task queue: the pool would wait for it forever."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def run_tasks_to_jsonl(

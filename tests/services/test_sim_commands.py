@@ -53,7 +53,14 @@ def test_lockstep_holds_a_late_robots_last_command_and_counts_it() -> None:
 
 def test_realtime_watchdog_stops_a_stale_robot_once_and_a_fresh_command_restarts_it() -> None:
     inbox, counters = CommandInbox(), SimCounters(["b1"])
-    src = RealtimeSource(inbox, counters, DT, watchdog_s=0.25, realtime_factor=1.0, stop=StopFlag())
+    src = RealtimeSource(
+        inbox,
+        counters,
+        DT,
+        watchdog_s=0.25,
+        realtime_factor=1.0,
+        stop=StopFlag(install_signals=False),
+    )
     src.t_wall0 = time.monotonic() - 1000.0  # every tick is already due: no wait
     _wheels(inbox, "b1", 0, 1.0)
     assert src.commands(_frame(0), [B1]).wheels == {"b1": (1.0, -1.0, 0.5)}
@@ -81,7 +88,14 @@ def test_realtime_watchdog_stops_a_stale_robot_once_and_a_fresh_command_restarts
 
 def test_realtime_waits_for_the_ticks_wall_clock_end() -> None:
     inbox, counters = CommandInbox(), SimCounters(["b1"])
-    src = RealtimeSource(inbox, counters, DT, watchdog_s=0.25, realtime_factor=2.0, stop=StopFlag())
+    src = RealtimeSource(
+        inbox,
+        counters,
+        DT,
+        watchdog_s=0.25,
+        realtime_factor=2.0,
+        stop=StopFlag(install_signals=False),
+    )
     src.start()
     t0 = src.t_wall0
     src.commands(_frame(3), [B1])  # tick 3 ends at 0.2 sim s = 0.1 wall s at 2×
