@@ -40,6 +40,8 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Protocol
 
+from pfoa.peers import step_with_peers
+from sim.peers import fleet_peers
 from sim.recorder import Recorder, has_arrived
 from sim.scenario import RobotSpec, Scenario
 
@@ -209,12 +211,18 @@ class PlannerSource:
     def commands(self, frame: Frame, active: Sequence[RobotSpec]) -> TickCommands:
         out = TickCommands()
         dt = self.scenario.control_dt_s
+        # peers (sim.peers): what the Zenoh sim publishes as pose, for planners that take them
+        fleet = fleet_peers(
+            self.scenario, frame.obs, frame.time_s, {r.id: self.planners[r.id] for r in active}
+        )
         for r in active:
             o = frame.obs[r.id]
             pose = (o.pose.x_m, o.pose.y_m, o.pose.yaw_rad)
             assert r.goal is not None  # navigated
             try:
-                cmd = self.planners[r.id].step(o.ir_ranges_m.tolist(), pose, r.goal, dt)
+                cmd = step_with_peers(
+                    self.planners[r.id], o.ir_ranges_m.tolist(), pose, r.goal, dt, fleet.get(r.id)
+                )
             except Exception as exc:
                 raise RuntimeError(
                     f"{self.scenario.name}: planner of robot {r.id!r} failed at tick "

@@ -58,8 +58,10 @@ def register(sub: Any) -> None:
     _register_paper(bsub)
     _register_dynamic(bsub)
     from services.commands.bench_generalize import register_generalize
+    from services.commands.bench_swap import register_swap
 
     register_generalize(bsub)
+    register_swap(bsub, add_common_options, _ints, _positive)
 
     def _help(args: argparse.Namespace) -> int:
         p.print_help()
