@@ -46,6 +46,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "SchemaError",
     "decode",
+    "drop_reason",
     "encode",
     "kind_for_key",
     "max_payload_bytes",
@@ -72,19 +73,64 @@ class SchemaError(ValueError):
     ``code``: one of ``type``, ``missing``, ``unknown_field``, ``range``, ``non_finite``,
     ``length``, ``enum``, ``pattern``, ``version``, ``too_large``, ``malformed``,
     ``unknown_kind``, ``unknown_key``.
+    ``pattern``: ``field`` in the schema's own vocabulary — array indices as ``[]``, map keys
+    the schema does not name as ``*`` (``"ranges_m[]"``, ``"dropped.*"``): it never carries text
+    of the message, so it is what drops are counted under (:func:`drop_reason`).
     """
 
-    def __init__(self, field: str, reason: str, code: str = "invalid", value: Any = None) -> None:
+    def __init__(
+        self,
+        field: str,
+        reason: str,
+        code: str = "invalid",
+        value: Any = None,
+        pattern: str | None = None,
+    ) -> None:
         self.field = field
         self.reason = reason
         self.code = code
         self.value = value
+        self.pattern = _INDEX.sub("[]", field) if pattern is None else pattern
         where = field or "<payload>"
         shown = "" if value is None else f" (got {_short_repr(value)})"
         super().__init__(f"{where}: {reason}{shown}")
 
     def __reduce__(self) -> tuple[Any, ...]:
-        return (SchemaError, (self.field, self.reason, self.code, self.value))
+        return (SchemaError, (self.field, self.reason, self.code, self.value, self.pattern))
+
+
+_INDEX: Final = re.compile(r"\[\d+\]")
+#: The codes of :class:`SchemaError` (anything else counts as ``invalid``).
+ERROR_CODES: Final = frozenset(
+    {
+        "type",
+        "missing",
+        "unknown_field",
+        "range",
+        "non_finite",
+        "length",
+        "enum",
+        "pattern",
+        "version",
+        "too_large",
+        "malformed",
+        "unknown_kind",
+        "unknown_key",
+        "invalid",
+    }
+)
+_KEY_SHOWN: Final = 40  # characters of a map key the schema does not name, in ``field``
+
+
+def drop_reason(kind: str, exc: SchemaError) -> str:
+    """``"<kind>: <pattern>: <code>"``, what a service counts a dropped ``kind`` payload under.
+
+    Built from the schema's vocabulary only (kind, field pattern, error code): a sender cannot
+    put its own text in it, and the set of reasons a kind can produce is finite.
+    """
+    k = kind if kind in _REGISTRY else "unknown"
+    code = exc.code if exc.code in ERROR_CODES else "invalid"
+    return f"{k}: {exc.pattern or '<payload>'}: {code}"
 
 
 def _short_repr(value: Any) -> str:
@@ -108,16 +154,32 @@ class _CheckError(Exception):
         self.code = code
         self.reason = reason
         self.value = value
-        self.path: list[str | int] = []
+        self.path: list[str | int | _AnyKey] = []
 
     def to_error(self) -> SchemaError:
-        out = ""
+        out, pat = "", ""
         for seg in reversed(self.path):
             if isinstance(seg, int):
                 out += f"[{seg}]"
+                pat += "[]"
+                continue
+            if isinstance(seg, _AnyKey):
+                name, shown = "*", seg.shown
             else:
-                out += f".{seg}" if out else seg
-        return SchemaError(out, self.reason, self.code, self.value)
+                name = shown = seg
+            out += f".{shown}" if out else shown
+            pat += f".{name}" if pat else name
+        return SchemaError(out, self.reason, self.code, self.value, pat)
+
+
+class _AnyKey:
+    """A path segment that is a map key the schema does not name (the message's own text)."""
+
+    __slots__ = ("shown",)
+
+    def __init__(self, key: Any) -> None:
+        text = key if isinstance(key, str) else repr(key)
+        self.shown = text if len(text) <= _KEY_SHOWN else text[: _KEY_SHOWN - 1] + "…"
 
 
 Validator = Callable[[Any], None]
@@ -579,7 +641,7 @@ class _Compiler:
                     if addl is not None:
                         addl(item)
                 except _CheckError as f:
-                    f.path.append(k if isinstance(k, str) else repr(k))
+                    f.path.append(k if v is not None else _AnyKey(k))
                     raise
 
         return check_object, kw

@@ -22,6 +22,7 @@ __all__ = [
     "parse",
     "robot_key",
     "robot_pattern",
+    "since_cursor",
 ]
 
 DEFAULT_FIELD: Final = "field0"
@@ -58,6 +59,28 @@ KINDS_WITH_KEYS: Final = frozenset(ROBOT_KINDS) | frozenset(FIELD_KINDS)
 
 _ROBOT_SUFFIX: Final = {v: k for k, v in ROBOT_KINDS.items()}
 _FIELD_SUFFIX: Final = {v: k for k, v in FIELD_KINDS.items()}
+
+
+#: The range of a ``?since=`` cursor: -1 (from the start) up to the largest SQLite integer.
+CURSOR_MIN: Final = -1
+CURSOR_MAX: Final = 2**63 - 1
+
+
+def since_cursor(raw: object) -> int:
+    """The ``since`` parameter of a log query (``None``: -1, from the start).
+
+    Raises ``ValueError`` (a one-line message, no value echoed beyond 24 characters) for
+    anything but a decimal integer in [-1, 2**63 - 1]: such a query gets an error reply.
+    """
+    if raw is None or raw == "":
+        return CURSOR_MIN
+    text = str(raw).strip()
+    if len(text) > 20 or not re.fullmatch(r"-?[0-9]+", text):
+        raise ValueError(f"since must be an integer in [-1, 2**63-1], not {text[:24]!r}")
+    value = int(text)
+    if not CURSOR_MIN <= value <= CURSOR_MAX:
+        raise ValueError(f"since must be an integer in [-1, 2**63-1], not {text[:24]!r}")
+    return value
 
 
 def is_valid_id(name: str) -> bool:

@@ -123,7 +123,12 @@ class RobotLocalizer:
                 "poses_published": self._published,
                 "dropped": self.drops.snapshot(),
             }
-        reply_msg(query, "state", state, keys.robot_key(self.field, self.robot_id, "robot_state"))
+        try:
+            reply_msg(
+                query, "state", state, keys.robot_key(self.field, self.robot_id, "robot_state")
+            )
+        except Exception:
+            log.exception("localize %s: state reply failed", self.robot_id)
 
     def close(self) -> None:
         for s in self._subs:

@@ -216,8 +216,7 @@ class NavInstance:
             dropped=self.drops.snapshot(),
         )
         self._last_status = status
-        if self._status_pub.matching_status.matching:  # nobody listening: skip the encode
-            put_msg(self._status_pub, "nav_status", status)
+        # the command first, and on its own: diagnostics that fail to publish never stop it
         put_msg(
             self._wheels_pub,
             "wheels",
@@ -228,6 +227,12 @@ class NavInstance:
                 "cv_self": status["cv_self"],
             },
         )
+        if self._status_pub.matching_status.matching:  # nobody listening: skip the encode
+            try:
+                put_msg(self._status_pub, "nav_status", status)
+            except Exception as exc:
+                self.drops.add("nav_status: not published")
+                log.warning("nav %s: nav/status not published: %s", self.robot_id, exc)
 
     def _on_state_query(self, query: zenoh.Query) -> None:
         with self._lock:

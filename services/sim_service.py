@@ -173,11 +173,8 @@ class _Logs:
 
     @staticmethod
     def _since(query: zenoh.Query) -> int:
-        raw = query.parameters.get("since")
-        try:
-            return int(raw) if raw is not None else -1
-        except ValueError:
-            return -1
+        """The query's cursor; ``ValueError`` for one out of range (answered with an error)."""
+        return keys.since_cursor(query.parameters.get("since"))
 
     def _page(self, kind: str, sizes: Iterable[int]) -> tuple[int, bool]:
         """How many of the items (in order, by packed size) go in one page; and whether more
@@ -324,12 +321,18 @@ def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
                     "watchdog_stops": watchdog_count.get(rid, 0),
                     "watchdog_stopped_after_s": stopped_after.get(rid),
                     "max_applied_command_age_s": max_applied_age.get(rid, 0.0),
+                    "dropped": drops.snapshot(),
                 },
                 key,
             )
 
         def answer_log_contacts(q: zenoh.Query) -> None:
-            items, more = logs.contacts_since(logs._since(q))
+            try:
+                since = logs._since(q)
+            except ValueError as exc:
+                q.reply_err(str(exc).encode())
+                return
+            items, more = logs.contacts_since(since)
             reply_msg(
                 q,
                 "contacts_log",
@@ -338,7 +341,12 @@ def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
             )
 
         def answer_log_truth(q: zenoh.Query) -> None:
-            items, more = logs.truth_since(logs._since(q))
+            try:
+                since = logs._since(q)
+            except ValueError as exc:
+                q.reply_err(str(exc).encode())
+                return
+            items, more = logs.truth_since(since)
             reply_msg(
                 q, "truth_log", {"frames": items, "more": more}, keys.field_key(fld, "truth_log")
             )

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import logging
 import threading
+import time
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ import schemas
 
 __all__ = [
     "DropCounter",
+    "DropLog",
     "ZenohEndpoints",
     "declare_decoded_subscriber",
     "declare_msgpack_publisher",
@@ -82,15 +84,30 @@ def _loopback_peer(ep: ZenohEndpoints) -> bool:
 
 
 class DropCounter:
-    """Thread-safe count of dropped messages per reason (published in status messages)."""
+    """Thread-safe count of dropped messages per reason (published in status messages).
 
-    def __init__(self) -> None:
+    Bounded whatever arrives: at most ``max_reasons`` distinct reasons of at most
+    ``max_reason_chars`` characters each; any further reason is counted under ``"other"``.
+    Every drop is counted.
+    """
+
+    OTHER = "other"
+
+    def __init__(self, max_reasons: int = 64, max_reason_chars: int = 120) -> None:
         self._lock = threading.Lock()
         self._counts: Counter[str] = Counter()
+        self.max_reasons = max_reasons
+        self.max_reason_chars = max_reason_chars
 
-    def add(self, reason: str) -> None:
+    def add(self, reason: str) -> str:
+        """Count one drop; returns the reason it was counted under."""
         with self._lock:
+            if reason not in self._counts and (
+                len(reason) > self.max_reason_chars or len(self._counts) >= self.max_reasons - 1
+            ):
+                reason = self.OTHER
             self._counts[reason] += 1
+            return reason
 
     def snapshot(self) -> dict[str, int]:
         with self._lock:
@@ -102,10 +119,41 @@ class DropCounter:
             return sum(self._counts.values())
 
 
-def _reason(exc: Exception) -> str:
-    fld = getattr(exc, "field", None)
-    why = getattr(exc, "reason", None) or type(exc).__name__
-    return f"{fld}: {why}" if fld else str(why)
+class DropLog:
+    """Rate-limited drop warnings: the first drop of a (key, reason) is logged at once, later
+    ones as one summary line per (key, reason) at most every ``interval_s``."""
+
+    def __init__(self, logger: logging.Logger, interval_s: float = 10.0) -> None:
+        self._log = logger
+        self._interval_s = interval_s
+        self._lock = threading.Lock()
+        self._pending: dict[tuple[str, str], tuple[float, int]] = {}  # → (last line, unlogged)
+        self.lines = 0  # lines written (for tests)
+
+    def drop(self, prefix: str, key: str, reason: str, detail: object = "") -> bool:
+        """Note one drop; True if a line was written for it."""
+        now = time.monotonic()
+        with self._lock:
+            if len(self._pending) > 4096:  # many keys: forget the old ones
+                self._pending.clear()
+            last, unlogged = self._pending.get((key, reason), (-1e18, 0))
+            if now - last < self._interval_s:
+                self._pending[(key, reason)] = (last, unlogged + 1)
+                return False
+            self._pending[(key, reason)] = (now, 0)
+            self.lines += 1
+        if unlogged:
+            self._log.warning(
+                "%sdropped %d more on %s (%s) in the last %.0f s",
+                prefix,
+                unlogged + 1,
+                key,
+                reason,
+                now - last,
+            )
+        else:
+            self._log.warning("%sdropped a message on %s: %s %s", prefix, key, reason, detail)
+        return True
 
 
 def declare_decoded_subscriber(
@@ -120,9 +168,13 @@ def declare_decoded_subscriber(
     """Subscribe ``key_expr``; decode each payload as ``kind`` and call ``handler(key, msg)``.
 
     ``kind`` may be a function of the key (for wildcard subscriptions).  A payload that does not
-    decode is dropped and counted under ``"<kind>: <field>: <reason>"``; an exception raised by
-    the handler is logged and counted under ``"<kind>: handler error"`` — neither reaches Zenoh.
+    decode is dropped and counted under ``schemas.drop_reason`` (``"<kind>: <field pattern>:
+    <code>"``, never text from the message); an exception raised by the handler is logged and
+    counted under ``"<kind>: handler error"`` — neither reaches Zenoh.  Drop warnings are
+    rate-limited (:class:`DropLog`).
     """
+    prefix = f"{name}: " if name else ""
+    drop_log = DropLog(log)
 
     def on_sample(sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
@@ -132,15 +184,15 @@ def declare_decoded_subscriber(
         try:
             msg = schemas.decode(k, sample.payload.to_bytes())
         except schemas.SchemaError as exc:
-            reason = f"{k}: {_reason(exc)}"
-            drops.add(reason)
-            log.warning("%sdropped %s on %s: %s", f"{name}: " if name else "", k, key, reason)
+            reason = drops.add(schemas.drop_reason(k, exc))
+            drop_log.drop(prefix, key, reason, f"({exc})")
             return
         try:
             handler(key, msg)
         except Exception:
-            drops.add(f"{k}: handler error")
-            log.exception("%shandler failed for %s", f"{name}: " if name else "", key)
+            reason = drops.add(f"{k}: handler error")
+            if drop_log.drop(prefix, key, reason):
+                log.warning("%shandler failed for %s", prefix, key, exc_info=True)
 
     return session.declare_subscriber(key_expr, on_sample)
 

@@ -49,6 +49,7 @@ from services.referee.rules import (
     format_scoreboard,
 )
 from services.referee.store import RefereeStore
+from services.transport import DropLog
 
 __all__ = ["RefereeConfig", "RefereeService", "main", "score_reply", "zenoh_config"]
 
@@ -119,7 +120,7 @@ def _settings(cfg: RefereeConfig) -> dict[str, Any]:
 
 
 def _drop_reason(kind: str, exc: schemas.SchemaError) -> str:
-    return f"{kind}: {exc.field or '<payload>'}: {exc.code}"
+    return schemas.drop_reason(kind, exc)  # the schema's words only, never the message's
 
 
 def score_reply(
@@ -189,6 +190,7 @@ class RefereeService:
         self._gap_productive = {"truth": True, "contacts": True}
         self.published = 0
         self.received: Counter[str] = Counter()  # decoded messages per source, this run
+        self._drop_log = DropLog(log)  # rate-limited drop warnings
         log.info(
             "referee %s: loaded %d events, truth tick %d, contact seq %d",
             cfg.match_id,
@@ -220,7 +222,7 @@ class RefereeService:
         except schemas.SchemaError as exc:
             reason = _drop_reason(kind, exc)
             self.dropped[reason] += 1
-            log.warning("referee: dropped %s payload (%d bytes): %s", kind, len(payload), exc)
+            self._drop_log.drop("referee: ", kind, reason, f"({len(payload)} bytes: {exc})")
             return None
 
     # ------------------------------------------------------------------ events
@@ -426,10 +428,7 @@ class RefereeService:
         match_id = params.get("match_id") or self.cfg.match_id
         if match_id != self.cfg.match_id and self.store.match(match_id) is None:
             return None  # another referee's match, not in this store
-        try:
-            cursor = int(params.get("since") or -1)
-        except ValueError:
-            cursor = -1
+        cursor = schemas.keys.since_cursor(params.get("since"))  # ValueError: error reply
         rows, more = self.store.events_after(match_id, cursor, self.cfg.events_page)
         return {
             "match_id": match_id,
@@ -448,7 +447,12 @@ class RefereeService:
         """Answer ``query`` with ``page(parameters)`` encoded as ``kind`` on ``{prefix}/{what}``
         (nothing when it returns None); a failure is logged, never raised into the loop."""
         try:
-            msg = page(query.parameters)
+            try:
+                msg = page(query.parameters)
+            except ValueError as exc:  # a bad parameter: the asker is told, nothing else
+                query.reply_err(str(exc).encode())
+                self.dropped[f"{what}: bad query"] += 1
+                return
             if msg is not None:
                 query.reply(f"{self.prefix}/{what}", schemas.encode(kind, msg), encoding=_MSGPACK)
         except Exception:

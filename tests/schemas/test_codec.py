@@ -382,3 +382,46 @@ def test_schema_error_pickles() -> None:
     e = SchemaError("a[1]", "must be a number", "type", "x")
     e2 = pickle.loads(pickle.dumps(e))
     assert (e2.field, e2.reason, e2.code) == ("a[1]", "must be a number", "type")
+
+
+# ----------------------------------------------------------------------------- drop reasons
+
+
+def _drop_reason_of(kind: str, payload: bytes) -> str:
+    with pytest.raises(SchemaError) as ei:
+        schemas.decode(kind, payload)
+    return schemas.drop_reason(kind, ei.value)
+
+
+def test_drop_reasons_carry_no_text_of_the_message() -> None:
+    """A field name of the sender's choosing is ``*`` in the reason, however long; an index
+    is ``[]``: the reasons of a kind form a fixed vocabulary."""
+    long_name = "attacker" + "x" * 5000
+    r = _drop_reason_of("ir", msgpack.packb({"v": 1, **GOOD["ir"], long_name: 1}))
+    assert r == "ir: *: unknown_field"
+    reasons = {
+        _drop_reason_of("goal", msgpack.packb({"v": 1, **GOOD["goal"], f"name{i}": i}))
+        for i in range(2000)
+    }
+    assert reasons == {"goal: *: unknown_field"}
+    ranges = [1.0] * 9
+    ranges[3] = -1.0
+    r = _drop_reason_of("ir", msgpack.packb({"v": 1, **GOOD["ir"], "ranges_m": ranges}))
+    assert r == "ir: ranges_m[]: range"
+    # a map whose keys are free text (nav/status "dropped"): the key is "*" too
+    status = {**GOOD["nav_status"], "dropped": {long_name[:200]: -1}}
+    r = _drop_reason_of("nav_status", msgpack.packb({"v": 1, **status}))
+    assert r == "nav_status: dropped.*: range"
+    # the human-readable field still names it, shortened
+    with pytest.raises(SchemaError) as ei:
+        schemas.decode("ir", msgpack.packb({"v": 1, **GOOD["ir"], long_name: 1}))
+    assert ei.value.field.startswith("attacker") and len(ei.value.field) <= 40
+    assert len(str(ei.value)) < 200
+
+
+def test_drop_reason_of_an_unknown_kind_and_of_a_version() -> None:
+    r = _drop_reason_of("ir", msgpack.packb({"v": 2**64 - 1, **GOOD["ir"]}))
+    assert r == "ir: v: version"
+    assert schemas.drop_reason("no-such-kind", SchemaError("", "x", "weird")) == (
+        "unknown: <payload>: invalid"
+    )

@@ -98,3 +98,20 @@ def test_builders_validate_names() -> None:
     with pytest.raises(ValueError, match="takes no robot id"):
         keys.key_for("clock", "field0", "b1")
     assert keys.is_valid_id("b1") and not keys.is_valid_id("b1!")
+
+
+@pytest.mark.parametrize(
+    ("raw", "want"),
+    [(None, -1), ("", -1), ("-1", -1), ("0", 0), ("42", 42), (str(2**63 - 1), 2**63 - 1)],
+)
+def test_since_cursor_accepts_the_sqlite_range(raw: str | None, want: int) -> None:
+    assert keys.since_cursor(raw) == want
+
+
+@pytest.mark.parametrize(
+    "raw", ["99999999999999999999", str(2**63), "-2", "1e400", "nan", "0x10", "1.5", "x" * 5000]
+)
+def test_since_cursor_refuses_the_rest_in_one_short_line(raw: str) -> None:
+    with pytest.raises(ValueError, match="since must be an integer") as ei:
+        keys.since_cursor(raw)
+    assert len(str(ei.value)) < 100

@@ -49,3 +49,39 @@ def test_clients_do_not_listen() -> None:
 def test_a_bad_mode_is_refused() -> None:
     with pytest.raises(ValueError, match="zenoh mode"):
         make_config(ZenohEndpoints(mode="server"))
+
+
+def test_drop_counter_is_bounded_and_counts_everything() -> None:
+    from services.transport import DropCounter
+
+    drops = DropCounter(max_reasons=8, max_reason_chars=30)
+    for i in range(1000):
+        drops.add(f"r{i}")
+    drops.add("x" * 31)
+    snap = drops.snapshot()
+    assert len(snap) == 8 and snap["other"] == 1000 - 7 + 1
+    assert drops.total == 1001
+    assert drops.add("r3") == "r3"  # a reason already counted keeps its own line
+
+
+def test_drop_warnings_are_rate_limited_to_a_summary_per_key_and_reason(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    import logging
+
+    from services.transport import DropLog
+
+    logger = logging.getLogger("test.droplog")
+    dl = DropLog(logger, interval_s=3600.0)
+    with caplog.at_level(logging.WARNING, logger="test.droplog"):
+        for _ in range(500):
+            dl.drop("nav b1: ", "soccer/field0/robot/b1/ir", "ir: ranges_m[]: range")
+        dl.drop("nav b1: ", "soccer/field0/robot/b1/pose", "pose: x_m: type")
+    assert len(caplog.records) == 2  # one per (key, reason), not 501
+    dl2 = DropLog(logger, interval_s=0.0)
+    with caplog.at_level(logging.WARNING, logger="test.droplog"):
+        caplog.clear()
+        dl2.drop("", "k", "r")
+        dl2._pending[("k", "r")] = (dl2._pending[("k", "r")][0], 41)
+        dl2.drop("", "k", "r")
+    assert "dropped 42 more" in caplog.records[-1].getMessage()

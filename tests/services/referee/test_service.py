@@ -257,13 +257,13 @@ def _bad_payloads() -> list[tuple[str, bytes, str]]:
     return [
         ("truth", b"\xc1garbage", "truth: <payload>: malformed"),
         ("truth", pack([1, 2, 3]), "truth: <payload>: type"),
-        ("truth", pack(nan_truth), "truth: robots[0].x_m: non_finite"),
+        ("truth", pack(nan_truth), "truth: robots[].x_m: non_finite"),
         ("truth", pack(wrong_type), "truth: tick: type"),
         ("truth", pack(no_version), "truth: v: missing"),
         ("truth", b"\x00" * 70_000, "truth: <payload>: too_large"),
         ("contacts", b"", "contacts: <payload>: malformed"),
-        ("contacts", pack(short_v), "contacts: events[0].va_mps: length"),
-        ("contacts", pack(neg_speed), "contacts: events[0].rel_speed_mps: range"),
+        ("contacts", pack(short_v), "contacts: events[].va_mps: length"),
+        ("contacts", pack(neg_speed), "contacts: events[].rel_speed_mps: range"),
         ("contacts", b"\x00" * (1 << 20), "contacts: <payload>: too_large"),
     ]
 
