@@ -39,6 +39,14 @@ class LocalizeConfig:
     field: str = "field0"
     zenoh: ZenohEndpoints = dataclasses.field(default_factory=ZenohEndpoints)
     gps_sigma_floor_m: float = 0.01  # a fix claiming less is clamped to this
+    # clock rules (docs/robots.md): a sample stamped more than max_ahead_s after the latest one
+    # is rejected and counted (one bad stamp must not throw the filter forward); after
+    # ahead_run_to_reset such samples in a row the clock really jumped, and the filter restarts
+    # from them.  A sample more than max_back_s before the latest means the robot's clock
+    # restarted (a reboot): the filter restarts too.
+    max_ahead_s: float = 1.0
+    ahead_run_to_reset: int = 20
+    max_back_s: float = 1.0
 
 
 class RobotLocalizer:
@@ -58,6 +66,8 @@ class RobotLocalizer:
         self._have_fix = False
         self._last_time_s: float | None = None
         self._published = 0
+        self._ahead_run = 0  # samples in a row rejected as stamped ahead
+        self.clock_resets = 0
         self._pose_pub = declare_msgpack_publisher(
             session, keys.robot_key(field_name, robot_id, "pose")
         )
@@ -79,9 +89,39 @@ class RobotLocalizer:
     def _on_gps(self, key: str, msg: dict[str, Any]) -> None:
         sigma = max(float(msg["sigma_m"]), self.cfg.gps_sigma_floor_m)
         with self._lock:
+            if not self._admit("gps", float(msg["time_s"])):
+                return
             self._advance(float(msg["time_s"]))
             self._filter.update_gps(float(msg["x_m"]), float(msg["y_m"]), sigma)
             self._have_fix = True
+
+    def _admit(self, kind: str, t: float) -> bool:
+        """Apply the clock rules to a sample stamped ``t`` (lock held): False to reject it."""
+        last = self._last_time_s
+        if last is None:
+            return True
+        if t > last + self.cfg.max_ahead_s:
+            self._ahead_run += 1
+            if self._ahead_run < self.cfg.ahead_run_to_reset:
+                self.drops.add(f"{kind}: stamped ahead")
+                return False
+            self._restart(f"clock jumped {t - last:.3g} s ahead")
+            return True
+        self._ahead_run = 0
+        if t < last - self.cfg.max_back_s:
+            self._restart(f"clock went back {last - t:.3g} s")
+        return True
+
+    def _restart(self, why: str) -> None:
+        """Start the filter afresh: the next GPS fix sets the position again."""
+        from sim.kalman import PoseFilter
+
+        log.warning("localize %s: %s: filter re-initialised", self.robot_id, why)
+        self._filter = PoseFilter()
+        self._have_fix = False
+        self._last_time_s = None
+        self._ahead_run = 0
+        self.clock_resets += 1
 
     def _advance(self, t: float) -> None:
         if self._last_time_s is not None and t > self._last_time_s:
@@ -92,12 +132,19 @@ class RobotLocalizer:
 
     def _on_imu(self, key: str, msg: dict[str, Any]) -> None:
         with self._lock:
+            t = float(msg["time_s"])
+            if not self._admit("imu", t):
+                return
             if not self._have_fix:
                 self.drops.add("imu: no gps fix yet")
                 return
-            t = float(msg["time_s"])
             self._advance(t)
-            self._filter.update_imu(float(msg["yaw_rad"]), float(msg["yaw_rate_radps"]))
+            sigma = msg.get("sigma_rad")
+            self._filter.update_imu(
+                float(msg["yaw_rad"]),
+                float(msg["yaw_rate_radps"]),
+                yaw_sigma_rad=float(sigma) if sigma is not None else None,
+            )
             est = self._filter.estimate()
             self._published += 1
             put_msg(
@@ -121,6 +168,7 @@ class RobotLocalizer:
                 "source": "localize",
                 "robot": self.robot_id,
                 "poses_published": self._published,
+                "clock_resets": self.clock_resets,
                 "dropped": self.drops.snapshot(),
             }
         try:

@@ -54,6 +54,9 @@ class NavConfig:
     scenario_timeout_s: float = 30.0  # how long to wait for the sim's scenario queryable at start
     default_dt_s: float = 0.05
     safety: SafetyParams = dataclasses.field(default_factory=SafetyParams)
+    # the planner steps with the measured time between poses, clamped to this range
+    min_step_dt_s: float = 0.001
+    max_step_dt_s: float = 0.25
 
 
 class NavInstance:
@@ -72,6 +75,7 @@ class NavInstance:
         lockstep: bool = False,
         safety: SafetyParams | None = None,
         arrival_tolerance_m: float = 0.15,
+        step_dt_range_s: tuple[float, float] = (0.001, 0.25),
     ) -> None:
         self.robot_id = robot_id
         self.field = field_name
@@ -91,6 +95,8 @@ class NavInstance:
         self._lockstep = lockstep
         self._dt_s = default_dt_s
         self._last_time_s: float | None = None
+        self._last_tick: int | None = None
+        self._step_dt_range_s = step_dt_range_s
         self._steps = 0
         self._step_times_s: collections.deque[float] = collections.deque(maxlen=1000)
         self._last_status: dict[str, Any] = {}
@@ -170,7 +176,15 @@ class NavInstance:
             status["mode"] = "no-ir"
         else:
             try:
-                cmd = self.planner.step(self._ranges, pose, goal, self._dt_s)
+                dt = step_dt_s(
+                    self._last_time_s,
+                    self._last_tick,
+                    t,
+                    tick,
+                    self._dt_s,
+                    self._step_dt_range_s,
+                )
+                cmd = self.planner.step(self._ranges, pose, goal, dt)
             except ValueError as exc:
                 self.drops.add("planner: invalid input")
                 log.warning("nav %s: planner rejected input: %s", self.robot_id, exc)
@@ -196,7 +210,7 @@ class NavInstance:
                             verdict.position_sigma_m,
                         )
                 self._fault = verdict.mode
-        self._last_time_s = t
+        self._last_time_s, self._last_tick = t, tick
         self._steps += 1
         reached = goal is not None and math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= (
             self._tolerance_m
@@ -260,6 +274,31 @@ class NavInstance:
         self._token.undeclare()
         self._wheels_pub.undeclare()
         self._status_pub.undeclare()
+
+
+def step_dt_s(
+    last_time_s: float | None,
+    last_tick: int | None,
+    time_s: float,
+    tick: int,
+    tick_dt_s: float,
+    clamp_s: tuple[float, float],
+) -> float:
+    """The time step the planner integrates over: the measured time since the previous pose,
+    clamped to ``clamp_s``; the tick period for the first pose.
+
+    A pose on the tick grid (n ticks after the previous one, ``n·tick_dt_s`` later up to
+    rounding) gets exactly ``n·tick_dt_s``, so a simulated match steps with the tick period,
+    bit for bit, as the in-process runner does.
+    """
+    if last_time_s is None or last_tick is None:
+        return tick_dt_s
+    measured = time_s - last_time_s
+    n = tick - last_tick
+    if n > 0 and abs(measured - n * tick_dt_s) <= 1e-6 * max(1.0, abs(time_s)):
+        measured = n * tick_dt_s
+    lo, hi = clamp_s
+    return min(max(measured, lo), hi)
 
 
 def _percentiles_us(samples: collections.deque[float]) -> dict[str, float] | None:
@@ -350,6 +389,7 @@ def build_instances(session: zenoh.Session, config: NavConfig) -> list[NavInstan
                 lockstep=(info or {}).get("timing") == "lockstep",
                 safety=config.safety,
                 arrival_tolerance_m=float((info or {}).get("arrival_tolerance_m") or 0.15),
+                step_dt_range_s=(config.min_step_dt_s, config.max_step_dt_s),
             )
         )
         log.info("nav %s: planner %s, goal %s", rid, name, goal)
