@@ -4,7 +4,8 @@
 #   deploy/start.sh [SCENARIO] [--mode lockstep|realtime] [--seed N] [--port P] [--secure]
 #
 # Each process logs to $RUN_DIR/<name>.log and leaves its pid in $RUN_DIR/<name>.pid;
-# deploy/stop.sh stops them (SIGTERM, then SIGKILL after a grace period).
+# deploy/stop.sh stops them (SIGTERM, then SIGKILL after a grace period). start.sh returns once
+# every service is up; if it fails or is ended before (any signal), it stops what it started.
 # RUN_DIR defaults to ./run (git-ignored). --secure: the secure profile (docs/security.md): a TLS
 # router, each service a client with its own certificate, password and ACL rights, credentials in
 # $SECURE_DIR (default deploy/secure/generated; created or extended for the scenario's robots).
@@ -54,22 +55,58 @@ else
   router_opts=()
 fi
 
-launch() {  # name, args...
-  local name=$1; shift
-  if [ -f "$RUN_DIR/$name.pid" ] && kill -0 "$(cat "$RUN_DIR/$name.pid")" 2>/dev/null; then
-    echo "start.sh: $name already running (pid $(cat "$RUN_DIR/$name.pid")); run deploy/stop.sh first" >&2
+for f in "$RUN_DIR"/*.pid; do
+  if [ -f "$f" ] && kill -0 "$(cat "$f")" 2>/dev/null; then
+    echo "start.sh: $(basename "$f" .pid) already running (pid $(cat "$f")); run deploy/stop.sh first" >&2
     exit 1
   fi
+  rm -f "$f"
+done
+
+# Until the stack is up, ending start.sh (any signal, SIGKILL included) or a failure stops what
+# it started: a trap for the signals it can catch, a watcher process for the one it cannot.
+started=()
+abort() {  # message: stop what was started, say why in one line, exit 1
+  trap - TERM HUP INT
+  for pid in "${started[@]}"; do kill -TERM -- "-$pid" 2>/dev/null || kill -TERM "$pid" 2>/dev/null; done
+  for pid in "${started[@]}"; do
+    for _ in $(seq 1 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL -- "-$pid" 2>/dev/null || true
+  done
+  rm -f "$RUN_DIR"/*.pid "$RUN_DIR/.starting"
+  [ -n "$1" ] && echo "start.sh: $1" >&2
+  exit 1
+}
+trap 'abort "interrupted; stopped what it had started"' TERM HUP INT
+echo $$ >"$RUN_DIR/.starting"
+setsid bash -c 'while kill -0 "$1" 2>/dev/null; do sleep 0.2; done
+  [ -f "$2/.starting" ] || exit 0
+  for f in "$2"/*.pid; do [ -f "$f" ] && kill -TERM -- "-$(cat "$f")" 2>/dev/null; done
+  sleep 3
+  for f in "$2"/*.pid; do [ -f "$f" ] && kill -KILL -- "-$(cat "$f")" 2>/dev/null; rm -f "$f"; done
+  rm -f "$2/.starting"' watcher $$ "$RUN_DIR" </dev/null >/dev/null 2>&1 &
+
+launch() {  # name, args...
+  local name=$1; shift
   setsid "$PFOA" "$@" >"$RUN_DIR/$name.log" 2>&1 < /dev/null &
-  echo $! >"$RUN_DIR/$name.pid"
-  echo "started $name (pid $!)"
+  local pid=$!
+  started+=("$pid")
+  echo "$pid" >"$RUN_DIR/$name.pid"
+  echo "started $name (pid $pid)"
+}
+
+wait_ready() {  # name, seconds: until its log says "ready", or it died
+  local name=$1 pid; pid=$(cat "$RUN_DIR/$1.pid")
+  for _ in $(seq 1 $(($2 * 10))); do
+    grep -q "ready" "$RUN_DIR/$name.log" 2>/dev/null && return 0
+    kill -0 "$pid" 2>/dev/null || return 1
+    sleep 0.1
+  done
+  return 1
 }
 
 launch router router --listen "$endpoint" --field "$field" "${router_opts[@]}"
-for _ in $(seq 1 100); do
-  (exec 3<>"/dev/tcp/127.0.0.1/$port") 2>/dev/null && break
-  sleep 0.1
-done
+wait_ready router 20 || abort "the router could not listen on $endpoint (port in use?); see $RUN_DIR/router.log"
 common=(--connect "$endpoint" --field "$field")
 # shellcheck disable=SC2046  # as_ prints separate words, paths without spaces
 launch referee referee serve "${common[@]}" --match-id "$match" --scenario "$scenario" --db "$RUN_DIR/referee.sqlite" $(as_ referee)
@@ -80,6 +117,12 @@ done
 # shellcheck disable=SC2046
 launch sim sim "${common[@]}" --scenario "$scenario" --seed "$seed" --mode "$mode" --match-id "$match" \
   --wait-for "referee/$match" --out "$RUN_DIR/results" --no-progress $(as_ sim)
+for r in $robots; do
+  wait_ready "nav-$r" 60 || abort "nav-$r did not start; see $RUN_DIR/nav-$r.log"
+done
+wait_ready sim 60 || abort "the sim did not start; see $RUN_DIR/sim.log"
+trap - TERM HUP INT
+rm -f "$RUN_DIR/.starting"  # the stack is up: it runs until deploy/stop.sh
 echo "match $match on $endpoint; logs in $RUN_DIR/; stop with deploy/stop.sh"
 if [ "$secure" = 1 ]; then
   echo "query it: .venv/bin/zenoh --mode client --config $(conf viewer) get -s 'soccer/$field/referee/score' --decoder msgpack"

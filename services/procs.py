@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
+from services.lifecycle import PARENT_ENV
+
 __all__ = ["ServiceProcess", "free_port", "wait_port"]
 
 
@@ -60,6 +62,7 @@ class ServiceProcess:
         env.setdefault("PYTHONUNBUFFERED", "1")
         if self.env:
             env.update(self.env)
+        env[PARENT_ENV] = str(os.getpid())  # the child ends with us (services.lifecycle)
         cmd = [sys.executable, "-m", "services.cli", *self.args]
         self.proc = subprocess.Popen(
             cmd,

@@ -547,6 +547,8 @@ def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
             result = recorder.finish()
             if config.out_dir is not None:
                 write_results(result, config.out_dir)
+                if stop.is_set():  # stopped before the end: say so in the results
+                    mark_interrupted(config.out_dir / "results.json")
                 loop_wall_s = time.monotonic() - t_wall0
                 stats = {
                     "match_id": config.match_id,
@@ -585,6 +587,13 @@ def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
     if late_counts:
         log.warning("sim: late commands: %s", dict(late_counts))
     return 0
+
+
+def mark_interrupted(results_json: Path) -> None:
+    """Add ``"interrupted": true`` to a results.json (a run that did not reach its end)."""
+    data = json.loads(results_json.read_text())
+    data["interrupted"] = True
+    results_json.write_text(json.dumps(data, indent=2))
 
 
 def _truth_fields(tr: Any) -> dict[str, float]:

@@ -4,8 +4,12 @@ per-robot table and write ``DIR/results.json``, ``DIR/trajectory.npz`` and ``DIR
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
+from collections.abc import Iterator
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 __all__ = ["DEFAULT_SCENARIO", "register"]
@@ -104,18 +108,22 @@ def _run(args: argparse.Namespace) -> int:
             )
             return 2
         try:
-            result = run_match(
-                scenario,
-                seed=args.seed,
-                planner=args.planner,
-                out_dir=out_dir,
-                progress=progress,
-                scenario_ref=str(args.scenario),
-                **({"secure": args.secure} if args.secure is not None else {}),
-            )
+            with _signals_interrupt():
+                result = run_match(
+                    scenario,
+                    seed=args.seed,
+                    planner=args.planner,
+                    out_dir=out_dir,
+                    progress=progress,
+                    scenario_ref=str(args.scenario),
+                    **({"secure": args.secure} if args.secure is not None else {}),
+                )
         except RuntimeError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 1
+        except KeyboardInterrupt:  # the services are stopped (run_match's cleanup) by now
+            print(f"interrupted: partial results in {out_dir}", file=sys.stderr)
+            return 130
     path = write_results(result, out_dir)
     print(format_table(result))
     picture = _plot(scenario, result, out_dir)
@@ -134,6 +142,23 @@ def _run(args: argparse.Namespace) -> int:
     if movie is not None:
         print(f"animation: {movie}")
     return 0
+
+
+@contextlib.contextmanager
+def _signals_interrupt() -> Iterator[None]:
+    """SIGTERM and SIGHUP end the run as Ctrl-C does: the services it started are stopped
+    before it exits (a SIGKILL they survive only until the kernel tells them: each service ends
+    with its parent, services.lifecycle.die_with_parent)."""
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
 
 
 def _plot(scenario: Any, result: Any, out_dir: Path) -> Path | None:

@@ -1,0 +1,164 @@
+"""Nothing left behind: the services of ``pfoa-soccer run`` and of ``deploy/start.sh`` end with
+their parent, whatever signal ends it; checked by PID."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from services.procs import free_port
+
+ROOT = Path(__file__).resolve().parents[2]
+PFOA = str(ROOT / ".venv/bin/pfoa-soccer")
+
+
+def _ppid_and_state(pid: int) -> tuple[int, str] | None:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = stat[stat.rindex(")") + 2 :].split()
+    return int(fields[1]), fields[0]
+
+
+def _children(pid: int) -> set[int]:
+    """Live (non-zombie) direct children of ``pid``."""
+    out = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            info = _ppid_and_state(int(entry.name))
+            if info is not None and info[0] == pid and info[1] != "Z":
+                out.add(int(entry.name))
+    return out
+
+
+def _read(path: Path) -> str:
+    try:
+        return path.read_text(errors="replace")
+    except OSError:
+        return ""
+
+
+def _alive(pid: int) -> bool:
+    info = _ppid_and_state(pid)
+    return info is not None and info[1] != "Z"
+
+
+def _wait_gone(pids: set[int], timeout_s: float) -> set[int]:
+    deadline = time.monotonic() + timeout_s
+    left = set(pids)
+    while left and time.monotonic() < deadline:
+        left = {p for p in left if _alive(p)}
+        time.sleep(0.1)
+    return left
+
+
+def _kill_leftovers(pids: set[int]) -> None:
+    for p in pids:
+        if _alive(p):
+            os.kill(p, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGKILL])
+def test_run_leaves_no_service_behind(tmp_path: Path, sig: signal.Signals) -> None:
+    out = tmp_path / "out"
+    parent = subprocess.Popen(
+        [PFOA, "run", "--scenario", "soccer-2", "--out", str(out), "--no-progress"],
+        cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        start_new_session=True,
+    )  # fmt: skip
+    kids: set[int] = set()
+    try:
+        # router, referee, two navs, sim
+        deadline = time.monotonic() + 60
+        while len(kids) < 5 and time.monotonic() < deadline and parent.poll() is None:
+            kids |= _children(parent.pid)
+            time.sleep(0.1)
+        assert len(kids) == 5, (kids, parent.poll())
+        sim_log = out / "logs" / "sim.log"
+        while time.monotonic() < deadline and "sim ready" not in _read(sim_log):
+            time.sleep(0.1)  # the match is under way
+        parent.send_signal(sig)
+        rc = parent.wait(30)
+        left = _wait_gone(kids, 20.0)
+        assert not left, f"left behind after {sig.name}: {left}"
+        if sig != signal.SIGKILL:
+            assert rc == 130, parent.stderr.read() if parent.stderr else rc
+            err = parent.stderr.read().decode() if parent.stderr else ""
+            assert "interrupted" in err and "Traceback" not in err, err
+            results = json.loads((out / "results.json").read_text())
+            assert results["interrupted"] is True
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+            parent.wait(10)
+        _kill_leftovers(kids)
+
+
+def _start_env(run_dir: Path) -> dict[str, str]:
+    return dict(os.environ, RUN_DIR=str(run_dir), PFOA=PFOA, PY=str(ROOT / ".venv/bin/python"))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGKILL])
+def test_start_sh_ended_while_starting_stops_what_it_started(
+    tmp_path: Path, sig: signal.Signals
+) -> None:
+    run_dir = tmp_path / "run"
+    start = subprocess.Popen(
+        ["bash", str(ROOT / "deploy/start.sh"), "soccer-2", "--mode", "lockstep",
+         "--port", str(free_port())],
+        cwd=ROOT, env=_start_env(run_dir), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )  # fmt: skip
+    pids: set[int] = set()
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and start.poll() is None:  # the router and the referee
+            found = {p.stem: p for p in run_dir.glob("*.pid")} if run_dir.is_dir() else {}
+            if "referee" in found:
+                break
+            time.sleep(0.02)
+        pids = {int(p.read_text()) for p in run_dir.glob("*.pid") if p.read_text().strip()}
+        assert start.poll() is None and pids, "start.sh finished before it could be ended"
+        start.send_signal(sig)
+        start.wait(30)
+        time.sleep(0.5)
+        pids |= {int(p.read_text()) for p in run_dir.glob("*.pid") if p.read_text().strip()}
+        left = _wait_gone(pids, 20.0)
+        assert not left, f"left behind after {sig.name}: {left}"
+    finally:
+        if start.poll() is None:
+            start.kill()
+        _kill_leftovers(pids)
+
+
+def test_stop_sh_stops_every_service_at_once_within_the_grace_period(tmp_path: Path) -> None:
+    """All at once: one at a time, each waiting for the last, took 15-29 s."""
+    run_dir = tmp_path / "run"
+    env = _start_env(run_dir)
+    start = subprocess.run(
+        ["bash", str(ROOT / "deploy/start.sh"), "soccer-2", "--mode", "realtime",
+         "--port", str(free_port())],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    pids = {int(p.read_text()) for p in run_dir.glob("*.pid")}
+    try:
+        assert start.returncode == 0, start.stdout + start.stderr
+        assert len(pids) == 5
+        t0 = time.monotonic()
+        stop = subprocess.run(
+            ["bash", str(ROOT / "deploy/stop.sh")], cwd=ROOT, env=dict(env, GRACE="5"),
+            capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        took = time.monotonic() - t0
+        assert stop.returncode == 0, stop.stderr
+        assert not _wait_gone(pids, 1.0)
+        assert took < 5.0, f"stop.sh took {took:.1f} s"
+    finally:
+        _kill_leftovers(pids)
