@@ -67,6 +67,7 @@ done
 # it started: a trap for the signals it can catch, a watcher process for the one it cannot.
 started=()
 abort() {  # message: stop what was started, say why in one line, exit 1
+  set +e
   trap - TERM HUP INT
   for pid in "${started[@]}"; do kill -TERM -- "-$pid" 2>/dev/null || kill -TERM "$pid" 2>/dev/null; done
   for pid in "${started[@]}"; do
@@ -74,7 +75,7 @@ abort() {  # message: stop what was started, say why in one line, exit 1
     kill -KILL -- "-$pid" 2>/dev/null || true
   done
   rm -f "$RUN_DIR"/*.pid "$RUN_DIR/.starting"
-  [ -n "$1" ] && echo "start.sh: $1" >&2
+  echo "start.sh: $1" >&2
   exit 1
 }
 trap 'abort "interrupted; stopped what it had started"' TERM HUP INT

@@ -23,7 +23,7 @@ from services.transport import (
     ZenohEndpoints,
     declare_decoded_subscriber,
     declare_msgpack_publisher,
-    make_config,
+    open_session,
     put_msg,
     reply_msg,
 )
@@ -192,7 +192,7 @@ def main(config: LocalizeConfig, stop: StopFlag | None = None) -> int:
     for rid in config.robots:
         keys.robot_key(config.field, rid, "ir")  # validates the id
     stop = stop or StopFlag()
-    with zenoh.open(make_config(config.zenoh)) as session:
+    with open_session(config.zenoh, "localize") as session:
         locs = [RobotLocalizer(session, config.field, rid, config) for rid in config.robots]
         print(f"localize ready: {', '.join(config.robots)}", flush=True)
         try:

@@ -14,6 +14,7 @@ import collections
 import dataclasses
 import logging
 import math
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -29,9 +30,10 @@ from services.safety import SafetyParams, assess
 from services.transport import (
     DropCounter,
     ZenohEndpoints,
+    alive_tokens,
     declare_decoded_subscriber,
     declare_msgpack_publisher,
-    make_config,
+    open_session,
     put_msg,
     reply_msg,
 )
@@ -54,6 +56,7 @@ class NavConfig:
     scenario_timeout_s: float = 30.0  # how long to wait for the sim's scenario queryable at start
     default_dt_s: float = 0.05
     safety: SafetyParams = dataclasses.field(default_factory=SafetyParams)
+    take_over: bool = False  # start even if another nav's token says it serves a robot
     # the planner steps with the measured time between poses, clamped to this range
     min_step_dt_s: float = 0.001
     max_step_dt_s: float = 0.25
@@ -404,7 +407,21 @@ def main(config: NavConfig, stop: StopFlag | None = None) -> int:
     for rid in config.robots:
         keys.robot_key(config.field, rid, "ir")  # validates the id
     stop = stop or StopFlag()
-    with zenoh.open(make_config(config.zenoh)) as session:
+    with open_session(config.zenoh, "nav") as session:
+        served = alive_tokens(
+            session, [keys.alive_key(config.field, "nav", r) for r in config.robots]
+        )
+        if served and not config.take_over:
+            print(
+                f"nav: {', '.join(k.rsplit('/', 1)[-1] for k in served)} already served by another "
+                f"nav on {config.field} ({', '.join(served)}); not starting (--take-over to start "
+                "anyway)",
+                file=sys.stderr,
+                flush=True,
+            )
+            return 3
+        if served:
+            log.warning("nav: taking over %s", ", ".join(served))
         instances = build_instances(session, config)
         print(f"nav ready: {', '.join(config.robots)}", flush=True)
         try:

@@ -22,6 +22,7 @@ import collections
 import dataclasses
 import json
 import logging
+import sys
 import threading
 import time
 from collections.abc import Iterable
@@ -38,9 +39,10 @@ from services.lifecycle import StopFlag
 from services.transport import (
     DropCounter,
     ZenohEndpoints,
+    alive_tokens,
     declare_decoded_subscriber,
     declare_msgpack_publisher,
-    make_config,
+    open_session,
     put_msg,
     reply_msg,
 )
@@ -262,7 +264,12 @@ def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
     max_applied_age: collections.Counter[str] = collections.Counter()
     n_ticks = round(sc.duration_s / sc.control_dt_s)
 
-    with zenoh.open(make_config(config.zenoh)) as session:
+    with open_session(config.zenoh, "sim") as session:
+        others = alive_tokens(session, [f"soccer/{fld}/alive/sim/*"])
+        if others:  # one field, one match
+            print(f"sim: another simulator is running on {fld} ({', '.join(others)}); "
+                  "not starting", file=sys.stderr, flush=True)  # fmt: skip
+            return 3
 
         def pub(key: str) -> zenoh.Publisher:
             return declare_msgpack_publisher(session, key)
@@ -363,11 +370,12 @@ def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
         try:
             wait_keys = [keys.alive_key(fld, "nav", rid) for rid in navigated]
             wait_keys += [f"soccer/{config.field}/alive/{w}" for w in config.wait_for]
+            t_wait = time.monotonic()
             missing = _wait_tokens(session, wait_keys, config.wait_for_nav_s, stop)
             if missing:
                 log.error("sim: gave up waiting for %s", ", ".join(missing))
                 print(
-                    f"sim: missing after {config.wait_for_nav_s:.0f} s: {', '.join(missing)}",
+                    f"sim: missing after {time.monotonic() - t_wait:.0f} s: {', '.join(missing)}",
                     flush=True,
                 )
                 return 3

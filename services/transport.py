@@ -7,12 +7,14 @@ logged — never raised into Zenoh's thread.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
+import sys
 import threading
 import time
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,10 +26,13 @@ import schemas
 __all__ = [
     "DropCounter",
     "DropLog",
+    "RouterUnreachableError",
     "ZenohEndpoints",
+    "alive_tokens",
     "declare_decoded_subscriber",
     "declare_msgpack_publisher",
     "make_config",
+    "open_session",
     "put_msg",
     "reply_msg",
 ]
@@ -51,6 +56,7 @@ class ZenohEndpoints:
     config_file: Path | None = None
     multicast: bool = False
     extra_json5: Mapping[str, str] = field(default_factory=dict)
+    router_timeout_s: float = 30.0  # open_session: how long to wait for the router
 
 
 def make_config(ep: ZenohEndpoints) -> zenoh.Config:
@@ -71,6 +77,82 @@ def make_config(ep: ZenohEndpoints) -> zenoh.Config:
     for path, value in ep.extra_json5.items():
         conf.insert_json5(path, value)
     return conf
+
+
+class RouterUnreachableError(RuntimeError):
+    """No router within the timeout; the message is one line, for the user."""
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return text if len(text) <= 160 else text[:157] + "..."
+
+
+@contextlib.contextmanager
+def open_session(ep: ZenohEndpoints, name: str) -> Iterator[zenoh.Session]:
+    """``zenoh.open`` for a service: when ``ep`` connects somewhere, wait (at most
+    ``ep.router_timeout_s``) until the session is linked to it, saying once on stderr where it
+    waits; then give up with :class:`RouterUnreachableError`.  A client cannot open without its
+    router (Zenoh raises); a peer opens alone and would wait silently — both are handled."""
+    where = ", ".join(ep.connect) or (
+        f"the endpoints of {ep.config_file}" if ep.config_file else ""
+    )
+    deadline = time.monotonic() + ep.router_timeout_s
+    said = False
+
+    def waiting() -> None:
+        nonlocal said
+        if not said and where:
+            print(f"{name}: waiting for the router at {where} (up to {ep.router_timeout_s:.0f} s)",
+                  file=sys.stderr, flush=True)  # fmt: skip
+            said = True
+
+    def give_up(why: str) -> RouterUnreachableError:
+        return RouterUnreachableError(
+            f"{name}: no router at {where or 'any endpoint'} after "
+            f"{ep.router_timeout_s:.0f} s ({why}); is it running?"
+        )
+
+    while True:
+        try:
+            session = zenoh.open(make_config(ep))
+            break
+        except zenoh.ZError as exc:
+            if ep.mode != "client" or time.monotonic() >= deadline:
+                raise give_up(_first_line(exc)) from None
+            waiting()
+            time.sleep(0.5)
+    with session:
+        if ep.mode == "peer" and ep.connect:
+            while not any(True for _ in session.info.routers_zid()) and not any(
+                True for _ in session.info.peers_zid()
+            ):
+                if time.monotonic() >= deadline:
+                    raise give_up("no link")
+                waiting()
+                time.sleep(0.1)
+        if said:
+            print(f"{name}: connected", file=sys.stderr, flush=True)
+        yield session
+
+
+def alive_tokens(
+    session: zenoh.Session, key_exprs: Sequence[str], settle_s: float = 2.0
+) -> list[str]:
+    """The liveliness tokens alive now that match any of ``key_exprs`` (sorted keys).
+
+    A peer learns some tokens only over its direct links to other peers, which gossip sets up
+    in the first moments of a session: an empty answer is asked again for ``settle_s``."""
+    deadline = time.monotonic() + settle_s
+    while True:
+        found: set[str] = set()
+        for k in key_exprs:
+            for reply in session.liveliness().get(k, timeout=2.0):
+                if reply.ok is not None:
+                    found.add(str(reply.ok.key_expr))
+        if found or time.monotonic() >= deadline:
+            return sorted(found)
+        time.sleep(0.25)
 
 
 def _is_loopback(endpoint: str) -> bool:

@@ -31,6 +31,13 @@ def add_zenoh_args(p: argparse.ArgumentParser, *, default_mode: str = "peer") ->
     g.add_argument(
         "--multicast", action="store_true", help="enable multicast scouting (off by default)"
     )
+    g.add_argument(
+        "--router-timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="give up (one line, exit 1) when no router is reachable after S seconds (default 30)",
+    )
     p.add_argument("--field", default="field0", help="field name in the key space (default field0)")
 
 
@@ -56,4 +63,5 @@ def zenoh_endpoints(
         listen=split_endpoints(args.listen),
         config_file=args.config,
         multicast=args.multicast,
+        router_timeout_s=getattr(args, "router_timeout", 30.0),
     )

@@ -26,6 +26,12 @@ def register(sub: Any) -> None:
         default=30.0,
         help="wait this long for the sim's scenario (goals, robot params, map); 0: do not wait",
     )
+    p.add_argument(
+        "--take-over",
+        action="store_true",
+        help="start even if another nav already serves one of these robots (stop that one: "
+        "two navs would both command the robot)",
+    )
     p.set_defaults(func=_run)
 
 
@@ -51,5 +57,6 @@ def _run(args: argparse.Namespace) -> int:
         zenoh=zenoh_endpoints(args, default_connect=(DEFAULT_ROUTER,)),
         goal=goal,
         scenario_timeout_s=args.scenario_timeout,
+        take_over=args.take_over,
     )
     return main(cfg)
