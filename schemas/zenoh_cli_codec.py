@@ -20,7 +20,9 @@ from __future__ import annotations
 import base64
 import json
 import math
+import sys
 from collections.abc import Mapping
+from types import TracebackType
 from typing import Any, Final
 
 import msgpack
@@ -30,6 +32,26 @@ from .codec import decode as _decode
 from .codec import encode as _encode
 
 __all__ = ["decode", "encode", "to_json", "to_json_value"]
+
+
+def _one_line_schema_errors(
+    previous: Any,
+) -> Any:
+    """A ``sys.excepthook`` that reports a ``SchemaError`` escaping zenoh-cli (``zenoh put``
+    with a bad value) in one line, without a traceback; anything else as before."""
+
+    def hook(kind: type[BaseException], exc: BaseException, tb: TracebackType | None) -> None:
+        if isinstance(exc, SchemaError):
+            print(f"zenoh: value refused by the msgpack codec: {exc}", file=sys.stderr)
+            return
+        previous(kind, exc, tb)
+
+    return hook
+
+
+# zenoh-cli calls encode() outside any handler: a refused value would end it with a traceback.
+# This module is loaded by zenoh-cli as its codec plugin (and by tests, where the hook is unused).
+sys.excepthook = _one_line_schema_errors(sys.excepthook)
 
 _INF_STRINGS: Final = {
     "inf": math.inf,

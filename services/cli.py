@@ -53,7 +53,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from services.transport import RouterUnreachableError
 
     try:
-        return int(args.func(args))
+        rc = int(args.func(args))
+        sys.stdout.flush()  # here, so that a reader that left is handled below
+        return rc
     except KeyboardInterrupt:
         return 130
     except RouterUnreachableError as exc:  # one line, no traceback

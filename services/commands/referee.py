@@ -51,12 +51,16 @@ def register(sub: Any) -> None:
     s = rsub.add_parser("serve", help="run the referee service (the default)")
     _add_serve_args(s)
     s.set_defaults(func=_serve)
+    db_help = (
+        f"SQLite file (default {DEFAULT_DB} if it exists, else the latest run's: "
+        "runs/*/referee.sqlite or run/referee.sqlite)"
+    )
     m = rsub.add_parser("matches", help="list the matches in the SQLite file")
-    m.add_argument("--db", type=Path, default=DEFAULT_DB)
+    m.add_argument("--db", type=Path, default=None, help=db_help)
     m.set_defaults(func=_matches)
     e = rsub.add_parser("export", help="export one match's events (and score) as JSON or CSV")
     e.add_argument("match", help="match id")
-    e.add_argument("--db", type=Path, default=DEFAULT_DB)
+    e.add_argument("--db", type=Path, default=None, help=db_help)
     e.add_argument("--format", choices=("json", "csv"), default="json")
     e.add_argument("--out", type=Path, default=None, help="write here instead of stdout")
     e.set_defaults(func=_export)
@@ -124,13 +128,42 @@ def _serve(args: argparse.Namespace) -> int:
     return main(build_config(args))
 
 
+def find_db(given: Path | None, cwd: Path | None = None) -> Path | None:
+    """The referee database to read: ``given``; else ``$PFOA_REFEREE_DB`` / ./referee.sqlite if
+    it exists; else the newest one a run left (``runs/*/referee.sqlite`` of ``pfoa-soccer run``,
+    ``run/referee.sqlite`` of deploy/start.sh); None when there is none."""
+    if given is not None:
+        return given if given.exists() else None
+    base = cwd or Path.cwd()
+    default = DEFAULT_DB if DEFAULT_DB.is_absolute() else base / DEFAULT_DB
+    if default.exists():
+        return default
+    found = [*base.glob("runs/*/referee.sqlite"), *base.glob("run/referee.sqlite")]
+    return max(found, key=lambda p: p.stat().st_mtime) if found else None
+
+
+def _open_db(args: argparse.Namespace) -> Path | None:
+    db = find_db(args.db)
+    if db is None:
+        where = args.db or DEFAULT_DB
+        print(
+            f"no referee database at {where}; `pfoa-soccer run` leaves one in its --out folder "
+            "(runs/<scenario>-s<seed>/referee.sqlite), deploy/start.sh in run/referee.sqlite: "
+            "pass --db",
+            file=sys.stderr,
+        )
+    elif args.db is None and db.resolve() != Path(DEFAULT_DB).resolve():
+        print(f"(reading {db}, the latest run's)", file=sys.stderr)
+    return db
+
+
 def _matches(args: argparse.Namespace) -> int:
     from services.referee.store import RefereeStore
 
-    if not args.db.exists():
-        print(f"no referee database at {args.db}", file=sys.stderr)
+    db = _open_db(args)
+    if db is None:
         return 1
-    with RefereeStore(args.db) as store:
+    with RefereeStore(db) as store:
         rows = store.list_matches()
     print(
         f"{'match_id':<32} {'field':<10} {'scenario':<20} {'events':>7} {'tick':>8}  started (UTC)"
@@ -147,12 +180,16 @@ def _matches(args: argparse.Namespace) -> int:
 def _export(args: argparse.Namespace) -> int:
     from services.referee.store import RefereeStore, stored_scoreboard
 
-    if not args.db.exists():
-        print(f"no referee database at {args.db}", file=sys.stderr)
+    if args.out is not None and not args.out.parent.is_dir():
+        print(f"error: cannot write {args.out}: folder {args.out.parent} does not exist",
+              file=sys.stderr)  # fmt: skip
         return 1
-    with RefereeStore(args.db) as store:
+    db = _open_db(args)
+    if db is None:
+        return 1
+    with RefereeStore(db) as store:
         if store.match(args.match) is None:
-            print(f"no match {args.match!r} in {args.db}", file=sys.stderr)
+            print(f"no match {args.match!r} in {db}", file=sys.stderr)
             return 1
         if args.format == "json":
             text = store.export_json(args.match, stored_scoreboard(store, args.match).to_dict())
@@ -160,7 +197,11 @@ def _export(args: argparse.Namespace) -> int:
         else:
             text = store.export_csv(args.match)
     if args.out:
-        args.out.write_text(text, encoding="utf-8")
+        try:
+            args.out.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            print(f"error: cannot write {args.out}: {exc.strerror}", file=sys.stderr)
+            return 1
     else:
         sys.stdout.write(text)
     return 0

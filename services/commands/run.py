@@ -79,7 +79,6 @@ def register(sub: Any) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from sim.runner import format_table, write_results
     from sim.scenarios import ScenarioError, load_scenario
 
     try:
@@ -87,11 +86,79 @@ def _run(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    out_dir: Path = args.out or Path("runs") / f"{scenario.name}-s{args.seed}"
+    out_dir: Path = args.out or default_out_dir(scenario.name, args.planner, args.seed)
     progress = not args.no_progress
     if args.transport == "inproc" and args.secure is not None:
         print("error: --secure needs --transport zenoh", file=sys.stderr)
         return 2
+    try:
+        with _claim(out_dir):
+            return _run_in(args, scenario, out_dir, progress)
+    except _OutDirError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+#: What a run writes in its folder (removed before a new run there, so nothing stale remains).
+ARTEFACTS = ("results.json", "trajectory.npz", "match.png", "match.gif", "score.json",
+             "sim_stats.json")  # fmt: skip
+_LOCK = ".run.pid"
+
+
+class _OutDirError(Exception):
+    """The output folder cannot be used; the message is one line."""
+
+
+def default_out_dir(scenario: str, planner: str | None, seed: int) -> Path:
+    """``runs/<scenario>[-<planner>]-s<seed>``: runs of other planners do not overwrite it."""
+    return Path("runs") / (f"{scenario}-{planner}-s{seed}" if planner else f"{scenario}-s{seed}")
+
+
+@contextlib.contextmanager
+def _claim(out_dir: Path) -> Iterator[None]:
+    """Own ``out_dir`` for this run: refuse a file, or a folder another live run is writing
+    (its pid in ``.run.pid``); remove an earlier run's artefacts; release at the end."""
+    import os
+
+    if out_dir.exists() and not out_dir.is_dir():
+        raise _OutDirError(f"--out {out_dir} is a file, not a folder")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _OutDirError(f"cannot create {out_dir}: {exc.strerror}") from None
+    lock = out_dir / _LOCK
+    try:
+        other = int(lock.read_text().strip())
+    except (OSError, ValueError):
+        other = None
+    if other is not None and other != os.getpid() and _pid_alive(other):
+        raise _OutDirError(
+            f"{out_dir} is being written by another run (pid {other}); choose another --out"
+        )
+    lock.write_text(f"{os.getpid()}\n")
+    for name in ARTEFACTS:
+        (out_dir / name).unlink(missing_ok=True)
+    try:
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
+
+
+def _pid_alive(pid: int) -> bool:
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _run_in(args: argparse.Namespace, scenario: Any, out_dir: Path, progress: bool) -> int:
+    from sim.runner import format_table, write_results
+
     if args.transport == "inproc":
         from sim.runner import run_inproc
 
