@@ -583,6 +583,13 @@ def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
                     "mode": mode,
                     "match_id": config.match_id,
                     "running": False,
+                    "end_reason": (
+                        "stopped"
+                        if stop.is_set()
+                        else "all_arrived"
+                        if navigated and len(arrived) == len(navigated)
+                        else "time_up"
+                    ),
                 },
             )
             stop.wait(config.linger_s)

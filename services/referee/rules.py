@@ -48,7 +48,7 @@ __all__ = [
     "team_of",
 ]
 
-EventKind = Literal["arrival", "foul", "contact", "collision"]
+EventKind = Literal["arrival", "foul", "contact", "collision", "match_end"]
 
 _BLUE = re.compile(r"^b\d+$")
 _YELLOW = re.compile(r"^y\d+$")
@@ -315,7 +315,8 @@ def score_events(
     unique: dict[str, RefereeEvent] = {}
     for ev in events:
         unique.setdefault(ev.id, ev)
-    ordered = sorted(unique.values(), key=_canonical)
+    # the end of the match is an event of the match, not of a robot: it scores nothing
+    ordered = sorted((ev for ev in unique.values() if ev.kind != "match_end"), key=_canonical)
     acc: dict[str, _Acc] = {r: _Acc() for r in robots}
     counts = {"arrival": 0, "foul": 0, "contact": 0, "collision": 0}
     for ev in ordered:
@@ -526,6 +527,29 @@ class RefereeState:
             else:
                 self.duplicates += 1
         return new
+
+    @property
+    def end(self) -> RefereeEvent | None:
+        """The match_end event, once the match has ended."""
+        return self.events.get(f"{self.match_id}:match_end")
+
+    def on_end(self, clock: Mapping[str, Any]) -> list[RefereeEvent]:
+        """The simulator's last ``clock`` (``running`` false): the match_end event, once."""
+        reason = str(clock.get("end_reason") or "time_up")
+        ev = RefereeEvent(
+            id=f"{self.match_id}:match_end",
+            match_id=self.match_id,
+            tick=int(clock["tick"]),
+            time_s=float(clock["time_s"]),
+            kind="match_end",
+            robots=(),
+            details={
+                "reason": reason,
+                "arrived": sorted(self.arrived & set(self.goals)),
+                "missing": sorted(set(self.goals) - self.arrived),
+            },
+        )
+        return [ev] if self.add(ev) else []
 
     def scoreboard(self) -> Scoreboard:
         return score_events(

@@ -134,6 +134,7 @@ def score_reply(
     duplicates: int,
     received: Mapping[str, int] | None = None,
     finished: bool = False,
+    end: RefereeEvent | None = None,
 ) -> dict[str, Any]:
     """The ``referee_score`` message: schema fields plus the full tables (extra properties)."""
     d = board.to_dict()
@@ -153,6 +154,7 @@ def score_reply(
         "dropped": dict(dropped),
         "duplicates": duplicates,
         "received": dict(received or {}),
+        **({"end": {"reason": end.details["reason"], "tick": end.tick}} if end else {}),
     }
 
 
@@ -283,6 +285,17 @@ class RefereeService:
             self._gap_productive["contacts"] = self.catch_up_contacts() > 0
         self._commit_and_publish(self.state.on_contacts(msg))
 
+    def handle_clock(self, msg: Mapping[str, Any]) -> None:
+        """The simulator's last clock of this match ends it: a match_end event (stored,
+        published) with the reason, and the score says ``finished``."""
+        if msg.get("running", True) or msg.get("match_id", self.cfg.match_id) != self.cfg.match_id:
+            return
+        self.catch_up()  # the last ticks first: arrivals before the end
+        new = self.state.on_end(msg)
+        if new:
+            log.info("referee %s: match ended (%s)", self.cfg.match_id, new[0].details["reason"])
+        self._commit_and_publish(new)
+
     def _gap_allowed(self, stream: str) -> bool:
         """Fill every gap while gap queries find what was missing; else at most one per interval."""
         now = time.monotonic()
@@ -308,6 +321,8 @@ class RefereeService:
         try:
             if kind == "truth":
                 self.handle_truth(msg, live=True)
+            elif kind == "clock":
+                self.handle_clock(msg)
             else:
                 self.handle_contacts(msg, live=True)
         except sqlite3.Error:
@@ -400,7 +415,9 @@ class RefereeService:
             dropped=dict(self.dropped),
             duplicates=self.state.duplicates,
             received=dict(self.received),
-            finished=bool(self.cfg.goals) and set(self.cfg.goals) <= self.state.arrived,
+            finished=self.state.end is not None
+            or (bool(self.cfg.goals) and set(self.cfg.goals) <= self.state.arrived),
+            end=self.state.end,
         )
 
     def answer(self, query: zenoh.Query) -> None:
@@ -468,6 +485,7 @@ class RefereeService:
         subs = [
             session.declare_subscriber(f"{p}/truth", self._on_sample("truth")),
             session.declare_subscriber(f"{p}/contacts", self._on_sample("contacts")),
+            session.declare_subscriber(f"{p}/clock", self._on_sample("clock")),
         ]
         queryable = session.declare_queryable(
             f"{p}/referee/score", lambda q: self._push(("query", q))

@@ -80,7 +80,7 @@ def _targets() -> list[tuple[str, str, str]]:
         for kind in ("ir", "pose", "goal"):
             out.append((keys.robot_key(FIELD, rid, kind), kind, f"nav-{rid}"))
         out.append((keys.robot_key(FIELD, rid, "wheels"), "wheels", "sim"))
-    out.append((keys.field_key(FIELD, "clock"), "clock", "nav-*"))
+    out.append((keys.field_key(FIELD, "clock"), "clock", "clock"))  # every nav, the referee
     out += [(keys.field_key(FIELD, k), k, "referee") for k in ("truth", "contacts")]
     return out
 
@@ -177,8 +177,8 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
         # every drop counted: each service's own counters reach what was sent to it
         want = {
             "sim": sent["sim"],
-            "referee": sent["referee"],
-            **{f"nav-{r}": sent[f"nav-{r}"] + sent["nav-*"] for r in ROBOTS},
+            "referee": sent["referee"] + sent["clock"],
+            **{f"nav-{r}": sent[f"nav-{r}"] + sent["clock"] for r in ROBOTS},
         }
 
         def settled() -> bool:

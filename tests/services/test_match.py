@@ -118,7 +118,7 @@ def test_malformed_payloads_on_every_key_change_nothing(
     def chaos() -> None:
         deadline = time.monotonic() + 120.0
         rounds = 0
-        while not stop.is_set() and time.monotonic() < deadline and rounds < 400:
+        while not stop.is_set() and time.monotonic() < deadline and rounds < 2000:
             for key, kind in targets:
                 for payload in _bad_payloads(kind):
                     client_session.put(key, payload, encoding=enc)

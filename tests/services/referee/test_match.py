@@ -73,5 +73,9 @@ def test_scoreboard_matches_the_simulators_contacts(tmp_path: Path) -> None:
     # and the same events are in the referee's SQLite file, each once
     with RefereeStore(out / "referee.sqlite") as store:
         (match,) = store.list_matches()
-        evs = store.events(match.match_id)
+        stored = store.events(match.match_id)
+    # the end of the match is stored too (it scores nothing): every robot arrived
+    (end,) = [e for e in stored if e.kind == "match_end"]
+    assert end.details["reason"] == "all_arrived", end
+    evs = [e for e in stored if e.kind != "match_end"]
     assert len(evs) == score["events"] == len({e.id for e in evs})
