@@ -59,6 +59,7 @@ __all__ = [
     "builtin_descriptions",
     "builtin_names",
     "builtin_path",
+    "load_robot_params",
     "load_scenario",
     "parse_scenario",
 ]
@@ -132,6 +133,26 @@ def parse_scenario(text: str, *, source: str = "<string>", default_name: str = "
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(source, "", f"not valid TOML: {exc}") from exc
     return _Loader(source).scenario(data, default_name)
+
+
+def load_robot_params(path: str | Path) -> RobotParams:
+    """A robot-parameters file: TOML with one ``[robot]`` table, the keys of a scenario's
+    ``[robot]`` (``radius_m``, ``wheel_angles_deg``, ``max_wheel_speed_radps``, ...); what a nav
+    plans for when no simulator describes the robot."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(str(p), "", f"cannot read: {exc}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(str(p), "", f"not valid TOML: {exc}") from exc
+    loader = _Loader(str(p))
+    extra = sorted(set(data) - {"robot"})
+    if extra or "robot" not in data:
+        loader.fail(
+            extra[0] if extra else "robot", "a robot-parameters file holds one [robot] table"
+        )
+    return loader.robot_params(data["robot"])
 
 
 # --------------------------------------------------------------------------------------------

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 from typing import Any
 
 from services.commands.common import DEFAULT_ROUTER, add_zenoh_args, zenoh_endpoints
@@ -25,6 +27,14 @@ def register(sub: Any) -> None:
         type=float,
         default=30.0,
         help="wait this long for the sim's scenario (goals, robot params, map); 0: do not wait",
+    )
+    p.add_argument(
+        "--robot-params",
+        type=Path,
+        default=None,
+        metavar="FILE.toml",
+        help="the robot's geometry and wheel limits (a [robot] table, as in a scenario); "
+        "default: the simulator's scenario, else the default robot",
     )
     p.add_argument(
         "--take-over",
@@ -50,6 +60,15 @@ def _run(args: argparse.Namespace) -> int:
         except ValueError:
             raise SystemExit(f"--goal must be X,Y in metres, got {args.goal!r}") from None
         goal = (gx, gy)
+    robot = None
+    if args.robot_params is not None:
+        from sim.scenarios import ScenarioError, load_robot_params
+
+        try:
+            robot = load_robot_params(args.robot_params)
+        except ScenarioError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
     cfg = NavConfig(
         robots=robots,
         field=args.field,
@@ -58,5 +77,6 @@ def _run(args: argparse.Namespace) -> int:
         goal=goal,
         scenario_timeout_s=args.scenario_timeout,
         take_over=args.take_over,
+        robot=robot,
     )
     return main(cfg)

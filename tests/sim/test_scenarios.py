@@ -220,3 +220,24 @@ def test_minimal_is_valid() -> None:
     sc = parse_scenario(MINIMAL)
     assert sc.robots[0].start == pytest.approx((0.0, 0.0, math.pi / 4))
     assert sc.robots[0].planner == "pfoa"
+
+
+def test_a_robot_parameters_file_describes_another_robot(tmp_path: Path) -> None:
+    import math
+
+    from sim.scenarios import load_robot_params
+
+    f = tmp_path / "bigbot.toml"
+    f.write_text(
+        "[robot]\nradius_m = 0.3\nwheel_base_m = 0.25\nmax_wheel_speed_radps = 8.0\n"
+        "wheel_angles_deg = [0.0, 120.0, 240.0]\n"
+    )
+    rp = load_robot_params(f)
+    assert (rp.radius_m, rp.wheel_base_m, rp.max_wheel_speed_radps) == (0.3, 0.25, 8.0)
+    assert rp.wheel_angles_rad == pytest.approx((0.0, math.radians(120), math.radians(240)))
+    f.write_text("[robot]\nradius_mm = 300\n")
+    with pytest.raises(ScenarioError, match="radius_mm"):
+        load_robot_params(f)
+    f.write_text("[field]\nx_min_m = 0\n")
+    with pytest.raises(ScenarioError, match="one \\[robot\\] table"):
+        load_robot_params(f)
