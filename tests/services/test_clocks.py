@@ -66,6 +66,11 @@ def _feed(loc: RobotLocalizer, kind: str, msg: dict[str, Any]) -> None:
     handler(keys.robot_key(FIELD, RID, kind), schemas.decode(kind, schemas.encode(kind, msg)))
 
 
+def _wire(kind: str, msg: dict[str, Any]) -> dict[str, Any]:
+    """``msg`` as a subscriber gets it: encoded, then decoded."""
+    return schemas.decode(kind, schemas.encode(kind, msg))
+
+
 def _imu(loc: RobotLocalizer, tick: int, t: float) -> None:
     _feed(loc, "imu", {"tick": tick, "time_s": t, "yaw_rad": 0.0, "yaw_rate_radps": 0.0})
 
@@ -184,12 +189,14 @@ def test_nav_steps_the_planner_with_the_time_between_poses(session: zenoh.Sessio
     nav = NavInstance(session, FIELD, RID, planner, "pfoa", goal=(3.0, 0.0))  # type: ignore[arg-type]
     try:
         n_ir = planner.robot.n_ir
-        for i in range(30):  # 100 Hz poses
+        for i in range(30):  # 100 Hz poses, through the handlers (one thread, in order)
             t = 2.0 + i * 0.01
-            _put(session, "ir", {"tick": i, "time_s": t, "ranges_m": [2.0] * n_ir})
-            _put(session, "pose", {"tick": i, "time_s": t, "x_m": 0.0, "y_m": 0.0,
-                                   "yaw_rad": 0.0, "vx_mps": 0.0, "vy_mps": 0.0,
-                                   "cov": [1e-4, 0, 0, 0, 1e-4, 0, 0, 0, 1e-4]})  # fmt: skip
+            ir = {"tick": i, "time_s": t, "ranges_m": [2.0] * n_ir}
+            pose = {"tick": i, "time_s": t, "x_m": 0.0, "y_m": 0.0, "yaw_rad": 0.0,
+                    "vx_mps": 0.0, "vy_mps": 0.0,
+                    "cov": [1e-4, 0, 0, 0, 1e-4, 0, 0, 0, 1e-4]}  # fmt: skip
+            nav._on_ir(keys.robot_key(FIELD, RID, "ir"), _wire("ir", ir))
+            nav._on_pose(keys.robot_key(FIELD, RID, "pose"), _wire("pose", pose))
         assert wait_until(lambda: len(planner.dts) >= 30, 10.0), planner.dts
         assert planner.dts[0] == 0.05  # no previous pose: the tick period
         assert planner.dts[1:] == pytest.approx([0.01] * 29)
