@@ -26,8 +26,6 @@ from tests.services.helpers import wait_until
 
 FIELD = "field0"
 RID = "b1"
-ENC = zenoh.Encoding("application/msgpack")
-BLOCK = zenoh.CongestionControl.BLOCK
 
 
 @pytest.fixture
@@ -35,13 +33,6 @@ def session() -> Iterator[zenoh.Session]:
     conf = make_config(ZenohEndpoints(mode="peer", listen=("tcp/127.0.0.1:0",)))
     with zenoh.open(conf) as s:
         yield s
-
-
-def _put(session: zenoh.Session, kind: str, msg: dict[str, Any]) -> None:
-    session.put(
-        keys.robot_key(FIELD, RID, kind), schemas.encode(kind, msg), encoding=ENC,
-        congestion_control=BLOCK,
-    )  # fmt: skip
 
 
 class _Poses:
