@@ -333,11 +333,16 @@ def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
                 key,
             )
 
-        def answer_log_contacts(q: zenoh.Query) -> None:
+        def cursor(q: zenoh.Query) -> int | None:
+            """The query's ``since``; None (and an error reply) when it is out of range."""
             try:
-                since = logs._since(q)
+                return logs._since(q)
             except ValueError as exc:
                 q.reply_err(str(exc).encode())
+                return None
+
+        def answer_log_contacts(q: zenoh.Query) -> None:
+            if (since := cursor(q)) is None:
                 return
             items, more = logs.contacts_since(since)
             reply_msg(
@@ -348,10 +353,7 @@ def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
             )
 
         def answer_log_truth(q: zenoh.Query) -> None:
-            try:
-                since = logs._since(q)
-            except ValueError as exc:
-                q.reply_err(str(exc).encode())
+            if (since := cursor(q)) is None:
                 return
             items, more = logs.truth_since(since)
             reply_msg(

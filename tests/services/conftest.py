@@ -42,3 +42,28 @@ def spawn(tmp_path: Path) -> Iterator[Callable[..., ServiceProcess]]:
     yield _spawn
     for p in reversed(started):
         p.stop(timeout_s=5.0)
+
+
+SHORT = """
+name = "cli-short"
+description = "one robot, 1.5 m in the open"
+duration_s = 20.0
+paper_mode = true
+[field]
+x_min_m = -1.0
+y_min_m = -1.0
+x_max_m = 3.0
+y_max_m = 2.0
+[[robots]]
+id = "r1"
+start = [0.0, 0.0]
+goal = [1.5, 0.5]
+"""
+
+
+@pytest.fixture
+def short_file(tmp_path: Path) -> Path:
+    """A one-robot scenario file (1.5 m in the open): a run of it takes seconds."""
+    p = tmp_path / "short.toml"
+    p.write_text(SHORT)
+    return p

@@ -13,29 +13,7 @@ import pytest
 from services.cli import build_parser, main
 from sim.runner import run_inproc
 from sim.scenarios import builtin_names
-
-SHORT = """
-name = "cli-short"
-description = "one robot, 1.5 m in the open"
-duration_s = 20.0
-paper_mode = true
-[field]
-x_min_m = -1.0
-y_min_m = -1.0
-x_max_m = 3.0
-y_max_m = 2.0
-[[robots]]
-id = "r1"
-start = [0.0, 0.0]
-goal = [1.5, 0.5]
-"""
-
-
-@pytest.fixture
-def short_file(tmp_path: Path) -> Path:
-    p = tmp_path / "short.toml"
-    p.write_text(SHORT)
-    return p
+from tests.services.conftest import SHORT
 
 
 def test_run_defaults_are_zenoh_and_the_soccer_match() -> None:

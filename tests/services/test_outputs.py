@@ -14,29 +14,6 @@ from services.commands.run import default_out_dir
 
 ROOT = Path(__file__).resolve().parents[2]
 
-SHORT = """
-name = "cli-short"
-description = "one robot, 1.5 m in the open"
-duration_s = 20.0
-paper_mode = true
-[field]
-x_min_m = -1.0
-y_min_m = -1.0
-x_max_m = 3.0
-y_max_m = 2.0
-[[robots]]
-id = "r1"
-start = [0.0, 0.0]
-goal = [1.5, 0.5]
-"""
-
-
-@pytest.fixture
-def short_file(tmp_path: Path) -> Path:
-    p = tmp_path / "short.toml"
-    p.write_text(SHORT)
-    return p
-
 
 def _run(short_file: Path, *extra: str) -> list[str]:
     return ["run", "--transport", "inproc", "--scenario", str(short_file), "--no-progress", *extra]
