@@ -126,7 +126,7 @@ trap - TERM HUP INT
 rm -f "$RUN_DIR/.starting"  # the stack is up: it runs until deploy/stop.sh
 echo "match $match on $endpoint; logs in $RUN_DIR/; stop with deploy/stop.sh"
 if [ "$secure" = 1 ]; then
-  echo "query it: .venv/bin/zenoh --mode client --config $(conf viewer) get -s 'soccer/$field/referee/score' --decoder msgpack"
+  echo "query it: .venv/bin/zenoh --mode client --config $(conf viewer) --connect $endpoint get -s 'soccer/$field/referee/score' --decoder msgpack"
 else
   echo "query it: .venv/bin/zenoh --mode client --connect $endpoint --cfg scouting/multicast/enabled:false get -s 'soccer/$field/referee/score' --decoder msgpack"
 fi

@@ -8,11 +8,12 @@ principal           may
 ``sim``             put every robot's ir/gps/imu/pose/goal and the field's clock/truth/contacts;
                     subscribe ``robot/*/cmd/wheels``; answer scenario, robot state, log queries
 ``nav-{id}``        put only ``robot/{id}/cmd/**`` and ``robot/{id}/nav/**``; subscribe its own
-                    ir/pose/goal/imu and the clock; query the scenario; answer its state
+                    ir/pose/goal/imu and the clock; query the scenario and its own liveliness
+                    token; answer its state
 ``robot-{id}``      a real robot: put its own ir/gps/imu/pose; subscribe its own cmd/wheels
 ``localize-{id}``   subscribe its own gps/imu; put its own pose
-``referee``         put only ``referee/**``; subscribe truth/contacts; query ``log/**``; answer
-                    ``referee/**``
+``referee``         put only ``referee/**``; subscribe truth/contacts/clock; query ``log/**``;
+                    answer ``referee/**``
 ``viewer``          subscribe and query anything under ``soccer/{field}/``; put nothing
 ==================  ==========================================================================
 
@@ -242,6 +243,14 @@ def _grants(p: Principal, fld: str) -> list[tuple[str, list[str], list[str], lis
             see_qbls,
             *serve([f"{R}/state"]),
             token(f"{F}/alive/nav/{p.robot}"),
+            # is another nav serving this robot already? (it will not start then)
+            ("ask-own-alive", ["ingress"], ["liveliness_query"], [f"{F}/alive/nav/{p.robot}"]),
+            (
+                "see-own-alive",
+                ["egress"],
+                ["liveliness_token", "reply"],
+                [f"{F}/alive/nav/{p.robot}"],
+            ),
         ]
     if p.role == "robot":
         return [
@@ -263,7 +272,7 @@ def _grants(p: Principal, fld: str) -> list[tuple[str, list[str], list[str], lis
         return [
             ("publish", ["ingress"], _PUT, [f"{F}/referee/**"]),
             see_subs,
-            *listen([f"{F}/truth", f"{F}/contacts"]),
+            *listen([f"{F}/truth", f"{F}/contacts", f"{F}/clock"]),
             *ask([f"{F}/log/**"]),
             see_qbls,
             *serve([f"{F}/referee/**"]),

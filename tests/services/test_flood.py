@@ -13,6 +13,7 @@ import collections
 import dataclasses
 import json
 import math
+import os
 import threading
 from pathlib import Path
 from typing import Any
@@ -97,6 +98,29 @@ BAD_QUERIES = (
 )
 
 
+def _rss_mb() -> dict[str, float]:
+    """Resident memory (MB) of this process (it hosts the router) and of its children (the
+    services run_match started), by their command name."""
+    out: dict[str, float] = {}
+    me = os.getpid()
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            status = (entry / "status").read_text()
+            cmd = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        fields = dict(line.split(":", 1) for line in status.splitlines() if ":" in line)
+        pid, ppid = int(entry.name), int(fields.get("PPid", "0").strip() or 0)
+        if pid != me and ppid != me:
+            continue
+        name = "router+test" if pid == me else " ".join(c.decode() for c in cmd[3:5])
+        kb = float(fields.get("VmRSS", "0 kB").split()[0])
+        out[f"{name} ({pid})"] = kb / 1024.0
+    return out
+
+
 def _counts(session: zenoh.Session) -> dict[str, int]:
     """Drops per counting service, from their own state replies and the referee's score."""
     out: dict[str, int] = {}
@@ -141,6 +165,7 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
     clock = {"started": threading.Event(), "ended": threading.Event()}
     flood_done = threading.Event()
     counted: dict[str, Any] = {}
+    memory: dict[str, dict[str, float]] = {}
     errors: list[str] = []
 
     def on_status(sample: zenoh.Sample) -> None:
@@ -162,6 +187,7 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
         if not clock["started"].wait(120.0):
             errors.append("the match never started")
             return
+        memory["before"] = _rss_mb()
         i = 0
         while sum(sent.values()) < FLOOD_MESSAGES and not clock["ended"].is_set():
             for key, kind, who in targets:
@@ -174,6 +200,7 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
                 sent[who] += 1
             i += 1
         flood_done.set()
+        memory["after"] = _rss_mb()
         # every drop counted: each service's own counters reach what was sent to it
         want = {
             "sim": sent["sim"],
@@ -234,6 +261,12 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
     last = counted["last"]
     assert all(last[f"reasons-nav-{r}"] <= 40 for r in ROBOTS), last
     assert _results(tmp_path / "inproc") == _results(tmp_path / "zenoh")
+    # memory stays bounded: no process grew by more than 64 MB over the flood
+    growth = {
+        k: memory["after"][k] - v for k, v in memory["before"].items() if k in memory["after"]
+    }
+    print("memory before, after the flood (MB):", memory)
+    assert growth and max(growth.values()) < 64.0, growth
     assert statuses, "nav/status was subscribed but nothing arrived"
     assert {s["robot"] for s in statuses} == set(ROBOTS)
 

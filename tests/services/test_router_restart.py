@@ -207,6 +207,8 @@ def test_router_restart_mid_match_loses_nothing_at_the_referee(
     with RefereeStore(out / "referee.sqlite") as store:
         events = store.events(score["match_id"])
     ids = [e.id for e in events]
-    assert len(ids) == len(set(ids)) == score["events"] == sum(score["counts"].values())
+    scored = [e for e in events if e.kind != "match_end"]  # the end scores nothing
+    assert len(ids) == len(set(ids))
+    assert len(scored) == score["events"] == sum(score["counts"].values())
     assert len(watcher.event_ids) == len(set(watcher.event_ids))
     assert set(watcher.event_ids) <= set(ids)
