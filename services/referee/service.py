@@ -52,9 +52,10 @@ from services.referee.store import RefereeStore
 from services.transport import (
     DropCounter,
     DropLog,
+    RouterUnreachableError,
     ZenohEndpoints,
     declare_msgpack_publisher,
-    make_config,
+    open_session,
     reply_msg,
 )
 
@@ -545,12 +546,11 @@ def _serve(config: RefereeConfig, stop: threading.Event) -> int:
     with RefereeStore(config.db_path) as store:
         service = RefereeService(config, store, stop)
         try:
-            session_cm = zenoh.open(make_config(config.zenoh))
-        except zenoh.ZError as exc:
-            log.error("referee: cannot open a Zenoh session: %s", exc)
+            with open_session(config.zenoh, "referee") as session:
+                service.run(session)
+        except RouterUnreachableError as exc:
+            print(f"error: {exc}", file=sys.stderr, flush=True)
             return 1
-        with session_cm as session:
-            service.run(session)
         board = service.scoreboard()
         log.info(
             "referee %s: %d events, dropped %s",
