@@ -37,7 +37,7 @@ from services.transport import (
     ZenohEndpoints,
     declare_decoded_subscriber,
     declare_msgpack_publisher,
-    make_config,
+    open_session,
     put_msg,
     reply_msg,
 )
@@ -56,6 +56,14 @@ class LocalizeConfig:
     robot: RobotParams = dataclasses.field(default_factory=RobotParams)  # its kinematics
     filter: PoseFilterParams = dataclasses.field(default_factory=PoseFilterParams)
     command_max_age_s: float = 0.25  # an older wheel command is not used (the robot's watchdog)
+    # clock rules (docs/robots.md): a sample stamped more than max_ahead_s after the latest one
+    # is rejected and counted (one bad stamp must not throw the filter forward); after
+    # ahead_run_to_reset such samples in a row the clock really jumped, and the filter restarts
+    # from them.  A sample more than max_back_s before the latest means the robot's clock
+    # restarted (a reboot): the filter restarts too.
+    max_ahead_s: float = 1.0
+    ahead_run_to_reset: int = 20
+    max_back_s: float = 1.0
 
 
 class RobotLocalizer:
@@ -79,6 +87,8 @@ class RobotLocalizer:
         self._published = 0
         self._commands = 0
         self._fixes = 0
+        self._ahead_run = 0  # samples in a row rejected as stamped ahead
+        self.clock_resets = 0
         self._pose_pub = declare_msgpack_publisher(
             session, keys.robot_key(field_name, robot_id, "pose")
         )
@@ -102,6 +112,8 @@ class RobotLocalizer:
     def _on_gps(self, key: str, msg: dict[str, Any]) -> None:
         sigma = max(float(msg["sigma_m"]), self.cfg.gps_sigma_floor_m)
         with self._lock:
+            if not self._admit("gps", float(msg["time_s"])):
+                return
             self._advance(float(msg["time_s"]))
             self._filter.update_gps(float(msg["x_m"]), float(msg["y_m"]), sigma)
             self._have_fix = True
@@ -113,6 +125,34 @@ class RobotLocalizer:
             self._cmd_wheels = wheels
             self._cmd_time_s = float(msg["time_s"])
             self._commands += 1
+
+    def _admit(self, kind: str, t: float) -> bool:
+        """Apply the clock rules to a sample stamped ``t`` (lock held): False to reject it."""
+        last = self._last_time_s
+        if last is None:
+            return True
+        if t > last + self.cfg.max_ahead_s:
+            self._ahead_run += 1
+            if self._ahead_run < self.cfg.ahead_run_to_reset:
+                self.drops.add(f"{kind}: stamped ahead")
+                return False
+            self._restart(f"clock jumped {t - last:.3g} s ahead")
+            return True
+        self._ahead_run = 0
+        if t < last - self.cfg.max_back_s:
+            self._restart(f"clock went back {last - t:.3g} s")
+        return True
+
+    def _restart(self, why: str) -> None:
+        """Start the filter afresh: the next GPS fix sets the position again."""
+        log.warning("localize %s: %s: filter re-initialised", self.robot_id, why)
+        self._filter = PoseFilter(self.cfg.filter)
+        self._drive = DriveRamp(1, self._kiwi.forward_matrix, self.cfg.robot.max_wheel_accel_radps2)
+        self._cmd_wheels = None
+        self._have_fix = False
+        self._last_time_s = None
+        self._ahead_run = 0
+        self.clock_resets += 1
 
     def _advance(self, t: float) -> None:
         if self._last_time_s is not None and t > self._last_time_s:
@@ -132,12 +172,19 @@ class RobotLocalizer:
 
     def _on_imu(self, key: str, msg: dict[str, Any]) -> None:
         with self._lock:
+            t = float(msg["time_s"])
+            if not self._admit("imu", t):
+                return
             if not self._have_fix:
                 self.drops.add("imu: no gps fix yet")
                 return
-            t = float(msg["time_s"])
             self._advance(t)
-            self._filter.update_imu(float(msg["yaw_rad"]), float(msg["yaw_rate_radps"]))
+            sigma = msg.get("sigma_rad")
+            self._filter.update_imu(
+                float(msg["yaw_rad"]),
+                float(msg["yaw_rate_radps"]),
+                yaw_sigma_rad=float(sigma) if sigma is not None else None,
+            )
             est = self._filter.estimate()
             self._published += 1
             put_msg(
@@ -163,9 +210,15 @@ class RobotLocalizer:
                 "poses_published": self._published,
                 "fixes_received": self._fixes,
                 "commands_received": self._commands,
+                "clock_resets": self.clock_resets,
                 "dropped": self.drops.snapshot(),
             }
-        reply_msg(query, "state", state, keys.robot_key(self.field, self.robot_id, "robot_state"))
+        try:
+            reply_msg(
+                query, "state", state, keys.robot_key(self.field, self.robot_id, "robot_state")
+            )
+        except Exception:
+            log.exception("localize %s: state reply failed", self.robot_id)
 
     def close(self) -> None:
         for s in self._subs:
@@ -181,7 +234,7 @@ def main(config: LocalizeConfig, stop: StopFlag | None = None) -> int:
     for rid in config.robots:
         keys.robot_key(config.field, rid, "ir")  # validates the id
     stop = stop or StopFlag()
-    with zenoh.open(make_config(config.zenoh)) as session:
+    with open_session(config.zenoh, "localize") as session:
         locs = [RobotLocalizer(session, config.field, rid, config) for rid in config.robots]
         print(f"localize ready: {', '.join(config.robots)}", flush=True)
         try:

@@ -14,6 +14,7 @@ import collections
 import dataclasses
 import logging
 import math
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -33,9 +34,10 @@ from services.safety import SafetyParams, assess
 from services.transport import (
     DropCounter,
     ZenohEndpoints,
+    alive_tokens,
     declare_decoded_subscriber,
     declare_msgpack_publisher,
-    make_config,
+    open_session,
     put_msg,
     reply_msg,
 )
@@ -58,6 +60,10 @@ class NavConfig:
     scenario_timeout_s: float = 30.0  # how long to wait for the sim's scenario queryable at start
     default_dt_s: float = 0.05
     safety: SafetyParams = dataclasses.field(default_factory=SafetyParams)
+    take_over: bool = False  # start even if another nav's token says it serves a robot
+    # the planner steps with the measured time between poses, clamped to this range
+    min_step_dt_s: float = 0.001
+    max_step_dt_s: float = 0.25
 
 
 class NavInstance:
@@ -77,6 +83,7 @@ class NavInstance:
         safety: SafetyParams | None = None,
         arrival_tolerance_m: float = 0.15,
         peer_feed: PeerFeed | None = None,
+        step_dt_range_s: tuple[float, float] = (0.001, 0.25),
     ) -> None:
         self.robot_id = robot_id
         self.field = field_name
@@ -96,6 +103,8 @@ class NavInstance:
         self._lockstep = lockstep
         self._dt_s = default_dt_s
         self._last_time_s: float | None = None
+        self._last_tick: int | None = None
+        self._step_dt_range_s = step_dt_range_s
         self._steps = 0
         self._step_times_s: collections.deque[float] = collections.deque(maxlen=1000)
         self._last_status: dict[str, Any] = {}
@@ -193,8 +202,16 @@ class NavInstance:
             status["mode"] = "no-ir"
         else:
             try:
+                dt = step_dt_s(
+                    self._last_time_s,
+                    self._last_tick,
+                    t,
+                    tick,
+                    self._dt_s,
+                    self._step_dt_range_s,
+                )
                 peers = None if self._peers is None else self._peers.peers_for(self.robot_id, t)
-                cmd = step_with_peers(self.planner, self._ranges, pose, goal, self._dt_s, peers)
+                cmd = step_with_peers(self.planner, self._ranges, pose, goal, dt, peers)
             except ValueError as exc:
                 self.drops.add("planner: invalid input")
                 log.warning("nav %s: planner rejected input: %s", self.robot_id, exc)
@@ -220,7 +237,7 @@ class NavInstance:
                             verdict.position_sigma_m,
                         )
                 self._fault = verdict.mode
-        self._last_time_s = t
+        self._last_time_s, self._last_tick = t, tick
         self._steps += 1
         reached = has_arrived(pose[0], pose[1], goal, self._tolerance_m)
         status.update(
@@ -238,8 +255,7 @@ class NavInstance:
             dropped=self.drops.snapshot(),
         )
         self._last_status = status
-        if self._status_pub.matching_status.matching:  # nobody listening: skip the encode
-            put_msg(self._status_pub, "nav_status", status)
+        # the command first, and on its own: diagnostics that fail to publish never stop it
         put_msg(
             self._wheels_pub,
             "wheels",
@@ -250,6 +266,12 @@ class NavInstance:
                 "cv_self": status["cv_self"],
             },
         )
+        if self._status_pub.matching_status.matching:  # nobody listening: skip the encode
+            try:
+                put_msg(self._status_pub, "nav_status", status)
+            except Exception as exc:
+                self.drops.add("nav_status: not published")
+                log.warning("nav %s: nav/status not published: %s", self.robot_id, exc)
         # after the command: a viewer's look does not delay the lockstep tick
         self._debug.maybe_publish(t, lambda: self._debug_view(tick, t, pose, goal, status, diag))
 
@@ -289,6 +311,31 @@ class NavInstance:
         """``nav/debug`` (services.nav_debug): built only while someone looks."""
         name, rid = self.planner_name, self.robot_id
         return debug_message(self.planner, name, rid, tick, t, pose, goal, status["mode"], diag)
+
+
+def step_dt_s(
+    last_time_s: float | None,
+    last_tick: int | None,
+    time_s: float,
+    tick: int,
+    tick_dt_s: float,
+    clamp_s: tuple[float, float],
+) -> float:
+    """The time step the planner integrates over: the measured time since the previous pose,
+    clamped to ``clamp_s``; the tick period for the first pose.
+
+    A pose on the tick grid (n ticks after the previous one, ``n·tick_dt_s`` later up to
+    rounding) gets exactly ``n·tick_dt_s``, so a simulated match steps with the tick period,
+    bit for bit, as the in-process runner does.
+    """
+    if last_time_s is None or last_tick is None:
+        return tick_dt_s
+    measured = time_s - last_time_s
+    n = tick - last_tick
+    if n > 0 and abs(measured - n * tick_dt_s) <= 1e-6 * max(1.0, abs(time_s)):
+        measured = n * tick_dt_s
+    lo, hi = clamp_s
+    return min(max(measured, lo), hi)
 
 
 def _percentiles_us(samples: collections.deque[float]) -> dict[str, float] | None:
@@ -394,6 +441,7 @@ def build_instances(
                 safety=config.safety,
                 arrival_tolerance_m=float((info or {}).get("arrival_tolerance_m") or 0.15),
                 peer_feed=feed,
+                step_dt_range_s=(config.min_step_dt_s, config.max_step_dt_s),
             )
         )
         log.info("nav %s: planner %s, goal %s", rid, name, goal)
@@ -431,7 +479,21 @@ def main(config: NavConfig, stop: StopFlag | None = None) -> int:
     for rid in config.robots:
         keys.robot_key(config.field, rid, "ir")  # validates the id
     stop = stop or StopFlag()
-    with zenoh.open(make_config(config.zenoh)) as session:
+    with open_session(config.zenoh, "nav") as session:
+        served = alive_tokens(
+            session, [keys.alive_key(config.field, "nav", r) for r in config.robots]
+        )
+        if served and not config.take_over:
+            print(
+                f"nav: {', '.join(k.rsplit('/', 1)[-1] for k in served)} already served by another "
+                f"nav on {config.field} ({', '.join(served)}); not starting (--take-over to start "
+                "anyway)",
+                file=sys.stderr,
+                flush=True,
+            )
+            return 3
+        if served:
+            log.warning("nav: taking over %s", ", ".join(served))
         feeds: list[PeerFeed] = []
         instances = build_instances(session, config, feeds)
         print(f"nav ready: {', '.join(config.robots)}", flush=True)

@@ -61,8 +61,12 @@ class FieldPublisher(Observer):
         self.last_truth_tick = -1
         self.last_contact_seq = -1
 
-    def put_clock(self, tick: int, time_s: float, *, running: bool) -> None:
+    def put_clock(
+        self, tick: int, time_s: float, *, running: bool, end_reason: str | None = None
+    ) -> None:
         msg = {"tick": tick, "time_s": time_s, **self.clock_fields, "running": running}
+        if end_reason is not None:  # the last clock of a match: why it ended
+            msg["end_reason"] = end_reason
         put_msg(self.clock, "clock", msg)
 
     def on_frame(self, frame: Frame) -> None:

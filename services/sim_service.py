@@ -27,6 +27,7 @@ import collections
 import dataclasses
 import json
 import logging
+import sys
 import threading
 import time
 from collections.abc import Iterable
@@ -45,8 +46,9 @@ from services.sim_publish import FieldPublisher
 from services.transport import (
     DropCounter,
     ZenohEndpoints,
+    alive_tokens,
     declare_decoded_subscriber,
-    make_config,
+    open_session,
     put_msg,
     reply_msg,
 )
@@ -145,11 +147,8 @@ class _Logs:
 
     @staticmethod
     def _since(query: zenoh.Query) -> int:
-        raw = query.parameters.get("since")
-        try:
-            return int(raw) if raw is not None else -1
-        except ValueError:
-            return -1
+        """The query's cursor; ``ValueError`` for one out of range (answered with an error)."""
+        return keys.since_cursor(query.parameters.get("since"))
 
     def _page(self, kind: str, sizes: Iterable[int]) -> tuple[int, bool]:
         """How many of the items (in order, by packed size) go in one page; and whether more
@@ -214,7 +213,13 @@ def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
     """Serve ``config``'s match until its last tick (or ``stop``); 0, or 3 when a nav service
     never came up."""
     service = _SimService(config, stop or StopFlag())
-    with zenoh.open(make_config(config.zenoh)) as session:
+    with open_session(config.zenoh, "sim") as session:
+        fld = config.field
+        others = alive_tokens(session, [f"soccer/{fld}/alive/sim/*"])
+        if others:  # one field, one match
+            print(f"sim: another simulator is running on {fld} ({', '.join(others)}); "
+                  "not starting", file=sys.stderr, flush=True)  # fmt: skip
+            return 3
         return service.serve(session)
 
 
@@ -278,7 +283,11 @@ class _SimService:
             result = self.recorder.finish()
             if cfg.out_dir is not None:
                 self._write(result, publisher, time.monotonic() - t_wall0)
-            publisher.put_clock(self.world.tick, self.world.time_s, running=False)
+                if self.stop.is_set():  # stopped before the end: say so in the results
+                    mark_interrupted(cfg.out_dir / "results.json")
+            publisher.put_clock(
+                self.world.tick, self.world.time_s, running=False, end_reason=self._end_reason()
+            )
             self.stop.wait(cfg.linger_s)
         finally:
             for d in declared:
@@ -287,6 +296,15 @@ class _SimService:
         if late:
             log.warning("sim: late commands: %s", late)
         return 0
+
+    def _end_reason(self) -> str:
+        """Why the match ended (the last clock says it): stopped, all_arrived or time_up."""
+        if self.stop.is_set():
+            return "stopped"
+        navigated = {r.id for r in self.scenario.navigated}
+        if navigated and self.loop is not None and navigated <= set(self.loop.arrived):
+            return "all_arrived"
+        return "time_up"
 
     def _run(self, publisher: FieldPublisher) -> None:
         """The tick loop with this service's command source and observers."""
@@ -351,12 +369,12 @@ class _SimService:
         navigated = [r.id for r in self.scenario.navigated]
         wait_keys = [keys.alive_key(fld, "nav", rid) for rid in navigated]
         wait_keys += [f"soccer/{fld}/alive/{w}" for w in cfg.wait_for]
+        t_wait = time.monotonic()
         missing = _wait_tokens(session, wait_keys, cfg.wait_for_nav_s, self.stop)
         if missing:
             log.error("sim: gave up waiting for %s", ", ".join(missing))
-            print(
-                f"sim: missing after {cfg.wait_for_nav_s:.0f} s: {', '.join(missing)}", flush=True
-            )
+            waited = time.monotonic() - t_wait
+            print(f"sim: missing after {waited:.0f} s: {', '.join(missing)}", flush=True)
             return False
         # liveliness says a nav is up; matching says its subscriptions have reached us
         sensor_pubs = [publisher.robot[(rid, kind)] for rid in navigated for kind in ("ir", "pose")]
@@ -403,14 +421,33 @@ class _SimService:
             arrived = self.loop is not None and rid in self.loop.arrived
             body = self.counters.state_reply(rid, arrived)
             if body is not None:
-                reply_msg(q, "state", body, str(key))
+                reply_msg(q, "state", {**body, "dropped": self.drops.snapshot()}, str(key))
+
+    def _cursor(self, q: zenoh.Query) -> int | None:
+        """The query's ``since``; None (and an error reply) when it is out of range."""
+        try:
+            return self.logs._since(q)
+        except ValueError as exc:
+            q.reply_err(str(exc).encode())
+            return None
 
     def _answer_log_contacts(self, q: zenoh.Query) -> None:
-        items, more = self.logs.contacts_since(self.logs._since(q))
+        if (since := self._cursor(q)) is None:
+            return
+        items, more = self.logs.contacts_since(since)
         key = keys.field_key(self.config.field, "contacts_log")
         reply_msg(q, "contacts_log", {"events": items, "more": more}, key)
 
     def _answer_log_truth(self, q: zenoh.Query) -> None:
-        items, more = self.logs.truth_since(self.logs._since(q))
+        if (since := self._cursor(q)) is None:
+            return
+        items, more = self.logs.truth_since(since)
         key = keys.field_key(self.config.field, "truth_log")
         reply_msg(q, "truth_log", {"frames": items, "more": more}, key)
+
+
+def mark_interrupted(results_json: Path) -> None:
+    """Add ``"interrupted": true`` to a results.json (a run that did not reach its end)."""
+    data = json.loads(results_json.read_text())
+    data["interrupted"] = True
+    results_json.write_text(json.dumps(data, indent=2))

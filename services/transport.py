@@ -7,11 +7,14 @@ logged — never raised into Zenoh's thread.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
+import sys
 import threading
+import time
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,10 +25,14 @@ import schemas
 
 __all__ = [
     "DropCounter",
+    "DropLog",
+    "RouterUnreachableError",
     "ZenohEndpoints",
+    "alive_tokens",
     "declare_decoded_subscriber",
     "declare_msgpack_publisher",
     "make_config",
+    "open_session",
     "put_msg",
     "reply_msg",
 ]
@@ -49,6 +56,7 @@ class ZenohEndpoints:
     config_file: Path | None = None
     multicast: bool = False
     extra_json5: Mapping[str, str] = field(default_factory=dict)
+    router_timeout_s: float = 30.0  # open_session: how long to wait for the router
 
 
 def make_config(ep: ZenohEndpoints) -> zenoh.Config:
@@ -71,6 +79,82 @@ def make_config(ep: ZenohEndpoints) -> zenoh.Config:
     return conf
 
 
+class RouterUnreachableError(RuntimeError):
+    """No router within the timeout; the message is one line, for the user."""
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return text if len(text) <= 160 else text[:157] + "..."
+
+
+@contextlib.contextmanager
+def open_session(ep: ZenohEndpoints, name: str) -> Iterator[zenoh.Session]:
+    """``zenoh.open`` for a service: when ``ep`` connects somewhere, wait (at most
+    ``ep.router_timeout_s``) until the session is linked to it, saying once on stderr where it
+    waits; then give up with :class:`RouterUnreachableError`.  A client cannot open without its
+    router (Zenoh raises); a peer opens alone and would wait silently — both are handled."""
+    where = ", ".join(ep.connect) or (
+        f"the endpoints of {ep.config_file}" if ep.config_file else ""
+    )
+    deadline = time.monotonic() + ep.router_timeout_s
+    said = False
+
+    def waiting() -> None:
+        nonlocal said
+        if not said and where:
+            print(f"{name}: waiting for the router at {where} (up to {ep.router_timeout_s:.0f} s)",
+                  file=sys.stderr, flush=True)  # fmt: skip
+            said = True
+
+    def give_up(why: str) -> RouterUnreachableError:
+        return RouterUnreachableError(
+            f"{name}: no router at {where or 'any endpoint'} after "
+            f"{ep.router_timeout_s:.0f} s ({why}); is it running?"
+        )
+
+    while True:
+        try:
+            session = zenoh.open(make_config(ep))
+            break
+        except zenoh.ZError as exc:
+            if ep.mode != "client" or time.monotonic() >= deadline:
+                raise give_up(_first_line(exc)) from None
+            waiting()
+            time.sleep(0.5)
+    with session:
+        if ep.mode == "peer" and ep.connect:
+            while not any(True for _ in session.info.routers_zid()) and not any(
+                True for _ in session.info.peers_zid()
+            ):
+                if time.monotonic() >= deadline:
+                    raise give_up("no link")
+                waiting()
+                time.sleep(0.1)
+        if said:
+            print(f"{name}: connected", file=sys.stderr, flush=True)
+        yield session
+
+
+def alive_tokens(
+    session: zenoh.Session, key_exprs: Sequence[str], settle_s: float = 2.0
+) -> list[str]:
+    """The liveliness tokens alive now that match any of ``key_exprs`` (sorted keys).
+
+    A peer learns some tokens only over its direct links to other peers, which gossip sets up
+    in the first moments of a session: an empty answer is asked again for ``settle_s``."""
+    deadline = time.monotonic() + settle_s
+    while True:
+        found: set[str] = set()
+        for k in key_exprs:
+            for reply in session.liveliness().get(k, timeout=2.0):
+                if reply.ok is not None:
+                    found.add(str(reply.ok.key_expr))
+        if found or time.monotonic() >= deadline:
+            return sorted(found)
+        time.sleep(0.25)
+
+
 def _is_loopback(endpoint: str) -> bool:
     """``tcp/127.0.0.1:7447``, ``tls/localhost:7447``, ``tcp/[::1]:7447`` → True."""
     host = endpoint.split("/", 1)[-1].split("#", 1)[0].rsplit(":", 1)[0].strip("[]")
@@ -82,15 +166,30 @@ def _loopback_peer(ep: ZenohEndpoints) -> bool:
 
 
 class DropCounter:
-    """Thread-safe count of dropped messages per reason (published in status messages)."""
+    """Thread-safe count of dropped messages per reason (published in status messages).
 
-    def __init__(self) -> None:
+    Bounded whatever arrives: at most ``max_reasons`` distinct reasons of at most
+    ``max_reason_chars`` characters each; any further reason is counted under ``"other"``.
+    Every drop is counted.
+    """
+
+    OTHER = "other"
+
+    def __init__(self, max_reasons: int = 64, max_reason_chars: int = 120) -> None:
         self._lock = threading.Lock()
         self._counts: Counter[str] = Counter()
+        self.max_reasons = max_reasons
+        self.max_reason_chars = max_reason_chars
 
-    def add(self, reason: str) -> None:
+    def add(self, reason: str) -> str:
+        """Count one drop; returns the reason it was counted under."""
         with self._lock:
+            if reason not in self._counts and (
+                len(reason) > self.max_reason_chars or len(self._counts) >= self.max_reasons - 1
+            ):
+                reason = self.OTHER
             self._counts[reason] += 1
+            return reason
 
     def snapshot(self) -> dict[str, int]:
         with self._lock:
@@ -102,10 +201,41 @@ class DropCounter:
             return sum(self._counts.values())
 
 
-def _reason(exc: Exception) -> str:
-    fld = getattr(exc, "field", None)
-    why = getattr(exc, "reason", None) or type(exc).__name__
-    return f"{fld}: {why}" if fld else str(why)
+class DropLog:
+    """Rate-limited drop warnings: the first drop of a (key, reason) is logged at once, later
+    ones as one summary line per (key, reason) at most every ``interval_s``."""
+
+    def __init__(self, logger: logging.Logger, interval_s: float = 10.0) -> None:
+        self._log = logger
+        self._interval_s = interval_s
+        self._lock = threading.Lock()
+        self._pending: dict[tuple[str, str], tuple[float, int]] = {}  # → (last line, unlogged)
+        self.lines = 0  # lines written (for tests)
+
+    def drop(self, prefix: str, key: str, reason: str, detail: object = "") -> bool:
+        """Note one drop; True if a line was written for it."""
+        now = time.monotonic()
+        with self._lock:
+            if len(self._pending) > 4096:  # many keys: forget the old ones
+                self._pending.clear()
+            last, unlogged = self._pending.get((key, reason), (-1e18, 0))
+            if now - last < self._interval_s:
+                self._pending[(key, reason)] = (last, unlogged + 1)
+                return False
+            self._pending[(key, reason)] = (now, 0)
+            self.lines += 1
+        if unlogged:
+            self._log.warning(
+                "%sdropped %d more on %s (%s) in the last %.0f s",
+                prefix,
+                unlogged + 1,
+                key,
+                reason,
+                now - last,
+            )
+        else:
+            self._log.warning("%sdropped a message on %s: %s %s", prefix, key, reason, detail)
+        return True
 
 
 def declare_decoded_subscriber(
@@ -120,9 +250,13 @@ def declare_decoded_subscriber(
     """Subscribe ``key_expr``; decode each payload as ``kind`` and call ``handler(key, msg)``.
 
     ``kind`` may be a function of the key (for wildcard subscriptions).  A payload that does not
-    decode is dropped and counted under ``"<kind>: <field>: <reason>"``; an exception raised by
-    the handler is logged and counted under ``"<kind>: handler error"`` — neither reaches Zenoh.
+    decode is dropped and counted under ``schemas.drop_reason`` (``"<kind>: <field pattern>:
+    <code>"``, never text from the message); an exception raised by the handler is logged and
+    counted under ``"<kind>: handler error"`` — neither reaches Zenoh.  Drop warnings are
+    rate-limited (:class:`DropLog`).
     """
+    prefix = f"{name}: " if name else ""
+    drop_log = DropLog(log)
 
     def on_sample(sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
@@ -132,15 +266,15 @@ def declare_decoded_subscriber(
         try:
             msg = schemas.decode(k, sample.payload.to_bytes())
         except schemas.SchemaError as exc:
-            reason = f"{k}: {_reason(exc)}"
-            drops.add(reason)
-            log.warning("%sdropped %s on %s: %s", f"{name}: " if name else "", k, key, reason)
+            reason = drops.add(schemas.drop_reason(k, exc))
+            drop_log.drop(prefix, key, reason, f"({exc})")
             return
         try:
             handler(key, msg)
         except Exception:
-            drops.add(f"{k}: handler error")
-            log.exception("%shandler failed for %s", f"{name}: " if name else "", key)
+            reason = drops.add(f"{k}: handler error")
+            if drop_log.drop(prefix, key, reason):
+                log.warning("%shandler failed for %s", prefix, key, exc_info=True)
 
     return session.declare_subscriber(key_expr, on_sample)
 

@@ -51,9 +51,11 @@ from services.referee.rules import (
 from services.referee.store import RefereeStore
 from services.transport import (
     DropCounter,
+    DropLog,
+    RouterUnreachableError,
     ZenohEndpoints,
     declare_msgpack_publisher,
-    make_config,
+    open_session,
     reply_msg,
 )
 
@@ -102,7 +104,7 @@ def _settings(cfg: RefereeConfig) -> dict[str, Any]:
 
 
 def _drop_reason(kind: str, exc: schemas.SchemaError) -> str:
-    return f"{kind}: {exc.field or '<payload>'}: {exc.code}"
+    return schemas.drop_reason(kind, exc)  # the schema's words only, never the message's
 
 
 def score_reply(
@@ -116,6 +118,7 @@ def score_reply(
     duplicates: int,
     received: Mapping[str, int] | None = None,
     finished: bool = False,
+    end: RefereeEvent | None = None,
 ) -> dict[str, Any]:
     """The ``referee_score`` message: schema fields plus the full tables (extra properties)."""
     d = board.to_dict()
@@ -135,6 +138,7 @@ def score_reply(
         "dropped": dict(dropped),
         "duplicates": duplicates,
         "received": dict(received or {}),
+        **({"end": {"reason": end.details["reason"], "tick": end.tick}} if end else {}),
     }
 
 
@@ -171,6 +175,7 @@ class RefereeService:
         self._gap_productive = {"truth": True, "contacts": True}
         self.published = 0
         self.received: Counter[str] = Counter()  # decoded messages per source, this run
+        self._drop_log = DropLog(log)  # rate-limited drop warnings
         log.info(
             "referee %s: loaded %d events, truth tick %d, contact seq %d",
             cfg.match_id,
@@ -201,8 +206,8 @@ class RefereeService:
             return msg
         except schemas.SchemaError as exc:
             reason = _drop_reason(kind, exc)
-            self.dropped.add(reason)
-            log.warning("referee: dropped %s payload (%d bytes): %s", kind, len(payload), exc)
+            reason = self.dropped.add(reason)
+            self._drop_log.drop("referee: ", kind, reason, f"({len(payload)} bytes: {exc})")
             return None
 
     # ------------------------------------------------------------------ events
@@ -263,6 +268,17 @@ class RefereeService:
             self._gap_productive["contacts"] = self.catch_up_contacts() > 0
         self._commit_and_publish(self.state.on_contacts(msg))
 
+    def handle_clock(self, msg: Mapping[str, Any]) -> None:
+        """The simulator's last clock of this match ends it: a match_end event (stored,
+        published) with the reason, and the score says ``finished``."""
+        if msg.get("running", True) or msg.get("match_id", self.cfg.match_id) != self.cfg.match_id:
+            return
+        self.catch_up()  # the last ticks first: arrivals before the end
+        new = self.state.on_end(msg)
+        if new:
+            log.info("referee %s: match ended (%s)", self.cfg.match_id, new[0].details["reason"])
+        self._commit_and_publish(new)
+
     def _gap_allowed(self, stream: str) -> bool:
         """Fill every gap while gap queries find what was missing; else at most one per interval."""
         now = time.monotonic()
@@ -288,6 +304,8 @@ class RefereeService:
         try:
             if kind == "truth":
                 self.handle_truth(msg, live=True)
+            elif kind == "clock":
+                self.handle_clock(msg)
             else:
                 self.handle_contacts(msg, live=True)
         except sqlite3.Error:
@@ -380,7 +398,9 @@ class RefereeService:
             dropped=self.dropped.snapshot(),
             duplicates=self.state.duplicates,
             received=dict(self.received),
-            finished=bool(self.cfg.goals) and set(self.cfg.goals) <= self.state.arrived,
+            finished=self.state.end is not None
+            or (bool(self.cfg.goals) and set(self.cfg.goals) <= self.state.arrived),
+            end=self.state.end,
         )
 
     def answer(self, query: zenoh.Query) -> None:
@@ -408,10 +428,7 @@ class RefereeService:
         match_id = params.get("match_id") or self.cfg.match_id
         if match_id != self.cfg.match_id and self.store.match(match_id) is None:
             return None  # another referee's match, not in this store
-        try:
-            cursor = int(params.get("since") or -1)
-        except ValueError:
-            cursor = -1
+        cursor = schemas.keys.since_cursor(params.get("since"))  # ValueError: error reply
         rows, more = self.store.events_after(match_id, cursor, self.cfg.events_page)
         return {
             "match_id": match_id,
@@ -429,7 +446,12 @@ class RefereeService:
         """Answer ``query`` with ``page(parameters)`` encoded as ``kind`` on ``kind``'s own key
         (nothing when it returns None); a failure is logged, never raised into the loop."""
         try:
-            msg = page(query.parameters)
+            try:
+                msg = page(query.parameters)
+            except ValueError as exc:  # a bad parameter: the asker is told, nothing else
+                query.reply_err(str(exc).encode())
+                self.dropped.add(f"{kind}: bad query")
+                return
             if msg is not None:
                 reply_msg(query, kind, msg, keys.field_key(self.cfg.field, kind))
         except Exception:
@@ -444,7 +466,7 @@ class RefereeService:
         fld = self.cfg.field
         subs = [
             session.declare_subscriber(keys.field_key(fld, kind), self._on_sample(kind))
-            for kind in ("truth", "contacts")
+            for kind in ("truth", "contacts", "clock")
         ]
         queryable = session.declare_queryable(
             keys.field_key(fld, "referee_score"), lambda q: self._push(("query", q))
@@ -524,12 +546,11 @@ def _serve(config: RefereeConfig, stop: threading.Event) -> int:
     with RefereeStore(config.db_path) as store:
         service = RefereeService(config, store, stop)
         try:
-            session_cm = zenoh.open(make_config(config.zenoh))
-        except zenoh.ZError as exc:
-            log.error("referee: cannot open a Zenoh session: %s", exc)
+            with open_session(config.zenoh, "referee") as session:
+                service.run(session)
+        except RouterUnreachableError as exc:
+            print(f"error: {exc}", file=sys.stderr, flush=True)
             return 1
-        with session_cm as session:
-            service.run(session)
         board = service.scoreboard()
         log.info(
             "referee %s: %d events, dropped %s",

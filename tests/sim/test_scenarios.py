@@ -272,3 +272,24 @@ def test_docs_example_loads() -> None:
     assert sc.name == "wall-and-shuttle"
     assert [r.id for r in sc.navigated] == ["b1"]
     assert sc.robots[1].mover is not None
+
+
+def test_a_robot_parameters_file_describes_another_robot(tmp_path: Path) -> None:
+    import math
+
+    from sim.scenarios import load_robot_params
+
+    f = tmp_path / "bigbot.toml"
+    f.write_text(
+        "[robot]\nradius_m = 0.3\nwheel_base_m = 0.25\nmax_wheel_speed_radps = 8.0\n"
+        "wheel_angles_deg = [0.0, 120.0, 240.0]\n"
+    )
+    rp = load_robot_params(f)
+    assert (rp.radius_m, rp.wheel_base_m, rp.max_wheel_speed_radps) == (0.3, 0.25, 8.0)
+    assert rp.wheel_angles_rad == pytest.approx((0.0, math.radians(120), math.radians(240)))
+    f.write_text("[robot]\nradius_mm = 300\n")
+    with pytest.raises(ScenarioError, match="radius_mm"):
+        load_robot_params(f)
+    f.write_text("[field]\nx_min_m = 0\n")
+    with pytest.raises(ScenarioError, match="one \\[robot\\] table"):
+        load_robot_params(f)
