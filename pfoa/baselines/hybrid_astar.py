@@ -46,6 +46,7 @@ from pfoa.geometry import StaticMap
 from pfoa.grid import CertaintyGrid
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
+from pfoa.search import Polyline
 from pfoa.validation import validate_step
 
 __all__ = ["HybridAStarParams", "HybridAStarPlanner"]
@@ -233,7 +234,7 @@ class HybridAStarPlanner:
         self._cgrid.reset()
         self._goal: tuple[float, float] | None = None
         self._path: PlannedPath | None = None
-        self._cum: FloatArray = np.zeros(1)
+        self._line: Polyline | None = None
         self._progress_m = 0.0
         self._time_s = 0.0
         self._plans = 0
@@ -376,10 +377,8 @@ class HybridAStarPlanner:
     def _adopt(self, path: PlannedPath | None) -> None:
         """Follow ``path`` from its start."""
         self._path = path
-        if path is not None:
-            seg = np.diff(path.points, axis=0)
-            self._cum = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
-            self._progress_m = 0.0
+        self._line = Polyline(path.points) if path is not None else None
+        self._progress_m = 0.0
 
     # --- internals -----------------------------------------------------------------------
     def _patch_radius(self) -> float:
@@ -502,36 +501,13 @@ class HybridAStarPlanner:
 
     def _update_progress(self, x: float, y: float) -> float:
         """Advance the closest-point arc length along the path; return the distance to it."""
-        assert self._path is not None
-        pts = self._path.points
-        cum = self._cum
-        if pts.shape[0] < 2:
-            return math.hypot(pts[0, 0] - x, pts[0, 1] - y)
-        lo = int(np.searchsorted(cum, self._progress_m, side="right")) - 1
-        hi = int(np.searchsorted(cum, self._progress_m + 2.0, side="right"))
-        lo = max(0, min(lo, pts.shape[0] - 2))
-        hi = max(lo + 1, min(hi, pts.shape[0] - 1))
-        a = pts[lo:hi]
-        e = pts[lo + 1 : hi + 1] - a
-        ee = np.maximum(np.einsum("ij,ij->i", e, e), 1e-18)
-        u = np.clip(((x - a[:, 0]) * e[:, 0] + (y - a[:, 1]) * e[:, 1]) / ee, 0.0, 1.0)
-        qx, qy = a[:, 0] + u * e[:, 0], a[:, 1] + u * e[:, 1]
-        d = np.hypot(qx - x, qy - y)
-        k = int(np.argmin(d))
-        s = float(cum[lo + k] + u[k] * math.sqrt(ee[k]))
-        self._progress_m = max(self._progress_m, s)
-        return float(d[k])
+        assert self._line is not None
+        self._progress_m, d = self._line.project(x, y, self._progress_m, 2.0)
+        return d
 
     def _point_at(self, s: float) -> tuple[float, float]:
-        assert self._path is not None
-        pts, cum = self._path.points, self._cum
-        if s >= cum[-1]:
-            return float(pts[-1, 0]), float(pts[-1, 1])
-        i = max(0, int(np.searchsorted(cum, s, side="right")) - 1)
-        seg = cum[i + 1] - cum[i]
-        t = (s - cum[i]) / seg if seg > 0.0 else 0.0
-        q = pts[i] + t * (pts[i + 1] - pts[i])
-        return float(q[0]), float(q[1])
+        assert self._line is not None
+        return self._line.point_at(s)
 
     def _blocked(self, obstacles: FloatArray) -> bool:
         """An IR point within inflation − tolerance of the path ahead (sensor reach)."""
@@ -540,7 +516,8 @@ class HybridAStarPlanner:
         p = self._params
         s0 = self._progress_m
         s1 = s0 + p.robot.radius_m + p.robot.ir_max_range_m
-        cum, pts = self._cum, self._path.points
+        assert self._line is not None
+        cum, pts = self._line.cum, self._path.points
         ahead = [self._point_at(s0)]
         ahead += [(float(q[0]), float(q[1])) for q, c in zip(pts, cum, strict=True) if s0 < c < s1]
         ahead.append(self._point_at(s1))

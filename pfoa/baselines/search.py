@@ -5,8 +5,9 @@ eq. 17:  f(n) = g(n) + h(n)
 * :class:`ClearanceGrid` — the configuration-space map: the distance from each cell centre to the
   nearest obstacle surface, from a known :class:`~pfoa.geometry.StaticMap` (exact at the cell
   centres) or from an occupancy grid (occupied cells as discs of half a cell).
-* :func:`grid_astar` — stage 1: 8-connected A* on a coarse, optimistic occupancy grid; its path
-  gives the corridor for stage 2.
+* :func:`~pfoa.search.grid_astar` — stage 1 (shared with the navigator's route layer, in
+  :mod:`pfoa.search`): 8-connected A* on a coarse, optimistic occupancy grid; its path gives the
+  corridor for stage 2.
 * :func:`hybrid_astar_search` — stage 2: hybrid A* over continuous states (x, y, ψ) whose
   duplicates are detected on discrete keys (cell, heading bin).  ψ is the direction of travel of
   the omnidirectional robot; every primitive turns by a whole number of heading bins and then
@@ -26,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pfoa.geometry import StaticMap
+from pfoa.search import NEIGHBOURS, GridPath, grid_astar
 
 __all__ = [
     "NEIGHBOURS",
@@ -206,15 +208,6 @@ class SearchSettings:
 
 
 @dataclass(frozen=True, slots=True)
-class GridPath:
-    """Stage-1 result: coarse cells from start to goal and the path cost (m)."""
-
-    cells: tuple[tuple[int, int], ...]
-    cost_m: float
-    expansions: int
-
-
-@dataclass(frozen=True, slots=True)
 class PlannedPath:
     """Stage-2 result.
 
@@ -231,74 +224,6 @@ class PlannedPath:
     expansions: int
     coarse_expansions: int
     used_corridor: bool
-
-
-NEIGHBOURS = tuple(
-    (di, dj, math.hypot(di, dj)) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj
-)
-
-
-def grid_astar(
-    free: BoolArray,
-    start: tuple[int, int],
-    goal: tuple[int, int],
-    max_expansions: int,
-    cell_m: float = 1.0,
-    edges: BoolArray | None = None,
-) -> GridPath | None:
-    """Stage 1: 8-connected A* on ``free`` (eq. 17, f = g + h, h = Euclidean distance).
-
-    Without ``edges``, a diagonal move needs one of its two orthogonal neighbours free (no
-    squeezing between two blocked corners).  ``edges`` (nx, ny, 8), when given, says which moves
-    are allowed instead, in the order of :data:`NEIGHBOURS`.  Returns ``None`` when the goal is
-    not reached within ``max_expansions``.
-    """
-    nx, ny = free.shape
-    if not (0 <= start[0] < nx and 0 <= start[1] < ny and 0 <= goal[0] < nx and 0 <= goal[1] < ny):
-        return None
-    if not (free[start] and free[goal]):
-        return None
-    fl = free.tolist()
-    el = edges.tolist() if edges is not None else None
-    gx, gy = goal
-
-    def h(i: int, j: int) -> float:  # eq. 17's h(n): admissible, consistent
-        return math.hypot(i - gx, j - gy)
-
-    g_best = {start: 0.0}
-    parent: dict[tuple[int, int], tuple[int, int]] = {}
-    heap = [(h(*start), 0.0, start)]
-    closed: set[tuple[int, int]] = set()
-    expansions = 0
-    while heap:
-        _, g, node = heapq.heappop(heap)
-        if node in closed:
-            continue
-        if node == goal:
-            cells = [node]
-            while cells[-1] in parent:
-                cells.append(parent[cells[-1]])
-            return GridPath(tuple(reversed(cells)), g * cell_m, expansions)
-        closed.add(node)
-        expansions += 1
-        if expansions > max_expansions:
-            return None
-        i, j = node
-        for d, (di, dj, c) in enumerate(NEIGHBOURS):
-            a, b = i + di, j + dj
-            if not (0 <= a < nx and 0 <= b < ny) or not fl[a][b] or (a, b) in closed:
-                continue
-            if el is not None:
-                if not el[i][j][d]:
-                    continue
-            elif di and dj and not (fl[a][j] or fl[i][b]):
-                continue
-            ng = g + c  # eq. 17's g(n): path length
-            if ng < g_best.get((a, b), math.inf):
-                g_best[(a, b)] = ng
-                parent[(a, b)] = node
-                heapq.heappush(heap, (ng + h(a, b), ng, (a, b)))  # eq. 17: f = g + h
-    return None
 
 
 def coarse_graph(

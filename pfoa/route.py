@@ -1,0 +1,467 @@
+"""The route layer: a route on the robot's own certainty grid, and a look-ahead point on it.
+
+PFOA's equations stay the local layer that keeps clearance; this layer only says where the
+attraction (eq. 7) pulls: toward a point ``lookahead_m`` ahead on a route to the goal instead of
+straight at the goal.  Everything comes from the robot's own certainty grid (eq. 10) — never from
+a map of the scene:
+
+* **memory**: the grid is a rolling window around the robot; the layer keeps, in field cells,
+  which cells it has seen occupied (CV ≥ ``occupied_cv``).  A cell the window shows occupied is
+  remembered; one the window showed occupied and now shows free (ray clearing, decay) is
+  forgotten; a cell that left the window keeps its last state.  Cells never seen count as free.
+* **inflation**: a cell is blocked when an occupied cell's centre lies closer than the robot's
+  radius + ``margin_m`` to its centre (kept incrementally: a count per cell, raised and lowered
+  by a disc as cells become occupied and free).  Near the start and the goal only the radius
+  counts, so a robot close to a wall can still leave; when the margin closes every way, the
+  route is planned once more with the radius alone.
+* **route**: the shared 8-connected A* (:class:`pfoa.search.GridAStar`) on the blocked map of the
+  start/goal box + ``padding_m``, spread over steps (at most ``expansions_per_step`` node
+  expansions per :meth:`RouteLayer.target`); the old route is followed meanwhile.
+* **replanning**: when a cell ahead on the route becomes blocked (new hits), when progress along
+  the route stalls (less than ``stall_progress_m`` in ``stall_window_s``; the route just ahead
+  is then avoided for ``stall_block_s``), when the robot strays more than ``deviation_m`` from
+  it, when the goal moves, and every ``replan_period_s``.
+* **look-ahead point**: the point ``lookahead_m`` ahead of the robot's (monotone) progress along
+  the route, brought closer (to ¾, ½, ¼ of it) while the straight line to it crosses a blocked
+  cell; the goal itself when there is no route.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pfoa.grid import CertaintyGrid
+from pfoa.search import GridAStar, Polyline
+
+__all__ = ["RouteLayer", "RouteParams"]
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
+CountArray = npt.NDArray[np.int32]
+
+
+@dataclass(frozen=True, slots=True)
+class RouteParams:
+    """Parameters of :class:`RouteLayer` (units in the names)."""
+
+    margin_m: float = 0.05  # blocked: closer than robot radius + this to an occupied cell centre
+    occupied_cv: float = 0.1  # a cell at or above this certainty is occupied
+    lookahead_m: float = 0.8  # the attraction's target: this far ahead along the route
+    padding_m: float = 2.0  # planning area: the start/goal box + this
+    replan_period_s: float = 2.0  # replan at least this often (0: only on the triggers)
+    stall_window_s: float = 3.0  # stalled: less than stall_progress_m along the route ...
+    stall_progress_m: float = 0.2  # ... within stall_window_s
+    stall_block_radius_m: float = 0.3  # after a stall, the route ahead is avoided this wide ...
+    stall_block_ahead_m: float = 0.5  # ... around the point this far ahead of the robot ...
+    stall_block_s: float = 15.0  # ... for this long (0 radius: no avoidance, only a replan)
+    deviation_m: float = 0.6  # replan when farther than this from the route
+    expansions_per_step: int = 60  # A* node expansions per call (the search spreads over calls)
+    max_expansions: int = 40_000  # a search expanding more gives up (no route: aim at the goal)
+    heuristic_weight: float = 1.5  # weighted A*: the route is at most this × the shortest
+    memory_margin_cells: int = 32  # the field-cell memory grows by this beyond what it must hold
+
+    def __post_init__(self) -> None:
+        positive = ("lookahead_m", "stall_window_s", "deviation_m", "occupied_cv")
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"RouteParams.{name} must be finite and > 0, got {value!r}")
+        non_negative = (
+            "margin_m",
+            "padding_m",
+            "replan_period_s",
+            "stall_progress_m",
+            "stall_block_radius_m",
+            "stall_block_ahead_m",
+            "stall_block_s",
+        )
+        for name in non_negative:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"RouteParams.{name} must be finite and >= 0, got {value!r}")
+        if self.expansions_per_step < 1 or self.max_expansions < 1:
+            raise ValueError("RouteParams: expansions_per_step and max_expansions must be >= 1")
+        if not self.heuristic_weight >= 1.0:
+            raise ValueError("RouteParams.heuristic_weight must be >= 1")
+        if self.memory_margin_cells < 1:
+            raise ValueError("RouteParams.memory_margin_cells must be >= 1")
+
+
+def _disc(radius_cells: float, half: int) -> CountArray:
+    """(2·half+1)² kernel: 1 where a cell centre is closer than ``radius_cells`` to the middle."""
+    d = np.arange(-half, half + 1)
+    k: CountArray = (np.hypot(d[:, None], d[None, :]) < radius_cells).astype(np.int32)
+    return k
+
+
+class _Memory:
+    """Field cells seen occupied, and per cell how many of them block it (two inflations).
+
+    Arrays are indexed by field cell (i, j) − ``origin``; they grow when asked to hold more.
+    """
+
+    __slots__ = ("body", "infl", "k_body", "k_infl", "last", "margin", "occ", "oi", "oj", "r")
+
+    def __init__(self, inflation_cells: float, body_cells: float, margin: int) -> None:
+        self.r = max(math.ceil(inflation_cells), math.ceil(body_cells), 1)
+        self.k_infl = _disc(inflation_cells, self.r)
+        self.k_body = _disc(body_cells, self.r)
+        self.margin = margin
+        self.oi = self.oj = 0
+        self.occ: BoolArray = np.zeros((0, 0), dtype=bool)  # seen occupied (memory)
+        self.last: BoolArray = np.zeros((0, 0), dtype=bool)  # the window's view last time
+        self.infl: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within inflation
+        self.body: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within the radius
+
+    def cover(self, i0: int, j0: int, i1: int, j1: int) -> None:
+        """Make the arrays hold field cells [i0, i1) × [j0, j1) (and a kernel radius around)."""
+        r = self.r
+        i0, j0, i1, j1 = i0 - r, j0 - r, i1 + r, j1 + r
+        nx, ny = self.occ.shape
+        if nx and self.oi <= i0 and self.oj <= j0 and i1 <= self.oi + nx and j1 <= self.oj + ny:
+            return
+        m = self.margin
+        if nx:
+            i0, j0 = min(i0, self.oi), min(j0, self.oj)
+            i1, j1 = max(i1, self.oi + nx), max(j1, self.oj + ny)
+        ni, nj = i0 - m, j0 - m
+        shape = (i1 - i0 + 2 * m, j1 - j0 + 2 * m)
+        a, b = self.oi - ni, self.oj - nj
+        for name in ("occ", "last", "infl", "body"):
+            old = getattr(self, name)
+            new = np.zeros(shape, dtype=old.dtype)
+            new[a : a + nx, b : b + ny] = old
+            setattr(self, name, new)
+        self.oi, self.oj = ni, nj
+
+    def stamp(self, i: int, j: int, sign: int) -> None:
+        """Add (sign +1) or remove (−1) occupied cell (i, j)'s disc in both counts."""
+        r = self.r
+        a, b = i - self.oi, j - self.oj
+        win = (slice(a - r, a + r + 1), slice(b - r, b + r + 1))
+        if sign > 0:
+            self.infl[win] += self.k_infl
+            self.body[win] += self.k_body
+        else:
+            self.infl[win] -= self.k_infl
+            self.body[win] -= self.k_body
+
+
+class RouteLayer:
+    """A route on the robot's own certainty grid; :meth:`target` gives the look-ahead point.
+
+    ``robot_radius_m``: the robot's radius (the inflation is it + ``margin_m``).  The layer reads
+    only the :class:`~pfoa.grid.CertaintyGrid` it is given, with the pose and the goal.
+    """
+
+    def __init__(self, params: RouteParams | None = None, *, robot_radius_m: float = 0.2) -> None:
+        self.params = p = params if params is not None else RouteParams()
+        if not (math.isfinite(robot_radius_m) and robot_radius_m > 0.0):
+            raise ValueError(f"robot_radius_m must be finite and > 0, got {robot_radius_m!r}")
+        self.robot_radius_m = float(robot_radius_m)
+        self.inflation_m = self.robot_radius_m + p.margin_m
+        self._cell_m: float | None = None
+        self.reset()
+
+    # --- state -----------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the memory, the route, the search and the progress."""
+        self._mem: _Memory | None = None
+        self._win_prev: tuple[int, int] | None = None  # memory index of the last window corner
+        self._goal: tuple[float, float] | None = None
+        self._line: Polyline | None = None
+        self._route_idx: tuple[IntArray, IntArray] = (
+            np.zeros(0, dtype=np.intp),
+            np.zeros(0, dtype=np.intp),
+        )
+        self._route_counts: CountArray = np.zeros(0, dtype=np.int32)
+        self._route_origin = (0, 0)
+        self._s = 0.0  # progress along the route (m), monotone
+        self._best = (0.0, 0.0)  # (progress, time): last time progress grew by stall_progress_m
+        self._search: GridAStar | None = None
+        self._search_box: tuple[int, int] = (0, 0)  # field cell of the search array's [0, 0]
+        self._search_counts: CountArray = np.zeros((0, 0), dtype=np.int32)
+        self._search_relaxed = False  # the search uses the radius alone (the margin closed all)
+        self._search_goal = (0.0, 0.0)
+        self._pending = False  # a replan is wanted (started at the next call)
+        self._last_plan_s = -math.inf
+        self._marks: list[tuple[float, IntArray, IntArray]] = []  # (expiry, i, j) avoided cells
+        self.plan_count = 0  # searches started since reset
+        self.route_count = 0  # routes adopted since reset
+        self.last_reason = ""  # why the latest search was started
+
+    @property
+    def route(self) -> FloatArray | None:
+        """The route being followed, (N, 2) field points from its start to the goal, or None."""
+        return None if self._line is None else self._line.points
+
+    @property
+    def searching(self) -> bool:
+        return self._search is not None
+
+    @property
+    def progress_m(self) -> float:
+        return self._s
+
+    # --- the step --------------------------------------------------------------------
+    def target(
+        self,
+        grid: CertaintyGrid,
+        pose: tuple[float, float, float] | tuple[float, float],
+        goal: tuple[float, float],
+        time_s: float,
+    ) -> tuple[float, float]:
+        """Update from ``grid``, replan if needed, and return the look-ahead point (x, y)."""
+        p = self.params
+        x, y = float(pose[0]), float(pose[1])
+        gx, gy = float(goal[0]), float(goal[1])
+        if grid.center_cell is None:
+            return gx, gy
+        mem = self._memory(grid)
+        self._ensure_box(mem, grid.cell_size_m, x, y, gx, gy)
+        self._sync(mem, grid)
+        if self._goal is None or math.hypot(gx - self._goal[0], gy - self._goal[1]) > 1e-3:
+            self._goal = (gx, gy)
+            self._drop_route()
+            self._marks.clear()
+            self._request("goal", time_s)
+        self._marks = [m for m in self._marks if m[0] > time_s]
+        if self._line is not None:
+            s, dev = self._line.project(x, y, self._s, 2.0 * p.lookahead_m + p.deviation_m)
+            if s >= self._best[0] + p.stall_progress_m:
+                self._best = (s, time_s)
+            self._s = s
+            if self._blocked(mem):
+                self._request("blocked", time_s)
+            elif dev > p.deviation_m:
+                self._request("deviation", time_s)
+            elif time_s - self._best[1] > p.stall_window_s and self._search is None:
+                self._mark_stall(mem, time_s)
+                self._best = (self._s, time_s)
+                self._request("stall", time_s)
+            elif p.replan_period_s > 0.0 and time_s - self._last_plan_s >= p.replan_period_s:
+                self._request("period", time_s)
+        elif self._search is None and time_s - self._last_plan_s >= max(p.replan_period_s, 0.5):
+            self._request("retry", time_s)
+        if self._pending and self._search is None:
+            self._start_search(mem, grid.cell_size_m, x, y, gx, gy, time_s)
+        if self._search is not None:
+            self._advance(mem, grid.cell_size_m, x, y, time_s)
+        if self._line is None:
+            return gx, gy
+        return self._lookahead(mem, grid.cell_size_m, x, y)
+
+    # --- memory ----------------------------------------------------------------------
+    def _memory(self, grid: CertaintyGrid) -> _Memory:
+        cs = grid.cell_size_m
+        if self._mem is None or self._cell_m != cs:
+            self._cell_m = cs
+            self._mem = _Memory(
+                self.inflation_m / cs, self.robot_radius_m / cs, self.params.memory_margin_cells
+            )
+            self._win_prev = None
+        return self._mem
+
+    def _ensure_box(
+        self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float
+    ) -> None:
+        pad = self.params.padding_m + self.params.lookahead_m
+        i0 = math.floor((min(x, gx) - pad) / cs)
+        j0 = math.floor((min(y, gy) - pad) / cs)
+        i1 = math.floor((max(x, gx) + pad) / cs) + 1
+        j1 = math.floor((max(y, gy) + pad) / cs) + 1
+        old = (mem.oi, mem.oj)
+        mem.cover(i0, j0, i1, j1)
+        if (mem.oi, mem.oj) != old and self._win_prev is not None:
+            self._win_prev = (
+                self._win_prev[0] + old[0] - mem.oi,
+                self._win_prev[1] + old[1] - mem.oj,
+            )
+
+    def _sync(self, mem: _Memory, grid: CertaintyGrid) -> None:
+        """The window's occupied cells into the memory (seen → remembered, cleared → forgotten)."""
+        assert grid.center_cell is not None
+        w = grid.window_cells
+        h = w // 2
+        ci, cj = grid.center_cell
+        old = (mem.oi, mem.oj)
+        mem.cover(ci - h, cj - h, ci - h + w, cj - h + w)
+        if (mem.oi, mem.oj) != old and self._win_prev is not None:
+            self._win_prev = (
+                self._win_prev[0] + old[0] - mem.oi,
+                self._win_prev[1] + old[1] - mem.oj,
+            )
+        a, b = ci - h - mem.oi, cj - h - mem.oj
+        win = (slice(a, a + w), slice(b, b + w))
+        now = grid.cv >= self.params.occupied_cv
+        prev = mem.last[win].copy()  # cells entering the window: False (invariant below)
+        if self._win_prev is not None and self._win_prev != (a, b):
+            pa, pb = self._win_prev
+            mem.last[pa : pa + w, pb : pb + w] = False  # True only inside the current window
+        mem.last[win] = now
+        self._win_prev = (a, b)
+        occ = mem.occ[win]
+        changed = np.flatnonzero((now & ~occ) | (prev & ~now & occ))
+        if changed.size == 0:
+            return
+        ii, jj = np.divmod(changed, w)
+        for i, j in zip((ii + a).tolist(), (jj + b).tolist(), strict=True):
+            if mem.occ[i, j]:
+                mem.occ[i, j] = False
+                mem.stamp(i + mem.oi, j + mem.oj, -1)
+            else:
+                mem.occ[i, j] = True
+                mem.stamp(i + mem.oi, j + mem.oj, +1)
+
+    # --- triggers --------------------------------------------------------------------
+    def _request(self, reason: str, time_s: float) -> None:
+        if not self._pending and self._search is None:
+            self.last_reason = reason
+        self._pending = True
+        self._last_plan_s = time_s
+
+    def _blocked(self, mem: _Memory) -> bool:
+        """A route cell ahead is blocked by more occupied cells than when it was planned."""
+        ii, jj = self._route_idx
+        if ii.size == 0:
+            return False
+        assert self._line is not None
+        k0 = int(np.searchsorted(self._line.cum, self._s, side="right")) - 1
+        k0 = max(0, min(k0, ii.size - 1))
+        di, dj = self._route_origin[0] - mem.oi, self._route_origin[1] - mem.oj
+        now = mem.infl[ii[k0:] + di, jj[k0:] + dj]
+        return bool((now > self._route_counts[k0:]).any())
+
+    def _mark_stall(self, mem: _Memory, time_s: float) -> None:
+        """Avoid the route just ahead of a stall for ``stall_block_s`` (field cells)."""
+        p = self.params
+        if p.stall_block_radius_m <= 0.0 or p.stall_block_s <= 0.0 or self._line is None:
+            return
+        assert self._cell_m is not None
+        cs = self._cell_m
+        qx, qy = self._line.point_at(self._s + p.stall_block_ahead_m)
+        ci, cj = math.floor(qx / cs), math.floor(qy / cs)
+        rad = p.stall_block_radius_m / cs
+        n = math.ceil(rad)
+        d = np.arange(-n, n + 1)
+        di, dj = np.meshgrid(d, d, indexing="ij")
+        keep = np.hypot(di, dj) <= rad
+        self._marks.append((time_s + p.stall_block_s, ci + di[keep], cj + dj[keep]))
+
+    # --- search ----------------------------------------------------------------------
+    def _drop_route(self) -> None:
+        self._line = None
+        self._route_idx = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
+        self._route_counts = np.zeros(0, dtype=np.int32)
+        self._search = None
+        self._s = 0.0
+
+    def _free_map(
+        self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, relaxed: bool
+    ) -> tuple[BoolArray, CountArray, tuple[int, int], tuple[int, int], tuple[int, int]]:
+        """The search's free map over the start/goal box + padding, its counts, and the cells
+        of its corner, the start and the goal (array indices)."""
+        pad = self.params.padding_m
+        i0 = math.floor((min(x, gx) - pad) / cs)
+        j0 = math.floor((min(y, gy) - pad) / cs)
+        i1 = math.floor((max(x, gx) + pad) / cs) + 1
+        j1 = math.floor((max(y, gy) + pad) / cs) + 1
+        box = (slice(i0 - mem.oi, i1 - mem.oi), slice(j0 - mem.oj, j1 - mem.oj))
+        counts = mem.infl[box].copy()
+        body = mem.body[box]
+        free: BoolArray = (body == 0) if relaxed else (counts == 0)
+        for _, mi, mj in self._marks:
+            ok = (mi >= i0) & (mi < i1) & (mj >= j0) & (mj < j1)
+            free[mi[ok] - i0, mj[ok] - j0] = False
+        start = (math.floor(x / cs) - i0, math.floor(y / cs) - j0)
+        goal = (math.floor(gx / cs) - i0, math.floor(gy / cs) - j0)
+        # near the start and the goal only the radius counts (a robot close to a wall can leave)
+        esc = self.inflation_m / cs + 1.0
+        n = math.ceil(esc)
+        for ci, cj in (start, goal):
+            a0, b0 = max(ci - n, 0), max(cj - n, 0)
+            a1, b1 = min(ci + n + 1, free.shape[0]), min(cj + n + 1, free.shape[1])
+            if a0 >= a1 or b0 >= b1:
+                continue
+            da = np.arange(a0, a1)[:, None] - ci
+            db = np.arange(b0, b1)[None, :] - cj
+            near = np.hypot(da, db) <= esc
+            free[a0:a1, b0:b1] |= near & (body[a0:a1, b0:b1] == 0)
+        if 0 <= start[0] < free.shape[0] and 0 <= start[1] < free.shape[1]:
+            free[start] = True
+        return free, counts, (i0, j0), start, goal
+
+    def _start_search(
+        self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, time_s: float
+    ) -> None:
+        self._pending = False
+        self._last_plan_s = time_s
+        self._begin(mem, cs, x, y, gx, gy, relaxed=False)
+
+    def _begin(
+        self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, *, relaxed: bool
+    ) -> None:
+        p = self.params
+        free, counts, corner, start, goal = self._free_map(mem, cs, x, y, gx, gy, relaxed)
+        self._search = GridAStar(
+            free, start, goal, p.max_expansions, heuristic_weight=p.heuristic_weight
+        )
+        self._search_box = corner
+        self._search_counts = counts
+        self._search_relaxed = relaxed
+        self._search_goal = (gx, gy)
+        self.plan_count += 1
+
+    def _advance(self, mem: _Memory, cs: float, x: float, y: float, time_s: float) -> None:
+        search = self._search
+        assert search is not None
+        if not search.advance(self.params.expansions_per_step):
+            return
+        self._search = None
+        res = search.result
+        if res is None:
+            if not self._search_relaxed:  # the margin closes every way: the radius alone
+                gx, gy = self._search_goal
+                self._begin(mem, cs, x, y, gx, gy, relaxed=True)
+            elif self._marks:  # the avoided cells close every way: forget them
+                self._marks.clear()
+                self._pending = True
+            else:
+                self._drop_route()
+            return
+        cells = np.asarray(res.cells, dtype=np.intp).reshape(-1, 2)
+        i0, j0 = self._search_box
+        pts = (cells + np.array([i0, j0]) + 0.5) * cs
+        pts[-1] = self._search_goal
+        self._line = Polyline(pts)
+        self._route_idx = (cells[:, 0].copy(), cells[:, 1].copy())
+        self._route_counts = self._search_counts[cells[:, 0], cells[:, 1]].copy()
+        self._route_origin = (i0, j0)
+        self._s, _ = self._line.project(x, y, 0.0, 2.0 * self.params.lookahead_m + 1.0)
+        self._best = (self._s, time_s)
+        self.route_count += 1
+
+    # --- look-ahead ------------------------------------------------------------------
+    def _lookahead(self, mem: _Memory, cs: float, x: float, y: float) -> tuple[float, float]:
+        """The point lookahead_m ahead on the route, closer while the line to it is blocked."""
+        assert self._line is not None
+        la = self.params.lookahead_m
+        skip = self.inflation_m  # the robot's own surroundings may be blocked (near a wall)
+        q = self._line.point_at(self._s + la)
+        for frac in (1.0, 0.75, 0.5, 0.25):
+            q = self._line.point_at(self._s + frac * la)
+            dx, dy = q[0] - x, q[1] - y
+            dist = math.hypot(dx, dy)
+            if dist <= skip:
+                return q
+            t = np.arange(skip, dist, 0.5 * cs) / dist
+            ii = np.floor((x + t * dx) / cs).astype(np.intp) - mem.oi
+            jj = np.floor((y + t * dy) / cs).astype(np.intp) - mem.oj
+            if not mem.infl[ii, jj].any():
+                return q
+        return q
