@@ -5,10 +5,11 @@ attraction (eq. 7) pulls: toward a point ``lookahead_m`` ahead on a route to the
 straight at the goal.  Everything comes from the robot's own certainty grid (eq. 10) — never from
 a map of the scene:
 
-* **memory**: the grid is a rolling window around the robot; the layer keeps, in field cells,
-  which cells it has seen occupied (CV ≥ ``occupied_cv``).  A cell the window shows occupied is
-  remembered; one the window showed occupied and now shows free (ray clearing, decay) is
-  forgotten; a cell that left the window keeps its last state.  Cells never seen count as free.
+* **memory**: the grid is a rolling window around the robot that forgets (ray clearing, time
+  decay); the layer keeps, in field cells, which cells it has seen occupied (CV ≥
+  ``occupied_cv``).  A cell the window shows occupied is remembered; a remembered cell is
+  forgotten only when the window shows it free within ``forget_radius_m`` of the robot (a mover
+  that went away).  Cells never seen count as free.
 * **inflation**: a cell is blocked when an occupied cell's centre lies closer than the robot's
   radius + ``margin_m`` to its centre (kept incrementally: a count per cell, raised and lowered
   by a disc as cells become occupied and free).  Near the start and the goal only the radius
@@ -59,14 +60,26 @@ class RouteParams:
     stall_block_radius_m: float = 0.3  # after a stall, the route ahead is avoided this wide ...
     stall_block_ahead_m: float = 0.5  # ... around the point this far ahead of the robot ...
     stall_block_s: float = 15.0  # ... for this long (0 radius: no avoidance, only a replan)
+    # the route's price on closeness: a step costs its length × (1 + w·P/(1 + P)), P = Σ over
+    # occupied cells of (1 − d/(inflation + reach))⁺ — routes keep off walls, through the middle
+    # of openings (0 weight: shortest routes, hugging the inflation)
+    proximity_weight: float = 2.0
+    proximity_reach_m: float = 0.5
     deviation_m: float = 0.6  # replan when farther than this from the route
     expansions_per_step: int = 60  # A* node expansions per call (the search spreads over calls)
     max_expansions: int = 40_000  # a search expanding more gives up (no route: aim at the goal)
     heuristic_weight: float = 1.5  # weighted A*: the route is at most this × the shortest
+    forget_radius_m: float = 1.2  # a remembered cell the window shows free this near is forgotten
     memory_margin_cells: int = 32  # the field-cell memory grows by this beyond what it must hold
 
     def __post_init__(self) -> None:
-        positive = ("lookahead_m", "stall_window_s", "deviation_m", "occupied_cv")
+        positive = (
+            "lookahead_m",
+            "stall_window_s",
+            "deviation_m",
+            "occupied_cv",
+            "forget_radius_m",
+        )
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
@@ -79,6 +92,8 @@ class RouteParams:
             "stall_block_radius_m",
             "stall_block_ahead_m",
             "stall_block_s",
+            "proximity_weight",
+            "proximity_reach_m",
         )
         for name in non_negative:
             value = getattr(self, name)
@@ -105,18 +120,38 @@ class _Memory:
     Arrays are indexed by field cell (i, j) − ``origin``; they grow when asked to hold more.
     """
 
-    __slots__ = ("body", "infl", "k_body", "k_infl", "last", "margin", "occ", "oi", "oj", "r")
+    __slots__ = (
+        "body",
+        "infl",
+        "k_body",
+        "k_infl",
+        "k_prox",
+        "margin",
+        "occ",
+        "oi",
+        "oj",
+        "prox",
+        "r",
+    )
 
-    def __init__(self, inflation_cells: float, body_cells: float, margin: int) -> None:
-        self.r = max(math.ceil(inflation_cells), math.ceil(body_cells), 1)
+    def __init__(
+        self, inflation_cells: float, body_cells: float, prox_cells: float, margin: int
+    ) -> None:
+        self.r = max(math.ceil(inflation_cells), math.ceil(body_cells), math.ceil(prox_cells), 1)
         self.k_infl = _disc(inflation_cells, self.r)
         self.k_body = _disc(body_cells, self.r)
+        d = np.arange(-self.r, self.r + 1)
+        dist = np.hypot(d[:, None], d[None, :])
+        # proximity: Σ over occupied cells of (1 − d/reach)⁺ (0 when reach is 0)
+        self.k_prox: FloatArray = (
+            np.maximum(1.0 - dist / prox_cells, 0.0) if prox_cells > 0.0 else np.zeros_like(dist)
+        )
         self.margin = margin
         self.oi = self.oj = 0
         self.occ: BoolArray = np.zeros((0, 0), dtype=bool)  # seen occupied (memory)
-        self.last: BoolArray = np.zeros((0, 0), dtype=bool)  # the window's view last time
         self.infl: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within inflation
         self.body: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within the radius
+        self.prox: FloatArray = np.zeros((0, 0))  # proximity to occupied cells (weighted)
 
     def cover(self, i0: int, j0: int, i1: int, j1: int) -> None:
         """Make the arrays hold field cells [i0, i1) × [j0, j1) (and a kernel radius around)."""
@@ -132,7 +167,7 @@ class _Memory:
         ni, nj = i0 - m, j0 - m
         shape = (i1 - i0 + 2 * m, j1 - j0 + 2 * m)
         a, b = self.oi - ni, self.oj - nj
-        for name in ("occ", "last", "infl", "body"):
+        for name in ("occ", "infl", "body", "prox"):
             old = getattr(self, name)
             new = np.zeros(shape, dtype=old.dtype)
             new[a : a + nx, b : b + ny] = old
@@ -147,9 +182,11 @@ class _Memory:
         if sign > 0:
             self.infl[win] += self.k_infl
             self.body[win] += self.k_body
+            self.prox[win] += self.k_prox
         else:
             self.infl[win] -= self.k_infl
             self.body[win] -= self.k_body
+            self.prox[win] -= self.k_prox
 
 
 class RouteLayer:
@@ -166,13 +203,13 @@ class RouteLayer:
         self.robot_radius_m = float(robot_radius_m)
         self.inflation_m = self.robot_radius_m + p.margin_m
         self._cell_m: float | None = None
+        self._disc_cache: BoolArray | None = None
         self.reset()
 
     # --- state -----------------------------------------------------------------------
     def reset(self) -> None:
         """Forget the memory, the route, the search and the progress."""
         self._mem: _Memory | None = None
-        self._win_prev: tuple[int, int] | None = None  # memory index of the last window corner
         self._goal: tuple[float, float] | None = None
         self._line: Polyline | None = None
         self._route_idx: tuple[IntArray, IntArray] = (
@@ -193,6 +230,7 @@ class RouteLayer:
         self._marks: list[tuple[float, IntArray, IntArray]] = []  # (expiry, i, j) avoided cells
         self.plan_count = 0  # searches started since reset
         self.route_count = 0  # routes adopted since reset
+        self.fail_count = 0  # searches that found no route since reset
         self.last_reason = ""  # why the latest search was started
 
     @property
@@ -261,10 +299,13 @@ class RouteLayer:
         cs = grid.cell_size_m
         if self._mem is None or self._cell_m != cs:
             self._cell_m = cs
+            p = self.params
             self._mem = _Memory(
-                self.inflation_m / cs, self.robot_radius_m / cs, self.params.memory_margin_cells
+                self.inflation_m / cs,
+                self.robot_radius_m / cs,
+                (self.inflation_m + p.proximity_reach_m) / cs,
+                p.memory_margin_cells,
             )
-            self._win_prev = None
         return self._mem
 
     def _ensure_box(
@@ -275,41 +316,33 @@ class RouteLayer:
         j0 = math.floor((min(y, gy) - pad) / cs)
         i1 = math.floor((max(x, gx) + pad) / cs) + 1
         j1 = math.floor((max(y, gy) + pad) / cs) + 1
-        old = (mem.oi, mem.oj)
         mem.cover(i0, j0, i1, j1)
-        if (mem.oi, mem.oj) != old and self._win_prev is not None:
-            self._win_prev = (
-                self._win_prev[0] + old[0] - mem.oi,
-                self._win_prev[1] + old[1] - mem.oj,
-            )
 
     def _sync(self, mem: _Memory, grid: CertaintyGrid) -> None:
-        """The window's occupied cells into the memory (seen → remembered, cleared → forgotten)."""
+        """The window's occupied cells into the memory.
+
+        A cell the window shows occupied is remembered.  A remembered cell is forgotten only when
+        the window shows it free within ``forget_radius_m`` of the robot, where the rays see it
+        (a mover that went away); farther away the memory keeps it, whatever the window's
+        forgetting (time decay, grazing rays) did to it.
+        """
         assert grid.center_cell is not None
         w = grid.window_cells
         h = w // 2
         ci, cj = grid.center_cell
-        old = (mem.oi, mem.oj)
         mem.cover(ci - h, cj - h, ci - h + w, cj - h + w)
-        if (mem.oi, mem.oj) != old and self._win_prev is not None:
-            self._win_prev = (
-                self._win_prev[0] + old[0] - mem.oi,
-                self._win_prev[1] + old[1] - mem.oj,
-            )
         a, b = ci - h - mem.oi, cj - h - mem.oj
-        win = (slice(a, a + w), slice(b, b + w))
         now = grid.cv >= self.params.occupied_cv
-        prev = mem.last[win].copy()  # cells entering the window: False (invariant below)
-        if self._win_prev is not None and self._win_prev != (a, b):
-            pa, pb = self._win_prev
-            mem.last[pa : pa + w, pb : pb + w] = False  # True only inside the current window
-        mem.last[win] = now
-        self._win_prev = (a, b)
-        occ = mem.occ[win]
-        changed = np.flatnonzero((now & ~occ) | (prev & ~now & occ))
-        if changed.size == 0:
+        occ = mem.occ[a : a + w, b : b + w]
+        changed = now & ~occ
+        cs = grid.cell_size_m
+        n = min(math.ceil(self.params.forget_radius_m / cs), h - 1)
+        near = (slice(h - n, h + n + 1), slice(h - n, h + n + 1))
+        changed[near] |= occ[near] & ~now[near] & self._forget_disc(n, cs)
+        flat = np.flatnonzero(changed)
+        if flat.size == 0:
             return
-        ii, jj = np.divmod(changed, w)
+        ii, jj = np.divmod(flat, w)
         for i, j in zip((ii + a).tolist(), (jj + b).tolist(), strict=True):
             if mem.occ[i, j]:
                 mem.occ[i, j] = False
@@ -317,6 +350,12 @@ class RouteLayer:
             else:
                 mem.occ[i, j] = True
                 mem.stamp(i + mem.oi, j + mem.oj, +1)
+
+    def _forget_disc(self, n: int, cs: float) -> BoolArray:
+        if self._disc_cache is None or self._disc_cache.shape[0] != 2 * n + 1:
+            d = np.arange(-n, n + 1)
+            self._disc_cache = np.hypot(d[:, None], d[None, :]) * cs <= self.params.forget_radius_m
+        return self._disc_cache
 
     # --- triggers --------------------------------------------------------------------
     def _request(self, reason: str, time_s: float) -> None:
@@ -363,17 +402,21 @@ class RouteLayer:
 
     def _free_map(
         self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, relaxed: bool
-    ) -> tuple[BoolArray, CountArray, tuple[int, int], tuple[int, int], tuple[int, int]]:
+    ) -> tuple[
+        BoolArray, FloatArray | None, CountArray, tuple[int, int], tuple[int, int], tuple[int, int]
+    ]:
         """The search's free map over the start/goal box + padding, its counts, and the cells
         of its corner, the start and the goal (array indices)."""
-        pad = self.params.padding_m
-        i0 = math.floor((min(x, gx) - pad) / cs)
-        j0 = math.floor((min(y, gy) - pad) / cs)
-        i1 = math.floor((max(x, gx) + pad) / cs) + 1
-        j1 = math.floor((max(y, gy) + pad) / cs) + 1
+        i0, j0, i1, j1 = self._box(mem, cs, x, y, gx, gy)
         box = (slice(i0 - mem.oi, i1 - mem.oi), slice(j0 - mem.oj, j1 - mem.oj))
         counts = mem.infl[box].copy()
         body = mem.body[box]
+        prox = mem.prox[box]
+        w = self.params.proximity_weight
+        cost: FloatArray | None = None
+        if w > 0.0:
+            pos = np.maximum(prox, 0.0)
+            cost = w * pos / (1.0 + pos)
         free: BoolArray = (body == 0) if relaxed else (counts == 0)
         for _, mi, mj in self._marks:
             ok = (mi >= i0) & (mi < i1) & (mj >= j0) & (mj < j1)
@@ -394,7 +437,28 @@ class RouteLayer:
             free[a0:a1, b0:b1] |= near & (body[a0:a1, b0:b1] == 0)
         if 0 <= start[0] < free.shape[0] and 0 <= start[1] < free.shape[1]:
             free[start] = True
-        return free, counts, (i0, j0), start, goal
+        return free, cost, counts, (i0, j0), start, goal
+
+    def _box(
+        self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float
+    ) -> tuple[int, int, int, int]:
+        """Field cells [i0, i1) × [j0, j1) searched: the start/goal box and every cell seen
+        occupied, + ``padding_m`` (so a route can always go round what was seen), within the
+        memory."""
+        pad = self.params.padding_m
+        i0 = math.floor((min(x, gx) - pad) / cs)
+        j0 = math.floor((min(y, gy) - pad) / cs)
+        i1 = math.floor((max(x, gx) + pad) / cs) + 1
+        j1 = math.floor((max(y, gy) + pad) / cs) + 1
+        rows = np.flatnonzero(mem.occ.any(axis=1))
+        if rows.size:
+            cols = np.flatnonzero(mem.occ.any(axis=0))
+            n = math.ceil(pad / cs)
+            i0, i1 = min(i0, int(rows[0]) + mem.oi - n), max(i1, int(rows[-1]) + mem.oi + n + 1)
+            j0, j1 = min(j0, int(cols[0]) + mem.oj - n), max(j1, int(cols[-1]) + mem.oj + n + 1)
+        nx, ny = mem.occ.shape
+        i0, j0 = max(i0, mem.oi), max(j0, mem.oj)
+        return i0, j0, min(i1, mem.oi + nx), min(j1, mem.oj + ny)
 
     def _start_search(
         self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, time_s: float
@@ -407,9 +471,9 @@ class RouteLayer:
         self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, *, relaxed: bool
     ) -> None:
         p = self.params
-        free, counts, corner, start, goal = self._free_map(mem, cs, x, y, gx, gy, relaxed)
+        free, cost, counts, corner, start, goal = self._free_map(mem, cs, x, y, gx, gy, relaxed)
         self._search = GridAStar(
-            free, start, goal, p.max_expansions, heuristic_weight=p.heuristic_weight
+            free, start, goal, p.max_expansions, heuristic_weight=p.heuristic_weight, cost=cost
         )
         self._search_box = corner
         self._search_counts = counts
@@ -425,6 +489,7 @@ class RouteLayer:
         self._search = None
         res = search.result
         if res is None:
+            self.fail_count += 1
             if not self._search_relaxed:  # the margin closes every way: the radius alone
                 gx, gy = self._search_goal
                 self._begin(mem, cs, x, y, gx, gy, relaxed=True)

@@ -44,6 +44,8 @@ class GridAStar:
     squeezing between two blocked corners).  ``edges`` (nx, ny, 8), when given, says which moves
     are allowed instead, in the order of :data:`NEIGHBOURS`.  ``heuristic_weight`` w ≥ 1 inflates
     h (weighted A*: at most w times the shortest cost, far fewer expansions); 1 is plain A*.
+    ``cost`` (nx, ny) ≥ 0, when given, makes a move into cell n cost its length × (1 + cost[n])
+    (h stays admissible), e.g. a price on cells near obstacles.
 
     :meth:`advance` expands at most a given number of nodes and says whether the search is over;
     :attr:`result` is then the path, or ``None`` when the goal is unreachable or more than
@@ -51,6 +53,7 @@ class GridAStar:
     """
 
     __slots__ = (
+        "_cl",
         "_closed",
         "_el",
         "_fl",
@@ -76,6 +79,7 @@ class GridAStar:
         cell_m: float = 1.0,
         edges: BoolArray | None = None,
         heuristic_weight: float = 1.0,
+        cost: FloatArray | None = None,
     ) -> None:
         if not heuristic_weight >= 1.0:
             raise ValueError(f"heuristic_weight must be >= 1, got {heuristic_weight!r}")
@@ -97,9 +101,11 @@ class GridAStar:
             self.done = True
             self._fl: list[list[bool]] = []
             self._el: list[list[list[bool]]] | None = None
+            self._cl: list[list[float]] | None = None
             return
         self._fl = free.tolist()
         self._el = edges.tolist() if edges is not None else None
+        self._cl = (1.0 + np.asarray(cost, dtype=np.float64)).tolist() if cost is not None else None
 
     def _h(self, i: int, j: int) -> float:  # eq. 17's h(n): admissible, consistent for w = 1
         return self.weight * math.hypot(i - self.goal[0], j - self.goal[1])
@@ -109,7 +115,7 @@ class GridAStar:
         if self.done:
             return True
         nx, ny = self.shape
-        fl, el, heap, closed = self._fl, self._el, self._heap, self._closed
+        fl, el, cl, heap, closed = self._fl, self._el, self._cl, self._heap, self._closed
         g_best, parent, goal, h = self._g_best, self._parent, self.goal, self._h
         used = 0
         while heap:
@@ -139,7 +145,7 @@ class GridAStar:
                         continue
                 elif di and dj and not (fl[a][j] or fl[i][b]):
                     continue
-                ng = g + c  # eq. 17's g(n): path length
+                ng = g + (c if cl is None else c * cl[a][b])  # eq. 17's g(n): path length
                 if ng < g_best.get((a, b), math.inf):
                     g_best[(a, b)] = ng
                     parent[(a, b)] = node
