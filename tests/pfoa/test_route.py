@@ -1,0 +1,262 @@
+"""The route layer: a route on the robot's own certainty grid and the look-ahead point on it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pfoa.grid import CertaintyGrid
+from pfoa.route import RouteLayer, RouteParams
+from pfoa.search import GridAStar, Polyline, grid_astar
+
+CELL = 0.1
+
+
+def make_grid(x: float = 0.0, y: float = 0.0) -> CertaintyGrid:
+    grid = CertaintyGrid(CELL, 64, 1.0)
+    grid.recenter(x, y)
+    return grid
+
+
+def wall(grid: CertaintyGrid, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
+    """Certain cells (CV 1) along a segment; returns their centres (N, 2)."""
+    n = max(2, math.ceil(math.hypot(x1 - x0, y1 - y0) / (0.5 * CELL)) + 1)
+    t = np.linspace(0.0, 1.0, n)
+    pts = (x0 + t * (x1 - x0)) + 1j * (y0 + t * (y1 - y0))
+    grid.add_points(pts, np.ones(n))
+    cells = {(math.floor(p.real / CELL), math.floor(p.imag / CELL)) for p in pts}
+    return (np.array(sorted(cells), dtype=np.float64) + 0.5) * CELL
+
+
+def settle(
+    layer: RouteLayer,
+    grid: CertaintyGrid,
+    pose: tuple[float, float],
+    goal: tuple[float, float],
+    t0: float = 0.0,
+    steps: int = 200,
+) -> tuple[tuple[float, float], float]:
+    """Call target until no search is running; returns the last target and time."""
+    t = t0
+    q = layer.target(grid, pose, goal, t)
+    for _ in range(steps):
+        if not layer.searching:
+            break
+        t += 0.05
+        q = layer.target(grid, pose, goal, t)
+    assert not layer.searching
+    return q, t
+
+
+def distance_to_polyline(pts: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Distance from each point of q (M, 2) to the polyline pts (N, 2)."""
+    a, b = pts[:-1], pts[1:]
+    e = b - a
+    ee = np.maximum((e * e).sum(axis=1), 1e-18)
+    rel = q[:, None, :] - a[None, :, :]
+    u = np.clip((rel * e[None]).sum(axis=2) / ee[None], 0.0, 1.0)
+    d = np.hypot(rel[..., 0] - u * e[None, :, 0], rel[..., 1] - u * e[None, :, 1])
+    out: np.ndarray = d.min(axis=1)
+    return out
+
+
+def test_unknown_is_free_route_is_straight() -> None:
+    layer = RouteLayer(RouteParams(replan_period_s=0.0), robot_radius_m=0.2)
+    grid = make_grid()
+    q, _ = settle(layer, grid, (0.0, 0.0), (2.5, 1.0))
+    route = layer.route
+    assert route is not None and layer.route_count == 1
+    # no detour: an 8-connected shortest path (25 cells across, 10 up: 15 straight + 10
+    # diagonal moves) inside the start/goal box
+    assert Polyline(route).length_m <= (15 + 10 * math.sqrt(2.0)) * CELL + CELL
+    assert route[:, 0].min() >= 0.0 and route[:, 0].max() <= 2.5 + 1e-9
+    assert route[:, 1].min() >= 0.0 and route[:, 1].max() <= 1.0 + CELL
+    assert math.hypot(*q) == pytest.approx(layer.params.lookahead_m, abs=CELL)
+
+
+def test_no_grid_yet_aims_at_the_goal() -> None:
+    layer = RouteLayer()
+    assert layer.target(CertaintyGrid(CELL, 64, 1.0), (0.0, 0.0), (3.0, 1.0), 0.0) == (3.0, 1.0)
+
+
+def test_search_is_spread_over_calls() -> None:
+    layer = RouteLayer(RouteParams(expansions_per_step=2), robot_radius_m=0.2)
+    grid = make_grid()
+    q = layer.target(grid, (0.0, 0.0), (2.5, 0.0), 0.0)
+    assert layer.searching and layer.route is None
+    assert q == (2.5, 0.0)  # no route yet: the goal itself
+    _, _ = settle(layer, grid, (0.0, 0.0), (2.5, 0.0), 0.05)
+    assert layer.route is not None
+
+
+def test_a_new_wall_forces_a_replan_round_it() -> None:
+    p = RouteParams(replan_period_s=0.0)
+    layer = RouteLayer(p, robot_radius_m=0.2)
+    grid = make_grid()
+    _, t = settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
+    assert layer.plan_count == 1
+    cells = wall(grid, 1.2, -1.0, 1.2, 1.0)  # across the straight route
+    layer.target(grid, (0.0, 0.0), (2.5, 0.0), t + 0.05)
+    assert layer.last_reason == "blocked" and layer.plan_count == 2
+    settle(layer, grid, (0.0, 0.0), (2.5, 0.0), t + 0.1)
+    route = layer.route
+    assert route is not None and layer.route_count == 2
+    # the new route goes round the wall, keeping the inflation from every wall cell
+    inner = route[1:-1]
+    d = np.hypot(inner[:, None, 0] - cells[None, :, 0], inner[:, None, 1] - cells[None, :, 1])
+    assert d.min() >= layer.inflation_m - 1e-9
+    assert np.abs(route[:, 1]).max() > 1.0 + layer.inflation_m - CELL
+
+
+def test_a_wall_beside_the_route_does_not_force_a_replan() -> None:
+    layer = RouteLayer(RouteParams(replan_period_s=0.0), robot_radius_m=0.2)
+    grid = make_grid()
+    _, t = settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
+    wall(grid, 0.5, 1.0, 2.0, 1.0)  # 1 m to the side: farther than the inflation
+    layer.target(grid, (0.0, 0.0), (2.5, 0.0), t + 0.05)
+    assert layer.plan_count == 1 and not layer.searching
+
+
+def test_a_stall_forces_a_replan() -> None:
+    p = RouteParams(replan_period_s=0.0, stall_window_s=1.0, stall_progress_m=0.1)
+    layer = RouteLayer(p, robot_radius_m=0.2)
+    grid = make_grid()
+    _, t = settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
+    n = layer.plan_count
+    # the robot does not move: after the stall window the route is planned again
+    for k in range(1, 19):
+        layer.target(grid, (0.0, 0.0), (2.5, 0.0), t + 0.05 * k)
+    assert layer.plan_count == n
+    for k in range(19, 25):
+        layer.target(grid, (0.0, 0.0), (2.5, 0.0), t + 0.05 * k)
+    assert layer.plan_count == n + 1 and layer.last_reason == "stall"
+
+
+def test_progress_prevents_a_stall_replan() -> None:
+    p = RouteParams(replan_period_s=0.0, stall_window_s=1.0, stall_progress_m=0.1)
+    layer = RouteLayer(p, robot_radius_m=0.2)
+    grid = make_grid()
+    _, t = settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
+    for k in range(1, 40):
+        x = 0.03 * k  # 0.6 m/s
+        grid.recenter(x, 0.0)
+        layer.target(grid, (x, 0.0), (2.5, 0.0), t + 0.05 * k)
+    assert layer.plan_count == 1
+
+
+def test_lookahead_point_lies_on_the_route() -> None:
+    layer = RouteLayer(RouteParams(replan_period_s=0.0), robot_radius_m=0.2)
+    grid = make_grid()
+    wall(grid, 1.2, -1.0, 1.2, 0.6)  # the route bends round its upper end
+    _, t = settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
+    route = layer.route
+    assert route is not None
+    for k, pose in enumerate([(0.0, 0.0), (0.3, 0.3), (0.6, 0.6), (1.0, 1.0), (1.5, 0.8)]):
+        grid.recenter(*pose)
+        q = np.array(layer.target(grid, pose, (2.5, 0.0), t + 0.05 * (k + 1)))
+        assert layer.route is route or np.array_equal(layer.route, route)
+        assert distance_to_polyline(route, q[None, :])[0] < 1e-9
+        # ahead of the robot's progress by at most the look-ahead
+        s = Polyline(route).project(float(q[0]), float(q[1]), layer.progress_m, 10.0)[0]
+        assert layer.progress_m - 1e-9 <= s <= layer.progress_m + layer.params.lookahead_m + 1e-9
+
+
+def test_route_through_a_door_keeps_the_inflation_margin() -> None:
+    layer = RouteLayer(RouteParams(margin_m=0.1), robot_radius_m=0.2)
+    grid = make_grid()
+    # a wall at x = 1.2 with a 1.0 m door at y ∈ [1.0, 2.0], the goal straight across below it
+    cells = np.vstack([wall(grid, 1.2, -3.0, 1.2, 1.0), wall(grid, 1.2, 2.0, 1.2, 3.0)])
+    settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
+    route = layer.route
+    assert route is not None
+    inner = route[1:-1]
+    d = np.hypot(inner[:, None, 0] - cells[None, :, 0], inner[:, None, 1] - cells[None, :, 1])
+    assert d.min() >= layer.inflation_m - 1e-9
+    crossing = route[np.argmin(np.abs(route[:, 0] - 1.25))]
+    assert 1.0 + layer.inflation_m - CELL <= crossing[1] <= 2.0 - layer.inflation_m + CELL
+
+
+def test_margin_closing_every_way_falls_back_to_the_radius() -> None:
+    layer = RouteLayer(RouteParams(margin_m=0.35), robot_radius_m=0.2)
+    grid = make_grid()
+    # a closed room whose one way out is a 1.0 m door: closed with 0.55 m of inflation (its cells 1.0 m apart), open
+    # with the 0.2 m radius alone
+    cells = np.vstack(
+        [
+            wall(grid, 1.2, -1.5, 1.2, -0.5),
+            wall(grid, 1.2, 0.5, 1.2, 1.5),
+            wall(grid, -1.5, 1.5, 1.2, 1.5),
+            wall(grid, -1.5, -1.5, 1.2, -1.5),
+            wall(grid, -1.5, -1.5, -1.5, 1.5),
+        ]
+    )
+    settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
+    route = layer.route
+    assert route is not None
+    inner = route[1:-1]
+    d = np.hypot(inner[:, None, 0] - cells[None, :, 0], inner[:, None, 1] - cells[None, :, 1])
+    assert layer.robot_radius_m <= d.min() < layer.inflation_m
+
+
+def test_reset_forgets_everything() -> None:
+    layer = RouteLayer()
+    grid = make_grid()
+    wall(grid, 1.2, -1.0, 1.2, 1.0)
+    settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
+    layer.reset()
+    assert layer.route is None and layer.plan_count == 0 and not layer.searching
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"lookahead_m": 0.0},
+        {"margin_m": -0.1},
+        {"heuristic_weight": 0.9},
+        {"expansions_per_step": 0},
+        {"stall_window_s": math.nan},
+    ],
+)
+def test_params_are_checked(bad: dict[str, float]) -> None:
+    with pytest.raises(ValueError):
+        RouteParams(**bad)  # type: ignore[arg-type]
+
+
+# --- the shared search -------------------------------------------------------------------
+def test_grid_astar_resumed_in_pieces_equals_one_run() -> None:
+    free = np.ones((30, 20), dtype=bool)
+    free[10, 0:15] = False
+    free[20, 5:20] = False
+    whole = grid_astar(free, (0, 0), (29, 19), 10_000)
+    search = GridAStar(free, (0, 0), (29, 19), 10_000)
+    calls = 1
+    while not search.advance(7):
+        calls += 1
+    assert whole is not None and search.result is not None
+    assert search.result.cells == whole.cells and search.result.cost_m == whole.cost_m
+    assert calls > 1
+
+
+def test_grid_astar_cost_steers_the_path() -> None:
+    free = np.ones((9, 9), dtype=bool)
+    cost = np.zeros((9, 9))
+    cost[:, 4] = 5.0  # the straight row is dear
+    cost[4, 4] = 0.0
+    direct = grid_astar(free, (0, 4), (8, 4), 1000)
+    assert direct is not None and all(c[1] == 4 for c in direct.cells)
+    search = GridAStar(free, (0, 4), (8, 4), 1000, cost=cost)
+    search.advance(1001)
+    assert search.result is not None
+    assert any(c[1] != 4 for c in search.result.cells)
+    # hand check: entering each cell costs its step length × (1 + cost of the cell)
+    total = 0.0
+    for (a, b), (c, d) in zip(search.result.cells, search.result.cells[1:], strict=False):
+        total += math.hypot(c - a, d - b) * (1.0 + cost[c, d])
+    assert search.result.cost_m == pytest.approx(total)
+
+
+def test_grid_astar_weight_must_be_at_least_one() -> None:
+    with pytest.raises(ValueError):
+        GridAStar(np.ones((3, 3), dtype=bool), (0, 0), (2, 2), 10, heuristic_weight=0.5)
