@@ -181,8 +181,8 @@ def test_route_through_a_door_keeps_the_inflation_margin() -> None:
 def test_margin_closing_every_way_falls_back_to_the_radius() -> None:
     layer = RouteLayer(RouteParams(margin_m=0.35), robot_radius_m=0.2)
     grid = make_grid()
-    # a closed room whose one way out is a 1.0 m door: closed with 0.55 m of inflation (its cells 1.0 m apart), open
-    # with the 0.2 m radius alone
+    # a closed room whose one way out is a 1.0 m door (its cells 1.0 m apart): closed with
+    # 0.55 m of inflation, open with the 0.2 m radius alone
     cells = np.vstack(
         [
             wall(grid, 1.2, -1.5, 1.2, -0.5),
@@ -220,7 +220,7 @@ def test_reset_forgets_everything() -> None:
     ],
 )
 def test_params_are_checked(bad: dict[str, float]) -> None:
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="RouteParams"):
         RouteParams(**bad)  # type: ignore[arg-type]
 
 
@@ -258,5 +258,5 @@ def test_grid_astar_cost_steers_the_path() -> None:
 
 
 def test_grid_astar_weight_must_be_at_least_one() -> None:
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="heuristic_weight"):
         GridAStar(np.ones((3, 3), dtype=bool), (0, 0), (2, 2), 10, heuristic_weight=0.5)
