@@ -219,7 +219,9 @@ class RouteLayer:
         self._route_counts: CountArray = np.zeros(0, dtype=np.int32)
         self._route_origin = (0, 0)
         self._s = 0.0  # progress along the route (m), monotone
-        self._best = (0.0, 0.0)  # (progress, time): last time progress grew by stall_progress_m
+        # (route left, time): the last time what remains of the route (whichever route) shrank
+        # by stall_progress_m; kept across replans, reset with the goal
+        self._best = (math.inf, -math.inf)
         self._search: GridAStar | None = None
         self._search_box: tuple[int, int] = (0, 0)  # field cell of the search array's [0, 0]
         self._search_counts: CountArray = np.zeros((0, 0), dtype=np.int32)
@@ -265,22 +267,24 @@ class RouteLayer:
         self._sync(mem, grid)
         if self._goal is None or math.hypot(gx - self._goal[0], gy - self._goal[1]) > 1e-3:
             self._goal = (gx, gy)
+            self._best = (math.inf, time_s)
             self._drop_route()
             self._marks.clear()
             self._request("goal", time_s)
         self._marks = [m for m in self._marks if m[0] > time_s]
         if self._line is not None:
             s, dev = self._line.project(x, y, self._s, 2.0 * p.lookahead_m + p.deviation_m)
-            if s >= self._best[0] + p.stall_progress_m:
-                self._best = (s, time_s)
             self._s = s
+            left = self._line.length_m - s  # what remains of the route: the progress measure
+            if left <= self._best[0] - p.stall_progress_m:
+                self._best = (left, time_s)
             if self._blocked(mem):
                 self._request("blocked", time_s)
             elif dev > p.deviation_m:
                 self._request("deviation", time_s)
             elif time_s - self._best[1] > p.stall_window_s and self._search is None:
                 self._mark_stall(mem, time_s)
-                self._best = (self._s, time_s)
+                self._best = (self._line.length_m - self._s, time_s)
                 self._request("stall", time_s)
             elif p.replan_period_s > 0.0 and time_s - self._last_plan_s >= p.replan_period_s:
                 self._request("period", time_s)
@@ -508,7 +512,8 @@ class RouteLayer:
         self._route_counts = self._search_counts[cells[:, 0], cells[:, 1]].copy()
         self._route_origin = (i0, j0)
         self._s, _ = self._line.project(x, y, 0.0, 2.0 * self.params.lookahead_m + 1.0)
-        self._best = (self._s, time_s)
+        if not math.isfinite(self._best[0]):
+            self._best = (self._line.length_m - self._s, time_s)
         self.route_count += 1
 
     # --- look-ahead ------------------------------------------------------------------

@@ -260,3 +260,15 @@ def test_grid_astar_cost_steers_the_path() -> None:
 def test_grid_astar_weight_must_be_at_least_one() -> None:
     with pytest.raises(ValueError, match="heuristic_weight"):
         GridAStar(np.ones((3, 3), dtype=bool), (0, 0), (2, 2), 10, heuristic_weight=0.5)
+
+
+def test_periodic_replans_do_not_hide_a_stall() -> None:
+    p = RouteParams(replan_period_s=0.5, stall_window_s=1.0, stall_progress_m=0.1)
+    layer = RouteLayer(p, robot_radius_m=0.2)
+    grid = make_grid()
+    _, t = settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
+    reasons = set()
+    for k in range(1, 40):
+        layer.target(grid, (0.0, 0.0), (2.5, 0.0), t + 0.05 * k)
+        reasons.add(layer.last_reason)
+    assert {"period", "stall"} <= reasons
