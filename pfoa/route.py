@@ -114,6 +114,19 @@ def _disc(radius_cells: float, half: int) -> CountArray:
     return k
 
 
+def _corners(pts: FloatArray) -> FloatArray:
+    """The polyline's end points and the points where its direction changes (same path, fewer
+    segments for the per-step projection)."""
+    if pts.shape[0] <= 2:
+        return pts
+    d = np.diff(pts, axis=0)
+    turn = np.abs(d[1:, 0] * d[:-1, 1] - d[1:, 1] * d[:-1, 0]) > 1e-12
+    turn |= (d[1:] * d[:-1]).sum(axis=1) <= 0.0
+    keep = np.concatenate([[True], turn, [True]])
+    out: FloatArray = pts[keep]
+    return out
+
+
 class _Memory:
     """Field cells seen occupied, and per cell how many of them block it (two inflations).
 
@@ -217,6 +230,7 @@ class RouteLayer:
             np.zeros(0, dtype=np.intp),
         )
         self._route_counts: CountArray = np.zeros(0, dtype=np.int32)
+        self._route_arc: FloatArray = np.zeros(0)
         self._route_origin = (0, 0)
         self._s = 0.0  # progress along the route (m), monotone
         # (route left, time): the last time what remains of the route (whichever route) shrank
@@ -237,8 +251,19 @@ class RouteLayer:
 
     @property
     def route(self) -> FloatArray | None:
-        """The route being followed, (N, 2) field points from its start to the goal, or None."""
+        """The route being followed, (N, 2) field points from its start to the goal (its corners),
+        or None."""
         return None if self._line is None else self._line.points
+
+    @property
+    def route_cells(self) -> FloatArray | None:
+        """The centres of the route's grid cells, (N, 2) field points, or None."""
+        if self._line is None or self._cell_m is None:
+            return None
+        ii, jj = self._route_idx
+        i0, j0 = self._route_origin
+        out: FloatArray = (np.stack([ii + i0, jj + j0], axis=1) + 0.5) * self._cell_m
+        return out
 
     @property
     def searching(self) -> bool:
@@ -373,8 +398,7 @@ class RouteLayer:
         ii, jj = self._route_idx
         if ii.size == 0:
             return False
-        assert self._line is not None
-        k0 = int(np.searchsorted(self._line.cum, self._s, side="right")) - 1
+        k0 = int(np.searchsorted(self._route_arc, self._s, side="right")) - 1
         k0 = max(0, min(k0, ii.size - 1))
         di, dj = self._route_origin[0] - mem.oi, self._route_origin[1] - mem.oj
         now = mem.infl[ii[k0:] + di, jj[k0:] + dj]
@@ -507,9 +531,10 @@ class RouteLayer:
         i0, j0 = self._search_box
         pts = (cells + np.array([i0, j0]) + 0.5) * cs
         pts[-1] = self._search_goal
-        self._line = Polyline(pts)
+        self._line = Polyline(_corners(pts))
         self._route_idx = (cells[:, 0].copy(), cells[:, 1].copy())
         self._route_counts = self._search_counts[cells[:, 0], cells[:, 1]].copy()
+        self._route_arc = Polyline(pts).cum  # arc length at each route cell
         self._route_origin = (i0, j0)
         self._s, _ = self._line.project(x, y, 0.0, 2.0 * self.params.lookahead_m + 1.0)
         if not math.isfinite(self._best[0]):

@@ -101,7 +101,7 @@ def test_a_new_wall_forces_a_replan_round_it() -> None:
     layer.target(grid, (0.0, 0.0), (2.5, 0.0), t + 0.05)
     assert layer.last_reason == "blocked" and layer.plan_count == 2
     settle(layer, grid, (0.0, 0.0), (2.5, 0.0), t + 0.1)
-    route = layer.route
+    route = layer.route_cells
     assert route is not None and layer.route_count == 2
     # the new route goes round the wall, keeping the inflation from every wall cell
     inner = route[1:-1]
@@ -169,7 +169,7 @@ def test_route_through_a_door_keeps_the_inflation_margin() -> None:
     # a wall at x = 1.2 with a 1.0 m door at y ∈ [1.0, 2.0], the goal straight across below it
     cells = np.vstack([wall(grid, 1.2, -3.0, 1.2, 1.0), wall(grid, 1.2, 2.0, 1.2, 3.0)])
     settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
-    route = layer.route
+    route = layer.route_cells
     assert route is not None
     inner = route[1:-1]
     d = np.hypot(inner[:, None, 0] - cells[None, :, 0], inner[:, None, 1] - cells[None, :, 1])
@@ -193,7 +193,7 @@ def test_margin_closing_every_way_falls_back_to_the_radius() -> None:
         ]
     )
     settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
-    route = layer.route
+    route = layer.route_cells
     assert route is not None
     inner = route[1:-1]
     d = np.hypot(inner[:, None, 0] - cells[None, :, 0], inner[:, None, 1] - cells[None, :, 1])
