@@ -1,4 +1,4 @@
-"""Cost of one ``step`` of the PFOA planner next to the plain potential field, in µs.
+"""Cost of one ``step`` of the PFOA planners next to the plain potential field, in µs.
 
 Run:  .venv/bin/python benchmarks/bench_planner.py [--repeats N]
 
@@ -8,7 +8,10 @@ steering modes; then each planner replays its own recorded inputs from a fresh `
 ``--repeats`` times and every ``step`` call is timed with ``time.perf_counter_ns`` (wall) and,
 in a second pass, ``time.thread_time_ns`` (this thread's CPU time: less sensitive to other load
 on the machine, coarser).  The input validation is part of the measured cost.  Prints median,
-p99 and mean wall time and the median CPU time per planner and scene, with the load average.
+p99 and mean wall time, the median and p99 CPU time, and the CPU median as a ratio to the plain
+potential field's in the same run (the figure to compare across loaded machines), per planner
+and scene, with the load average.  ``pfoa`` is the navigator (the route stage on),
+``pfoa-paper`` the paper's method.
 """
 
 from __future__ import annotations
@@ -95,9 +98,10 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5, help="replays of each recorded run")
     args = ap.parse_args()
     makers: dict[str, Callable[[], PlannerProtocol]] = {
-        "pfoa": lambda: Planner(PFOAParams()),
-        "pfoa (paper mode)": lambda: Planner(PFOAParams.paper_mode()),
         "apf (plain potential field)": lambda: PotentialFieldPlanner(),
+        "pfoa (navigator)": lambda: Planner(PFOAParams.navigator()),
+        "pfoa-paper": lambda: Planner(PFOAParams()),
+        "pfoa-paper (paper mode)": lambda: Planner(PFOAParams.paper_mode()),
     }
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
@@ -107,11 +111,12 @@ def main() -> None:
     )
     header = (
         f"{'planner':<30} {'scene':<11} {'steps':>6} {'median µs':>10} {'p99 µs':>9} "
-        f"{'mean µs':>9} {'cpu median µs':>14}"
+        f"{'mean µs':>9} {'cpu median µs':>14} {'cpu p99 µs':>11} {'cpu / apf':>10}"
     )
     print(header)
     print("-" * len(header))
     for scene in SCENES:
+        base = math.nan
         for name, make in makers.items():
             planner = make()
             inputs = record(planner, scene)
@@ -119,9 +124,12 @@ def main() -> None:
                 time_steps(planner, inputs[:50], 1)
             us = time_steps(planner, inputs, args.repeats)
             cpu = time_steps(planner, inputs, args.repeats, time.thread_time_ns)
+            med = float(np.median(cpu))
+            base = med if math.isnan(base) else base  # the plain potential field comes first
             print(
                 f"{name:<30} {scene:<11} {us.size:>6} {np.median(us):>10.1f} "
-                f"{np.percentile(us, 99):>9.1f} {us.mean():>9.1f} {np.median(cpu):>14.1f}"
+                f"{np.percentile(us, 99):>9.1f} {us.mean():>9.1f} {med:>14.1f} "
+                f"{np.percentile(cpu, 99):>11.1f} {med / base:>10.2f}"
             )
 
 

@@ -67,6 +67,7 @@ class CertaintyGrid:
         "cell_size_m",
         "cv",
         "cv_max",
+        "_hits",
         "stamp",
     )
 
@@ -84,6 +85,9 @@ class CertaintyGrid:
         self.stamp: FloatArray = self._store[1]
         self._center: tuple[int, int] | None = None
         self._origin_m = 0j  # field position of the window's lower-left corner, x + iy
+        # storage flat indices of the cells hit (ΔCV > 0) since take_hits, one array per update,
+        # with the window's origin cell then
+        self._hits: list[tuple[IntArray, int, int]] = []
 
     # --- window ----------------------------------------------------------------------
     @property
@@ -108,6 +112,7 @@ class CertaintyGrid:
         self.cv.fill(0.0)
         self.stamp.fill(-np.inf)
         self._center = None
+        self._hits.clear()
 
     def recenter(self, x: float, y: float) -> tuple[int, int]:
         """Move the window centre to the cell of (x, y), shifting the contents with it."""
@@ -175,6 +180,7 @@ class CertaintyGrid:
             keep = self._inside(pts)
             pts, delta_cv = pts[keep], delta_cv[keep]
         flat = self._flat_of_points(pts)
+        self._keep_hits(flat[delta_cv > 0.0])
         cells = self.cv.reshape(-1)
         np.add.at(cells, flat, delta_cv)
         cells[flat] = np.minimum(cells[flat], self.cv_max)
@@ -191,6 +197,23 @@ class CertaintyGrid:
         flat = self._flat_of_points(pts)
         cells = self.cv.reshape(-1)
         cells[flat] = cells[flat] * factor  # duplicates: assigned once, so each cell once
+
+    def _keep_hits(self, flat: IntArray) -> None:
+        if flat.size and self._center is not None:
+            self._hits.append((flat, self._center[0] - self._half, self._center[1] - self._half))
+
+    def take_hits(self) -> list[tuple[int, int]]:
+        """The field cells (i, j) hit with ΔCV > 0 since the last call (each update's hits, in
+        order; a cell may repeat), and forget them.  A reader that keeps its own memory of
+        occupied cells (the route layer) looks at these instead of the whole window."""
+        out: list[tuple[int, int]] = []
+        w = self._w
+        for flat, i0, j0 in self._hits:
+            for f in flat.tolist():
+                i, j = divmod(f, w)
+                out.append((i + i0, j + j0))
+        self._hits.clear()
+        return out
 
     @property
     def origin_m(self) -> complex:
@@ -213,6 +236,7 @@ class CertaintyGrid:
         ``distinct_hits``: the caller guarantees the hit cells are distinct (the planner checks
         that its rays' hits are always more than a cell diagonal apart), which lets ΔCV be added
         without ``np.add.at``.  ``t``: stamp the hit cells (those with ΔCV > 0) with this time.
+        The hit cells with ΔCV > 0 are kept for :meth:`take_hits`.
         """
         w = self._w
         cells = self.cv.reshape(-1)
@@ -227,8 +251,10 @@ class CertaintyGrid:
             else:
                 np.add.at(cells, fh, delta_cv)
                 cells[fh] = np.minimum(cells[fh], self.cv_max)
+            hit = fh[delta_cv > 0.0]
+            self._keep_hits(hit)
             if t is not None:
-                self.stamp.reshape(-1)[fh[delta_cv > 0.0]] = t
+                self.stamp.reshape(-1)[hit] = t
 
     def add_hits(
         self, hx: FloatArray, hy: FloatArray, delta_cv: FloatArray, t: float | None = None

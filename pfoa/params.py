@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 from pfoa.robot import RobotParams
+from pfoa.route import RouteParams
 
 __all__ = [
     "ForceParams",
@@ -30,6 +31,7 @@ __all__ = [
     "HistogramParams",
     "MotionParams",
     "PFOAParams",
+    "RouteParams",
     "SteeringParams",
     "flat_keys",
     "param",
@@ -192,6 +194,9 @@ class HistogramParams(_Group):
 class SteeringParams(_Group):
     """Minimum-histogram steering: the FORCE ⇄ VALLEY machine and the steering direction."""
 
+    # the VALLEY mode is present (the paper's minimum-histogram steering); False: FORCE only —
+    # the navigator, whose route (``route.enabled``) already goes round what VALLEY would
+    valley: bool = param(True, "switch")
     cv_risk_threshold: float = param(0.8, "any")  # section 3: valley search when CV_risk > 0.8
     cv_risk_hysteresis: float = param(0.15, "non_negative")  # leave once < threshold − this
     valley_threshold_cv: float = param(0.25, "non_negative")  # a sector with h' ≤ this is free
@@ -272,6 +277,7 @@ class PFOAParams:
     histogram: HistogramParams = field(default_factory=HistogramParams)
     steering: SteeringParams = field(default_factory=SteeringParams)
     motion: MotionParams = field(default_factory=MotionParams)
+    route: RouteParams = field(default_factory=RouteParams)  # the route stage (off: the paper's)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -332,6 +338,21 @@ class PFOAParams:
         base.update(kw)
         return with_overrides(cls(), base)
 
+    @classmethod
+    def navigator(
+        cls, overrides: Mapping[str, Any] | None = None, *, paper_grid: bool = False
+    ) -> PFOAParams:
+        """The navigator: the paper's local layer under a route on the robot's own grid.
+
+        The route stage is on (eq. 7's attraction pulls toward a look-ahead point on a route
+        planned on the certainty grid, and the body turns toward it) and the VALLEY mode is off
+        (the route goes round what it would).  ``paper_grid``: with the paper-mode grid and pose
+        (:meth:`paper_mode`).  ``overrides`` (dotted keys) are applied on top.
+        """
+        base: dict[str, Any] = {"route.enabled": True, "steering.valley": False}
+        base.update(overrides or {})
+        return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)
+
     def replace(self, **changes: Any) -> PFOAParams:
         """A copy with the given fields (groups, ``robot``) or dotted keys replaced."""
         return with_overrides(self, changes)
@@ -344,6 +365,7 @@ _GROUP_TYPES: dict[str, type] = {
     "histogram": HistogramParams,
     "steering": SteeringParams,
     "motion": MotionParams,
+    "route": RouteParams,
 }
 
 

@@ -49,8 +49,9 @@ from pfoa.odometry import BlendedPosition, GivenPosition
 from pfoa.params import PFOAParams
 from pfoa.path_check import make_path_check
 from pfoa.robot import RobotParams
+from pfoa.route import RouteLayer
 from pfoa.terms import ForceTerm
-from pfoa.terms.attraction import Attraction
+from pfoa.terms.attraction import Attraction, RouteAttraction
 from pfoa.terms.damping import Damping
 from pfoa.terms.grid_gap import GridGapRepulsion
 from pfoa.terms.ray_repulsion import RayRepulsion
@@ -88,7 +89,16 @@ class Planner:
         self._ir_c: ComplexArray = np.exp(1j * np.asarray(p.robot.ir_angles_rad))
         self._sweep = (math.radians(m.ir_sweep_amplitude_deg), m.ir_sweep_period_s)
         # the force terms (pfoa.terms), present or absent by the parameters
-        self._attraction = Attraction(f.k_att, f.att_saturation_m)
+        # the route stage (the navigator): eq. 7 pulls toward a look-ahead point on a route
+        # planned on the grid, the body turns toward it; absent in the paper's method
+        self._route = (
+            RouteLayer(p.route, robot_radius_m=p.robot.radius_m) if p.route.enabled else None
+        )
+        self._attraction = (
+            RouteAttraction(f.k_att, f.att_saturation_m)
+            if self._route is not None
+            else Attraction(f.k_att, f.att_saturation_m)
+        )
         repulsions: list[ForceTerm] = [RayRepulsion(f.k_rep, f.d0_m, p.d_min_m)]
         if f.grid_repulsion:
             repulsions.append(GridGapRepulsion(p, self._grid, self._hist))
@@ -141,6 +151,11 @@ class Planner:
         return self._modes.state.valley_side
 
     @property
+    def route(self) -> RouteLayer | None:
+        """The route stage (None in the paper's method)."""
+        return self._route
+
+    @property
     def repulsion_terms(self) -> tuple[ForceTerm, ...]:
         """The repulsion terms, summed in this order (the rays first)."""
         return self._repulsions
@@ -152,6 +167,8 @@ class Planner:
         for term in (self._attraction, *self._repulsions, self._weighting, self._damping):
             term.reset()
         self._pos.reset()
+        if self._route is not None:
+            self._route.reset()
         self._ctx = StepContext()
         self._t = 0.0
         self._goal = None
@@ -190,7 +207,7 @@ class Planner:
             self._modes.new_episode(ctx.t_s, dist)
             return stop_command(self._diagnostics(SteeringMode.ARRIVED, None, f_rep, f_total))
         balanced = f_total < self.params.steering.balance_ratio * ctx.f_att_norm
-        sector = self._steering_sector(ctx, balanced)
+        sector = self._steering_sector(ctx, balanced) if self.params.steering.valley else None
         dx_, dy_ = self._steer.drive(
             sector,
             ctx.yaw_rad,
@@ -216,32 +233,36 @@ class Planner:
         dt: float,
         peers: Sequence[Peer],
     ) -> StepContext:
-        """Position, heading (eqs. 1-6), grid (eq. 10) and histogram (eqs. 11, 12) into ctx."""
+        """Position, grid (eq. 10), the route stage's target, heading (eqs. 1-6) toward it and
+        histogram (eqs. 11, 12) into ctx."""
         ctx = self._ctx
         x, y = self._pos.position(pose[0], pose[1], self._last_cmd, dt)
         yaw = pose[2]
         self._t += dt
         t = self._t
+        u = self._ir_c * complex(math.cos(yaw), math.sin(yaw))  # field-frame ray directions
+        self._mapper.update(ranges, x, y, u, dt, t)
+        # the attraction's target: the goal, or the route's look-ahead point
+        target = goal if self._route is None else self._route.target(self._grid, (x, y), goal, t)
         sweep, sweep_rate = ir_sweep(t, *self._sweep)
-        hs = self._heading.update((x, y, yaw), goal, sweep, sweep_rate)  # eqs. 1-6
-        dist = math.hypot(hs.dx, hs.dy)
+        hs = self._heading.update((x, y, yaw), target, sweep, sweep_rate)  # eqs. 1-6
+        gdx, gdy = (hs.dx, hs.dy) if target is goal else (goal[0] - x, goal[1] - y)
+        dist = math.hypot(gdx, gdy)
         if goal != self._goal:  # a new goal: progress and valley memory start afresh
             self._goal = goal
             self._modes.new_episode(t, dist)
-        u = self._ir_c * complex(math.cos(yaw), math.sin(yaw))  # field-frame ray directions
-        self._mapper.update(ranges, x, y, u, dt, t)
         ctx.histogram = self._hist.compute(self._grid, yaw)  # eqs. 11, 12
         ctx.t_s, ctx.dt_s, ctx.x_m, ctx.y_m, ctx.yaw_rad = t, dt, x, y, yaw
-        ctx.goal = ctx.target = goal
+        ctx.goal, ctx.target = goal, target
         ctx.goal_dist_m = dist
         ctx.e_theta_rad = hs.e_theta_rad
         ctx.ranges_m = ranges
         ctx.ray_x, ctx.ray_y = u.real.tolist(), u.imag.tolist()
         ctx.peers = tuple(peers)
         ctx.omega_radps = hs.omega_radps
-        # the goal's body bearing: e_θ is the error to the swept target (H5), less the sweep
+        # the target's body bearing: e_θ is the error to the swept target (H5), less the sweep
         ctx.goal_bearing_rad = math.remainder(hs.e_theta_rad - sweep, 2.0 * math.pi)
-        ctx.goal_dx_m, ctx.goal_dy_m = hs.dx, hs.dy
+        ctx.goal_dx_m, ctx.goal_dy_m = gdx, gdy
         return ctx
 
     def _steering_sector(self, ctx: StepContext, balanced_forces: bool) -> int | None:

@@ -16,7 +16,7 @@ from pfoa.robot import RobotParams
 
 __all__ = ["make_planner", "planner_names"]
 
-_NAMES = ("pfoa", "apf", "bug", "hybrid-astar", "hybrid-astar-sensed")
+_NAMES = ("pfoa", "pfoa-paper", "apf", "bug", "hybrid-astar", "hybrid-astar-sensed")
 # names that never get the known map: hybrid A* planning on its own certainty grid, with only
 # the nine IR rays PFOA has (docs/baselines.md, "Map source")
 _MAPLESS = frozenset({"hybrid-astar-sensed"})
@@ -26,25 +26,33 @@ def planner_names() -> tuple[str, ...]:
     return _NAMES
 
 
-def _classes(name: str) -> tuple[type[Any], type[Any]]:
-    """(planner class, params class) for a name; imported lazily."""
-    if name == "pfoa":
+def _params(cls: type[Any], paper_mode: bool) -> Any:
+    """A params class's defaults, or its ``paper_mode()`` variant where it has one."""
+    build = getattr(cls, "paper_mode", None) if paper_mode else None
+    return build() if callable(build) else cls()
+
+
+def _build(name: str, paper_mode: bool) -> tuple[type[Any], Any]:
+    """(planner class, default params) for a name; imported lazily."""
+    if name in ("pfoa", "pfoa-paper"):
         from pfoa.params import PFOAParams
         from pfoa.planner import Planner
 
-        return Planner, PFOAParams
+        if name == "pfoa":  # the navigator: the route stage on
+            return Planner, PFOAParams.navigator(paper_grid=paper_mode)
+        return Planner, _params(PFOAParams, paper_mode)
     if name == "apf":
         from pfoa.apf import PotentialFieldParams, PotentialFieldPlanner
 
-        return PotentialFieldPlanner, PotentialFieldParams
+        return PotentialFieldPlanner, _params(PotentialFieldParams, paper_mode)
     if name == "bug":
         from pfoa.baselines.bug import BugParams, BugPlanner
 
-        return BugPlanner, BugParams
+        return BugPlanner, _params(BugParams, paper_mode)
     if name in ("hybrid-astar", "hybrid-astar-sensed"):
         from pfoa.baselines.hybrid_astar import HybridAStarParams, HybridAStarPlanner
 
-        return HybridAStarPlanner, HybridAStarParams
+        return HybridAStarPlanner, _params(HybridAStarParams, paper_mode)
     raise ValueError(f"unknown planner {name!r}; known: {', '.join(_NAMES)}")
 
 
@@ -63,12 +71,12 @@ def make_planner(
 
     ``paper_mode``: build the params with the class's ``paper_mode()`` constructor where it has
     one (PFOA: the certainty grid only accumulates, as in the paper's static scenes); planners
-    without one are unaffected.  ``hybrid-astar-sensed`` is hybrid A* without ``world_map``
-    whatever is passed: it plans on what its rays have seen.
+    without one are unaffected.  ``pfoa`` is the navigator (the route stage on,
+    :meth:`~pfoa.params.PFOAParams.navigator`), ``pfoa-paper`` the paper's method as published.
+    ``hybrid-astar-sensed`` is hybrid A* without ``world_map`` whatever is passed: it plans on
+    what its rays have seen.
     """
-    cls, params_cls = _classes(name)
-    build = getattr(params_cls, "paper_mode", None) if paper_mode else None
-    params = build() if callable(build) else params_cls()
+    cls, params = _build(name, paper_mode)
     changes: dict[str, Any] = dict(overrides)
     if robot is not None:
         changes["robot"] = robot

@@ -29,6 +29,7 @@ a map of the scene:
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -50,6 +51,7 @@ CountArray = npt.NDArray[np.int32]
 class RouteParams:
     """Parameters of :class:`RouteLayer` (units in the names)."""
 
+    enabled: bool = False  # the planner's route stage is present (the navigator; not the paper's)
     margin_m: float = 0.05  # blocked: closer than robot radius + this to an occupied cell centre
     occupied_cv: float = 0.1  # a cell at or above this certainty is occupied
     lookahead_m: float = 0.8  # the attraction's target: this far ahead along the route
@@ -70,9 +72,12 @@ class RouteParams:
     max_expansions: int = 40_000  # a search expanding more gives up (no route: aim at the goal)
     heuristic_weight: float = 1.5  # weighted A*: the route is at most this × the shortest
     forget_radius_m: float = 1.2  # a remembered cell the window shows free this near is forgotten
+    forget_period_s: float = 0.25  # ... checked this often (new hits are remembered every step)
     memory_margin_cells: int = 32  # the field-cell memory grows by this beyond what it must hold
 
     def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise ValueError(f"RouteParams.enabled must be a bool, got {self.enabled!r}")
         positive = (
             "lookahead_m",
             "stall_window_s",
@@ -94,6 +99,7 @@ class RouteParams:
             "stall_block_s",
             "proximity_weight",
             "proximity_reach_m",
+            "forget_period_s",
         )
         for name in non_negative:
             value = getattr(self, name)
@@ -145,6 +151,7 @@ class _Memory:
         "oj",
         "prox",
         "r",
+        "version",
     )
 
     def __init__(
@@ -160,6 +167,7 @@ class _Memory:
             np.maximum(1.0 - dist / prox_cells, 0.0) if prox_cells > 0.0 else np.zeros_like(dist)
         )
         self.margin = margin
+        self.version = 0  # raised by every stamp (the blocked-route check reruns only then)
         self.oi = self.oj = 0
         self.occ: BoolArray = np.zeros((0, 0), dtype=bool)  # seen occupied (memory)
         self.infl: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within inflation
@@ -190,6 +198,7 @@ class _Memory:
     def stamp(self, i: int, j: int, sign: int) -> None:
         """Add (sign +1) or remove (−1) occupied cell (i, j)'s disc in both counts."""
         r = self.r
+        self.version += 1
         a, b = i - self.oi, j - self.oj
         win = (slice(a - r, a + r + 1), slice(b - r, b + r + 1))
         if sign > 0:
@@ -232,6 +241,10 @@ class RouteLayer:
         self._route_counts: CountArray = np.zeros(0, dtype=np.int32)
         self._route_arc: FloatArray = np.zeros(0)
         self._route_origin = (0, 0)
+        self._corners: list[tuple[float, float]] = []  # the route's corners, as plain floats
+        self._corner_arc: list[float] = []  # arc length at each corner
+        self._checked_version = -1  # the memory version the blocked-route check last saw
+        self._forget_s = -math.inf  # when the forgetting was last checked
         self._s = 0.0  # progress along the route (m), monotone
         # (route left, time): the last time what remains of the route (whichever route) shrank
         # by stall_progress_m; kept across replans, reset with the goal
@@ -289,7 +302,7 @@ class RouteLayer:
             return gx, gy
         mem = self._memory(grid)
         self._ensure_box(mem, grid.cell_size_m, x, y, gx, gy)
-        self._sync(mem, grid)
+        self._sync(mem, grid, time_s)
         if self._goal is None or math.hypot(gx - self._goal[0], gy - self._goal[1]) > 1e-3:
             self._goal = (gx, gy)
             self._best = (math.inf, time_s)
@@ -298,12 +311,12 @@ class RouteLayer:
             self._request("goal", time_s)
         self._marks = [m for m in self._marks if m[0] > time_s]
         if self._line is not None:
-            s, dev = self._line.project(x, y, self._s, 2.0 * p.lookahead_m + p.deviation_m)
+            s, dev = self._project(x, y, self._s, 2.0 * p.lookahead_m + p.deviation_m)
             self._s = s
             left = self._line.length_m - s  # what remains of the route: the progress measure
             if left <= self._best[0] - p.stall_progress_m:
                 self._best = (left, time_s)
-            if self._blocked(mem):
+            if mem.version != self._checked_version and self._blocked(mem):
                 self._request("blocked", time_s)
             elif dev > p.deviation_m:
                 self._request("deviation", time_s)
@@ -347,12 +360,14 @@ class RouteLayer:
         j1 = math.floor((max(y, gy) + pad) / cs) + 1
         mem.cover(i0, j0, i1, j1)
 
-    def _sync(self, mem: _Memory, grid: CertaintyGrid) -> None:
+    def _sync(self, mem: _Memory, grid: CertaintyGrid, time_s: float) -> None:
         """The window's occupied cells into the memory.
 
-        A cell the window shows occupied is remembered.  A remembered cell is forgotten only when
-        the window shows it free within ``forget_radius_m`` of the robot, where the rays see it
-        (a mover that went away); farther away the memory keeps it, whatever the window's
+        A cell the window shows occupied is remembered: a cell becomes occupied only where a ray
+        hits, so only the cells hit since the last step (:meth:`CertaintyGrid.take_hits`) are looked at.  A
+        remembered cell is forgotten only when the window shows it free within
+        ``forget_radius_m`` of the robot, where the rays see it (a mover that went away), looked
+        at every ``forget_period_s``; farther away the memory keeps it, whatever the window's
         forgetting (time decay, grazing rays) did to it.
         """
         assert grid.center_cell is not None
@@ -361,24 +376,32 @@ class RouteLayer:
         ci, cj = grid.center_cell
         mem.cover(ci - h, cj - h, ci - h + w, cj - h + w)
         a, b = ci - h - mem.oi, cj - h - mem.oj
-        now = grid.cv >= self.params.occupied_cv
-        occ = mem.occ[a : a + w, b : b + w]
-        changed = now & ~occ
+        thr = self.params.occupied_cv
+        occ = mem.occ
+        cv = grid.cv
+        i0, j0 = ci - h, cj - h  # the window's origin cell
+        for fi, fj in grid.take_hits():
+            wi, wj = fi - i0, fj - j0
+            if 0 <= wi < w and 0 <= wj < w and cv[wi, wj] >= thr:
+                i, j = fi - mem.oi, fj - mem.oj
+                if not occ[i, j]:
+                    occ[i, j] = True
+                    mem.stamp(fi, fj, +1)
+        if time_s - self._forget_s < self.params.forget_period_s:
+            return
+        self._forget_s = time_s
         cs = grid.cell_size_m
         n = min(math.ceil(self.params.forget_radius_m / cs), h - 1)
-        near = (slice(h - n, h + n + 1), slice(h - n, h + n + 1))
-        changed[near] |= occ[near] & ~now[near] & self._forget_disc(n, cs)
-        flat = np.flatnonzero(changed)
+        near = occ[a + h - n : a + h + n + 1, b + h - n : b + h + n + 1]
+        gone = near & (grid.cv[h - n : h + n + 1, h - n : h + n + 1] < thr)
+        gone &= self._forget_disc(n, cs)
+        flat = np.flatnonzero(gone)
         if flat.size == 0:
             return
-        ii, jj = np.divmod(flat, w)
-        for i, j in zip((ii + a).tolist(), (jj + b).tolist(), strict=True):
-            if mem.occ[i, j]:
-                mem.occ[i, j] = False
-                mem.stamp(i + mem.oi, j + mem.oj, -1)
-            else:
-                mem.occ[i, j] = True
-                mem.stamp(i + mem.oi, j + mem.oj, +1)
+        ii, jj = np.divmod(flat, 2 * n + 1)
+        for i, j in zip((ii + a + h - n).tolist(), (jj + b + h - n).tolist(), strict=True):
+            occ[i, j] = False
+            mem.stamp(i + mem.oi, j + mem.oj, -1)
 
     def _forget_disc(self, n: int, cs: float) -> BoolArray:
         if self._disc_cache is None or self._disc_cache.shape[0] != 2 * n + 1:
@@ -394,7 +417,9 @@ class RouteLayer:
         self._last_plan_s = time_s
 
     def _blocked(self, mem: _Memory) -> bool:
-        """A route cell ahead is blocked by more occupied cells than when it was planned."""
+        """A route cell ahead is blocked by more occupied cells than when it was planned (checked
+        when the memory changed)."""
+        self._checked_version = mem.version
         ii, jj = self._route_idx
         if ii.size == 0:
             return False
@@ -532,31 +557,69 @@ class RouteLayer:
         pts = (cells + np.array([i0, j0]) + 0.5) * cs
         pts[-1] = self._search_goal
         self._line = Polyline(_corners(pts))
+        self._corners = [(float(u), float(v)) for u, v in self._line.points.tolist()]
+        self._corner_arc = self._line.cum.tolist()
         self._route_idx = (cells[:, 0].copy(), cells[:, 1].copy())
         self._route_counts = self._search_counts[cells[:, 0], cells[:, 1]].copy()
         self._route_arc = Polyline(pts).cum  # arc length at each route cell
         self._route_origin = (i0, j0)
-        self._s, _ = self._line.project(x, y, 0.0, 2.0 * self.params.lookahead_m + 1.0)
+        self._s, _ = self._project(x, y, 0.0, 2.0 * self.params.lookahead_m + 1.0)
         if not math.isfinite(self._best[0]):
             self._best = (self._line.length_m - self._s, time_s)
         self.route_count += 1
 
     # --- look-ahead ------------------------------------------------------------------
+    def _project(self, x: float, y: float, from_s: float, window_m: float) -> tuple[float, float]:
+        """:meth:`Polyline.project` on the route's corners in plain floats (a few segments: a
+        Python loop costs less than numpy's per-call overhead)."""
+        pts, cum = self._corners, self._corner_arc
+        if len(pts) < 2:
+            return from_s, math.hypot(pts[0][0] - x, pts[0][1] - y)
+        lo = max(0, min(bisect.bisect_right(cum, from_s) - 1, len(pts) - 2))
+        hi = max(lo + 1, min(bisect.bisect_right(cum, from_s + window_m), len(pts) - 1))
+        best_d, best_s = math.inf, from_s
+        for k in range(lo, hi):
+            (ax, ay), (bx, by) = pts[k], pts[k + 1]
+            ex, ey = bx - ax, by - ay
+            ee = max(ex * ex + ey * ey, 1e-18)
+            u = min(max(((x - ax) * ex + (y - ay) * ey) / ee, 0.0), 1.0)
+            d = math.hypot(ax + u * ex - x, ay + u * ey - y)
+            if d < best_d:
+                best_d, best_s = d, cum[k] + u * math.sqrt(ee)
+        return max(from_s, best_s), best_d
+
+    def _point_at(self, s: float) -> tuple[float, float]:
+        """:meth:`Polyline.point_at` on the corners in plain floats."""
+        pts, cum = self._corners, self._corner_arc
+        if s >= cum[-1]:
+            return pts[-1]
+        i = max(0, bisect.bisect_right(cum, s) - 1)
+        seg = cum[i + 1] - cum[i]
+        t = (s - cum[i]) / seg if seg > 0.0 else 0.0
+        (ax, ay), (bx, by) = pts[i], pts[i + 1]
+        return ax + t * (bx - ax), ay + t * (by - ay)
+
     def _lookahead(self, mem: _Memory, cs: float, x: float, y: float) -> tuple[float, float]:
         """The point lookahead_m ahead on the route, closer while the line to it is blocked."""
-        assert self._line is not None
         la = self.params.lookahead_m
         skip = self.inflation_m  # the robot's own surroundings may be blocked (near a wall)
-        q = self._line.point_at(self._s + la)
+        infl = mem.infl
+        q = self._point_at(self._s + la)
         for frac in (1.0, 0.75, 0.5, 0.25):
-            q = self._line.point_at(self._s + frac * la)
+            q = self._point_at(self._s + frac * la)
             dx, dy = q[0] - x, q[1] - y
             dist = math.hypot(dx, dy)
             if dist <= skip:
                 return q
-            t = np.arange(skip, dist, 0.5 * cs) / dist
-            ii = np.floor((x + t * dx) / cs).astype(np.intp) - mem.oi
-            jj = np.floor((y + t * dy) / cs).astype(np.intp) - mem.oj
-            if not mem.infl[ii, jj].any():
+            step = 0.5 * cs
+            n = math.ceil((dist - skip) / step)
+            ux, uy = dx / dist, dy / dist
+            for k in range(n):
+                t = skip + k * step
+                if infl[
+                    math.floor((x + t * ux) / cs) - mem.oi, math.floor((y + t * uy) / cs) - mem.oj
+                ]:
+                    break
+            else:
                 return q
         return q

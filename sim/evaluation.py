@@ -100,9 +100,16 @@ FloatArray = npt.NDArray[np.float64]
 T = TypeVar("T")
 R = TypeVar("R")
 
-PAPER_METHODS: tuple[str, ...] = ("pfoa", "bug", "hybrid-astar", "hybrid-astar-sensed", "apf")
+PAPER_METHODS: tuple[str, ...] = (
+    "pfoa",
+    "pfoa-paper",
+    "bug",
+    "hybrid-astar",
+    "hybrid-astar-sensed",
+    "apf",
+)
 # the dynamic scenes have no static obstacles to know, so the two hybrid A*s differ little there
-DYNAMIC_METHODS: tuple[str, ...] = ("pfoa", "bug", "hybrid-astar", "apf")
+DYNAMIC_METHODS: tuple[str, ...] = ("pfoa", "pfoa-paper", "bug", "hybrid-astar", "apf")
 PAPER_SCENARIOS: tuple[str, ...] = (
     "paper-arena-1",
     "paper-arena-2",
@@ -114,7 +121,8 @@ PAPER_SCENARIOS: tuple[str, ...] = (
 )
 PAPER_ARENAS: tuple[str, ...] = PAPER_SCENARIOS[:3]
 METHOD_LABELS: dict[str, str] = {
-    "pfoa": "PFOA",
+    "pfoa": "PFOA navigator",
+    "pfoa-paper": "PFOA (paper)",
     "bug": "Bug",
     "hybrid-astar": "Hybrid A*",
     "hybrid-astar-sensed": "Hybrid A* (sensed)",
@@ -133,9 +141,9 @@ class PaperRow:
 
 
 PAPER_TABLE2: dict[tuple[str, str], PaperRow] = {
-    ("pfoa", "paper-arena-1"): PaperRow(19.0, 0.53, 3, 0.32),
-    ("pfoa", "paper-arena-2"): PaperRow(1.8, 0.55, 2, 0.35),
-    ("pfoa", "paper-arena-3"): PaperRow(21.0, 0.52, 5, 0.31),
+    ("pfoa-paper", "paper-arena-1"): PaperRow(19.0, 0.53, 3, 0.32),
+    ("pfoa-paper", "paper-arena-2"): PaperRow(1.8, 0.55, 2, 0.35),
+    ("pfoa-paper", "paper-arena-3"): PaperRow(21.0, 0.52, 5, 0.31),
     ("bug", "paper-arena-1"): PaperRow(16.0, 0.58, 4, 0.25),
     ("bug", "paper-arena-2"): PaperRow(22.0, 0.48, 7, 0.24),
     ("bug", "paper-arena-3"): PaperRow(20.5, 0.50, 9, 0.23),

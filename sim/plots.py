@@ -57,6 +57,7 @@ DPI = 80
 _START_ZONE_M = 1.0
 METHOD_COLORS: dict[str, str] = {
     "pfoa": "tab:blue",
+    "pfoa-paper": "tab:cyan",
     "bug": "tab:orange",
     "hybrid-astar": "tab:green",
     "hybrid-astar-sensed": "tab:olive",

@@ -18,7 +18,14 @@ from pfoa.interface import PlannerProtocol
 
 
 def test_every_name_builds_a_planner_with_the_shared_interface() -> None:
-    assert planner_names() == ("pfoa", "apf", "bug", "hybrid-astar", "hybrid-astar-sensed")
+    assert planner_names() == (
+        "pfoa",
+        "pfoa-paper",
+        "apf",
+        "bug",
+        "hybrid-astar",
+        "hybrid-astar-sensed",
+    )
     for name in planner_names():
         planner = make_planner(name)
         assert isinstance(planner, PlannerProtocol)
@@ -34,13 +41,29 @@ def test_robot_and_overrides_reach_the_params() -> None:
     assert p.params.forces.k_att == 2.0
 
 
+def test_pfoa_is_the_navigator_and_pfoa_paper_the_papers_method() -> None:
+    nav = make_planner("pfoa")
+    assert isinstance(nav, Planner)
+    assert nav.params == PFOAParams.navigator()
+    assert nav.route is not None and not nav.params.steering.valley
+    paper = make_planner("pfoa-paper")
+    assert isinstance(paper, Planner)
+    assert paper.params == PFOAParams()
+    assert paper.route is None and paper.params.steering.valley
+    # in paper mode both keep their stages, on the paper's grid and pose
+    nav_pm = make_planner("pfoa", paper_mode=True)
+    assert isinstance(nav_pm, Planner)
+    assert nav_pm.params == PFOAParams.navigator(paper_grid=True)
+    assert nav_pm.route is not None and not nav_pm.params.grid.ray_clearing
+
+
 def test_paper_mode_turns_forgetting_off_for_pfoa_only() -> None:
-    p = make_planner("pfoa", paper_mode=True)
+    p = make_planner("pfoa-paper", paper_mode=True)
     assert isinstance(p, Planner)
     assert p.params == PFOAParams.paper_mode()
     assert not p.params.grid.ray_clearing
     assert not p.params.grid.time_decay
-    default = make_planner("pfoa")
+    default = make_planner("pfoa-paper")
     assert isinstance(default, Planner)
     assert default.params.grid.ray_clearing
     assert default.params.grid.time_decay
