@@ -61,13 +61,13 @@ class CertaintyGrid:
     __slots__ = (
         "_center",
         "_half",
+        "_hits",
         "_origin_m",
         "_store",
         "_w",
         "cell_size_m",
         "cv",
         "cv_max",
-        "_hits",
         "stamp",
     )
 

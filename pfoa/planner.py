@@ -94,6 +94,8 @@ class Planner:
         self._route = (
             RouteLayer(p.route, robot_radius_m=p.robot.radius_m) if p.route.enabled else None
         )
+        self._head_to_target = p.route.enabled and p.route.head_to_target
+        self._route_pass = p.route.pass_through
         self._attraction = (
             RouteAttraction(f.k_att, f.att_saturation_m)
             if self._route is not None
@@ -196,6 +198,8 @@ class Planner:
         g = goal_fade(ctx.goal_dist_m, self.params.forces.goal_fade_m)
         ctx.f_rep = (frx * g, fry * g)
         frx, fry = self._weighting.force(ctx)  # eq. 14's F'_rep
+        if self._route is not None and self._route_pass:
+            frx, fry = _pass_through(frx, fry, ctx)
         damp_x, damp_y = self._damping.force(ctx)
         ftx, fty = fax - frx - damp_x, fay - fry - damp_y  # eq. 15
         f_total = math.hypot(ftx, fty)
@@ -245,8 +249,9 @@ class Planner:
         # the attraction's target: the goal, or the route's look-ahead point
         target = goal if self._route is None else self._route.target(self._grid, (x, y), goal, t)
         sweep, sweep_rate = ir_sweep(t, *self._sweep)
-        hs = self._heading.update((x, y, yaw), target, sweep, sweep_rate)  # eqs. 1-6
-        gdx, gdy = (hs.dx, hs.dy) if target is goal else (goal[0] - x, goal[1] - y)
+        head = target if self._head_to_target else goal
+        hs = self._heading.update((x, y, yaw), head, sweep, sweep_rate)  # eqs. 1-6
+        gdx, gdy = (hs.dx, hs.dy) if head is goal else (goal[0] - x, goal[1] - y)
         dist = math.hypot(gdx, gdy)
         if goal != self._goal:  # a new goal: progress and valley memory start afresh
             self._goal = goal
@@ -298,3 +303,20 @@ class Planner:
             sector=sector,
             histogram=ctx.histogram,
         )
+
+
+def _pass_through(frx: float, fry: float, ctx: StepContext) -> tuple[float, float]:
+    """F'_rep less its part that pushes back along the route: with t̂ the unit vector toward
+    the look-ahead point, F'_rep − max(0, F'_rep·t̂)·t̂ (F_total = F_att − F'_rep, eq. 15, so
+    F'_rep·t̂ > 0 is repulsion from what lies ahead).  The route keeps its margin from every cell
+    seen occupied; eq. 8 keeps the robot off the sides of an opening and no longer holds it at
+    the mouth."""
+    tx, ty = ctx.target[0] - ctx.x_m, ctx.target[1] - ctx.y_m
+    d = math.hypot(tx, ty)
+    if d <= 1e-9:
+        return frx, fry
+    tx, ty = tx / d, ty / d
+    along = frx * tx + fry * ty
+    if along <= 0.0:
+        return frx, fry
+    return frx - along * tx, fry - along * ty

@@ -52,6 +52,12 @@ class RouteParams:
     """Parameters of :class:`RouteLayer` (units in the names)."""
 
     enabled: bool = False  # the planner's route stage is present (the navigator; not the paper's)
+    # the heading control (eqs. 3-6) turns the body toward the look-ahead point (ray 0 looks
+    # along the route, into an opening it turns through); False: toward the goal
+    head_to_target: bool = True
+    # the repulsion (eq. 14's F'_rep) loses its part that pushes back along the direction to
+    # the look-ahead point (the sides of an opening still push; its mouth no longer holds)
+    pass_through: bool = True
     margin_m: float = 0.05  # blocked: closer than robot radius + this to an occupied cell centre
     occupied_cv: float = 0.1  # a cell at or above this certainty is occupied
     lookahead_m: float = 0.8  # the attraction's target: this far ahead along the route
@@ -76,8 +82,9 @@ class RouteParams:
     memory_margin_cells: int = 32  # the field-cell memory grows by this beyond what it must hold
 
     def __post_init__(self) -> None:
-        if not isinstance(self.enabled, bool):
-            raise ValueError(f"RouteParams.enabled must be a bool, got {self.enabled!r}")
+        for name in ("enabled", "head_to_target", "pass_through"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"RouteParams.{name} must be a bool, got {getattr(self, name)!r}")
         positive = (
             "lookahead_m",
             "stall_window_s",
@@ -364,8 +371,8 @@ class RouteLayer:
         """The window's occupied cells into the memory.
 
         A cell the window shows occupied is remembered: a cell becomes occupied only where a ray
-        hits, so only the cells hit since the last step (:meth:`CertaintyGrid.take_hits`) are looked at.  A
-        remembered cell is forgotten only when the window shows it free within
+        hits, so only the cells hit since the last call (:meth:`CertaintyGrid.take_hits`) are
+        looked at.  A remembered cell is forgotten only when the window shows it free within
         ``forget_radius_m`` of the robot, where the rays see it (a mover that went away), looked
         at every ``forget_period_s``; farther away the memory keeps it, whatever the window's
         forgetting (time decay, grazing rays) did to it.
