@@ -149,6 +149,7 @@ class _Memory:
     __slots__ = (
         "body",
         "infl",
+        "infl_offsets",
         "k_body",
         "k_infl",
         "k_prox",
@@ -158,7 +159,6 @@ class _Memory:
         "oj",
         "prox",
         "r",
-        "version",
     )
 
     def __init__(
@@ -167,6 +167,10 @@ class _Memory:
         self.r = max(math.ceil(inflation_cells), math.ceil(body_cells), math.ceil(prox_cells), 1)
         self.k_infl = _disc(inflation_cells, self.r)
         self.k_body = _disc(body_cells, self.r)
+        # the offsets (di, dj) of the cells an occupied cell blocks (its inflation disc)
+        self.infl_offsets: list[tuple[int, int]] = [
+            (int(a) - self.r, int(b) - self.r) for a, b in np.argwhere(self.k_infl > 0)
+        ]
         d = np.arange(-self.r, self.r + 1)
         dist = np.hypot(d[:, None], d[None, :])
         # proximity: Σ over occupied cells of (1 − d/reach)⁺ (0 when reach is 0)
@@ -174,7 +178,6 @@ class _Memory:
             np.maximum(1.0 - dist / prox_cells, 0.0) if prox_cells > 0.0 else np.zeros_like(dist)
         )
         self.margin = margin
-        self.version = 0  # raised by every stamp (the blocked-route check reruns only then)
         self.oi = self.oj = 0
         self.occ: BoolArray = np.zeros((0, 0), dtype=bool)  # seen occupied (memory)
         self.infl: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within inflation
@@ -205,7 +208,6 @@ class _Memory:
     def stamp(self, i: int, j: int, sign: int) -> None:
         """Add (sign +1) or remove (−1) occupied cell (i, j)'s disc in both counts."""
         r = self.r
-        self.version += 1
         a, b = i - self.oi, j - self.oj
         win = (slice(a - r, a + r + 1), slice(b - r, b + r + 1))
         if sign > 0:
@@ -250,7 +252,11 @@ class RouteLayer:
         self._route_origin = (0, 0)
         self._corners: list[tuple[float, float]] = []  # the route's corners, as plain floats
         self._corner_arc: list[float] = []  # arc length at each corner
-        self._checked_version = -1  # the memory version the blocked-route check last saw
+        self._full_check = True  # the next blocked-route check looks at the whole route
+        # route cell (field i, j) → its index along the route, and each index's arc length
+        self._route_at: dict[tuple[int, int], int] = {}
+        self._route_arc_list: list[float] = []
+        self._new_cells: list[tuple[int, int]] = []  # cells that became occupied this call
         self._forget_s = -math.inf  # when the forgetting was last checked
         self._s = 0.0  # progress along the route (m), monotone
         # (route left, time): the last time what remains of the route (whichever route) shrank
@@ -323,7 +329,7 @@ class RouteLayer:
             left = self._line.length_m - s  # what remains of the route: the progress measure
             if left <= self._best[0] - p.stall_progress_m:
                 self._best = (left, time_s)
-            if mem.version != self._checked_version and self._blocked(mem):
+            if self._blocked(mem):
                 self._request("blocked", time_s)
             elif dev > p.deviation_m:
                 self._request("deviation", time_s)
@@ -335,9 +341,10 @@ class RouteLayer:
                 self._request("period", time_s)
         elif self._search is None and time_s - self._last_plan_s >= max(p.replan_period_s, 0.5):
             self._request("retry", time_s)
+        # a search is set up in one call and advanced in the next ones (two costs, two steps)
         if self._pending and self._search is None:
             self._start_search(mem, grid.cell_size_m, x, y, gx, gy, time_s)
-        if self._search is not None:
+        elif self._search is not None:
             self._advance(mem, grid.cell_size_m, x, y, time_s)
         if self._line is None:
             return gx, gy
@@ -387,6 +394,8 @@ class RouteLayer:
         occ = mem.occ
         cv = grid.cv
         i0, j0 = ci - h, cj - h  # the window's origin cell
+        new = self._new_cells
+        new.clear()
         for fi, fj in grid.take_hits():
             wi, wj = fi - i0, fj - j0
             if 0 <= wi < w and 0 <= wj < w and cv[wi, wj] >= thr:
@@ -394,6 +403,7 @@ class RouteLayer:
                 if not occ[i, j]:
                     occ[i, j] = True
                     mem.stamp(fi, fj, +1)
+                    new.append((fi, fj))
         if time_s - self._forget_s < self.params.forget_period_s:
             return
         self._forget_s = time_s
@@ -424,17 +434,27 @@ class RouteLayer:
         self._last_plan_s = time_s
 
     def _blocked(self, mem: _Memory) -> bool:
-        """A route cell ahead is blocked by more occupied cells than when it was planned (checked
-        when the memory changed)."""
-        self._checked_version = mem.version
+        """A route cell ahead is blocked by more occupied cells than when it was planned.
+
+        Checked in full on the first call after a route is adopted (cells seen while it was
+        searched for), then only round the cells that became occupied since the last call.
+        """
         ii, jj = self._route_idx
         if ii.size == 0:
             return False
-        k0 = int(np.searchsorted(self._route_arc, self._s, side="right")) - 1
-        k0 = max(0, min(k0, ii.size - 1))
-        di, dj = self._route_origin[0] - mem.oi, self._route_origin[1] - mem.oj
-        now = mem.infl[ii[k0:] + di, jj[k0:] + dj]
-        return bool((now > self._route_counts[k0:]).any())
+        k0 = max(0, min(bisect.bisect_right(self._route_arc_list, self._s) - 1, ii.size - 1))
+        if self._full_check:
+            self._full_check = False
+            di, dj = self._route_origin[0] - mem.oi, self._route_origin[1] - mem.oj
+            now = mem.infl[ii[k0:] + di, jj[k0:] + dj]
+            return bool((now > self._route_counts[k0:]).any())
+        at = self._route_at
+        for ci, cj in self._new_cells:
+            for di, dj in mem.infl_offsets:
+                k = at.get((ci + di, cj + dj))
+                if k is not None and k >= k0:
+                    return True
+        return False
 
     def _mark_stall(self, mem: _Memory, time_s: float) -> None:
         """Avoid the route just ahead of a stall for ``stall_block_s`` (field cells)."""
@@ -567,8 +587,12 @@ class RouteLayer:
         self._corners = [(float(u), float(v)) for u, v in self._line.points.tolist()]
         self._corner_arc = self._line.cum.tolist()
         self._route_idx = (cells[:, 0].copy(), cells[:, 1].copy())
+        fi, fj = (cells[:, 0] + i0).tolist(), (cells[:, 1] + j0).tolist()
+        self._route_at = {(u, v): k for k, (u, v) in enumerate(zip(fi, fj, strict=True))}
+        self._full_check = True
         self._route_counts = self._search_counts[cells[:, 0], cells[:, 1]].copy()
         self._route_arc = Polyline(pts).cum  # arc length at each route cell
+        self._route_arc_list = self._route_arc.tolist()
         self._route_origin = (i0, j0)
         self._s, _ = self._project(x, y, 0.0, 2.0 * self.params.lookahead_m + 1.0)
         if not math.isfinite(self._best[0]):
