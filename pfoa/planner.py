@@ -96,6 +96,8 @@ class Planner:
         )
         self._head_to_target = p.route.enabled and p.route.head_to_target
         self._route_pass = p.route.pass_through
+        # (R, the route's inflation R + margin: the way's half width, eq. 8's d₀: how far ahead)
+        self._pass_geometry = (p.robot.radius_m, p.robot.radius_m + p.route.margin_m, f.d0_m)
         self._attraction = (
             RouteAttraction(f.k_att, f.att_saturation_m)
             if self._route is not None
@@ -199,7 +201,7 @@ class Planner:
         ctx.f_rep = (frx * g, fry * g)
         frx, fry = self._weighting.force(ctx)  # eq. 14's F'_rep
         if self._route is not None and self._route_pass:
-            frx, fry = _pass_through(frx, fry, ctx)
+            frx, fry = _pass_through(frx, fry, ctx, *self._pass_geometry)
         damp_x, damp_y = self._damping.force(ctx)
         ftx, fty = fax - frx - damp_x, fay - fry - damp_y  # eq. 15
         f_total = math.hypot(ftx, fty)
@@ -305,12 +307,19 @@ class Planner:
         )
 
 
-def _pass_through(frx: float, fry: float, ctx: StepContext) -> tuple[float, float]:
-    """F'_rep less its part that pushes back along the route: with t̂ the unit vector toward
-    the look-ahead point, F'_rep − max(0, F'_rep·t̂)·t̂ (F_total = F_att − F'_rep, eq. 15, so
-    F'_rep·t̂ > 0 is repulsion from what lies ahead).  The route keeps its margin from every cell
-    seen occupied; eq. 8 keeps the robot off the sides of an opening and no longer holds it at
-    the mouth."""
+def _pass_through(
+    frx: float, fry: float, ctx: StepContext, radius_m: float, corridor_m: float, reach_m: float
+) -> tuple[float, float]:
+    """F'_rep less its part that pushes back along the route, unless a ray sees something on
+    the way.
+
+    With t̂ the unit vector toward the look-ahead point: F'_rep − max(0, F'_rep·t̂)·t̂
+    (F_total = F_att − F'_rep, eq. 15, so F'_rep·t̂ > 0 is repulsion from what lies ahead).
+    Kept whole when a ray's hit point p = (R + d)·û lies on the way, 0 < p·t̂ < ``reach_m`` and
+    |p × t̂| < ``corridor_m``: then the push back is what keeps the robot off it.  Beside the way
+    (the sides of an opening) eq. 8 still pushes sideways; it no longer holds the robot at the
+    mouth.
+    """
     tx, ty = ctx.target[0] - ctx.x_m, ctx.target[1] - ctx.y_m
     d = math.hypot(tx, ty)
     if d <= 1e-9:
@@ -319,4 +328,10 @@ def _pass_through(frx: float, fry: float, ctx: StepContext) -> tuple[float, floa
     along = frx * tx + fry * ty
     if along <= 0.0:
         return frx, fry
+    for r, ux, uy in zip(ctx.ranges_m.tolist(), ctx.ray_x, ctx.ray_y, strict=True):
+        if r < reach_m:
+            hx, hy = (radius_m + r) * ux, (radius_m + r) * uy
+            ahead = hx * tx + hy * ty
+            if 0.0 < ahead < reach_m and abs(hx * ty - hy * tx) < corridor_m:
+                return frx, fry
     return frx - along * tx, fry - along * ty
