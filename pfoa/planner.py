@@ -4,23 +4,29 @@ One :meth:`Planner.step` per control tick runs a fixed pipeline of stages:
 
 1. validate the input (:func:`pfoa.validation.validate_step`); the position is the given one or
    its blend with the dead-reckoned command (P11, :mod:`pfoa.odometry`);
-2. heading (eqs. 1-6, :mod:`pfoa.heading`): e_θ toward the goal, ω = k_ω·e_θ saturated;
-3. certainty grid (eq. 10, :mod:`pfoa.mapping`): recentre the rolling window, decay, clear
+2. certainty grid (eq. 10, :mod:`pfoa.mapping`): recentre the rolling window, decay, clear
    along each ray, add ΔCV at each hit;
+3. route (the navigator only, :mod:`pfoa.route`): a route to the goal on the robot's own grid
+   and the look-ahead point on it, written to ``ctx.target`` (else the target is the goal);
+   heading (eqs. 1-6, :mod:`pfoa.heading`): e_θ toward the target, ω = k_ω·e_θ saturated;
 4. polar histogram (eq. 11) in the body frame, Gaussian-smoothed (eq. 12, :mod:`pfoa.histogram`);
-5. forces (:mod:`pfoa.terms`): F_att (eq. 7, saturated) toward the context's target; the
+5. forces (:mod:`pfoa.terms`): F_att (eq. 7, saturated) toward the context's target (with the
+   route: eq. 7's magnitude toward the goal, pointed at the target); the
    repulsion terms summed in order — the 9 rays (eq. 8), the grid cells between them (P9, P10)
    — and faded near the goal; the risk weighting F'_rep = CV·F_rep from CV_self (eq. 9) and
-   CV_risk (eq. 13) (eq. 14); damping; F_total = F_att − F'_rep − F_damp (eq. 15);
+   CV_risk (eq. 13) (eq. 14) — with the route, less its push back along the way to the target
+   when no ray sees anything on that way; damping; F_total = F_att − F'_rep − F_damp (eq. 15);
 6. arrival: stopped within the arrival tolerance less the pose margin (P12);
-7. steering mode (:mod:`pfoa.modes`): FORCE follows F_total; VALLEY redirects the attraction
-   along the free sector nearest the goal; the direction the attraction points along turns at
-   most ``steering.steer_rate_radps``, the repulsion acts undelayed;
+7. steering mode (:mod:`pfoa.modes`; the navigator has no VALLEY): FORCE follows F_total;
+   VALLEY redirects the attraction along the free sector nearest the goal; the direction the
+   attraction points along turns at most ``steering.steer_rate_radps``, the repulsion acts
+   undelayed;
 8. translation along the driving force (omni robot) through a velocity lag that never delays
    backing off (P8); wheel speeds through the kiwi drive with common-scale saturation.
 
-Which optional stages are present (grid repulsion, the path check, the rate limit, the lag, the
-pose blend) is decided when the planner is built; the step itself has no switch on parameters.
+Which optional stages are present (the route, VALLEY, grid repulsion, the path check, the rate
+limit, the lag, the pose blend) is decided when the planner is built; the step reads no
+parameter to decide it.
 The stages share one :class:`~pfoa.context.StepContext` per planner: a stage that moves the
 attraction's target writes ``ctx.target``, one that reacts to other robots reads ``ctx.peers``.
 
@@ -65,7 +71,8 @@ ComplexArray = npt.NDArray[np.complex128]
 
 
 class Planner:
-    """PFOA with a grid certainty map and a minimum histogram (the paper's method)."""
+    """PFOA with a grid certainty map and a minimum histogram: the paper's method
+    (``PFOAParams()``), or the navigator with the route stage (``PFOAParams.navigator()``)."""
 
     def __init__(self, params: PFOAParams | None = None, *, world_map: StaticMap | None = None):
         # world_map is accepted for the registry's uniform signature and ignored: PFOA is local.
@@ -111,6 +118,7 @@ class Planner:
         self._damping = Damping(f.damp_ns_per_m)
         # steering and motion
         self._modes = ModeMachine(st, h.n_sectors)
+        self._valley = st.valley  # the FORCE/VALLEY machine runs (the paper's); else FORCE only
         self._path = make_path_check(p, self._grid, self._hist)
         self._steer = (
             RateLimitedSteering(h.sector_width_rad, st.steer_rate_radps, self._modes)
@@ -213,7 +221,7 @@ class Planner:
             self._modes.new_episode(ctx.t_s, dist)
             return stop_command(self._diagnostics(SteeringMode.ARRIVED, None, f_rep, f_total))
         balanced = f_total < self.params.steering.balance_ratio * ctx.f_att_norm
-        sector = self._steering_sector(ctx, balanced) if self.params.steering.valley else None
+        sector = self._steering_sector(ctx, balanced) if self._valley else None
         dx_, dy_ = self._steer.drive(
             sector,
             ctx.yaw_rad,
