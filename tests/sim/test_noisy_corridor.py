@@ -1,4 +1,5 @@
-"""With sensor noise and the Kalman pose, PFOA drives the 1.25 m corridor without zigzagging.
+"""With sensor noise and the Kalman pose, the paper's PFOA (``pfoa-paper``) drives the 1.25 m
+corridor without zigzagging.
 
 The Kalman pose lags the robot's sideways reversals by up to ≈ 0.2 m; the grid's wall cells,
 laid down with an earlier lag, then sit 0.1-0.3 m nearer than the rays read the wall, and the
@@ -38,10 +39,11 @@ def test_pfoa_does_not_zigzag_in_the_noisy_corridor(seed: int) -> None:
     """P11 on (τ = 1 s; off by default, see pfoa/params.py): T/T* < 1.7 and 0.30 m clearance;
     the same seed with the given pose (τ = 0) is slower."""
     sc = paper_scenario("kb-corridor", noise=True)
-    r = run_inproc(sc, seed=seed, planner="pfoa", planner_factory=_blend(1.0)).navigated[0]
+    r = run_inproc(sc, seed=seed, planner="pfoa-paper", planner_factory=_blend(1.0)).navigated[0]
     assert r.reached
     assert r.collisions == 0
     assert r.t_over_tstar is not None and r.t_over_tstar < 1.7
     assert r.min_clearance_m >= 0.30
-    plain = run_inproc(sc, seed=seed, planner="pfoa", planner_factory=_blend(0.0)).navigated[0]
+    plain = run_inproc(sc, seed=seed, planner="pfoa-paper", planner_factory=_blend(0.0))
+    plain = plain.navigated[0]
     assert plain.t_over_tstar is None or plain.t_over_tstar > r.t_over_tstar
