@@ -44,6 +44,6 @@ def test_pfoa_does_not_zigzag_in_the_noisy_corridor(seed: int) -> None:
     assert r.collisions == 0
     assert r.t_over_tstar is not None and r.t_over_tstar < 1.7
     assert r.min_clearance_m >= 0.30
-    plain = run_inproc(sc, seed=seed, planner="pfoa-paper", planner_factory=_blend(0.0))
-    plain = plain.navigated[0]
+    given = run_inproc(sc, seed=seed, planner="pfoa-paper", planner_factory=_blend(0.0))
+    plain = given.navigated[0]
     assert plain.t_over_tstar is None or plain.t_over_tstar > r.t_over_tstar
