@@ -18,17 +18,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-import numpy.typing as npt
-
 from pfoa.command import SteeringMode
+from pfoa.context import StepContext
+from pfoa.equations import wrap_angle
 from pfoa.histogram import sector_of
 from pfoa.params import SteeringParams
 from pfoa.steering import StallDetector, ValleyFinder
 
-__all__ = ["DirectSteering", "ModeMachine", "RateLimitedSteering", "SteeringState"]
-
-FloatArray = npt.NDArray[np.float64]
+__all__ = [
+    "DirectSteering",
+    "ModeMachine",
+    "RateLimitedSteering",
+    "SteeringState",
+    "driving_force",
+]
 
 
 @dataclass(slots=True)
@@ -81,50 +84,38 @@ class ModeMachine:
         self.state.new_episode(t, dist)
 
     def update(
-        self,
-        t: float,
-        x: float,
-        y: float,
-        dist: float,
-        cv_risk: float,
-        hist: FloatArray,
-        e_goal: float,
-        *,
-        balanced: bool = False,
-        blocked: bool = False,
+        self, ctx: StepContext, *, balanced: bool = False, blocked: bool = False
     ) -> int | None:
         """One step: the chosen body-frame sector in VALLEY, else None.
 
-        ``e_goal``: the goal's body bearing; ``balanced``: the forces balance away from the
-        goal this step; ``blocked``: a certain cell lies on the straight path to the goal.
+        Reads the context's time, position, distance to the goal, CV_risk, histogram and the
+        goal's body bearing; ``balanced``: the forces balance away from the goal this step;
+        ``blocked``: a certain cell lies on the straight path to the goal.
         """
         p, s = self._p, self.state
-        goal_sector = sector_of(e_goal, self._n)
+        t, dist = ctx.t_s, ctx.goal_dist_m
+        goal_sector = sector_of(ctx.goal_bearing_rad, self._n)
         if dist < s.progress[0] - p.stall_progress_m:
             s.progress = (dist, t)
         if s.mode is SteeringMode.FORCE:
-            self._in_force(t, x, y, dist, cv_risk, balanced, blocked)
-        elif self._in_valley(t, x, y, dist, cv_risk, hist, goal_sector, blocked):
+            self._in_force(ctx, balanced, blocked)
+        elif self._in_valley(ctx, goal_sector, blocked):
             return None
         if s.mode is not SteeringMode.VALLEY:
             return None
         sector, s.valley_side, _free = self._valleys.choose(
-            hist, goal_sector, p.valley_threshold_cv, s.valley_side, p.valley_margin_sectors
+            ctx.histogram,
+            goal_sector,
+            p.valley_threshold_cv,
+            s.valley_side,
+            p.valley_margin_sectors,
         )
         return sector
 
-    def _in_force(
-        self,
-        t: float,
-        x: float,
-        y: float,
-        dist: float,
-        cv_risk: float,
-        balanced: bool,
-        blocked: bool,
-    ) -> None:
+    def _in_force(self, ctx: StepContext, balanced: bool, blocked: bool) -> None:
         """FORCE: enter VALLEY on risk, a stall, balanced forces (for a while) or a block."""
         p, s = self._p, self.state
+        t, dist = ctx.t_s, ctx.goal_dist_m
         stalled = self._stall.update(t, dist)
         if balanced:
             if s.balanced_since_s is None:
@@ -132,28 +123,20 @@ class ModeMachine:
         else:
             s.balanced_since_s = None
         trapped = s.balanced_since_s is not None and t - s.balanced_since_s >= p.balance_window_s
-        if cv_risk > p.cv_risk_threshold or stalled or trapped or blocked:
+        if ctx.cv_risk > p.cv_risk_threshold or stalled or trapped or blocked:
             s.balanced_since_s = None
             s.mode = SteeringMode.VALLEY
             s.valley_since_s = t
             s.exit_count = 0
             s.valley_side = s.preferred_side  # 0 (choose) unless a loop flipped it
             s.valley_entry_dist_m = dist
-            s.anchor = (x, y, t)
+            s.anchor = (ctx.x_m, ctx.y_m, t)
 
-    def _in_valley(
-        self,
-        t: float,
-        x: float,
-        y: float,
-        dist: float,
-        cv_risk: float,
-        hist: FloatArray,
-        goal_sector: int,
-        blocked: bool,
-    ) -> bool:
+    def _in_valley(self, ctx: StepContext, goal_sector: int, blocked: bool) -> bool:
         """VALLEY: flip the scan side when stuck or looping; True when it is left (to FORCE)."""
         p, s = self._p, self.state
+        t, x, y, dist, cv_risk = ctx.t_s, ctx.x_m, ctx.y_m, ctx.goal_dist_m, ctx.cv_risk
+        hist = ctx.histogram
         clear = self._valleys.is_clear(hist, goal_sector, p.valley_threshold_cv) and not blocked
         calm = cv_risk < p.cv_risk_threshold - p.cv_risk_hysteresis
         # Bug2-like leave condition: only once closer to the goal than where VALLEY began
@@ -188,23 +171,11 @@ class DirectSteering:
     def __init__(self, sector_width_rad: float) -> None:
         self._sector_rad = sector_width_rad
 
-    def drive(
-        self,
-        sector: int | None,
-        yaw: float,
-        f_att: tuple[float, float, float],
-        f_sub: tuple[float, float, float, float],
-        f_total: tuple[float, float],
-        dt: float,
-    ) -> tuple[float, float]:
-        """The driving force: in FORCE ``f_total`` (eq. 15); in VALLEY ‖F_att‖ along the valley
-        sector minus ``f_sub`` = (F'_rep, F_damp) as (x, y, x, y)."""
-        if sector is None:
-            return f_total
-        fa = f_att[2]
-        rx, ry, dx, dy = f_sub
-        ang = yaw + sector * self._sector_rad
-        return fa * math.cos(ang) - rx - dx, fa * math.sin(ang) - ry - dy
+    def direction(
+        self, sector: int | None, yaw: float, fax: float, fay: float, dt: float
+    ) -> float | None:
+        """The valley sector's field bearing in VALLEY; None in FORCE (drive along F_total)."""
+        return None if sector is None else yaw + sector * self._sector_rad
 
 
 class RateLimitedSteering:
@@ -214,33 +185,36 @@ class RateLimitedSteering:
     starts it afresh.
     """
 
-    __slots__ = ("_rate", "_sector_rad", "_state")
+    __slots__ = ("_modes", "_rate", "_sector_rad")
 
     def __init__(self, sector_width_rad: float, rate_radps: float, modes: ModeMachine) -> None:
         self._sector_rad = sector_width_rad
         self._rate = rate_radps
-        self._state = modes
+        self._modes = modes
 
-    def drive(
-        self,
-        sector: int | None,
-        yaw: float,
-        f_att: tuple[float, float, float],
-        f_sub: tuple[float, float, float, float],
-        f_total: tuple[float, float],
-        dt: float,
-    ) -> tuple[float, float]:
-        """‖F_att‖ along the rate-limited steering direction minus ``f_sub`` = (F'_rep, F_damp)
-        as (x, y, x, y), which act undelayed."""
-        fax, fay, fa = f_att
+    def direction(self, sector: int | None, yaw: float, fax: float, fay: float, dt: float) -> float:
+        """F_att's bearing (FORCE) or the valley sector's (VALLEY), approached at the rate."""
         ang = math.atan2(fay, fax) if sector is None else yaw + sector * self._sector_rad
-        s = self._state.state
+        s = self._modes.state
         if s.steer_rad is None:
             s.steer_rad = ang
         else:
             step = self._rate * dt
-            err = math.remainder(ang - s.steer_rad, 2.0 * math.pi)
-            s.steer_rad = math.remainder(s.steer_rad + max(-step, min(step, err)), 2.0 * math.pi)
-        ang = s.steer_rad
-        rx, ry, dx, dy = f_sub
-        return fa * math.cos(ang) - rx - dx, fa * math.sin(ang) - ry - dy
+            err = wrap_angle(ang - s.steer_rad)
+            s.steer_rad = wrap_angle(s.steer_rad + max(-step, min(step, err)))
+        return s.steer_rad
+
+
+def driving_force(
+    angle: float | None,
+    f_att_norm: float,
+    f_sub: tuple[float, float, float, float],
+    f_total: tuple[float, float],
+) -> tuple[float, float]:
+    """What the robot translates along: ``f_total`` (eq. 15) when there is no steering
+    direction, else ‖F_att‖ along ``angle`` minus ``f_sub`` = (F'_rep, F_damp) as (x, y, x, y),
+    which act undelayed."""
+    if angle is None:
+        return f_total
+    rx, ry, dx, dy = f_sub
+    return f_att_norm * math.cos(angle) - rx - dx, f_att_norm * math.sin(angle) - ry - dy

@@ -2,20 +2,20 @@
 
 For closed-loop tests of the planners and for trying a planner on a laptop.  The robot moves with
 the forward kinematics of its saturated wheel speeds (no traction limits, no dynamics); IR ranges
-are cast from each sensor on the body's edge along its ray (DESIGN.md §4), clipped to
+are cast from each sensor on the body's edge along its ray, clipped to
 [d_min, d_max] and ``inf`` beyond d_max.  Contact with an obstacle is recorded, not resolved: a
 robot that touches a wall is stopped there and ``contacts`` counts it.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
-from pfoa.geometry import StaticMap, cast_rays, point_clearance
+from pfoa.equations import wrap_angle
+from pfoa.geometry import StaticMap, cast_rays, has_arrived, point_clearance
 from pfoa.interface import PlannerProtocol
 from pfoa.kinematics import KiwiDrive, body_to_field
 from pfoa.robot import RobotParams
@@ -57,7 +57,7 @@ class KinematicWorld:
             nxt = (
                 x + vx * h,
                 y + vy * h,
-                math.atan2(math.sin(yaw + omega * h), math.cos(yaw + omega * h)),
+                wrap_angle(yaw + omega * h),
             )
             if point_clearance(nxt[:2], self.world) < self.robot.radius_m:
                 if not self._in_contact:
@@ -95,12 +95,12 @@ def run_episode(
     t = 0.0
     steps = round(time_limit_s / dt_s)
     for _ in range(steps):
-        if math.hypot(sim.pose[0] - goal[0], sim.pose[1] - goal[1]) <= tolerance_m:
+        if has_arrived(sim.pose[0], sim.pose[1], goal, tolerance_m):
             return EpisodeResult(True, t, sim.contacts, min_clear, np.array(path))
         cmd = planner.step(sim.ranges().tolist(), sim.pose, goal, dt_s)
         sim.step(cmd.wheel_speeds, dt_s)
         t += dt_s
         path.append(sim.pose)
         min_clear = min(min_clear, sim.clearance())
-    reached = math.hypot(sim.pose[0] - goal[0], sim.pose[1] - goal[1]) <= tolerance_m
+    reached = has_arrived(sim.pose[0], sim.pose[1], goal, tolerance_m)
     return EpisodeResult(reached, t, sim.contacts, min_clear, np.array(path))

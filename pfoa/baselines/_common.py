@@ -10,7 +10,9 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from pfoa.command import Command, Diagnostics, SteeringMode
+from pfoa.command import Command, Diagnostics
+from pfoa.equations import wrap_angle
+from pfoa.geometry import ray_directions
 from pfoa.kinematics import KiwiDrive, body_to_field
 from pfoa.robot import RobotParams
 
@@ -18,23 +20,12 @@ FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to (−π, π]."""
-    return math.atan2(math.sin(a), math.cos(a))
-
-
-def ray_directions(robot: RobotParams, yaw: float) -> FloatArray:
-    """(n_ir, 2) field-frame unit vectors of the IR rays (sensor i at body angle i·40°)."""
-    ang = yaw + np.asarray(robot.ir_angles_rad, dtype=np.float64)
-    return np.stack([np.cos(ang), np.sin(ang)], axis=1)
-
-
 def sensed_points(
     ranges: FloatArray, pose: tuple[float, float, float], robot: RobotParams
 ) -> tuple[FloatArray, FloatArray]:
     """Field-frame hit points of the finite IR ranges and, per ray, the hit (NaN where free).
 
-    Each range is measured from its sensor on the body's edge along its ray (DESIGN.md §4), so a
+    Each range is measured from its sensor on the body's edge along its ray, so a
     hit lies at ``centre + (radius + range)·u``.  Returns ``(hits (K, 2), per_ray (n_ir, 2))``.
     """
     x, y, yaw = pose
@@ -105,13 +96,6 @@ def make_command(
     )
 
 
-def stop_command(mode: SteeringMode, heading_error_rad: float = 0.0) -> Command:
-    """Zero velocity and zero wheel speeds."""
-    return Command(
-        0.0, 0.0, 0.0, (0.0, 0.0, 0.0), Diagnostics(heading_error_rad=heading_error_rad, mode=mode)
-    )
-
-
 def yaw_rate(gain_per_s: float, yaw: float, vx: float, vy: float, max_radps: float) -> float:
     """Optional body rotation toward the direction of travel: ω = k·wrap(ψ_v − yaw), saturated."""
     if gain_per_s <= 0.0 or math.hypot(vx, vy) < 1e-9:
@@ -125,10 +109,7 @@ __all__ = [
     "FloatArray",
     "corridor_free_length",
     "make_command",
-    "ray_directions",
     "segment_clear",
     "sensed_points",
-    "stop_command",
-    "wrap_angle",
     "yaw_rate",
 ]

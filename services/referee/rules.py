@@ -1,6 +1,6 @@
 """Pure referee logic: rules, events, deterministic ids and the score table (no I/O, no Zenoh).
 
-The rules are DESIGN.md §7:
+The rules (docs/referee.md):
 
 * **arrival** — the first ``truth`` tick at which a robot's centre is within
   ``arrival_tolerance_m`` of its goal; scored with that tick's time;
@@ -26,6 +26,8 @@ import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
+
+from pfoa.geometry import has_arrived
 
 __all__ = [
     "ArrivalRule",
@@ -56,7 +58,7 @@ _YELLOW = re.compile(r"^y\d+$")
 
 @dataclass(frozen=True)
 class RefereeRules:
-    """Rule thresholds (DESIGN.md §7); strict inequalities as written there."""
+    """Rule thresholds; the inequalities are strict (docs/referee.md)."""
 
     arrival_tolerance_m: float = 0.15
     crash_speed_mps: float = 1.5  # projected relative speed above which a contact is a foul
@@ -227,8 +229,9 @@ def detect_arrivals(
         if rid in done or rid not in goals:
             continue
         gx, gy = goals[rid]
-        dist = math.hypot(float(r["x_m"]) - gx, float(r["y_m"]) - gy)
-        if dist <= rules.arrival_tolerance_m:
+        x, y = float(r["x_m"]), float(r["y_m"])
+        if has_arrived(x, y, (gx, gy), rules.arrival_tolerance_m):
+            dist = math.hypot(x - gx, y - gy)
             source = f"arrival:{rid}"
             details = {"source": source, "distance_m": dist, "goal_m": [gx, gy]}
             out.append(
