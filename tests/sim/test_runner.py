@@ -296,8 +296,8 @@ def test_paper_mode_scenarios_get_paper_mode_planners() -> None:
     b = default_planner_factory("pfoa", soccer.robots[0], soccer, StaticMap())
     assert isinstance(a, Planner)
     assert isinstance(b, Planner)
-    assert (a.params.ray_clearing, a.params.time_decay) == (False, False)
-    assert (b.params.ray_clearing, b.params.time_decay) == (True, True)
+    assert (a.params.grid.ray_clearing, a.params.grid.time_decay) == (False, False)
+    assert (b.params.grid.ray_clearing, b.params.grid.time_decay) == (True, True)
 
 
 def test_pfoa_keeps_clear_of_valley_edges_in_the_dense_arena() -> None:
@@ -316,7 +316,7 @@ def test_pfoa_keeps_clear_of_valley_edges_in_the_dense_arena() -> None:
             name: str, spec: object, s: object, world_map: StaticMap, m: int = margin
         ) -> PlannerProtocol:
             return make_planner(
-                "pfoa",
+                "pfoa-paper",  # the valley rule is the paper method's (the navigator has none)
                 robot=sc.robot,
                 world_map=world_map,
                 paper_mode=True,
