@@ -4,23 +4,29 @@ One :meth:`Planner.step` per control tick runs a fixed pipeline of stages:
 
 1. validate the input (:func:`pfoa.validation.validate_step`); the position is the given one or
    its blend with the dead-reckoned command (P11, :mod:`pfoa.odometry`);
-2. heading (eqs. 1-6, :mod:`pfoa.heading`): e_θ toward the goal, ω = k_ω·e_θ saturated;
-3. certainty grid (eq. 10, :mod:`pfoa.mapping`): recentre the rolling window, decay, clear
+2. certainty grid (eq. 10, :mod:`pfoa.mapping`): recentre the rolling window, decay, clear
    along each ray, add ΔCV at each hit;
+3. route (the navigator only, :mod:`pfoa.route`): a route to the goal on the robot's own grid
+   and the look-ahead point on it, written to ``ctx.target`` (else the target is the goal);
+   heading (eqs. 1-6, :mod:`pfoa.heading`): e_θ toward the target, ω = k_ω·e_θ saturated;
 4. polar histogram (eq. 11) in the body frame, Gaussian-smoothed (eq. 12, :mod:`pfoa.histogram`);
-5. forces (:mod:`pfoa.terms`): F_att (eq. 7, saturated) toward the context's target; the
+5. forces (:mod:`pfoa.terms`): F_att (eq. 7, saturated) toward the context's target (with the
+   route: eq. 7's magnitude toward the goal, pointed at the target); the
    repulsion terms summed in order — the 9 rays (eq. 8), the grid cells between them (P9, P10)
    — and faded near the goal; the risk weighting F'_rep = CV·F_rep from CV_self (eq. 9) and
-   CV_risk (eq. 13) (eq. 14); damping; F_total = F_att − F'_rep − F_damp (eq. 15);
+   CV_risk (eq. 13) (eq. 14) — with the route, less its push back along the way to the target
+   when no ray sees anything on that way; damping; F_total = F_att − F'_rep − F_damp (eq. 15);
 6. arrival: stopped within the arrival tolerance less the pose margin (P12);
-7. steering mode (:mod:`pfoa.modes`): FORCE follows F_total; VALLEY redirects the attraction
-   along the free sector nearest the goal; the direction the attraction points along turns at
-   most ``steering.steer_rate_radps``, the repulsion acts undelayed;
+7. steering mode (:mod:`pfoa.modes`; the navigator has no VALLEY): FORCE follows F_total;
+   VALLEY redirects the attraction along the free sector nearest the goal; the direction the
+   attraction points along turns at most ``steering.steer_rate_radps``, the repulsion acts
+   undelayed;
 8. translation along the driving force (omni robot) through a velocity lag that never delays
    backing off (P8); wheel speeds through the kiwi drive with common-scale saturation.
 
-Which optional stages are present (grid repulsion, the path check, the rate limit, the lag, the
-pose blend) is decided when the planner is built; the step itself has no switch on parameters.
+Which optional stages are present (the route, VALLEY, grid repulsion, the path check, the rate
+limit, the lag, the pose blend) is decided when the planner is built; the step reads no
+parameter to decide it.
 The stages share one :class:`~pfoa.context.StepContext` per planner: a stage that moves the
 attraction's target writes ``ctx.target``, one that reacts to other robots reads ``ctx.peers``.
 
@@ -47,6 +53,7 @@ from pfoa.params import PFOAParams
 from pfoa.peers import Peer, PeerParams
 from pfoa.pipeline import build_stages
 from pfoa.robot import RobotParams
+from pfoa.route import RouteLayer
 from pfoa.terms import ForceTerm
 from pfoa.validation import validate_step
 
@@ -56,7 +63,8 @@ FloatArray = npt.NDArray[np.float64]
 
 
 class Planner:
-    """PFOA with a grid certainty map and a minimum histogram (the paper's method)."""
+    """PFOA with a grid certainty map and a minimum histogram: the paper's method
+    (``PFOAParams()``), or the navigator with the route stage (``PFOAParams.navigator()``)."""
 
     def __init__(self, params: PFOAParams | None = None, *, world_map: StaticMap | None = None):
         # world_map is accepted for the registry's uniform signature and ignored: PFOA is local.
@@ -98,6 +106,11 @@ class Planner:
         return self._s.modes.state.valley_side
 
     @property
+    def route(self) -> RouteLayer | None:
+        """The route stage (None in the paper's method)."""
+        return self._s.route
+
+    @property
     def repulsion_terms(self) -> tuple[ForceTerm, ...]:
         """The repulsion terms, summed in this order (the rays first)."""
         return self._s.repulsions
@@ -110,6 +123,8 @@ class Planner:
         for term in s.terms():
             term.reset()
         s.position.reset()
+        if s.route is not None:
+            s.route.reset()
         self._ctx = StepContext()
         self._t = 0.0
         self._goal = None
@@ -141,6 +156,8 @@ class Planner:
         if s.peers is not None:  # the peers' push, undelayed, neither faded nor weighted
             px, py = s.peers.force(ctx.x_m, ctx.y_m, *ctx.v_prev)
             frx, fry = frx - px, fry - py
+        if s.pass_through is not None:
+            frx, fry = _pass_through(frx, fry, ctx, *s.pass_through)
         damp_x, damp_y = s.damping.force(ctx)
         ftx, fty = fax - frx - damp_x, fay - fry - damp_y  # eq. 15
         f_total = math.hypot(ftx, fty)
@@ -153,8 +170,10 @@ class Planner:
             return stop_command(self._diagnostics(SteeringMode.ARRIVED, None, f_rep, f_total))
         # FORCE ⇄ VALLEY; a local minimum: the forces balance (F_total ≈ 0) away from the goal
         balanced = f_total < s.balance_ratio * ctx.f_att_norm and dist > s.slowdown_radius_m
-        blocked = s.path.blocked(ctx.x_m, ctx.y_m, ctx.goal_dx_m, ctx.goal_dy_m, dist)
-        sector = s.modes.update(ctx, balanced=balanced, blocked=blocked)
+        sector = None
+        if s.valley:
+            blocked = s.path.blocked(ctx.x_m, ctx.y_m, ctx.goal_dx_m, ctx.goal_dy_m, dist)
+            sector = s.modes.update(ctx, balanced=balanced, blocked=blocked)
         ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt)
         dx_, dy_ = driving_force(ang, ctx.f_att_norm, (frx, fry, damp_x, damp_y), (ftx, fty))
         v = travel_velocity(dx_, dy_, s.max_speed_mps, s.full_speed_force)
@@ -174,18 +193,13 @@ class Planner:
         dt: float,
         peers: Sequence[Peer],
     ) -> StepContext:
-        """Position, heading (eqs. 1-6), grid (eq. 10) and histogram (eqs. 11, 12) into ctx."""
+        """Position, grid (eq. 10), the route stage's target, heading (eqs. 1-6) toward it and
+        histogram (eqs. 11, 12) into ctx."""
         s, ctx = self._s, self._ctx
         x, y = s.position.position(pose[0], pose[1], self._last_cmd, dt)
         yaw = pose[2]
         self._t += dt
         t = self._t
-        sweep, sweep_rate = ir_sweep(t, *s.sweep)
-        hs = s.heading.update((x, y, yaw), goal, sweep, sweep_rate)  # eqs. 1-6
-        dist = math.hypot(hs.dx, hs.dy)
-        if goal != self._goal:  # a new goal: progress and valley memory start afresh
-            self._goal = goal
-            s.modes.new_episode(t, dist)
         u = s.ir_body * complex(math.cos(yaw), math.sin(yaw))  # field-frame ray directions
         if s.peers is not None and s.peers.begin(peers):
             explained = s.peers.explained_rays(ranges, x, y, u.real, u.imag)
@@ -193,12 +207,23 @@ class Planner:
             s.peers.forget(s.grid)
         else:
             s.mapper.update(ranges, x, y, u, dt, t)
+        # the attraction's target: the goal, or the route's look-ahead point
+        target = goal if s.route is None else s.route.target(s.grid, (x, y), goal, t)
+        head = target if s.head_to_target else goal
+        sweep, sweep_rate = ir_sweep(t, *s.sweep)
+        hs = s.heading.update((x, y, yaw), head, sweep, sweep_rate)  # eqs. 1-6
+        gdx, gdy = (hs.dx, hs.dy) if head is goal else (goal[0] - x, goal[1] - y)
+        dist = math.hypot(gdx, gdy)
+        if goal != self._goal:  # a new goal: progress and valley memory start afresh
+            self._goal = goal
+            s.modes.new_episode(t, dist)
         ctx.histogram = s.histogram.compute(s.grid, yaw)  # eqs. 11, 12
         ctx.t_s, ctx.dt_s, ctx.x_m, ctx.y_m, ctx.yaw_rad = t, dt, x, y, yaw
-        ctx.goal = ctx.target = goal
-        ctx.goal_dx_m, ctx.goal_dy_m, ctx.goal_dist_m = hs.dx, hs.dy, dist
+        ctx.goal, ctx.target = goal, target
+        ctx.goal_dx_m, ctx.goal_dy_m, ctx.goal_dist_m = gdx, gdy, dist
         ctx.e_theta_rad, ctx.omega_radps = hs.e_theta_rad, hs.omega_radps
-        # the goal's body bearing: e_θ is the error to the swept target (H5), less the sweep
+        # the heading target's body bearing: e_θ is the error to the swept target (H5), less the
+        # sweep
         ctx.goal_bearing_rad = wrap_angle(hs.e_theta_rad - sweep)
         ctx.ranges_m = ranges
         xy = u.view(np.float64).tolist()  # x0, y0, x1, y1, …
@@ -221,3 +246,33 @@ class Planner:
             sector=sector,
             histogram=ctx.histogram,
         )
+
+
+def _pass_through(
+    frx: float, fry: float, ctx: StepContext, radius_m: float, corridor_m: float, reach_m: float
+) -> tuple[float, float]:
+    """F'_rep less its part that pushes back along the route, unless a ray sees something on
+    the way.
+
+    With t̂ the unit vector toward the look-ahead point: F'_rep − max(0, F'_rep·t̂)·t̂
+    (F_total = F_att − F'_rep, eq. 15, so F'_rep·t̂ > 0 is repulsion from what lies ahead).
+    Kept whole when a ray's hit point p = (R + d)·û lies on the way, 0 < p·t̂ < ``reach_m`` and
+    |p × t̂| < ``corridor_m``: then the push back is what keeps the robot off it.  Beside the way
+    (the sides of an opening) eq. 8 still pushes sideways; it no longer holds the robot at the
+    mouth.
+    """
+    tx, ty = ctx.target[0] - ctx.x_m, ctx.target[1] - ctx.y_m
+    d = math.hypot(tx, ty)
+    if d <= 1e-9:
+        return frx, fry
+    tx, ty = tx / d, ty / d
+    along = frx * tx + fry * ty
+    if along <= 0.0:
+        return frx, fry
+    for r, ux, uy in zip(ctx.ranges_m.tolist(), ctx.ray_x, ctx.ray_y, strict=True):
+        if r < reach_m:
+            hx, hy = (radius_m + r) * ux, (radius_m + r) * uy
+            ahead = hx * tx + hy * ty
+            if 0.0 < ahead < reach_m and abs(hx * ty - hy * tx) < corridor_m:
+                return frx, fry
+    return frx - along * tx, fry - along * ty

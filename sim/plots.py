@@ -58,6 +58,8 @@ DPI = 80
 _START_ZONE_M = 1.0
 METHOD_COLORS: dict[str, str] = {
     "pfoa": "tab:blue",
+    "pfoa-paper": "tab:cyan",
+    "pfoa-route": "tab:pink",
     "bug": "tab:orange",
     "hybrid-astar": "tab:green",
     "hybrid-astar-sensed": "tab:olive",

@@ -39,6 +39,8 @@ __all__ = [
 
 METHOD_LABELS: dict[str, str] = {
     "pfoa": "PFOA",
+    "pfoa-paper": "PFOA (paper)",
+    "pfoa-route": "PFOA route (experimental)",
     "bug": "Bug",
     "hybrid-astar": "Hybrid A*",
     "hybrid-astar-sensed": "Hybrid A* (sensed)",

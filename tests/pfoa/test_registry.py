@@ -18,7 +18,15 @@ from pfoa.interface import PlannerProtocol
 
 
 def test_every_name_builds_a_planner_with_the_shared_interface() -> None:
-    assert planner_names() == ("pfoa", "apf", "bug", "hybrid-astar", "hybrid-astar-sensed")
+    assert planner_names() == (
+        "pfoa",
+        "pfoa-paper",
+        "pfoa-route",
+        "apf",
+        "bug",
+        "hybrid-astar",
+        "hybrid-astar-sensed",
+    )
     for name in planner_names():
         planner = make_planner(name)
         assert isinstance(planner, PlannerProtocol)
@@ -32,6 +40,23 @@ def test_robot_and_overrides_reach_the_params() -> None:
     assert isinstance(p, Planner)
     assert p.params.robot is robot
     assert p.params.forces.k_att == 2.0
+
+
+def test_pfoa_and_pfoa_paper_are_the_papers_method_pfoa_route_the_navigator() -> None:
+    for name in ("pfoa", "pfoa-paper"):  # the default: no route stage, VALLEY on
+        paper = make_planner(name)
+        assert isinstance(paper, Planner)
+        assert paper.params == PFOAParams()
+        assert paper.route is None and paper.params.steering.valley
+    nav = make_planner("pfoa-route")
+    assert isinstance(nav, Planner)
+    assert nav.params == PFOAParams.navigator()
+    assert nav.route is not None and not nav.params.steering.valley
+    # in paper mode both keep their stages, on the paper's grid and pose
+    nav_pm = make_planner("pfoa-route", paper_mode=True)
+    assert isinstance(nav_pm, Planner)
+    assert nav_pm.params == PFOAParams.navigator(paper_grid=True)
+    assert nav_pm.route is not None and not nav_pm.params.grid.ray_clearing
 
 
 def test_paper_mode_turns_forgetting_off_for_pfoa_only() -> None:

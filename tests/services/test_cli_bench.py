@@ -197,9 +197,10 @@ def test_bench_generalize_smoke_then_table_only_of_a_partial_run(tmp_path: Path)
 
 def test_generalize_methods_come_from_the_registry() -> None:
     from pfoa.registry import planner_names
-    from sim.bench.generalize import default_methods
+    from sim.bench.generalize import OPT_IN_METHODS, default_methods
 
     meths = default_methods()
     assert "pfoa" in meths and "bug" in meths and "hybrid-astar-sensed" in meths
     assert "hybrid-astar" not in meths  # it is handed the scene's map
-    assert set(meths) == set(planner_names()) - {"hybrid-astar"}
+    assert "pfoa-route" not in meths  # the experimental navigator is opt-in
+    assert set(meths) == set(planner_names()) - {"hybrid-astar"} - OPT_IN_METHODS
