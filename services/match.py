@@ -84,64 +84,90 @@ def run_match(
 
 
 def run_match_config(scenario: Scenario, cfg: MatchConfig) -> Any:
-    from sim.runner import load_results
-
-    match_id = cfg.match_id or f"{scenario.name}-s{cfg.seed}-{uuid.uuid4().hex[:8]}"
-    out_dir = cfg.out_dir or Path(tempfile.mkdtemp(prefix="pfoa-match-"))
-    out_dir.mkdir(parents=True, exist_ok=True)
-    log_dir = out_dir / "logs"
-    procs: list[ServiceProcess] = []
-    profile = _secure_profile(scenario, cfg)
-
-    def as_(principal: str) -> list[str]:  # the secure profile's config for one principal
-        if profile is None:
-            return []
-        return ["--config", str(profile.config(principal)), "--zenoh-mode", "client"]
-
+    """Start router, observers, referee, navs and sim (in that order), wait for the sim, then
+    collect the referee's score and the sim's results; every child is stopped, newest first."""
+    match = _Match(scenario, cfg)
     try:
-        if cfg.router:
-            endpoint = cfg.router
-        else:
-            port = free_port()
-            endpoint = f"{'tls' if profile else 'tcp'}/127.0.0.1:{port}"
-            router_args = ["router", "--listen", endpoint, "--field", cfg.field]
-            if profile is not None:
-                router_args += ["--config", str(profile.router_config)]
-            router = ServiceProcess("router", router_args, log_dir, cfg.env)
-            procs.append(router.start())
-            if not wait_port("127.0.0.1", port, cfg.startup_timeout_s, router.alive):
-                raise MatchError(f"router did not open {endpoint}; see {router.log_path}")
-        common = ["--connect", endpoint, "--field", cfg.field]
-        procs += _observers(cfg, common, match_id, log_dir, as_)
-        if cfg.referee and _referee_available():
-            db = cfg.db_path or out_dir / "referee.sqlite"
-            ref = ServiceProcess(
-                "referee",
-                [
-                    "referee",
-                    "serve",
-                    *common,
-                    "--match-id",
-                    match_id,
-                    "--db",
-                    str(db),
-                    "--scenario",
-                    cfg.scenario_ref,
-                    *as_("referee"),
-                ],
-                log_dir,
-                cfg.env,
-            )
-            procs.append(ref.start())
-        navigated = [r.id for r in scenario.navigated]
-        n_nav = len(navigated) if profile is not None else cfg.max_nav_processes
+        return match.run()
+    finally:
+        match.stop_all()
+
+
+class _Match:
+    """One match's processes and the paths they share (``run_match_config`` drives it)."""
+
+    def __init__(self, scenario: Scenario, cfg: MatchConfig) -> None:
+        self.scenario = scenario
+        self.cfg = cfg
+        self.match_id = cfg.match_id or f"{scenario.name}-s{cfg.seed}-{uuid.uuid4().hex[:8]}"
+        self.out_dir = cfg.out_dir or Path(tempfile.mkdtemp(prefix="pfoa-match-"))
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.log_dir = self.out_dir / "logs"
+        self.procs: list[ServiceProcess] = []
+        self.profile = _secure_profile(scenario, cfg)
+
+    def as_(self, principal: str) -> list[str]:
+        """The secure profile's config for one principal (nothing without the profile)."""
+        if self.profile is None:
+            return []
+        return ["--config", str(self.profile.config(principal)), "--zenoh-mode", "client"]
+
+    def run(self) -> Any:
+        from sim.runner import load_results
+
+        endpoint = self.start_router()
+        common = ["--connect", endpoint, "--field", self.cfg.field]
+        self.procs += _observers(self.cfg, common, self.match_id, self.log_dir, self.as_)
+        self.start_referee(common)
+        self.start_navs(common)
+        self.wait_sim(self.start_sim(common))
+        self.write_score(endpoint)
+        return load_results(self.out_dir)
+
+    def stop_all(self) -> None:
+        for p in reversed(self.procs):
+            p.stop()
+
+    def _start(self, name: str, args: list[str], **kw: Any) -> ServiceProcess:
+        proc = ServiceProcess(name, args, self.log_dir, self.cfg.env).start(**kw)
+        self.procs.append(proc)
+        return proc
+
+    def start_router(self) -> str:
+        """The router's endpoint: ``cfg.router`` as given, or a router started on a free port."""
+        if self.cfg.router:
+            return self.cfg.router
+        port = free_port()
+        endpoint = f"{'tls' if self.profile else 'tcp'}/127.0.0.1:{port}"
+        router_args = ["router", "--listen", endpoint, "--field", self.cfg.field]
+        if self.profile is not None:
+            router_args += ["--config", str(self.profile.router_config)]
+        router = self._start("router", router_args)
+        if not wait_port("127.0.0.1", port, self.cfg.startup_timeout_s, router.alive):
+            raise MatchError(f"router did not open {endpoint}; see {router.log_path}")
+        return endpoint
+
+    def start_referee(self, common: list[str]) -> None:
+        if not (self.cfg.referee and _referee_available()):
+            return
+        db = self.cfg.db_path or self.out_dir / "referee.sqlite"
+        args = ["referee", "serve", *common, "--match-id", self.match_id, "--db", str(db)]
+        self._start("referee", [*args, "--scenario", self.cfg.scenario_ref, *self.as_("referee")])
+
+    def start_navs(self, common: list[str]) -> None:
+        """One nav process per robot in the secure profile, else at most max_nav_processes."""
+        navigated = [r.id for r in self.scenario.navigated]
+        n_nav = len(navigated) if self.profile is not None else self.cfg.max_nav_processes
         for i, group in enumerate(_chunks(navigated, n_nav)):
             args = ["nav", *common, "--robots", ",".join(group)]
-            if profile is not None:
-                args += as_(f"nav-{group[0]}")
-            if cfg.planner:
-                args += ["--planner", cfg.planner]
-            procs.append(ServiceProcess(f"nav-{i}", args, log_dir, cfg.env).start())
+            if self.profile is not None:
+                args += self.as_(f"nav-{group[0]}")
+            if self.cfg.planner:
+                args += ["--planner", self.cfg.planner]
+            self._start(f"nav-{i}", args)
+
+    def start_sim(self, common: list[str]) -> ServiceProcess:
+        cfg, match_id = self.cfg, self.match_id
         sim_args = [
             "sim",
             *common,
@@ -152,7 +178,7 @@ def run_match_config(scenario: Scenario, cfg: MatchConfig) -> Any:
             "--match-id",
             match_id,
             "--out",
-            str(out_dir),
+            str(self.out_dir),
             *(["--planner", cfg.planner] if cfg.planner else []),
             *(["--mode", cfg.mode] if cfg.mode else []),
             *(
@@ -162,49 +188,40 @@ def run_match_config(scenario: Scenario, cfg: MatchConfig) -> Any:
             ),
             *(["--wait-for", f"recorder/{match_id}"] if cfg.record is not None else []),
             *([] if cfg.progress else ["--no-progress"]),
-            *as_("sim"),
+            *self.as_("sim"),
             *cfg.extra_sim_args,
         ]
-        sim = ServiceProcess("sim", sim_args, log_dir, cfg.env).start(
-            stderr_to_console=cfg.progress
-        )
-        procs.append(sim)
+        return self._start("sim", sim_args, stderr_to_console=cfg.progress)
+
+    def wait_sim(self, sim: ServiceProcess) -> None:
+        """Until the sim exits 0; a child that dies first, a timeout or a failing sim raise."""
         t0 = time.monotonic()
-        limit_s = cfg.startup_timeout_s + scenario.duration_s * 20 + 60
+        limit_s = self.cfg.startup_timeout_s + self.scenario.duration_s * 20 + 60
         while True:
             rc = sim.wait(0.5)
             if rc is not None:
                 break
-            dead = [p for p in procs if p is not sim and not p.alive()]
+            dead = [p for p in self.procs if p is not sim and not p.alive()]
             if dead:
                 raise MatchError(
                     f"{dead[0].name} exited early (code {_code(dead[0])}); "
                     f"see {dead[0].log_path}:\n{dead[0].output()[-2000:]}"
                 )
             if time.monotonic() - t0 > limit_s:
-                raise MatchError(f"match exceeded {limit_s:.0f} s; see logs in {log_dir}")
+                raise MatchError(f"match exceeded {limit_s:.0f} s; see logs in {self.log_dir}")
         if rc != 0:
             raise MatchError(
                 f"sim exited with code {rc}; see {sim.log_path}:\n{sim.output()[-2000:]}"
             )
-        score = (
-            _referee_score(
-                endpoint,
-                cfg.field,
-                match_id,
-                out_dir,
-                viewer=profile.viewer if profile else None,
-            )
-            if cfg.referee and _referee_available()
-            else None
-        )
+
+    def write_score(self, endpoint: str) -> None:
+        """The referee's final score to score.json (when there is a referee and it answered)."""
+        if not (self.cfg.referee and _referee_available()):
+            return
+        viewer = self.profile.viewer if self.profile else None
+        score = _referee_score(endpoint, self.cfg.field, self.match_id, self.out_dir, viewer=viewer)
         if score is not None:
-            (out_dir / "score.json").write_text(json.dumps(score, indent=2))
-        result = load_results(out_dir)
-        return result
-    finally:
-        for p in reversed(procs):
-            p.stop()
+            (self.out_dir / "score.json").write_text(json.dumps(score, indent=2))
 
 
 def _observers(

@@ -178,44 +178,47 @@ def _rule(
     }
 
 
-def _grants(p: Principal, fld: str) -> list[tuple[str, list[str], list[str], list[str]]]:
-    """(name, flows, messages, key expressions) allowed to ``p``; everything else is denied.
+_Grant = tuple[str, list[str], list[str], list[str]]  # (name, flows, messages, key expressions)
 
-    Directions are the router's: *ingress* is what the principal sends, *egress* what the router
-    forwards to it.  Publishers may see every subscriber declaration of the field (egress
-    ``declare_subscriber``): that is what makes a publisher's matching status true and lets a
-    client send at all; it reveals who listens, never data.
-    """
-    F = f"soccer/{fld}"
-    R = f"{F}/robot/{p.robot}" if p.robot else ""
-    see_subs = ("see-subscribers", ["egress"], _SUB, [f"{F}/**"])
-    see_qbls = ("see-queryables", ["egress"], _QRY, [f"{F}/**"])
 
-    def serve(keys: list[str]) -> list[tuple[str, list[str], list[str], list[str]]]:
-        """Answer queries on ``keys``."""
-        return [
-            ("declare-queryable", ["ingress"], _QRY, keys),
-            ("receive-query", ["egress"], ["query"], keys),
-            ("send-reply", ["ingress"], ["reply"], keys),
-        ]
+def _serve(keys: list[str]) -> list[_Grant]:
+    """Answer queries on ``keys``."""
+    return [
+        ("declare-queryable", ["ingress"], _QRY, keys),
+        ("receive-query", ["egress"], ["query"], keys),
+        ("send-reply", ["ingress"], ["reply"], keys),
+    ]
 
-    def ask(keys: list[str]) -> list[tuple[str, list[str], list[str], list[str]]]:
-        """Query ``keys`` and get the replies."""
-        return [
-            ("send-query", ["ingress"], ["query"], keys),
-            ("receive-reply", ["egress"], ["reply"], keys),
-        ]
 
-    def listen(keys: list[str]) -> list[tuple[str, list[str], list[str], list[str]]]:
-        return [
-            ("declare-subscriber", ["ingress"], _SUB, keys),
-            ("receive-put", ["egress"], _PUT, keys),
-        ]
+def _ask(keys: list[str]) -> list[_Grant]:
+    """Query ``keys`` and get the replies."""
+    return [
+        ("send-query", ["ingress"], ["query"], keys),
+        ("receive-reply", ["egress"], ["reply"], keys),
+    ]
 
-    def token(key: str) -> tuple[str, list[str], list[str], list[str]]:
-        return ("liveliness-token", ["ingress"], ["liveliness_token"], [key])
 
-    watch_alive = [
+def _listen(keys: list[str]) -> list[_Grant]:
+    return [
+        ("declare-subscriber", ["ingress"], _SUB, keys),
+        ("receive-put", ["egress"], _PUT, keys),
+    ]
+
+
+def _token(key: str) -> _Grant:
+    return ("liveliness-token", ["ingress"], ["liveliness_token"], [key])
+
+
+def _see_subs(F: str) -> _Grant:
+    return ("see-subscribers", ["egress"], _SUB, [f"{F}/**"])
+
+
+def _see_qbls(F: str) -> _Grant:
+    return ("see-queryables", ["egress"], _QRY, [f"{F}/**"])
+
+
+def _watch_alive(F: str) -> list[_Grant]:
+    return [
         (
             "watch-alive",
             ["ingress"],
@@ -224,64 +227,96 @@ def _grants(p: Principal, fld: str) -> list[tuple[str, list[str], list[str], lis
         ),
         ("see-alive", ["egress"], ["liveliness_token", "reply"], [f"{F}/alive/**"]),
     ]
-    if p.role == "sim":
-        sensors = [f"{F}/robot/*/{k}" for k in ("ir", "gps", "imu", "pose", "goal")]
-        return [
-            ("publish", ["ingress"], _PUT, [*sensors, f"{F}/clock", f"{F}/truth", f"{F}/contacts"]),
-            see_subs,
-            *listen([f"{F}/robot/*/cmd/wheels"]),
-            *serve([f"{F}/scenario", f"{F}/robot/*/state", f"{F}/log/contacts", f"{F}/log/truth"]),
-            token(f"{F}/alive/sim/*"),
-            *watch_alive,
-        ]
-    if p.role == "nav":
-        return [
-            ("publish", ["ingress"], _PUT, [f"{R}/cmd/**", f"{R}/nav/**"]),
-            see_subs,
-            # every robot's pose: its own, and its peers' (services.peers)
-            *listen([f"{R}/ir", f"{F}/robot/*/pose", f"{R}/goal", f"{R}/imu", f"{F}/clock"]),
-            *ask([f"{F}/scenario"]),
-            see_qbls,
-            *serve([f"{R}/state"]),
-            token(f"{F}/alive/nav/{p.robot}"),
-            # is another nav serving this robot already? (it will not start then)
-            ("ask-own-alive", ["ingress"], ["liveliness_query"], [f"{F}/alive/nav/{p.robot}"]),
-            (
-                "see-own-alive",
-                ["egress"],
-                ["liveliness_token", "reply"],
-                [f"{F}/alive/nav/{p.robot}"],
-            ),
-        ]
-    if p.role == "robot":
-        return [
-            ("publish", ["ingress"], _PUT, [f"{R}/{k}" for k in ("ir", "gps", "imu", "pose")]),
-            see_subs,
-            *listen([f"{R}/cmd/wheels"]),
-            *serve([f"{R}/state"]),
-            token(f"{F}/alive/robot/{p.robot}"),
-        ]
-    if p.role == "localize":
-        return [
-            ("publish", ["ingress"], _PUT, [f"{R}/pose"]),
-            see_subs,
-            *listen([f"{R}/gps", f"{R}/imu", f"{R}/cmd/wheels"]),
-            *serve([f"{R}/state"]),
-            token(f"{F}/alive/localize/{p.robot}"),
-        ]
-    if p.role == "referee":
-        return [
-            ("publish", ["ingress"], _PUT, [f"{F}/referee/**"]),
-            see_subs,
-            *listen([f"{F}/truth", f"{F}/contacts", f"{F}/clock"]),
-            *ask([f"{F}/log/**"]),
-            see_qbls,
-            *serve([f"{F}/referee/**"]),
-            token(f"{F}/alive/referee/*"),
-        ]
-    if p.role == "viewer":
-        return [*listen([f"{F}/**"]), *ask([f"{F}/**"]), see_qbls, *watch_alive]
-    raise ValueError(f"unknown role {p.role!r}")
+
+
+# One function per role: F is the field's key prefix, R the principal's robot's (or "").
+def _sim_grants(F: str, R: str, robot: str | None) -> list[_Grant]:
+    sensors = [f"{F}/robot/*/{k}" for k in ("ir", "gps", "imu", "pose", "goal")]
+    return [
+        ("publish", ["ingress"], _PUT, [*sensors, f"{F}/clock", f"{F}/truth", f"{F}/contacts"]),
+        _see_subs(F),
+        *_listen([f"{F}/robot/*/cmd/wheels"]),
+        *_serve([f"{F}/scenario", f"{F}/robot/*/state", f"{F}/log/contacts", f"{F}/log/truth"]),
+        _token(f"{F}/alive/sim/*"),
+        *_watch_alive(F),
+    ]
+
+
+def _nav_grants(F: str, R: str, robot: str | None) -> list[_Grant]:
+    return [
+        ("publish", ["ingress"], _PUT, [f"{R}/cmd/**", f"{R}/nav/**"]),
+        _see_subs(F),
+        # every robot's pose: its own, and its peers' (services.peers)
+        *_listen([f"{R}/ir", f"{F}/robot/*/pose", f"{R}/goal", f"{R}/imu", f"{F}/clock"]),
+        *_ask([f"{F}/scenario"]),
+        _see_qbls(F),
+        *_serve([f"{R}/state"]),
+        _token(f"{F}/alive/nav/{robot}"),
+        # is another nav serving this robot already? (it will not start then)
+        ("ask-own-alive", ["ingress"], ["liveliness_query"], [f"{F}/alive/nav/{robot}"]),
+        ("see-own-alive", ["egress"], ["liveliness_token", "reply"], [f"{F}/alive/nav/{robot}"]),
+    ]
+
+
+def _robot_grants(F: str, R: str, robot: str | None) -> list[_Grant]:
+    return [
+        ("publish", ["ingress"], _PUT, [f"{R}/{k}" for k in ("ir", "gps", "imu", "pose")]),
+        _see_subs(F),
+        *_listen([f"{R}/cmd/wheels"]),
+        *_serve([f"{R}/state"]),
+        _token(f"{F}/alive/robot/{robot}"),
+    ]
+
+
+def _localize_grants(F: str, R: str, robot: str | None) -> list[_Grant]:
+    return [
+        ("publish", ["ingress"], _PUT, [f"{R}/pose"]),
+        _see_subs(F),
+        *_listen([f"{R}/gps", f"{R}/imu", f"{R}/cmd/wheels"]),
+        *_serve([f"{R}/state"]),
+        _token(f"{F}/alive/localize/{robot}"),
+    ]
+
+
+def _referee_grants(F: str, R: str, robot: str | None) -> list[_Grant]:
+    return [
+        ("publish", ["ingress"], _PUT, [f"{F}/referee/**"]),
+        _see_subs(F),
+        *_listen([f"{F}/truth", f"{F}/contacts", f"{F}/clock"]),
+        *_ask([f"{F}/log/**"]),
+        _see_qbls(F),
+        *_serve([f"{F}/referee/**"]),
+        _token(f"{F}/alive/referee/*"),
+    ]
+
+
+def _viewer_grants(F: str, R: str, robot: str | None) -> list[_Grant]:
+    return [*_listen([f"{F}/**"]), *_ask([f"{F}/**"]), _see_qbls(F), *_watch_alive(F)]
+
+
+_ROLE_GRANTS = {
+    "sim": _sim_grants,
+    "nav": _nav_grants,
+    "robot": _robot_grants,
+    "localize": _localize_grants,
+    "referee": _referee_grants,
+    "viewer": _viewer_grants,
+}
+
+
+def _grants(p: Principal, fld: str) -> list[_Grant]:
+    """(name, flows, messages, key expressions) allowed to ``p``; everything else is denied.
+
+    Directions are the router's: *ingress* is what the principal sends, *egress* what the router
+    forwards to it.  Publishers may see every subscriber declaration of the field (egress
+    ``declare_subscriber``): that is what makes a publisher's matching status true and lets a
+    client send at all; it reveals who listens, never data.
+    """
+    if p.role not in _ROLE_GRANTS:
+        raise ValueError(f"unknown role {p.role!r}")
+    F = f"soccer/{fld}"
+    R = f"{F}/robot/{p.robot}" if p.robot else ""
+    return _ROLE_GRANTS[p.role](F, R, p.robot)
 
 
 def acl(roster: Roster) -> dict[str, Any]:
