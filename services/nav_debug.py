@@ -108,13 +108,15 @@ def _grid(grid: Any) -> dict[str, Any] | None:
 def _histogram(planner: Any, diagnostics: Any) -> dict[str, Any] | None:
     hist = getattr(diagnostics, "histogram", None)
     params = getattr(planner, "params", None)
-    if hist is None or params is None or not hasattr(params, "sector_width_deg"):
+    histogram = getattr(params, "histogram", None)  # PFOAParams' groups
+    steering = getattr(params, "steering", None)
+    if hist is None or histogram is None or steering is None:
         return None
     sector = getattr(diagnostics, "sector", None)
     return {
-        "sector_width_deg": float(params.sector_width_deg),
+        "sector_width_deg": float(histogram.sector_width_deg),
         "values": np.round(np.asarray(hist, dtype=np.float64), 4).tolist(),
-        "threshold": float(params.valley_threshold),
+        "threshold": float(steering.valley_threshold_cv),
         "chosen": int(sector) if sector is not None else None,
     }
 
