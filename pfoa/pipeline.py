@@ -1,7 +1,8 @@
 """The stages of one :class:`~pfoa.planner.Planner`, built from its parameters.
 
-Which optional stages are present — the gap-filling grid repulsion, the straight-path check, the
-rate limit on the steering direction, the velocity lag, the pose blend — is decided here, once;
+Which optional stages are present — the route (the navigator), the VALLEY mode, the gap-filling
+grid repulsion, the straight-path check, the rate limit on the steering direction, the velocity
+lag, the pose blend — is decided here, once;
 the planner's step runs whatever it is given, with no switch on parameters.  A new stage is a new
 field here and a line in the step (a repulsion term: one more entry of ``repulsions``).
 """
@@ -25,8 +26,9 @@ from pfoa.odometry import BlendedPosition, GivenPosition
 from pfoa.params import PFOAParams
 from pfoa.path_check import NoPathCheck, PathCheck, make_path_check
 from pfoa.peer_stage import PeerStage
+from pfoa.route import RouteLayer
 from pfoa.terms import ForceTerm
-from pfoa.terms.attraction import Attraction
+from pfoa.terms.attraction import Attraction, RouteAttraction
 from pfoa.terms.damping import Damping
 from pfoa.terms.grid_gap import GridGapRepulsion
 from pfoa.terms.ray_repulsion import RayRepulsion
@@ -48,11 +50,17 @@ class Stages:
     grid: CertaintyGrid
     mapper: GridMapper  # eq. 10 and forgetting
     histogram: PolarHistogram  # eqs. 11, 12
-    attraction: Attraction  # eq. 7
+    # the route stage (the navigator; None in the paper's method): the attraction's target
+    route: RouteLayer | None
+    head_to_target: bool  # the heading control turns the body toward the route's target
+    # the pass-through's (R, the way's half width, how far ahead), None: no pass-through
+    pass_through: tuple[float, float, float] | None
+    attraction: Attraction  # eq. 7 (with the route: its magnitude toward the goal, eq. 7)
     repulsions: tuple[ForceTerm, ...]  # eq. 8 terms, summed in this order (rays first)
     weighting: RiskWeighting  # eqs. 9, 13, 14
     damping: Damping
     modes: ModeMachine  # FORCE ⇄ VALLEY
+    valley: bool  # the FORCE ⇄ VALLEY machine runs (the paper's); False: FORCE only
     path: PathCheck | NoPathCheck
     steer: DirectSteering | RateLimitedSteering
     lag: VelocityLag | NoLag
@@ -99,6 +107,8 @@ def build_stages(p: PFOAParams) -> Stages:
         if m.pose_blend_tau_s > 0.0
         else GivenPosition()
     )
+    route = RouteLayer(p.route, robot_radius_m=p.robot.radius_m) if p.route.enabled else None
+    inflation_m = p.robot.radius_m + p.route.margin_m
     return Stages(
         position=position,
         heading=HeadingController(m.k_omega, m.max_omega_radps),
@@ -107,11 +117,23 @@ def build_stages(p: PFOAParams) -> Stages:
         grid=grid,
         mapper=GridMapper(p, grid),
         histogram=hist,
-        attraction=Attraction(f.k_att, f.att_saturation_m),
+        route=route,
+        head_to_target=route is not None and p.route.head_to_target,
+        pass_through=(
+            (p.robot.radius_m, inflation_m, f.d0_m)
+            if route is not None and p.route.pass_through
+            else None
+        ),
+        attraction=(
+            RouteAttraction(f.k_att, f.att_saturation_m)
+            if route is not None
+            else Attraction(f.k_att, f.att_saturation_m)
+        ),
         repulsions=tuple(repulsions),
         weighting=RiskWeighting(f.epsilon, f.rep_boost_max_ratio, f.rep_boost_onset_cv_risk),
         damping=Damping(f.damp_ns_per_m),
         modes=modes,
+        valley=st.valley,
         path=make_path_check(p, grid, hist),
         steer=steer,
         lag=velocity_lag(m.velocity_smoothing_s),

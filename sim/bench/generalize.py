@@ -38,6 +38,7 @@ from sim.layouts import FAMILIES, LayoutParams, generate_layout_and_graph
 __all__ = [
     "EXCLUDED_METHODS",
     "FIGURE_LAYOUTS",
+    "OPT_IN_METHODS",
     "GeneralizeTask",
     "complete_layouts",
     "default_methods",
@@ -51,15 +52,19 @@ FloatArray = npt.NDArray[np.float64]
 
 # planners that are handed the scene's map: not a test of finding the way in an unseen layout
 EXCLUDED_METHODS: frozenset[str] = frozenset({"hybrid-astar"})
+# opt-in only (``--methods``): the paper's method under its own name (the same planner as
+# ``pfoa``), and the experimental route navigator (docs/results.md)
+OPT_IN_METHODS: frozenset[str] = frozenset({"pfoa-paper", "pfoa-route"})
 FIGURE_LAYOUTS = 6  # layouts 0..5 of each family keep their paths for the figures
 _PATH_STRIDE = 4  # every 4th control tick of a kept path
 
 
 def default_methods() -> tuple[str, ...]:
-    """Every registered planner that navigates on its own sensors alone."""
+    """Every registered planner that navigates on its own sensors alone, less the opt-in ones."""
     from pfoa.registry import planner_names
 
-    return tuple(n for n in planner_names() if n not in EXCLUDED_METHODS)
+    skip = EXCLUDED_METHODS | OPT_IN_METHODS
+    return tuple(n for n in planner_names() if n not in skip)
 
 
 @dataclass(frozen=True)
