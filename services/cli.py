@@ -52,9 +52,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    import signal
+
     from services.lifecycle import die_with_parent
 
-    die_with_parent()  # a service started by `pfoa-soccer run` ends with it
+    # A service started by `pfoa-soccer run` ends with it.  The kernel's signal comes only when
+    # the parent died abruptly (a parent that ends normally, or on SIGTERM/SIGHUP/Ctrl-C, has
+    # stopped its services itself first), so it is SIGKILL: a graceful stop could wait on a
+    # router that died with the parent.  The referee stores an event before it publishes it,
+    # so nothing published is lost.
+    die_with_parent(signal.SIGKILL)
     parser = build_parser()
     args = parser.parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
