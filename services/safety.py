@@ -17,9 +17,10 @@ never changes a lockstep result.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+
+from pfoa.peers import position_sigma_m  # √λ_max of the covariance's (x, y) block
 
 __all__ = ["SafetyParams", "SafetyVerdict", "assess"]
 
@@ -43,17 +44,6 @@ class SafetyVerdict:
     mode: str | None  # None when nothing is wrong, else "ir-slow", "ir-stale", "pose-uncertain"
     ir_age_s: float
     position_sigma_m: float
-
-
-def position_sigma_m(cov9: Sequence[float]) -> float:
-    """√ of the larger eigenvalue of the x, y block of a row-major 3×3 covariance.
-
-    For the symmetric block [[a, b], [b, d]]: λ_max = (a + d)/2 + √(((a − d)/2)² + b²).
-    """
-    a, d = float(cov9[0]), float(cov9[4])
-    b = 0.5 * (float(cov9[1]) + float(cov9[3]))
-    lam = 0.5 * (a + d) + math.sqrt(0.25 * (a - d) ** 2 + b * b)
-    return math.sqrt(max(lam, 0.0))
 
 
 def assess(
