@@ -57,6 +57,7 @@ __all__ = [
     "PlannerSource",
     "ProgressObserver",
     "RecorderObserver",
+    "StopRule",
     "TickCommands",
     "TickLoop",
     "Wheels",
@@ -111,6 +112,14 @@ class Observer:
 
     def close(self) -> None:
         """When the loop ends (also when it fails)."""
+
+
+class StopRule(Observer):
+    """An observer that may end a run early: :class:`TickLoop` asks :meth:`should_stop` before
+    every tick (after the previous tick's hooks)."""
+
+    def should_stop(self) -> bool:
+        return False
 
 
 def n_ticks(scenario: Scenario) -> int:

@@ -26,6 +26,7 @@ from sim.loop import (
     PlannerSource,
     ProgressObserver,
     RecorderObserver,
+    StopRule,
     TickLoop,
     n_ticks,
 )
@@ -70,12 +71,14 @@ def run_inproc(
     planner_factory: PlannerFactory | None = None,
     graph: VisibilityGraph | None = None,
     filter_params: PoseFilterParams | None = None,
+    stop: StopRule | None = None,
 ) -> RunResult:
     """Run ``scenario`` in this process; ``planner`` overrides every navigated robot's planner.
 
     ``graph``: the scenario's :func:`sim.recorder.scenario_graph`, when the caller has it (L*
     for several runs of one layout without rebuilding it). ``filter_params``: the simulator's pose
-    filter (default ``PoseFilterParams()``).
+    filter (default ``PoseFilterParams()``).  ``stop``: an observer that may end the run before
+    its time limit (:meth:`StopRule.should_stop`, asked before every tick).
     """
     from sim.world import World
 
@@ -86,7 +89,10 @@ def run_inproc(
     observers: list[Observer] = [RecorderObserver(recorder)]
     if progress:
         observers.append(ProgressObserver(n_ticks(scenario), scenario.name))
-    TickLoop(world, obs, source, observers).run()
+    if stop is not None:
+        observers.append(stop)
+    should_stop = None if stop is None else stop.should_stop
+    TickLoop(world, obs, source, observers, should_stop=should_stop).run()
     return recorder.finish()
 
 

@@ -48,6 +48,12 @@ def register_generalize(bsub: Any) -> None:
     )
     gp.add_argument("--no-figures", action="store_true", help="tables only")
     gp.add_argument(
+        "--no-early-end",
+        action="store_true",
+        help="run every failing episode to its time limit (default: end it once it cannot "
+        "arrive in time or has stayed within 0.25 m for 20 s; the same rule for every method)",
+    )
+    gp.add_argument(
         "--table-only",
         action="store_true",
         help="run nothing: rebuild the table and figures from DIR/episodes.jsonl and "
@@ -89,6 +95,7 @@ def _generalize(args: argparse.Namespace) -> int:
             "wall_s_this_call": round(wall, 1),
             "cpu_s": round(sum(float(r.get("cpu_s", 0.0)) for r in records), 1),
             "jobs": args.jobs,
+            "early_end": not getattr(args, "no_early_end", False),
         }
     )
     md, js = write_generalize_table(out, records, meta=meta)
@@ -109,7 +116,13 @@ def _generalize_run(args: argparse.Namespace, out: Path) -> tuple[list[dict[str,
     # layout-major: layout i of every family before layout i + 1, so a partial run is balanced
     tasks = [
         GeneralizeTask(
-            fam, i, methods, seed=args.seed, noise=args.noise, keep_paths=i < FIGURE_LAYOUTS
+            fam,
+            i,
+            methods,
+            seed=args.seed,
+            noise=args.noise,
+            keep_paths=i < FIGURE_LAYOUTS,
+            early_end=not args.no_early_end,
         )
         for i in range(args.layouts)
         for fam in args.families

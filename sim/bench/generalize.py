@@ -34,11 +34,13 @@ from sim import metrics as m
 from sim.bench.stats import wilson_interval
 from sim.bench.tables import METHOD_LABELS, md_head, md_table, write_table
 from sim.layouts import FAMILIES, LayoutParams, generate_layout_and_graph
+from sim.loop import Frame, StopRule
 
 __all__ = [
     "EXCLUDED_METHODS",
     "FIGURE_LAYOUTS",
     "OPT_IN_METHODS",
+    "EarlyEnd",
     "GeneralizeTask",
     "complete_layouts",
     "default_methods",
@@ -67,6 +69,53 @@ def default_methods() -> tuple[str, ...]:
     return tuple(n for n in planner_names() if n not in skip)
 
 
+class EarlyEnd(StopRule):
+    """Ends an episode before its time limit when it can no longer succeed or is stuck — the
+    same rule for every method, read from the true state only.
+
+    * **out of time**: the goal is farther (centre, less the arrival tolerance) than the robot
+      can cover at its top speed in the time left — it cannot arrive, whatever it does;
+    * **stuck**: the robot has not left a disc of ``stuck_radius_m`` round where it is now for
+      the last ``stuck_window_s`` (parked at a mouth, or jittering in place).
+
+    An episode ended early is a failure, as at its time limit; its metrics (clearance, sharp
+    turns, time stuck, contacts) cover the run until then.
+    """
+
+    def __init__(
+        self, scenario: Any, *, stuck_window_s: float = 20.0, stuck_radius_m: float = 0.25
+    ) -> None:
+        robot = scenario.navigated[0]
+        self._id = robot.id
+        self._goal = (float(robot.goal[0]), float(robot.goal[1]))
+        self._tol = float(scenario.arrival_tolerance_m)
+        self._limit_s = float(scenario.duration_s)
+        self._vmax = m.max_speed_mps(scenario.robot)
+        self._window = max(1, round(stuck_window_s / scenario.control_dt_s))
+        self._radius = float(stuck_radius_m)
+        self._xy = np.zeros((math.ceil(self._limit_s / scenario.control_dt_s) + 2, 2))
+        self._n = 0
+        self.reason = ""  # "out of time", "stuck", or "" (not ended early)
+
+    def on_frame(self, frame: Frame) -> None:
+        tr = frame.truth[self._id]
+        x, y = tr.x_m, tr.y_m
+        k = self._n
+        if k < self._xy.shape[0]:
+            self._xy[k] = (x, y)
+            self._n = k + 1
+        left = math.hypot(self._goal[0] - x, self._goal[1] - y) - self._tol
+        if left > self._vmax * (self._limit_s - frame.time_s) + 1e-9:
+            self.reason = "out of time"
+        elif self._n > self._window:
+            d = self._xy[self._n - self._window - 1 : self._n] - (x, y)
+            if float(np.max(d[:, 0] ** 2 + d[:, 1] ** 2)) < self._radius**2:
+                self.reason = "stuck"
+
+    def should_stop(self) -> bool:
+        return bool(self.reason)
+
+
 @dataclass(frozen=True)
 class GeneralizeTask:
     family: str
@@ -75,6 +124,7 @@ class GeneralizeTask:
     seed: int = 0
     noise: bool = False
     keep_paths: bool = False
+    early_end: bool = True  # EarlyEnd: stop an episode that cannot succeed or is stuck
 
 
 def episode_record(result: Any, task: GeneralizeTask, method: str) -> dict[str, Any]:
@@ -119,9 +169,11 @@ def run_generalize_task(task: GeneralizeTask) -> dict[str, Any]:
     paths: dict[str, FloatArray] = {}
     for meth in task.methods:
         t0 = time.process_time()
-        result = run_inproc(sc, seed=task.index, planner=meth, graph=graph)
+        stop = EarlyEnd(sc) if task.early_end else None
+        result = run_inproc(sc, seed=task.index, planner=meth, graph=graph, stop=stop)
         rec = episode_record(result, task, meth)
         rec["cpu_s"] = time.process_time() - t0
+        rec["ended_early"] = "" if stop is None else stop.reason
         records.append(rec)
         if task.keep_paths and result.trajectory is not None:
             paths[meth] = result.trajectory.state[::_PATH_STRIDE, 0, 0:2].copy()
