@@ -352,10 +352,17 @@ class PFOAParams:
 
         The route stage is on (eq. 7's attraction pulls toward a look-ahead point on a route
         planned on the certainty grid, and the body turns toward it) and the VALLEY mode is off
-        (the route goes round what it would).  ``paper_grid``: with the paper-mode grid and pose
-        (:meth:`paper_mode`).  ``overrides`` (dotted keys) are applied on top.
+        (the route goes round what it would), and so is the velocity lag (P8): its immediate
+        backing-off drives the robot from one side of a narrow opening to the other at full
+        speed, a lateral oscillation that stalls it there (docs/results.md).  ``paper_grid``:
+        with the paper-mode grid and pose (:meth:`paper_mode`).  ``overrides`` (dotted keys) are
+        applied on top.
         """
-        base: dict[str, Any] = {"route.enabled": True, "steering.valley": False}
+        base: dict[str, Any] = {
+            "route.enabled": True,
+            "steering.valley": False,
+            "motion.velocity_smoothing_s": 0.0,
+        }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)
 

@@ -38,9 +38,10 @@ def _build(name: str, paper_mode: bool) -> tuple[type[Any], Any]:
         from pfoa.params import PFOAParams
         from pfoa.planner import Planner
 
-        if name == "pfoa-route":  # the experimental navigator: the route stage on, not a default
-            return Planner, PFOAParams.navigator(paper_grid=paper_mode)
-        return Planner, _params(PFOAParams, paper_mode)  # pfoa, pfoa-paper: the paper's method
+        if name == "pfoa-paper":  # the paper's method as published
+            return Planner, _params(PFOAParams, paper_mode)
+        # pfoa (and its alias pfoa-route): the navigator, the route stage above PFOA
+        return Planner, PFOAParams.navigator(paper_grid=paper_mode)
     if name == "apf":
         from pfoa.apf import PotentialFieldParams, PotentialFieldPlanner
 
@@ -71,9 +72,10 @@ def make_planner(
 
     ``paper_mode``: build the params with the class's ``paper_mode()`` constructor where it has
     one (PFOA: the certainty grid only accumulates, as in the paper's static scenes); planners
-    without one are unaffected.  ``pfoa`` (the default) and ``pfoa-paper`` are the paper's
-    method as published; ``pfoa-route`` is the experimental navigator (the route stage on,
-    :meth:`~pfoa.params.PFOAParams.navigator`), opt-in only.
+    without one are unaffected.  ``pfoa`` (the default) is the navigator — the paper's
+    equations as the local layer under a route on the robot's own grid
+    (:meth:`~pfoa.params.PFOAParams.navigator`); ``pfoa-route`` is another name for it;
+    ``pfoa-paper`` is the paper's method as published (``PFOAParams()``).
     ``hybrid-astar-sensed`` is hybrid A* without ``world_map`` whatever is passed: it plans on
     what its rays have seen.
     """

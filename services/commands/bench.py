@@ -244,7 +244,7 @@ def _paper_figures(
     figs: list[Path] = []
     arenas = [scenarios[n] for n in scenarios if n in PAPER_ARENAS]
     others = [scenarios[n] for n in scenarios if n not in PAPER_ARENAS]
-    names = {"pfoa": "fig6", "hybrid-astar": "fig10", "bug": "fig11"}
+    names = {"pfoa-paper": "fig6", "hybrid-astar": "fig10", "bug": "fig11"}
     if arenas:
         for meth in methods:
             stem = f"{names[meth]}_" if meth in names else ""
@@ -266,9 +266,9 @@ def _paper_figures(
                 title="Koren–Borenstein layouts (seed 0)",
             )
         )
-    if "pfoa" in methods:
+    if "pfoa-paper" in methods:  # the paper's figures 7-9, of the paper's method
         traced = arenas or list(scenarios.values())[:3]
-        traces = [trace_run(sc, "pfoa", seed=0) for sc in traced]
+        traces = [trace_run(sc, "pfoa-paper", seed=0) for sc in traced]
         figs.append(plots.plot_heading_error(out / "fig7_heading_error.png", traces))
         figs.append(plots.plot_forces(out / "fig8_forces.png", traces))
         figs.append(plots.plot_cv_histograms(out / "fig9_cv_histograms.png", traces))

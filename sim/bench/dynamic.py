@@ -53,7 +53,7 @@ __all__ = [
 ]
 
 # the dynamic scenes have no static obstacles to know, so the two hybrid A*s differ little there
-DYNAMIC_METHODS: tuple[str, ...] = ("pfoa", "bug", "hybrid-astar", "apf")
+DYNAMIC_METHODS: tuple[str, ...] = ("pfoa", "pfoa-paper", "bug", "hybrid-astar", "apf")
 DYN_MOVERS: tuple[int, ...] = (0, 2, 5, 10)
 DYN_NAVIGATED = 4
 DYN_FIELD = FieldSpec(x_min_m=-6.0, y_min_m=-4.5, x_max_m=6.0, y_max_m=4.5, walls=True)

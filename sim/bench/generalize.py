@@ -54,9 +54,8 @@ FloatArray = npt.NDArray[np.float64]
 
 # planners that are handed the scene's map: not a test of finding the way in an unseen layout
 EXCLUDED_METHODS: frozenset[str] = frozenset({"hybrid-astar"})
-# opt-in only (``--methods``): the paper's method under its own name (the same planner as
-# ``pfoa``), and the experimental route navigator (docs/results.md)
-OPT_IN_METHODS: frozenset[str] = frozenset({"pfoa-paper", "pfoa-route"})
+# opt-in only (``--methods``): ``pfoa-route``, another name of the navigator ``pfoa``
+OPT_IN_METHODS: frozenset[str] = frozenset({"pfoa-route"})
 FIGURE_LAYOUTS = 6  # layouts 0..5 of each family keep their paths for the figures
 _PATH_STRIDE = 4  # every 4th control tick of a kept path
 

@@ -56,7 +56,15 @@ __all__ = [
 
 FloatArray = npt.NDArray[np.float64]
 
-PAPER_METHODS: tuple[str, ...] = ("pfoa", "bug", "hybrid-astar", "hybrid-astar-sensed", "apf")
+# the paper's method (Table 2's PFOA rows), the navigator, and the baselines
+PAPER_METHODS: tuple[str, ...] = (
+    "pfoa-paper",
+    "pfoa",
+    "bug",
+    "hybrid-astar",
+    "hybrid-astar-sensed",
+    "apf",
+)
 PAPER_SCENARIOS: tuple[str, ...] = (
     "paper-arena-1",
     "paper-arena-2",
@@ -80,9 +88,9 @@ class PaperRow:
 
 
 PAPER_TABLE2: dict[tuple[str, str], PaperRow] = {
-    ("pfoa", "paper-arena-1"): PaperRow(19.0, 0.53, 3, 0.32),
-    ("pfoa", "paper-arena-2"): PaperRow(1.8, 0.55, 2, 0.35),
-    ("pfoa", "paper-arena-3"): PaperRow(21.0, 0.52, 5, 0.31),
+    ("pfoa-paper", "paper-arena-1"): PaperRow(19.0, 0.53, 3, 0.32),
+    ("pfoa-paper", "paper-arena-2"): PaperRow(1.8, 0.55, 2, 0.35),
+    ("pfoa-paper", "paper-arena-3"): PaperRow(21.0, 0.52, 5, 0.31),
     ("bug", "paper-arena-1"): PaperRow(16.0, 0.58, 4, 0.25),
     ("bug", "paper-arena-2"): PaperRow(22.0, 0.48, 7, 0.24),
     ("bug", "paper-arena-3"): PaperRow(20.5, 0.50, 9, 0.23),
@@ -200,12 +208,13 @@ def paper_rows(records: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 
 def paper_targets(rows: Sequence[Mapping[str, Any]]) -> list[Target]:
-    """Targets for PFOA on each scenario: reached with 0 collisions, min clearance ≥
-    0.30 m, T/T* ≤ 1.5, and (paper arenas) fewer sharp turns than Bug and hybrid A*."""
+    """Targets for the paper's method (``pfoa-paper``) on each scenario: reached with 0
+    collisions, min clearance ≥ 0.30 m, T/T* ≤ 1.5, and (paper arenas) fewer sharp turns than
+    Bug and hybrid A*."""
     by = {(r["scenario"], r["method"]): r for r in rows}
     out: list[Target] = []
     for (scen, meth), r in by.items():
-        if meth != "pfoa":
+        if meth != "pfoa-paper":
             continue
         o: dict[str, Stat] = r["ours"]
         coll_max = o["collisions"].mean if o["collisions"].n else math.nan

@@ -40,7 +40,7 @@ __all__ = [
 METHOD_LABELS: dict[str, str] = {
     "pfoa": "PFOA",
     "pfoa-paper": "PFOA (paper)",
-    "pfoa-route": "PFOA route (experimental)",
+    "pfoa-route": "PFOA navigator (pfoa-route)",
     "bug": "Bug",
     "hybrid-astar": "Hybrid A*",
     "hybrid-astar-sensed": "Hybrid A* (sensed)",

@@ -42,33 +42,35 @@ def test_robot_and_overrides_reach_the_params() -> None:
     assert p.params.forces.k_att == 2.0
 
 
-def test_pfoa_and_pfoa_paper_are_the_papers_method_pfoa_route_the_navigator() -> None:
-    for name in ("pfoa", "pfoa-paper"):  # the default: no route stage, VALLEY on
-        paper = make_planner(name)
-        assert isinstance(paper, Planner)
-        assert paper.params == PFOAParams()
-        assert paper.route is None and paper.params.steering.valley
-    nav = make_planner("pfoa-route")
-    assert isinstance(nav, Planner)
-    assert nav.params == PFOAParams.navigator()
-    assert nav.route is not None and not nav.params.steering.valley
-    # in paper mode both keep their stages, on the paper's grid and pose
-    nav_pm = make_planner("pfoa-route", paper_mode=True)
-    assert isinstance(nav_pm, Planner)
-    assert nav_pm.params == PFOAParams.navigator(paper_grid=True)
-    assert nav_pm.route is not None and not nav_pm.params.grid.ray_clearing
+def test_pfoa_and_pfoa_route_are_the_navigator_pfoa_paper_the_papers_method() -> None:
+    paper = make_planner("pfoa-paper")  # the paper's method: no route stage, VALLEY on
+    assert isinstance(paper, Planner)
+    assert paper.params == PFOAParams()
+    assert paper.route is None and paper.params.steering.valley
+    for name in ("pfoa", "pfoa-route"):  # the default, and its second name
+        nav = make_planner(name)
+        assert isinstance(nav, Planner)
+        assert nav.params == PFOAParams.navigator()
+        assert nav.route is not None and not nav.params.steering.valley
+        assert nav.params.motion.velocity_smoothing_s == 0.0  # no velocity lag (P8)
+        # in paper mode it keeps its stages, on the paper's grid and pose
+        nav_pm = make_planner(name, paper_mode=True)
+        assert isinstance(nav_pm, Planner)
+        assert nav_pm.params == PFOAParams.navigator(paper_grid=True)
+        assert nav_pm.route is not None and not nav_pm.params.grid.ray_clearing
 
 
 def test_paper_mode_turns_forgetting_off_for_pfoa_only() -> None:
-    p = make_planner("pfoa", paper_mode=True)
+    p = make_planner("pfoa-paper", paper_mode=True)
     assert isinstance(p, Planner)
     assert p.params == PFOAParams.paper_mode()
     assert not p.params.grid.ray_clearing
     assert not p.params.grid.time_decay
-    default = make_planner("pfoa")
-    assert isinstance(default, Planner)
-    assert default.params.grid.ray_clearing
-    assert default.params.grid.time_decay
+    for name in ("pfoa", "pfoa-paper"):
+        default = make_planner(name)
+        assert isinstance(default, Planner)
+        assert default.params.grid.ray_clearing
+        assert default.params.grid.time_decay
     # a planner without a paper mode is built as usual
     assert isinstance(make_planner("apf", paper_mode=True), PotentialFieldPlanner)
 

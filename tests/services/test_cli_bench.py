@@ -50,7 +50,7 @@ def test_bench_paper_one_seed_writes_table_and_figures(
             "paper-arena-2",
             "kb-corridor",
             "--methods",
-            "pfoa",
+            "pfoa-paper",
             "bug",
             "--no-progress",
         ]
@@ -63,18 +63,20 @@ def test_bench_paper_one_seed_writes_table_and_figures(
     assert "Table 2 side by side" in md and "Targets" in md
     doc = json.loads((out / "table.json").read_text())
     rows = {(r["scenario"], r["method"]): r for r in doc["rows"]}
-    assert set(rows) == {(s, m) for s in ("paper-arena-2", "kb-corridor") for m in ("pfoa", "bug")}
+    assert set(rows) == {
+        (s, m) for s in ("paper-arena-2", "kb-corridor") for m in ("pfoa-paper", "bug")
+    }
     for r in rows.values():
         assert r["runs"] == 1 and r["seeds"] == [0]
         for key in ("success", "time_s", "sharp_turns", "min_clearance_m", "t_over_tstar"):
             assert set(r["ours"][key]) == {"mean", "sd", "n"}
     paper = PAPER_TABLE2[("bug", "paper-arena-2")]
     assert rows[("paper-arena-2", "bug")]["paper"]["sharp_turns"] == paper.sharp_turns
-    assert rows[("kb-corridor", "pfoa")]["paper"] is None
+    assert rows[("kb-corridor", "pfoa-paper")]["paper"] is None
     assert len(doc["episodes"]) == 4 and doc["meta"]["seeds"] == "0..0"
     assert doc["meta"]["commit"]
     for name in (
-        "fig6_pfoa_trajectories.png",
+        "fig6_pfoa_paper_trajectories.png",
         "fig11_bug_trajectories.png",
         "kb_trajectories.png",
         "fig7_heading_error.png",
@@ -152,8 +154,9 @@ def test_paper_bench_compares_both_hybrid_astars_by_default() -> None:
     parser = build_parser()
     paper = parser.parse_args(["bench", "paper", "--out", "x"]).methods
     dynamic = parser.parse_args(["bench", "dynamic", "--out", "x"]).methods
-    assert paper == ["pfoa", "bug", "hybrid-astar", "hybrid-astar-sensed", "apf"]
-    assert dynamic == ["pfoa", "bug", "hybrid-astar", "apf"]
+    # both PFOAs: the paper's method (Table 2's rows) and the navigator
+    assert paper == ["pfoa-paper", "pfoa", "bug", "hybrid-astar", "hybrid-astar-sensed", "apf"]
+    assert dynamic == ["pfoa", "pfoa-paper", "bug", "hybrid-astar", "apf"]
 
 
 def test_bench_generalize_smoke_then_table_only_of_a_partial_run(tmp_path: Path) -> None:
@@ -200,7 +203,8 @@ def test_generalize_methods_come_from_the_registry() -> None:
     from sim.bench.generalize import OPT_IN_METHODS, default_methods
 
     meths = default_methods()
-    assert "pfoa" in meths and "bug" in meths and "hybrid-astar-sensed" in meths
+    assert "pfoa" in meths and "pfoa-paper" in meths  # the navigator and the paper's method
+    assert "bug" in meths and "hybrid-astar-sensed" in meths
     assert "hybrid-astar" not in meths  # it is handed the scene's map
-    assert "pfoa-route" not in meths  # the experimental navigator is opt-in
+    assert "pfoa-route" not in meths  # another name of the navigator: opt-in
     assert set(meths) == set(planner_names()) - {"hybrid-astar"} - OPT_IN_METHODS

@@ -316,7 +316,7 @@ def test_pfoa_keeps_clear_of_valley_edges_in_the_dense_arena() -> None:
             name: str, spec: object, s: object, world_map: StaticMap, m: int = margin
         ) -> PlannerProtocol:
             return make_planner(
-                "pfoa",
+                "pfoa-paper",
                 robot=sc.robot,
                 world_map=world_map,
                 paper_mode=True,

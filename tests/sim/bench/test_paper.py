@@ -110,9 +110,9 @@ def _rec(scen: str, meth: str, seed: int, **kw: Any) -> dict[str, Any]:
 
 def test_paper_rows_average_over_seeds_and_keep_the_paper_values() -> None:
     recs = [
-        _rec("paper-arena-1", "pfoa", 0, time_s=18.0),
-        _rec("paper-arena-1", "pfoa", 1, time_s=22.0),
-        _rec("paper-arena-1", "pfoa", 2, success=False, time_s=None, t_over_tstar=None),
+        _rec("paper-arena-1", "pfoa-paper", 0, time_s=18.0),
+        _rec("paper-arena-1", "pfoa-paper", 1, time_s=22.0),
+        _rec("paper-arena-1", "pfoa-paper", 2, success=False, time_s=None, t_over_tstar=None),
     ]
     (row,) = paper.paper_rows(recs)
     assert (row["runs"], row["arrived"], row["seeds"]) == (3, 2, [0, 1, 2])
@@ -125,15 +125,17 @@ def test_paper_rows_average_over_seeds_and_keep_the_paper_values() -> None:
 
 def test_paper_targets_pass_and_fail_on_the_numbers() -> None:
     good = [
-        _rec("paper-arena-1", "pfoa", 0, sharp_turns=2),
+        _rec("paper-arena-1", "pfoa-paper", 0, sharp_turns=2),
         _rec("paper-arena-1", "bug", 0, sharp_turns=5),
         _rec("paper-arena-1", "hybrid-astar", 0, sharp_turns=4),
     ]
     rows = paper._attach_records(paper.paper_rows(good), good)
     assert all(t.met for t in paper.paper_targets(rows))
     bad = [
-        _rec("paper-arena-1", "pfoa", 0, sharp_turns=4, min_clearance_m=0.29, t_over_tstar=1.6),
-        _rec("paper-arena-1", "pfoa", 1, collisions=1),
+        _rec(
+            "paper-arena-1", "pfoa-paper", 0, sharp_turns=4, min_clearance_m=0.29, t_over_tstar=1.6
+        ),
+        _rec("paper-arena-1", "pfoa-paper", 1, collisions=1),
         _rec("paper-arena-1", "bug", 0, sharp_turns=5),
         _rec("paper-arena-1", "hybrid-astar", 0, sharp_turns=4),
     ]
@@ -149,7 +151,7 @@ def test_paper_targets_pass_and_fail_on_the_numbers() -> None:
 
 def test_sharp_turn_target_needs_fewer_than_both_baselines() -> None:
     recs = [
-        _rec("kb-gap", "pfoa", 0, sharp_turns=4),
+        _rec("kb-gap", "pfoa-paper", 0, sharp_turns=4),
         _rec("kb-gap", "bug", 0, sharp_turns=5),
         _rec("kb-gap", "hybrid-astar", 0, sharp_turns=4),
     ]
@@ -166,11 +168,15 @@ def test_write_paper_table_files_columns_and_paper_values(tmp_path: Path) -> Non
         assert f"| {col} " in text or f" {col} |" in text
     for col in ("path m", "T/T*", "L/L*", "angle/L rad/m", "paper time s", "paper clear m"):
         assert col in text
-    assert "| PFOA | 2 | 20.0 / 1.8 |" in text  # the paper's impossible 1.8 s beside ours
+    assert "| PFOA (paper) | 2 | 20.0 / 1.8 |" in text  # the paper's impossible 1.8 s beside ours
     doc = json.loads(js.read_text())
     assert doc["meta"] == {"commit": "abc"}
     rows = {(r["scenario"], r["method"]): r for r in doc["rows"]}
-    assert rows[("paper-arena-2", "pfoa")]["paper"]["time_s"] == 1.8
+    assert rows[("paper-arena-2", "pfoa-paper")]["paper"]["time_s"] == 1.8
     assert rows[("paper-arena-2", "apf")]["paper"] is None
-    assert rows[("paper-arena-2", "pfoa")]["ours"]["time_s"] == {"mean": 20.0, "sd": 0.0, "n": 1}
+    assert rows[("paper-arena-2", "pfoa-paper")]["ours"]["time_s"] == {
+        "mean": 20.0,
+        "sd": 0.0,
+        "n": 1,
+    }
     assert len(doc["episodes"]) == len(paper.PAPER_METHODS) and doc["targets"]
