@@ -1,23 +1,46 @@
-"""The experimental navigator (``pfoa-route``) on one generated layout of each family.
+"""The navigator (``pfoa``) on generated layouts of each family, noise off and on.
 
-Not the generalization bench (``pfoa-soccer bench generalize``): one layout per family, to
+Not the generalization bench (``pfoa-soccer bench generalize``): two layouts per family, to
 catch a regression in seconds.  Each run is the bench's episode (the layout's own time limit of
-2 T* + 8 s, the pymunk world, the metrics of ``sim.recorder``).
+2 T* + 8 s, the pymunk world, the metrics of ``sim.recorder``).  Layout 4 with noise includes
+the trap whose 0.9 m way round held the navigator with the velocity lag (P8) on.
 """
 
 from __future__ import annotations
 
 import pytest
 
+from pfoa.geometry import StaticMap
+from pfoa.interface import PlannerProtocol
+from pfoa.registry import make_planner
 from sim.layouts import FAMILIES, generate_layout_and_graph
 from sim.runner import run_inproc
+from sim.scenario import RobotSpec, Scenario
 
 
+@pytest.mark.parametrize(("index", "noise"), [(0, False), (4, True)])
 @pytest.mark.parametrize("family", FAMILIES)
-def test_the_navigator_reaches_the_goal_without_contact(family: str) -> None:
-    sc, graph = generate_layout_and_graph(family, 0, seed=0, noise=False)
-    result = run_inproc(sc, seed=0, planner="pfoa-route", graph=graph)
+def test_the_navigator_reaches_the_goal_without_contact(
+    family: str, index: int, noise: bool
+) -> None:
+    sc, graph = generate_layout_and_graph(family, index, seed=0, noise=noise)
+    result = run_inproc(sc, seed=index, planner="pfoa", graph=graph)
     r = result.navigated[0]
-    assert r.reached, f"{family} 0: stopped {r.final_distance_m:.2f} m from the goal"
+    assert r.reached, f"{family} {index}: stopped {r.final_distance_m:.2f} m from the goal"
     assert r.collisions == 0
     assert r.min_clearance_m is None or r.min_clearance_m > 0.05
+
+
+def test_without_the_velocity_lag_the_navigator_passes_the_trap_the_lag_holds() -> None:
+    """Trap 4, noise off: the 0.9 m way between the trap and the arena wall.  With the lag (P8,
+    whose immediate back-off drives the robot from one side to the other) it does not arrive."""
+    sc, graph = generate_layout_and_graph("trap", 4, seed=0, noise=False)
+
+    def with_lag(name: str, spec: RobotSpec, s: Scenario, world_map: StaticMap) -> PlannerProtocol:
+        return make_planner(
+            "pfoa", robot=s.robot, world_map=world_map, **{"motion.velocity_smoothing_s": 0.3}
+        )
+
+    lag = run_inproc(sc, seed=4, graph=graph, planner_factory=with_lag)
+    assert not lag.navigated[0].reached
+    assert run_inproc(sc, seed=4, planner="pfoa", graph=graph).navigated[0].reached
