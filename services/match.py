@@ -241,11 +241,8 @@ def _observers(
             raise MatchError(f"the field console did not open {cfg.view}; see {viewer.log_path}")
         print(f"field console: http://{cfg.view}/", flush=True)
     if cfg.record is not None:
-        if cfg.secure is not None:
-            for p in out:
-                p.stop()
-            raise MatchError("recording is not available in the secure profile")
         rec_args = ["record", *common, "--out", str(cfg.record), "--id", match_id]
+        rec_args += as_("recorder")
         out.append(ServiceProcess("recorder", rec_args, log_dir, cfg.env).start())
     return out
 

@@ -15,6 +15,8 @@ principal           may
 ``referee``         put only ``referee/**``; subscribe truth/contacts/clock; query ``log/**``;
                     answer ``referee/**``
 ``viewer``          subscribe and query anything under ``soccer/{field}/``; put nothing
+``recorder``        what a viewer may, and hold its own ``alive/recorder/*`` token (a match
+                    waits for it before the first tick); put nothing
 ==================  ==========================================================================
 
 Every principal authenticates twice: mutual TLS (a certificate with its name as the common name,
@@ -81,6 +83,7 @@ _TEMPLATES = {
     "localize": "service.json5",
     "robot": "robot.json5",
     "viewer": "viewer.json5",
+    "recorder": "viewer.json5",  # a viewer's config: a client that only listens and asks
 }
 
 # message classes of the Zenoh 1.x ACL
@@ -141,7 +144,7 @@ class Roster:
 @dataclass(frozen=True)
 class Principal:
     name: str  # user name and certificate common name
-    role: str  # sim, referee, nav, localize, robot, viewer
+    role: str  # sim, referee, nav, localize, robot, viewer, recorder
     robot: str | None = None
 
     @property
@@ -151,7 +154,11 @@ class Principal:
 
 def principals(roster: Roster) -> list[Principal]:
     """Every principal of ``roster`` (the router is not one: it holds the dictionary)."""
-    out = [Principal("sim", "sim"), Principal("referee", "referee")]
+    out = [
+        Principal("sim", "sim"),
+        Principal("referee", "referee"),
+        Principal("recorder", "recorder"),
+    ]
     for r in roster.robots:
         out += [
             Principal(f"nav-{r}", "nav", r),
@@ -294,6 +301,10 @@ def _viewer_grants(F: str, R: str, robot: str | None) -> list[_Grant]:
     return [*_listen([f"{F}/**"]), *_ask([f"{F}/**"]), _see_qbls(F), *_watch_alive(F)]
 
 
+def _recorder_grants(F: str, R: str, robot: str | None) -> list[_Grant]:
+    return [*_viewer_grants(F, R, robot), _token(f"{F}/alive/recorder/*")]
+
+
 _ROLE_GRANTS = {
     "sim": _sim_grants,
     "nav": _nav_grants,
@@ -301,6 +312,7 @@ _ROLE_GRANTS = {
     "localize": _localize_grants,
     "referee": _referee_grants,
     "viewer": _viewer_grants,
+    "recorder": _recorder_grants,
 }
 
 
@@ -549,6 +561,13 @@ def load_profile(d: Path) -> SecureProfile:
     return SecureProfile(Path(d), roster)
 
 
+def _complete(d: Path, roster: Roster) -> bool:
+    """Whether ``d`` holds the router's config and every principal's (a profile made before a
+    role was added, such as the recorder, is extended by :func:`make_credentials`)."""
+    wanted = ["router", *(p.name for p in principals(roster))]
+    return all((d / f"{name}.json5").is_file() for name in wanted)
+
+
 def ensure_credentials(d: Path, robots: Iterable[str], field_name: str = "field0") -> SecureProfile:
     """The profile in ``d``, created or extended so that every robot in ``robots`` is on it."""
     robots = tuple(robots)
@@ -557,7 +576,7 @@ def ensure_credentials(d: Path, robots: Iterable[str], field_name: str = "field0
         raise ValueError(f"{d} is for field {roster.field!r}, not {field_name!r}")
     if roster is None:
         roster = Roster(robots, field_name)
-    elif set(robots) <= set(roster.robots) and (Path(d) / "router.json5").is_file():
+    elif set(robots) <= set(roster.robots) and _complete(Path(d), roster):
         return SecureProfile(Path(d), roster)
     else:
         roster = roster.extended(robots)

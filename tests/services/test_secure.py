@@ -17,6 +17,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import msgpack
 import pytest
 import zenoh
 
@@ -25,6 +26,7 @@ from schemas import keys
 from services import secure
 from services.match import run_match
 from services.procs import ServiceProcess, free_port, wait_port
+from services.recording import read_recording
 from services.transport import ZenohEndpoints, make_config
 from sim.runner import run_inproc, write_results
 from sim.scenarios import load_scenario
@@ -171,6 +173,25 @@ def test_credentials_are_private_unique_and_incremental(
     assert not (copy / "nav-b2.json5").exists() and not (copy / "nav-b2.key").exists()
     assert "nav-b2" not in (copy / secure.DICTIONARY_FILE).read_text()
     assert "nav-b2" not in (copy / "router.json5").read_text()
+
+
+def test_the_recorder_listens_and_asks_like_a_viewer_and_holds_only_its_token(
+    profile: secure.SecureProfile, tmp_path: Path
+) -> None:
+    rules = {r["id"]: r for r in secure.acl(profile.roster)["rules"]}
+    mine = {rid.split("/", 1)[1]: r for rid, r in rules.items() if rid.startswith("recorder/")}
+    puts = [r for r in mine.values() if "ingress" in r["flows"] and "put" in r["messages"]]
+    assert puts == []
+    assert mine["declare-subscriber"]["key_exprs"] == [f"soccer/{F}/**"]
+    assert mine["liveliness-token"]["key_exprs"] == [f"soccer/{F}/alive/recorder/*"]
+    # a profile made before the recorder existed is completed, keeping every other credential
+    copy = tmp_path / "old"
+    secure.make_credentials(copy, secure.Roster(("b1",), F))
+    for suffix in (".json5", ".key", ".crt"):
+        (copy / f"recorder{suffix}").unlink()
+    ca = (copy / "ca.crt").read_bytes()
+    prof = secure.ensure_credentials(copy, ["b1"], F)
+    assert prof.config("recorder").is_file() and (copy / "ca.crt").read_bytes() == ca
 
 
 def test_make_credentials_script(tmp_path: Path) -> None:
@@ -505,12 +526,23 @@ def test_secure_match_gives_the_plain_results_and_a_rogue_nav_changes_nothing(
                              profile.router_config)  # fmt: skip
     try:
         with _Attacker(_conf(profile, "nav-b1", ep)) as attack:
-            run_match(scenario, out_dir=tmp_path / "secure", router=ep, secure=profile.dir, **kw)
+            run_match(
+                scenario,
+                out_dir=tmp_path / "secure",
+                router=ep,
+                secure=profile.dir,
+                record=tmp_path / "secure" / "match.mcap",
+                **kw,
+            )
         assert attack.puts > 100
     finally:
         router.stop()
     out = tmp_path / "secure"
     assert _results(out) == clean
+    # the recorder ran as its own principal and got the match: every truth tick, in order
+    truth = [m for m in read_recording(out / "match.mcap") if m.key == f"soccer/{F}/truth"]
+    ticks = [msgpack.unpackb(m.payload)["tick"] for m in truth]
+    assert len(ticks) > 100 and ticks == sorted(ticks) and len(set(ticks)) == len(ticks)
     score = json.loads((out / "score.json").read_text())
     for r in clean["robots"]:
         if r["navigated"] and r["reached"]:
