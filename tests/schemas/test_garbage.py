@@ -4,6 +4,7 @@ else."""
 from __future__ import annotations
 
 import contextlib
+import math
 from typing import Any
 
 import msgpack
@@ -49,9 +50,38 @@ def _decode_or_schema_error(kind: str, payload: bytes) -> dict[str, Any] | None:
         assert isinstance(err.reason, str) and err.reason
         return None
     assert isinstance(out, dict) and out["v"] == 1
-    # a decoded message re-encodes to an equivalent one
-    assert schemas.decode(kind, schemas.encode(kind, out)) == out
+    # a decoded message re-encodes to an equivalent one (NaN, allowed in free-form fields such
+    # as robot_state's goal, equals itself here)
+    assert _same(schemas.decode(kind, schemas.encode(kind, out)), out)
     return out
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Structural equality in which NaN equals NaN."""
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    if type(a) is not type(b) and not (isinstance(a, int | float) and isinstance(b, int | float)):
+        return False
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    return bool(a == b)
+
+
+def test_same_treats_nan_as_equal_and_nothing_else() -> None:
+    nan = float("nan")
+    assert _same({"goal": [nan, 1.0]}, {"goal": [nan, 1.0]})
+    assert not _same({"goal": [nan]}, {"goal": [0.0]})
+    assert not _same([1, 2], [1, 2, 3])
+    assert not _same({"a": True}, {"a": "True"})
+
+
+def test_a_nan_in_a_free_form_field_decodes_and_re_encodes() -> None:
+    """The example hypothesis found: robot_state's goal (any array) holding a NaN."""
+    msg = {"v": 1, **GOOD["robot_state"], "goal": [float("nan")]}
+    out = _decode_or_schema_error("robot_state", msgpack.packb(msg, use_bin_type=True))
+    assert out is not None and math.isnan(out["goal"][0])
 
 
 @SETTINGS
