@@ -13,7 +13,7 @@ noisy variant, as ``bench paper --noise`` does), once per seed and filter varian
 Per run and navigated robot: the position error of the pose the planner was given against the
 true position, on every tick it planned (rms and max), arrival, T/T*, sharp turns and min
 clearance.  ``--set`` overrides a planner parameter (a JSON value) of every navigated robot, e.g.
-``--set pose_blend_tau_s=1.0`` for the planner-side pose blend; ``--kf`` overrides a
+``--set motion.velocity_smoothing_s=0.2``; ``--kf`` overrides a
 ``PoseFilterParams`` field of both variants, e.g. ``--kf command_lag_s=0.1``.
 """
 

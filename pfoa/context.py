@@ -35,7 +35,7 @@ class StepContext:
     # --- inputs (set by the planner before the stages run) ---------------------------------
     t_s: float = 0.0  # the planner's clock after this step's dt
     dt_s: float = 0.0
-    x_m: float = 0.0  # the planner's position (the given pose, or its blend, P11)
+    x_m: float = 0.0  # the planner's position (the given pose)
     y_m: float = 0.0
     yaw_rad: float = 0.0
     goal: tuple[float, float] = (0.0, 0.0)

@@ -252,11 +252,6 @@ class MotionParams(_Group):
     # addition: first-order lag (time constant) on the commanded velocity that never delays
     # backing off an obstacle (P8); 0: none
     velocity_smoothing_s: float = param(0.3, "non_negative")
-    # addition: the planner's position is the given pose blended with the dead reckoning of its
-    # own velocity command (a complementary filter, time constant below; 0: the given pose), at
-    # most pose_blend_max_offset_m from the given pose (paper-notes P11; off by default).
-    pose_blend_tau_s: float = param(0.0, "non_negative")
-    pose_blend_max_offset_m: float = param(0.15, "non_negative")
 
     @property
     def stop_distance_m(self) -> float:
@@ -324,8 +319,8 @@ class PFOAParams:
     @classmethod
     def paper_mode(cls, overrides: Mapping[str, Any] | None = None, **kw: Any) -> PFOAParams:
         """The paper-faithful variant: the certainty grid only accumulates (no clearing, no decay,
-        and the gap-filling repulsion uses cells of any age), and the pose is taken as given
-        (paper scenes give the true pose: no dead-reckoning blend, P11, no arrival margin, P12).
+        and the gap-filling repulsion uses cells of any age), and no arrival margin (paper scenes
+        give the true pose, P12).
 
         The documented additions that the paper's own arenas need (attraction saturation, the
         goal fade) stay; pass ``{"forces.att_saturation_m": None, "forces.goal_fade_m": 0.0}``
@@ -336,7 +331,6 @@ class PFOAParams:
             "grid.ray_clearing": False,
             "grid.time_decay": False,
             "forces.grid_rep_max_age_s": math.inf,
-            "motion.pose_blend_tau_s": 0.0,
             "motion.arrival_pose_margin_m": 0.0,
             "peers.enabled": False,
         }

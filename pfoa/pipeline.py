@@ -2,7 +2,7 @@
 
 Which optional stages are present — the route (the navigator), the VALLEY mode, the gap-filling
 grid repulsion, the straight-path check, the rate limit on the steering direction, the velocity
-lag, the pose blend — is decided here, once;
+lag — is decided here, once;
 the planner's step runs whatever it is given, with no switch on parameters.  A new stage is a new
 field here and a line in the step (a repulsion term: one more entry of ``repulsions``).
 """
@@ -22,7 +22,6 @@ from pfoa.histogram import PolarHistogram
 from pfoa.kinematics import KiwiDrive
 from pfoa.mapping import GridMapper
 from pfoa.modes import DirectSteering, ModeMachine, RateLimitedSteering
-from pfoa.odometry import BlendedPosition, GivenPosition
 from pfoa.params import PFOAParams
 from pfoa.path_check import NoPathCheck, PathCheck, make_path_check
 from pfoa.peer_stage import PeerStage
@@ -43,7 +42,6 @@ ComplexArray = npt.NDArray[np.complex128]
 class Stages:
     """Everything a planner step runs, in pipeline order, and the constants it reads."""
 
-    position: GivenPosition | BlendedPosition  # the given pose, or its blend (P11)
     heading: HeadingController  # eqs. 1-6
     sweep: tuple[float, float]  # the IR sweep's amplitude (rad) and period (s), H5
     ir_body: ComplexArray  # body-frame ray directions as complex numbers
@@ -102,15 +100,9 @@ def build_stages(p: PFOAParams) -> Stages:
         if st.steer_rate_radps > 0.0
         else DirectSteering(h.sector_width_rad)
     )
-    position: GivenPosition | BlendedPosition = (
-        BlendedPosition(drive, m.pose_blend_tau_s, m.pose_blend_max_offset_m)
-        if m.pose_blend_tau_s > 0.0
-        else GivenPosition()
-    )
     route = RouteLayer(p.route, robot_radius_m=p.robot.radius_m) if p.route.enabled else None
     inflation_m = p.robot.radius_m + p.route.margin_m
     return Stages(
-        position=position,
         heading=HeadingController(m.k_omega, m.max_omega_radps),
         sweep=(math.radians(m.ir_sweep_amplitude_deg), m.ir_sweep_period_s),
         ir_body=np.exp(1j * np.asarray(p.robot.ir_angles_rad)),

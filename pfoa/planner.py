@@ -2,8 +2,7 @@
 
 One :meth:`Planner.step` per control tick runs a fixed pipeline of stages:
 
-1. validate the input (:func:`pfoa.validation.validate_step`); the position is the given one or
-   its blend with the dead-reckoned command (P11, :mod:`pfoa.odometry`);
+1. validate the input (:func:`pfoa.validation.validate_step`); the position is the given one;
 2. certainty grid (eq. 10, :mod:`pfoa.mapping`): recentre the rolling window, decay, clear
    along each ray, add ΔCV at each hit;
 3. route (the navigator only, :mod:`pfoa.route`): a route to the goal on the robot's own grid
@@ -25,7 +24,7 @@ One :meth:`Planner.step` per control tick runs a fixed pipeline of stages:
    backing off (P8); wheel speeds through the kiwi drive with common-scale saturation.
 
 Which optional stages are present (the route, VALLEY, grid repulsion, the path check, the rate
-limit, the lag, the pose blend) is decided when the planner is built; the step reads no
+limit, the lag) is decided when the planner is built; the step reads no
 parameter to decide it.
 The stages share one :class:`~pfoa.context.StepContext` per planner: a stage that moves the
 attraction's target writes ``ctx.target``, one that reacts to other robots reads ``ctx.peers``.
@@ -74,7 +73,6 @@ class Planner:
         self._ctx = StepContext()
         self._t = 0.0
         self._goal: tuple[float, float] | None = None
-        self._last_cmd: tuple[tuple[float, float, float], float] = ((0.0, 0.0, 0.0), 0.0)
 
     # --- PlannerProtocol ---------------------------------------------------------------
     @property
@@ -122,13 +120,11 @@ class Planner:
         s.modes.reset()
         for term in s.terms():
             term.reset()
-        s.position.reset()
         if s.route is not None:
             s.route.reset()
         self._ctx = StepContext()
         self._t = 0.0
         self._goal = None
-        self._last_cmd = ((0.0, 0.0, 0.0), 0.0)
 
     def step(
         self,
@@ -165,7 +161,6 @@ class Planner:
         dist = ctx.goal_dist_m
         if dist <= s.stop_distance_m:  # arrived (P12)
             ctx.v_prev = (0.0, 0.0)
-            self._last_cmd = ((0.0, 0.0, 0.0), ctx.yaw_rad)
             s.modes.new_episode(ctx.t_s, dist)
             return stop_command(self._diagnostics(SteeringMode.ARRIVED, None, f_rep, f_total))
         # FORCE ⇄ VALLEY; a local minimum: the forces balance (F_total ≈ 0) away from the goal
@@ -181,7 +176,6 @@ class Planner:
         diag = self._diagnostics(s.modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))
         cmd = s.command.build(vx, vy, ctx.omega_radps, ctx.yaw_rad, diag)
         ctx.v_prev = (cmd.vx, cmd.vy)
-        self._last_cmd = (cmd.wheel_speeds, ctx.yaw_rad)
         return cmd
 
     # --- stages --------------------------------------------------------------------------
@@ -196,8 +190,7 @@ class Planner:
         """Position, grid (eq. 10), the route stage's target, heading (eqs. 1-6) toward it and
         histogram (eqs. 11, 12) into ctx."""
         s, ctx = self._s, self._ctx
-        x, y = s.position.position(pose[0], pose[1], self._last_cmd, dt)
-        yaw = pose[2]
+        x, y, yaw = pose
         self._t += dt
         t = self._t
         u = s.ir_body * complex(math.cos(yaw), math.sin(yaw))  # field-frame ray directions

@@ -86,17 +86,17 @@ def test_velocity_smoothing_is_a_first_order_lag() -> None:
 def test_damp_is_a_viscous_term_on_the_previous_velocity() -> None:
     """Section 3's damp: F_total −= damp·v_prev (tiny at 0.03; visible at 0.5)."""
     goal = (0.3, 0.0)
-    # the robot stays put whatever the command: the pose is taken as given (no P11 blend)
+    # the robot stays put whatever the command: the pose is taken as given
     plain = Planner(
         PFOAParams(
             forces=ForceParams(damp_ns_per_m=0.0),
-            motion=MotionParams(velocity_smoothing_s=0.0, pose_blend_tau_s=0.0),
+            motion=MotionParams(velocity_smoothing_s=0.0),
         )
     )
     damped = Planner(
         PFOAParams(
             forces=ForceParams(damp_ns_per_m=0.5),
-            motion=MotionParams(velocity_smoothing_s=0.0, pose_blend_tau_s=0.0),
+            motion=MotionParams(velocity_smoothing_s=0.0),
         )
     )
     for pl in (plain, damped):
@@ -148,12 +148,11 @@ def test_grid_repulsion_blends_two_equidistant_corners() -> None:
     the blended term pushes straight back, where one nearest cell pushed the robot sideways
     toward the other corner (paper-notes P10)."""
     corners = [(60.0, 0.4), (-60.0, 0.4)]
-    # a pose stub that ignores the command: the planner takes it as given (no P11 blend)
+    # a pose stub that ignores the command: the planner takes it as given
     kw = {
         "grid.time_decay": False,
         "grid.ray_clearing": False,
         "motion.velocity_smoothing_s": 0.0,
-        "motion.pose_blend_tau_s": 0.0,
     }
     blend = _with_cells(with_overrides(PFOAParams(), kw), corners)
     cmd = blend.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
@@ -165,14 +164,13 @@ def test_grid_repulsion_blend_pushes_away_from_the_nearer_corner() -> None:
     """The nearer corner (by less than the blend distance) weighs more and pushes harder; the
     farther one, last step's nearest, is not held on to (no hysteresis memory).  The corners'
     cells are 0.30 m and 0.38 m from the surface (after snapping to cells), and damping is off,
-    so the sideways command is the grid term's alone; the pose stub ignores the command, so the
-    planner takes it as given (no P11 blend)."""
+    so the sideways command is the grid term's alone; the pose stub ignores the command, and the
+    planner takes it as given."""
     kw = {
         "grid.time_decay": False,
         "grid.ray_clearing": False,
         "motion.velocity_smoothing_s": 0.0,
         "forces.damp_ns_per_m": 0.0,
-        "motion.pose_blend_tau_s": 0.0,
     }
     for params, sign in ((with_overrides(PFOAParams(), kw), -1.0),):
         pl = _with_cells(params, [(-60.0, 0.4)])  # the right-hand corner first ...

@@ -305,12 +305,8 @@ def test_stuck_in_valley_flips_the_scan_side() -> None:
 
 def test_a_new_goal_starts_a_fresh_progress_window() -> None:
     """Drive to goal A, park, get goal B: FORCE, no instant 'stall' left over from goal A."""
-    # scripted poses, not the drive's response to the commands: taken as given (no P11 blend)
-    pl = Planner(
-        PFOAParams(
-            steering=SteeringParams(stall_window_s=1.0), motion=MotionParams(pose_blend_tau_s=0.0)
-        )
-    )
+    # scripted poses, not the drive's response to the commands: taken as given
+    pl = Planner(PFOAParams(steering=SteeringParams(stall_window_s=1.0)))
     for k in range(40):  # approach A from 1.2 m, making progress
         pl.step(FREE, (0.0 + 0.03 * k, 1.0, 0.0), (1.3, 1.0), 0.05)
     for _ in range(60):  # 3 s parked at A

@@ -4,8 +4,8 @@ A constant-velocity Kalman pose lags the robot's sideways reversals by up to ≈
 wall cells, laid down with an earlier lag, then sit 0.1-0.3 m nearer than the rays read the
 wall, and the gap-filling grid term pushes the robot across the corridor at full speed, where
 the same happens from the other wall.  The filter's control input (the commanded velocity
-through the drive model, ``estimation``) removes the lag and with it the loop, without the
-planner-side pose blend (paper-notes P11, off by default).
+through the drive model, ``estimation``) removes the lag and with it the loop (paper-notes P11:
+the planner-side pose blend that was made for this is no longer needed and left the code).
 """
 
 from __future__ import annotations
