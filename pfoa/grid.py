@@ -62,13 +62,16 @@ class CertaintyGrid:
         "_center",
         "_half",
         "_hits",
+        "_inv_cell",
         "_origin_m",
         "_store",
         "_w",
         "cell_size_m",
         "cv",
+        "cv_flat",
         "cv_max",
         "stamp",
+        "stamp_flat",
     )
 
     def __init__(self, cell_size_m: float, window_cells: int, cv_max: float) -> None:
@@ -83,11 +86,15 @@ class CertaintyGrid:
         self._store[1] = -np.inf  # never hit
         self.cv: FloatArray = self._store[0]
         self.stamp: FloatArray = self._store[1]
+        # the same storage as flat vectors (views: the shift moves them too)
+        self.cv_flat: FloatArray = self.cv.reshape(-1)
+        self.stamp_flat: FloatArray = self.stamp.reshape(-1)
+        self._inv_cell = 1.0 / self.cell_size_m
         self._center: tuple[int, int] | None = None
         self._origin_m = 0j  # field position of the window's lower-left corner, x + iy
-        # storage flat indices of the cells hit (ΔCV > 0) since take_hits, one array per update,
+        # storage flat indices of the cells hit (ΔCV > 0) since take_hits, one list per update,
         # with the window's origin cell then
-        self._hits: list[tuple[IntArray, int, int]] = []
+        self._hits: list[tuple[list[int], int, int]] = []
 
     # --- window ----------------------------------------------------------------------
     @property
@@ -116,12 +123,13 @@ class CertaintyGrid:
 
     def recenter(self, x: float, y: float) -> tuple[int, int]:
         """Move the window centre to the cell of (x, y), shifting the contents with it."""
-        ci, cj = self.cell_of(x, y)
+        cs = self.cell_size_m
+        ci, cj = math.floor(x / cs), math.floor(y / cs)  # cell_of
         old = self._center
         if old == (ci, cj):
             return ci, cj
         self._center = (ci, cj)
-        cs, h = self.cell_size_m, self._half
+        h = self._half
         self._origin_m = complex((ci - h) * cs, (cj - h) * cs)
         if old is None:
             self.cv.fill(0.0)
@@ -180,8 +188,8 @@ class CertaintyGrid:
             keep = self._inside(pts)
             pts, delta_cv = pts[keep], delta_cv[keep]
         flat = self._flat_of_points(pts)
-        self._keep_hits(flat[delta_cv > 0.0])
-        cells = self.cv.reshape(-1)
+        self._keep_hits(flat[delta_cv > 0.0].tolist())
+        cells = self.cv_flat
         np.add.at(cells, flat, delta_cv)
         cells[flat] = np.minimum(cells[flat], self.cv_max)
         if t is not None:
@@ -198,8 +206,8 @@ class CertaintyGrid:
         cells = self.cv.reshape(-1)
         cells[flat] = cells[flat] * factor  # duplicates: assigned once, so each cell once
 
-    def _keep_hits(self, flat: IntArray) -> None:
-        if flat.size and self._center is not None:
+    def _keep_hits(self, flat: list[int]) -> None:
+        if flat and self._center is not None:
             self._hits.append((flat, self._center[0] - self._half, self._center[1] - self._half))
 
     def take_hits(self) -> list[tuple[int, int]]:
@@ -209,7 +217,7 @@ class CertaintyGrid:
         out: list[tuple[int, int]] = []
         w = self._w
         for flat, i0, j0 in self._hits:
-            for f in flat.tolist():
+            for f in flat:
                 i, j = divmod(f, w)
                 out.append((i + i0, j + j0))
         self._hits.clear()
@@ -233,28 +241,47 @@ class CertaintyGrid:
         """One step's ray clearing then hits (``scale_points`` then ``add_points``), with the
         points already in window cell units: q = (p − origin) / cell, every q in [0, W)².
 
-        ``distinct_hits``: the caller guarantees the hit cells are distinct (the planner checks
-        that its rays' hits are always more than a cell diagonal apart), which lets ΔCV be added
-        without ``np.add.at``.  ``t``: stamp the hit cells (those with ΔCV > 0) with this time.
-        The hit cells with ΔCV > 0 are kept for :meth:`take_hits`.
+        :meth:`scale_flat` then :meth:`add_flat` on the cells holding the points.
         """
         w = self._w
-        cells = self.cv.reshape(-1)
         if clear_q.shape[0]:
             ij = np.ascontiguousarray(clear_q).view(np.float64).astype(np.intp)
-            cells[ij[0::2] * w + ij[1::2]] *= factor  # duplicates: each cell scaled once
+            self.scale_flat(ij[0::2] * w + ij[1::2], factor)
         if hit_q.shape[0]:
             ij = np.ascontiguousarray(hit_q).view(np.float64).astype(np.intp)
             fh = ij[0::2] * w + ij[1::2]
-            if distinct_hits:
-                cells[fh] = np.minimum(cells[fh] + delta_cv, self.cv_max)
-            else:
-                np.add.at(cells, fh, delta_cv)
-                cells[fh] = np.minimum(cells[fh], self.cv_max)
-            hit = fh[delta_cv > 0.0]
-            self._keep_hits(hit)
-            if t is not None:
-                self.stamp.reshape(-1)[hit] = t
+            self.add_flat(fh.tolist(), delta_cv.tolist(), distinct=distinct_hits, t=t)
+
+    def scale_flat(self, flat: IntArray, factor: float) -> None:
+        """Multiply the cells at storage flat indices ``flat`` by ``factor`` (each cell once,
+        duplicates or not)."""
+        cells = self.cv_flat
+        cells[flat] *= factor  # duplicates: each cell scaled once
+
+    def add_flat(
+        self, flat: list[int], delta_cv: list[float], *, distinct: bool, t: float | None
+    ) -> None:
+        """Eq. 10's ΔCV added at the cells at storage flat indices ``flat``, capped at CV_max.
+
+        ``distinct``: the caller guarantees the cells are distinct (the planner checks that its
+        rays' hits are always more than a cell diagonal apart): then a plain loop over the few
+        cells, else ``np.add.at``.  ``t``: stamp the hit cells (those with ΔCV > 0) with this
+        time.  The hit cells with ΔCV > 0 are kept for :meth:`take_hits`.
+        """
+        cells, cap = self.cv_flat, self.cv_max
+        if distinct:
+            for f, dv in zip(flat, delta_cv, strict=True):
+                cells[f] = min(cells.item(f) + dv, cap)
+        elif flat:
+            fh = np.array(flat, dtype=np.intp)
+            np.add.at(cells, fh, np.array(delta_cv, dtype=np.float64))
+            cells[fh] = np.minimum(cells[fh], cap)
+        hit = [f for f, dv in zip(flat, delta_cv, strict=True) if dv > 0.0]
+        self._keep_hits(hit)
+        if t is not None:
+            stamps = self.stamp_flat
+            for f in hit:
+                stamps[f] = t
 
     def add_hits(
         self, hx: FloatArray, hy: FloatArray, delta_cv: FloatArray, t: float | None = None

@@ -18,6 +18,7 @@ __all__ = ["GridMapper"]
 
 FloatArray = npt.NDArray[np.float64]
 ComplexArray = npt.NDArray[np.complex128]
+IntArray = npt.NDArray[np.intp]
 
 
 class GridMapper:
@@ -26,12 +27,13 @@ class GridMapper:
     __slots__ = (
         "_cell_m",
         "_clear_factor",
+        "_d_cap_m",
         "_d_max_m",
         "_d_min_m",
         "_dcv_scale",
         "_decay_tau_s",
         "_grid",
-        "_no_points",
+        "_inv_cell",
         "_radius_m",
         "_ray_r",
         "_ray_t",
@@ -44,7 +46,11 @@ class GridMapper:
         cs = p.grid.cell_size_m
         self._grid = grid
         self._cell_m = cs
+        self._inv_cell = 1.0 / cs
         self._d_min_m, self._d_max_m = p.d_min_m, p.d_max_m
+        # inf (nothing within d_max) reads one cell beyond d_max: such a ray is cleared all along
+        # and its "hit" adds ΔCV = 0
+        self._d_cap_m = p.d_max_m + cs
         self._radius_m = p.robot.radius_m
         self._clear_factor = p.grid.clear_factor
         self._decay_tau_s = p.grid.decay_tau_s
@@ -52,14 +58,13 @@ class GridMapper:
         self.decaying = p.grid.time_decay
         # sample distances along a ray from its sensor, half a cell apart, and from the centre
         self._ray_t: FloatArray = np.arange(0.5 * cs, p.d_max_m, 0.5 * cs)
-        self._ray_r: FloatArray = (p.robot.radius_m + self._ray_t)[None, :]
+        self._ray_r: FloatArray = p.robot.radius_m + self._ray_t
         self._dcv_scale = p.grid.cv_max / (p.d_max_m - p.d_min_m)  # eq. 10
         # two rays' hits are ≥ 2·(R + d_min)·sin(spacing/2) apart (adjacent rays, both at d_min);
         # beyond a cell diagonal they never share a cell
         r_min = p.robot.radius_m + p.d_min_m
         gap = min(p.robot.ir_spacing_rad, math.pi) if p.robot.n_ir > 1 else math.pi
         self.distinct_hits = 2.0 * r_min * math.sin(gap / 2.0) > math.sqrt(2.0) * cs * 1.001
-        self._no_points: ComplexArray = np.zeros(0, dtype=np.complex128)
 
     def update(
         self,
@@ -82,21 +87,44 @@ class GridMapper:
         grid.recenter(x, y)
         if self.decaying:
             grid.decay(math.exp(-dt / self._decay_tau_s))
-        cs = self._cell_m
-        inv = 1.0 / cs
-        zq = (complex(x, y) - grid.origin_m) * inv  # robot centre in window cell units
-        uq = u * inv
-        # readings clipped to [d_min, d_max]; inf (nothing within d_max) → one cell beyond d_max:
-        # such a ray is cleared all along and its "hit" adds ΔCV = 0
-        d = np.minimum(np.maximum(ranges, self._d_min_m), self._d_max_m + cs)
-        hits = zq + (self._radius_m + d) * uq
-        dcv = np.maximum(self._d_max_m - d, 0.0) * self._dcv_scale  # eq. 10
+        zq = (complex(x, y) - grid.origin_m) * self._inv_cell  # robot centre, window cell units
+        uq = (u * self._inv_cell).view(np.float64)  # ray directions in cell units: x0, y0, x1, …
+        d, flat, dcv = self._hits(ranges.tolist(), zq, uq.tolist())
         if explained is not None:
-            dcv[explained] = 0.0
+            dcv = [0.0 if e else v for v, e in zip(dcv, explained.tolist(), strict=True)]
         if self.clearing:
-            # clear up to one cell before each hit
-            mask = self._ray_t < (d - cs)[:, None]
-            pts = (zq + self._ray_r * uq[:, None])[mask]
-        else:
-            pts = self._no_points
-        grid.update_cells(pts, self._clear_factor, hits, dcv, distinct_hits=self.distinct_hits, t=t)
+            grid.scale_flat(self._cleared(d, zq, uq), self._clear_factor)
+        grid.add_flat(flat, dcv, distinct=self.distinct_hits, t=t)
+
+    def _hits(
+        self, ranges: list[float], zq: complex, uq: list[float]
+    ) -> tuple[list[float], list[int], list[float]]:
+        """Each ray's clipped reading d, its hit cell (storage flat index) and eq. 10's ΔCV:
+
+            d = min(max(r, d_min), d_max + cell);  q = z + (R + d)·û   (window cell units)
+            ΔCV = max(d_max − d, 0) · CV_max / (d_max − d_min)        (eq. 10)
+
+        In Python floats: for nine rays cheaper than numpy's per-call overhead.
+        """
+        d_min, d_cap, d_max, r0 = self._d_min_m, self._d_cap_m, self._d_max_m, self._radius_m
+        scale, w, zx, zy = self._dcv_scale, self._grid.window_cells, zq.real, zq.imag
+        ds: list[float] = []
+        flat: list[int] = []
+        dcv: list[float] = []
+        for k, r in enumerate(ranges):
+            d = min(max(r, d_min), d_cap)
+            s = r0 + d
+            flat.append(int(zx + s * uq[2 * k]) * w + int(zy + s * uq[2 * k + 1]))
+            dcv.append(max(d_max - d, 0.0) * scale)  # eq. 10
+            ds.append(d)
+        return ds, flat, dcv
+
+    def _cleared(self, d: list[float], zq: complex, uq: FloatArray) -> IntArray:
+        """Storage flat indices of the cells sampled along each ray, half a cell apart, up to one
+        cell before its hit (a duplicate cell appears more than once)."""
+        n, k = len(d), self._ray_t.shape[0]
+        mask = self._ray_t < (np.array(d) - self._cell_m)[:, None]  # (rays, samples)
+        q = (uq[:, None] * self._ray_r).reshape(n, 2, k) + np.array(((zq.real,), (zq.imag,)))
+        ij = q.astype(np.intp)  # all ≥ 0 inside the window: truncation = floor
+        flat: IntArray = (ij[:, 0] * self._grid.window_cells + ij[:, 1])[mask]
+        return flat
