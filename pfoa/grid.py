@@ -269,14 +269,16 @@ class CertaintyGrid:
         time.  The hit cells with ΔCV > 0 are kept for :meth:`take_hits`.
         """
         cells, cap = self.cv_flat, self.cv_max
+        # a cell with ΔCV = 0 keeps its value (it is ≤ CV_max): only the hit cells change
+        hit = [f for f, dv in zip(flat, delta_cv, strict=True) if dv > 0.0]
         if distinct:
             for f, dv in zip(flat, delta_cv, strict=True):
-                cells[f] = min(cells.item(f) + dv, cap)
-        elif flat:
+                if dv > 0.0:
+                    cells[f] = min(cells.item(f) + dv, cap)
+        elif hit:
             fh = np.array(flat, dtype=np.intp)
             np.add.at(cells, fh, np.array(delta_cv, dtype=np.float64))
             cells[fh] = np.minimum(cells[fh], cap)
-        hit = [f for f, dv in zip(flat, delta_cv, strict=True) if dv > 0.0]
         self._keep_hits(hit)
         if t is not None:
             stamps = self.stamp_flat

@@ -8,7 +8,7 @@ fixed to the body, turning changes what the robot senses.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from pfoa.equations import (
     eq1_dx,
@@ -22,8 +22,9 @@ from pfoa.equations import (
 __all__ = ["HeadingController", "HeadingState", "ir_sweep"]
 
 
-@dataclass(frozen=True, slots=True)
-class HeadingState:
+class HeadingState(NamedTuple):
+    """One heading step's quantities (a named tuple: built every step, cheaply)."""
+
     dx: float  # eq. 1
     dy: float  # eq. 2
     theta_target_rad: float  # eq. 3

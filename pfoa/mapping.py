@@ -7,6 +7,7 @@ mapper is built.
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 
 import numpy as np
 import numpy.typing as npt
@@ -34,9 +35,11 @@ class GridMapper:
         "_decay_tau_s",
         "_grid",
         "_inv_cell",
+        "_prefix",
         "_radius_m",
         "_ray_r",
         "_ray_t",
+        "_ray_t_list",
         "clearing",
         "decaying",
         "distinct_hits",
@@ -58,7 +61,11 @@ class GridMapper:
         self.decaying = p.grid.time_decay
         # sample distances along a ray from its sensor, half a cell apart, and from the centre
         self._ray_t: FloatArray = np.arange(0.5 * cs, p.d_max_m, 0.5 * cs)
-        self._ray_r: FloatArray = p.robot.radius_m + self._ray_t
+        self._ray_r: FloatArray = (p.robot.radius_m + self._ray_t)[None, :]
+        self._ray_t_list: list[float] = self._ray_t.tolist()
+        # row n: the first n samples of a ray (a ray whose hit is beyond n samples clears them)
+        k = self._ray_t.shape[0]
+        self._prefix = np.arange(k)[None, :] < np.arange(k + 1)[:, None]
         self._dcv_scale = p.grid.cv_max / (p.d_max_m - p.d_min_m)  # eq. 10
         # two rays' hits are ≥ 2·(R + d_min)·sin(spacing/2) apart (adjacent rays, both at d_min);
         # beyond a cell diagonal they never share a cell
@@ -108,23 +115,20 @@ class GridMapper:
         """
         d_min, d_cap, d_max, r0 = self._d_min_m, self._d_cap_m, self._d_max_m, self._radius_m
         scale, w, zx, zy = self._dcv_scale, self._grid.window_cells, zq.real, zq.imag
-        ds: list[float] = []
-        flat: list[int] = []
-        dcv: list[float] = []
-        for k, r in enumerate(ranges):
-            d = min(max(r, d_min), d_cap)
-            s = r0 + d
-            flat.append(int(zx + s * uq[2 * k]) * w + int(zy + s * uq[2 * k + 1]))
-            dcv.append(max(d_max - d, 0.0) * scale)  # eq. 10
-            ds.append(d)
+        ds = [d_min if r < d_min else (d_cap if r > d_cap else r) for r in ranges]
+        flat = [
+            int(zx + (r0 + d) * ux) * w + int(zy + (r0 + d) * uy)
+            for d, ux, uy in zip(ds, uq[0::2], uq[1::2], strict=True)
+        ]
+        dcv = [(d_max - d) * scale if d < d_max else 0.0 for d in ds]  # eq. 10
         return ds, flat, dcv
 
     def _cleared(self, d: list[float], zq: complex, uq: FloatArray) -> IntArray:
-        """Storage flat indices of the cells sampled along each ray, half a cell apart, up to one
-        cell before its hit (a duplicate cell appears more than once)."""
-        n, k = len(d), self._ray_t.shape[0]
-        mask = self._ray_t < (np.array(d) - self._cell_m)[:, None]  # (rays, samples)
-        q = (uq[:, None] * self._ray_r).reshape(n, 2, k) + np.array(((zq.real,), (zq.imag,)))
-        ij = q.astype(np.intp)  # all ≥ 0 inside the window: truncation = floor
-        flat: IntArray = (ij[:, 0] * self._grid.window_cells + ij[:, 1])[mask]
+        """Storage flat indices of the cells sampled along each ray, half a cell apart, up to
+        one cell before its hit (samples t < d − cell; a cell may appear more than once)."""
+        cs, ts = self._cell_m, self._ray_t_list
+        mask = self._prefix.take([bisect_left(ts, v - cs) for v in d], axis=0)  # (rays, samples)
+        pts = (zq + self._ray_r * uq.view(np.complex128)[:, None])[mask]
+        ij = pts.view(np.float64).astype(np.intp)  # all ≥ 0 inside the window: truncation = floor
+        flat: IntArray = ij[0::2] * self._grid.window_cells + ij[1::2]
         return flat

@@ -25,8 +25,7 @@ class PathCheck:
 
     __slots__ = (
         "_ahead",
-        "_ahead_dx",
-        "_ahead_dy",
+        "_ahead_dxy",
         "_cell_m",
         "_clearance_m",
         "_grid",
@@ -46,27 +45,37 @@ class PathCheck:
         ahead = np.flatnonzero(hist.dist_m <= self._lookahead_m + p.robot.radius_m + cs)
         di, dj = hist.offsets
         self._ahead: npt.NDArray[np.intp] = ahead.astype(np.intp)
-        self._ahead_dx: FloatArray = (di[ahead] * cs).astype(np.float64)
-        self._ahead_dy: FloatArray = (dj[ahead] * cs).astype(np.float64)
+        # the cells' offsets from the robot's cell centre, (x row, y row)
+        self._ahead_dxy: FloatArray = np.stack((di[ahead] * cs, dj[ahead] * cs)).astype(np.float64)
 
     def blocked(self, x: float, y: float, dx: float, dy: float, dist: float) -> bool:
-        """Whether a certain cell lies within the band toward (dx, dy) at distance ``dist``."""
+        """Whether a certain cell lies within the band toward (dx, dy) at distance ``dist``.
+
+        With r the cell centre − robot and ĝ = (dx, dy)/dist: a cell with
+        0 < r·ĝ ≤ min(lookahead, dist) + R and |r × ĝ| < R + clearance.
+        """
         if dist < 1e-9:
             return False
         center = self._grid.center_cell
         assert center is not None
         cs = self._cell_m
-        occ = self._hist.last_values.take(self._ahead) >= self._occupied_cv
-        if not np.count_nonzero(occ):
+        occ = (self._hist.last_values.take(self._ahead) >= self._occupied_cv).nonzero()[0]
+        if not occ.shape[0]:
             return False
-        rx = self._ahead_dx[occ] + ((center[0] + 0.5) * cs - x)
-        ry = self._ahead_dy[occ] + ((center[1] + 0.5) * cs - y)
+        off = np.array((((center[0] + 0.5) * cs - x,), ((center[1] + 0.5) * cs - y,)))
+        r = self._ahead_dxy.take(occ, axis=1) + off  # (x row, y row)
         gx, gy = dx / dist, dy / dist
-        proj = rx * gx + ry * gy
-        perp = np.abs(rx * gy - ry * gx)
+        # rows: rx·gx, ry·gy, rx·gy, ry·gx
+        prod = r.take((0, 1, 0, 1), axis=0) * np.array(((gx,), (gy,), (gy,), (gx,)))
+        proj = (prod[0] + prod[1]).tolist()
+        perp = (prod[2] - prod[3]).tolist()
         reach = min(self._lookahead_m, dist) + self._radius_m
-        hit = (proj > 0.0) & (proj <= reach) & (perp < self._radius_m + self._clearance_m)
-        return bool(np.count_nonzero(hit))
+        band = self._radius_m + self._clearance_m
+        # the few occupied cells in Python floats: cheaper than numpy's per-call overhead
+        for a, b in zip(proj, perp, strict=True):  # noqa: SIM110 — a loop: cheaper than any()
+            if 0.0 < a <= reach and -band < b < band:
+                return True
+        return False
 
 
 class NoPathCheck:

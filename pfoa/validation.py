@@ -27,7 +27,12 @@ def validate_step(
     ranges = _fast_ranges(ranges_m, n_ir)
     if ranges is None:
         ranges = _checked_ranges(ranges_m, n_ir)
-    pose_t, goal_t = _pose(pose), _goal(goal)
+    pose_t = _fast_pose(pose)
+    goal_t = _fast_goal(goal)
+    if pose_t is None:
+        pose_t = _pose(pose)
+    if goal_t is None:
+        goal_t = _goal(goal)
     _dt(dt)
     return ranges, pose_t, goal_t
 
@@ -39,20 +44,49 @@ def _fast_ranges(ranges_m: object, n_ir: int) -> npt.NDArray[np.float64] | None:
     if isinstance(ranges_m, np.ndarray):
         if ranges_m.dtype != np.float64 or ranges_m.shape != (n_ir,):
             return None
-        vals = ranges_m.tolist()
+        vals: Sequence[object] = ranges_m.tolist()
         arr = ranges_m
-    elif type(ranges_m) in (list, tuple):
-        seq: Sequence[object] = ranges_m  # type: ignore[assignment]
-        if len(seq) != n_ir or not all(isinstance(v, float) for v in seq):
+    elif type(ranges_m) is list or type(ranges_m) is tuple:
+        vals = ranges_m
+        if len(vals) != n_ir:
             return None
-        vals = list(seq)
         arr = None
     else:
         return None
     for v in vals:
-        if not v >= 0.0:  # NaN or negative (−inf too)
+        if not (isinstance(v, float) and v >= 0.0):  # NaN or negative (−inf too)
             return None
     return arr if arr is not None else np.array(vals, dtype=np.float64)
+
+
+def _fast_pose(pose: object) -> tuple[float, float, float] | None:
+    """``pose`` itself when it is a tuple of three finite Python floats (the common case), else
+    None (then :func:`_pose` converts and checks it)."""
+    if type(pose) is tuple and len(pose) == 3:
+        px, py, pyaw = pose
+        if (
+            type(px) is float
+            and type(py) is float
+            and type(pyaw) is float
+            and math.isfinite(px + py + pyaw)
+        ):
+            return px, py, pyaw
+    return None
+
+
+def _fast_goal(goal: object) -> tuple[float, float] | None:
+    """(x, y) when ``goal`` is a tuple of two or three finite Python floats, else None (then
+    :func:`_goal` converts and checks it)."""
+    if type(goal) is tuple and 2 <= len(goal) <= 3:
+        gx, gy = goal[0], goal[1]
+        if (
+            type(gx) is float
+            and type(gy) is float
+            and all(type(v) is float for v in goal[2:])
+            and math.isfinite(sum(goal))
+        ):
+            return gx, gy
+    return None
 
 
 def _checked_ranges(ranges_m: object, n_ir: int) -> npt.NDArray[np.float64]:

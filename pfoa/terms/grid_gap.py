@@ -84,11 +84,13 @@ class GridGapRepulsion:
     def reset(self) -> None:
         """No memory (the grid is the planner's)."""
 
-    def _occupied(self, t_s: float) -> BoolArray:
-        """Which near cells are certain (and, with an age limit, hit within it)."""
+    def _occupied(self, t_s: float) -> BoolArray | None:
+        """Which near cells are certain (and, with an age limit, hit within it); None: none."""
         occ: BoolArray = self._hist.last_values.take(self._near) >= self._occupied_cv
+        if not np.count_nonzero(occ):
+            return None
         if self._max_age_s < math.inf:  # only cells hit recently: no ghosts of movers
-            stamps = self._grid.stamp.reshape(-1).take(self._near_flat)
+            stamps = self._grid.stamp_flat.take(self._near_flat)
             occ &= stamps >= t_s - self._max_age_s
         return occ
 
@@ -101,7 +103,7 @@ class GridGapRepulsion:
         """The term for a robot at (x, y, yaw) reading ``ranges`` at time ``t_s``, from the
         cells the histogram gathered last."""
         occ = self._occupied(t_s)
-        if not np.count_nonzero(occ):
+        if occ is None or not np.count_nonzero(occ):
             return 0.0, 0.0
         return self.blend(x, y, yaw, ranges, occ)
 
