@@ -8,6 +8,8 @@ of, if it kept heading for the goal.  Reads the cell values the histogram gather
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -21,11 +23,19 @@ FloatArray = npt.NDArray[np.float64]
 
 
 class PathCheck:
-    """The straight-path test over the histogram's cells within the lookahead."""
+    """The straight-path test over the histogram's cells within the lookahead.
+
+    Only the cells that can lie in the band for the goal's direction are looked at: for each of
+    ``n_bins`` directions a precomputed superset (the band widened by what a direction within
+    the bin and a robot anywhere in its cell can add), whose certain cells are then tested
+    exactly.
+    """
 
     __slots__ = (
-        "_ahead",
-        "_ahead_dxy",
+        "_bin_w",
+        "_cand",
+        "_cand_dx",
+        "_cand_dy",
         "_cell_m",
         "_clearance_m",
         "_grid",
@@ -35,18 +45,40 @@ class PathCheck:
         "_radius_m",
     )
 
-    def __init__(self, p: PFOAParams, grid: CertaintyGrid, hist: PolarHistogram) -> None:
+    def __init__(
+        self, p: PFOAParams, grid: CertaintyGrid, hist: PolarHistogram, n_bins: int = 180
+    ) -> None:
         cs = p.grid.cell_size_m
         self._grid, self._hist = grid, hist
         self._cell_m, self._occupied_cv = cs, p.grid.occupied_cv
         self._lookahead_m = p.steering.block_lookahead_m
         self._clearance_m = p.steering.path_clearance_m
         self._radius_m = p.robot.radius_m
+        self._bin_w = 2.0 * math.pi / n_bins
         ahead = np.flatnonzero(hist.dist_m <= self._lookahead_m + p.robot.radius_m + cs)
+        ahead = ahead.astype(np.intp)
         di, dj = hist.offsets
-        self._ahead: npt.NDArray[np.intp] = ahead.astype(np.intp)
-        # the cells' offsets from the robot's cell centre, (x row, y row)
-        self._ahead_dxy: FloatArray = np.stack((di[ahead] * cs, dj[ahead] * cs)).astype(np.float64)
+        # offsets from the robot's cell centre
+        ox: FloatArray = (di[ahead] * cs).astype(np.float64)
+        oy: FloatArray = (dj[ahead] * cs).astype(np.float64)
+        self._cand: list[npt.NDArray[np.intp]] = []
+        self._cand_dx: list[list[float]] = []
+        self._cand_dy: list[list[float]] = []
+        reach = self._lookahead_m + self._radius_m
+        band = self._radius_m + self._clearance_m
+        half = math.sqrt(0.5) * cs  # the robot anywhere in its cell
+        # the band test moves by at most |r|·|Δĝ| + |Δr| (a bin's direction error ≤ its width,
+        # taken whole, and a 1 mm margin for rounding)
+        slack = (np.hypot(ox, oy) + half) * self._bin_w + half + 1e-3
+        ang = np.arange(n_bins)[:, None] * self._bin_w  # (bins, cells)
+        gx, gy = np.cos(ang), np.sin(ang)
+        proj, perp = ox * gx + oy * gy, np.abs(ox * gy - oy * gx)
+        keep = (proj > -slack) & (proj <= reach + slack) & (perp < band + slack)
+        for row in keep:
+            k = row.nonzero()[0]
+            self._cand.append(ahead[k])
+            self._cand_dx.append(ox[k].tolist())
+            self._cand_dy.append(oy[k].tolist())
 
     def blocked(self, x: float, y: float, dx: float, dy: float, dist: float) -> bool:
         """Whether a certain cell lies within the band toward (dx, dy) at distance ``dist``.
@@ -56,24 +88,23 @@ class PathCheck:
         """
         if dist < 1e-9:
             return False
+        b = math.floor(math.atan2(dy, dx) / self._bin_w + 0.5) % len(self._cand)
+        vals = self._hist.last_values.take(self._cand[b])
+        occ = (vals >= self._occupied_cv).nonzero()[0].tolist()
+        if not occ:
+            return False
         center = self._grid.center_cell
         assert center is not None
         cs = self._cell_m
-        occ = (self._hist.last_values.take(self._ahead) >= self._occupied_cv).nonzero()[0]
-        if not occ.shape[0]:
-            return False
-        off = np.array((((center[0] + 0.5) * cs - x,), ((center[1] + 0.5) * cs - y,)))
-        r = self._ahead_dxy.take(occ, axis=1) + off  # (x row, y row)
+        off_x, off_y = (center[0] + 0.5) * cs - x, (center[1] + 0.5) * cs - y
         gx, gy = dx / dist, dy / dist
-        # rows: rx·gx, ry·gy, rx·gy, ry·gx
-        prod = r.take((0, 1, 0, 1), axis=0) * np.array(((gx,), (gy,), (gy,), (gx,)))
-        proj = (prod[0] + prod[1]).tolist()
-        perp = (prod[2] - prod[3]).tolist()
         reach = min(self._lookahead_m, dist) + self._radius_m
         band = self._radius_m + self._clearance_m
-        # the few occupied cells in Python floats: cheaper than numpy's per-call overhead
-        for a, b in zip(proj, perp, strict=True):  # noqa: SIM110 — a loop: cheaper than any()
-            if 0.0 < a <= reach and -band < b < band:
+        cdx, cdy = self._cand_dx[b], self._cand_dy[b]
+        for k in occ:  # the few certain candidates, in Python floats
+            rx, ry = cdx[k] + off_x, cdy[k] + off_y
+            proj = rx * gx + ry * gy
+            if 0.0 < proj <= reach and abs(rx * gy - ry * gx) < band:
                 return True
         return False
 

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pfoa import (
     Command,
@@ -387,3 +389,52 @@ def test_steering_direction_turns_at_a_limited_rate() -> None:
     assert -0.05 - 1e-9 <= limited < 0.0  # 1 rad/s × 0.05 s
     unlimited = second_direction(PFOAParams(steering=SteeringParams(steer_rate_radps=0.0)))
     assert unlimited < -0.1
+
+
+def _blocked_over_every_cell(pl: Planner, x: float, y: float, dx: float, dy: float) -> bool:
+    """The straight-path test written out over every histogram cell within the lookahead."""
+    p, hist, grid = pl.params, pl._s.histogram, pl.grid
+    cs, r0 = p.grid.cell_size_m, p.robot.radius_m
+    look, band = p.steering.block_lookahead_m, r0 + p.steering.path_clearance_m
+    dist = math.hypot(dx, dy)
+    di, dj = hist.offsets
+    ahead = hist.dist_m <= look + r0 + cs
+    occ = ahead & (hist.last_values >= p.grid.occupied_cv)
+    center = grid.center_cell
+    assert center is not None
+    rx = di[occ] * cs + ((center[0] + 0.5) * cs - x)
+    ry = dj[occ] * cs + ((center[1] + 0.5) * cs - y)
+    gx, gy = dx / dist, dy / dist
+    proj, perp = rx * gx + ry * gy, np.abs(rx * gy - ry * gx)
+    reach = min(look, dist) + r0
+    return bool(((proj > 0.0) & (proj <= reach) & (perp < band)).any())
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.floats(0.0, 0.0999),
+    st.floats(0.0, 0.0999),
+    st.floats(-math.pi, math.pi),
+    st.floats(0.05, 3.0),
+    st.integers(0, 2**32 - 1),
+)
+def test_path_check_equals_the_band_test_over_every_cell(
+    fx: float, fy: float, bearing: float, dist: float, seed: int
+) -> None:
+    """The path check looks only at a precomputed superset of the band's cells per direction
+    bin; it decides as the band test over every cell within the lookahead does."""
+    pl = Planner(PFOAParams(grid=GridParams(time_decay=False, ray_clearing=False)))
+    x, y = 3.0 + fx, 4.0 + fy  # anywhere in its cell
+    pl.step([INF] * 9, (x, y, 0.0), (9.0, 9.0), 0.05)  # centre the window
+    rng = np.random.default_rng(seed)
+    dx, dy = dist * math.cos(bearing), dist * math.sin(bearing)
+    gx, gy = dx / dist, dy / dist
+    # cells anywhere within 2 m, and cells near the band's edges (the borderline cases)
+    a, r = rng.uniform(-math.pi, math.pi, 6), rng.uniform(0.1, 2.0, 6)
+    along = rng.uniform(-0.1, min(1.5, dist) + 0.3, 6)
+    side = rng.choice([-1.0, 1.0], 6) * (0.3 + rng.uniform(-0.08, 0.08, 6))
+    hx = np.concatenate((x + r * np.cos(a), x + along * gx - side * gy))
+    hy = np.concatenate((y + r * np.sin(a), y + along * gy + side * gx))
+    pl.grid.add_hits(hx, hy, np.full(12, 0.5))
+    pl._s.histogram.gather(pl.grid)
+    assert pl._s.path.blocked(x, y, dx, dy, dist) == _blocked_over_every_cell(pl, x, y, dx, dy)
