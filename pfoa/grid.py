@@ -32,27 +32,30 @@ IntArray = npt.NDArray[np.intp]
 ComplexArray = npt.NDArray[np.complex128]
 
 
-def _shift(store: FloatArray, delta: int, axis: int) -> None:
-    """Shift the (2, W, W) store by −delta cells along grid ``axis`` (0: i, 1: j) in place —
-    content moves toward index 0 for delta > 0 — and clear what enters (certainty 0, never hit).
-    """
-    n = store.shape[axis + 1]
-    if abs(delta) >= n:
-        store[0] = 0.0
-        store[1] = -np.inf
+def _spans(delta: int, n: int) -> tuple[slice, slice, slice]:
+    """Source, destination and entering slices of a shift by −delta cells along one axis
+    (|delta| < n; content moves toward index 0 for delta > 0)."""
+    if delta >= 0:
+        return slice(delta, None), slice(0, n - delta), slice(n - delta, None)
+    return slice(0, n + delta), slice(-delta, None), slice(0, -delta)
+
+
+def _shift_into(src: FloatArray, dst: FloatArray, di: int, dj: int, factor: float) -> None:
+    """``dst`` = the (2, W, W) ``src`` shifted by (−di, −dj) cells, its certainty × ``factor``
+    (the time decay, 1: none); the cells that enter are cleared (certainty 0, never hit)."""
+    n = src.shape[1]
+    if abs(di) >= n or abs(dj) >= n:
+        dst[0] = 0.0
+        dst[1] = -np.inf
         return
-    if delta > 0:
-        src, dst, new = slice(delta, None), slice(0, n - delta), slice(n - delta, None)
-    else:
-        src, dst, new = slice(0, n + delta), slice(-delta, None), slice(0, -delta)
-    if axis == 0:
-        store[:, dst] = store[:, src]
-        store[0, new] = 0.0
-        store[1, new] = -np.inf
-    else:
-        store[:, :, dst] = store[:, :, src]
-        store[0, :, new] = 0.0
-        store[1, :, new] = -np.inf
+    si, ti, ni = _spans(di, n)
+    sj, tj, nj = _spans(dj, n)
+    np.multiply(src[0, si, sj], factor, out=dst[0, ti, tj])
+    dst[1, ti, tj] = src[1, si, sj]
+    dst[0, ni] = 0.0
+    dst[1, ni] = -np.inf
+    dst[0, :, nj] = 0.0
+    dst[1, :, nj] = -np.inf
 
 
 class CertaintyGrid:
@@ -64,6 +67,7 @@ class CertaintyGrid:
         "_hits",
         "_inv_cell",
         "_origin_m",
+        "_spare",
         "_store",
         "_w",
         "cell_size_m",
@@ -81,12 +85,14 @@ class CertaintyGrid:
         self.cv_max = float(cv_max)
         self._w = int(window_cells)
         self._half = self._w // 2
-        # one block, so one slice copy shifts both: [0] certainty, [1] time of the last hit
+        # one block, so one slice copy shifts both: [0] certainty, [1] time of the last hit;
+        # a shift copies it into the spare block, which then becomes the grid (no overlap)
         self._store: FloatArray = np.zeros((2, self._w, self._w))
         self._store[1] = -np.inf  # never hit
+        self._spare: FloatArray = self._store.copy()
         self.cv: FloatArray = self._store[0]
         self.stamp: FloatArray = self._store[1]
-        # the same storage as flat vectors (views: the shift moves them too)
+        # the same storage as flat vectors
         self.cv_flat: FloatArray = self.cv.reshape(-1)
         self.stamp_flat: FloatArray = self.stamp.reshape(-1)
         self._inv_cell = 1.0 / self.cell_size_m
@@ -121,12 +127,15 @@ class CertaintyGrid:
         self._center = None
         self._hits.clear()
 
-    def recenter(self, x: float, y: float) -> tuple[int, int]:
-        """Move the window centre to the cell of (x, y), shifting the contents with it."""
+    def recenter(self, x: float, y: float, decay: float = 1.0) -> tuple[int, int]:
+        """Move the window centre to the cell of (x, y), shifting the contents with it; then
+        multiply every cell by ``decay`` (the time decay; 1: none)."""
         cs = self.cell_size_m
         ci, cj = math.floor(x / cs), math.floor(y / cs)  # cell_of
         old = self._center
         if old == (ci, cj):
+            if decay != 1.0:
+                self.cv *= decay
             return ci, cj
         self._center = (ci, cj)
         h = self._half
@@ -135,10 +144,10 @@ class CertaintyGrid:
             self.cv.fill(0.0)
             self.stamp.fill(-np.inf)
             return ci, cj
-        if ci != old[0]:
-            _shift(self._store, ci - old[0], 0)
-        if cj != old[1]:
-            _shift(self._store, cj - old[1], 1)
+        _shift_into(self._store, self._spare, ci - old[0], cj - old[1], decay)
+        self._store, self._spare = self._spare, self._store
+        self.cv, self.stamp = self._store[0], self._store[1]
+        self.cv_flat, self.stamp_flat = self.cv.reshape(-1), self.stamp.reshape(-1)
         return ci, cj
 
     def flat_offsets(self, di: IntArray, dj: IntArray) -> IntArray:

@@ -91,9 +91,7 @@ class GridMapper:
         cells before the hit as usual but add no ΔCV.
         """
         grid = self._grid
-        grid.recenter(x, y)
-        if self.decaying:
-            grid.decay(math.exp(-dt / self._decay_tau_s))
+        grid.recenter(x, y, math.exp(-dt / self._decay_tau_s) if self.decaying else 1.0)
         zq = (complex(x, y) - grid.origin_m) * self._inv_cell  # robot centre, window cell units
         uq = (u * self._inv_cell).view(np.float64)  # ray directions in cell units: x0, y0, x1, …
         d, flat, dcv = self._hits(ranges.tolist(), zq, uq.tolist())
