@@ -118,13 +118,13 @@ def keep_margin(occupied: BoolArray, sector: int, goal_sector: int, margin: int)
     n = int(occupied.shape[0])
     if not np.count_nonzero(occupied):
         return sector
-    occ = occupied.tolist()  # Python bools: the scans below index one at a time
-    lo = 0  # unoccupied sectors clockwise of ``sector`` within the opening
-    while not occ[(sector - lo - 1) % n]:
-        lo += 1
-    hi = 0  # ... and counter-clockwise
-    while not occ[(sector + hi + 1) % n]:
-        hi += 1
+    occ = occupied.tolist()
+    # unoccupied sectors clockwise of ``sector`` within the opening: the first occupied one in
+    # sector − 1, sector − 2, … (one list scan in C) ...
+    c = sector % n
+    lo = (occ[:c][::-1] + occ[c:][::-1]).index(True)
+    # ... and counter-clockwise: sector + 1, sector + 2, …
+    hi = (occ[c + 1 :] + occ[: c + 1]).index(True)
     a, b = sector - lo, sector + hi  # the opening, unwrapped around ``sector``
     if b - a < 2 * margin:
         return ((a + b) // 2) % n

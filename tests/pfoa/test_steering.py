@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -153,3 +155,34 @@ def test_valley_finder_matches_the_reference(
     assert (vf.free(h, 0.25) == free_sectors(h, 0.25, 3)).all()
     assert vf.is_clear(h, goal, 0.25) == is_clear(h, goal, 0.25, 4)
     assert vf.choose(h, goal, 0.25, side, margin) == choose_valley(h, goal, 0.25, 3, side, margin)
+
+
+def _opening_by_stepping(occ: list[bool], sector: int) -> tuple[int, int]:
+    n, lo, hi = len(occ), 0, 0
+    while not occ[(sector - lo - 1) % n]:
+        lo += 1
+    while not occ[(sector + hi + 1) % n]:
+        hi += 1
+    return lo, hi
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.booleans(), min_size=8, max_size=72), st.integers(0, 71), st.integers(0, 71))
+def test_keep_margin_finds_the_opening_as_a_sector_by_sector_scan(
+    occ: list[bool], sector: int, goal: int
+) -> None:
+    """keep_margin's opening (one list scan each way) is the one a sector-by-sector walk finds."""
+    n = len(occ)
+    sector, goal = sector % n, goal % n
+    occ[sector] = False
+    if not any(occ):
+        return
+    lo, hi = _opening_by_stepping(occ, sector)
+    a, b = sector - lo, sector + hi
+    for margin in (1, 3, 8):
+        if b - a < 2 * margin:
+            want = ((a + b) // 2) % n
+        else:
+            g = sector + round(math.remainder(goal - sector, n))
+            want = min(max(g, a + margin), b - margin) % n
+        assert keep_margin(np.array(occ), sector, goal, margin) == want
