@@ -118,7 +118,7 @@ def keep_margin(occupied: BoolArray, sector: int, goal_sector: int, margin: int)
     n = int(occupied.shape[0])
     if not np.count_nonzero(occupied):
         return sector
-    occ = occupied.tolist()
+    occ: list[bool] = occupied.tolist()
     # unoccupied sectors clockwise of ``sector`` within the opening: the first occupied one in
     # sector − 1, sector − 2, … (one list scan in C) ...
     c = sector % n
