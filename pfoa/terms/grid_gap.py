@@ -110,33 +110,67 @@ class GridGapRepulsion:
     def blend(
         self, x: float, y: float, yaw: float, ranges: FloatArray, occ: BoolArray
     ) -> tuple[float, float]:
-        """The soft-nearest-cell term for the occupied near cells ``occ``."""
+        """The soft-nearest-cell term for the occupied near cells ``occ``.
+
+        The cells' offsets, distances and bearings in numpy, the few cells' weights and eq. 8
+        terms in Python floats (the same operations; cheaper than numpy's per-call overhead),
+        the sums in numpy.
+        """
         center = self._grid.center_cell
         assert center is not None
-        cs = self._cell_m
+        cs, r0 = self._cell_m, self._radius_m
         idx = occ.nonzero()[0]
         cx = self._near_dx[idx] + ((center[0] + 0.5) * cs - x)
         cy = self._near_dy[idx] + ((center[1] + 0.5) * cs - y)
-        dist = np.hypot(cx, cy)
-        d = dist - self._radius_m
-        d_near = float(d.min())
+        dist_all = np.hypot(cx, cy).tolist()
+        d_all = [v - r0 for v in dist_all]  # from the robot's surface
+        d_near = min(d_all)
         if d_near >= self._reach_m:
             return 0.0, 0.0
-        sel = ((d < d_near + self._blend_m) & (dist > 1e-9)).nonzero()[0]
-        if sel.size == 0:
+        lim = d_near + self._blend_m
+        sel = [
+            k for k, (d, r) in enumerate(zip(d_all, dist_all, strict=True)) if d < lim and r > 1e-9
+        ]
+        if not sel:
             return 0.0, 0.0
-        cx, cy, dist, d = cx[sel], cy[sel], dist[sel], d[sel]
-        w = 1.0 - (d - d_near) / self._blend_m
-        rel = (np.arctan2(cy, cx) - yaw) % (2.0 * math.pi)
-        ray = np.rint(rel / self._spacing_rad).astype(np.intp) % self._n_ir
-        unseen = ranges.take(ray) > d + cs  # else the nearest ray sees it: eq. 8 has it
-        nearest = unseen[d <= d_near + 1e-9]
-        if np.count_nonzero(nearest) != nearest.shape[0]:
+        cxl, cyl = cx.tolist(), cy.tolist()
+        cxs, cys = [cxl[k] for k in sel], [cyl[k] for k in sel]
+        bearing = np.arctan2(np.array(cys), np.array(cxs)).tolist()
+        dist, d = [dist_all[k] for k in sel], [d_all[k] for k in sel]
+        return self._terms(yaw, ranges.tolist(), cxs, cys, dist, d, bearing, d_near)
+
+    def _terms(
+        self,
+        yaw: float,
+        ranges: list[float],
+        cx: list[float],
+        cy: list[float],
+        dist: list[float],
+        d: list[float],
+        bearing: list[float],
+        d_near: float,
+    ) -> tuple[float, float]:
+        """Σᵢ wᵢ·k_rep·(1/dᵢ − 1/d₀)/dᵢ²·r̂ᵢ / Σᵢ wᵢ (eq. 8 per cell) over the blended cells,
+        wᵢ = 1 − (dᵢ − d_near)/blend; none when a ray sees a nearest cell."""
+        cs, sp, n_ir, two_pi = self._cell_m, self._spacing_rad, self._n_ir, 2.0 * math.pi
+        # the ray nearest each cell's bearing; unseen: it reads beyond the cell
+        unseen = [
+            ranges[round(((b - yaw) % two_pi) / sp) % n_ir] > dk + cs
+            for b, dk in zip(bearing, d, strict=True)
+        ]
+        tie = d_near + 1e-9
+        if not all(u for u, dk in zip(unseen, d, strict=True) if dk <= tie):
             # a ray sees a nearest obstacle: eq. 8 has it (as P9); every cell tied for nearest
             # is asked, so a scene and its mirror image get mirrored terms
             return 0.0, 0.0
-        d0 = self._d0_m
-        dc = np.maximum(d, self._d_min_m)
-        mag = np.where(unseen & (dc < d0), eq8_magnitude(dc, self._k_rep, d0), 0.0)
-        scale = w * mag / (dist * float(w.sum()))
-        return float((scale * cx).sum()), float((scale * cy).sum())
+        blend, d0, d_min, k_rep = self._blend_m, self._d0_m, self._d_min_m, self._k_rep
+        w = [1.0 - (dk - d_near) / blend for dk in d]
+        mag = []
+        for u, dk in zip(unseen, d, strict=True):
+            dc = max(dk, d_min)
+            mag.append(eq8_magnitude(dc, k_rep, d0) if u and dc < d0 else 0.0)  # eq. 8
+        w_sum = float(np.array(w).sum())
+        scale = [wk * mk / (rk * w_sum) for wk, mk, rk in zip(w, mag, dist, strict=True)]
+        fx = float(np.array([sk * ck for sk, ck in zip(scale, cx, strict=True)]).sum())
+        fy = float(np.array([sk * ck for sk, ck in zip(scale, cy, strict=True)]).sum())
+        return fx, fy

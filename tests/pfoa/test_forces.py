@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pfoa import PFOAParams, Planner, RobotParams
-from pfoa.equations import eq7_attractive_force, eq8_repulsive_force
+from pfoa.equations import eq7_attractive_force, eq8_magnitude, eq8_repulsive_force
 from pfoa.forces import (
     attraction,
     goal_fade,
@@ -297,3 +297,66 @@ def test_grid_repulsion_ignores_cells_not_hit_lately() -> None:
     for _ in range(10):
         aged = paper.step([INF] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
     assert aged.diagnostics.f_rep > 0.1  # paper mode: any age
+
+
+def _blend_in_numpy(
+    term: GridGapRepulsion, x: float, y: float, yaw: float, ranges: np.ndarray, occ: np.ndarray
+) -> tuple[float, float]:
+    """The soft-nearest-cell term written out in numpy over the occupied near cells."""
+    center = term._grid.center_cell
+    assert center is not None
+    cs = term._cell_m
+    idx = occ.nonzero()[0]
+    cx = term._near_dx[idx] + ((center[0] + 0.5) * cs - x)
+    cy = term._near_dy[idx] + ((center[1] + 0.5) * cs - y)
+    dist = np.hypot(cx, cy)
+    d = dist - term._radius_m
+    d_near = float(d.min())
+    if d_near >= term._reach_m:
+        return 0.0, 0.0
+    sel = ((d < d_near + term._blend_m) & (dist > 1e-9)).nonzero()[0]
+    if sel.size == 0:
+        return 0.0, 0.0
+    cx, cy, dist, d = cx[sel], cy[sel], dist[sel], d[sel]
+    w = 1.0 - (d - d_near) / term._blend_m
+    rel = (np.arctan2(cy, cx) - yaw) % (2.0 * math.pi)
+    ray = np.rint(rel / term._spacing_rad).astype(np.intp) % term._n_ir
+    unseen = ranges.take(ray) > d + cs
+    nearest = unseen[d <= d_near + 1e-9]
+    if np.count_nonzero(nearest) != nearest.shape[0]:
+        return 0.0, 0.0
+    d0 = term._d0_m
+    dc = np.maximum(d, term._d_min_m)
+    mag = np.where(unseen & (dc < d0), eq8_magnitude(dc, term._k_rep, d0), 0.0)
+    scale = w * mag / (dist * float(w.sum()))
+    return float((scale * cx).sum()), float((scale * cy).sum())
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.floats(0.0, 0.0999),
+    st.floats(0.0, 0.0999),
+    st.floats(-math.pi, math.pi),
+    st.integers(0, 2**32 - 1),
+)
+def test_grid_term_equals_the_term_written_out_in_numpy(
+    fx: float, fy: float, yaw: float, seed: int
+) -> None:
+    """The gap-filling term (numpy for the cells, Python floats for the few blended ones) gives
+    the very bits of the same formula over numpy arrays."""
+    params = PFOAParams(grid=GridParams(time_decay=False, ray_clearing=False))
+    pl = Planner(params)
+    x, y = 3.0 + fx, 4.0 + fy
+    pl.step([INF] * 9, (x, y, yaw), (9.0, 9.0), 0.05)
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 12))
+    a, r = rng.uniform(-math.pi, math.pi, n), rng.uniform(0.2, 0.9, n)
+    pl.grid.add_hits(x + r * np.cos(a), y + r * np.sin(a), np.full(n, 0.5), t=0.05)
+    pl._s.histogram.gather(pl.grid)
+    ranges = rng.choice([0.2, 0.5, 1.0, INF], 9)
+    term = _grid_term(pl)
+    occ = term._occupied(0.05)
+    if occ is None or not occ.any():
+        return
+    got = term.blend(x, y, yaw, ranges, occ)
+    assert got == _blend_in_numpy(term, x, y, yaw, ranges, occ)
