@@ -31,6 +31,9 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 ComplexArray = npt.NDArray[np.complex128]
 
+# a cleared cell, for both layers of the store: certainty 0, never hit
+_CLEARED: FloatArray = np.array([0.0, -np.inf]).reshape(2, 1, 1)
+
 
 def _spans(delta: int, n: int) -> tuple[slice, slice, slice]:
     """Source, destination and entering slices of a shift by −delta cells along one axis
@@ -45,17 +48,19 @@ def _shift_into(src: FloatArray, dst: FloatArray, di: int, dj: int, factor: floa
     (the time decay, 1: none); the cells that enter are cleared (certainty 0, never hit)."""
     n = src.shape[1]
     if abs(di) >= n or abs(dj) >= n:
-        dst[0] = 0.0
-        dst[1] = -np.inf
+        dst[:] = _CLEARED
         return
     si, ti, ni = _spans(di, n)
     sj, tj, nj = _spans(dj, n)
-    np.multiply(src[0, si, sj], factor, out=dst[0, ti, tj])
-    dst[1, ti, tj] = src[1, si, sj]
-    dst[0, ni] = 0.0
-    dst[1, ni] = -np.inf
-    dst[0, :, nj] = 0.0
-    dst[1, :, nj] = -np.inf
+    if factor == 1.0:
+        dst[:, ti, tj] = src[:, si, sj]
+    else:
+        np.multiply(src[0, si, sj], factor, out=dst[0, ti, tj])
+        dst[1, ti, tj] = src[1, si, sj]
+    if di:
+        dst[:, ni] = _CLEARED
+    if dj:
+        dst[:, :, nj] = _CLEARED
 
 
 class CertaintyGrid:
