@@ -31,28 +31,36 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 ComplexArray = npt.NDArray[np.complex128]
 
+# a cleared cell, for both layers of the store: certainty 0, never hit
+_CLEARED: FloatArray = np.array([0.0, -np.inf]).reshape(2, 1, 1)
 
-def _shift(store: FloatArray, delta: int, axis: int) -> None:
-    """Shift the (2, W, W) store by −delta cells along grid ``axis`` (0: i, 1: j) in place —
-    content moves toward index 0 for delta > 0 — and clear what enters (certainty 0, never hit).
-    """
-    n = store.shape[axis + 1]
-    if abs(delta) >= n:
-        store[0] = 0.0
-        store[1] = -np.inf
+
+def _spans(delta: int, n: int) -> tuple[slice, slice, slice]:
+    """Source, destination and entering slices of a shift by −delta cells along one axis
+    (|delta| < n; content moves toward index 0 for delta > 0)."""
+    if delta >= 0:
+        return slice(delta, None), slice(0, n - delta), slice(n - delta, None)
+    return slice(0, n + delta), slice(-delta, None), slice(0, -delta)
+
+
+def _shift_into(src: FloatArray, dst: FloatArray, di: int, dj: int, factor: float) -> None:
+    """``dst`` = the (2, W, W) ``src`` shifted by (−di, −dj) cells, its certainty × ``factor``
+    (the time decay, 1: none); the cells that enter are cleared (certainty 0, never hit)."""
+    n = src.shape[1]
+    if abs(di) >= n or abs(dj) >= n:
+        dst[:] = _CLEARED
         return
-    if delta > 0:
-        src, dst, new = slice(delta, None), slice(0, n - delta), slice(n - delta, None)
+    si, ti, ni = _spans(di, n)
+    sj, tj, nj = _spans(dj, n)
+    if factor == 1.0:
+        dst[:, ti, tj] = src[:, si, sj]
     else:
-        src, dst, new = slice(0, n + delta), slice(-delta, None), slice(0, -delta)
-    if axis == 0:
-        store[:, dst] = store[:, src]
-        store[0, new] = 0.0
-        store[1, new] = -np.inf
-    else:
-        store[:, :, dst] = store[:, :, src]
-        store[0, :, new] = 0.0
-        store[1, :, new] = -np.inf
+        np.multiply(src[0, si, sj], factor, out=dst[0, ti, tj])
+        dst[1, ti, tj] = src[1, si, sj]
+    if di:
+        dst[:, ni] = _CLEARED
+    if dj:
+        dst[:, :, nj] = _CLEARED
 
 
 class CertaintyGrid:
@@ -62,13 +70,17 @@ class CertaintyGrid:
         "_center",
         "_half",
         "_hits",
+        "_inv_cell",
         "_origin_m",
+        "_spare",
         "_store",
         "_w",
         "cell_size_m",
         "cv",
+        "cv_flat",
         "cv_max",
         "stamp",
+        "stamp_flat",
     )
 
     def __init__(self, cell_size_m: float, window_cells: int, cv_max: float) -> None:
@@ -78,16 +90,22 @@ class CertaintyGrid:
         self.cv_max = float(cv_max)
         self._w = int(window_cells)
         self._half = self._w // 2
-        # one block, so one slice copy shifts both: [0] certainty, [1] time of the last hit
+        # one block, so one slice copy shifts both: [0] certainty, [1] time of the last hit;
+        # a shift copies it into the spare block, which then becomes the grid (no overlap)
         self._store: FloatArray = np.zeros((2, self._w, self._w))
         self._store[1] = -np.inf  # never hit
+        self._spare: FloatArray = self._store.copy()
         self.cv: FloatArray = self._store[0]
         self.stamp: FloatArray = self._store[1]
+        # the same storage as flat vectors
+        self.cv_flat: FloatArray = self.cv.reshape(-1)
+        self.stamp_flat: FloatArray = self.stamp.reshape(-1)
+        self._inv_cell = 1.0 / self.cell_size_m
         self._center: tuple[int, int] | None = None
         self._origin_m = 0j  # field position of the window's lower-left corner, x + iy
-        # storage flat indices of the cells hit (ΔCV > 0) since take_hits, one array per update,
+        # storage flat indices of the cells hit (ΔCV > 0) since take_hits, one list per update,
         # with the window's origin cell then
-        self._hits: list[tuple[IntArray, int, int]] = []
+        self._hits: list[tuple[list[int], int, int]] = []
 
     # --- window ----------------------------------------------------------------------
     @property
@@ -114,23 +132,27 @@ class CertaintyGrid:
         self._center = None
         self._hits.clear()
 
-    def recenter(self, x: float, y: float) -> tuple[int, int]:
-        """Move the window centre to the cell of (x, y), shifting the contents with it."""
-        ci, cj = self.cell_of(x, y)
+    def recenter(self, x: float, y: float, decay: float = 1.0) -> tuple[int, int]:
+        """Move the window centre to the cell of (x, y), shifting the contents with it; then
+        multiply every cell by ``decay`` (the time decay; 1: none)."""
+        cs = self.cell_size_m
+        ci, cj = math.floor(x / cs), math.floor(y / cs)  # cell_of
         old = self._center
         if old == (ci, cj):
+            if decay != 1.0:
+                self.cv *= decay
             return ci, cj
         self._center = (ci, cj)
-        cs, h = self.cell_size_m, self._half
+        h = self._half
         self._origin_m = complex((ci - h) * cs, (cj - h) * cs)
         if old is None:
             self.cv.fill(0.0)
             self.stamp.fill(-np.inf)
             return ci, cj
-        if ci != old[0]:
-            _shift(self._store, ci - old[0], 0)
-        if cj != old[1]:
-            _shift(self._store, cj - old[1], 1)
+        _shift_into(self._store, self._spare, ci - old[0], cj - old[1], decay)
+        self._store, self._spare = self._spare, self._store
+        self.cv, self.stamp = self._store[0], self._store[1]
+        self.cv_flat, self.stamp_flat = self.cv.reshape(-1), self.stamp.reshape(-1)
         return ci, cj
 
     def flat_offsets(self, di: IntArray, dj: IntArray) -> IntArray:
@@ -180,8 +202,8 @@ class CertaintyGrid:
             keep = self._inside(pts)
             pts, delta_cv = pts[keep], delta_cv[keep]
         flat = self._flat_of_points(pts)
-        self._keep_hits(flat[delta_cv > 0.0])
-        cells = self.cv.reshape(-1)
+        self._keep_hits(flat[delta_cv > 0.0].tolist())
+        cells = self.cv_flat
         np.add.at(cells, flat, delta_cv)
         cells[flat] = np.minimum(cells[flat], self.cv_max)
         if t is not None:
@@ -198,8 +220,8 @@ class CertaintyGrid:
         cells = self.cv.reshape(-1)
         cells[flat] = cells[flat] * factor  # duplicates: assigned once, so each cell once
 
-    def _keep_hits(self, flat: IntArray) -> None:
-        if flat.size and self._center is not None:
+    def _keep_hits(self, flat: list[int]) -> None:
+        if flat and self._center is not None:
             self._hits.append((flat, self._center[0] - self._half, self._center[1] - self._half))
 
     def take_hits(self) -> list[tuple[int, int]]:
@@ -209,7 +231,7 @@ class CertaintyGrid:
         out: list[tuple[int, int]] = []
         w = self._w
         for flat, i0, j0 in self._hits:
-            for f in flat.tolist():
+            for f in flat:
                 i, j = divmod(f, w)
                 out.append((i + i0, j + j0))
         self._hits.clear()
@@ -233,28 +255,49 @@ class CertaintyGrid:
         """One step's ray clearing then hits (``scale_points`` then ``add_points``), with the
         points already in window cell units: q = (p − origin) / cell, every q in [0, W)².
 
-        ``distinct_hits``: the caller guarantees the hit cells are distinct (the planner checks
-        that its rays' hits are always more than a cell diagonal apart), which lets ΔCV be added
-        without ``np.add.at``.  ``t``: stamp the hit cells (those with ΔCV > 0) with this time.
-        The hit cells with ΔCV > 0 are kept for :meth:`take_hits`.
+        :meth:`scale_flat` then :meth:`add_flat` on the cells holding the points.
         """
         w = self._w
-        cells = self.cv.reshape(-1)
         if clear_q.shape[0]:
             ij = np.ascontiguousarray(clear_q).view(np.float64).astype(np.intp)
-            cells[ij[0::2] * w + ij[1::2]] *= factor  # duplicates: each cell scaled once
+            self.scale_flat(ij[0::2] * w + ij[1::2], factor)
         if hit_q.shape[0]:
             ij = np.ascontiguousarray(hit_q).view(np.float64).astype(np.intp)
             fh = ij[0::2] * w + ij[1::2]
-            if distinct_hits:
-                cells[fh] = np.minimum(cells[fh] + delta_cv, self.cv_max)
-            else:
-                np.add.at(cells, fh, delta_cv)
-                cells[fh] = np.minimum(cells[fh], self.cv_max)
-            hit = fh[delta_cv > 0.0]
-            self._keep_hits(hit)
-            if t is not None:
-                self.stamp.reshape(-1)[hit] = t
+            self.add_flat(fh.tolist(), delta_cv.tolist(), distinct=distinct_hits, t=t)
+
+    def scale_flat(self, flat: IntArray, factor: float) -> None:
+        """Multiply the cells at storage flat indices ``flat`` by ``factor`` (each cell once,
+        duplicates or not)."""
+        cells = self.cv_flat
+        cells[flat] *= factor  # duplicates: each cell scaled once
+
+    def add_flat(
+        self, flat: list[int], delta_cv: list[float], *, distinct: bool, t: float | None
+    ) -> None:
+        """Eq. 10's ΔCV added at the cells at storage flat indices ``flat``, capped at CV_max.
+
+        ``distinct``: the caller guarantees the cells are distinct (the planner checks that its
+        rays' hits are always more than a cell diagonal apart): then a plain loop over the few
+        cells, else ``np.add.at``.  ``t``: stamp the hit cells (those with ΔCV > 0) with this
+        time.  The hit cells with ΔCV > 0 are kept for :meth:`take_hits`.
+        """
+        cells, cap = self.cv_flat, self.cv_max
+        # a cell with ΔCV = 0 keeps its value (it is ≤ CV_max): only the hit cells change
+        hit = [f for f, dv in zip(flat, delta_cv, strict=True) if dv > 0.0]
+        if distinct:
+            for f, dv in zip(flat, delta_cv, strict=True):
+                if dv > 0.0:
+                    cells[f] = min(cells.item(f) + dv, cap)
+        elif hit:
+            fh = np.array(flat, dtype=np.intp)
+            np.add.at(cells, fh, np.array(delta_cv, dtype=np.float64))
+            cells[fh] = np.minimum(cells[fh], cap)
+        self._keep_hits(hit)
+        if t is not None:
+            stamps = self.stamp_flat
+            for f in hit:
+                stamps[f] = t
 
     def add_hits(
         self, hx: FloatArray, hy: FloatArray, delta_cv: FloatArray, t: float | None = None
