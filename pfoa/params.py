@@ -278,10 +278,9 @@ class PFOAParams:
     histogram: HistogramParams = field(default_factory=HistogramParams)
     steering: SteeringParams = field(default_factory=SteeringParams)
     motion: MotionParams = field(default_factory=MotionParams)
-    # fleet awareness: the other robots handed to the step as peers (pfoa.peers); not the
-    # paper's.  Off by default: measured mixed (docs/results.md §8.2), and a two-robot corridor
-    # swap that arrives without it does not with it
-    peers: PeerParams = field(default_factory=lambda: PeerParams(enabled=False))
+    # fleet awareness: the other robots handed to the step as peers (pfoa.peers, pfoa.orca);
+    # not the paper's: on in the soccer scenes, off in paper mode (:meth:`paper_mode`)
+    peers: PeerParams = field(default_factory=PeerParams)
     route: RouteParams = field(default_factory=RouteParams)  # the route stage (off: the paper's)
 
     def __post_init__(self) -> None:

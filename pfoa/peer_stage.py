@@ -9,9 +9,10 @@ enough, see :func:`pfoa.peers.usable`):
 2. :meth:`PeerStage.forget` — the cells under each peer's body are emptied, so that what the grid
    learnt of a robot before it was tracked (or while it was not: stale, uncertain) does not
    outlive it;
-3. :meth:`PeerStage.force` — the push of :func:`pfoa.peers.peers_force` (time-to-collision
-   repulsion plus the keep-right rule), scaled by ``scale`` (the planner passes its saturated
-   attraction, so a collision predicted in about a second pushes as hard as the goal pulls).
+3. :meth:`PeerStage.velocity` — the reciprocal velocity layer (:mod:`pfoa.orca`): the
+   velocity the planner's forces ask for is replaced by the nearest one that keeps clear of
+   every peer for the horizon (each robot taking half of the avoidance, keep right in a
+   symmetric encounter), within ``max_speed_mps``.
 
 A peer that is not usable is ignored by all three: it stays an IR obstacle, in the grid like any
 other.  With no peers the stage changes nothing.
@@ -25,7 +26,8 @@ import numpy as np
 import numpy.typing as npt
 
 from pfoa.grid import CertaintyGrid
-from pfoa.peers import Peer, PeerParams, body_cells, explained_points, peers_force, usable
+from pfoa.orca import orca_velocity
+from pfoa.peers import Peer, PeerParams, body_cells, explained_points, usable
 
 __all__ = ["PeerStage"]
 
@@ -34,15 +36,21 @@ BoolArray = npt.NDArray[np.bool_]
 
 
 class PeerStage:
-    """The peers of one planner step: grid mask, grid forgetting and the peer force."""
+    """The peers of one planner step: grid mask, grid forgetting and the velocity layer."""
 
-    __slots__ = ("_peers", "params", "radius_m", "scale")
+    __slots__ = ("_discs", "_peers", "_sides", "max_speed_mps", "params", "radius_m")
 
-    def __init__(self, params: PeerParams, radius_m: float, scale: float) -> None:
+    def __init__(self, params: PeerParams, radius_m: float, max_speed_mps: float) -> None:
         self.params = params
         self.radius_m = float(radius_m)
-        self.scale = float(scale)
+        self.max_speed_mps = float(max_speed_mps)
         self._peers: tuple[Peer, ...] = ()
+        self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
+        self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
+
+    def reset(self) -> None:
+        """Forget the committed sides."""
+        self._sides = {}
 
     @property
     def peers(self) -> tuple[Peer, ...]:
@@ -52,6 +60,9 @@ class PeerStage:
     def begin(self, peers: Sequence[Peer]) -> tuple[Peer, ...]:
         """Start a step: keep the usable peers (in the given order)."""
         self._peers = tuple(p for p in peers if usable(p, self.params))
+        self._discs = tuple(
+            (p.x_now_m, p.y_now_m, p.vx_mps, p.vy_mps, p.radius_m) for p in self._peers
+        )
         return self._peers
 
     def explained_rays(
@@ -84,10 +95,36 @@ class PeerStage:
             if ii.size:
                 grid.scale_points((ii + 0.5) * cs + 1j * ((jj + 0.5) * cs), 0.0)
 
-    def force(self, x_m: float, y_m: float, vx_mps: float, vy_mps: float) -> tuple[float, float]:
-        """The push away from the peers: scale · Σ (F_ttc + F_side), from the robot's position
-        and its velocity (the planner's last command)."""
-        if not self._peers:
-            return 0.0, 0.0
-        fx, fy = peers_force(x_m, y_m, vx_mps, vy_mps, self.radius_m, self._peers, self.params)
-        return self.scale * fx, self.scale * fy
+    def velocity(
+        self,
+        x_m: float,
+        y_m: float,
+        pref_vx: float,
+        pref_vy: float,
+        v_now: tuple[float, float],
+        dt_s: float,
+    ) -> tuple[float, float]:
+        """The velocity nearest to the preferred one that keeps clear of this step's peers
+        (:func:`pfoa.orca.orca_velocity`; ``v_now``: the robot's velocity, its last command);
+        the preferred one itself when there is no peer.  A side chosen for a peer (by its id)
+        is kept while the encounter lasts (:func:`pfoa.orca.encounter_side`)."""
+        if not self._discs:
+            return pref_vx, pref_vy
+        peers = self._peers
+        known = [self._sides.get(p.id, 0) if p.id else 0 for p in peers]
+        vx, vy, _, sides = orca_velocity(
+            x_m,
+            y_m,
+            v_now[0],
+            v_now[1],
+            self.radius_m,
+            pref_vx,
+            pref_vy,
+            self._discs,
+            self.params.orca,
+            self.max_speed_mps,
+            dt_s,
+            known,
+        )
+        self._sides = {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k}
+        return vx, vy

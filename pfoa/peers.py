@@ -25,11 +25,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
+
+from pfoa.orca import OrcaParams
 
 if TYPE_CHECKING:
     from pfoa.command import Command
@@ -103,6 +105,8 @@ class PeerParams:
       used (:func:`usable`, :func:`peer_from_estimate`).
     - ``mask_margin_m``: IR hits / grid cells within the peer's radius plus this are explained by
       its body (:func:`explained_points`, :func:`body_cells`).
+    - ``orca``: the planner's reciprocal velocity layer (:mod:`pfoa.orca`), which is what a
+      planner does with its peers; the force terms above are the prediction geometry.
     """
 
     enabled: bool = True
@@ -115,6 +119,7 @@ class PeerParams:
     max_age_s: float = 0.5
     max_position_sigma_m: float = 0.25
     mask_margin_m: float = 0.10
+    orca: OrcaParams = field(default_factory=OrcaParams)
 
     def __post_init__(self) -> None:
         for name in ("horizon_s", "ttc_softening_s", "max_age_s", "max_position_sigma_m"):

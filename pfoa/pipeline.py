@@ -72,7 +72,7 @@ class Stages:
     slowdown_radius_m: float
     max_speed_mps: float
     full_speed_force: float
-    # fleet awareness (pfoa.peer_stage): peers kept out of the grid, TTC + keep right; None: off
+    # fleet awareness (pfoa.peer_stage): peers kept out of the grid, ORCA velocities; None: off
     peers: PeerStage | None
 
     def terms(self) -> tuple[ForceTerm, ...]:
@@ -145,9 +145,5 @@ def build_stages(p: PFOAParams) -> Stages:
         slowdown_radius_m=m.slowdown_radius_m,
         max_speed_mps=m.max_speed_mps,
         full_speed_force=f.k_att * m.slowdown_radius_m,
-        peers=(
-            PeerStage(p.peers, p.robot.radius_m, f.k_att * (f.att_saturation_m or 1.0))
-            if p.peers.enabled
-            else None
-        ),
+        peers=(PeerStage(p.peers, p.robot.radius_m, m.max_speed_mps) if p.peers.enabled else None),
     )

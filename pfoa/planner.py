@@ -125,6 +125,8 @@ class Planner:
         s.position.reset()
         if s.route is not None:
             s.route.reset()
+        if s.peers is not None:
+            s.peers.reset()
         self._ctx = StepContext()
         self._t = 0.0
         self._goal = None
@@ -153,9 +155,6 @@ class Planner:
         g = goal_fade(ctx.goal_dist_m, s.goal_fade_m)
         ctx.f_rep = (frx * g, fry * g)
         frx, fry = s.weighting.force(ctx)  # eq. 14's F'_rep
-        if s.peers is not None:  # the peers' push, undelayed, neither faded nor weighted
-            px, py = s.peers.force(ctx.x_m, ctx.y_m, *ctx.v_prev)
-            frx, fry = frx - px, fry - py
         if s.pass_through is not None:
             frx, fry = _pass_through(frx, fry, ctx, *s.pass_through)
         damp_x, damp_y = s.damping.force(ctx)
@@ -178,6 +177,8 @@ class Planner:
         dx_, dy_ = driving_force(ang, ctx.f_att_norm, (frx, fry, damp_x, damp_y), (ftx, fty))
         v = travel_velocity(dx_, dy_, s.max_speed_mps, s.full_speed_force)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
+        if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
+            vx, vy = s.peers.velocity(ctx.x_m, ctx.y_m, vx, vy, ctx.v_prev, dt)
         diag = self._diagnostics(s.modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))
         cmd = s.command.build(vx, vy, ctx.omega_radps, ctx.yaw_rad, diag)
         ctx.v_prev = (cmd.vx, cmd.vy)
@@ -201,10 +202,13 @@ class Planner:
         self._t += dt
         t = self._t
         u = s.ir_body * complex(math.cos(yaw), math.sin(yaw))  # field-frame ray directions
+        seen = ranges  # the readings the force terms repel from (a peer's: the velocity layer's)
         if s.peers is not None and s.peers.begin(peers):
             explained = s.peers.explained_rays(ranges, x, y, u.real, u.imag)
             s.mapper.update(ranges, x, y, u, dt, t, explained)
             s.peers.forget(s.grid)
+            if explained is not None and explained.any():
+                seen = np.where(explained, math.inf, ranges)
         else:
             s.mapper.update(ranges, x, y, u, dt, t)
         # the attraction's target: the goal, or the route's look-ahead point
@@ -225,7 +229,7 @@ class Planner:
         # the heading target's body bearing: e_θ is the error to the swept target (H5), less the
         # sweep
         ctx.goal_bearing_rad = wrap_angle(hs.e_theta_rad - sweep)
-        ctx.ranges_m = ranges
+        ctx.ranges_m = seen
         xy = u.view(np.float64).tolist()  # x0, y0, x1, y1, …
         ctx.ray_x, ctx.ray_y = xy[0::2], xy[1::2]
         ctx.peers = peers if type(peers) is tuple else tuple(peers)

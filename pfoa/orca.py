@@ -1,0 +1,407 @@
+"""A reciprocal velocity layer: optimal reciprocal collision avoidance (ORCA) against the peers.
+
+The planner's forces (and the route, when there is one) give a *preferred* velocity v_pref;
+this layer turns it into the velocity closest to v_pref that keeps clear of every peer for
+``horizon_s``, each robot taking its share (``responsibility``, ½) of the avoidance.  The
+method is that of van den Berg, Guy, Lin and Manocha, "Reciprocal n-body collision avoidance"
+(2011); this is an implementation written from the paper's description:
+
+1. per peer, a half-plane of admissible velocities (:func:`orca_half_plane`): with
+   p = p_peer − p_self and v = v_self − v_peer, the velocity obstacle VO^τ is the set of
+   relative velocities that bring the two discs (contact distance R) together within τ — a
+   cone from the origin tangent to the disc of radius R around p, cut off by the disc of radius
+   R/τ around p/τ.  u is the smallest change of v that takes it to the boundary of VO^τ, n̂ the
+   boundary's outward normal there; the robot's half-plane is
+
+       ORCA = { v' : (v' − (v_self + ρ·u)) · n̂ ≥ 0 },    ρ = responsibility;
+
+2. a small linear program (:func:`solve`) picks the velocity of the intersection of the
+   half-planes and the speed disc |v'| ≤ v_max nearest to v_pref (incremental 2-D LP, each
+   constraint added in order; when the half-planes leave nothing, the 3-D LP's answer: the
+   velocity that violates the worst of them least).
+
+**The reciprocal tie-break (keep right).**  In an exactly symmetric encounter the relative
+velocity lies on the cone's axis and the nearest boundary is the cut-off disc straight ahead:
+both robots only brake, and two robots stopped face to face have no relative velocity left to
+decide anything.  So when the encounter is symmetric — the relative velocity the robot *wants*,
+v_pref − v_peer, approaches the peer, would touch it within τ, and passes its centre by less
+than ``symmetry_band_m`` on the left — the half-plane is taken on the cone's right leg
+(the tangent clockwise of p), whatever the current relative velocity: the robot sidesteps to its
+right.  For the peer all of p, v and v_pref − v_self change sign, so det(p, ·) does not: both
+decide the same, each moves to its own right, and they pass (a head-on pair, a circle swap, a
+corridor).
+
+Vectors are plain float pairs (a step has a few peers; numpy's per-call cost would dominate).
+A half-plane is a point on its boundary line and the line's unit direction; the admissible side
+is the left of the direction (det(d, v − q) ≥ 0).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+__all__ = [
+    "HalfPlane",
+    "OrcaParams",
+    "encounter_side",
+    "keep_lane",
+    "orca_half_plane",
+    "orca_velocity",
+    "solve",
+]
+
+_EPS = 1e-9
+
+
+@dataclass(frozen=True, slots=True)
+class OrcaParams:
+    """Parameters of the reciprocal velocity layer (none is in the PFOA paper).
+
+    - ``horizon_s``: τ, the velocity obstacle's time horizon (collisions later than this are
+      not avoided yet).
+    - ``responsibility``: ρ, the robot's share of the avoidance (½: both robots run the layer).
+    - ``margin_m``: added to the two radii for the contact distance R.
+    - ``symmetry_band_m``: the keep-right rule applies while the wanted relative motion passes
+      the peer's centre by less than this on the left.
+    - ``range_m``: peers whose surface is farther than this are left out.
+    - ``keep_lane``: while a side is committed, the preferred velocity loses its part across
+      the line of centres toward the other side (:func:`keep_lane`): what pulls the robot
+      back toward the peer's lane (a corridor's walls repelling it to the middle) does not
+      undo the sidestep.
+    """
+
+    horizon_s: float = 3.0
+    responsibility: float = 0.5
+    margin_m: float = 0.10
+    symmetry_band_m: float = 0.10
+    range_m: float = 3.0
+    keep_lane: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("horizon_s", "range_m"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"OrcaParams.{name} must be finite and > 0, got {v!r}")
+        for name in ("margin_m", "symmetry_band_m"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"OrcaParams.{name} must be finite and >= 0, got {v!r}")
+        if not isinstance(self.keep_lane, bool):
+            raise ValueError(f"OrcaParams.keep_lane must be a bool, got {self.keep_lane!r}")
+        if not (0.0 < self.responsibility <= 1.0):
+            raise ValueError(
+                f"OrcaParams.responsibility must be in (0, 1], got {self.responsibility!r}"
+            )
+
+
+@dataclass(frozen=True, slots=True)
+class HalfPlane:
+    """{v : det(d, v − q) ≥ 0}: the velocities left of the line through q along unit d."""
+
+    qx: float
+    qy: float
+    dx: float
+    dy: float
+
+    def violation(self, vx: float, vy: float) -> float:
+        """How far v lies on the wrong side of the line (≤ 0: admissible)."""
+        return self.dx * (self.qy - vy) - self.dy * (self.qx - vx)
+
+
+def _det(ax: float, ay: float, bx: float, by: float) -> float:
+    return ax * by - ay * bx
+
+
+def encounter_side(
+    px: float,
+    py: float,
+    wx: float,
+    wy: float,
+    vx: float,
+    vy: float,
+    contact_m: float,
+    horizon_s: float,
+    band_m: float,
+    committed: int = 0,
+) -> int:
+    """The leg of the velocity obstacle the robot passes the peer by: +1 the right one (keep
+    right), −1 the left one, 0 none decided (ORCA's own choice).
+
+    p: the peer relative to the robot; w = v_pref − v_peer: the relative velocity the robot
+    wants; v = v_self − v_peer: the current one.  An encounter lasts while either approaches
+    the peer (w·p > 0 or v·p > 0); a side once ``committed`` is kept as long as it lasts.  A new
+    one is decided when w heads for the peer — touching it (miss distance below R) within the
+    horizon: keep right (+1) unless w passes the peer's centre by more than ``band_m`` on the
+    left (det(p, w)/|w| > band: −1).  For the peer, p, w and v all change sign and det(p, w)
+    does not: both decide the same side, each of its own motion.
+    """
+    if wx * px + wy * py <= 0.0 and vx * px + vy * py <= 0.0:
+        return 0
+    if committed:
+        return committed
+    ww = math.hypot(wx, wy)
+    if ww <= _EPS:
+        return 0
+    along = (wx * px + wy * py) / ww
+    side = _det(px, py, wx, wy) / ww  # > 0: w passes the peer's centre on its left
+    if along <= 0.0 or abs(side) >= contact_m:
+        return 0
+    if math.hypot(px, py) - contact_m > along * horizon_s:
+        return 0
+    return -1 if side > band_m else 1
+
+
+def orca_half_plane(
+    px: float,
+    py: float,
+    vx: float,
+    vy: float,
+    contact_m: float,
+    horizon_s: float,
+    dt_s: float,
+    *,
+    self_vx: float = 0.0,
+    self_vy: float = 0.0,
+    responsibility: float = 0.5,
+    leg: int = 0,
+) -> HalfPlane:
+    """The robot's ORCA half-plane for one peer.
+
+    p = (px, py): the peer's position relative to the robot; v = (vx, vy): the robot's velocity
+    relative to the peer (v_self − v_peer); R = ``contact_m``; τ = ``horizon_s``; the robot's
+    own velocity (self_vx, self_vy) places the line: q = v_self + ρ·u.
+
+    - Apart (|p| > R): w = v − p/τ.  On the cut-off disc's side (w·p < 0 and (w·p)² > R²|w|²):
+      n̂ = ŵ, u = (R/τ − |w|)·n̂.  Else on the leg v is nearer to — the left leg (counter-
+      clockwise of p) when det(p, w) > 0, the right one otherwise — with ℓ = √(|p|² − R²) its
+      direction is d = (p_x ℓ − p_y R, p_x R + p_y ℓ)/|p|² (left) or
+      −(p_x ℓ + p_y R, −p_x R + p_y ℓ)/|p|² (right), and u = (v·d)d − v.
+    - ``leg`` +1 / −1 (a side decided by :func:`encounter_side`): the right / left leg, never
+      the cut-off.
+    - Overlapping (|p| ≤ R): the cut-off of one step: w = v − p/dt, u = (R/dt − |w|)·ŵ.
+    """
+    dist_sq = px * px + py * py
+    r_sq = contact_m * contact_m
+    if dist_sq > r_sq:
+        inv_t = 1.0 / horizon_s
+        wx, wy = vx - inv_t * px, vy - inv_t * py
+        w_sq = wx * wx + wy * wy
+        dot = wx * px + wy * py
+        if leg == 0 and dot < 0.0 and dot * dot > r_sq * w_sq:
+            return _cutoff(wx, wy, contact_m * inv_t, self_vx, self_vy, responsibility)
+        ell = math.sqrt(dist_sq - r_sq)
+        if leg < 0 or (leg == 0 and _det(px, py, wx, wy) > 0.0):
+            dx = (px * ell - py * contact_m) / dist_sq
+            dy = (px * contact_m + py * ell) / dist_sq
+        else:
+            dx = -(px * ell + py * contact_m) / dist_sq
+            dy = -(-px * contact_m + py * ell) / dist_sq
+        s = vx * dx + vy * dy
+        ux, uy = s * dx - vx, s * dy - vy
+        return HalfPlane(self_vx + responsibility * ux, self_vy + responsibility * uy, dx, dy)
+    inv_dt = 1.0 / dt_s
+    wx, wy = vx - inv_dt * px, vy - inv_dt * py
+    return _cutoff(wx, wy, contact_m * inv_dt, self_vx, self_vy, responsibility)
+
+
+def _cutoff(
+    wx: float, wy: float, radius: float, self_vx: float, self_vy: float, rho: float
+) -> HalfPlane:
+    """The half-plane on a cut-off disc of ``radius`` (w from its centre to v)."""
+    wl = math.hypot(wx, wy)
+    if wl <= _EPS:  # v at the disc's centre: any normal; +x (never reached in practice)
+        nx, ny = 1.0, 0.0
+    else:
+        nx, ny = wx / wl, wy / wl
+    k = rho * (radius - wl)
+    return HalfPlane(self_vx + k * nx, self_vy + k * ny, ny, -nx)
+
+
+# ------------------------------------------------------------------------------ the LP
+
+
+def _on_line(
+    lines: Sequence[HalfPlane],
+    k: int,
+    radius: float,
+    ox: float,
+    oy: float,
+    direction: bool,
+) -> tuple[float, float] | None:
+    """The 1-D program on line k: the point of line k inside the speed disc and every earlier
+    half-plane nearest to (ox, oy) (``direction``: farthest along the unit vector (ox, oy));
+    None when that part of the line is empty."""
+    ln = lines[k]
+    dot = ln.qx * ln.dx + ln.qy * ln.dy
+    disc = dot * dot + radius * radius - (ln.qx * ln.qx + ln.qy * ln.qy)
+    if disc < 0.0:
+        return None
+    root = math.sqrt(disc)
+    lo, hi = -dot - root, -dot + root
+    for i in range(k):
+        o = lines[i]
+        den = _det(ln.dx, ln.dy, o.dx, o.dy)
+        num = _det(o.dx, o.dy, ln.qx - o.qx, ln.qy - o.qy)
+        if abs(den) <= _EPS:  # parallel
+            if num < 0.0:
+                return None
+            continue
+        t = num / den
+        if den >= 0.0:
+            hi = min(hi, t)
+        else:
+            lo = max(lo, t)
+        if lo > hi:
+            return None
+    if direction:
+        t = hi if ox * ln.dx + oy * ln.dy > 0.0 else lo
+    else:
+        t = min(max(ln.dx * (ox - ln.qx) + ln.dy * (oy - ln.qy), lo), hi)
+    return ln.qx + t * ln.dx, ln.qy + t * ln.dy
+
+
+def _program2(
+    lines: Sequence[HalfPlane], radius: float, ox: float, oy: float, direction: bool
+) -> tuple[float, float, int]:
+    """Incremental 2-D LP: (vx, vy, index of the first line that cannot be met, or len)."""
+    if direction:
+        vx, vy = ox * radius, oy * radius
+    else:
+        n = math.hypot(ox, oy)
+        vx, vy = (ox * radius / n, oy * radius / n) if n > radius else (ox, oy)
+    for k, ln in enumerate(lines):
+        if ln.violation(vx, vy) > 0.0:
+            got = _on_line(lines, k, radius, ox, oy, direction)
+            if got is None:
+                return vx, vy, k
+            vx, vy = got
+    return vx, vy, len(lines)
+
+
+def _program3(
+    lines: Sequence[HalfPlane], start: int, radius: float, vx: float, vy: float
+) -> tuple[float, float]:
+    """The 3-D LP's answer when the half-planes from ``start`` on leave nothing: the velocity
+    in the speed disc that minimises the largest violation (each line in turn, as a 2-D LP on
+    the bisectors with the earlier lines)."""
+    worst = 0.0
+    for k in range(start, len(lines)):
+        ln = lines[k]
+        if ln.violation(vx, vy) <= worst:
+            continue
+        proj: list[HalfPlane] = []
+        for j in range(k):
+            o = lines[j]
+            den = _det(ln.dx, ln.dy, o.dx, o.dy)
+            if abs(den) <= _EPS:
+                if ln.dx * o.dx + ln.dy * o.dy > 0.0:
+                    continue  # same direction: line k's constraint covers it
+                qx, qy = 0.5 * (ln.qx + o.qx), 0.5 * (ln.qy + o.qy)
+            else:
+                t = _det(o.dx, o.dy, ln.qx - o.qx, ln.qy - o.qy) / den
+                qx, qy = ln.qx + t * ln.dx, ln.qy + t * ln.dy
+            bx, by = o.dx - ln.dx, o.dy - ln.dy
+            bn = math.hypot(bx, by)
+            proj.append(HalfPlane(qx, qy, bx / bn, by / bn))
+        nx, ny, failed = _program2(proj, radius, -ln.dy, ln.dx, True)
+        if failed == len(proj):  # else rounding: keep the previous answer
+            vx, vy = nx, ny
+        worst = ln.violation(vx, vy)
+    return vx, vy
+
+
+def solve(
+    lines: Sequence[HalfPlane], pref_vx: float, pref_vy: float, max_speed_mps: float
+) -> tuple[float, float, bool]:
+    """The velocity within ``max_speed_mps`` that meets every half-plane nearest to v_pref, and
+    True; when none meets them all, the one that violates the worst least, and False."""
+    vx, vy, failed = _program2(lines, max_speed_mps, pref_vx, pref_vy, False)
+    if failed < len(lines):
+        vx, vy = _program3(lines, failed, max_speed_mps, vx, vy)
+        return vx, vy, False
+    return vx, vy, True
+
+
+# ------------------------------------------------------------------------------ the layer
+
+
+def keep_lane(px: float, py: float, side: int, vx: float, vy: float) -> tuple[float, float]:
+    """v less its part toward the wrong side of the peer at p: with ŝ = side·(p̂_y, −p̂_x) (the
+    robot's right of the line of centres for side +1), v − min(0, v·ŝ)·ŝ."""
+    n = math.hypot(px, py)
+    if side == 0 or n <= _EPS:
+        return vx, vy
+    sx, sy = side * py / n, -side * px / n
+    a = vx * sx + vy * sy
+    return (vx - a * sx, vy - a * sy) if a < 0.0 else (vx, vy)
+
+
+def orca_velocity(
+    x_m: float,
+    y_m: float,
+    vx_mps: float,
+    vy_mps: float,
+    radius_m: float,
+    pref_vx: float,
+    pref_vy: float,
+    peers: Sequence[tuple[float, float, float, float, float]],
+    params: OrcaParams,
+    max_speed_mps: float,
+    dt_s: float,
+    sides: Sequence[int] | None = None,
+) -> tuple[float, float, bool, tuple[int, ...]]:
+    """The robot's new velocity, whether every half-plane is met, and each peer's side.
+
+    The robot is at (x, y) moving at (vx, vy) and wants (pref_vx, pref_vy); each peer is
+    (x, y, vx, vy, radius) now; ``sides``: each peer's side committed so far (0: none).  Per
+    peer within ``range_m``, in the given order: its side (:func:`encounter_side`) and its
+    :func:`orca_half_plane`; then :func:`solve`.
+    """
+    lines: list[HalfPlane] = []
+    out_sides: list[int] = []
+    for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
+        px, py = qx - x_m, qy - y_m
+        contact = radius_m + qr + params.margin_m
+        if math.hypot(px, py) - contact > params.range_m:
+            out_sides.append(0)
+            continue
+        rvx, rvy = vx_mps - qvx, vy_mps - qvy
+        side = encounter_side(
+            px,
+            py,
+            pref_vx - qvx,
+            pref_vy - qvy,
+            rvx,
+            rvy,
+            contact,
+            params.horizon_s,
+            params.symmetry_band_m,
+            sides[k] if sides is not None else 0,
+        )
+        out_sides.append(side)
+        if params.keep_lane:
+            pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
+        lines.append(
+            orca_half_plane(
+                px,
+                py,
+                rvx,
+                rvy,
+                contact,
+                params.horizon_s,
+                dt_s,
+                self_vx=vx_mps,
+                self_vy=vy_mps,
+                responsibility=params.responsibility,
+                leg=side,
+            )
+        )
+    if not lines:
+        n = math.hypot(pref_vx, pref_vy)
+        if n > max_speed_mps:
+            pref_vx, pref_vy = pref_vx * max_speed_mps / n, pref_vy * max_speed_mps / n
+        return pref_vx, pref_vy, True, tuple(out_sides)
+    vx, vy, ok = solve(lines, pref_vx, pref_vy, max_speed_mps)
+    return vx, vy, ok, tuple(out_sides)
