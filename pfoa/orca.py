@@ -66,18 +66,22 @@ class OrcaParams:
     - ``symmetry_band_m``: the keep-right rule applies while the wanted relative motion passes
       the peer's centre by less than this on the left.
     - ``range_m``: peers whose surface is farther than this are left out.
+    - ``keep_right``: the tie-break of symmetric encounters (:func:`encounter_side`); off:
+      plain ORCA, each leg chosen by where the current relative velocity lies.
     - ``keep_lane``: while a side is committed, the preferred velocity loses its part across
       the line of centres toward the other side (:func:`keep_lane`): what pulls the robot
       back toward the peer's lane (a corridor's walls repelling it to the middle) does not
       undo the sidestep.
     """
 
-    horizon_s: float = 3.0
+    horizon_s: float = 1.0
     responsibility: float = 0.5
     margin_m: float = 0.10
     symmetry_band_m: float = 0.10
     range_m: float = 3.0
+    keep_right: bool = True
     keep_lane: bool = True
+    turn_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("horizon_s", "range_m"):
@@ -88,8 +92,9 @@ class OrcaParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"OrcaParams.{name} must be finite and >= 0, got {v!r}")
-        if not isinstance(self.keep_lane, bool):
-            raise ValueError(f"OrcaParams.keep_lane must be a bool, got {self.keep_lane!r}")
+        for name in ("keep_right", "keep_lane"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"OrcaParams.{name} must be a bool, got {getattr(self, name)!r}")
         if not (0.0 < self.responsibility <= 1.0):
             raise ValueError(
                 f"OrcaParams.responsibility must be in (0, 1], got {self.responsibility!r}"
@@ -148,8 +153,6 @@ def encounter_side(
     side = _det(px, py, wx, wy) / ww  # > 0: w passes the peer's centre on its left
     if along <= 0.0 or abs(side) >= contact_m:
         return 0
-    if math.hypot(px, py) - contact_m > along * horizon_s:
-        return 0
     return -1 if side > band_m else 1
 
 
@@ -165,7 +168,6 @@ def orca_half_plane(
     self_vx: float = 0.0,
     self_vy: float = 0.0,
     responsibility: float = 0.5,
-    leg: int = 0,
 ) -> HalfPlane:
     """The robot's ORCA half-plane for one peer.
 
@@ -178,8 +180,6 @@ def orca_half_plane(
       clockwise of p) when det(p, w) > 0, the right one otherwise — with ℓ = √(|p|² − R²) its
       direction is d = (p_x ℓ − p_y R, p_x R + p_y ℓ)/|p|² (left) or
       −(p_x ℓ + p_y R, −p_x R + p_y ℓ)/|p|² (right), and u = (v·d)d − v.
-    - ``leg`` +1 / −1 (a side decided by :func:`encounter_side`): the right / left leg, never
-      the cut-off.
     - Overlapping (|p| ≤ R): the cut-off of one step: w = v − p/dt, u = (R/dt − |w|)·ŵ.
     """
     dist_sq = px * px + py * py
@@ -189,10 +189,10 @@ def orca_half_plane(
         wx, wy = vx - inv_t * px, vy - inv_t * py
         w_sq = wx * wx + wy * wy
         dot = wx * px + wy * py
-        if leg == 0 and dot < 0.0 and dot * dot > r_sq * w_sq:
+        if dot < 0.0 and dot * dot > r_sq * w_sq:
             return _cutoff(wx, wy, contact_m * inv_t, self_vx, self_vy, responsibility)
         ell = math.sqrt(dist_sq - r_sq)
-        if leg < 0 or (leg == 0 and _det(px, py, wx, wy) > 0.0):
+        if _det(px, py, wx, wy) > 0.0:
             dx = (px * ell - py * contact_m) / dist_sq
             dy = (px * contact_m + py * ell) / dist_sq
         else:
@@ -338,6 +338,15 @@ def keep_lane(px: float, py: float, side: int, vx: float, vy: float) -> tuple[fl
     return (vx - a * sx, vy - a * sy) if a < 0.0 else (vx, vy)
 
 
+def _passing(px: float, py: float, vx: float, vy: float, side: int, contact_m: float) -> bool:
+    """A committed ``side`` still to be made good: the current relative velocity v does not yet
+    pass the peer by R on that side (−side·det(p, v)/|v| < R; at a standstill: not yet)."""
+    vv = math.hypot(vx, vy)
+    if side == 0:
+        return False
+    return vv <= _EPS or -side * _det(px, py, vx, vy) / vv < contact_m
+
+
 def orca_velocity(
     x_m: float,
     y_m: float,
@@ -359,7 +368,7 @@ def orca_velocity(
     peer within ``range_m``, in the given order: its side (:func:`encounter_side`) and its
     :func:`orca_half_plane`; then :func:`solve`.
     """
-    lines: list[HalfPlane] = []
+    near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
     for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
         px, py = qx - x_m, qy - y_m
@@ -368,36 +377,41 @@ def orca_velocity(
             out_sides.append(0)
             continue
         rvx, rvy = vx_mps - qvx, vy_mps - qvy
-        side = encounter_side(
+        side = 0
+        if params.keep_right:
+            known = sides[k] if sides is not None else 0
+            w = (pref_vx - qvx, pref_vy - qvy)
+            band = params.symmetry_band_m
+            side = encounter_side(px, py, *w, rvx, rvy, contact, params.horizon_s, band, known)
+        out_sides.append(side)
+        near.append((px, py, rvx, rvy, contact, side))
+    speed = math.hypot(pref_vx, pref_vy)
+    bx = by = 0.0
+    for px, py, rvx, rvy, contact, side in near:
+        if params.keep_lane:
+            pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
+        if _passing(px, py, rvx, rvy, side, contact):
+            n = math.hypot(px, py)
+            bx, by = bx + side * py / n, by - side * px / n
+    bn = math.hypot(bx, by)
+    if bn > _EPS:
+        k = params.turn_ratio * speed / max(bn, 1.0)
+        pref_vx, pref_vy = pref_vx + k * bx, pref_vy + k * by
+    lines = [
+        orca_half_plane(
             px,
             py,
-            pref_vx - qvx,
-            pref_vy - qvy,
             rvx,
             rvy,
             contact,
             params.horizon_s,
-            params.symmetry_band_m,
-            sides[k] if sides is not None else 0,
+            dt_s,
+            self_vx=vx_mps,
+            self_vy=vy_mps,
+            responsibility=params.responsibility,
         )
-        out_sides.append(side)
-        if params.keep_lane:
-            pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
-        lines.append(
-            orca_half_plane(
-                px,
-                py,
-                rvx,
-                rvy,
-                contact,
-                params.horizon_s,
-                dt_s,
-                self_vx=vx_mps,
-                self_vy=vy_mps,
-                responsibility=params.responsibility,
-                leg=side,
-            )
-        )
+        for px, py, rvx, rvy, contact, side in near
+    ]
     if not lines:
         n = math.hypot(pref_vx, pref_vy)
         if n > max_speed_mps:

@@ -1,16 +1,12 @@
 """The reciprocal rule on its own: discs that know each other, without sensors or a planner.
 
-:func:`simulate_discs` moves N discs at constant speed toward their goals, each deflected by the
-peer term of :mod:`pfoa.peers` (time-to-collision repulsion plus the keep-right push) computed
-from the others' true positions and velocities:
-
-    v_i = v_max · u / max(1, |u|),   u = ĝ_i + Σ_j F_ij      (ĝ_i: unit vector to the goal)
-
-so a disc slows down when the peers push against its goal and never exceeds v_max.  This is
-the rule in isolation — how the planner weighs it against its other terms is the planner's
-business — and it is what :func:`plot_reciprocal_rule` draws for the docs: a head-on pair and a
-four-way cross, exactly symmetric, with the keep-right push off (the discs brake to a standstill
-facing each other) and on (each passes the others on its right).
+:func:`simulate_discs` moves N discs toward their goals, each wanting v_max toward its goal
+(less when the goal is nearer than one step) and flying the velocity that the reciprocal
+velocity layer of :mod:`pfoa.orca` picks from the others' true positions and velocities.  This
+is the layer in isolation — how the planner feeds it is the planner's business — and it is what
+:func:`plot_reciprocal_rule` draws for the docs: a head-on pair and a four-way cross, exactly
+symmetric, with the keep-right tie-break off (plain ORCA: the discs brake to a standstill facing
+each other) and on (each passes the others on its right).
 """
 
 from __future__ import annotations
@@ -23,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from pfoa.peers import Peer, PeerParams, peers_force
+from pfoa.orca import OrcaParams, orca_velocity
 
 __all__ = ["CROSS_4", "HEAD_ON", "plot_reciprocal_rule", "simulate_discs"]
 
@@ -40,7 +36,7 @@ CROSS_4: Layout = (
 def simulate_discs(
     starts: Sequence[tuple[float, float]],
     goals: Sequence[tuple[float, float]],
-    params: PeerParams,
+    params: OrcaParams,
     *,
     radius_m: float = 0.2,
     speed_mps: float = 0.6,
@@ -49,12 +45,13 @@ def simulate_discs(
     goal_tolerance_m: float = 0.05,
 ) -> FloatArray:
     """Positions (ticks + 1, N, 2); a disc within ``goal_tolerance_m`` of its goal stops there
-    (and is still a peer to the others, standing still)."""
+    (and is still a peer to the others, standing still).  Each disc keeps its committed sides
+    (:func:`pfoa.orca.encounter_side`) from step to step, as the planner's peer stage does."""
     pos = np.asarray(starts, dtype=np.float64).copy()
     goal = np.asarray(goals, dtype=np.float64)
     n = len(pos)
     vel = np.zeros((n, 2))
-    ids = [f"d{i}" for i in range(n)]
+    sides: list[list[int]] = [[0] * (n - 1) for _ in range(n)]
     out = [pos.copy()]
     for _ in range(round(duration_s / dt_s)):
         new_vel = np.zeros((n, 2))
@@ -63,21 +60,19 @@ def simulate_discs(
             dist = float(np.hypot(*to_goal))
             if dist <= goal_tolerance_m:
                 continue
+            pref = to_goal / dist * min(speed_mps, dist / dt_s)
             others = [
-                Peer(float(pos[j, 0]), float(pos[j, 1]), *map(float, vel[j]), radius_m, 0.0, ids[j])
+                (float(pos[j, 0]), float(pos[j, 1]), float(vel[j, 0]), float(vel[j, 1]), radius_m)
                 for j in range(n)
                 if j != i
             ]
-            fx, fy = peers_force(
-                float(pos[i, 0]), float(pos[i, 1]), *map(float, vel[i]), radius_m, others, params,
-                ids[i],
+            vx, vy, _, got = orca_velocity(
+                float(pos[i, 0]), float(pos[i, 1]), float(vel[i, 0]), float(vel[i, 1]),
+                radius_m, float(pref[0]), float(pref[1]), others, params, speed_mps, dt_s,
+                sides[i],
             )  # fmt: skip
-            u = to_goal / dist + np.array([fx, fy])
-            v = speed_mps * u / max(1.0, float(np.hypot(*u)))
-            step = float(np.hypot(*v)) * dt_s
-            if step > dist:  # do not overshoot the goal
-                v *= dist / step
-            new_vel[i] = v
+            sides[i] = list(got)
+            new_vel[i] = (vx, vy)
         vel = new_vel
         pos = pos + vel * dt_s
         out.append(pos.copy())
@@ -95,22 +90,23 @@ def min_gap_m(traj: FloatArray, radius_m: float = 0.2) -> float:
     return best
 
 
-def plot_reciprocal_rule(path: str | Path, params: PeerParams | None = None) -> Path:
-    """A 2 × 2 figure: head-on pair and four-way cross, keep-right push off (top) and on."""
+def plot_reciprocal_rule(path: str | Path, params: OrcaParams | None = None) -> Path:
+    """A 2 × 2 figure: head-on pair and four-way cross, keep right off (top: plain ORCA) and
+    on."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
-    on = params or PeerParams()
-    off = dataclasses.replace(on, side_gain=0.0)
+    on = params or OrcaParams()
+    off = dataclasses.replace(on, keep_right=False)
     fig, axes = plt.subplots(2, 2, figsize=(8.0, 8.0))
     colours = ("tab:blue", "tab:orange", "tab:green", "tab:red")
     for col, (name, (starts, goals)) in enumerate(
         (("head-on pair", HEAD_ON), ("four-way cross", CROSS_4))
     ):
-        for row, (label, p) in enumerate((("TTC repulsion only", off), ("with keep right", on))):
+        for row, (label, p) in enumerate((("plain ORCA", off), ("with keep right", on))):
             ax = axes[row][col]
             traj = simulate_discs(starts, goals, p)
             for i in range(traj.shape[1]):
@@ -132,7 +128,7 @@ def plot_reciprocal_rule(path: str | Path, params: PeerParams | None = None) -> 
             ax.set_xlim(-2.6, 2.6)
             ax.set_ylim(-2.6, 2.6)
             ax.grid(alpha=0.3)
-    fig.suptitle("Reciprocal rule: both keep right (discs at 0.6 m/s, 20 s, shaded: final)")
+    fig.suptitle("Reciprocal velocities: both keep right (discs ≤ 0.6 m/s, 20 s, shaded: final)")
     fig.tight_layout()
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
