@@ -48,6 +48,11 @@ class PeerStage:
         self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
 
+    @property
+    def sides(self) -> dict[str, int]:
+        """The sides committed so far, by peer id (+1 right, −1 left)."""
+        return dict(self._sides)
+
     def reset(self) -> None:
         """Forget the committed sides."""
         self._sides = {}

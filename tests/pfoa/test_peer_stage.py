@@ -1,4 +1,4 @@
-"""pfoa.peer_stage: the grid mask, the grid forgetting and the force of one step's peers."""
+"""pfoa.peer_stage: the grid mask, the grid forgetting and the velocity layer of a step's peers."""
 
 from __future__ import annotations
 
@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from pfoa.grid import CertaintyGrid
+from pfoa.orca import orca_velocity
 from pfoa.peer_stage import PeerStage
-from pfoa.peers import Peer, PeerParams, peers_force
+from pfoa.peers import Peer, PeerParams
 
 P = PeerParams()
 
@@ -56,11 +57,20 @@ def test_forget_empties_the_cells_under_a_peer_only() -> None:
     assert fresh.total() == 0.0
 
 
-def test_force_is_the_scaled_peer_force() -> None:
-    peer = Peer(3.0, 0.0, -1.0, 0.0, 0.2, 0.0)
-    stage = PeerStage(P, 0.2, 2.0)
-    assert stage.force(0.0, 0.0, 1.0, 0.0) == (0.0, 0.0)  # begin not called: no peers
+def test_velocity_is_the_orca_layer_and_keeps_its_sides() -> None:
+    """No peer: the preferred velocity itself.  A peer face to face: the velocity of
+    pfoa.orca.orca_velocity, and the side chosen (keep right) is remembered by the peer's id
+    until reset."""
+    stage = PeerStage(P, 0.2, 0.6)
+    assert stage.velocity(0.0, 0.0, 0.5, 0.1, (0.0, 0.0), 0.05) == (0.5, 0.1)
+    peer = Peer(1.0, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")
     stage.begin([peer])
-    fx, fy = peers_force(0.0, 0.0, 1.0, 0.0, 0.2, [peer], P)
-    assert stage.force(0.0, 0.0, 1.0, 0.0) == pytest.approx((2.0 * fx, 2.0 * fy))
-    assert (fx, fy) == pytest.approx((-7 / 6, -7 / 12))  # the head-on pair of test_peers
+    got = stage.velocity(0.0, 0.0, 0.6, 0.0, (0.0, 0.0), 0.05)
+    want = orca_velocity(
+        0.0, 0.0, 0.0, 0.0, 0.2, 0.6, 0.0, [(1.0, 0.0, 0.0, 0.0, 0.2)], P.orca, 0.6, 0.05
+    )
+    assert got == pytest.approx(want[:2])
+    assert got[1] < -0.3  # stepped to its right
+    assert stage.sides == {"b2": 1}
+    stage.reset()
+    assert stage.sides == {}

@@ -1,5 +1,5 @@
-"""The planner's peer stage: off and empty change nothing; a peer is kept out of the grid and
-repels by its time to collision; paper mode takes no peers."""
+"""The planner's peer stage: off and empty change nothing; a peer is kept out of the grid, its
+rays do not repel, the velocity layer turns the robot right; paper mode takes no peers."""
 
 from __future__ import annotations
 
@@ -28,24 +28,30 @@ def _run(planner: Planner, peers: tuple[Peer, ...], n: int = 40) -> list[tuple[f
 
 
 def _on() -> Planner:
-    return Planner(PFOAParams().replace(**{"peers.enabled": True}))
+    return Planner(PFOAParams())  # fleet awareness is on by default (outside paper mode)
 
 
-def test_no_peers_and_fleet_off_are_todays_planner() -> None:
-    base = _run(Planner(), ())  # fleet awareness is off by default
-    assert Planner().peer_params is None
+def _off() -> Planner:
+    return Planner(PFOAParams().replace(**{"peers.enabled": False}))
+
+
+def test_no_peers_and_fleet_off_are_the_planner_without_the_stage() -> None:
+    base = _run(_off(), ())
+    assert _off().peer_params is None
+    assert _on().peer_params == PeerParams()
     assert _run(_on(), ()) == base  # on, but nobody handed
     ahead = (Peer(1.5, 0.0, -0.5, 0.0, 0.2, 0.0, "y1"),)
-    assert _run(Planner(), ahead) == base  # off: peers ignored
+    assert _run(_off(), ahead) == base  # off: peers ignored
     assert _run(_on(), ahead) != base  # on: they count
 
 
 def test_paper_mode_and_baselines_take_no_peers() -> None:
     assert planner_peer_params(make_planner("pfoa", paper_mode=True)) is None
     assert planner_peer_params(make_planner("apf")) is None
-    assert planner_peer_params(make_planner("pfoa")) is None  # off by default
-    on = make_planner("pfoa", **{"peers.enabled": True})
-    assert planner_peer_params(on) == PeerParams()
+    assert planner_peer_params(make_planner("pfoa")) == PeerParams()  # on by default
+    assert planner_peer_params(make_planner("pfoa-route")) == PeerParams()
+    assert planner_peer_params(make_planner("pfoa-route", paper_mode=True)) is None
+    assert planner_peer_params(make_planner("pfoa", **{"peers.enabled": False})) is None
     assert planner_peer_params(make_planner("pfoa", paper_mode=True, **{"peers.enabled": True}))
 
 
@@ -80,3 +86,15 @@ def test_an_oncoming_peer_turns_the_robot_right() -> None:
     assert va[1] == pytest.approx(0.0, abs=1e-9)
     assert vp[1] < -0.05  # keeps right
     assert np.hypot(*vp) <= np.hypot(*va) + 1e-9
+
+
+def test_the_rays_that_end_on_a_peer_do_not_repel() -> None:
+    """Ray 0 reads 0.8 m: without a peer it repels (eq. 8); with a standing peer at (1.1, 0),
+    whose body the hit (1.0, 0) lies on, the repulsion is the same as with ray 0 free: the
+    velocity layer deals with the peer, eq. 8 with what is not a peer."""
+    peer = (Peer(1.1, 0.0, 0.0, 0.0, 0.2, 0.0, "y1"),)
+    seen = _on().step([0.8, *FREE[1:]], (0.0, 0.0, 0.0), (5.0, 0.0), 0.05, peers=peer)
+    free = _on().step(FREE, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05, peers=peer)
+    wall = _on().step([0.8, *FREE[1:]], (0.0, 0.0, 0.0), (5.0, 0.0), 0.05)
+    assert seen.diagnostics.f_rep == pytest.approx(free.diagnostics.f_rep)
+    assert wall.diagnostics.f_rep > seen.diagnostics.f_rep

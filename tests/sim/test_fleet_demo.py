@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pfoa.peers import PeerParams
+from pfoa.orca import OrcaParams
 from sim.fleet_demo import CROSS_4, HEAD_ON, min_gap_m, plot_reciprocal_rule, simulate_discs
 
 
@@ -20,18 +20,18 @@ def _arrived(traj: np.ndarray, goals: object) -> np.ndarray:
 def test_keep_right_resolves_the_symmetric_encounter(layout: object) -> None:
     """Exactly symmetric starts: with the rule every disc arrives and none touches another."""
     starts, goals = layout  # type: ignore[misc]
-    traj = simulate_discs(starts, goals, PeerParams())
+    traj = simulate_discs(starts, goals, OrcaParams())
     assert _arrived(traj, goals).all()
     assert min_gap_m(traj) > 0.05
     # each passes on its own right: disc 0 drives +x and dips to −y on the way
     assert traj[:, 0, 1].min() < -0.1 and traj[:, 0, 1].max() <= 1e-9
 
 
-@pytest.mark.parametrize("layout", [HEAD_ON, CROSS_4], ids=["head-on", "cross-4"])
-def test_without_the_rule_symmetric_discs_deadlock(layout: object) -> None:
-    """The TTC term alone pushes along the line of centres: the discs brake and stand."""
-    starts, goals = layout  # type: ignore[misc]
-    traj = simulate_discs(starts, goals, dataclasses.replace(PeerParams(), side_gain=0.0))
+def test_without_the_rule_the_symmetric_cross_deadlocks() -> None:
+    """Plain ORCA (keep_right off) on the exactly symmetric four-way cross: the cut-offs only
+    brake, the discs close in and stand."""
+    starts, goals = CROSS_4
+    traj = simulate_discs(starts, goals, dataclasses.replace(OrcaParams(), keep_right=False))
     assert not _arrived(traj, goals).any()
     assert min_gap_m(traj) > 0.05  # stopped, not crashed
 
