@@ -1,8 +1,9 @@
 """The dynamic benchmark with fleet awareness off and on, beside the plain potential field.
 
 ``pfoa-soccer bench dynamic`` runs each method as the registry builds it; this runs the same
-scenes (``sim.bench.dynamic.dynamic_scenario``, episode e = seed e) with PFOA and the navigator (``pfoa-route``) built with
-fleet awareness off and on (``sim.bench.swap.fleet_factory``) and the plain potential field,
+scenes (``sim.bench.dynamic.dynamic_scenario``, episode e = seed e) with PFOA and the navigator
+(``pfoa-route``) built with fleet awareness off and on (``sim.bench.swap.fleet_factory``) and
+the plain potential field,
 episode-major, appending one JSON line per episode to ``--out`` as it finishes, then prints the
 table over the episodes every cell has (so a stopped run still gives a balanced table)::
 

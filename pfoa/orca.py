@@ -47,6 +47,7 @@ __all__ = [
     "OrcaParams",
     "encounter_side",
     "keep_lane",
+    "obstacle_half_plane",
     "orca_half_plane",
     "orca_velocity",
     "solve",
@@ -68,10 +69,17 @@ class OrcaParams:
     - ``range_m``: peers whose surface is farther than this are left out.
     - ``keep_right``: the tie-break of symmetric encounters (:func:`encounter_side`); off:
       plain ORCA, each leg chosen by where the current relative velocity lies.
+    - ``turn_ratio``: the tie-break turns the preferred velocity toward the committed side by
+      up to this × its speed (1: 45°), weighted by how fast the peer comes on (or how blocked
+      the robot is).
+    - ``obstacle_horizon_s``, ``obstacle_margin_m``, ``obstacle_reach_m``: with a peer in
+      range, what the rays see nearer than the reach (less the margin) may not be reached
+      within the horizon (:func:`obstacle_half_plane`, hard constraints).
     - ``keep_lane``: while a side is committed, the preferred velocity loses its part across
       the line of centres toward the other side (:func:`keep_lane`): what pulls the robot
       back toward the peer's lane (a corridor's walls repelling it to the middle) does not
-      undo the sidestep.
+      undo the sidestep — unless something that is not a peer is nearer than
+      ``lane_guard_m`` (then the forces' escape from it is kept whole).
     """
 
     horizon_s: float = 1.0
@@ -82,13 +90,23 @@ class OrcaParams:
     keep_right: bool = True
     keep_lane: bool = True
     turn_ratio: float = 1.0
+    obstacle_horizon_s: float = 0.5
+    obstacle_margin_m: float = 0.05
+    obstacle_reach_m: float = 0.5
+    lane_guard_m: float = 0.15
 
     def __post_init__(self) -> None:
-        for name in ("horizon_s", "range_m"):
+        for name in ("horizon_s", "range_m", "obstacle_horizon_s", "obstacle_reach_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"OrcaParams.{name} must be finite and > 0, got {v!r}")
-        for name in ("margin_m", "symmetry_band_m"):
+        for name in (
+            "margin_m",
+            "symmetry_band_m",
+            "turn_ratio",
+            "obstacle_margin_m",
+            "lane_guard_m",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"OrcaParams.{name} must be finite and >= 0, got {v!r}")
@@ -281,18 +299,18 @@ def _program2(
 
 
 def _program3(
-    lines: Sequence[HalfPlane], start: int, radius: float, vx: float, vy: float
+    lines: Sequence[HalfPlane], hard: int, start: int, radius: float, vx: float, vy: float
 ) -> tuple[float, float]:
     """The 3-D LP's answer when the half-planes from ``start`` on leave nothing: the velocity
-    in the speed disc that minimises the largest violation (each line in turn, as a 2-D LP on
-    the bisectors with the earlier lines)."""
+    in the speed disc that meets the first ``hard`` ones and minimises the largest violation of
+    the others (each in turn, as a 2-D LP on the bisectors with the earlier ones)."""
     worst = 0.0
-    for k in range(start, len(lines)):
+    for k in range(max(start, hard), len(lines)):
         ln = lines[k]
         if ln.violation(vx, vy) <= worst:
             continue
-        proj: list[HalfPlane] = []
-        for j in range(k):
+        proj: list[HalfPlane] = list(lines[:hard])
+        for j in range(hard, k):
             o = lines[j]
             den = _det(ln.dx, ln.dy, o.dx, o.dy)
             if abs(den) <= _EPS:
@@ -313,15 +331,29 @@ def _program3(
 
 
 def solve(
-    lines: Sequence[HalfPlane], pref_vx: float, pref_vy: float, max_speed_mps: float
+    lines: Sequence[HalfPlane],
+    pref_vx: float,
+    pref_vy: float,
+    max_speed_mps: float,
+    hard: int = 0,
 ) -> tuple[float, float, bool]:
     """The velocity within ``max_speed_mps`` that meets every half-plane nearest to v_pref, and
-    True; when none meets them all, the one that violates the worst least, and False."""
+    True; when none meets them all, the one that meets the first ``hard`` (which must admit
+    some velocity in the disc, as v = 0 does) and violates the worst of the others least, and
+    False."""
     vx, vy, failed = _program2(lines, max_speed_mps, pref_vx, pref_vy, False)
     if failed < len(lines):
-        vx, vy = _program3(lines, failed, max_speed_mps, vx, vy)
+        vx, vy = _program3(lines, hard, failed, max_speed_mps, vx, vy)
         return vx, vy, False
     return vx, vy, True
+
+
+def obstacle_half_plane(ux: float, uy: float, gap_m: float, horizon_s: float) -> HalfPlane:
+    """Something a ray sees ``gap_m`` away along the unit direction û: do not close that gap
+    within ``horizon_s`` — v·û ≤ gap/τ (the line through (gap/τ)·û along (−û_y, û_x); v = 0
+    always admissible)."""
+    k = max(gap_m, 0.0) / horizon_s
+    return HalfPlane(k * ux, k * uy, -uy, ux)
 
 
 # ------------------------------------------------------------------------------ the layer
@@ -360,13 +392,17 @@ def orca_velocity(
     max_speed_mps: float,
     dt_s: float,
     sides: Sequence[int] | None = None,
+    obstacles: Sequence[tuple[float, float, float]] = (),
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
     The robot is at (x, y) moving at (vx, vy) and wants (pref_vx, pref_vy); each peer is
     (x, y, vx, vy, radius) now; ``sides``: each peer's side committed so far (0: none).  Per
     peer within ``range_m``, in the given order: its side (:func:`encounter_side`) and its
-    :func:`orca_half_plane`; then :func:`solve`.
+    :func:`orca_half_plane`; then :func:`solve`.  ``obstacles``: what the robot sees that is
+    not a peer, (û_x, û_y, gap from the rim in m); with a peer in range each one nearer than
+    ``obstacle_reach_m`` is a hard :func:`obstacle_half_plane` (the layer steers round the
+    peers, never into what the rays see).
     """
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
@@ -386,18 +422,32 @@ def orca_velocity(
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
     speed = math.hypot(pref_vx, pref_vy)
+    # blocked: the robot moves much slower than it wants (at the start, stopped face to face)
+    blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
     bx = by = 0.0
+    # the lane is kept unless something that is not a peer is close: then the forces' escape
+    # from it goes first
+    lane = params.keep_lane and all(gap >= params.lane_guard_m for _, _, gap in obstacles)
     for px, py, rvx, rvy, contact, side in near:
-        if params.keep_lane:
+        if lane:
             pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
         if _passing(px, py, rvx, rvy, side, contact):
             n = math.hypot(px, py)
-            bx, by = bx + side * py / n, by - side * px / n
+            # the peer's own approach (a standing peer is passed by ORCA's legs alone)
+            qvx, qvy = vx_mps - rvx, vy_mps - rvy
+            coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
+            weight = min(max(coming, blocked, 0.0), 1.0)
+            bx, by = bx + weight * side * py / n, by - weight * side * px / n
     bn = math.hypot(bx, by)
     if bn > _EPS:
-        k = params.turn_ratio * speed / max(bn, 1.0)
-        pref_vx, pref_vy = pref_vx + k * bx, pref_vy + k * by
-    lines = [
+        gain = params.turn_ratio * speed / max(bn, 1.0)
+        pref_vx, pref_vy = pref_vx + gain * bx, pref_vy + gain * by
+    hard = [
+        obstacle_half_plane(ux, uy, gap - params.obstacle_margin_m, params.obstacle_horizon_s)
+        for ux, uy, gap in obstacles
+        if gap < params.obstacle_reach_m
+    ]
+    lines = hard + [
         orca_half_plane(
             px,
             py,
@@ -412,10 +462,10 @@ def orca_velocity(
         )
         for px, py, rvx, rvy, contact, side in near
     ]
-    if not lines:
+    if not near:
         n = math.hypot(pref_vx, pref_vy)
         if n > max_speed_mps:
             pref_vx, pref_vy = pref_vx * max_speed_mps / n, pref_vy * max_speed_mps / n
         return pref_vx, pref_vy, True, tuple(out_sides)
-    vx, vy, ok = solve(lines, pref_vx, pref_vy, max_speed_mps)
+    vx, vy, ok = solve(lines, pref_vx, pref_vy, max_speed_mps, hard=len(hard))
     return vx, vy, ok, tuple(out_sides)

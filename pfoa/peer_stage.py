@@ -20,11 +20,13 @@ other.  With no peers the stage changes nothing.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
+from pfoa.context import StepContext
 from pfoa.grid import CertaintyGrid
 from pfoa.orca import orca_velocity
 from pfoa.peers import Peer, PeerParams, body_cells, explained_points, usable
@@ -38,12 +40,43 @@ BoolArray = npt.NDArray[np.bool_]
 class PeerStage:
     """The peers of one planner step: grid mask, grid forgetting and the velocity layer."""
 
-    __slots__ = ("_discs", "_peers", "_sides", "max_speed_mps", "params", "radius_m")
+    __slots__ = (
+        "_di",
+        "_discs",
+        "_dj",
+        "_grid",
+        "_occupied_cv",
+        "_peers",
+        "_sides",
+        "max_speed_mps",
+        "params",
+        "radius_m",
+    )
 
-    def __init__(self, params: PeerParams, radius_m: float, max_speed_mps: float) -> None:
+    def __init__(
+        self,
+        params: PeerParams,
+        radius_m: float,
+        max_speed_mps: float,
+        grid: CertaintyGrid | None = None,
+        occupied_cv: float = 0.1,
+    ) -> None:
         self.params = params
         self.radius_m = float(radius_m)
         self.max_speed_mps = float(max_speed_mps)
+        self._grid = grid
+        self._occupied_cv = float(occupied_cv)
+        self._di = self._dj = np.zeros(0, dtype=np.intp)
+        if grid is not None:  # the window offsets within reach of the robot's rim
+            cs = grid.cell_size_m
+            n = min(
+                math.ceil((self.radius_m + params.orca.obstacle_reach_m) / cs) + 1,
+                grid.window_cells // 2 - 1,
+            )
+            d = np.arange(-n, n + 1)
+            di, dj = np.meshgrid(d, d, indexing="ij")
+            keep = np.hypot(di, dj) <= n
+            self._di, self._dj = di[keep].astype(np.intp), dj[keep].astype(np.intp)
         self._peers: tuple[Peer, ...] = ()
         self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
@@ -100,36 +133,64 @@ class PeerStage:
             if ii.size:
                 grid.scale_points((ii + 0.5) * cs + 1j * ((jj + 0.5) * cs), 0.0)
 
-    def velocity(
-        self,
-        x_m: float,
-        y_m: float,
-        pref_vx: float,
-        pref_vy: float,
-        v_now: tuple[float, float],
-        dt_s: float,
-    ) -> tuple[float, float]:
+    def obstacles(self, x_m: float, y_m: float, bins: int = 16) -> list[tuple[float, float, float]]:
+        """What the grid holds near the robot (CV ≥ ``occupied_cv`` within ``obstacle_reach_m``
+        of its rim), as (û_x, û_y, gap m) from its centre toward the nearest occupied cell of
+        each of ``bins`` bearings; the gap is to the cell's near edge (centre less half a
+        cell)."""
+        grid = self._grid
+        if grid is None or grid.center_cell is None or self._di.size == 0:
+            return []
+        vals = grid.values_around(self._di, self._dj)
+        occ = vals >= self._occupied_cv
+        if not occ.any():
+            return []
+        cs = grid.cell_size_m
+        ci, cj = grid.center_cell
+        dx = (ci + self._di[occ] + 0.5) * cs - x_m
+        dy = (cj + self._dj[occ] + 0.5) * cs - y_m
+        dist = np.hypot(dx, dy)
+        gap = dist - self.radius_m - 0.5 * cs
+        near = gap < self.params.orca.obstacle_reach_m
+        if not near.any():
+            return []
+        dx, dy, dist, gap = dx[near], dy[near], dist[near], gap[near]
+        b = np.floor((np.arctan2(dy, dx) + math.pi) / (2.0 * math.pi) * bins).astype(np.intp)
+        b = np.minimum(b, bins - 1)
+        out = []
+        for k in np.unique(b).tolist():
+            idx = np.flatnonzero(b == k)
+            m = idx[int(np.argmin(gap[idx]))]
+            d = max(float(dist[m]), 1e-9)
+            out.append((float(dx[m]) / d, float(dy[m]) / d, float(gap[m])))
+        return out
+
+    def velocity(self, ctx: StepContext, pref_vx: float, pref_vy: float) -> tuple[float, float]:
         """The velocity nearest to the preferred one that keeps clear of this step's peers
-        (:func:`pfoa.orca.orca_velocity`; ``v_now``: the robot's velocity, its last command);
-        the preferred one itself when there is no peer.  A side chosen for a peer (by its id)
-        is kept while the encounter lasts (:func:`pfoa.orca.encounter_side`)."""
+        (:func:`pfoa.orca.orca_velocity`, from the robot's position and last command in
+        ``ctx``) and never runs into what the certainty grid holds (:meth:`obstacles`; the
+        peers are kept out of it); the preferred one itself when there is no peer.  A side
+        chosen for a peer (by its id) is kept while the encounter lasts
+        (:func:`pfoa.orca.encounter_side`)."""
         if not self._discs:
             return pref_vx, pref_vy
         peers = self._peers
         known = [self._sides.get(p.id, 0) if p.id else 0 for p in peers]
+        seen = self.obstacles(ctx.x_m, ctx.y_m)
         vx, vy, _, sides = orca_velocity(
-            x_m,
-            y_m,
-            v_now[0],
-            v_now[1],
+            ctx.x_m,
+            ctx.y_m,
+            ctx.v_prev[0],
+            ctx.v_prev[1],
             self.radius_m,
             pref_vx,
             pref_vy,
             self._discs,
             self.params.orca,
             self.max_speed_mps,
-            dt_s,
+            ctx.dt_s,
             known,
+            seen,
         )
         self._sides = {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k}
         return vx, vy

@@ -145,5 +145,9 @@ def build_stages(p: PFOAParams) -> Stages:
         slowdown_radius_m=m.slowdown_radius_m,
         max_speed_mps=m.max_speed_mps,
         full_speed_force=f.k_att * m.slowdown_radius_m,
-        peers=(PeerStage(p.peers, p.robot.radius_m, m.max_speed_mps) if p.peers.enabled else None),
+        peers=(
+            PeerStage(p.peers, p.robot.radius_m, m.max_speed_mps, grid, p.grid.occupied_cv)
+            if p.peers.enabled
+            else None
+        ),
     )
