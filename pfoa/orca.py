@@ -342,10 +342,13 @@ def solve(
     some velocity in the disc, as v = 0 does) and violates the worst of the others least, and
     False."""
     vx, vy, failed = _program2(lines, max_speed_mps, pref_vx, pref_vy, False)
-    if failed < len(lines):
+    ok = failed == len(lines)
+    if not ok:
         vx, vy = _program3(lines, hard, failed, max_speed_mps, vx, vy)
-        return vx, vy, False
-    return vx, vy, True
+    n = math.hypot(vx, vy)
+    if n > max_speed_mps:  # rounding at nearly parallel lines: back onto the disc
+        vx, vy = vx * max_speed_mps / n, vy * max_speed_mps / n
+    return vx, vy, ok
 
 
 def obstacle_half_plane(ux: float, uy: float, gap_m: float, horizon_s: float) -> HalfPlane:

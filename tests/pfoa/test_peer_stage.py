@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from pfoa.context import StepContext
 from pfoa.grid import CertaintyGrid
 from pfoa.orca import orca_velocity
 from pfoa.peer_stage import PeerStage
@@ -57,15 +58,21 @@ def test_forget_empties_the_cells_under_a_peer_only() -> None:
     assert fresh.total() == 0.0
 
 
+def _ctx(x: float = 0.0, y: float = 0.0) -> StepContext:
+    ctx = StepContext()
+    ctx.x_m, ctx.y_m, ctx.dt_s, ctx.v_prev = x, y, 0.05, (0.0, 0.0)
+    return ctx
+
+
 def test_velocity_is_the_orca_layer_and_keeps_its_sides() -> None:
     """No peer: the preferred velocity itself.  A peer face to face: the velocity of
     pfoa.orca.orca_velocity, and the side chosen (keep right) is remembered by the peer's id
     until reset."""
     stage = PeerStage(P, 0.2, 0.6)
-    assert stage.velocity(0.0, 0.0, 0.5, 0.1, (0.0, 0.0), 0.05) == (0.5, 0.1)
+    assert stage.velocity(_ctx(), 0.5, 0.1) == (0.5, 0.1)
     peer = Peer(1.0, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")
     stage.begin([peer])
-    got = stage.velocity(0.0, 0.0, 0.6, 0.0, (0.0, 0.0), 0.05)
+    got = stage.velocity(_ctx(), 0.6, 0.0)
     want = orca_velocity(
         0.0, 0.0, 0.0, 0.0, 0.2, 0.6, 0.0, [(1.0, 0.0, 0.0, 0.0, 0.2)], P.orca, 0.6, 0.05
     )
@@ -74,3 +81,23 @@ def test_velocity_is_the_orca_layer_and_keeps_its_sides() -> None:
     assert stage.sides == {"b2": 1}
     stage.reset()
     assert stage.sides == {}
+
+
+def test_grid_obstacles_bound_the_velocity() -> None:
+    """An occupied cell at (0.45, −0.35) (centre), 0.57 m from the robot: its gap is
+    0.57 − 0.2 − 0.05 = 0.32 m, bearing atan2(−0.35, 0.45); with a peer ahead the layer does
+    not close that gap faster than (gap − margin)/τ_obs."""
+    grid = CertaintyGrid(0.1, 64, 1.0)
+    grid.recenter(0.0, 0.0)
+    grid.add_points(np.array([0.45 - 0.35j]), np.array([1.0]))
+    stage = PeerStage(P, 0.2, 0.6, grid, 0.1)
+    obs = stage.obstacles(0.0, 0.0)
+    d = math.hypot(0.45, 0.35)
+    assert obs == [pytest.approx((0.45 / d, -0.35 / d, d - 0.25))]
+    stage.begin([Peer(1.0, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
+    vx, vy = stage.velocity(_ctx(), 0.6, 0.0)  # keep right would head for the cell
+    o = P.orca
+    assert (
+        vx * 0.45 / d - vy * 0.35 / d
+        <= (d - 0.25 - o.obstacle_margin_m) / o.obstacle_horizon_s + 1e-9
+    )
