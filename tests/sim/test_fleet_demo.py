@@ -27,10 +27,11 @@ def test_keep_right_resolves_the_symmetric_encounter(layout: object) -> None:
     assert traj[:, 0, 1].min() < -0.1 and traj[:, 0, 1].max() <= 1e-9
 
 
-def test_without_the_rule_the_symmetric_cross_deadlocks() -> None:
-    """Plain ORCA (keep_right off) on the exactly symmetric four-way cross: the cut-offs only
-    brake, the discs close in and stand."""
-    starts, goals = CROSS_4
+@pytest.mark.parametrize("layout", [HEAD_ON, CROSS_4], ids=["head-on", "cross-4"])
+def test_without_the_rule_symmetric_discs_deadlock(layout: object) -> None:
+    """Plain ORCA (keep_right off) on exactly symmetric starts: the cut-offs only brake, the
+    discs close in and stand."""
+    starts, goals = layout  # type: ignore[misc]
     traj = simulate_discs(starts, goals, dataclasses.replace(OrcaParams(), keep_right=False))
     assert not _arrived(traj, goals).any()
     assert min_gap_m(traj) > 0.05  # stopped, not crashed
