@@ -149,6 +149,13 @@ def _register_dynamic(bsub: Any) -> None:
         help=f"episode time limit in sim seconds (default {DYN_DURATION_S:g})",
     )
     dp.add_argument(
+        "--fleet",
+        choices=("on", "off"),
+        default=None,
+        help="fleet awareness of the planners that take peers (default: as the registry builds "
+        "them, on outside paper mode); IR-only methods are unaffected",
+    )
+    dp.add_argument(
         "--resume",
         action="store_true",
         help="keep the episodes already in DIR/episodes.jsonl and run only the missing ones",
@@ -310,6 +317,7 @@ def _dynamic(args: argparse.Namespace) -> int:
             "episodes_total": len(keep),
             "wall_s_this_call": round(wall, 1),
             "jobs": args.jobs,
+            "fleet": args.fleet or "default",
         }
     )
     md, js = write_dynamic_table(out, keep, meta=meta)
@@ -325,7 +333,9 @@ def _run_dynamic(args: argparse.Namespace, jsonl: Path) -> tuple[list[dict[str, 
     from sim.bench.pool import read_jsonl, run_tasks_to_jsonl
 
     tasks = [
-        DynamicTask(k, meth, e, n_navigated=args.navigated, duration_s=args.time_limit)
+        DynamicTask(
+            k, meth, e, n_navigated=args.navigated, duration_s=args.time_limit, fleet=args.fleet
+        )
         for e in range(args.episodes)
         for k in args.movers
         for meth in args.methods

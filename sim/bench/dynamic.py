@@ -16,6 +16,7 @@ rate, collisions, crash fouls and T/T*; :func:`write_dynamic_table` writes ``tab
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,7 @@ import numpy as np
 
 from sim.bench.episode import NOISY_SENSORS, episode_metrics, run_episode, summarize_episodes
 from sim.bench.paper import PAPER_METHODS
+from sim.bench.swap import fleet_factory, takes_peers
 from sim.bench.tables import (
     METHOD_LABELS,
     Target,
@@ -174,6 +176,7 @@ class DynamicTask:
     episode: int
     n_navigated: int = DYN_NAVIGATED
     duration_s: float = DYN_DURATION_S
+    fleet: str | None = None  # "on"/"off": fleet awareness of a planner that takes peers
 
     @property
     def key(self) -> tuple[int, str, int]:
@@ -199,9 +202,19 @@ def run_dynamic_task(task: DynamicTask) -> dict[str, Any]:
         n_navigated=task.n_navigated,
         duration_s=task.duration_s,
     )
-    episode = run_episode(sc, None, task.episode)  # the scene names the method
-    rec = dynamic_record(episode.result, task)
-    rec["wall_s"] = episode.wall_s
+    if task.fleet is None or not takes_peers(task.method):
+        episode = run_episode(sc, None, task.episode)  # the scene names the method
+        result, wall_s = episode.result, episode.wall_s
+    else:
+        from sim.runner import run_inproc
+
+        t0 = time.perf_counter()
+        result = run_inproc(sc, seed=task.episode, planner_factory=fleet_factory(task.fleet))
+        wall_s = time.perf_counter() - t0
+    rec = dynamic_record(result, task)
+    if task.fleet is not None:
+        rec["fleet"] = task.fleet if takes_peers(task.method) else "off"
+    rec["wall_s"] = wall_s
     return rec
 
 

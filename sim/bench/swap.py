@@ -55,6 +55,7 @@ __all__ = [
     "run_swap_task",
     "swap_record",
     "swap_rows",
+    "takes_peers",
     "write_swap_table",
 ]
 
@@ -351,11 +352,18 @@ def tasks(
     ]
 
 
-def _fleet_settings(method: str, fleet: Sequence[str]) -> list[str]:
-    """The fleet settings a method runs: all for one that takes peers; for one that does not
-    (IR-only), ``off`` alone when asked for, else as asked (``on`` then fails, as it should)."""
+def takes_peers(method: str) -> bool:
+    """Whether planner ``method`` has fleet-awareness parameters (``peers.enabled``)."""
     try:
         make_planner(method, **{"peers.enabled": True})
     except ValueError:
+        return False
+    return True
+
+
+def _fleet_settings(method: str, fleet: Sequence[str]) -> list[str]:
+    """The fleet settings a method runs: all for one that takes peers; for one that does not
+    (IR-only), ``off`` alone when asked for, else as asked (``on`` then fails, as it should)."""
+    if not takes_peers(method):
         return ["off"] if "off" in fleet else list(fleet)
     return list(fleet)

@@ -132,3 +132,23 @@ def test_a_dynamic_episode_runs_and_is_reproducible() -> None:
     assert a == b
     assert a["n_navigated"] == 2 and len(a["robots"]) == 2
     assert all(not bot["reached"] for bot in a["robots"])  # 9 m in 8 s is out of reach
+
+
+def test_fleet_switch_builds_the_planners_with_and_without_peers() -> None:
+    """``fleet``: on/off reaches a planner that takes peers (the records say which); an IR-only
+    method runs as it is and is recorded ``off``."""
+    on = dynamic.run_dynamic_task(
+        dynamic.DynamicTask(2, "pfoa", 0, n_navigated=2, duration_s=4.0, fleet="on")
+    )
+    off = dynamic.run_dynamic_task(
+        dynamic.DynamicTask(2, "pfoa", 0, n_navigated=2, duration_s=4.0, fleet="off")
+    )
+    apf = dynamic.run_dynamic_task(
+        dynamic.DynamicTask(2, "apf", 0, n_navigated=2, duration_s=4.0, fleet="on")
+    )
+    assert (on["fleet"], off["fleet"], apf["fleet"]) == ("on", "off", "off")
+    default = dynamic.run_dynamic_task(
+        dynamic.DynamicTask(2, "pfoa", 0, n_navigated=2, duration_s=4.0)
+    )
+    assert "fleet" not in default
+    assert default["robots"] == on["robots"]
