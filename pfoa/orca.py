@@ -76,7 +76,8 @@ class OrcaParams:
       range, what the rays see nearer than the reach (less the margin) may not be reached
       within the horizon (:func:`obstacle_half_plane`, hard constraints).
     - ``keep_lane``: while a side is committed, the preferred velocity loses its part across
-      the line of centres toward the other side (:func:`keep_lane`): what pulls the robot
+      the line of centres toward the other side (:func:`keep_lane`, weighted like the turn:
+      not for a standing peer): what pulls the robot
       back toward the peer's lane (a corridor's walls repelling it to the middle) does not
       undo the sidestep — unless something that is not a peer is nearer than
       ``lane_guard_m`` (then the forces' escape from it is kept whole).
@@ -432,14 +433,17 @@ def orca_velocity(
     # from it goes first
     lane = params.keep_lane and all(gap >= params.lane_guard_m for _, _, gap in obstacles)
     for px, py, rvx, rvy, contact, side in near:
-        if lane:
+        if side == 0:
+            continue
+        n = math.hypot(px, py)
+        # how reciprocal the encounter is: the peer's own approach, or the robot held up (a
+        # standing peer — one that has arrived — is passed by ORCA's legs alone)
+        qvx, qvy = vx_mps - rvx, vy_mps - rvy
+        coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
+        weight = min(max(coming, blocked, 0.0), 1.0)
+        if lane and (coming > 0.0 or blocked > 0.5):  # a standing peer: no lane to keep
             pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
         if _passing(px, py, rvx, rvy, side, contact):
-            n = math.hypot(px, py)
-            # the peer's own approach (a standing peer is passed by ORCA's legs alone)
-            qvx, qvy = vx_mps - rvx, vy_mps - rvy
-            coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
-            weight = min(max(coming, blocked, 0.0), 1.0)
             bx, by = bx + weight * side * py / n, by - weight * side * px / n
     bn = math.hypot(bx, by)
     if bn > _EPS:
