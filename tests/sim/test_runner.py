@@ -272,13 +272,18 @@ goal = [-4.0, 0.0]
 """
 
 
-def test_two_pfoa_robots_swap_places_in_a_corridor() -> None:
-    """Two robots swapping places in a corridor with ``pfoa`` both arrive."""
+@pytest.mark.parametrize("planner", ["pfoa", "pfoa-route"])
+def test_two_pfoa_robots_swap_places_in_a_corridor(planner: str) -> None:
+    """Two robots swapping places head-on in a 1.6 m corridor both arrive, with fleet awareness
+    on (the default): each sidesteps to its right and they pass (docs/fleet.md), in about
+    15 s where the straight line takes 11.5 s."""
     sc = parse_scenario(CORRIDOR_SWAP)
-    res = run_inproc(sc, seed=0, planner="pfoa")
+    res = run_inproc(sc, seed=0, planner=planner)
     for r in res.navigated:
-        assert r.planner == "pfoa"
+        assert r.planner == planner
         assert r.reached, format_table(res)
+        assert r.time_s is not None and r.time_s < 30.0, format_table(res)
+        assert r.robot_contacts == 0, format_table(res)
         assert r.static_collisions == 0, format_table(res)
         assert r.crash_fouls == 0
 
