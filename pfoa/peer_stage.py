@@ -29,7 +29,7 @@ import numpy.typing as npt
 from pfoa.context import StepContext
 from pfoa.grid import CertaintyGrid
 from pfoa.orca import orca_velocity
-from pfoa.peers import Peer, PeerParams, body_cells, explained_points, usable
+from pfoa.peers import Peer, PeerParams, usable
 
 __all__ = ["PeerStage"]
 
@@ -112,26 +112,42 @@ class PeerStage:
         uy: FloatArray,
     ) -> BoolArray | None:
         """Per ray: its (finite) reading ends on a peer's body (the hit is the sensor on the rim,
-        radius + reading along the ray, :func:`pfoa.peers.explained_points`).  ``None`` when
+        radius + reading along the ray; :func:`pfoa.peers.explained_points` for all rays and
+        peers at once).  ``None`` when
         there is no peer."""
         if not self._peers:
             return None
         finite = np.isfinite(ranges_m)
         d = np.where(finite, ranges_m, 0.0)
         reach = self.radius_m + d
-        hit = explained_points(x_m + reach * ux, y_m + reach * uy, self._peers, self.params)
+        hx, hy = x_m + reach * ux, y_m + reach * uy
+        # explained_points for this step's (usable) peers, all at once: rays × peers
+        disc = np.asarray(self._discs)
+        r = disc[:, 4] + self.params.mask_margin_m
+        dd = (hx[:, None] - disc[None, :, 0]) ** 2 + (hy[:, None] - disc[None, :, 1]) ** 2
+        hit = (dd <= (r * r)[None, :]).any(axis=1)
         return np.asarray(hit & finite)
 
     def forget(self, grid: CertaintyGrid) -> None:
-        """Empty the grid cells under each peer's body (radius + ``mask_margin_m``); a grid not
-        yet centred anywhere holds nothing to forget."""
-        if grid.center_cell is None:
+        """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
+        of :func:`pfoa.peers.body_cells`, for every peer at once; a grid not yet centred
+        anywhere holds nothing to forget."""
+        if grid.center_cell is None or not self._peers:
             return
         cs = grid.cell_size_m
-        for peer in self._peers:
-            ii, jj = body_cells(peer, cs, self.params.mask_margin_m)
-            if ii.size:
-                grid.scale_points((ii + 0.5) * cs + 1j * ((jj + 0.5) * cs), 0.0)
+        cx = np.array([p.x_now_m for p in self._peers])
+        cy = np.array([p.y_now_m for p in self._peers])
+        r = np.array([p.radius_m for p in self._peers]) + self.params.mask_margin_m
+        k = math.ceil(float(r.max()) / cs) + 1
+        d = np.arange(-k, k + 1)
+        # candidate cells round each peer's cell, (peers, (2k+1)²)
+        ii = np.floor(cx / cs).astype(np.intp)[:, None] + np.repeat(d, d.size)[None, :]
+        jj = np.floor(cy / cs).astype(np.intp)[:, None] + np.tile(d, d.size)[None, :]
+        # the nearest point of each cell's square to the peer's centre
+        nx = np.clip(cx[:, None], ii * cs, (ii + 1) * cs)
+        ny = np.clip(cy[:, None], jj * cs, (jj + 1) * cs)
+        keep = (nx - cx[:, None]) ** 2 + (ny - cy[:, None]) ** 2 <= (r * r)[:, None]
+        grid.scale_points((ii[keep] + 0.5) * cs + 1j * ((jj[keep] + 0.5) * cs), 0.0)
 
     def obstacles(self, x_m: float, y_m: float, bins: int = 16) -> list[tuple[float, float, float]]:
         """What the grid holds near the robot (CV ≥ ``occupied_cv`` within ``obstacle_reach_m``

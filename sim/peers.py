@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 from pfoa.interface import PlannerProtocol
-from pfoa.peers import Estimate, Peer, peers_from_estimates, planner_peer_params
+from pfoa.peers import Estimate, Peer, PeerParams, peers_from_estimates, planner_peer_params
 from sim.scenario import Scenario
 
 if TYPE_CHECKING:
@@ -38,8 +38,14 @@ def fleet_peers(
         p = obs[r.id].pose
         estimates[r.id] = (p.x_m, p.y_m, p.vx_mps, p.vy_mps, p.cov_list(), time_s)
     radius = scenario.robot.radius_m
-    return {
-        rid: peers_from_estimates(rid, estimates, time_s, radius, params)
-        for rid, params in wanting.items()
-        if params is not None
-    }
+    # every robot's peer, built once per set of parameters (the same function and order as a
+    # nav over Zenoh uses; a robot's peers are all of them but itself)
+    built: dict[PeerParams, tuple[Peer, ...]] = {}
+    out: dict[str, tuple[Peer, ...]] = {}
+    for rid, params in wanting.items():
+        if params is None:
+            continue
+        if params not in built:
+            built[params] = peers_from_estimates("", estimates, time_s, radius, params)
+        out[rid] = tuple(p for p in built[params] if p.id != rid)
+    return out

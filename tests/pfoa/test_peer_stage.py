@@ -6,12 +6,14 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pfoa.context import StepContext
 from pfoa.grid import CertaintyGrid
 from pfoa.orca import orca_velocity
 from pfoa.peer_stage import PeerStage
-from pfoa.peers import Peer, PeerParams
+from pfoa.peers import Peer, PeerParams, body_cells
 
 P = PeerParams()
 
@@ -101,3 +103,42 @@ def test_grid_obstacles_bound_the_velocity() -> None:
         vx * 0.45 / d - vy * 0.35 / d
         <= (d - 0.25 - o.obstacle_margin_m) / o.obstacle_horizon_s + 1e-9
     )
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-2.5, 2.5), st.floats(-2.5, 2.5), st.floats(0.1, 0.3)),
+        min_size=1,
+        max_size=6,
+    )
+)
+def test_forget_empties_exactly_the_body_cells(raw: list[tuple[float, float, float]]) -> None:
+    """forget (all peers at once) empties the union of pfoa.peers.body_cells and nothing else."""
+    grid = CertaintyGrid(0.1, 64, 3.0)
+    grid.recenter(0.0, 0.0)
+    ii, jj = np.meshgrid(np.arange(-30, 30), np.arange(-30, 30), indexing="ij")
+    pts = (ii.ravel() + 0.5) * 0.1 + 1j * ((jj.ravel() + 0.5) * 0.1)
+    grid.add_points(pts, np.ones(pts.size))
+    peers = [Peer(x, y, 0.0, 0.0, r, 0.0) for x, y, r in raw]
+    cells = list(zip(ii.ravel().tolist(), jj.ravel().tolist(), strict=True))
+    before = {c: grid.value_at((c[0] + 0.5) * 0.1, (c[1] + 0.5) * 0.1) for c in cells}
+    stage = PeerStage(P, 0.2, 0.6)
+    stage.begin(peers)
+    stage.forget(grid)
+    want = set()
+    for p in peers:
+        bi, bj = body_cells(p, 0.1, P.mask_margin_m)
+        want |= set(zip(bi.tolist(), bj.tolist(), strict=True))
+    def touching(c: tuple[int, int]) -> bool:  # the square meets a disc at its rim only
+        for p in peers:
+            nx = min(max(p.x_m, c[0] * 0.1), (c[0] + 1) * 0.1)
+            ny = min(max(p.y_m, c[1] * 0.1), (c[1] + 1) * 0.1)
+            if abs(math.hypot(nx - p.x_m, ny - p.y_m) - p.radius_m - P.mask_margin_m) < 1e-9:
+                return True
+        return False
+
+    for c in cells:
+        v = grid.value_at((c[0] + 0.5) * 0.1, (c[1] + 0.5) * 0.1)
+        if not touching(c):
+            assert v == (0.0 if c in want else before[c]), c
