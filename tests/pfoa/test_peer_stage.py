@@ -130,6 +130,7 @@ def test_forget_empties_exactly_the_body_cells(raw: list[tuple[float, float, flo
     for p in peers:
         bi, bj = body_cells(p, 0.1, P.mask_margin_m)
         want |= set(zip(bi.tolist(), bj.tolist(), strict=True))
+
     def touching(c: tuple[int, int]) -> bool:  # the square meets a disc at its rim only
         for p in peers:
             nx = min(max(p.x_m, c[0] * 0.1), (c[0] + 1) * 0.1)
