@@ -383,6 +383,49 @@ def _passing(px: float, py: float, vx: float, vy: float, side: int, contact_m: f
     return vv <= _EPS or -side * _det(px, py, vx, vy) / vv < contact_m
 
 
+def _lane_kept(params: OrcaParams, obstacles: Sequence[tuple[float, float, float]]) -> bool:
+    """The lane is kept unless something that is not a peer is close (then the forces' escape
+    from it goes first)."""
+    return params.keep_lane and all(gap >= params.lane_guard_m for _, _, gap in obstacles)
+
+
+def _shape_preference(
+    vx_mps: float,
+    vy_mps: float,
+    pref_vx: float,
+    pref_vy: float,
+    near: Sequence[tuple[float, float, float, float, float, int]],
+    params: OrcaParams,
+    lane: bool,
+) -> tuple[float, float]:
+    """The keep-right rule on the preferred velocity: per peer with a committed side, the lane
+    (:func:`keep_lane`, against a peer that comes on or while held up) and the turn toward the
+    side (weighted by how reciprocal the encounter is), summed and capped at ``turn_ratio`` ×
+    the preferred speed.  ``near``: (p, v_self − v_peer, R, side) per peer in range."""
+    speed = math.hypot(pref_vx, pref_vy)
+    # blocked: the robot moves much slower than it wants (at the start, stopped face to face)
+    blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
+    bx = by = 0.0
+    for px, py, rvx, rvy, contact, side in near:
+        if side == 0:
+            continue
+        n = math.hypot(px, py)
+        # how reciprocal the encounter is: the peer's own approach, or the robot held up (a
+        # standing peer — one that has arrived — is passed by ORCA's legs alone)
+        qvx, qvy = vx_mps - rvx, vy_mps - rvy
+        coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
+        weight = min(max(coming, blocked, 0.0), 1.0)
+        if lane and (coming > 0.0 or blocked > 0.5):  # a standing peer: no lane to keep
+            pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
+        if _passing(px, py, rvx, rvy, side, contact):
+            bx, by = bx + weight * side * py / n, by - weight * side * px / n
+    bn = math.hypot(bx, by)
+    if bn > _EPS:
+        gain = params.turn_ratio * speed / max(bn, 1.0)
+        pref_vx, pref_vy = pref_vx + gain * bx, pref_vy + gain * by
+    return pref_vx, pref_vy
+
+
 def orca_velocity(
     x_m: float,
     y_m: float,
@@ -425,30 +468,9 @@ def orca_velocity(
             side = encounter_side(px, py, *w, rvx, rvy, contact, params.horizon_s, band, known)
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
-    speed = math.hypot(pref_vx, pref_vy)
-    # blocked: the robot moves much slower than it wants (at the start, stopped face to face)
-    blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
-    bx = by = 0.0
-    # the lane is kept unless something that is not a peer is close: then the forces' escape
-    # from it goes first
-    lane = params.keep_lane and all(gap >= params.lane_guard_m for _, _, gap in obstacles)
-    for px, py, rvx, rvy, contact, side in near:
-        if side == 0:
-            continue
-        n = math.hypot(px, py)
-        # how reciprocal the encounter is: the peer's own approach, or the robot held up (a
-        # standing peer — one that has arrived — is passed by ORCA's legs alone)
-        qvx, qvy = vx_mps - rvx, vy_mps - rvy
-        coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
-        weight = min(max(coming, blocked, 0.0), 1.0)
-        if lane and (coming > 0.0 or blocked > 0.5):  # a standing peer: no lane to keep
-            pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
-        if _passing(px, py, rvx, rvy, side, contact):
-            bx, by = bx + weight * side * py / n, by - weight * side * px / n
-    bn = math.hypot(bx, by)
-    if bn > _EPS:
-        gain = params.turn_ratio * speed / max(bn, 1.0)
-        pref_vx, pref_vy = pref_vx + gain * bx, pref_vy + gain * by
+    pref_vx, pref_vy = _shape_preference(
+        vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
+    )
     hard = [
         obstacle_half_plane(ux, uy, gap - params.obstacle_margin_m, params.obstacle_horizon_s)
         for ux, uy, gap in obstacles
