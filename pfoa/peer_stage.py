@@ -9,9 +9,10 @@ enough, see :func:`pfoa.peers.usable`):
 2. :meth:`PeerStage.forget` — the cells under each peer's body are emptied, so that what the grid
    learnt of a robot before it was tracked (or while it was not: stale, uncertain) does not
    outlive it;
-3. :meth:`PeerStage.force` — the push of :func:`pfoa.peers.peers_force` (time-to-collision
-   repulsion plus the keep-right rule), scaled by ``scale`` (the planner passes its saturated
-   attraction, so a collision predicted in about a second pushes as hard as the goal pulls).
+3. :meth:`PeerStage.velocity` — the reciprocal velocity layer (:mod:`pfoa.orca`): the
+   velocity the planner's forces ask for is replaced by the nearest one that keeps clear of
+   every peer for the horizon (each robot taking half of the avoidance, keep right in a
+   symmetric encounter), within ``max_speed_mps``.
 
 A peer that is not usable is ignored by all three: it stays an IR obstacle, in the grid like any
 other.  With no peers the stage changes nothing.
@@ -19,13 +20,16 @@ other.  With no peers the stage changes nothing.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
+from pfoa.context import StepContext
 from pfoa.grid import CertaintyGrid
-from pfoa.peers import Peer, PeerParams, body_cells, explained_points, peers_force, usable
+from pfoa.orca import orca_velocity
+from pfoa.peers import Peer, PeerParams, usable
 
 __all__ = ["PeerStage"]
 
@@ -34,15 +38,57 @@ BoolArray = npt.NDArray[np.bool_]
 
 
 class PeerStage:
-    """The peers of one planner step: grid mask, grid forgetting and the peer force."""
+    """The peers of one planner step: grid mask, grid forgetting and the velocity layer."""
 
-    __slots__ = ("_peers", "params", "radius_m", "scale")
+    __slots__ = (
+        "_di",
+        "_discs",
+        "_dj",
+        "_grid",
+        "_occupied_cv",
+        "_peers",
+        "_sides",
+        "max_speed_mps",
+        "params",
+        "radius_m",
+    )
 
-    def __init__(self, params: PeerParams, radius_m: float, scale: float) -> None:
+    def __init__(
+        self,
+        params: PeerParams,
+        radius_m: float,
+        max_speed_mps: float,
+        grid: CertaintyGrid | None = None,
+        occupied_cv: float = 0.1,
+    ) -> None:
         self.params = params
         self.radius_m = float(radius_m)
-        self.scale = float(scale)
+        self.max_speed_mps = float(max_speed_mps)
+        self._grid = grid
+        self._occupied_cv = float(occupied_cv)
+        self._di = self._dj = np.zeros(0, dtype=np.intp)
+        if grid is not None:  # the window offsets within reach of the robot's rim
+            cs = grid.cell_size_m
+            n = min(
+                math.ceil((self.radius_m + params.orca.obstacle_reach_m) / cs) + 1,
+                grid.window_cells // 2 - 1,
+            )
+            d = np.arange(-n, n + 1)
+            di, dj = np.meshgrid(d, d, indexing="ij")
+            keep = np.hypot(di, dj) <= n
+            self._di, self._dj = di[keep].astype(np.intp), dj[keep].astype(np.intp)
         self._peers: tuple[Peer, ...] = ()
+        self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
+        self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
+
+    @property
+    def sides(self) -> dict[str, int]:
+        """The sides committed so far, by peer id (+1 right, −1 left)."""
+        return dict(self._sides)
+
+    def reset(self) -> None:
+        """Forget the committed sides."""
+        self._sides = {}
 
     @property
     def peers(self) -> tuple[Peer, ...]:
@@ -52,6 +98,9 @@ class PeerStage:
     def begin(self, peers: Sequence[Peer]) -> tuple[Peer, ...]:
         """Start a step: keep the usable peers (in the given order)."""
         self._peers = tuple(p for p in peers if usable(p, self.params))
+        self._discs = tuple(
+            (p.x_now_m, p.y_now_m, p.vx_mps, p.vy_mps, p.radius_m) for p in self._peers
+        )
         return self._peers
 
     def explained_rays(
@@ -63,31 +112,101 @@ class PeerStage:
         uy: FloatArray,
     ) -> BoolArray | None:
         """Per ray: its (finite) reading ends on a peer's body (the hit is the sensor on the rim,
-        radius + reading along the ray, :func:`pfoa.peers.explained_points`).  ``None`` when
+        radius + reading along the ray; :func:`pfoa.peers.explained_points` for all rays and
+        peers at once).  ``None`` when
         there is no peer."""
         if not self._peers:
             return None
         finite = np.isfinite(ranges_m)
         d = np.where(finite, ranges_m, 0.0)
         reach = self.radius_m + d
-        hit = explained_points(x_m + reach * ux, y_m + reach * uy, self._peers, self.params)
+        hx, hy = x_m + reach * ux, y_m + reach * uy
+        # explained_points for this step's (usable) peers, all at once: rays × peers
+        disc = np.asarray(self._discs)
+        r = disc[:, 4] + self.params.mask_margin_m
+        dd = (hx[:, None] - disc[None, :, 0]) ** 2 + (hy[:, None] - disc[None, :, 1]) ** 2
+        hit = (dd <= (r * r)[None, :]).any(axis=1)
         return np.asarray(hit & finite)
 
     def forget(self, grid: CertaintyGrid) -> None:
-        """Empty the grid cells under each peer's body (radius + ``mask_margin_m``); a grid not
-        yet centred anywhere holds nothing to forget."""
-        if grid.center_cell is None:
+        """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
+        of :func:`pfoa.peers.body_cells`, for every peer at once; a grid not yet centred
+        anywhere holds nothing to forget."""
+        if grid.center_cell is None or not self._peers:
             return
         cs = grid.cell_size_m
-        for peer in self._peers:
-            ii, jj = body_cells(peer, cs, self.params.mask_margin_m)
-            if ii.size:
-                grid.scale_points((ii + 0.5) * cs + 1j * ((jj + 0.5) * cs), 0.0)
+        cx = np.array([p.x_now_m for p in self._peers])
+        cy = np.array([p.y_now_m for p in self._peers])
+        r = np.array([p.radius_m for p in self._peers]) + self.params.mask_margin_m
+        k = math.ceil(float(r.max()) / cs) + 1
+        d = np.arange(-k, k + 1)
+        # candidate cells round each peer's cell, (peers, (2k+1)²)
+        ii = np.floor(cx / cs).astype(np.intp)[:, None] + np.repeat(d, d.size)[None, :]
+        jj = np.floor(cy / cs).astype(np.intp)[:, None] + np.tile(d, d.size)[None, :]
+        # the nearest point of each cell's square to the peer's centre
+        nx = np.clip(cx[:, None], ii * cs, (ii + 1) * cs)
+        ny = np.clip(cy[:, None], jj * cs, (jj + 1) * cs)
+        keep = (nx - cx[:, None]) ** 2 + (ny - cy[:, None]) ** 2 <= (r * r)[:, None]
+        grid.scale_points((ii[keep] + 0.5) * cs + 1j * ((jj[keep] + 0.5) * cs), 0.0)
 
-    def force(self, x_m: float, y_m: float, vx_mps: float, vy_mps: float) -> tuple[float, float]:
-        """The push away from the peers: scale · Σ (F_ttc + F_side), from the robot's position
-        and its velocity (the planner's last command)."""
-        if not self._peers:
-            return 0.0, 0.0
-        fx, fy = peers_force(x_m, y_m, vx_mps, vy_mps, self.radius_m, self._peers, self.params)
-        return self.scale * fx, self.scale * fy
+    def obstacles(self, x_m: float, y_m: float, bins: int = 16) -> list[tuple[float, float, float]]:
+        """What the grid holds near the robot (CV ≥ ``occupied_cv`` within ``obstacle_reach_m``
+        of its rim), as (û_x, û_y, gap m) from its centre toward the nearest occupied cell of
+        each of ``bins`` bearings; the gap is to the cell's near edge (centre less half a
+        cell)."""
+        grid = self._grid
+        if grid is None or grid.center_cell is None or self._di.size == 0:
+            return []
+        vals = grid.values_around(self._di, self._dj)
+        occ = vals >= self._occupied_cv
+        if not occ.any():
+            return []
+        cs = grid.cell_size_m
+        ci, cj = grid.center_cell
+        dx = (ci + self._di[occ] + 0.5) * cs - x_m
+        dy = (cj + self._dj[occ] + 0.5) * cs - y_m
+        dist = np.hypot(dx, dy)
+        gap = dist - self.radius_m - 0.5 * cs
+        near = gap < self.params.orca.obstacle_reach_m
+        if not near.any():
+            return []
+        dx, dy, dist, gap = dx[near], dy[near], dist[near], gap[near]
+        b = np.floor((np.arctan2(dy, dx) + math.pi) / (2.0 * math.pi) * bins).astype(np.intp)
+        b = np.minimum(b, bins - 1)
+        out = []
+        for k in np.unique(b).tolist():
+            idx = np.flatnonzero(b == k)
+            m = idx[int(np.argmin(gap[idx]))]
+            d = max(float(dist[m]), 1e-9)
+            out.append((float(dx[m]) / d, float(dy[m]) / d, float(gap[m])))
+        return out
+
+    def velocity(self, ctx: StepContext, pref_vx: float, pref_vy: float) -> tuple[float, float]:
+        """The velocity nearest to the preferred one that keeps clear of this step's peers
+        (:func:`pfoa.orca.orca_velocity`, from the robot's position and last command in
+        ``ctx``) and never runs into what the certainty grid holds (:meth:`obstacles`; the
+        peers are kept out of it); the preferred one itself when there is no peer.  A side
+        chosen for a peer (by its id) is kept while the encounter lasts
+        (:func:`pfoa.orca.encounter_side`)."""
+        if not self._discs:
+            return pref_vx, pref_vy
+        peers = self._peers
+        known = [self._sides.get(p.id, 0) if p.id else 0 for p in peers]
+        seen = self.obstacles(ctx.x_m, ctx.y_m)
+        vx, vy, _, sides = orca_velocity(
+            ctx.x_m,
+            ctx.y_m,
+            ctx.v_prev[0],
+            ctx.v_prev[1],
+            self.radius_m,
+            pref_vx,
+            pref_vy,
+            self._discs,
+            self.params.orca,
+            self.max_speed_mps,
+            ctx.dt_s,
+            known,
+            seen,
+        )
+        self._sides = {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k}
+        return vx, vy

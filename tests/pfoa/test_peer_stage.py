@@ -1,4 +1,4 @@
-"""pfoa.peer_stage: the grid mask, the grid forgetting and the force of one step's peers."""
+"""pfoa.peer_stage: the grid mask, the grid forgetting and the velocity layer of a step's peers."""
 
 from __future__ import annotations
 
@@ -6,10 +6,14 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from pfoa.context import StepContext
 from pfoa.grid import CertaintyGrid
+from pfoa.orca import orca_velocity
 from pfoa.peer_stage import PeerStage
-from pfoa.peers import Peer, PeerParams, peers_force
+from pfoa.peers import Peer, PeerParams, body_cells
 
 P = PeerParams()
 
@@ -56,11 +60,86 @@ def test_forget_empties_the_cells_under_a_peer_only() -> None:
     assert fresh.total() == 0.0
 
 
-def test_force_is_the_scaled_peer_force() -> None:
-    peer = Peer(3.0, 0.0, -1.0, 0.0, 0.2, 0.0)
-    stage = PeerStage(P, 0.2, 2.0)
-    assert stage.force(0.0, 0.0, 1.0, 0.0) == (0.0, 0.0)  # begin not called: no peers
+def _ctx(x: float = 0.0, y: float = 0.0) -> StepContext:
+    ctx = StepContext()
+    ctx.x_m, ctx.y_m, ctx.dt_s, ctx.v_prev = x, y, 0.05, (0.0, 0.0)
+    return ctx
+
+
+def test_velocity_is_the_orca_layer_and_keeps_its_sides() -> None:
+    """No peer: the preferred velocity itself.  A peer face to face: the velocity of
+    pfoa.orca.orca_velocity, and the side chosen (keep right) is remembered by the peer's id
+    until reset."""
+    stage = PeerStage(P, 0.2, 0.6)
+    assert stage.velocity(_ctx(), 0.5, 0.1) == (0.5, 0.1)
+    peer = Peer(1.0, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")
     stage.begin([peer])
-    fx, fy = peers_force(0.0, 0.0, 1.0, 0.0, 0.2, [peer], P)
-    assert stage.force(0.0, 0.0, 1.0, 0.0) == pytest.approx((2.0 * fx, 2.0 * fy))
-    assert (fx, fy) == pytest.approx((-7 / 6, -7 / 12))  # the head-on pair of test_peers
+    got = stage.velocity(_ctx(), 0.6, 0.0)
+    want = orca_velocity(
+        0.0, 0.0, 0.0, 0.0, 0.2, 0.6, 0.0, [(1.0, 0.0, 0.0, 0.0, 0.2)], P.orca, 0.6, 0.05
+    )
+    assert got == pytest.approx(want[:2])
+    assert got[1] < -0.3  # stepped to its right
+    assert stage.sides == {"b2": 1}
+    stage.reset()
+    assert stage.sides == {}
+
+
+def test_grid_obstacles_bound_the_velocity() -> None:
+    """An occupied cell at (0.45, −0.35) (centre), 0.57 m from the robot: its gap is
+    0.57 − 0.2 − 0.05 = 0.32 m, bearing atan2(−0.35, 0.45); with a peer ahead the layer does
+    not close that gap faster than (gap − margin)/τ_obs."""
+    grid = CertaintyGrid(0.1, 64, 1.0)
+    grid.recenter(0.0, 0.0)
+    grid.add_points(np.array([0.45 - 0.35j]), np.array([1.0]))
+    stage = PeerStage(P, 0.2, 0.6, grid, 0.1)
+    obs = stage.obstacles(0.0, 0.0)
+    d = math.hypot(0.45, 0.35)
+    assert obs == [pytest.approx((0.45 / d, -0.35 / d, d - 0.25))]
+    stage.begin([Peer(1.0, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
+    vx, vy = stage.velocity(_ctx(), 0.6, 0.0)  # keep right would head for the cell
+    o = P.orca
+    assert (
+        vx * 0.45 / d - vy * 0.35 / d
+        <= (d - 0.25 - o.obstacle_margin_m) / o.obstacle_horizon_s + 1e-9
+    )
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-2.5, 2.5), st.floats(-2.5, 2.5), st.floats(0.1, 0.3)),
+        min_size=1,
+        max_size=6,
+    )
+)
+def test_forget_empties_exactly_the_body_cells(raw: list[tuple[float, float, float]]) -> None:
+    """forget (all peers at once) empties the union of pfoa.peers.body_cells and nothing else."""
+    grid = CertaintyGrid(0.1, 64, 3.0)
+    grid.recenter(0.0, 0.0)
+    ii, jj = np.meshgrid(np.arange(-30, 30), np.arange(-30, 30), indexing="ij")
+    pts = (ii.ravel() + 0.5) * 0.1 + 1j * ((jj.ravel() + 0.5) * 0.1)
+    grid.add_points(pts, np.ones(pts.size))
+    peers = [Peer(x, y, 0.0, 0.0, r, 0.0) for x, y, r in raw]
+    cells = list(zip(ii.ravel().tolist(), jj.ravel().tolist(), strict=True))
+    before = {c: grid.value_at((c[0] + 0.5) * 0.1, (c[1] + 0.5) * 0.1) for c in cells}
+    stage = PeerStage(P, 0.2, 0.6)
+    stage.begin(peers)
+    stage.forget(grid)
+    want = set()
+    for p in peers:
+        bi, bj = body_cells(p, 0.1, P.mask_margin_m)
+        want |= set(zip(bi.tolist(), bj.tolist(), strict=True))
+
+    def touching(c: tuple[int, int]) -> bool:  # the square meets a disc at its rim only
+        for p in peers:
+            nx = min(max(p.x_m, c[0] * 0.1), (c[0] + 1) * 0.1)
+            ny = min(max(p.y_m, c[1] * 0.1), (c[1] + 1) * 0.1)
+            if abs(math.hypot(nx - p.x_m, ny - p.y_m) - p.radius_m - P.mask_margin_m) < 1e-9:
+                return True
+        return False
+
+    for c in cells:
+        v = grid.value_at((c[0] + 0.5) * 0.1, (c[1] + 0.5) * 0.1)
+        if not touching(c):
+            assert v == (0.0 if c in want else before[c]), c
