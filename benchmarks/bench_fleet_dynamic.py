@@ -1,11 +1,11 @@
 """The dynamic benchmark with fleet awareness off and on, beside the plain potential field.
 
 ``pfoa-soccer bench dynamic`` runs each method as the registry builds it; this runs the same
-scenes (``sim.bench.dynamic.dynamic_scenario``, episode e = seed e) with PFOA and the navigator
-(``pfoa-route``) built with fleet awareness off and on (``sim.bench.swap.fleet_factory``) and
-the plain potential field,
-episode-major, appending one JSON line per episode to ``--out`` as it finishes, then prints the
-table over the episodes every cell has (so a stopped run still gives a balanced table)::
+scenes (``sim.bench.dynamic.dynamic_scenario``, episode e = seed e) with the navigator
+(``pfoa``) and the paper's method (``pfoa-paper``) built with fleet awareness off and on
+(``sim.bench.swap.fleet_factory``) and the plain potential field, episode-major, appending one
+JSON line per episode to ``--out`` as it finishes, then prints the table over the episodes
+every cell has (so a stopped run still gives a balanced table)::
 
     .venv/bin/python benchmarks/bench_fleet_dynamic.py --episodes 4 --out runs/fleet-dynamic.jsonl
 """
@@ -27,8 +27,8 @@ from sim.runner import run_inproc
 CELLS = (
     ("pfoa", "off"),
     ("pfoa", "on"),
-    ("pfoa-route", "off"),
-    ("pfoa-route", "on"),
+    ("pfoa-paper", "off"),
+    ("pfoa-paper", "on"),
     ("apf", "off"),
 )
 

@@ -10,8 +10,8 @@ in a second pass, ``time.thread_time_ns`` (this thread's CPU time: less sensitiv
 on the machine, coarser).  The input validation is part of the measured cost.  Prints median,
 p99 and mean wall time, the median and p99 CPU time, and the CPU median as a ratio to the plain
 potential field's in the same run (the figure to compare across loaded machines), per planner
-and scene, with the load average.  ``pfoa`` is the paper's method (the default),
-``pfoa-route`` the experimental navigator (the route stage on).
+and scene, with the load average.  ``pfoa`` is the navigator (the default: the route stage on),
+``pfoa-paper`` the paper's method, as in the soccer scenes and in paper mode.
 """
 
 from __future__ import annotations
@@ -99,9 +99,9 @@ def main() -> None:
     args = ap.parse_args()
     makers: dict[str, Callable[[], PlannerProtocol]] = {
         "apf (plain potential field)": lambda: PotentialFieldPlanner(),
-        "pfoa": lambda: Planner(PFOAParams()),
-        "pfoa (paper mode)": lambda: Planner(PFOAParams.paper_mode()),
-        "pfoa-route (navigator)": lambda: Planner(PFOAParams.navigator()),
+        "pfoa (the navigator)": lambda: Planner(PFOAParams.navigator()),
+        "pfoa-paper": lambda: Planner(PFOAParams()),
+        "pfoa-paper (paper mode)": lambda: Planner(PFOAParams.paper_mode()),
     }
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(

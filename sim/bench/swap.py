@@ -63,7 +63,7 @@ CIRCLE_RADIUS_M = 1.5
 CORRIDOR_WIDTH_M = 1.4
 CORRIDOR_LENGTH_M = 8.0
 SWAP_SIZES: tuple[int, ...] = (4, 8, 12)
-SWAP_METHODS: tuple[str, ...] = ("pfoa", "apf")
+SWAP_METHODS: tuple[str, ...] = ("pfoa", "pfoa-paper", "apf")
 SWAP_FLEET: tuple[str, ...] = ("off", "on")
 SWAP_DURATION_S = 60.0
 SWAP_FIELD = FieldSpec(x_min_m=-6.0, y_min_m=-4.5, x_max_m=6.0, y_max_m=4.5, walls=True)

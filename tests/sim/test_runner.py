@@ -272,7 +272,7 @@ goal = [-4.0, 0.0]
 """
 
 
-@pytest.mark.parametrize("planner", ["pfoa", "pfoa-route"])
+@pytest.mark.parametrize("planner", ["pfoa", "pfoa-paper"])
 def test_two_pfoa_robots_swap_places_in_a_corridor(planner: str) -> None:
     """Two robots swapping places head-on in a 1.6 m corridor both arrive, with fleet awareness
     on (the default): each sidesteps to its right and they pass (docs/fleet.md), in about
