@@ -220,6 +220,18 @@ class CertaintyGrid:
         cells = self.cv.reshape(-1)
         cells[flat] = cells[flat] * factor  # duplicates: assigned once, so each cell once
 
+    def scale_cells(self, i: IntArray, j: IntArray, factor: float) -> None:
+        """Multiply the world cells (i, j) by ``factor`` (each cell once); cells outside the
+        window are left out: the same as :meth:`scale_points` at the cells' centres."""
+        if self._center is None or i.size == 0:
+            return
+        h, w = self._half, self._w
+        a, b = i - (self._center[0] - h), j - (self._center[1] - h)
+        inside = (a >= 0) & (a < w) & (b >= 0) & (b < w)
+        flat = a[inside] * w + b[inside]
+        cells = self.cv_flat
+        cells[flat] = cells[flat] * factor  # duplicates: assigned once, so each cell once
+
     def _keep_hits(self, flat: list[int]) -> None:
         if flat and self._center is not None:
             self._hits.append((flat, self._center[0] - self._half, self._center[1] - self._half))

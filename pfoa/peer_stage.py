@@ -42,6 +42,7 @@ class PeerStage:
 
     __slots__ = (
         "_di",
+        "_disc_array",
         "_discs",
         "_dj",
         "_grid",
@@ -79,6 +80,7 @@ class PeerStage:
             self._di, self._dj = di[keep].astype(np.intp), dj[keep].astype(np.intp)
         self._peers: tuple[Peer, ...] = ()
         self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
+        self._disc_array: FloatArray = np.zeros((0, 5))
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
 
     @property
@@ -97,10 +99,13 @@ class PeerStage:
 
     def begin(self, peers: Sequence[Peer]) -> tuple[Peer, ...]:
         """Start a step: keep the usable peers (in the given order)."""
-        self._peers = tuple(p for p in peers if usable(p, self.params))
+        params = self.params
+        self._peers = tuple(p for p in peers if usable(p, params))
         self._discs = tuple(
             (p.x_now_m, p.y_now_m, p.vx_mps, p.vy_mps, p.radius_m) for p in self._peers
         )
+        # the same as an array, (peers, 5), for the grid mask and forgetting
+        self._disc_array = np.array(self._discs, dtype=np.float64).reshape(-1, 5)
         return self._peers
 
     def explained_rays(
@@ -120,10 +125,19 @@ class PeerStage:
         finite = np.isfinite(ranges_m)
         d = np.where(finite, ranges_m, 0.0)
         reach = self.radius_m + d
+        # a peer farther from the robot's centre than the farthest hit plus its body explains
+        # nothing (the 1e-9 m slack keeps the cut on the safe side of rounding)
+        disc = self._disc_array
+        r = disc[:, 4] + self.params.mask_margin_m
+        gx, gy = disc[:, 0] - x_m, disc[:, 1] - y_m
+        lim = float(reach.max(initial=0.0)) + r + 1e-9
+        near = gx * gx + gy * gy <= lim * lim
+        if not near.any():
+            return np.zeros(ranges_m.shape, dtype=np.bool_)
+        if not near.all():
+            disc, r = disc[near], r[near]
         hx, hy = x_m + reach * ux, y_m + reach * uy
         # explained_points for this step's (usable) peers, all at once: rays × peers
-        disc = np.asarray(self._discs)
-        r = disc[:, 4] + self.params.mask_margin_m
         dd = (hx[:, None] - disc[None, :, 0]) ** 2 + (hy[:, None] - disc[None, :, 1]) ** 2
         hit = (dd <= (r * r)[None, :]).any(axis=1)
         return np.asarray(hit & finite)
@@ -135,19 +149,23 @@ class PeerStage:
         if grid.center_cell is None or not self._peers:
             return
         cs = grid.cell_size_m
-        cx = np.array([p.x_now_m for p in self._peers])
-        cy = np.array([p.y_now_m for p in self._peers])
-        r = np.array([p.radius_m for p in self._peers]) + self.params.mask_margin_m
+        disc = self._disc_array
+        cx, cy = disc[:, 0:1], disc[:, 1:2]  # (peers, 1)
+        r = disc[:, 4] + self.params.mask_margin_m
         k = math.ceil(float(r.max()) / cs) + 1
         d = np.arange(-k, k + 1)
-        # candidate cells round each peer's cell, (peers, (2k+1)²)
-        ii = np.floor(cx / cs).astype(np.intp)[:, None] + np.repeat(d, d.size)[None, :]
-        jj = np.floor(cy / cs).astype(np.intp)[:, None] + np.tile(d, d.size)[None, :]
-        # the nearest point of each cell's square to the peer's centre
-        nx = np.clip(cx[:, None], ii * cs, (ii + 1) * cs)
-        ny = np.clip(cy[:, None], jj * cs, (jj + 1) * cs)
-        keep = (nx - cx[:, None]) ** 2 + (ny - cy[:, None]) ** 2 <= (r * r)[:, None]
-        grid.scale_points((ii[keep] + 0.5) * cs + 1j * ((jj[keep] + 0.5) * cs), 0.0)
+        # candidate cells round each peer's cell, i along one axis and j along the other:
+        # (peers, 2k+1) each
+        ii = np.floor(cx / cs).astype(np.intp) + d
+        jj = np.floor(cy / cs).astype(np.intp) + d
+        # the squared distance from the peer's centre to the nearest point of each cell's
+        # square is separable: (x part of cell row i) + (y part of cell column j)
+        # (np.clip's value, without its overhead: the lower bound is below the upper one)
+        ax = (np.minimum(np.maximum(cx, ii * cs), (ii + 1) * cs) - cx) ** 2
+        ay = (np.minimum(np.maximum(cy, jj * cs), (jj + 1) * cs) - cy) ** 2
+        keep = ax[:, :, None] + ay[:, None, :] <= (r * r)[:, None, None]
+        p, a, b = np.nonzero(keep)
+        grid.scale_cells(ii[p, a], jj[p, b], 0.0)
 
     def obstacles(self, x_m: float, y_m: float, bins: int = 16) -> list[tuple[float, float, float]]:
         """What the grid holds near the robot (CV ≥ ``occupied_cv`` within ``obstacle_reach_m``
@@ -190,9 +208,18 @@ class PeerStage:
         (:func:`pfoa.orca.encounter_side`)."""
         if not self._discs:
             return pref_vx, pref_vy
-        peers = self._peers
+        orca = self.params.orca
+        # orca_velocity leaves out the peers whose surface is beyond range_m: so do we, before
+        # it (by a test on the safe side of rounding; it applies its own to those kept), and
+        # spare the grid look-up when none is left
+        disc = self._disc_array
+        gx, gy = disc[:, 0] - ctx.x_m, disc[:, 1] - ctx.y_m
+        reach = self.radius_m + disc[:, 4] + (orca.margin_m + orca.range_m + 1e-9)
+        kept = np.flatnonzero(gx * gx + gy * gy <= reach * reach).tolist()
+        peers = [self._peers[i] for i in kept]
+        discs = [self._discs[i] for i in kept]
         known = [self._sides.get(p.id, 0) if p.id else 0 for p in peers]
-        seen = self.obstacles(ctx.x_m, ctx.y_m)
+        seen = self.obstacles(ctx.x_m, ctx.y_m) if peers else []
         vx, vy, _, sides = orca_velocity(
             ctx.x_m,
             ctx.y_m,
@@ -201,8 +228,8 @@ class PeerStage:
             self.radius_m,
             pref_vx,
             pref_vy,
-            self._discs,
-            self.params.orca,
+            discs,
+            orca,
             self.max_speed_mps,
             ctx.dt_s,
             known,

@@ -150,8 +150,15 @@ def position_sigma_m(cov: Sequence[float] | FloatArray) -> float:
 
 def usable(peer: Peer, params: PeerParams) -> bool:
     """A peer is used when its pose is at most ``max_age_s`` old and its numbers are finite."""
-    vals = (peer.x_m, peer.y_m, peer.vx_mps, peer.vy_mps, peer.radius_m, peer.age_s)
-    return all(math.isfinite(v) for v in vals) and 0.0 <= peer.age_s <= params.max_age_s
+    fin = math.isfinite
+    return (
+        fin(peer.x_m)
+        and fin(peer.y_m)
+        and fin(peer.vx_mps)
+        and fin(peer.vy_mps)
+        and fin(peer.radius_m)
+        and 0.0 <= peer.age_s <= params.max_age_s  # finite: max_age_s is
+    )
 
 
 def peer_from_estimate(
