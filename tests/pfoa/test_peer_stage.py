@@ -13,7 +13,7 @@ from pfoa.context import StepContext
 from pfoa.grid import CertaintyGrid
 from pfoa.orca import orca_velocity
 from pfoa.peer_stage import PeerStage
-from pfoa.peers import Peer, PeerParams, body_cells
+from pfoa.peers import Peer, PeerParams, body_cells, explained_points
 
 P = PeerParams()
 
@@ -143,3 +143,120 @@ def test_forget_empties_exactly_the_body_cells(raw: list[tuple[float, float, flo
         v = grid.value_at((c[0] + 0.5) * 0.1, (c[1] + 0.5) * 0.1)
         if not touching(c):
             assert v == (0.0 if c in want else before[c]), c
+
+
+# ------------------------------------------------------------------------------ the cheap paths
+# (the stage leaves out the peers that cannot count before its numpy/LP work: the results must
+# be those of the plain definitions over every peer)
+
+_far = st.tuples(
+    st.floats(-6.0, 6.0), st.floats(-6.0, 6.0), st.floats(-0.6, 0.6), st.floats(-0.6, 0.6)
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(_far, min_size=1, max_size=12),
+    st.lists(st.floats(0.05, 2.5) | st.just(math.inf), min_size=9, max_size=9),
+    st.floats(-math.pi, math.pi),
+)
+def test_explained_rays_equal_explained_points_over_every_peer(
+    raw: list[tuple[float, float, float, float]], ranges: list[float], yaw: float
+) -> None:
+    """The peers beyond the farthest hit plus their body are skipped; the mask is still that of
+    pfoa.peers.explained_points at the hits, over all the peers."""
+    stage = PeerStage(P, 0.2, 0.6)
+    peers = [Peer(x, y, vx, vy, 0.2, 0.0) for x, y, vx, vy in raw]
+    stage.begin(peers)
+    r = np.array(ranges)
+    ang = yaw + np.linspace(-1.5, 1.5, 9)
+    ux, uy = np.cos(ang), np.sin(ang)
+    got = stage.explained_rays(r, 0.3, -0.2, ux, uy)
+    reach = 0.2 + np.where(np.isfinite(r), r, 0.0)
+    want = explained_points(0.3 + reach * ux, -0.2 + reach * uy, peers, P) & np.isfinite(r)
+    assert got is not None and got.tolist() == want.tolist()
+
+
+def test_explained_rays_with_only_far_peers_is_all_false() -> None:
+    """A peer 4 m away cannot hold the end of a 2 m reading: nothing is explained (an all-False
+    mask, not None: there are peers)."""
+    stage = PeerStage(P, 0.2, 0.6)
+    stage.begin([Peer(4.0, 0.0, 0.0, 0.0, 0.2, 0.0)])
+    r = np.array([2.0, 1.0, math.inf])
+    got = stage.explained_rays(r, 0.0, 0.0, np.array([1.0, 0.0, -1.0]), np.zeros(3))
+    assert got is not None and got.tolist() == [False, False, False]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.floats(-5.0, 5.0), st.floats(-5.0, 5.0)), min_size=1, max_size=8))
+def test_forget_equals_scale_points_at_the_body_cells(raw: list[tuple[float, float]]) -> None:
+    """Peers in and beyond the 6.4 m window: forget leaves the grid exactly as scale_points
+    (which drops what lies outside the window) at the centres of the cells whose square meets a
+    peer's disc, by the plain definition: the nearest point of every candidate cell's square
+    (np.clip) within radius + margin of the peer."""
+    ii, jj = np.meshgrid(np.arange(-32, 32), np.arange(-32, 32), indexing="ij")
+    pts = (ii.ravel() + 0.5) * 0.1 + 1j * ((jj.ravel() + 0.5) * 0.1)
+    grids = []
+    for _ in range(2):
+        g = CertaintyGrid(0.1, 64, 3.0)
+        g.recenter(0.04, -0.03)
+        g.add_points(pts, np.linspace(0.1, 2.0, pts.size))
+        grids.append(g)
+    peers = [Peer(x, y, 0.0, 0.0, 0.2, 0.0) for x, y in raw]
+    stage = PeerStage(P, 0.2, 0.6)
+    stage.begin(peers)
+    stage.forget(grids[0])
+    r, d = 0.2 + P.mask_margin_m, np.arange(-4, 5)
+    for p in peers:
+        ci, cj = np.floor(np.array([p.x_m, p.y_m]) / 0.1).astype(np.intp)
+        bi, bj = np.meshgrid(ci + d, cj + d, indexing="ij")
+        nx = np.clip(p.x_m, bi * 0.1, (bi + 1) * 0.1)
+        ny = np.clip(p.y_m, bj * 0.1, (bj + 1) * 0.1)
+        keep = (nx - p.x_m) ** 2 + (ny - p.y_m) ** 2 <= r * r
+        bi, bj = bi[keep], bj[keep]
+        grids[1].scale_points((bi + 0.5) * 0.1 + 1j * ((bj + 0.5) * 0.1), 0.0)
+    assert np.array_equal(grids[0].cv, grids[1].cv)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(_far, min_size=1, max_size=12),
+    st.tuples(st.floats(-0.6, 0.6), st.floats(-0.6, 0.6)),
+    st.tuples(st.floats(-0.4, 0.4), st.floats(-0.4, 0.4)),
+)
+def test_velocity_equals_orca_velocity_over_every_peer(
+    raw: list[tuple[float, float, float, float]],
+    pref: tuple[float, float],
+    v_prev: tuple[float, float],
+) -> None:
+    """The peers whose surface is beyond range_m are left out before orca_velocity: the
+    velocity and the sides are those of orca_velocity over all of them (which leaves them out
+    itself), over a few steps (sides carried)."""
+    grid = CertaintyGrid(0.1, 64, 1.0)
+    grid.recenter(0.0, 0.0)
+    grid.add_points(np.array([0.45 - 0.35j, -0.5 + 0.2j]), np.array([1.0, 1.0]))
+    stage = PeerStage(P, 0.2, 0.6, grid, 0.1)
+    peers = [Peer(x, y, vx, vy, 0.2, 0.0, f"p{k}") for k, (x, y, vx, vy) in enumerate(raw)]
+    discs = [(p.x_m, p.y_m, p.vx_mps, p.vy_mps, p.radius_m) for p in peers]
+    ctx = _ctx()
+    ctx.v_prev = v_prev
+    sides: list[int] = [0] * len(peers)
+    for _ in range(3):
+        stage.begin(peers)
+        got = stage.velocity(ctx, *pref)
+        want = orca_velocity(
+            0.0, 0.0, *v_prev, 0.2, *pref, discs, P.orca, 0.6, 0.05, sides,
+            stage.obstacles(0.0, 0.0),
+        )  # fmt: skip
+        sides = list(want[3])
+        assert got == want[:2]
+        assert stage.sides == {p.id: k for p, k in zip(peers, sides, strict=True) if k}
+
+
+def test_velocity_with_only_far_peers_is_the_capped_preference() -> None:
+    """A peer 5 m away (beyond range_m = 3 m from the surfaces): the preferred velocity,
+    capped at max_speed_mps, and no side."""
+    stage = PeerStage(P, 0.2, 0.6)
+    stage.begin([Peer(5.0, 0.0, -0.5, 0.0, 0.2, 0.0, "b2")])
+    assert stage.velocity(_ctx(), 0.8, 0.6) == pytest.approx((0.48, 0.36))
+    assert stage.sides == {}
