@@ -9,7 +9,8 @@ generator, none within 0.5 m of the robot — 21 peers is a robot's view in an 1
 Per N: the whole ``step`` with those peers, and the peer stage's parts on the same inputs
 (``begin``: the usable peers; ``explained_rays``: the IR hits on peers; ``forget``: the grid
 cells under them; ``velocity``: the reciprocal velocity layer), each the best of five rounds of
-``--n`` calls (``time.perf_counter``), and the step's ratio to the step without peers in the same
+``--n`` calls in this thread's CPU time (``time.thread_time``: less sensitive than wall time to
+other load on the machine), and the step's ratio to the step without peers in the same
 run (the figure to compare across loaded machines).  Prints the load average.
 """
 
@@ -40,10 +41,10 @@ def _peers(n: int, rng: np.random.Generator) -> tuple[Peer, ...]:
 def _best_us(f: Callable[[], object], n: int) -> float:
     rounds = []
     for _ in range(5):
-        t = time.perf_counter()
+        t = time.thread_time()
         for _ in range(n):
             f()
-        rounds.append((time.perf_counter() - t) / n)
+        rounds.append((time.thread_time() - t) / n)
     return min(rounds) * 1e6
 
 

@@ -125,17 +125,8 @@ class PeerStage:
         finite = np.isfinite(ranges_m)
         d = np.where(finite, ranges_m, 0.0)
         reach = self.radius_m + d
-        # a peer farther from the robot's centre than the farthest hit plus its body explains
-        # nothing (the 1e-9 m slack keeps the cut on the safe side of rounding)
         disc = self._disc_array
         r = disc[:, 4] + self.params.mask_margin_m
-        gx, gy = disc[:, 0] - x_m, disc[:, 1] - y_m
-        lim = float(reach.max(initial=0.0)) + r + 1e-9
-        near = gx * gx + gy * gy <= lim * lim
-        if not near.any():
-            return np.zeros(ranges_m.shape, dtype=np.bool_)
-        if not near.all():
-            disc, r = disc[near], r[near]
         hx, hy = x_m + reach * ux, y_m + reach * uy
         # explained_points for this step's (usable) peers, all at once: rays × peers
         dd = (hx[:, None] - disc[None, :, 0]) ** 2 + (hy[:, None] - disc[None, :, 1]) ** 2
@@ -209,17 +200,15 @@ class PeerStage:
         if not self._discs:
             return pref_vx, pref_vy
         orca = self.params.orca
-        # orca_velocity leaves out the peers whose surface is beyond range_m: so do we, before
-        # it (by a test on the safe side of rounding; it applies its own to those kept), and
-        # spare the grid look-up when none is left
-        disc = self._disc_array
-        gx, gy = disc[:, 0] - ctx.x_m, disc[:, 1] - ctx.y_m
-        reach = self.radius_m + disc[:, 4] + (orca.margin_m + orca.range_m + 1e-9)
-        kept = np.flatnonzero(gx * gx + gy * gy <= reach * reach).tolist()
-        peers = [self._peers[i] for i in kept]
-        discs = [self._discs[i] for i in kept]
+        peers, discs = self._peers, self._discs
         known = [self._sides.get(p.id, 0) if p.id else 0 for p in peers]
-        seen = self.obstacles(ctx.x_m, ctx.y_m) if peers else []
+        # what the grid holds only counts with a peer in range (orca_velocity's own test)
+        x, y, rad, margin = ctx.x_m, ctx.y_m, self.radius_m, orca.margin_m
+        in_range = any(
+            math.hypot(qx - x, qy - y) - (rad + qr + margin) <= orca.range_m
+            for qx, qy, _, _, qr in discs
+        )
+        seen = self.obstacles(x, y) if in_range else []
         vx, vy, _, sides = orca_velocity(
             ctx.x_m,
             ctx.y_m,
