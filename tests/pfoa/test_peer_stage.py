@@ -146,8 +146,8 @@ def test_forget_empties_exactly_the_body_cells(raw: list[tuple[float, float, flo
 
 
 # ------------------------------------------------------------------------------ the cheap paths
-# (the stage leaves out the peers that cannot count before its numpy/LP work: the results must
-# be those of the plain definitions over every peer)
+# (the stage's vectorised forms and the grid look-up spared when no peer is in range: the results
+# must be those of the plain definitions over every peer)
 
 _far = st.tuples(
     st.floats(-6.0, 6.0), st.floats(-6.0, 6.0), st.floats(-0.6, 0.6), st.floats(-0.6, 0.6)
@@ -163,8 +163,7 @@ _far = st.tuples(
 def test_explained_rays_equal_explained_points_over_every_peer(
     raw: list[tuple[float, float, float, float]], ranges: list[float], yaw: float
 ) -> None:
-    """The peers beyond the farthest hit plus their body are skipped; the mask is still that of
-    pfoa.peers.explained_points at the hits, over all the peers."""
+    """Near and far peers: the mask is that of pfoa.peers.explained_points at the hits."""
     stage = PeerStage(P, 0.2, 0.6)
     peers = [Peer(x, y, vx, vy, 0.2, 0.0) for x, y, vx, vy in raw]
     stage.begin(peers)
@@ -229,9 +228,8 @@ def test_velocity_equals_orca_velocity_over_every_peer(
     pref: tuple[float, float],
     v_prev: tuple[float, float],
 ) -> None:
-    """The peers whose surface is beyond range_m are left out before orca_velocity: the
-    velocity and the sides are those of orca_velocity over all of them (which leaves them out
-    itself), over a few steps (sides carried)."""
+    """Peers in and beyond range_m: the velocity and the sides are those of orca_velocity over
+    all of them with the grid's obstacles, over a few steps (sides carried)."""
     grid = CertaintyGrid(0.1, 64, 1.0)
     grid.recenter(0.0, 0.0)
     grid.add_points(np.array([0.45 - 0.35j, -0.5 + 0.2j]), np.array([1.0, 1.0]))
@@ -254,8 +252,8 @@ def test_velocity_equals_orca_velocity_over_every_peer(
 
 
 def test_velocity_with_only_far_peers_is_the_capped_preference() -> None:
-    """A peer 5 m away (beyond range_m = 3 m from the surfaces): the preferred velocity,
-    capped at max_speed_mps, and no side."""
+    """A peer 5 m away (beyond range_m = 3 m from the surfaces; the grid is not looked at):
+    the preferred velocity, capped at max_speed_mps, and no side."""
     stage = PeerStage(P, 0.2, 0.6)
     stage.begin([Peer(5.0, 0.0, -0.5, 0.0, 0.2, 0.0, "b2")])
     assert stage.velocity(_ctx(), 0.8, 0.6) == pytest.approx((0.48, 0.36))
