@@ -157,7 +157,7 @@ def usable(peer: Peer, params: PeerParams) -> bool:
         and fin(peer.vx_mps)
         and fin(peer.vy_mps)
         and fin(peer.radius_m)
-        and 0.0 <= peer.age_s <= params.max_age_s  # finite: max_age_s is
+        and 0.0 <= peer.age_s <= params.max_age_s  # so finite (max_age_s is)
     )
 
 
