@@ -440,6 +440,8 @@ def orca_velocity(
     dt_s: float,
     sides: Sequence[int] | None = None,
     obstacles: Sequence[tuple[float, float, float]] = (),
+    movers: Sequence[tuple[float, float, float, float, float]] = (),
+    mover_responsibility: float = 1.0,
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -449,7 +451,10 @@ def orca_velocity(
     :func:`orca_half_plane`; then :func:`solve`.  ``obstacles``: what the robot sees that is
     not a peer, (û_x, û_y, gap from the rim in m); with a peer in range each one nearer than
     ``obstacle_reach_m`` is a hard :func:`obstacle_half_plane` (the layer steers round the
-    peers, never into what the rays see).
+    peers, never into what the rays see).  ``movers``: moving obstacles that do not reciprocate
+    (:mod:`pfoa.movers`), (x, y, vx, vy, radius) now: each within ``range_m`` is one more
+    :func:`orca_half_plane` with ``mover_responsibility`` (1: the robot takes the whole
+    avoidance), without a side; they count as peers in range for the obstacles.
     """
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
@@ -471,6 +476,23 @@ def orca_velocity(
     pref_vx, pref_vy = _shape_preference(
         vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
     )
+    far = params.range_m
+    moving = [
+        orca_half_plane(
+            qx - x_m,
+            qy - y_m,
+            vx_mps - qvx,
+            vy_mps - qvy,
+            radius_m + qr + params.margin_m,
+            params.horizon_s,
+            dt_s,
+            self_vx=vx_mps,
+            self_vy=vy_mps,
+            responsibility=mover_responsibility,
+        )
+        for qx, qy, qvx, qvy, qr in movers
+        if math.hypot(qx - x_m, qy - y_m) - (radius_m + qr + params.margin_m) <= far
+    ]
     hard = [
         obstacle_half_plane(ux, uy, gap - params.obstacle_margin_m, params.obstacle_horizon_s)
         for ux, uy, gap in obstacles
@@ -490,8 +512,8 @@ def orca_velocity(
             responsibility=params.responsibility,
         )
         for px, py, rvx, rvy, contact, side in near
-    ]
-    if not near:
+    ] + moving
+    if not near and not moving:
         n = math.hypot(pref_vx, pref_vy)
         if n > max_speed_mps:
             pref_vx, pref_vy = pref_vx * max_speed_mps / n, pref_vy * max_speed_mps / n

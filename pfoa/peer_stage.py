@@ -12,7 +12,10 @@ enough, see :func:`pfoa.peers.usable`):
 3. :meth:`PeerStage.velocity` — the reciprocal velocity layer (:mod:`pfoa.orca`): the
    velocity the planner's forces ask for is replaced by the nearest one that keeps clear of
    every peer for the horizon (each robot taking half of the avoidance, keep right in a
-   symmetric encounter), within ``max_speed_mps``.
+   symmetric encounter), within ``max_speed_mps``;
+4. :meth:`PeerStage.track` — what moves among the IR hits that are not a peer's (robots that
+   publish no pose, :mod:`pfoa.movers`): tracked discs with a velocity, avoided by the same
+   layer without reciprocity.
 
 A peer that is not usable is ignored by all three: it stays an IR obstacle, in the grid like any
 other.  With no peers the stage changes nothing.
@@ -28,6 +31,7 @@ import numpy.typing as npt
 
 from pfoa.context import StepContext
 from pfoa.grid import CertaintyGrid
+from pfoa.movers import MoverTracker
 from pfoa.orca import orca_velocity
 from pfoa.peers import Peer, PeerParams, usable
 
@@ -46,6 +50,7 @@ class PeerStage:
         "_discs",
         "_dj",
         "_grid",
+        "_movers",
         "_occupied_cv",
         "_peers",
         "_sides",
@@ -61,6 +66,7 @@ class PeerStage:
         max_speed_mps: float,
         grid: CertaintyGrid | None = None,
         occupied_cv: float = 0.1,
+        ir_max_range_m: float = 2.0,
     ) -> None:
         self.params = params
         self.radius_m = float(radius_m)
@@ -82,6 +88,11 @@ class PeerStage:
         self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
         self._disc_array: FloatArray = np.zeros((0, 5))
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
+        self._movers = (
+            MoverTracker(params.movers, self.radius_m, ir_max_range_m)
+            if params.movers.enabled
+            else None
+        )
 
     @property
     def sides(self) -> dict[str, int]:
@@ -89,8 +100,25 @@ class PeerStage:
         return dict(self._sides)
 
     def reset(self) -> None:
-        """Forget the committed sides."""
+        """Forget the committed sides and the moving obstacles."""
         self._sides = {}
+        if self._movers is not None:
+            self._movers.reset()
+
+    def track(
+        self,
+        t_s: float,
+        ranges_m: FloatArray,
+        x_m: float,
+        y_m: float,
+        ux: FloatArray,
+        uy: FloatArray,
+        explained: BoolArray | None,
+    ) -> None:
+        """The step's readings to the moving-obstacle tracker (those ending on a peer left
+        out); nothing when it is off."""
+        if self._movers is not None:
+            self._movers.update(t_s, ranges_m, x_m, y_m, ux, uy, explained)
 
     @property
     def peers(self) -> tuple[Peer, ...]:
@@ -197,7 +225,8 @@ class PeerStage:
         peers are kept out of it); the preferred one itself when there is no peer.  A side
         chosen for a peer (by its id) is kept while the encounter lasts
         (:func:`pfoa.orca.encounter_side`)."""
-        if not self._discs:
+        movers = self._movers.discs(ctx.t_s) if self._movers is not None else ()
+        if not self._discs and not movers:
             return pref_vx, pref_vy
         orca = self.params.orca
         peers, discs = self._peers, self._discs
@@ -206,7 +235,7 @@ class PeerStage:
         x, y, rad, margin = ctx.x_m, ctx.y_m, self.radius_m, orca.margin_m
         in_range = any(
             math.hypot(qx - x, qy - y) - (rad + qr + margin) <= orca.range_m
-            for qx, qy, _, _, qr in discs
+            for qx, qy, _, _, qr in (*discs, *movers)
         )
         seen = self.obstacles(x, y) if in_range else []
         vx, vy, _, sides = orca_velocity(
@@ -223,6 +252,8 @@ class PeerStage:
             ctx.dt_s,
             known,
             seen,
+            movers,
+            self.params.movers.responsibility,
         )
         self._sides = {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k}
         return vx, vy

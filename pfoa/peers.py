@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
+from pfoa.movers import MoverParams
 from pfoa.orca import OrcaParams
 
 if TYPE_CHECKING:
@@ -83,6 +84,8 @@ class PeerParams:
     - ``mask_margin_m``: IR hits / grid cells within the peer's radius plus this are explained by
       its body (:func:`explained_points`, :func:`body_cells`).
     - ``orca``: the planner's reciprocal velocity layer (:mod:`pfoa.orca`).
+    - ``movers``: the moving IR obstacles — robots that publish no pose — tracked from the
+      robot's own rays and avoided by the same layer (:mod:`pfoa.movers`).
     """
 
     enabled: bool = True
@@ -90,6 +93,7 @@ class PeerParams:
     max_position_sigma_m: float = 0.25
     mask_margin_m: float = 0.10
     orca: OrcaParams = field(default_factory=OrcaParams)
+    movers: MoverParams = field(default_factory=MoverParams)
 
     def __post_init__(self) -> None:
         for name in ("max_age_s", "max_position_sigma_m"):

@@ -138,7 +138,14 @@ def build_stages(p: PFOAParams) -> Stages:
         max_speed_mps=m.max_speed_mps,
         full_speed_force=f.k_att * m.slowdown_radius_m,
         peers=(
-            PeerStage(p.peers, p.robot.radius_m, m.max_speed_mps, grid, p.grid.occupied_cv)
+            PeerStage(
+                p.peers,
+                p.robot.radius_m,
+                m.max_speed_mps,
+                grid,
+                p.grid.occupied_cv,
+                p.robot.ir_max_range_m,
+            )
             if p.peers.enabled
             else None
         ),
