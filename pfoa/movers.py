@@ -52,6 +52,8 @@ class MoverParams:
     - ``gate_m``, ``fit_window_s``, ``min_span_s``, ``timeout_s``, ``max_speed_mps``,
       ``min_speed_mps``: the tracks.
     - ``responsibility``: the robot's share of the avoidance (1: the obstacle does not avoid).
+    - ``margin_m``, ``horizon_s``: the velocity layer's margin added to the radii and its time
+      horizon against a moving obstacle (:func:`pfoa.orca.orca_half_plane`).
     """
 
     enabled: bool = True
@@ -69,6 +71,8 @@ class MoverParams:
     max_speed_mps: float = 0.6
     min_speed_mps: float = 0.1
     responsibility: float = 1.0
+    margin_m: float = 0.10
+    horizon_s: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -82,12 +86,15 @@ class MoverParams:
             "min_span_s",
             "timeout_s",
             "max_speed_mps",
+            "horizon_s",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"MoverParams.{name} must be finite and > 0, got {v!r}")
-        if not (math.isfinite(self.min_speed_mps) and self.min_speed_mps >= 0.0):
-            raise ValueError(f"MoverParams.min_speed_mps must be >= 0, got {self.min_speed_mps!r}")
+        for name in ("min_speed_mps", "margin_m"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"MoverParams.{name} must be finite and >= 0, got {v!r}")
         if not (0.0 <= self.pass_fraction <= 1.0):
             raise ValueError(f"MoverParams.pass_fraction must be in [0, 1], got {self.pass_fraction!r}")
         if not (0.0 < self.responsibility <= 1.0):

@@ -441,7 +441,7 @@ def orca_velocity(
     sides: Sequence[int] | None = None,
     obstacles: Sequence[tuple[float, float, float]] = (),
     movers: Sequence[tuple[float, float, float, float, float]] = (),
-    mover_responsibility: float = 1.0,
+    mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -453,8 +453,9 @@ def orca_velocity(
     ``obstacle_reach_m`` is a hard :func:`obstacle_half_plane` (the layer steers round the
     peers, never into what the rays see).  ``movers``: moving obstacles that do not reciprocate
     (:mod:`pfoa.movers`), (x, y, vx, vy, radius) now: each within ``range_m`` is one more
-    :func:`orca_half_plane` with ``mover_responsibility`` (1: the robot takes the whole
-    avoidance), without a side; they count as peers in range for the obstacles.
+    :func:`orca_half_plane` with ``mover_layer`` = (responsibility — 1: the robot takes the
+    whole avoidance —, margin m, horizon s), without a side; they count as peers in range for
+    the obstacles.
     """
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
@@ -477,21 +478,22 @@ def orca_velocity(
         vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
     )
     far = params.range_m
+    rho_m, margin_m, tau_m = mover_layer
     moving = [
         orca_half_plane(
             qx - x_m,
             qy - y_m,
             vx_mps - qvx,
             vy_mps - qvy,
-            radius_m + qr + params.margin_m,
-            params.horizon_s,
+            radius_m + qr + margin_m,
+            tau_m,
             dt_s,
             self_vx=vx_mps,
             self_vy=vy_mps,
-            responsibility=mover_responsibility,
+            responsibility=rho_m,
         )
         for qx, qy, qvx, qvy, qr in movers
-        if math.hypot(qx - x_m, qy - y_m) - (radius_m + qr + params.margin_m) <= far
+        if math.hypot(qx - x_m, qy - y_m) - (radius_m + qr + margin_m) <= far
     ]
     hard = [
         obstacle_half_plane(ux, uy, gap - params.obstacle_margin_m, params.obstacle_horizon_s)

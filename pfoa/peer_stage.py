@@ -228,7 +228,7 @@ class PeerStage:
         movers = self._movers.discs(ctx.t_s) if self._movers is not None else ()
         if not self._discs and not movers:
             return pref_vx, pref_vy
-        orca = self.params.orca
+        orca, mp = self.params.orca, self.params.movers
         peers, discs = self._peers, self._discs
         known = [self._sides.get(p.id, 0) if p.id else 0 for p in peers]
         # what the grid holds only counts with a peer in range (orca_velocity's own test)
@@ -253,7 +253,7 @@ class PeerStage:
             known,
             seen,
             movers,
-            self.params.movers.responsibility,
+            (mp.responsibility, mp.margin_m, mp.horizon_s),
         )
         self._sides = {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k}
         return vx, vy
