@@ -96,7 +96,9 @@ class MoverParams:
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"MoverParams.{name} must be finite and >= 0, got {v!r}")
         if not (0.0 <= self.pass_fraction <= 1.0):
-            raise ValueError(f"MoverParams.pass_fraction must be in [0, 1], got {self.pass_fraction!r}")
+            raise ValueError(
+                f"MoverParams.pass_fraction must be in [0, 1], got {self.pass_fraction!r}"
+            )
         if not (0.0 < self.responsibility <= 1.0):
             raise ValueError(
                 f"MoverParams.responsibility must be in (0, 1], got {self.responsibility!r}"
@@ -206,7 +208,7 @@ class MoverTracker:
             hx, hy = ox[idx] + ranges_m[idx] * ux[idx], oy[idx] + ranges_m[idx] * uy[idx]
             if self._rays:
                 mem = np.concatenate([a for _, a in self._rays], axis=1)
-                moving = moving_hits(hx, hy, *mem, p)
+                moving = moving_hits(hx, hy, mem[0], mem[1], mem[2], mem[3], mem[4], p)
             else:
                 moving = np.zeros(idx.size, dtype=np.bool_)
             cx, cy = hx + p.radius_m * ux[idx], hy + p.radius_m * uy[idx]

@@ -500,21 +500,25 @@ def orca_velocity(
         for ux, uy, gap in obstacles
         if gap < params.obstacle_reach_m
     ]
-    lines = hard + [
-        orca_half_plane(
-            px,
-            py,
-            rvx,
-            rvy,
-            contact,
-            params.horizon_s,
-            dt_s,
-            self_vx=vx_mps,
-            self_vy=vy_mps,
-            responsibility=params.responsibility,
-        )
-        for px, py, rvx, rvy, contact, side in near
-    ] + moving
+    lines = (
+        hard
+        + [
+            orca_half_plane(
+                px,
+                py,
+                rvx,
+                rvy,
+                contact,
+                params.horizon_s,
+                dt_s,
+                self_vx=vx_mps,
+                self_vy=vy_mps,
+                responsibility=params.responsibility,
+            )
+            for px, py, rvx, rvy, contact, side in near
+        ]
+        + moving
+    )
     if not near and not moving:
         n = math.hypot(pref_vx, pref_vy)
         if n > max_speed_mps:
