@@ -40,6 +40,8 @@ __all__ = ["MoverParams", "MoverTracker", "moving_hits"]
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
+_RING = 64  # steps of rays kept at most (the memory is ``memory_s``; 64 steps: 1.6 s at 40 Hz)
+
 
 @dataclass(frozen=True, slots=True)
 class MoverParams:
@@ -175,11 +177,16 @@ class MoverTracker:
         self.params = params
         self.robot_radius_m = float(robot_radius_m)
         self.max_range_m = float(max_range_m)
-        self._rays: list[tuple[float, FloatArray]] = []  # (t, (5, n): ox, oy, ux, uy, reach)
+        # the remembered rays, a ring of steps: (step, 5, rays) = ox, oy, ux, uy, reach (a ray
+        # left out reaches −inf: it never looked at anything), and each step's time
+        self._ring: FloatArray = np.zeros((_RING, 5, 0))
+        self._ring_t: FloatArray = np.full(_RING, -math.inf)
+        self._next = 0
         self._tracks: list[_Track] = []
 
     def reset(self) -> None:
-        self._rays = []
+        self._ring_t[:] = -math.inf
+        self._next = 0
         self._tracks = []
 
     def update(
@@ -206,8 +213,9 @@ class MoverTracker:
         centres: list[tuple[float, float, bool]] = []
         if idx.size:
             hx, hy = ox[idx] + ranges_m[idx] * ux[idx], oy[idx] + ranges_m[idx] * uy[idx]
-            if self._rays:
-                mem = np.concatenate([a for _, a in self._rays], axis=1)
+            recent = self._ring_t > t_s - p.memory_s
+            if recent.any() and self._ring.shape[2] == ranges_m.size:
+                mem = self._ring[recent].transpose(1, 0, 2).reshape(5, -1)
                 moving = moving_hits(hx, hy, mem[0], mem[1], mem[2], mem[3], mem[4], p)
             else:
                 moving = np.zeros(idx.size, dtype=np.bool_)
@@ -217,10 +225,14 @@ class MoverTracker:
                 for a, b, m in zip(cx.tolist(), cy.tolist(), moving.tolist(), strict=True)
             ]
         self._associate(t_s, centres)
-        keep = np.ones(ranges_m.shape, dtype=np.bool_) if skip is None else ~skip
-        self._rays.append((t_s, np.stack([ox, oy, ux, uy, reach])[:, keep]))
-        while self._rays and self._rays[0][0] <= t_s - p.memory_s:
-            del self._rays[0]
+        if self._ring.shape[2] != ranges_m.size:
+            self._ring = np.zeros((_RING, 5, ranges_m.size))
+            self._ring_t[:] = -math.inf
+        row = self._ring[self._next]
+        row[0], row[1], row[2], row[3] = ox, oy, ux, uy
+        row[4] = reach if skip is None else np.where(skip, -math.inf, reach)
+        self._ring_t[self._next] = t_s
+        self._next = (self._next + 1) % _RING
 
     def _associate(self, t_s: float, centres: list[tuple[float, float, bool]]) -> None:
         p = self.params

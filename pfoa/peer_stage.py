@@ -218,6 +218,19 @@ class PeerStage:
             out.append((float(dx[m]) / d, float(dy[m]) / d, float(gap[m])))
         return out
 
+    def _moving(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
+        """The moving IR obstacles now (:meth:`pfoa.movers.MoverTracker.discs`), less those
+        within a peer's radius + the tracker's gate of a peer: what moves there is the peer
+        (its hits beyond the mask, a pose estimate a little off)."""
+        if self._movers is None:
+            return ()
+        gate = self.params.movers.gate_m
+        return tuple(
+            m
+            for m in self._movers.discs(t_s)
+            if all(math.hypot(m[0] - qx, m[1] - qy) > qr + gate for qx, qy, _, _, qr in self._discs)
+        )
+
     def velocity(self, ctx: StepContext, pref_vx: float, pref_vy: float) -> tuple[float, float]:
         """The velocity nearest to the preferred one that keeps clear of this step's peers
         (:func:`pfoa.orca.orca_velocity`, from the robot's position and last command in
@@ -225,7 +238,7 @@ class PeerStage:
         peers are kept out of it); the preferred one itself when there is no peer.  A side
         chosen for a peer (by its id) is kept while the encounter lasts
         (:func:`pfoa.orca.encounter_side`)."""
-        movers = self._movers.discs(ctx.t_s) if self._movers is not None else ()
+        movers = self._moving(ctx.t_s)
         if not self._discs and not movers:
             return pref_vx, pref_vy
         orca, mp = self.params.orca, self.params.movers
