@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pfoa.context import StepContext
+from pfoa.forces import velocity_lag
 from pfoa.grid import CertaintyGrid
 from pfoa.movers import MoverTracker
 from pfoa.orca import orca_velocity
@@ -50,6 +51,7 @@ class PeerStage:
         "_discs",
         "_dj",
         "_grid",
+        "_lag",
         "_movers",
         "_occupied_cv",
         "_peers",
@@ -67,6 +69,7 @@ class PeerStage:
         grid: CertaintyGrid | None = None,
         occupied_cv: float = 0.1,
         ir_max_range_m: float = 2.0,
+        smoothing_s: float = 0.0,
     ) -> None:
         self.params = params
         self.radius_m = float(radius_m)
@@ -88,6 +91,7 @@ class PeerStage:
         self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
         self._disc_array: FloatArray = np.zeros((0, 5))
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
+        self._lag = velocity_lag(smoothing_s)
         self._movers = (
             MoverTracker(params.movers, self.radius_m, ir_max_range_m)
             if params.movers.enabled
@@ -231,13 +235,22 @@ class PeerStage:
             if all(math.hypot(m[0] - qx, m[1] - qy) > qr + gate for qx, qy, _, _, qr in self._discs)
         )
 
-    def velocity(self, ctx: StepContext, pref_vx: float, pref_vy: float) -> tuple[float, float]:
+    def velocity(
+        self,
+        ctx: StepContext,
+        pref_vx: float,
+        pref_vy: float,
+        f_rep: tuple[float, float] = (0.0, 0.0),
+    ) -> tuple[float, float]:
         """The velocity nearest to the preferred one that keeps clear of this step's peers
         (:func:`pfoa.orca.orca_velocity`, from the robot's position and last command in
         ``ctx``) and never runs into what the certainty grid holds (:meth:`obstacles`; the
         peers are kept out of it); the preferred one itself when there is no peer.  A side
         chosen for a peer (by its id) is kept while the encounter lasts
-        (:func:`pfoa.orca.encounter_side`)."""
+        (:func:`pfoa.orca.encounter_side`).  With a peer within ``PeerParams.smoothing_range_m``,
+        the preferred velocity first goes through the stage's velocity lag (``PeerParams.smoothing_s``, for a
+        planner without its own; ``f_rep``: the step's F'_rep, the lag never delays backing
+        off)."""
         movers = self._moving(ctx.t_s)
         if not self._discs and not movers:
             return pref_vx, pref_vy
@@ -251,6 +264,11 @@ class PeerStage:
             for qx, qy, _, _, qr in (*discs, *movers)
         )
         seen = self.obstacles(x, y) if in_range else []
+        if any(
+            math.hypot(qx - x, qy - y) - (rad + qr + margin) <= self.params.smoothing_range_m
+            for qx, qy, _, _, qr in discs
+        ):  # a peer near: the lag (a mover alone is fled undelayed)
+            pref_vx, pref_vy = self._lag.apply((pref_vx, pref_vy), ctx.v_prev, f_rep, ctx.dt_s)
         vx, vy, _, sides = orca_velocity(
             ctx.x_m,
             ctx.y_m,

@@ -86,6 +86,11 @@ class PeerParams:
     - ``orca``: the planner's reciprocal velocity layer (:mod:`pfoa.orca`).
     - ``movers``: the moving IR obstacles — robots that publish no pose — tracked from the
       robot's own rays and avoided by the same layer (:mod:`pfoa.movers`).
+    - ``smoothing_s``: the velocity lag (P8's :func:`pfoa.forces.smooth_velocity`, which never
+      delays backing off) on the preferred velocity while a peer's surface is within ``smoothing_range_m`` of the
+      robot's (not for a mover alone), for
+      a planner without a lag of its own (the navigator): the layer plans from the last
+      command, and an undelayed one swings from step to step in a crowd.
     """
 
     enabled: bool = True
@@ -94,8 +99,14 @@ class PeerParams:
     mask_margin_m: float = 0.10
     orca: OrcaParams = field(default_factory=OrcaParams)
     movers: MoverParams = field(default_factory=MoverParams)
+    smoothing_s: float = 0.3
+    smoothing_range_m: float = 1.0
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.smoothing_s) and self.smoothing_s >= 0.0):
+            raise ValueError(
+                f"PeerParams.smoothing_s must be finite and >= 0, got {self.smoothing_s!r}"
+            )
         for name in ("max_age_s", "max_position_sigma_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):

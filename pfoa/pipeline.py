@@ -145,6 +145,8 @@ def build_stages(p: PFOAParams) -> Stages:
                 grid,
                 p.grid.occupied_cv,
                 p.robot.ir_max_range_m,
+                # the stage's lag: only for a planner without its own (the navigator)
+                p.peers.smoothing_s if m.velocity_smoothing_s == 0.0 else 0.0,
             )
             if p.peers.enabled
             else None

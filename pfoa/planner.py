@@ -173,7 +173,7 @@ class Planner:
         v = travel_velocity(dx_, dy_, s.max_speed_mps, s.full_speed_force)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
-            vx, vy = s.peers.velocity(ctx, vx, vy)
+            vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry))
         diag = self._diagnostics(s.modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))
         cmd = s.command.build(vx, vy, ctx.omega_radps, ctx.yaw_rad, diag)
         ctx.v_prev = (cmd.vx, cmd.vy)
