@@ -258,3 +258,18 @@ def test_velocity_with_only_far_peers_is_the_capped_preference() -> None:
     stage.begin([Peer(5.0, 0.0, -0.5, 0.0, 0.2, 0.0, "b2")])
     assert stage.velocity(_ctx(), 0.8, 0.6) == pytest.approx((0.48, 0.36))
     assert stage.sides == {}
+
+
+def test_the_stage_lag_acts_only_with_a_peer_near() -> None:
+    """Robot at the origin, standing, wants (0.5, 0); a standing peer straight to its left.
+    At (0, 1.2) its surface is 1.2 − 0.4 − 0.1 = 0.7 m ≤ 1 m away: the preferred velocity is
+    lagged, v = (1 − e^{−0.05/0.3})·0.5 = 0.07676 m/s along x (the peer's half-plane admits it:
+    the robot moves across it, not at it).  At (0, 2.0), 1.5 m: unchanged, (0.5, 0)."""
+    ctx = StepContext()
+    ctx.dt_s, ctx.t_s = 0.05, 0.05
+    for y, want in ((1.2, 0.5 * (1.0 - math.exp(-0.05 / 0.3))), (2.0, 0.5)):
+        stage = PeerStage(P, 0.2, 0.6, smoothing_s=0.3)
+        stage.begin([Peer(0.0, y, 0.0, 0.0, 0.2, 0.0, "b2")])
+        vx, vy = stage.velocity(ctx, 0.5, 0.0)
+        assert vx == pytest.approx(want, abs=1e-12)
+        assert vy == pytest.approx(0.0, abs=1e-12)
