@@ -11,7 +11,9 @@ Per N: the whole ``step`` with those peers, and the peer stage's parts on the sa
 cells under them; ``velocity``: the reciprocal velocity layer), each the best of five rounds of
 ``--n`` calls in this thread's CPU time (``time.thread_time``: less sensitive than wall time to
 other load on the machine), and the step's ratio to the step without peers in the same
-run (the figure to compare across loaded machines).  Prints the load average.
+run (the figure to compare across loaded machines); and the step without peers against the same
+planner without the moving-obstacle tracker (``peers.movers.enabled`` off).  Prints the load
+average.
 """
 
 from __future__ import annotations
@@ -82,7 +84,15 @@ def main() -> int:
     for _ in range(20):  # a grid with something in it
         planner.step(ranges, _POSE, _GOAL, _DT)
     base = _best_us(lambda: planner.step(ranges, _POSE, _GOAL, _DT), args.n)
-    print(f"load average {os.getloadavg()[0]:.2f}; step without peers {base:.1f} µs")
+    # the same step without the moving-obstacle tracker (pfoa.movers)
+    plain = make_planner("pfoa", **{"peers.movers.enabled": False})
+    for _ in range(20):
+        plain.step(ranges, _POSE, _GOAL, _DT)
+    no_trk = _best_us(lambda: plain.step(ranges, _POSE, _GOAL, _DT), args.n)
+    print(
+        f"load average {os.getloadavg()[0]:.2f}; step without peers {base:.1f} µs "
+        f"(without the mover tracker {no_trk:.1f} µs, ratio {base / no_trk:.2f})"
+    )
     print(f"{'peers':>5}{'begin':>9}{'explained':>11}{'forget':>9}{'velocity':>10}"
           f"{'step':>9}{'step/none':>11}")  # fmt: skip
     for n in (int(v) for v in args.peers.split(",")):
