@@ -39,6 +39,7 @@ __all__ = ["MoverParams", "MoverTracker", "moving_hits"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+ComplexArray = npt.NDArray[np.complex128]
 
 _RING = 64  # steps of rays kept at most (the memory is ``memory_s``; 64 steps: 1.6 s at 40 Hz)
 
@@ -124,17 +125,24 @@ def moving_hits(
     of P along a ray and ℓ its distance from the ray's line, the ray looked at P when s > 0,
     ℓ ≤ ``lateral_m`` and reach ≥ s − ``beyond_m``; it passed P when also reach ≥ s +
     ``beyond_m``; moving: passes ≥ ``min_passes`` and passes ≥ ``pass_fraction`` × looks."""
-    if hx.size == 0 or ox.size == 0:
-        return np.zeros(hx.shape, dtype=np.bool_)
-    dx = hx[:, None] - ox[None, :]
-    dy = hy[:, None] - oy[None, :]
-    s = dx * ux[None, :] + dy * uy[None, :]
-    lat = np.abs(dx * uy[None, :] - dy * ux[None, :])
+    return _moving(hx + 1j * hy, ox + 1j * oy, ux - 1j * uy, reach, params)
+
+
+def _moving(
+    h: ComplexArray, o: ComplexArray, u_conj: ComplexArray, reach: FloatArray, params: MoverParams
+) -> BoolArray:
+    """:func:`moving_hits` on complex points (x + iy; the rays' directions conjugated): with
+    d = h − o, d·ū = s − iℓ' (s = d·û exactly as in the real form, |ℓ'| = ℓ), one product for
+    both."""
+    if h.size == 0 or o.size == 0:
+        return np.zeros(h.shape, dtype=np.bool_)
+    r = (h[:, None] - o[None, :]) * u_conj[None, :]
+    s = r.real
     b = params.beyond_m
-    looked = (s > 0.0) & (lat <= params.lateral_m) & (reach[None, :] >= s - b)
+    looked = (s > 0.0) & (np.abs(r.imag) <= params.lateral_m) & (reach[None, :] >= s - b)
     passed = looked & (reach[None, :] >= s + b)
-    n_look = looked.sum(axis=1)
-    n_pass = passed.sum(axis=1)
+    n_look = np.count_nonzero(looked, axis=1)
+    n_pass = np.count_nonzero(passed, axis=1)
     return np.asarray((n_pass >= params.min_passes) & (n_pass >= params.pass_fraction * n_look))
 
 
@@ -177,9 +185,11 @@ class MoverTracker:
         self.params = params
         self.robot_radius_m = float(robot_radius_m)
         self.max_range_m = float(max_range_m)
-        # the remembered rays, a ring of steps: (step, 5, rays) = ox, oy, ux, uy, reach (a ray
-        # left out reaches −inf: it never looked at anything), and each step's time
-        self._ring: FloatArray = np.zeros((_RING, 5, 0))
+        # the remembered rays, a ring of steps × rays: origins (x + iy), conjugated directions
+        # and reach (a ray left out reaches −inf: it never looked at anything); each step's time
+        self._ring_o: ComplexArray = np.zeros((_RING, 0), dtype=np.complex128)
+        self._ring_u: ComplexArray = np.zeros((_RING, 0), dtype=np.complex128)
+        self._ring_r: FloatArray = np.zeros((_RING, 0))
         self._ring_t: FloatArray = np.full(_RING, -math.inf)
         self._next = 0
         self._tracks: list[_Track] = []
@@ -214,9 +224,14 @@ class MoverTracker:
         if idx.size:
             hx, hy = ox[idx] + ranges_m[idx] * ux[idx], oy[idx] + ranges_m[idx] * uy[idx]
             recent = self._ring_t > t_s - p.memory_s
-            if recent.any() and self._ring.shape[2] == ranges_m.size:
-                mem = self._ring[recent].transpose(1, 0, 2).reshape(5, -1)
-                moving = moving_hits(hx, hy, mem[0], mem[1], mem[2], mem[3], mem[4], p)
+            if recent.any() and self._ring_r.shape[1] == ranges_m.size:
+                moving = _moving(
+                    hx + 1j * hy,
+                    self._ring_o[recent].ravel(),
+                    self._ring_u[recent].ravel(),
+                    self._ring_r[recent].ravel(),
+                    p,
+                )
             else:
                 moving = np.zeros(idx.size, dtype=np.bool_)
             cx, cy = hx + p.radius_m * ux[idx], hy + p.radius_m * uy[idx]
@@ -225,12 +240,16 @@ class MoverTracker:
                 for a, b, m in zip(cx.tolist(), cy.tolist(), moving.tolist(), strict=True)
             ]
         self._associate(t_s, centres)
-        if self._ring.shape[2] != ranges_m.size:
-            self._ring = np.zeros((_RING, 5, ranges_m.size))
+        if self._ring_r.shape[1] != ranges_m.size:
+            n = ranges_m.size
+            self._ring_o = np.zeros((_RING, n), dtype=np.complex128)
+            self._ring_u = np.zeros((_RING, n), dtype=np.complex128)
+            self._ring_r = np.zeros((_RING, n))
             self._ring_t[:] = -math.inf
-        row = self._ring[self._next]
-        row[0], row[1], row[2], row[3] = ox, oy, ux, uy
-        row[4] = reach if skip is None else np.where(skip, -math.inf, reach)
+        k = self._next
+        self._ring_o[k] = ox + 1j * oy
+        self._ring_u[k] = ux - 1j * uy
+        self._ring_r[k] = reach if skip is None else np.where(skip, -math.inf, reach)
         self._ring_t[self._next] = t_s
         self._next = (self._next + 1) % _RING
 

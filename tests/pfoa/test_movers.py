@@ -143,3 +143,38 @@ def test_a_robot_gets_out_of_the_way_of_a_mover() -> None:
     off = _closed_loop(PFOAParams.navigator().replace(**{"peers.movers.enabled": False}))
     assert on >= 0.2
     assert on > off
+
+
+def _plain_moving_hits(hx, hy, ox, oy, ux, uy, reach, p):  # type: ignore[no-untyped-def]
+    """The rule as written, one hit and one ray at a time."""
+    out = []
+    for x, y in zip(hx, hy, strict=True):
+        look = pas = 0
+        for a, b, c, d, r in zip(ox, oy, ux, uy, reach, strict=True):
+            dx, dy = x - a, y - b
+            s = dx * c + dy * d
+            if s > 0.0 and abs(dx * d - dy * c) <= p.lateral_m and r >= s - p.beyond_m:
+                look += 1
+                pas += r >= s + p.beyond_m
+        out.append(pas >= p.min_passes and pas >= p.pass_fraction * look)
+    return out
+
+
+def test_moving_hits_is_the_plain_rule() -> None:
+    """The vectorised complex form against the rule hit by hit, on seeded random rays crowded
+    round the hits (so that every branch is taken)."""
+    rng = np.random.default_rng(3)
+    seen: set[bool] = set()
+    for _ in range(20):
+        m = 200
+        ox, oy = rng.uniform(-1, 1, m), rng.uniform(-1, 1, m)
+        hx, hy = rng.uniform(-0.5, 0.5, 6), rng.uniform(-0.5, 0.5, 6)
+        k = rng.integers(0, 6, m)
+        a = np.arctan2(hy[k] - oy, hx[k] - ox) + rng.normal(0.0, 0.03, m)
+        ux, uy = np.cos(a), np.sin(a)
+        bias = np.where(k % 2 == 0, 0.15, -0.05)  # even hits seen through, odd ones ended on
+        reach = np.hypot(hx[k] - ox, hy[k] - oy) + bias + rng.normal(0.0, 0.08, m)
+        got = moving_hits(hx, hy, ox, oy, ux, uy, reach, P).tolist()
+        assert got == _plain_moving_hits(hx, hy, ox, oy, ux, uy, reach, P)
+        seen.update(got)
+    assert seen == {True, False}
