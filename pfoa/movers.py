@@ -205,41 +205,40 @@ class MoverTracker:
         ranges_m: FloatArray,
         x_m: float,
         y_m: float,
-        ux: FloatArray,
-        uy: FloatArray,
+        u: ComplexArray,
         skip: BoolArray | None = None,
     ) -> None:
-        """One step's readings (field-frame ray directions; ``skip``: rays whose hit is a
-        peer's body, which neither count as hits nor are remembered)."""
+        """One step's readings (``u``: the field-frame ray directions as complex numbers;
+        ``skip``: rays whose hit is a peer's body, which neither count as hits nor are
+        remembered)."""
         p = self.params
-        r0 = self.robot_radius_m
         finite = np.isfinite(ranges_m)
-        reach = np.where(finite, ranges_m, self.max_range_m)
-        ox, oy = x_m + r0 * ux, y_m + r0 * uy
+        o = complex(x_m, y_m) + self.robot_radius_m * u  # the sensors on the rim
         use = finite & (ranges_m <= p.reach_m)
         if skip is not None:
             use &= ~skip
         idx = np.flatnonzero(use)
-        centres: list[tuple[float, float, bool]] = []
-        if idx.size:
-            hx, hy = ox[idx] + ranges_m[idx] * ux[idx], oy[idx] + ranges_m[idx] * uy[idx]
-            recent = self._ring_t > t_s - p.memory_s
-            if recent.any() and self._ring_r.shape[1] == ranges_m.size:
-                moving = _moving(
-                    hx + 1j * hy,
-                    self._ring_o[recent].ravel(),
-                    self._ring_u[recent].ravel(),
-                    self._ring_r[recent].ravel(),
-                    p,
-                )
-            else:
-                moving = np.zeros(idx.size, dtype=np.bool_)
-            cx, cy = hx + p.radius_m * ux[idx], hy + p.radius_m * uy[idx]
-            centres = [
-                (float(a), float(b), bool(m))
-                for a, b, m in zip(cx.tolist(), cy.tolist(), moving.tolist(), strict=True)
-            ]
-        self._associate(t_s, centres)
+        if idx.size or self._tracks:
+            centres: list[tuple[float, float, bool]] = []
+            if idx.size:
+                ui = u[idx]
+                h = o[idx] + ranges_m[idx] * ui
+                recent = self._ring_t > t_s - p.memory_s
+                if recent.any() and self._ring_r.shape[1] == ranges_m.size:
+                    mem_o, mem_u = self._ring_o[recent], self._ring_u[recent]
+                    moving = _moving(
+                        h, mem_o.ravel(), mem_u.ravel(), self._ring_r[recent].ravel(), p
+                    )
+                else:
+                    moving = np.zeros(idx.size, dtype=np.bool_)
+                c = h + p.radius_m * ui
+                centres = [
+                    (float(a), float(b), bool(m))
+                    for a, b, m in zip(
+                        c.real.tolist(), c.imag.tolist(), moving.tolist(), strict=True
+                    )
+                ]
+            self._associate(t_s, centres)
         if self._ring_r.shape[1] != ranges_m.size:
             n = ranges_m.size
             self._ring_o = np.zeros((_RING, n), dtype=np.complex128)
@@ -247,8 +246,9 @@ class MoverTracker:
             self._ring_r = np.zeros((_RING, n))
             self._ring_t[:] = -math.inf
         k = self._next
-        self._ring_o[k] = ox + 1j * oy
-        self._ring_u[k] = ux - 1j * uy
+        self._ring_o[k] = o
+        np.conjugate(u, out=self._ring_u[k])
+        reach = np.where(finite, ranges_m, self.max_range_m)
         self._ring_r[k] = reach if skip is None else np.where(skip, -math.inf, reach)
         self._ring_t[self._next] = t_s
         self._next = (self._next + 1) % _RING

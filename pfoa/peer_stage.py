@@ -115,14 +115,13 @@ class PeerStage:
         ranges_m: FloatArray,
         x_m: float,
         y_m: float,
-        ux: FloatArray,
-        uy: FloatArray,
+        u: npt.NDArray[np.complex128],
         explained: BoolArray | None,
     ) -> None:
-        """The step's readings to the moving-obstacle tracker (those ending on a peer left
-        out); nothing when it is off."""
+        """The step's readings (``u``: the field-frame ray directions, complex) to the
+        moving-obstacle tracker (those ending on a peer left out); nothing when it is off."""
         if self._movers is not None:
-            self._movers.update(t_s, ranges_m, x_m, y_m, ux, uy, explained)
+            self._movers.update(t_s, ranges_m, x_m, y_m, u, explained)
 
     @property
     def peers(self) -> tuple[Peer, ...]:
@@ -247,10 +246,10 @@ class PeerStage:
         ``ctx``) and never runs into what the certainty grid holds (:meth:`obstacles`; the
         peers are kept out of it); the preferred one itself when there is no peer.  A side
         chosen for a peer (by its id) is kept while the encounter lasts
-        (:func:`pfoa.orca.encounter_side`).  With a peer within ``PeerParams.smoothing_range_m``,
-        the preferred velocity first goes through the stage's velocity lag (``PeerParams.smoothing_s``, for a
-        planner without its own; ``f_rep``: the step's F'_rep, the lag never delays backing
-        off)."""
+        (:func:`pfoa.orca.encounter_side`).  With a peer within
+        ``PeerParams.smoothing_range_m``, the preferred velocity first goes through the stage's
+        velocity lag (``PeerParams.smoothing_s``, for a planner without its own; ``f_rep``: the
+        step's F'_rep, the lag never delays backing off)."""
         movers = self._moving(ctx.t_s)
         if not self._discs and not movers:
             return pref_vx, pref_vy

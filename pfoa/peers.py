@@ -87,10 +87,10 @@ class PeerParams:
     - ``movers``: the moving IR obstacles — robots that publish no pose — tracked from the
       robot's own rays and avoided by the same layer (:mod:`pfoa.movers`).
     - ``smoothing_s``: the velocity lag (P8's :func:`pfoa.forces.smooth_velocity`, which never
-      delays backing off) on the preferred velocity while a peer's surface is within ``smoothing_range_m`` of the
-      robot's (not for a mover alone), for
-      a planner without a lag of its own (the navigator): the layer plans from the last
-      command, and an undelayed one swings from step to step in a crowd.
+      delays backing off) on the preferred velocity while a peer's surface is within
+      ``smoothing_range_m`` of the robot's (not for a mover alone), for a planner without a
+      lag of its own (the navigator): the layer plans from the last command, and an undelayed
+      one swings from step to step in a crowd.
     """
 
     enabled: bool = True

@@ -206,7 +206,7 @@ class Planner:
             explained = None
             s.mapper.update(ranges, x, y, u, dt, t)
         if s.peers is not None:  # what moves among the other hits (pfoa.movers)
-            s.peers.track(t, ranges, x, y, u.real, u.imag, explained)
+            s.peers.track(t, ranges, x, y, u, explained)
         # the attraction's target: the goal, or the route's look-ahead point
         target = goal if s.route is None else s.route.target(s.grid, (x, y), goal, t)
         head = target if s.head_to_target else goal

@@ -76,7 +76,7 @@ def test_an_approaching_disc_is_tracked_with_its_velocity() -> None:
     for k in range(20):
         t = 0.05 * (k + 1)
         cx = 2.0 - 0.3 * t
-        tr.update(t, _disc_ranges(0.0, 0.0, ux, uy, cx, 0.0, 0.2), 0.0, 0.0, ux, uy)
+        tr.update(t, _disc_ranges(0.0, 0.0, ux, uy, cx, 0.0, 0.2), 0.0, 0.0, ux + 1j * uy)
     (got,) = tr.discs(1.0)
     assert got[0] == pytest.approx(2.0 - 0.3, abs=1e-9)
     assert got[1] == pytest.approx(0.0, abs=1e-9)
@@ -88,13 +88,15 @@ def test_a_static_disc_and_a_robot_driving_at_a_wall_make_no_track() -> None:
     ux, uy = _rays()
     tr = MoverTracker(P, 0.2, 2.0)
     for k in range(30):  # standing disc
-        tr.update(0.05 * (k + 1), _disc_ranges(0.0, 0.0, ux, uy, 1.0, 0.3, 0.2), 0.0, 0.0, ux, uy)
+        tr.update(
+            0.05 * (k + 1), _disc_ranges(0.0, 0.0, ux, uy, 1.0, 0.3, 0.2), 0.0, 0.0, ux + 1j * uy
+        )
     assert tr.discs(1.5) == ()
     tr.reset()
     for k in range(30):  # the robot drives at a standing disc at 0.4 m/s
         x = 0.02 * k
         ranges = _disc_ranges(x, 0.0, ux, uy, 1.8, 0.0, 0.2)
-        tr.update(0.05 * (k + 1), ranges, x, 0.0, ux, uy)
+        tr.update(0.05 * (k + 1), ranges, x, 0.0, ux + 1j * uy)
     assert tr.discs(1.5) == ()
 
 
