@@ -263,8 +263,8 @@ def _on_line(
         o = lines[i]
         den = _det(ln.dx, ln.dy, o.dx, o.dy)
         num = _det(o.dx, o.dy, ln.qx - o.qx, ln.qy - o.qy)
-        if abs(den) <= _EPS:  # parallel
-            if num < 0.0:
+        if abs(den) <= _EPS:  # parallel: line k outside o's half-plane (beyond rounding)
+            if num < -_EPS:
                 return None
             continue
         t = num / den
