@@ -2,7 +2,7 @@
 
 In ``soccer-movers`` seed 0, the random walker m4 drives into y1 at 0.3 m/s at t ≈ 12 s; the
 potential field alone backs y1 off at ≈ 0.15 m/s and they touch.  With the moving-obstacle
-estimate (:mod:`pfoa.movers`) y1 gets out of the way.  The first 13 s of the match, in process.
+estimate (:mod:`pfoa.movers`, with the peer stage's lag as by default) y1 gets out of the way.  The first 13 s of the match, in process.
 """
 
 from __future__ import annotations
@@ -17,18 +17,20 @@ from sim.scenario import RobotSpec, Scenario
 from sim.scenarios import load_scenario
 
 
-def _contacts(movers: bool) -> dict[str, int]:
+def _contacts(changes: dict[str, object]) -> dict[str, int]:
     sc = dataclasses.replace(load_scenario("soccer-movers"), duration_s=13.0)
 
     def factory(name: str, spec: RobotSpec, scenario: Scenario, m: StaticMap) -> PlannerProtocol:
         p = default_planner_factory(name, spec, scenario, m)
         assert isinstance(p, Planner)
-        return Planner(p.params.replace(**{"peers.movers.enabled": movers}))
+        return Planner(p.params.replace(**changes))
 
     res = run_inproc(sc, seed=0, planner_factory=factory)
     return {r.id: r.robot_contacts for r in res.navigated}
 
 
 def test_the_seed_0_mover_contact_is_avoided() -> None:
-    assert _contacts(False)["y1"] == 1  # the case as diagnosed
-    assert sum(_contacts(True).values()) == 0
+    # the navigator without the tracker and the stage's lag: the case as diagnosed
+    before = _contacts({"peers.movers.enabled": False, "peers.smoothing_s": 0.0})
+    assert before["y1"] == 1
+    assert sum(_contacts({}).values()) == 0  # the defaults
