@@ -2,7 +2,8 @@
 
 In ``soccer-movers`` seed 0, the random walker m4 drives into y1 at 0.3 m/s at t ≈ 12 s; the
 potential field alone backs y1 off at ≈ 0.15 m/s and they touch.  With the moving-obstacle
-estimate (:mod:`pfoa.movers`, with the peer stage's lag as by default) y1 gets out of the way.  The first 13 s of the match, in process.
+estimate (:mod:`pfoa.movers`, with the peer stage's lag as by default) y1 gets out of the
+way.  The first 13 s of the match, in process.
 """
 
 from __future__ import annotations
