@@ -426,6 +426,43 @@ def _shape_preference(
     return pref_vx, pref_vy
 
 
+def _mover_half_planes(
+    x_m: float,
+    y_m: float,
+    vx_mps: float,
+    vy_mps: float,
+    radius_m: float,
+    movers: Sequence[tuple[float, float, float, float, float]],
+    layer: tuple[float, float, float],
+    range_m: float,
+    dt_s: float,
+) -> list[HalfPlane]:
+    """One :func:`orca_half_plane` per mover within ``range_m`` (surface to surface), with
+    ``layer`` = (responsibility — 1: the robot takes the whole avoidance —, margin m, horizon s)."""
+    rho, margin_m, tau_s = layer
+    out = []
+    for qx, qy, qvx, qvy, qr in movers:
+        px, py = qx - x_m, qy - y_m
+        contact = radius_m + qr + margin_m
+        if math.hypot(px, py) - contact > range_m:
+            continue
+        out.append(
+            orca_half_plane(
+                px,
+                py,
+                vx_mps - qvx,
+                vy_mps - qvy,
+                contact,
+                tau_s,
+                dt_s,
+                self_vx=vx_mps,
+                self_vy=vy_mps,
+                responsibility=rho,
+            )
+        )
+    return out
+
+
 def orca_velocity(
     x_m: float,
     y_m: float,
@@ -451,12 +488,8 @@ def orca_velocity(
     :func:`orca_half_plane`; then :func:`solve`.  ``obstacles``: what the robot sees that is
     not a peer, (û_x, û_y, gap from the rim in m); with a peer in range each one nearer than
     ``obstacle_reach_m`` is a hard :func:`obstacle_half_plane` (the layer steers round the
-    peers, never into what the rays see).  ``movers``: moving obstacles that do not reciprocate
-    (:mod:`pfoa.movers`), (x, y, vx, vy, radius) now: each within ``range_m`` is one more
-    :func:`orca_half_plane` with ``mover_layer`` = (responsibility — 1: the robot takes the
-    whole avoidance —, margin m, horizon s), without a side; they count as peers in range for
-    the obstacles.
-    """
+    peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
+    each, no side (:func:`_mover_half_planes`, ``mover_layer``)."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
     for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
@@ -477,24 +510,8 @@ def orca_velocity(
     pref_vx, pref_vy = _shape_preference(
         vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
     )
-    far = params.range_m
-    rho_m, margin_m, tau_m = mover_layer
-    moving = [
-        orca_half_plane(
-            qx - x_m,
-            qy - y_m,
-            vx_mps - qvx,
-            vy_mps - qvy,
-            radius_m + qr + margin_m,
-            tau_m,
-            dt_s,
-            self_vx=vx_mps,
-            self_vy=vy_mps,
-            responsibility=rho_m,
-        )
-        for qx, qy, qvx, qvy, qr in movers
-        if math.hypot(qx - x_m, qy - y_m) - (radius_m + qr + margin_m) <= far
-    ]
+    v_self, far = (x_m, y_m, vx_mps, vy_mps, radius_m), params.range_m
+    moving = _mover_half_planes(*v_self, movers, mover_layer, far, dt_s)
     hard = [
         obstacle_half_plane(ux, uy, gap - params.obstacle_margin_m, params.obstacle_horizon_s)
         for ux, uy, gap in obstacles
