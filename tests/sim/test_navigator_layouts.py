@@ -38,7 +38,11 @@ def test_without_the_velocity_lag_the_navigator_passes_the_trap_the_lag_holds() 
 
     def with_lag(name: str, spec: RobotSpec, s: Scenario, world_map: StaticMap) -> PlannerProtocol:
         return make_planner(
-            "pfoa", robot=s.robot, world_map=world_map, **{"motion.velocity_smoothing_s": 0.3}
+            "pfoa",
+            robot=s.robot,
+            world_map=world_map,
+            # as measured when the lag left the navigator: without the moving-obstacle tracker
+            **{"motion.velocity_smoothing_s": 0.3, "peers.movers.enabled": False},
         )
 
     lag = run_inproc(sc, seed=4, graph=graph, planner_factory=with_lag)

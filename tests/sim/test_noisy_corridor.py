@@ -13,8 +13,12 @@ from __future__ import annotations
 import pytest
 
 from estimation import PoseFilterParams
+from pfoa import make_planner
+from pfoa.geometry import StaticMap
+from pfoa.interface import PlannerProtocol
 from sim.bench.paper import paper_scenario
 from sim.runner import run_inproc
+from sim.scenario import RobotSpec, Scenario
 
 
 @pytest.mark.parametrize("seed", [1, 2])
@@ -27,6 +31,14 @@ def test_pfoa_does_not_zigzag_in_the_noisy_corridor(seed: int) -> None:
     assert r.collisions == 0
     assert r.t_over_tstar is not None and r.t_over_tstar < 1.7
     assert r.min_clearance_m >= 0.30
+    # the filter's effect, both runs without the moving-obstacle tracker (pfoa.movers): a
+    # lagging pose makes the walls' hits slide, which the tracker reacts to
     cv = PoseFilterParams(use_command=False)
-    lagged = run_inproc(sc, seed=seed, planner="pfoa", filter_params=cv).navigated[0]
-    assert lagged.t_over_tstar is None or lagged.t_over_tstar > r.t_over_tstar + 0.2
+    base = run_inproc(sc, seed=seed, planner_factory=_no_tracker).navigated[0]
+    lagged = run_inproc(sc, seed=seed, planner_factory=_no_tracker, filter_params=cv).navigated[0]
+    assert base.t_over_tstar is not None
+    assert lagged.t_over_tstar is None or lagged.t_over_tstar > base.t_over_tstar + 0.2
+
+
+def _no_tracker(name: str, spec: RobotSpec, s: Scenario, world_map: StaticMap) -> PlannerProtocol:
+    return make_planner(name, robot=s.robot, world_map=world_map, **{"peers.movers.enabled": False})
