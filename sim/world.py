@@ -66,6 +66,9 @@ _SET_FIELDS = _BF.VELOCITY | _BF.ANGULAR_VELOCITY  # [vx, vy, w]
 _TRUTH_FIELDS = _BF.ANGLE | _BF.POSITION | _BF.VELOCITY | _BF.ANGULAR_VELOCITY
 
 _STREAM_IR, _STREAM_GPS, _STREAM_IMU, _STREAM_MOVER = 1, 2, 3, 4
+# up to this many robots the substeps set each drive body alone (fewer calls than the batch
+# API's read and write of every body); more robots go through the batch API
+_PER_BODY_MAX_ROBOTS = 6
 
 
 @dataclass(frozen=True, slots=True)
@@ -206,6 +209,12 @@ class World:
         # fast path: bodies iterate as [robots..., drives...] (pymunk keeps insertion order)
         # (then come other bodies, e.g. the static body)
         self._contiguous = rob_rows == list(range(n)) and drv_rows == list(range(n, 2 * n))
+        self._robot_bodies = [r.body for r in robots]
+        self._drive_bodies = [r.drive for r in robots]
+        # each robot's yaw per substep, laid out as the batch path's view of its read buffer
+        # (every 4th float), so np.cos/np.sin see the same strides on either path
+        self._yaw_buf: FloatArray = np.zeros((n, 4))[:, 0]
+        self._per_body = n <= _PER_BODY_MAX_ROBOTS
         self._get_buf = pbatch.Buffer()
         self._vel_out: FloatArray = np.zeros((self._n_bodies, 3))
         self._set_buf = pbatch.Buffer()
@@ -345,10 +354,22 @@ class World:
         prev_time = self.time_s
         dt = self.scenario.physics_dt_s
         a_step = self.scenario.robot.max_wheel_accel_radps2 * dt
-        space = self._space
-        log = self._log
-        log.tick = self._tick + 1
+        self._log.tick = self._tick + 1
         k0 = self._tick * self.n_substeps
+        if self._per_body:
+            self._substeps_per_body(k0, dt, a_step)
+        else:
+            self._substeps_batch(k0, dt, a_step)
+        self._tick += 1
+        self._log.flush(self.time_s)
+        self._read_truth()
+        self._observe(prev_time_s=prev_time)
+        return dict(self._obs)
+
+    def _substeps_batch(self, k0: int, dt: float, a_step: float) -> None:
+        """The physics substeps of one tick, the drive bodies' velocities set through pymunk's
+        batch API (one read and one write of every body per substep): many robots."""
+        space, log = self._space, self._log
         get_buf = self._get_buf
         out = self._vel_out
         rob, drv = self._rob_rows, self._drv_rows
@@ -356,8 +377,9 @@ class World:
         fwd_T = self._fwd_T
         cmd, wheel = self._cmd, self._wheel
         contiguous, n = self._contiguous, len(self._robots)
+        bv = wheel @ fwd_T
         for j in range(self.n_substeps):
-            if len(rob):
+            if n:
                 get_buf.clear()
                 pbatch.get_space_bodies(space, _GET_FIELDS, get_buf)
                 arr = np.frombuffer(get_buf.float_buf(), dtype=np.float64).reshape(n_bodies, 4)
@@ -367,7 +389,7 @@ class World:
                     # its fastest-changing wheel at the acceleration limit (keeps v/ω)
                     peak = np.abs(diff).max(axis=1, keepdims=True)
                     wheel += diff * np.minimum(1.0, a_step / np.where(peak > 0.0, peak, 1.0))
-                bv = wheel @ fwd_T
+                    bv = wheel @ fwd_T  # (unchanged wheels: the same product as before)
                 if contiguous:
                     yaw = arr[:n, 0]
                     c, s = np.cos(yaw), np.sin(yaw)
@@ -386,11 +408,53 @@ class World:
                 pbatch.set_space_bodies(space, _SET_FIELDS, self._set_buf)
             log.time_s = self._time_of_substep(k0 + j + 1)
             space.step(dt)
-        self._tick += 1
-        log.flush(self.time_s)
-        self._read_truth()
-        self._observe(prev_time_s=prev_time)
-        return dict(self._obs)
+
+    def _substeps_per_body(self, k0: int, dt: float, a_step: float) -> None:
+        """The physics substeps of one tick for a few robots: each robot's yaw read and its
+        drive body's velocity set one body at a time, the ramp in Python floats.
+
+        The same numbers as :meth:`_substeps_batch` to the bit (``tests/sim/test_world.py``):
+        the ramp and the rotation are the same IEEE operations in the same order (``min``,
+        ``max``, ``abs`` are exact); ``np.cos``/``np.sin`` and the forward kinematics' matrix
+        product stay numpy calls on arrays of the same shape; the batch write sets the robot
+        bodies' own velocities to the values it read, which changes nothing (no body sleeps).
+        """
+        space, log = self._space, self._log
+        bodies = self._robot_bodies
+        drives = self._drive_bodies
+        fwd_T = self._fwd_T
+        wheel = self._wheel
+        cmd_l = self._cmd.tolist()
+        wheel_l = wheel.tolist()
+        yaw = self._yaw_buf
+        n = len(bodies)
+        bv = (wheel @ fwd_T).tolist()
+        for j in range(self.n_substeps):
+            if n:
+                for i, b in enumerate(bodies):
+                    yaw[i] = b.angle
+                diff = [
+                    [c0 - w0, c1 - w1, c2 - w2]
+                    for (c0, c1, c2), (w0, w1, w2) in zip(cmd_l, wheel_l, strict=True)
+                ]
+                if any(d0 != 0.0 or d1 != 0.0 or d2 != 0.0 for d0, d1, d2 in diff):
+                    for i, (d0, d1, d2) in enumerate(diff):
+                        peak = max(abs(d0), abs(d1), abs(d2))
+                        f = min(1.0, a_step / (peak if peak > 0.0 else 1.0))
+                        w = wheel_l[i]
+                        w[0] += d0 * f
+                        w[1] += d1 * f
+                        w[2] += d2 * f
+                    wheel[:] = wheel_l
+                    bv = (wheel @ fwd_T).tolist()
+                cs, sn = np.cos(yaw).tolist(), np.sin(yaw).tolist()
+                for i, d in enumerate(drives):
+                    c, s = cs[i], sn[i]
+                    b0, b1, b2 = bv[i]
+                    d.velocity = (c * b0 - s * b1, s * b0 + c * b1)
+                    d.angular_velocity = b2
+            log.time_s = self._time_of_substep(k0 + j + 1)
+            space.step(dt)
 
     # ------------------------------------------------------------------ state
     def _read_truth(self) -> None:

@@ -334,3 +334,24 @@ def test_batch_row_fallback_path_gives_the_same_physics() -> None:
     t1, _, c1 = _drive(fast, 120)
     t2, _, c2 = _drive(slow, 120)
     assert np.array_equal(t1, t2) and c1 == c2
+
+
+def test_per_body_substeps_equal_the_batch_substeps() -> None:
+    """A few robots: each drive body set alone (the fast path for small scenes) gives the same
+    physics, observations and contacts to the bit as pymunk's batch read and write."""
+    sc = _busy_scenario()  # 4 robots (one a mover), contacts, noise
+    per_body = World(sc, seed=5)
+    assert per_body._per_body  # the default for a few robots
+    batch = World(sc, seed=5)
+    batch._per_body = False
+    t1, o1, c1 = _drive(per_body, 160)
+    t2, o2, c2 = _drive(batch, 160)
+    assert c1, "the busy scenario should produce contacts"
+    assert np.array_equal(t1, t2) and _obs_equal(o1, o2) and c1 == c2
+    assert np.array_equal(per_body._wheel, batch._wheel)
+    # and the other way round: many robots default to the batch path
+    many = dc.replace(sc, robots=tuple(
+        RobotSpec(f"r{i}", (1.0 + 0.9 * (i % 7), 1.0 + 1.2 * (i // 7), 0.1 * i), goal=(4.0, 3.0))
+        for i in range(14)
+    ))  # fmt: skip
+    assert not World(many, seed=0)._per_body
