@@ -48,6 +48,9 @@ __all__ = [
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 
+# the capsules' bounding boxes are grown by this much more than their radius (RayCaster)
+_BOX_MARGIN_M = 1e-6
+
 
 def rate_sample_index(time_s: float, rate_hz: float) -> int:
     """Index of the latest sample of a ``rate_hz`` sensor at ``time_s`` (sample n at n / rate)."""
@@ -68,14 +71,21 @@ class ImuReading:
 
 
 class RayCaster:
-    """First hit of many rays against the static scene and the robot discs, in one numpy batch."""
+    """First hit of many rays against the static scene and the robot discs, in one numpy batch.
+
+    The cost is numpy's per-call overhead on small arrays, so :meth:`cast` does each step once
+    and skips what cannot change its answer (see there); ``tests/sim/test_sensors.py`` pins it,
+    to the bit, to the plain form that computes every part.
+    """
 
     __slots__ = (
         "_cap_a",
+        "_cap_box",
         "_cap_e",
         "_cap_ee",
         "_cap_r2",
         "_circ",
+        "_circ_cc",
         "_seg_a",
         "_seg_a_rot",
         "_seg_axe",
@@ -93,24 +103,35 @@ class RayCaster:
         self._seg_axe: FloatArray = a[:, 0] * e[:, 1] - a[:, 1] * e[:, 0]  # a×e
         self._seg_a_rot: FloatArray = np.stack([-a[:, 1], a[:, 0]], axis=1)  # d@this.T = a×d
         self._circ: FloatArray = geometry.circles.copy()
+        c, r = self._circ[:, 0:2], self._circ[:, 2]
+        self._circ_cc: FloatArray = np.einsum("ij,ij->i", c, c) - r * r  # |c|² − r², static
         caps = geometry.capsules
         self._cap_a: FloatArray = caps[:, 0:2].copy()
         self._cap_e: FloatArray = caps[:, 2:4] - caps[:, 0:2]
         ee = np.einsum("ij,ij->i", self._cap_e, self._cap_e)
         self._cap_ee: FloatArray = np.where(ee > 0.0, ee, 1.0)
         self._cap_r2: FloatArray = caps[:, 4] ** 2
+        # each capsule's bounding box grown by its radius and _BOX_MARGIN_M: (xmin, ymin,
+        # xmax, ymax) rows as Python floats, for the "ray starts inside" pre-check
+        grow = caps[:, 4] + _BOX_MARGIN_M
+        lo = np.minimum(caps[:, 0:2], caps[:, 2:4]) - grow[:, None]
+        hi = np.maximum(caps[:, 0:2], caps[:, 2:4]) + grow[:, None]
+        self._cap_box: list[tuple[float, float, float, float]] = [
+            (x0, y0, x1, y1) for (x0, y0), (x1, y1) in zip(lo.tolist(), hi.tolist(), strict=True)
+        ]
 
     @staticmethod
     def _circles(
-        o: FloatArray, d: FloatArray, od: FloatArray, oo: FloatArray, c: FloatArray, r: FloatArray
+        o: FloatArray, d: FloatArray, od: FloatArray, oo: FloatArray, c: FloatArray, cc0: FloatArray
     ) -> FloatArray:
         """(K, M) distance along each ray to each circle (0 when starting inside, inf on miss).
 
         With p = o − c: b = p·d = o·d − c·d and |p|² − r² = |o|² − 2 o·c + |c|² − r², both as
-        matrix products (the rays' ``od`` = o·d and ``oo`` = |o|² are passed in).
+        matrix products (the rays' ``od`` = o·d and ``oo`` = |o|² are passed in, and the
+        circles' ``cc0`` = |c|² − r²).
         """
         b = od[:, None] - d @ c.T
-        cc = (oo[:, None] + (np.einsum("ij,ij->i", c, c) - r * r)[None, :]) - 2.0 * (o @ c.T)
+        cc = (oo[:, None] + cc0[None, :]) - 2.0 * (o @ c.T)
         disc = b * b - cc
         # from outside (cc > 0) a hit needs disc ≥ 0 and b ≤ 0 (moving towards the centre)
         hit = (disc >= 0.0) & (b <= 0.0)
@@ -119,6 +140,18 @@ class RayCaster:
         if inside.any():
             out[inside] = 0.0
         return out
+
+    def _may_start_inside_capsule(self, o: FloatArray) -> bool:
+        """Whether some origin lies in some capsule's grown bounding box (else none lies in a
+        capsule: a point inside a capsule is within its radius of the capsule's segment, so
+        inside the box; the margin covers the rounding of the exact test)."""
+        if not self._cap_box:
+            return False
+        (x_lo, y_lo), (x_hi, y_hi) = o.min(axis=0).tolist(), o.max(axis=0).tolist()
+        return any(
+            x_lo <= bx1 and x_hi >= bx0 and y_lo <= by1 and y_hi >= by0
+            for bx0, by0, bx1, by1 in self._cap_box
+        )
 
     def cast(
         self,
@@ -133,12 +166,15 @@ class RayCaster:
 
         ``origins``, ``directions`` (K, 2), unit directions; ``robot_xy`` (N, 2) robot centres,
         ``owner`` (K,) the index of the robot casting each ray (its own disc is skipped).
+
+        Each part's hits are the same numpy operations on the same arrays as ever; what is
+        skipped cannot change the minimum: the first part's minimum is taken as it is (the
+        minimum with ``inf``), the capsule test only where an origin is in a capsule's grown
+        bounding box, and the robot discs when the only robot is every ray's owner.
         """
         k = origins.shape[0]
-        best = np.full(k, np.inf)
         o, d = origins, directions
-        od = np.einsum("ij,ij->i", o, d)
-        oo = np.einsum("ij,ij->i", o, o)
+        best: FloatArray | None = None
         if self._seg_a.shape[0]:
             # ray o + t·d, segment a + u·e: t = (a − o)×e / (d×e), u = (a − o)×d / (d×e)
             e_perp = self._seg_e_perp  # rows (e_y, −e_x): v×e = v @ e_perp.T
@@ -147,25 +183,35 @@ class RayCaster:
             o_x_d = o[:, 0] * d[:, 1] - o[:, 1] * d[:, 0]
             u_num = d @ self._seg_a_rot.T - o_x_d[:, None]  # a×d − o×d
             ok = np.abs(denom) > 1e-12
-            with np.errstate(divide="ignore", invalid="ignore"):
-                inv = np.where(ok, 1.0 / np.where(ok, denom, 1.0), 0.0)
+            # (where not ok, any finite inverse: those entries are no hit)
+            inv = 1.0 / np.where(ok, denom, 1.0)
             t = t_num * inv
             u = u_num * inv
             hit = ok & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
-            best = np.minimum(best, np.where(hit, t, np.inf).min(axis=1))
-        if self._circ.shape[0]:
-            t = self._circles(o, d, od, oo, self._circ[:, 0:2], self._circ[:, 2])
-            best = np.minimum(best, t.min(axis=1))
-        if self._cap_a.shape[0]:
+            best = np.where(hit, t, np.inf).min(axis=1)
+        circ = self._circ
+        lone = robot_xy is not None and robot_xy.shape[0] == 1 and owner is not None
+        robots = robot_xy is not None and robot_xy.shape[0] > 0 and not lone
+        if circ.shape[0] or robots:
+            od = np.einsum("ij,ij->i", o, d)
+            oo = np.einsum("ij,ij->i", o, o)
+        if circ.shape[0]:
+            m = self._circles(o, d, od, oo, circ[:, 0:2], self._circ_cc).min(axis=1)
+            best = m if best is None else np.minimum(best, m)
+        if best is None:
+            best = np.full(k, np.inf)
+        if self._cap_a.shape[0] and self._may_start_inside_capsule(o):
             # a ray starting inside a capsule (robot pressed into a wall) reads 0
             po = o[:, None, :] - self._cap_a[None, :, :]
             u = np.clip(np.einsum("kmj,mj->km", po, self._cap_e) / self._cap_ee, 0.0, 1.0)
             q = po - u[..., None] * self._cap_e[None, :, :]
             inside = (q[..., 0] ** 2 + q[..., 1] ** 2 < self._cap_r2[None, :]).any(axis=1)
             best = np.where(inside, 0.0, best)
-        if robot_xy is not None and robot_xy.shape[0]:
+        if robots:
+            assert robot_xy is not None
             r = np.full(robot_xy.shape[0], robot_radius_m)
-            t = self._circles(o, d, od, oo, robot_xy, r)
+            cc0 = np.einsum("ij,ij->i", robot_xy, robot_xy) - r * r
+            t = self._circles(o, d, od, oo, robot_xy, cc0)
             if owner is not None:
                 t[np.arange(k), owner] = np.inf
             best = np.minimum(best, t.min(axis=1))
@@ -176,7 +222,7 @@ class RayCaster:
 class IrModel:
     """Builds the IR rays of every robot and turns true ranges into readings."""
 
-    __slots__ = ("_cone", "_n_ir", "_noisy", "_sensor_angles", "noise", "robot")
+    __slots__ = ("_cone", "_n_ir", "_noisy", "_owner", "_sensor_angles", "noise", "robot")
 
     def __init__(self, robot: RobotParams, noise: IrNoise, noisy: bool) -> None:
         self.robot = robot
@@ -184,6 +230,7 @@ class IrModel:
         self._noisy = noisy
         self._n_ir = robot.n_ir
         self._sensor_angles: FloatArray = np.asarray(robot.ir_angles_rad, dtype=np.float64)
+        self._owner: dict[int, IntArray] = {}  # number of robots -> each ray's owner (read-only)
         if noisy and noise.cone_rays > 1:
             self._cone: FloatArray = np.linspace(
                 -noise.cone_half_angle_rad, noise.cone_half_angle_rad, noise.cone_rays
@@ -206,20 +253,33 @@ class IrModel:
         """Origins, directions (N·n_ir·cone, 2) and owner index of every robot's IR rays."""
         n = xy.shape[0]
         bearing = yaw[:, None] + self._sensor_angles[None, :]  # (N, 9)
-        ox = xy[:, 0:1] + self.robot.radius_m * np.cos(bearing)
-        oy = xy[:, 1:2] + self.robot.radius_m * np.sin(bearing)
-        ang = bearing[:, :, None] + self._cone[None, None, :]  # (N, 9, c)
+        cos_b, sin_b = np.cos(bearing), np.sin(bearing)
+        ox = xy[:, 0:1] + self.robot.radius_m * cos_b
+        oy = xy[:, 1:2] + self.robot.radius_m * sin_b
         c = self._cone.shape[0]
+        owner = self._owner.get(n)
+        if owner is None:
+            owner = np.repeat(np.arange(n), self._n_ir * c)
+            owner.setflags(write=False)
+            self._owner[n] = owner
+        if c == 1 and not (bearing == 0.0).any():
+            # one ray per sensor along its bearing (bearing + 0.0 is the bearing itself unless
+            # it is −0.0, hence the check): its direction is (cos, sin) of the bearing
+            origins = np.stack([ox, oy], axis=-1)
+            dirs = np.stack([cos_b, sin_b], axis=-1)
+            return origins.reshape(-1, 2), dirs.reshape(-1, 2), owner
+        ang = bearing[:, :, None] + self._cone[None, None, :]  # (N, 9, c)
         origins = np.empty((n, self._n_ir, c, 2))
         origins[..., 0] = ox[:, :, None]
         origins[..., 1] = oy[:, :, None]
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-        owner = np.repeat(np.arange(n), self._n_ir * c)
         return origins.reshape(-1, 2), dirs.reshape(-1, 2), owner
 
     def true_ranges(self, hits: FloatArray, n_robots: int) -> FloatArray:
         """(N, 9): cone minimum of the cast distances."""
         c = self._cone.shape[0]
+        if c == 1:  # the minimum of one value is that value
+            return hits.reshape(n_robots, self._n_ir)
         out: FloatArray = hits.reshape(n_robots, self._n_ir, c).min(axis=2)
         return out
 

@@ -276,3 +276,60 @@ def test_ir_readings_are_always_in_range_or_inf(true: list[float], seed: int) ->
         assert not np.any(np.isnan(out))
         if not noisy:  # exact: inf exactly where the truth is beyond d_max
             np.testing.assert_array_equal(np.isinf(out), np.asarray(true) > params.ir_max_range_m)
+
+
+def _bits(a: np.ndarray) -> bytes:
+    return np.ascontiguousarray(a, dtype=np.float64).tobytes()  # tells −0.0 from 0.0
+
+
+@pytest.mark.parametrize("n_robots", [1, 3])
+@pytest.mark.parametrize("cone_rays", [1, 3])
+def test_ray_caster_and_rays_equal_the_plain_form_to_the_bit(n_robots: int, cone_rays: int) -> None:
+    """``cast`` skips parts that cannot change the answer, ``rays`` reuses the bearing's
+    cos/sin for a one-ray cone: both give what the plain form (every part computed,
+    ``tests/sim/reference_sensors.py``) gives, bit for bit, including robots pressed into walls
+    and capsules, origins inside circles and bearings of exactly zero."""
+    from tests.sim.reference_sensors import reference_cast, reference_rays, reference_true_ranges
+
+    rng = np.random.default_rng(11 + n_robots + 10 * cone_rays)
+    robot = RobotParams()
+    for scene in range(6):
+        space = pymunk.Space()
+        obstacles = ObstacleSpec(
+            segments=tuple(tuple(rng.uniform(0.5, 5.5, 4)) for _ in range(1 + scene % 3 * 3)),  # type: ignore[misc]
+            circles=tuple(
+                (*rng.uniform(0.5, 5.5, 2), rng.uniform(0.1, 0.5)) for _ in range(scene % 2 * 4)
+            ),
+            polygons=((((2.0, 2.0), (3.0, 2.2), (2.6, 3.0)),) if scene % 2 else ()),
+            segment_thickness_m=float(rng.uniform(0.02, 0.4)),
+        )  # fmt: skip
+        static = build_static(space, FieldSpec(0.0, 0.0, 6.0, 6.0), obstacles, BodyParams())
+        caster = RayCaster(static.rays)
+        ir = IrModel(robot, IrNoise(enabled=True, cone_rays=cone_rays), noisy=True)
+        for trial in range(40):
+            xy = rng.uniform(-0.1, 6.1, (n_robots, 2))  # some in or on the walls
+            if trial % 5 == 0:
+                xy[0] = static.rays.circles[0, 0:2] if static.rays.circles.size else xy[0]
+            yaw = rng.uniform(-4.0, 4.0, n_robots)
+            if trial % 4 == 0:
+                yaw[0] = (0.0, -0.0, -robot.ir_angles_rad[3], 2 * math.pi)[trial // 4 % 4]
+            got_rays = ir.rays(xy, yaw)
+            want_rays = reference_rays(ir, xy, yaw)
+            for g, w in zip(got_rays, want_rays, strict=True):
+                assert g.shape == w.shape and g.tobytes() == w.tobytes()
+            origins, dirs, owner = want_rays
+            got = caster.cast(origins, dirs, robot.ir_max_range_m, xy, robot.radius_m, owner)
+            want = reference_cast(
+                caster, origins, dirs, robot.ir_max_range_m, xy, robot.radius_m, owner
+            )
+            assert _bits(got) == _bits(want)
+            got_t = ir.true_ranges(got, n_robots)
+            assert _bits(got_t) == _bits(reference_true_ranges(ir, want, n_robots))
+            # rays from anywhere (no owner), against the robots as obstacles
+            o = rng.uniform(-0.2, 6.2, (50, 2))
+            a = rng.uniform(-math.pi, math.pi, 50)
+            d = np.stack([np.cos(a), np.sin(a)], axis=1)
+            got = caster.cast(o, d, 2.0, xy, robot.radius_m)
+            assert _bits(got) == _bits(reference_cast(caster, o, d, 2.0, xy, robot.radius_m))
+            got = caster.cast(o, d, 2.0)
+            assert _bits(got) == _bits(reference_cast(caster, o, d, 2.0))
