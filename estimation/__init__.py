@@ -1,4 +1,5 @@
-"""estimation — state estimation shared by the simulator and the services (numpy + filterpy).
+"""estimation — state estimation shared by the simulator and the services (numpy; the Kalman
+equations are filterpy's ``KalmanFilter``, restated in ``estimation.kalman``).
 
 The simulator filters every robot's GPS and IMU with :class:`PoseFilterBank`; the ``localize``
 service runs the same :class:`PoseFilter` for a real robot.  Neither Zenoh nor pymunk is imported

@@ -312,3 +312,80 @@ def test_a_gps_dropout_falls_back_to_constant_velocity() -> None:
     g.update_gps(2.5, 0.0, 0.05)
     g.predict(0.05)
     assert not np.array_equal(f.state, g.state)  # a fix: the command is used again
+
+
+class _FilterpyState:
+    """A ``kalman.KalmanState`` look-alike whose predict and update are filterpy's own
+    ``KalmanFilter`` (the implementation ``kf_predict`` / ``kf_update`` restate)."""
+
+    def __init__(self, x: np.ndarray, P: np.ndarray) -> None:
+        from filterpy.kalman import KalmanFilter
+
+        self.kf = KalmanFilter(dim_x=6, dim_z=2)
+        self.kf.x, self.kf.P = x, P
+
+    x = property(lambda self: self.kf.x, lambda self, v: setattr(self.kf, "x", v))
+    P = property(lambda self: self.kf.P, lambda self, v: setattr(self.kf, "P", v))
+
+
+def _with_filterpy(monkeypatch: pytest.MonkeyPatch) -> None:
+    from estimation import kalman
+
+    def predict(s, F, Q, B=None, u=None):  # type: ignore[no-untyped-def]
+        s.kf.predict(u=u, B=B, F=F, Q=Q)
+
+    def update(s, z, R, H):  # type: ignore[no-untyped-def]
+        s.kf.update(z, R=R, H=H)
+
+    monkeypatch.setattr(kalman, "KalmanState", _FilterpyState)
+    monkeypatch.setattr(kalman, "kf_predict", predict)
+    monkeypatch.setattr(kalman, "kf_update", update)
+
+
+def _bits(a: np.ndarray) -> bytes:
+    return np.ascontiguousarray(a, dtype=np.float64).tobytes()
+
+
+def test_predict_and_update_equal_filterpys_to_the_bit(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The filter computes filterpy's ``KalmanFilter.predict`` / ``update`` in-line: a noisy
+    simulated run (GPS and IMU with noise, commands, turns, wall contacts), the filter bank's
+    every pose and covariance equal those of the same bank driven by filterpy itself, and so do
+    one robot's filter fed GPS dropouts, no commands and combined updates."""
+    from sim.bench.episode import with_noise
+
+    sc = with_noise(
+        Scenario(
+            name="t",
+            field=FieldSpec(0.0, 0.0, 4.0, 3.0),
+            robots=(RobotSpec("a", (1.0, 1.5, 0.0)), RobotSpec("b", (3.0, 1.5, math.pi))),
+        )
+    )
+
+    def run() -> list[bytes]:
+        w = World(sc, seed=3)
+        cmds = [tuple(w.kiwi.inverse(0.5 * math.cos(0.1 * k), 0.3, 0.8)) for k in range(80)]
+        out = []
+        for k in range(240):
+            obs = w.step({"a": cmds[k % 80], "b": cmds[(k + 40) % 80]})
+            for o in obs.values():
+                p = o.pose
+                out.append(_bits(np.array([p.x_m, p.y_m, p.yaw_rad, p.vx_mps, p.vy_mps])))
+                out.append(_bits(p.cov))
+        f = PoseFilter()
+        rng = np.random.default_rng(0)
+        for k in range(300):
+            f.predict(0.05, None if k % 7 == 0 else tuple(rng.normal(0.0, 0.5, 3)))
+            if k % 40 < 25 and k % 2 == 0:  # GPS with dropouts
+                f.update_gps_imu(*rng.normal(0.0, 1.0, 2), 0.05, *rng.normal(0.0, 2.0, 2))
+            elif k % 3 == 0:
+                f.update_gps(*rng.normal(0.0, 1.0, 2), 0.05)
+            else:
+                f.update_imu(*rng.normal(0.0, 2.0, 2))
+            out.append(_bits(f.state))
+            out.append(_bits(f.estimate().cov))
+        return out
+
+    ours = run()
+    _with_filterpy(monkeypatch)
+    theirs = run()
+    assert len(ours) == len(theirs) and ours == theirs
