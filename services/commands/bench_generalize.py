@@ -84,6 +84,10 @@ def _generalize(args: argparse.Namespace) -> int:
     order = {m: i for i, m in enumerate(methods)}
     records.sort(key=lambda r: (r["family"], r["layout"], order[r["method"]]))
     noise = bool(records[0]["noise"]) if records else args.noise
+    # CPU seconds of the workers (process time, measured in each): the episodes, and generating
+    # and checking the layouts
+    episodes_cpu = sum(float(r.get("cpu_s", 0.0)) for r in records)
+    layouts_cpu = sum(float(r.get("layout_cpu_s", 0.0)) for r in records)
     seed = int(records[0].get("layout_seed", args.seed)) if records else args.seed
     meta = _meta(
         {
@@ -93,7 +97,9 @@ def _generalize(args: argparse.Namespace) -> int:
             "noise": noise,
             "episodes": len(records),
             "wall_s_this_call": round(wall, 1),
-            "cpu_s": round(sum(float(r.get("cpu_s", 0.0)) for r in records), 1),
+            "cpu_s": round(episodes_cpu, 1),
+            "layouts_cpu_s": round(layouts_cpu, 1),
+            "worker_cpu_s": round(episodes_cpu + layouts_cpu, 1),
             "jobs": args.jobs,
             "early_end": not getattr(args, "no_early_end", False),
         }
@@ -104,6 +110,11 @@ def _generalize(args: argparse.Namespace) -> int:
         for fig in _generalize_figures(out, families, methods, seed=seed, noise=noise):
             print(f"figure: {fig}")
     print(f"table: {md}\njson: {js}\n{len(records)} episodes")
+    worker = episodes_cpu + layouts_cpu
+    print(
+        f"CPU: {worker:.1f} s in the workers (episodes {episodes_cpu:.1f} s, layouts "
+        f"{layouts_cpu:.1f} s) = {worker / 120.0:.1f} min on 2 cores"
+    )
     return 0
 
 

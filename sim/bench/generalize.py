@@ -163,7 +163,9 @@ def run_generalize_task(task: GeneralizeTask) -> dict[str, Any]:
     """One layout, every method → {"records": [...], "paths": {method: (T, 2)}, "scenario"}."""
     from sim.runner import run_inproc
 
+    t_layout = time.process_time()
     sc, graph = generate_layout_and_graph(task.family, task.index, seed=task.seed, noise=task.noise)
+    layout_cpu_s = time.process_time() - t_layout
     records = []
     paths: dict[str, FloatArray] = {}
     for meth in task.methods:
@@ -172,6 +174,8 @@ def run_generalize_task(task: GeneralizeTask) -> dict[str, Any]:
         result = run_inproc(sc, seed=task.index, planner=meth, graph=graph, stop=stop)
         rec = episode_record(result, task, meth)
         rec["cpu_s"] = time.process_time() - t0
+        # generating and checking the layout, counted once: on the layout's first episode
+        rec["layout_cpu_s"] = layout_cpu_s if not records else 0.0
         rec["ended_early"] = "" if stop is None else stop.reason
         records.append(rec)
         if task.keep_paths and result.trajectory is not None:
