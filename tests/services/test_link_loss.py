@@ -28,6 +28,9 @@ ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "deploy" / "examples" / "minimal_robot.py"
 WATCHDOG_S = 0.25
 RATE_HZ = 20.0
+# 3.7 m from the start: ≈ 8 s of driving, the 2 s cut and the restart, inside the robot's run
+GOAL = (3.5, 1.2)
+DURATION_S = 16.0
 
 
 def _ip(*args: str) -> None:
@@ -67,12 +70,14 @@ def test_robot_stops_on_link_loss_and_resumes(
     with zenoh.open(conf) as router:
         common = ["--connect", local]
         spawn("localize", "localize", *common, "--robots", "r1")
-        spawn("nav", "nav", *common, "--robot", "r1", "--goal", "6,2", "--scenario-timeout", "0")
+        spawn("nav", "nav", *common, "--robot", "r1", "--goal", f"{GOAL[0]},{GOAL[1]}",
+              "--scenario-timeout", "0")  # fmt: skip
         assert wait_alive(router, keys.alive_key("field0", "nav", "r1"), 30.0)
         assert wait_alive(router, keys.alive_key("field0", "localize", "r1"), 30.0)
         robot = subprocess.Popen(
             ["ip", "netns", "exec", ns, sys.executable, str(EXAMPLE), "--connect", field_ep,
-             "--robot", "r1", "--start", "0,0,0", "--duration", "24", "--log", str(trace)],
+             "--robot", "r1", "--start", "0,0,0", "--duration", str(DURATION_S), "--log",
+             str(trace)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
         try:
@@ -108,4 +113,4 @@ def test_robot_stops_on_link_loss_and_resumes(
     m = re.search(r"final pose=\(([-\d.]+), ([-\d.]+)\)", out)
     assert m, out
     x, y = float(m.group(1)), float(m.group(2))
-    assert ((x - 6.0) ** 2 + (y - 2.0) ** 2) ** 0.5 < 0.35, out
+    assert ((x - GOAL[0]) ** 2 + (y - GOAL[1]) ** 2) ** 0.5 < 0.35, out

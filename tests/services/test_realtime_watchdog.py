@@ -14,6 +14,7 @@ from schemas import keys
 from services.procs import ServiceProcess
 from tests.services.helpers import wait_until
 
+ROOT = Path(__file__).resolve().parents[2]
 FIELD = "field0"
 WATCHDOG_S = 0.25
 CONTROL_DT_S = 0.05
@@ -40,13 +41,22 @@ def test_killed_nav_stops_its_robot_and_a_restart_brings_it_home(
     tmp_path: Path,
 ) -> None:
     common = ["--connect", router_endpoint, "--field", FIELD]
+    # soccer-2's two robots crossing through the centre, on 4.5 m diagonals instead of 9 m
+    # (the robot under way, stopped, and brought home, in half the time)
+    soccer2 = (ROOT / "sim" / "scenarios" / "soccer-2.toml").read_text()
+    for a, b in (("[-4.0, -2.0]", "[-2.0, -1.0]"), ("[4.0, 2.0]", "[2.0, 1.0]"),
+                 ("[-4.0, 2.0]", "[-2.0, 1.0]"), ("[4.0, -2.0]", "[2.0, -1.0]")):  # fmt: skip
+        assert soccer2.count(a) == 1
+        soccer2 = soccer2.replace(a, b)
+    scenario = tmp_path / "soccer-2-short.toml"
+    scenario.write_text(soccer2)
     navs = {rid: spawn(f"nav-{rid}", "nav", *common, "--robot", rid) for rid in ("b1", "y1")}
     sim = spawn(
         "sim",
         "sim",
         *common,
         "--scenario",
-        "soccer-2",
+        str(scenario),
         "--mode",
         "realtime",
         "--duration",

@@ -76,15 +76,27 @@ def test_killed_referee_catches_up_and_scores_the_same(
     sub = client_session.declare_subscriber(keys.field_key("field0", "clock"), on_clock)
     sim = spawn("sim", "sim", *common, "--scenario", SCENARIO, "--seed", str(SEED),
                 "--match-id", "killed", "--out", str(tmp_path / "b"), "--no-progress",
-                "--wait-for", "referee/killed", "--linger", "10", *sim_args)  # fmt: skip
+                "--wait-for", "referee/killed", "--linger", "120", *sim_args)  # fmt: skip
     assert passed.wait(60.0), sim.output()
     referee.kill()  # SIGKILL mid-match
     assert referee.wait(10.0) is not None
     killed_at = tick[0]
     spawn("referee-2", *ref_args)
-    assert sim.wait(120.0) == 0, sim.output()
+    # the match's end: the sim writes sim_stats.json, then lingers (answering the referee's
+    # catch-up queries) until it is stopped once the referee has scored the last tick
+    stats: dict[str, Any] = {}
+
+    def ended() -> bool:
+        try:
+            stats.update(json.loads((tmp_path / "b" / "sim_stats.json").read_text()))
+        except (OSError, ValueError):
+            return False
+        return True
+
+    assert wait_until(ended, 120.0, step_s=0.2), sim.output()
     sub.undeclare()
-    stats = json.loads((tmp_path / "b" / "sim_stats.json").read_text())
     assert KILL_AT_TICK <= killed_at < stats["last_truth_tick"]
     score_b = _score(client_session, "killed", stats["last_truth_tick"])
+    assert sim.alive(), sim.output()  # still lingering: the score did not wait for its end
+    assert sim.stop(10.0) == 0, sim.output()
     assert _comparable(score_b) == _comparable(score_a)
