@@ -33,6 +33,8 @@ def fleet_peers(
     wanting = {rid: planner_peer_params(p) for rid, p in planners.items()}
     if not any(v is not None for v in wanting.values()):
         return {}
+    if len(scenario.navigated) < 2:  # a robot's peers are the other navigated robots: none
+        return {rid: () for rid, params in wanting.items() if params is not None}
     estimates: dict[str, Estimate] = {}
     for r in scenario.navigated:
         p = obs[r.id].pose
