@@ -16,6 +16,9 @@ from services.procs import ServiceProcess
 from tests.services.helpers import wait_alive
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "deploy" / "examples" / "minimal_robot.py"
+# 3 m from the start: ≈ 6 s of driving inside the robot's 11 s run
+GOAL = (2.4, 1.8)
+DURATION_S = 11.0
 
 
 def test_minimal_robot_peer_arrives_through_localize_and_nav(
@@ -24,7 +27,15 @@ def test_minimal_robot_peer_arrives_through_localize_and_nav(
     common = ["--connect", router_endpoint]
     loc = spawn("localize", "localize", *common, "--robots", "r1")
     nav = spawn(
-        "nav", "nav", *common, "--robot", "r1", "--goal", "4,3", "--scenario-timeout", "0.3"
+        "nav",
+        "nav",
+        *common,
+        "--robot",
+        "r1",
+        "--goal",
+        f"{GOAL[0]},{GOAL[1]}",
+        "--scenario-timeout",
+        "0.3",
     )
     assert wait_alive(client_session, keys.alive_key("field0", "nav", "r1"), 30.0), nav.output()
     assert wait_alive(client_session, keys.alive_key("field0", "localize", "r1"), 30.0), (
@@ -33,7 +44,7 @@ def test_minimal_robot_peer_arrives_through_localize_and_nav(
     time.sleep(0.3)
     robot = subprocess.run(
         [sys.executable, str(EXAMPLE), "--connect", router_endpoint, "--robot", "r1",
-         "--start", "0,0,0", "--duration", "16"],
+         "--start", "0,0,0", "--duration", str(DURATION_S)],
         capture_output=True,
         text=True,
         timeout=90,
@@ -43,4 +54,4 @@ def test_minimal_robot_peer_arrives_through_localize_and_nav(
     assert m, robot.stdout
     x, y = float(m.group(1)), float(m.group(2))
     # arrived within the nav's tolerance plus GPS noise (σ = 0.05 m per axis, Kalman-filtered)
-    assert ((x - 4.0) ** 2 + (y - 3.0) ** 2) ** 0.5 < 0.35, robot.stdout
+    assert ((x - GOAL[0]) ** 2 + (y - GOAL[1]) ** 2) ** 0.5 < 0.35, robot.stdout
