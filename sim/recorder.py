@@ -263,28 +263,37 @@ class Recorder:
         a list of dicts with ``id`` as in the ``truth`` message), the contact events drained
         this tick, CV_self and commanded wheel speeds per robot (optional)."""
         n = len(self._ids)
-        row = np.full((n, 6), np.nan)
+        index = self._index
+        # built as Python lists and made arrays once (the same float64 values as filling
+        # arrays of NaN element by element; NaN is NaN's one bit pattern either way)
+        rows: list[list[float] | None] = [None] * n
         items = (
             truth.items() if isinstance(truth, Mapping) else ((_field(t, "id"), t) for t in truth)
         )
         for rid, st in items:
-            i = self._index.get(str(rid))
+            i = index.get(str(rid))
             if i is None:
                 continue
-            row[i] = [float(_field(st, f)) for f in _STATE_FIELDS]
-        if np.isnan(row[:, 0]).any():
-            missing = [self._ids[i] for i in np.nonzero(np.isnan(row[:, 0]))[0]]
+            rows[i] = [float(_field(st, f)) for f in _STATE_FIELDS]
+        missing = [self._ids[i] for i, r in enumerate(rows) if r is None or math.isnan(r[0])]
+        if missing:
             raise ValueError(f"tick {tick}: no true state for {', '.join(missing)}")
-        cv = np.full(n, np.nan)
+        row = np.array(rows, dtype=np.float64)
+        cv_l = [math.nan] * n
         for rid, v in (cv_self or {}).items():
-            i = self._index.get(rid)
-            if i is not None and v is not None:
-                cv[i] = float(v)
-        wh = np.full((n, 3), np.nan)
+            j = index.get(rid)
+            if j is not None and v is not None:
+                cv_l[j] = float(v)
+        cv = np.array(cv_l, dtype=np.float64)
+        wh_l = [[math.nan] * 3 for _ in range(n)]
         for rid, w in (wheels or {}).items():
-            i = self._index.get(rid)
-            if i is not None:
-                wh[i] = np.asarray(w, dtype=np.float64).reshape(3)
+            j = index.get(rid)
+            if j is not None:
+                if isinstance(w, tuple | list) and len(w) == 3:
+                    wh_l[j] = [float(w[0]), float(w[1]), float(w[2])]
+                else:
+                    wh_l[j] = np.asarray(w, dtype=np.float64).reshape(3).tolist()
+        wh = np.array(wh_l, dtype=np.float64)
         self._ticks.append(int(tick))
         self._times.append(float(time_s))
         self._states.append(row)

@@ -335,3 +335,58 @@ def test_pfoa_keeps_clear_of_valley_edges_in_the_dense_arena() -> None:
         turns[margin] = r.sharp_turns
     assert turns[8] < turns[0], turns
     assert turns[8] < 8, turns
+
+
+def test_recorder_rows_equal_arrays_filled_element_by_element() -> None:
+    """``Recorder.record`` builds each tick's rows as lists: the trajectory equals, to the bit,
+    arrays of NaN filled robot by robot (the earlier form), whatever the inputs' types."""
+    from sim.world import TruthState
+
+    sc = parse_scenario(
+        """
+name = "rows"
+[[robots]]
+id = "a"
+start = [0.0, 0.0]
+goal = [4.0, 0.0]
+[[robots]]
+id = "b"
+start = [0.0, 2.0]
+goal = [1.0, 2.0]
+"""
+    )
+    rng = np.random.default_rng(3)
+    rec = Recorder(sc, seed=0)
+    fields = ("x_m", "y_m", "yaw_rad", "vx_mps", "vy_mps", "omega_radps")
+    states, cvs, wheels = [], [], []
+    for k in range(30):
+        vals = {rid: rng.normal(0.0, 1.0, 6).tolist() for rid in ("a", "b")}
+        vals["a"][4] = -0.0 if k % 3 == 0 else vals["a"][4]
+        truth: object = (
+            {rid: TruthState(*v) for rid, v in vals.items()}
+            if k % 2
+            else [{"id": rid, **dict(zip(fields, v, strict=True))} for rid, v in vals.items()]
+        )
+        cv = {"a": float(rng.normal()), "b": None} if k % 4 else {}
+        w = {"a": (1.0, -0.0, 2.5), "b": np.array([0.1, 0.2, 0.3], dtype=np.float32)}
+        if k % 5 == 0:
+            w = {"b": [0.5, 0.25, -1.0]}
+        rec.record(k, 0.05 * k, truth, (), cv, w)  # type: ignore[arg-type]
+        row = np.full((2, 6), np.nan)
+        for i, rid in enumerate(("a", "b")):
+            row[i] = vals[rid]
+        c = np.full(2, np.nan)
+        if cv.get("a") is not None:
+            c[0] = float(cv["a"])  # type: ignore[arg-type]
+        wh = np.full((2, 3), np.nan)
+        for rid, ws in w.items():
+            wh[("a", "b").index(rid)] = np.asarray(ws, dtype=np.float64).reshape(3)
+        states.append(row)
+        cvs.append(c)
+        wheels.append(wh)
+    traj = rec.trajectory()
+    assert traj.state.tobytes() == np.stack(states).tobytes()
+    assert traj.cv_self.tobytes() == np.stack(cvs).tobytes()
+    assert traj.wheel_speeds_radps.tobytes() == np.stack(wheels).tobytes()
+    with pytest.raises(ValueError, match="no true state for b"):
+        rec.record(30, 1.5, {"a": TruthState(*vals["a"])})
