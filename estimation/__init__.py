@@ -1,5 +1,4 @@
-"""estimation — state estimation shared by the simulator and the services (numpy; the Kalman
-equations are filterpy's ``KalmanFilter``, restated in ``estimation.kalman``).
+"""estimation — state estimation shared by the simulator and the services (numpy + filterpy).
 
 The simulator filters every robot's GPS and IMU with :class:`PoseFilterBank`; the ``localize``
 service runs the same :class:`PoseFilter` for a real robot.  Neither Zenoh nor pymunk is imported

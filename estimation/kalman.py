@@ -1,12 +1,5 @@
-"""Pose filter: a Kalman filter over GPS and IMU, driven by the commanded velocity.
-
-The predict and update steps are filterpy's ``KalmanFilter.predict`` / ``update`` (the linear
-Kalman equations, with the Joseph form of the covariance update), computed here by the same numpy
-calls in the same order (:func:`kf_predict`, :func:`kf_update`) without what filterpy keeps
-besides (prior and posterior copies, a deep copy of z, the residual and gain as attributes):
-the same numbers to the bit, pinned to filterpy by ``tests/estimation/test_kalman.py``, and no
-import of filterpy (whose package imports ``scipy.stats``: ≈ 1–2 s at every start of a process
-that filters).
+"""Pose filter: a Kalman filter (filterpy ``KalmanFilter``) over GPS and IMU, driven by the
+commanded velocity.
 
 State ``x = [x, y, yaw, vx, vy, omega]`` (field frame, SI).  Measurements: GPS (x, y) with its σ,
 IMU (yaw, yaw rate); the yaw innovation is wrapped to (−π, π] and the yaw state kept there.
@@ -71,9 +64,9 @@ from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
-from numpy import dot
+from filterpy.kalman import KalmanFilter
 
-__all__ = ["KalmanState", "PoseEstimate", "PoseFilter", "PoseFilterBank", "PoseFilterParams"]
+__all__ = ["PoseEstimate", "PoseFilter", "PoseFilterBank", "PoseFilterParams"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -175,56 +168,6 @@ for _h in (_H_GPS, _H_IMU, _H_BOTH):
 del _h
 
 
-class KalmanState:
-    """A linear Kalman filter's state: the mean ``x`` (6, N: one column per robot) and the
-    covariance ``P`` (6, 6), shared by the columns."""
-
-    __slots__ = ("P", "x")
-
-    def __init__(self, x: FloatArray, P: FloatArray) -> None:
-        self.x = x
-        self.P = P
-
-
-_I6: FloatArray = np.eye(6)
-_I6.setflags(write=False)
-
-
-def kf_predict(
-    s: KalmanState,
-    F: FloatArray,
-    Q: FloatArray,
-    B: FloatArray | None = None,
-    u: FloatArray | None = None,
-) -> None:
-    """``filterpy.kalman.KalmanFilter.predict(u, B, F, Q)``: the same numpy calls, in order::
-
-    x⁻ = F x + B u   (F x without u),        P⁻ = F P Fᵀ + Q
-
-    (filterpy multiplies F P Fᵀ by its fading-memory α² = 1 first: exact, so left out)."""
-    if B is not None and u is not None:
-        s.x = dot(F, s.x) + dot(B, u)
-    else:
-        s.x = dot(F, s.x)
-    s.P = dot(dot(F, s.P), F.T) + Q
-
-
-def kf_update(s: KalmanState, z: FloatArray, R: FloatArray, H: FloatArray) -> None:
-    """``filterpy.kalman.KalmanFilter.update(z, R, H)``: the same numpy calls, in order::
-
-    y = z − H x,  S = H P Hᵀ + R,  K = P Hᵀ S⁻¹,  x⁺ = x + K y,
-    P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ                       (Joseph form)
-    """
-    y = z - dot(H, s.x)
-    PHT = dot(s.P, H.T)
-    S = dot(H, PHT) + R
-    SI = np.linalg.inv(S)
-    K = dot(PHT, SI)
-    s.x = s.x + dot(K, y)
-    I_KH = _I6 - dot(K, H)
-    s.P = dot(dot(I_KH, s.P), I_KH.T) + dot(dot(K, R), K.T)
-
-
 _M = TypeVar("_M")
 
 
@@ -239,8 +182,8 @@ def _cached(cache: dict[float, _M], dt_s: float, make: Callable[[], _M]) -> _M:
 
 
 class PoseFilter:
-    """One robot's Kalman filter: a :class:`PoseFilterBank` of one, with scalar measurements
-    and default IMU σ's."""
+    """One robot's constant-velocity Kalman filter (filterpy's ``KalmanFilter``): a
+    :class:`PoseFilterBank` of one, with scalar measurements and default IMU σ's."""
 
     __slots__ = ("_bank",)
 
@@ -316,12 +259,12 @@ class PoseFilter:
 
 
 class PoseFilterBank:
-    """N robots' ``PoseFilter`` in one Kalman filter with a (6, N) state.
+    """N robots' ``PoseFilter`` in one filterpy ``KalmanFilter`` with a (6, N) state.
 
     When every robot gets the same measurement schedule with the same σ (as in the simulator:
     all start at reset, GPS at one rate, IMU every tick), the covariance and gain are the same
-    for all robots; only the states differ.  The predict and update (``kf_predict``,
-    ``kf_update``) work column-wise on a (6, N) ``x``, so one call filters every robot, with results
+    for all robots; only the states differ.  filterpy's ``predict`` / ``update`` (with ``H``
+    given) work column-wise on a (6, N) ``x``, so one call filters every robot, with results
     equal to N separate ``PoseFilter`` s (tested).  ``estimate(i)`` is robot i's pose.
     """
 
@@ -332,7 +275,7 @@ class PoseFilterBank:
     def __init__(self, n: int, params: PoseFilterParams | None = None) -> None:
         self.params = params or PoseFilterParams()
         self.n = n
-        self._kf = KalmanState(np.zeros((6, n)), _initial_cov(self.params))
+        self._kf = KalmanFilter(dim_x=6, dim_z=2)
         self._cv_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
         self._cmd_cache: dict[float, tuple[FloatArray, FloatArray, FloatArray]] = {}
         self._has_pos = False
@@ -363,10 +306,10 @@ class PoseFilterBank:
         stale = self._since_fix_s > self.params.command_max_fix_age_s  # a GPS dropout
         if cmd_body is None or not self.params.use_command or not self.initialized or stale:
             F, Q = _cached(self._cv_cache, dt_s, lambda: _cv_matrices(dt_s, self.params))
-            kf_predict(self._kf, F, Q)
+            self._kf.predict(F=F, Q=Q)
         else:
             F, B, Q = _cached(self._cmd_cache, dt_s, lambda: _cmd_matrices(dt_s, self.params))
-            kf_predict(self._kf, F, Q, B, self._field_command(cmd_body, dt_s))
+            self._kf.predict(u=self._field_command(cmd_body, dt_s), B=B, F=F, Q=Q)
         self._wrap_yaw()
 
     def _field_command(self, cmd_body: FloatArray, dt_s: float) -> FloatArray:
@@ -397,7 +340,7 @@ class PoseFilterBank:
             return
         r = sigma_m**2
         z = np.vstack([x_m, y_m])
-        kf_update(self._kf, z, np.diag([r, r]), _H_GPS)
+        self._kf.update(z, R=np.diag([r, r]), H=_H_GPS)
 
     def update_imu(
         self, yaw_rad: FloatArray, yaw_rate_radps: FloatArray, yaw_sigma_rad: float,
@@ -413,7 +356,7 @@ class PoseFilterBank:
             return
         z = np.vstack([self._yaw_z(yaw_rad), yaw_rate_radps])
         R = np.diag([yaw_sigma_rad**2, yaw_rate_sigma_radps**2])
-        kf_update(self._kf, z, R, _H_IMU)
+        self._kf.update(z, R=R, H=_H_IMU)
         self._wrap_yaw()
 
     def update_gps_imu(
@@ -428,7 +371,7 @@ class PoseFilterBank:
         r = sigma_m**2
         z = np.vstack([x_m, y_m, self._yaw_z(yaw_rad), yaw_rate_radps])
         R = np.diag([r, r, yaw_sigma_rad**2, yaw_rate_sigma_radps**2])
-        kf_update(self._kf, z, R, _H_BOTH)
+        self._kf.update(z, R=R, H=_H_BOTH)
         self._wrap_yaw()
 
     @property

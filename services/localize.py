@@ -2,7 +2,7 @@
 ``pose`` out.
 
 The simulator publishes ``pose`` itself; a real robot publishes only its raw fixes, and this
-service runs the same Kalman filter (:class:`estimation.PoseFilter`) for it.  It
+service runs the same Kalman filter (:class:`estimation.PoseFilter`, filterpy) for it.  It
 predicts to each IMU sample's time, fuses the yaw, fuses GPS fixes when they come, and publishes
 ``pose`` after every IMU sample (the pose is what triggers navigation).
 

@@ -22,8 +22,8 @@ comes from numpy Generators seeded from (seed, robot id, stream), so a robot's n
 depend on which other robots exist.  ``reset(seed=None)`` replays the current seed.
 
 Observations are computed at the end of each tick (and by ``reset``) and kept: ``observe()``
-returns them again without drawing noise.  ``pose`` is the Kalman estimate (one Kalman filter
-over all robots, ``estimation.PoseFilterBank``, predicting with each robot's
+returns them again without drawing noise.  ``pose`` is the Kalman estimate (one filterpy
+``KalmanFilter`` over all robots, ``estimation.PoseFilterBank``, predicting with each robot's
 commanded velocity as control input: its wheel command ramped by ``estimation.DriveRamp``, through
 the forward kinematics), or the true pose with zero covariance when ``sensors.use_kalman_pose`` is
 False or in paper mode.
@@ -236,7 +236,7 @@ class World:
             if spec.mover is not None:
                 rng = np.random.default_rng(_stream_seed(s, spec.id, _STREAM_MOVER))
                 self._movers[i] = make_mover(spec.mover, float(spec.start[2]), rng)
-        # one Kalman filter for all robots (same schedule → same covariance)
+        # one filterpy KalmanFilter for all robots (same schedule → same covariance)
         self._filters = PoseFilterBank(n, self.filter_params)
         # the filter's model of the wheels (it knows the commands, not the wheels' speeds)
         self._drive_model = DriveRamp(n, self.kiwi.forward_matrix, sc.robot.max_wheel_accel_radps2)
