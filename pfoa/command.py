@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -33,7 +34,16 @@ class Diagnostics:
     f_total: float = 0.0  # |F_total|, eq. 15
     mode: SteeringMode = SteeringMode.FORCE
     sector: int | None = None  # chosen histogram sector (VALLEY mode)
-    histogram: npt.NDArray[np.float64] | None = field(default=None, repr=False)  # eq. 12
+    # eq. 12's h', or what computes it when first read (the planner's: only if someone asks)
+    histogram_source: npt.NDArray[np.float64] | Callable[[], npt.NDArray[np.float64]] | None = (
+        field(default=None, repr=False, compare=False)
+    )
+
+    @property
+    def histogram(self) -> npt.NDArray[np.float64] | None:
+        """Eq. 12's smoothed polar histogram h' of the step (body frame), None if none."""
+        src = self.histogram_source
+        return src() if callable(src) else src
 
 
 @dataclass(frozen=True, slots=True)

@@ -12,6 +12,7 @@ reads :attr:`StepContext.peers`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -50,7 +51,9 @@ class StepContext:
     ranges_m: FloatArray = field(default_factory=_empty)  # the IR readings (validated)
     ray_x: list[float] = field(default_factory=list)  # field-frame unit vectors of the rays
     ray_y: list[float] = field(default_factory=list)
-    histogram: FloatArray = field(default_factory=_empty)  # eq. 12's h', body frame
+    # eq. 12's h', body frame: computed on the first call in a step (a stage that never asks
+    # for it costs nothing)
+    histogram: Callable[[], FloatArray] = _empty
     peers: tuple[Peer, ...] = ()
     v_prev: tuple[float, float] = (0.0, 0.0)  # the last step's commanded velocity
     # --- filled by the stages --------------------------------------------------------------

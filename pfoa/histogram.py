@@ -19,7 +19,7 @@ import numpy.typing as npt
 from pfoa.equations import gaussian_weights
 from pfoa.grid import CertaintyGrid
 
-__all__ = ["PolarHistogram", "sector_of"]
+__all__ = ["PolarHistogram", "StepHistogram", "sector_of"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -107,19 +107,26 @@ class PolarHistogram:
         """Cell offsets (di, dj) from the robot's cell that enter the histogram."""
         return self._di, self._dj
 
-    def gather(self, grid: CertaintyGrid) -> FloatArray:
-        """Certainty of the histogram's cells around the grid's centre (also ``last_values``)."""
+    def storage_flat(self, grid: CertaintyGrid) -> IntArray:
+        """Storage flat indices of the histogram's cells in ``grid`` (in cell order)."""
         key = grid.window_cells  # the offsets' storage indices depend on the window size only
         if key != self._cache_key:
             self._cache_flat = grid.flat_offsets(self._di, self._dj)
             self._cache_key = key
-        cv: FloatArray = grid.cv.reshape(-1).take(self._cache_flat)
+        return self._cache_flat
+
+    def gather(self, grid: CertaintyGrid) -> FloatArray:
+        """Certainty of the histogram's cells around the grid's centre (also ``last_values``)."""
+        cv: FloatArray = grid.cv_flat.take(self.storage_flat(grid))
         self.last_values = cv
         return cv
 
     def raw(self, grid: CertaintyGrid, yaw_rad: float) -> FloatArray:
         """Eq. 11: h_j = Σ_{cells in sector j} CV, sectors in the body frame of a robot at yaw."""
-        cv = self.gather(grid)
+        return self._raw(self.gather(grid), yaw_rad)
+
+    def _raw(self, cv: FloatArray, yaw_rad: float) -> FloatArray:
+        """Eq. 11 from the histogram's cell values ``cv`` (in cell order)."""
         n_fine = self.n_sectors * self.fine_per_sector
         fine = np.bincount(self._fine_bin, weights=cv, minlength=n_fine)
         # body fine bin β is field fine bin β + shift; sector k = body bins k·f − f//2 … + f//2
@@ -139,3 +146,40 @@ class PolarHistogram:
     def compute(self, grid: CertaintyGrid, yaw_rad: float) -> FloatArray:
         """The smoothed polar histogram h' (eqs. 11, 12)."""
         return self.smooth(self.raw(grid, yaw_rad))
+
+    def for_step(self, grid: CertaintyGrid, yaw_rad: float) -> StepHistogram:
+        """:meth:`compute` for the grid as it is now, evaluated when first asked for."""
+        return StepHistogram(self, grid.cv_flat, self.storage_flat(grid), yaw_rad)
+
+
+class StepHistogram:
+    """One step's h' (eqs. 11, 12), computed on first call, the same bits as
+    :meth:`PolarHistogram.compute` on the grid of that step.
+
+    A step whose steering never looks at the histogram (FORCE, or no VALLEY at all) skips it.
+    ``detach()`` copies the grid's cells (one block copy) if h' is still to come, so that a
+    later call, after the grid has moved on, still sees this step's cells.
+    """
+
+    __slots__ = ("_cells", "_flat", "_hist", "_value", "_yaw")
+
+    def __init__(
+        self, hist: PolarHistogram, cells: FloatArray, flat: IntArray, yaw_rad: float
+    ) -> None:
+        self._hist, self._flat, self._yaw = hist, flat, yaw_rad
+        self._cells: FloatArray | None = cells
+        self._value: FloatArray | None = None
+
+    def __call__(self) -> FloatArray:
+        if self._value is None:
+            assert self._cells is not None
+            h = self._hist
+            self._value = h.smooth(h._raw(self._cells.take(self._flat), self._yaw))
+            self._cells = None  # not needed any more
+        return self._value
+
+    def detach(self) -> StepHistogram:
+        """Keep this step's cells (a copy) unless h' is already computed; returns self."""
+        if self._cells is not None:
+            self._cells = self._cells.copy()
+        return self

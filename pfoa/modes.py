@@ -104,7 +104,7 @@ class ModeMachine:
         if s.mode is not SteeringMode.VALLEY:
             return None
         sector, s.valley_side, _free = self._valleys.choose(
-            ctx.histogram,
+            ctx.histogram(),
             goal_sector,
             p.valley_threshold_cv,
             s.valley_side,
@@ -136,7 +136,7 @@ class ModeMachine:
         """VALLEY: flip the scan side when stuck or looping; True when it is left (to FORCE)."""
         p, s = self._p, self.state
         t, x, y, dist, cv_risk = ctx.t_s, ctx.x_m, ctx.y_m, ctx.goal_dist_m, ctx.cv_risk
-        hist = ctx.histogram
+        hist = ctx.histogram()
         clear = self._valleys.is_clear(hist, goal_sector, p.valley_threshold_cv) and not blocked
         calm = cv_risk < p.cv_risk_threshold - p.cv_risk_hysteresis
         # Bug2-like leave condition: only once closer to the goal than where VALLEY began

@@ -3,7 +3,7 @@
 The path is the band of half-width R + ``path_clearance_m`` around the line from the robot
 toward the goal, from the robot to min(``block_lookahead_m``, distance to the goal) + R ahead: a
 cell there (CV ≥ ``occupied_cv``) is an obstacle the robot would drive into, or brake in front
-of, if it kept heading for the goal.  Reads the cell values the histogram gathered this step.
+of, if it kept heading for the goal.  Reads the grid's cells (the histogram's, within reach).
 """
 
 from __future__ import annotations
@@ -58,6 +58,7 @@ class PathCheck:
         ahead = np.flatnonzero(hist.dist_m <= self._lookahead_m + p.robot.radius_m + cs)
         ahead = ahead.astype(np.intp)
         di, dj = hist.offsets
+        flat = grid.flat_offsets(di, dj)  # each histogram cell's storage index
         # offsets from the robot's cell centre
         ox: FloatArray = (di[ahead] * cs).astype(np.float64)
         oy: FloatArray = (dj[ahead] * cs).astype(np.float64)
@@ -76,7 +77,7 @@ class PathCheck:
         keep = (proj > -slack) & (proj <= reach + slack) & (perp < band + slack)
         for row in keep:
             k = row.nonzero()[0]
-            self._cand.append(ahead[k])
+            self._cand.append(flat[ahead[k]])  # storage indices
             self._cand_dx.append(ox[k].tolist())
             self._cand_dy.append(oy[k].tolist())
 
@@ -89,7 +90,7 @@ class PathCheck:
         if dist < 1e-9:
             return False
         b = math.floor(math.atan2(dy, dx) / self._bin_w + 0.5) % len(self._cand)
-        vals = self._hist.last_values.take(self._cand[b])
+        vals = self._grid.cv_flat.take(self._cand[b])
         occ = (vals >= self._occupied_cv).nonzero()[0].tolist()
         if not occ:
             return False

@@ -47,6 +47,7 @@ from pfoa.forces import goal_fade, travel_velocity
 from pfoa.geometry import StaticMap
 from pfoa.grid import CertaintyGrid
 from pfoa.heading import ir_sweep
+from pfoa.histogram import StepHistogram
 from pfoa.modes import driving_force
 from pfoa.params import PFOAParams
 from pfoa.peers import Peer, PeerParams
@@ -73,6 +74,7 @@ class Planner:
         self._ctx = StepContext()
         self._t = 0.0
         self._goal: tuple[float, float] | None = None
+        self._hist: StepHistogram | None = None  # this step's h' (eqs. 11, 12), lazily
 
     # --- PlannerProtocol ---------------------------------------------------------------
     @property
@@ -214,7 +216,9 @@ class Planner:
         if goal != self._goal:  # a new goal: progress and valley memory start afresh
             self._goal = goal
             s.modes.new_episode(t, dist)
-        ctx.histogram = s.histogram.compute(s.grid, yaw)  # eqs. 11, 12
+        # eqs. 11, 12: computed when first asked for (the steering in VALLEY, a reader of the
+        # diagnostics)
+        ctx.histogram = self._hist = s.histogram.for_step(s.grid, yaw)
         ctx.t_s, ctx.dt_s, ctx.x_m, ctx.y_m, ctx.yaw_rad = t, dt, x, y, yaw
         ctx.goal, ctx.target = goal, target
         ctx.goal_dx_m, ctx.goal_dy_m, ctx.goal_dist_m = gdx, gdy, dist
@@ -231,7 +235,8 @@ class Planner:
     def _diagnostics(
         self, mode: SteeringMode, sector: int | None, f_rep: float, f_total: float
     ) -> Diagnostics:
-        ctx = self._ctx
+        ctx, hist = self._ctx, self._hist
+        assert hist is not None
         return Diagnostics(
             cv_self=ctx.cv_self,
             cv_risk=ctx.cv_risk,
@@ -241,7 +246,7 @@ class Planner:
             f_total=f_total,
             mode=mode,
             sector=sector,
-            histogram=ctx.histogram,
+            histogram_source=hist.detach(),
         )
 
 

@@ -37,7 +37,7 @@ class GridGapRepulsion:
     mouth at (almost) the same distance push about equally, so their sideways parts cancel,
     and a cell gains or loses its share gradually as the robot moves.
 
-    Reads the cell values the histogram gathered this step (``PolarHistogram.last_values``).
+    Reads the grid's cells near the robot (the histogram's cells within reach).
     """
 
     __slots__ = (
@@ -86,7 +86,7 @@ class GridGapRepulsion:
 
     def _occupied(self, t_s: float) -> BoolArray | None:
         """Which near cells are certain (and, with an age limit, hit within it); None: none."""
-        occ: BoolArray = self._hist.last_values.take(self._near) >= self._occupied_cv
+        occ: BoolArray = self._grid.cv_flat.take(self._near_flat) >= self._occupied_cv
         if not np.count_nonzero(occ):
             return None
         if self._max_age_s < math.inf:  # only cells hit recently: no ghosts of movers
@@ -101,7 +101,7 @@ class GridGapRepulsion:
         self, x: float, y: float, yaw: float, ranges: FloatArray, t_s: float
     ) -> tuple[float, float]:
         """The term for a robot at (x, y, yaw) reading ``ranges`` at time ``t_s``, from the
-        cells the histogram gathered last."""
+        grid as it is."""
         occ = self._occupied(t_s)
         if occ is None or not np.count_nonzero(occ):
             return 0.0, 0.0

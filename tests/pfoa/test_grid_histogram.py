@@ -301,3 +301,39 @@ def test_histogram_smoothing_is_eq12_bit_for_bit(h: list[float], m: int, sigma: 
     hist = PolarHistogram(0.1, 3.0, 72, m, sigma)
     arr = np.asarray(h)
     assert np.array_equal(hist.smooth(arr), eq12_smooth(arr, gaussian_weights(m, sigma)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(-math.pi, math.pi), st.booleans())
+def test_step_histogram_is_compute_bit_for_bit_even_after_the_grid_moves_on(
+    seed: int, yaw: float, early: bool
+) -> None:
+    """The lazily computed h' of a step equals ``compute`` on that step's grid, to the bit,
+    whether it is asked for before or after the grid changes (``detach`` keeps the cells)."""
+    g, hist = _grid(), _hist()
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(0, 60))
+    g.add_hits(5.0 + rng.uniform(-2.5, 2.5, n), 5.0 + rng.uniform(-2.5, 2.5, n), rng.random(n))
+    want = hist.compute(g, yaw)
+    lazy = hist.for_step(g, yaw)
+    if early:
+        assert np.array_equal(lazy(), want)
+    lazy.detach()
+    g.recenter(5.0 + rng.uniform(-0.5, 0.5), 5.0 + rng.uniform(-0.5, 0.5), decay=0.9)
+    g.add_hits(np.array([5.3]), np.array([5.2]), np.array([0.7]))
+    assert np.array_equal(lazy(), want)
+    assert lazy() is lazy()  # computed once
+
+
+def test_planner_diagnostics_histogram_is_the_steps_even_when_read_later() -> None:
+    """A command's histogram, read after the planner has stepped on, is the one its step saw."""
+    pl = Planner()
+    ranges = [0.3, 0.5, INF, INF, 0.2, INF, 0.6, INF, 0.4]
+    cmds, wants = [], []
+    for k in range(5):
+        cmd = pl.step(ranges, (1.0 + 0.07 * k, 1.0, 0.1 * k), (8.0, 8.0), 0.05)
+        cmds.append(cmd)
+        wants.append(pl._s.histogram.compute(pl.grid, 0.1 * k))
+    for cmd, want in zip(cmds, wants, strict=True):
+        assert cmd.diagnostics.histogram is not None
+        assert np.array_equal(cmd.diagnostics.histogram, want)
