@@ -12,6 +12,14 @@ p99 and mean wall time, the median and p99 CPU time, and the CPU median as a rat
 potential field's in the same run (the figure to compare across loaded machines), per planner
 and scene, with the load average.  ``pfoa`` is the navigator (the default: the route stage on),
 ``pfoa-paper`` the paper's method, as in the soccer scenes and in paper mode.
+
+Compare:  .venv/bin/python benchmarks/bench_planner.py --repeats 3 --compare DIR [--compare DIR2]
+[--rounds N] runs this tree's benchmark and each other checkout's own ``bench_planner.py`` (with
+``PYTHONPATH=DIR``, and DIR/.venv/bin/python when there is one) in fresh processes, one after
+the other, ``--rounds`` times, and prints per planner and scene the median over the rounds of
+each run's CPU median, its range, its ratio to the plain potential field of the same run and to
+each other tree's planner of the same name (or the one ``--as NAME=OTHER`` names, where that
+tree has it) in the same round.
 """
 
 from __future__ import annotations
@@ -21,8 +29,11 @@ import gc
 import math
 import os
 import platform
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -93,10 +104,95 @@ def time_steps(
     return np.asarray(samples, dtype=np.float64) / 1000.0
 
 
+Table = dict[tuple[str, str], float]  # (planner, scene) -> CPU median µs
+
+
+def _run_tree(tree: Path, repeats: int) -> Table:
+    """Run ``tree``'s own bench_planner.py in a fresh process; its CPU medians by row."""
+    py = tree / ".venv" / "bin" / "python"
+    cmd = [
+        str(py if py.exists() else sys.executable),
+        str(tree / "benchmarks" / "bench_planner.py"),
+    ]
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    out = subprocess.run(
+        [*cmd, "--repeats", str(repeats)], env=env, check=True, capture_output=True, text=True
+    ).stdout
+    table: Table = {}
+    for line in out.splitlines():
+        if line.startswith(("#", "-", "planner")) or len(line) < 40:
+            continue
+        name, fields = line[:30].strip(), line[31:].split()
+        table[(name, fields[0])] = float(fields[5])  # scene, steps, median, p99, mean, cpu median
+    return table
+
+
+def _apf(table: Table, scene: str) -> float:
+    return next(v for (n, s), v in table.items() if s == scene and n.startswith("apf"))
+
+
+def compare(trees: list[Path], rounds: int, repeats: int, aliases: dict[str, str]) -> None:
+    """Run each tree's benchmark alternately ``rounds`` times; summarise (see the docstring)."""
+    runs: list[list[Table]] = [[] for _ in trees]
+    for r in range(rounds):
+        for k, tree in enumerate(trees):
+            load = os.getloadavg()[0]
+            runs[k].append(_run_tree(tree, repeats))
+            print(f"# round {r + 1}: {tree} (load average {load:.2f} before)", flush=True)
+    print(
+        f"{'tree':<6} {'planner':<30} {'scene':<11} {'cpu median µs (range)':>24} "
+        f"{'× apf':>6} " + " ".join(f"{'÷ tree ' + str(k):>9}" for k in range(1, len(trees)))
+    )
+    for k, tree_runs in enumerate(runs):
+        for key in tree_runs[0]:
+            vals = [t[key] for t in tree_runs if key in t]
+            ratio = [t[key] / _apf(t, key[1]) for t in tree_runs if key in t]
+            rel = []
+            for other in runs[1:]:
+                okey = (aliases.get(key[0], key[0]), key[1])
+                if okey not in other[0]:
+                    okey = key
+                pairs = [
+                    a[key] / b[okey]
+                    for a, b in zip(tree_runs, other, strict=True)
+                    if key in a and okey in b
+                ]
+                rel.append(f"{float(np.median(pairs)):>9.2f}" if pairs else f"{'—':>9}")
+            rng = f"{np.median(vals):.0f} ({min(vals):.0f}–{max(vals):.0f})"
+            print(
+                f"{k:<6} {key[0]:<30} {key[1]:<11} {rng:>24} {float(np.median(ratio)):>6.2f} "
+                + " ".join(rel)
+            )
+    for k, tree in enumerate(trees):
+        print(f"# tree {k}: {tree}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="replays of each recorded run")
+    ap.add_argument(
+        "--compare",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="another checkout whose bench_planner.py runs alternately with this one",
+    )
+    ap.add_argument("--rounds", type=int, default=3, help="with --compare: runs of each tree")
+    ap.add_argument(
+        "--as",
+        dest="aliases",
+        action="append",
+        default=[],
+        metavar="NAME=OTHER",
+        help="with --compare: this tree's planner NAME against the others' OTHER",
+    )
     args = ap.parse_args()
+    if args.compare:
+        here = Path(__file__).resolve().parent.parent
+        aliases = dict(a.split("=", 1) for a in args.aliases)
+        compare([here, *args.compare], args.rounds, args.repeats, aliases)
+        return
     makers: dict[str, Callable[[], PlannerProtocol]] = {
         "apf (plain potential field)": lambda: PotentialFieldPlanner(),
         "pfoa (the navigator)": lambda: Planner(PFOAParams.navigator()),
