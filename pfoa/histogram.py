@@ -161,7 +161,7 @@ class StepHistogram:
     later call, after the grid has moved on, still sees this step's cells.
     """
 
-    __slots__ = ("_cells", "_flat", "_hist", "_value", "_yaw")
+    __slots__ = ("__weakref__", "_cells", "_flat", "_hist", "_value", "_yaw")
 
     def __init__(
         self, hist: PolarHistogram, cells: FloatArray, flat: IntArray, yaw_rad: float

@@ -35,6 +35,7 @@ All state lives on the instance; two planners with different parameters share a 
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Sequence
 
 import numpy as np
@@ -62,6 +63,10 @@ __all__ = ["Planner"]
 FloatArray = npt.NDArray[np.float64]
 
 
+def _no_histogram() -> FloatArray:
+    raise RuntimeError("the step's histogram is read from its command's diagnostics")
+
+
 class Planner:
     """PFOA with a grid certainty map and a minimum histogram: the paper's method
     (``PFOAParams()``), or the navigator with the route stage (``PFOAParams.navigator()``)."""
@@ -74,7 +79,11 @@ class Planner:
         self._ctx = StepContext()
         self._t = 0.0
         self._goal: tuple[float, float] | None = None
-        self._hist: StepHistogram | None = None  # this step's h' (eqs. 11, 12), lazily
+        # this step's h' (eqs. 11, 12), computed when first asked for; the last step's, held
+        # weakly: while a command's diagnostics still hold it, the next step first copies the
+        # grid cells it needs (StepHistogram.detach), before it changes the grid
+        self._hist: StepHistogram | None = None
+        self._last_hist: weakref.ref[StepHistogram] | None = None
 
     # --- PlannerProtocol ---------------------------------------------------------------
     @property
@@ -118,6 +127,7 @@ class Planner:
     def reset(self) -> None:
         """Forget the grid, the steering mode and the progress memory."""
         s = self._s
+        self._detach_last()
         s.grid.reset()
         s.modes.reset()
         for term in s.terms():
@@ -143,6 +153,7 @@ class Planner:
         s = self._s
         ranges, pose_t, goal_t = validate_step(ranges_m, pose, goal, dt, s.n_ir)
         dt = float(dt)
+        self._detach_last()  # before the grid changes
         ctx = self._sense(ranges, pose_t, goal_t, dt, peers)
         # forces (eqs. 7, 8, 9, 13, 14, 15)
         fax, fay = s.attraction.force(ctx)
@@ -232,11 +243,21 @@ class Planner:
         ctx.peers = peers if type(peers) is tuple else tuple(peers)
         return ctx
 
+    def _detach_last(self) -> None:
+        """Let the last command's histogram, if someone still holds it, keep its step's cells."""
+        last = self._last_hist() if self._last_hist is not None else None
+        if last is not None:
+            last.detach()
+        self._last_hist = None
+
     def _diagnostics(
         self, mode: SteeringMode, sector: int | None, f_rep: float, f_total: float
     ) -> Diagnostics:
         ctx, hist = self._ctx, self._hist
         assert hist is not None
+        self._last_hist = weakref.ref(hist)
+        self._hist = None  # the command's diagnostics hold it now (and the weak reference)
+        ctx.histogram = _no_histogram
         return Diagnostics(
             cv_self=ctx.cv_self,
             cv_risk=ctx.cv_risk,
@@ -246,7 +267,7 @@ class Planner:
             f_total=f_total,
             mode=mode,
             sector=sector,
-            histogram_source=hist.detach(),
+            histogram_source=hist,
         )
 
 

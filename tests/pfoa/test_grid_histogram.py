@@ -334,6 +334,7 @@ def test_planner_diagnostics_histogram_is_the_steps_even_when_read_later() -> No
         cmd = pl.step(ranges, (1.0 + 0.07 * k, 1.0, 0.1 * k), (8.0, 8.0), 0.05)
         cmds.append(cmd)
         wants.append(pl._s.histogram.compute(pl.grid, 0.1 * k))
+    pl.reset()  # the last command's histogram too keeps its step's cells
     for cmd, want in zip(cmds, wants, strict=True):
         assert cmd.diagnostics.histogram is not None
         assert np.array_equal(cmd.diagnostics.histogram, want)
