@@ -294,20 +294,25 @@ class CertaintyGrid:
         cells, else ``np.add.at``.  ``t``: stamp the hit cells (those with ΔCV > 0) with this
         time.  The hit cells with ΔCV > 0 are kept for :meth:`take_hits`.
         """
-        cells, cap = self.cv_flat, self.cv_max
-        # a cell with ΔCV = 0 keeps its value (it is ≤ CV_max): only the hit cells change
-        hit = [f for f, dv in zip(flat, delta_cv, strict=True) if dv > 0.0]
+        cells, cap, stamps = self.cv_flat, self.cv_max, self.stamp_flat
         if distinct:
+            # a cell with ΔCV = 0 keeps its value (it is ≤ CV_max): only the hit cells change
+            hit = []
             for f, dv in zip(flat, delta_cv, strict=True):
                 if dv > 0.0:
+                    hit.append(f)
                     cells[f] = min(cells.item(f) + dv, cap)
-        elif hit:
+                    if t is not None:
+                        stamps[f] = t
+            self._keep_hits(hit)
+            return
+        hit = [f for f, dv in zip(flat, delta_cv, strict=True) if dv > 0.0]
+        if hit:
             fh = np.array(flat, dtype=np.intp)
             np.add.at(cells, fh, np.array(delta_cv, dtype=np.float64))
             cells[fh] = np.minimum(cells[fh], cap)
         self._keep_hits(hit)
         if t is not None:
-            stamps = self.stamp_flat
             for f in hit:
                 stamps[f] = t
 

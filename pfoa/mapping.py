@@ -33,6 +33,7 @@ class GridMapper:
         "_d_min_m",
         "_dcv_scale",
         "_decay_tau_s",
+        "_flat_w",
         "_grid",
         "_inv_cell",
         "_prefix",
@@ -67,6 +68,7 @@ class GridMapper:
         k = self._ray_t.shape[0]
         self._prefix = np.arange(k)[None, :] < np.arange(k + 1)[:, None]
         self._dcv_scale = p.grid.cv_max / (p.d_max_m - p.d_min_m)  # eq. 10
+        self._flat_w: IntArray = np.array([grid.window_cells, 1], dtype=np.intp)
         # two rays' hits are ≥ 2·(R + d_min)·sin(spacing/2) apart (adjacent rays, both at d_min);
         # beyond a cell diagonal they never share a cell
         r_min = p.robot.radius_m + p.d_min_m
@@ -93,12 +95,12 @@ class GridMapper:
         grid = self._grid
         grid.recenter(x, y, math.exp(-dt / self._decay_tau_s) if self.decaying else 1.0)
         zq = (complex(x, y) - grid.origin_m) * self._inv_cell  # robot centre, window cell units
-        uq = (u * self._inv_cell).view(np.float64)  # ray directions in cell units: x0, y0, x1, …
-        d, flat, dcv = self._hits(ranges.tolist(), zq, uq.tolist())
+        uc = u * self._inv_cell  # ray directions in cell units
+        d, flat, dcv = self._hits(ranges.tolist(), zq, uc.view(np.float64).tolist())
         if explained is not None:
             dcv = [0.0 if e else v for v, e in zip(dcv, explained.tolist(), strict=True)]
         if self.clearing:
-            grid.scale_flat(self._cleared(d, zq, uq), self._clear_factor)
+            grid.scale_flat(self._cleared(d, zq, uc), self._clear_factor)
         grid.add_flat(flat, dcv, distinct=self.distinct_hits, t=t)
 
     def _hits(
@@ -113,20 +115,25 @@ class GridMapper:
         """
         d_min, d_cap, d_max, r0 = self._d_min_m, self._d_cap_m, self._d_max_m, self._radius_m
         scale, w, zx, zy = self._dcv_scale, self._grid.window_cells, zq.real, zq.imag
-        ds = [d_min if r < d_min else (d_cap if r > d_cap else r) for r in ranges]
-        flat = [
-            int(zx + (r0 + d) * ux) * w + int(zy + (r0 + d) * uy)
-            for d, ux, uy in zip(ds, uq[0::2], uq[1::2], strict=True)
-        ]
-        dcv = [(d_max - d) * scale if d < d_max else 0.0 for d in ds]  # eq. 10
+        ds: list[float] = []
+        flat: list[int] = []
+        dcv: list[float] = []
+        for r, ux, uy in zip(ranges, uq[0::2], uq[1::2], strict=True):
+            d = d_min if r < d_min else (d_cap if r > d_cap else r)
+            ds.append(d)
+            flat.append(int(zx + (r0 + d) * ux) * w + int(zy + (r0 + d) * uy))
+            dcv.append((d_max - d) * scale if d < d_max else 0.0)  # eq. 10
         return ds, flat, dcv
 
-    def _cleared(self, d: list[float], zq: complex, uq: FloatArray) -> IntArray:
+    def _cleared(self, d: list[float], zq: complex, uc: ComplexArray) -> IntArray:
         """Storage flat indices of the cells sampled along each ray, half a cell apart, up to
-        one cell before its hit (samples t < d − cell; a cell may appear more than once)."""
+        one cell before its hit (samples t < d − cell; a cell may appear more than once).
+
+        ``uc``: the rays' directions in window cell units, as complex numbers.
+        """
         cs, ts = self._cell_m, self._ray_t_list
         mask = self._prefix.take([bisect_left(ts, v - cs) for v in d], axis=0)  # (rays, samples)
-        pts = (zq + self._ray_r * uq.view(np.complex128)[:, None])[mask]
-        ij = pts.view(np.float64).astype(np.intp)  # all ≥ 0 inside the window: truncation = floor
-        flat: IntArray = ij[0::2] * self._grid.window_cells + ij[1::2]
+        pts = (zq + self._ray_r * uc[:, None])[mask]
+        # all ≥ 0 inside the window: truncation = floor; (i, j) · (W, 1) = i·W + j
+        flat: IntArray = pts.view(np.float64).astype(np.intp).reshape(-1, 2) @ self._flat_w
         return flat

@@ -338,3 +338,78 @@ def test_planner_diagnostics_histogram_is_the_steps_even_when_read_later() -> No
     for cmd, want in zip(cmds, wants, strict=True):
         assert cmd.diagnostics.histogram is not None
         assert np.array_equal(cmd.diagnostics.histogram, want)
+
+
+def _update_written_out(
+    p: PFOAParams,
+    g: CertaintyGrid,
+    ranges: np.ndarray,
+    x: float,
+    y: float,
+    u: np.ndarray,
+    t: float,
+    explained: np.ndarray | None,
+) -> None:
+    """One step's grid update as numpy arrays, from its definition: clip each reading to
+    [d_min, d_max + cell], clear (× clear_factor, each cell once) the samples t_k = k·cell/2 <
+    d − cell along each ray at z + (R + t_k)·û, then eq. 10's ΔCV at z + (R + d)·û, capped."""
+    cs, r0, w = p.grid.cell_size_m, p.robot.radius_m, g.window_cells
+    g.recenter(x, y, math.exp(-0.05 / p.grid.decay_tau_s) if p.grid.time_decay else 1.0)
+    zq = (complex(x, y) - g.origin_m) / cs * 1.0
+    zq = (complex(x, y) - g.origin_m) * (1.0 / cs)
+    uc = u * (1.0 / cs)
+    d = np.clip(ranges, p.d_min_m, p.d_max_m + cs)
+    if p.grid.ray_clearing:
+        ts = np.arange(0.5 * cs, p.d_max_m, 0.5 * cs)
+        pts = zq + (r0 + ts)[None, :] * uc[:, None]
+        keep = ts[None, :] < (d - cs)[:, None]
+        ij = pts[keep].view(np.float64).astype(np.intp)
+        flat = ij[0::2] * w + ij[1::2]
+        g.cv_flat[flat] = g.cv_flat[flat] * p.grid.clear_factor
+    hq = zq + (r0 + d) * uc
+    ij = hq.view(np.float64).astype(np.intp)
+    flat = ij[0::2] * w + ij[1::2]
+    dcv = np.where(d < p.d_max_m, (p.d_max_m - d) * (p.grid.cv_max / (p.d_max_m - p.d_min_m)), 0.0)
+    if explained is not None:
+        dcv = np.where(explained, 0.0, dcv)
+    for f, dv in zip(flat.tolist(), dcv.tolist(), strict=True):  # distinct cells (checked)
+        if dv > 0.0:
+            g.cv_flat[f] = min(g.cv_flat[f] + dv, p.grid.cv_max)
+            g.stamp_flat[f] = t
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.sampled_from(["navigator", "paper", "paper_mode"]),
+    st.booleans(),
+)
+def test_grid_update_equals_its_definition_bit_for_bit(
+    seed: int, which: str, explain: bool
+) -> None:
+    """GridMapper.update (hits in Python floats, the clearing's cells as one masked array and a
+    (W, 1) product) gives the very bits of the update written out over numpy arrays, step
+    after step, with the window moving."""
+    p = {
+        "navigator": PFOAParams.navigator(),
+        "paper": PFOAParams(),
+        "paper_mode": PFOAParams.paper_mode(),
+    }[which]
+    pl = Planner(p)
+    m, g = pl._s.mapper, pl.grid
+    ref = CertaintyGrid(p.grid.cell_size_m, p.grid.window_cells, p.grid.cv_max)
+    assert m.distinct_hits
+    rng = np.random.default_rng(seed)
+    x, y, yaw = rng.uniform(2.0, 8.0), rng.uniform(2.0, 8.0), rng.uniform(-math.pi, math.pi)
+    body = np.exp(1j * np.asarray(p.robot.ir_angles_rad))
+    for k in range(12):
+        x, y, yaw = x + rng.uniform(-0.08, 0.08), y + rng.uniform(-0.08, 0.08), yaw + 0.1
+        ranges = rng.choice([0.0, 0.05, 0.3, 0.77, 1.5, 2.5, INF], p.robot.n_ir) + rng.uniform(
+            0.0, 0.02, p.robot.n_ir
+        )
+        u = body * complex(math.cos(yaw), math.sin(yaw))
+        explained = rng.random(p.robot.n_ir) < 0.3 if explain else None
+        t = 0.05 * (k + 1)
+        m.update(ranges, x, y, u, 0.05, t, explained)
+        _update_written_out(p, ref, ranges, x, y, u, t, explained)
+        assert np.array_equal(g.cv, ref.cv) and np.array_equal(g.stamp, ref.stamp)
