@@ -23,6 +23,7 @@ __all__ = ["GridGapRepulsion"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.intp]
 
 
 class GridGapRepulsion:
@@ -86,13 +87,27 @@ class GridGapRepulsion:
 
     def _occupied(self, t_s: float) -> BoolArray | None:
         """Which near cells are certain (and, with an age limit, hit within it); None: none."""
-        occ: BoolArray = self._grid.cv_flat.take(self._near_flat) >= self._occupied_cv
-        if not np.count_nonzero(occ):
+        idx = self._occupied_idx(t_s)
+        if idx is None:
+            return None
+        occ: BoolArray = np.zeros(self._near_flat.shape[0], dtype=np.bool_)
+        occ[idx] = True
+        return occ
+
+    def _occupied_idx(self, t_s: float) -> IntArray | None:
+        """:meth:`_occupied` as the indices of its true cells, ascending (the step's form: the
+        age test on the few certain cells only); None: none."""
+        idx: IntArray = np.flatnonzero(
+            self._grid.cv_flat.take(self._near_flat) >= self._occupied_cv
+        )
+        if not idx.shape[0]:
             return None
         if self._max_age_s < math.inf:  # only cells hit recently: no ghosts of movers
-            stamps = self._grid.stamp_flat.take(self._near_flat)
-            occ &= stamps >= t_s - self._max_age_s
-        return occ
+            recent = self._grid.stamp_flat.take(self._near_flat.take(idx))
+            idx = idx[recent >= t_s - self._max_age_s]
+            if not idx.shape[0]:
+                return None
+        return idx
 
     def force(self, ctx: StepContext) -> tuple[float, float]:
         return self.at(ctx.x_m, ctx.y_m, ctx.yaw_rad, ctx.ranges_m, ctx.t_s)
@@ -102,15 +117,21 @@ class GridGapRepulsion:
     ) -> tuple[float, float]:
         """The term for a robot at (x, y, yaw) reading ``ranges`` at time ``t_s``, from the
         grid as it is."""
-        occ = self._occupied(t_s)
-        if occ is None or not np.count_nonzero(occ):
+        idx = self._occupied_idx(t_s)
+        if idx is None:
             return 0.0, 0.0
-        return self.blend(x, y, yaw, ranges, occ)
+        return self._blend_idx(x, y, yaw, ranges, idx)
 
     def blend(
         self, x: float, y: float, yaw: float, ranges: FloatArray, occ: BoolArray
     ) -> tuple[float, float]:
-        """The soft-nearest-cell term for the occupied near cells ``occ``.
+        """The soft-nearest-cell term for the occupied near cells ``occ``."""
+        return self._blend_idx(x, y, yaw, ranges, occ.nonzero()[0])
+
+    def _blend_idx(
+        self, x: float, y: float, yaw: float, ranges: FloatArray, idx: IntArray
+    ) -> tuple[float, float]:
+        """:meth:`blend` for the near cells ``idx`` (ascending).
 
         The cells' offsets, distances and bearings in numpy, the few cells' weights and eq. 8
         terms in Python floats (the same operations; cheaper than numpy's per-call overhead),
@@ -119,9 +140,8 @@ class GridGapRepulsion:
         center = self._grid.center_cell
         assert center is not None
         cs, r0 = self._cell_m, self._radius_m
-        idx = occ.nonzero()[0]
-        cx = self._near_dx[idx] + ((center[0] + 0.5) * cs - x)
-        cy = self._near_dy[idx] + ((center[1] + 0.5) * cs - y)
+        cx = self._near_dx.take(idx) + ((center[0] + 0.5) * cs - x)
+        cy = self._near_dy.take(idx) + ((center[1] + 0.5) * cs - y)
         dist_all = np.hypot(cx, cy).tolist()
         d_all = [v - r0 for v in dist_all]  # from the robot's surface
         d_near = min(d_all)
@@ -133,11 +153,12 @@ class GridGapRepulsion:
         ]
         if not sel:
             return 0.0, 0.0
-        cxl, cyl = cx.tolist(), cy.tolist()
-        cxs, cys = [cxl[k] for k in sel], [cyl[k] for k in sel]
-        bearing = np.arctan2(np.array(cys), np.array(cxs)).tolist()
+        cxs, cys = cx[sel], cy[sel]
+        bearing = np.arctan2(cys, cxs).tolist()
         dist, d = [dist_all[k] for k in sel], [d_all[k] for k in sel]
-        return self._terms(yaw, ranges.tolist(), cxs, cys, dist, d, bearing, d_near)
+        return self._terms(
+            yaw, ranges.tolist(), cxs.tolist(), cys.tolist(), dist, d, bearing, d_near
+        )
 
     def _terms(
         self,
@@ -171,6 +192,15 @@ class GridGapRepulsion:
             mag.append(eq8_magnitude(dc, k_rep, d0) if u and dc < d0 else 0.0)  # eq. 8
         w_sum = float(np.array(w).sum())
         scale = [wk * mk / (rk * w_sum) for wk, mk, rk in zip(w, mag, dist, strict=True)]
-        fx = float(np.array([sk * ck for sk, ck in zip(scale, cx, strict=True)]).sum())
-        fy = float(np.array([sk * ck for sk, ck in zip(scale, cy, strict=True)]).sum())
+        # both sums in one call: a row's sum along the last axis is the sum of that row alone
+        fx, fy = (
+            np.array(
+                [
+                    [sk * ck for sk, ck in zip(scale, cx, strict=True)],
+                    [sk * ck for sk, ck in zip(scale, cy, strict=True)],
+                ]
+            )
+            .sum(axis=1)
+            .tolist()
+        )
         return fx, fy

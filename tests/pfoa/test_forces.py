@@ -360,3 +360,36 @@ def test_grid_term_equals_the_term_written_out_in_numpy(
         return
     got = term.blend(x, y, yaw, ranges, occ)
     assert got == _blend_in_numpy(term, x, y, yaw, ranges, occ)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 3.0))
+def test_grid_term_occupied_cells_by_index_are_the_masked_definition(seed: int, t: float) -> None:
+    """The step's index form of the certain near cells is the boolean definition: CV ≥
+    occupied_cv and, with an age limit, hit within it."""
+    pl = Planner(PFOAParams.navigator())
+    pl.step([INF] * 9, (3.05, 4.05, 0.0), (9.0, 9.0), 0.05)
+    term, g = _grid_term(pl), pl.grid
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(0, 40))
+    a, r = rng.uniform(-math.pi, math.pi, n), rng.uniform(0.0, 1.2, n)
+    g.add_hits(3.05 + r * np.cos(a), 4.05 + r * np.sin(a), rng.uniform(0.0, 0.3, n))
+    flat = term._near_flat
+    g.stamp_flat[flat] = rng.uniform(-1.0, 3.0, flat.shape[0])
+    want = g.cv_flat.take(flat) >= pl.params.grid.occupied_cv
+    if term._max_age_s < math.inf:
+        want &= g.stamp_flat.take(flat) >= t - term._max_age_s
+    got = term._occupied_idx(t)
+    assert np.array_equal(want.nonzero()[0], got if got is not None else np.zeros(0, np.intp))
+    occ = term._occupied(t)
+    assert (occ is None) == (got is None) and (occ is None or np.array_equal(occ, want))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)), min_size=1, max_size=300))
+def test_row_sums_of_a_two_row_array_are_each_rows_own_sum(rows: list[tuple[float, float]]) -> None:
+    """The gap term sums its x and y parts in one call: each row's sum along the last axis has
+    the bits of that row summed alone (numpy's pairwise summation per row)."""
+    a = np.array(rows).T.copy()
+    fx, fy = a.sum(axis=1).tolist()
+    assert fx == float(a[0].copy().sum()) and fy == float(a[1].copy().sum())
