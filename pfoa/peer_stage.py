@@ -99,6 +99,8 @@ class PeerStage:
 
     def begin(self, peers: Sequence[Peer]) -> tuple[Peer, ...]:
         """Start a step: keep the usable peers (in the given order)."""
+        if not peers and not self._peers:  # none now, none before: nothing to rebuild
+            return self._peers
         params = self.params
         self._peers = tuple(p for p in peers if usable(p, params))
         self._discs = tuple(

@@ -258,3 +258,14 @@ def test_velocity_with_only_far_peers_is_the_capped_preference() -> None:
     stage.begin([Peer(5.0, 0.0, -0.5, 0.0, 0.2, 0.0, "b2")])
     assert stage.velocity(_ctx(), 0.8, 0.6) == pytest.approx((0.48, 0.36))
     assert stage.sides == {}
+
+
+def test_begin_without_peers_forgets_the_last_steps_and_stays_empty() -> None:
+    """No peers after some: none are kept (nor their discs); no peers again: still none."""
+    stage = PeerStage(PeerParams(), 0.2, 0.5)
+    stage.begin([Peer(1.0, 0.0, 0.0, 0.0, 0.2, 0.1, "b2")])
+    assert len(stage.peers) == 1
+    for _ in range(2):
+        assert stage.begin(()) == () and stage.peers == ()
+        assert stage._discs == () and stage._disc_array.shape == (0, 5)
+        assert stage.explained_rays(np.full(9, 0.5), 0.0, 0.0, np.ones(9), np.zeros(9)) is None
