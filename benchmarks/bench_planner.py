@@ -13,6 +13,13 @@ potential field's in the same run (the figure to compare across loaded machines)
 and scene, with the load average.  ``pfoa`` is the navigator (the default: the route stage on),
 ``pfoa-paper`` the paper's method, as in the soccer scenes and in paper mode.
 
+Stages:  .venv/bin/python benchmarks/bench_planner.py --stages [--repeats N] prints, per PFOA
+planner and scene, each stage's wall time per step (its median call × its calls per step, over
+the replays: medians, so that preemption on a loaded machine does not count), timed with
+``time.perf_counter_ns`` by wrapping each stage the step calls (which adds ≈ 1 µs per wrapped
+call; ``time.thread_time_ns`` itself costs ≈ 2 µs a call on a VM, too much to wrap a dozen
+stages with), and the rest: the median step less those, the step's own code.
+
 Compare:  .venv/bin/python benchmarks/bench_planner.py --repeats 3 --compare DIR [--compare DIR2]
 [--rounds N] runs this tree's benchmark and each other checkout's own ``bench_planner.py`` (with
 ``PYTHONPATH=DIR``, and DIR/.venv/bin/python when there is one) in fresh processes, one after
@@ -34,6 +41,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -167,6 +175,89 @@ def compare(trees: list[Path], rounds: int, repeats: int, aliases: dict[str, str
         print(f"# tree {k}: {tree}")
 
 
+class _Timed:
+    """A stage whose method calls append their wall time to ``acc[label]`` (ns)."""
+
+    def __init__(self, inner: object, label: str, acc: dict[str, list[int]]) -> None:
+        self._inner, self._label, self._acc = inner, label, acc
+
+    def __getattr__(self, name: str) -> object:
+        attr = getattr(self._inner, name)
+        if not callable(attr):
+            return attr
+        label, acc, clock = self._label, self._acc, time.perf_counter_ns
+
+        def timed(*a: object, **k: object) -> object:
+            t0 = clock()
+            try:
+                return attr(*a, **k)
+            finally:
+                acc.setdefault(label, []).append(clock() - t0)
+
+        return timed
+
+
+_STAGE_LABELS = {
+    "mapper": "grid update (eq. 10, clearing, decay)",
+    "route": "route stage",
+    "heading": "heading (eqs. 1-6)",
+    "histogram": "histogram (eqs. 11, 12) set-up",
+    "attraction": "attraction (eq. 7)",
+    "weighting": "risk weighting (eqs. 9, 13, 14)",
+    "damping": "damping",
+    "modes": "FORCE ⇄ VALLEY (with h' when asked)",
+    "path": "path check",
+    "steer": "steering direction",
+    "lag": "velocity lag",
+    "command": "wheel command",
+    "peers": "peer stage",
+}
+
+
+def stages(repeats: int) -> None:
+    """Each stage's wall time per step (see the module docstring)."""
+    import pfoa.planner as planner_module
+
+    makers = {
+        "pfoa (the navigator)": PFOAParams.navigator,
+        "pfoa-paper": PFOAParams,
+        "pfoa-paper (paper mode)": PFOAParams.paper_mode,
+    }
+    validate = planner_module.validate_step
+    for scene in SCENES:
+        for name, make in makers.items():
+            planner = Planner(make())
+            inputs = record(planner, scene)
+            acc: dict[str, list[int]] = {}
+            s = planner._s
+            for attr, label in _STAGE_LABELS.items():
+                if getattr(s, attr, None) is not None:
+                    setattr(s, attr, _Timed(getattr(s, attr), label, acc))
+            s.repulsions = tuple(
+                _Timed(t, f"repulsion: {type(t).__name__}", acc)  # type: ignore[misc]
+                for t in s.repulsions
+            )
+            timed_planner: Any = _Timed(planner, "diagnostics", acc)
+            planner._diagnostics = timed_planner._diagnostics
+            timed_module: Any = _Timed(planner_module, "input checks", acc)
+            planner_module.validate_step = timed_module.validate_step
+            try:
+                total = time_steps(planner, inputs, repeats)
+            finally:
+                planner_module.validate_step = validate
+            n = total.size
+            print(
+                f"{name} — {scene}: {n} steps, wall time per step (wrapped): median "
+                f"{np.median(total):.1f} µs, mean {total.mean():.1f} µs"
+            )
+            # per stage: the median call × calls per step (medians: robust to preemption)
+            cost = {k: float(np.median(v)) / 1000.0 * len(v) / n for k, v in acc.items()}
+            for label, us in sorted(cost.items(), key=lambda kv: -kv[1]):
+                print(f"  {label:<40} {us:>7.1f} µs")
+            rest = float(np.median(total)) - sum(cost.values())
+            print(f"  {'the rest: the step itself':<40} {rest:>7.1f} µs")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="replays of each recorded run")
@@ -187,7 +278,11 @@ def main() -> None:
         metavar="NAME=OTHER",
         help="with --compare: this tree's planner NAME against the others' OTHER",
     )
+    ap.add_argument("--stages", action="store_true", help="each stage's CPU time per step")
     args = ap.parse_args()
+    if args.stages:
+        stages(args.repeats)
+        return
     if args.compare:
         here = Path(__file__).resolve().parent.parent
         aliases = dict(a.split("=", 1) for a in args.aliases)
