@@ -97,9 +97,7 @@ class GridGapRepulsion:
     def _occupied_idx(self, t_s: float) -> IntArray | None:
         """:meth:`_occupied` as the indices of its true cells, ascending (the step's form: the
         age test on the few certain cells only); None: none."""
-        idx: IntArray = np.flatnonzero(
-            self._grid.cv_flat.take(self._near_flat) >= self._occupied_cv
-        )
+        idx: IntArray = (self._grid.cv_flat.take(self._near_flat) >= self._occupied_cv).nonzero()[0]
         if not idx.shape[0]:
             return None
         if self._max_age_s < math.inf:  # only cells hit recently: no ghosts of movers
