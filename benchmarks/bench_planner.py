@@ -18,7 +18,8 @@ planner and scene, each stage's wall time per step (its median call × its calls
 the replays: medians, so that preemption on a loaded machine does not count), timed with
 ``time.perf_counter_ns`` by wrapping each stage the step calls (which adds ≈ 1 µs per wrapped
 call; ``time.thread_time_ns`` itself costs ≈ 2 µs a call on a VM, too much to wrap a dozen
-stages with), and the rest: the median step less those, the step's own code.
+stages with), and the rest: the median step before wrapping less those, the step's own code
+(the wrappers' own cost, ≈ 2–3 µs a call, falls outside both).
 
 Compare:  .venv/bin/python benchmarks/bench_planner.py --repeats 3 --compare DIR [--compare DIR2]
 [--rounds N] runs this tree's benchmark and each other checkout's own ``bench_planner.py`` (with
@@ -228,6 +229,7 @@ def stages(repeats: int) -> None:
         for name, make in makers.items():
             planner = Planner(make())
             inputs = record(planner, scene)
+            bare = float(np.median(time_steps(planner, inputs, repeats)))  # before wrapping
             acc: dict[str, list[int]] = {}
             s = planner._s
             for attr, label in _STAGE_LABELS.items():
@@ -247,14 +249,14 @@ def stages(repeats: int) -> None:
                 planner_module.validate_step = validate
             n = total.size
             print(
-                f"{name} — {scene}: {n} steps, wall time per step (wrapped): median "
-                f"{np.median(total):.1f} µs, mean {total.mean():.1f} µs"
+                f"{name} — {scene}: {n} steps, wall time per step: median {bare:.1f} µs "
+                f"(wrapped: median {np.median(total):.1f} µs, mean {total.mean():.1f} µs)"
             )
             # per stage: the median call × calls per step (medians: robust to preemption)
             cost = {k: float(np.median(v)) / 1000.0 * len(v) / n for k, v in acc.items()}
             for label, us in sorted(cost.items(), key=lambda kv: -kv[1]):
                 print(f"  {label:<40} {us:>7.1f} µs")
-            rest = float(np.median(total)) - sum(cost.values())
+            rest = bare - sum(cost.values())
             print(f"  {'the rest: the step itself':<40} {rest:>7.1f} µs")
 
 
