@@ -8,7 +8,8 @@ One :meth:`Planner.step` per control tick runs a fixed pipeline of stages:
 3. route (the navigator only, :mod:`pfoa.route`): a route to the goal on the robot's own grid
    and the look-ahead point on it, written to ``ctx.target`` (else the target is the goal);
    heading (eqs. 1-6, :mod:`pfoa.heading`): e_θ toward the target, ω = k_ω·e_θ saturated;
-4. polar histogram (eq. 11) in the body frame, Gaussian-smoothed (eq. 12, :mod:`pfoa.histogram`);
+4. polar histogram (eq. 11) in the body frame, Gaussian-smoothed (eq. 12, :mod:`pfoa.histogram`),
+   computed when first asked for (VALLEY steering, a reader of the command's diagnostics);
 5. forces (:mod:`pfoa.terms`): F_att (eq. 7, saturated) toward the context's target (with the
    route: eq. 7's magnitude toward the goal, pointed at the target); the
    repulsion terms summed in order — the 9 rays (eq. 8), the grid cells between them (P9, P10)
