@@ -12,6 +12,22 @@ p99 and mean wall time, the median and p99 CPU time, and the CPU median as a rat
 potential field's in the same run (the figure to compare across loaded machines), per planner
 and scene, with the load average.  ``pfoa`` is the navigator (the default: the route stage on),
 ``pfoa-paper`` the paper's method, as in the soccer scenes and in paper mode.
+
+Stages:  .venv/bin/python benchmarks/bench_planner.py --stages [--repeats N] prints, per PFOA
+planner and scene, each stage's wall time per step (its median call × its calls per step, over
+the replays: medians, so that preemption on a loaded machine does not count), timed with
+``time.perf_counter_ns`` by wrapping each stage the step calls (which adds ≈ 1 µs per wrapped
+call; ``time.thread_time_ns`` itself costs ≈ 2 µs a call on a VM, too much to wrap a dozen
+stages with), and the rest: the median step before wrapping less those, the step's own code
+(the wrappers' own cost, ≈ 2–3 µs a call, falls outside both).
+
+Compare:  .venv/bin/python benchmarks/bench_planner.py --repeats 3 --compare DIR [--compare DIR2]
+[--rounds N] runs this tree's benchmark and each other checkout's own ``bench_planner.py`` (with
+``PYTHONPATH=DIR``, and DIR/.venv/bin/python when there is one) in fresh processes, one after
+the other, ``--rounds`` times, and prints per planner and scene the median over the rounds of
+each run's CPU median, its range, its ratio to the plain potential field of the same run and to
+each other tree's planner of the same name (or the one ``--as NAME=OTHER`` names, where that
+tree has it) in the same round.
 """
 
 from __future__ import annotations
@@ -21,8 +37,12 @@ import gc
 import math
 import os
 import platform
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -93,10 +113,183 @@ def time_steps(
     return np.asarray(samples, dtype=np.float64) / 1000.0
 
 
+Table = dict[tuple[str, str], float]  # (planner, scene) -> CPU median µs
+
+
+def _run_tree(tree: Path, repeats: int) -> Table:
+    """Run ``tree``'s own bench_planner.py in a fresh process; its CPU medians by row."""
+    py = tree / ".venv" / "bin" / "python"
+    cmd = [
+        str(py if py.exists() else sys.executable),
+        str(tree / "benchmarks" / "bench_planner.py"),
+    ]
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    out = subprocess.run(
+        [*cmd, "--repeats", str(repeats)], env=env, check=True, capture_output=True, text=True
+    ).stdout
+    table: Table = {}
+    for line in out.splitlines():
+        if line.startswith(("#", "-", "planner")) or len(line) < 40:
+            continue
+        name, fields = line[:30].strip(), line[31:].split()
+        table[(name, fields[0])] = float(fields[5])  # scene, steps, median, p99, mean, cpu median
+    return table
+
+
+def _apf(table: Table, scene: str) -> float:
+    return next(v for (n, s), v in table.items() if s == scene and n.startswith("apf"))
+
+
+def compare(trees: list[Path], rounds: int, repeats: int, aliases: dict[str, str]) -> None:
+    """Run each tree's benchmark alternately ``rounds`` times; summarise (see the docstring)."""
+    runs: list[list[Table]] = [[] for _ in trees]
+    for r in range(rounds):
+        for k, tree in enumerate(trees):
+            load = os.getloadavg()[0]
+            runs[k].append(_run_tree(tree, repeats))
+            print(f"# round {r + 1}: {tree} (load average {load:.2f} before)", flush=True)
+    print(
+        f"{'tree':<6} {'planner':<30} {'scene':<11} {'cpu median µs (range)':>24} "
+        f"{'× apf':>6} " + " ".join(f"{'÷ tree ' + str(k):>9}" for k in range(1, len(trees)))
+    )
+    for k, tree_runs in enumerate(runs):
+        for key in tree_runs[0]:
+            vals = [t[key] for t in tree_runs if key in t]
+            ratio = [t[key] / _apf(t, key[1]) for t in tree_runs if key in t]
+            rel = []
+            for other in runs[1:]:
+                okey = (aliases.get(key[0], key[0]), key[1])
+                if okey not in other[0]:
+                    okey = key
+                pairs = [
+                    a[key] / b[okey]
+                    for a, b in zip(tree_runs, other, strict=True)
+                    if key in a and okey in b
+                ]
+                rel.append(f"{float(np.median(pairs)):>9.2f}" if pairs else f"{'—':>9}")
+            rng = f"{np.median(vals):.0f} ({min(vals):.0f}–{max(vals):.0f})"
+            print(
+                f"{k:<6} {key[0]:<30} {key[1]:<11} {rng:>24} {float(np.median(ratio)):>6.2f} "
+                + " ".join(rel)
+            )
+    for k, tree in enumerate(trees):
+        print(f"# tree {k}: {tree}")
+
+
+class _Timed:
+    """A stage whose method calls append their wall time to ``acc[label]`` (ns)."""
+
+    def __init__(self, inner: object, label: str, acc: dict[str, list[int]]) -> None:
+        self._inner, self._label, self._acc = inner, label, acc
+
+    def __getattr__(self, name: str) -> object:
+        attr = getattr(self._inner, name)
+        if not callable(attr):
+            return attr
+        label, acc, clock = self._label, self._acc, time.perf_counter_ns
+
+        def timed(*a: object, **k: object) -> object:
+            t0 = clock()
+            try:
+                return attr(*a, **k)
+            finally:
+                acc.setdefault(label, []).append(clock() - t0)
+
+        return timed
+
+
+_STAGE_LABELS = {
+    "mapper": "grid update (eq. 10, clearing, decay)",
+    "route": "route stage",
+    "heading": "heading (eqs. 1-6)",
+    "histogram": "histogram (eqs. 11, 12) set-up",
+    "attraction": "attraction (eq. 7)",
+    "weighting": "risk weighting (eqs. 9, 13, 14)",
+    "damping": "damping",
+    "modes": "FORCE ⇄ VALLEY (with h' when asked)",
+    "path": "path check",
+    "steer": "steering direction",
+    "lag": "velocity lag",
+    "command": "wheel command",
+    "peers": "peer stage",
+}
+
+
+def stages(repeats: int) -> None:
+    """Each stage's wall time per step (see the module docstring)."""
+    import pfoa.planner as planner_module
+
+    makers = {
+        "pfoa (the navigator)": PFOAParams.navigator,
+        "pfoa-paper": PFOAParams,
+        "pfoa-paper (paper mode)": PFOAParams.paper_mode,
+    }
+    validate = planner_module.validate_step
+    for scene in SCENES:
+        for name, make in makers.items():
+            planner = Planner(make())
+            inputs = record(planner, scene)
+            bare = float(np.median(time_steps(planner, inputs, repeats)))  # before wrapping
+            acc: dict[str, list[int]] = {}
+            s = planner._s
+            for attr, label in _STAGE_LABELS.items():
+                if getattr(s, attr, None) is not None:
+                    setattr(s, attr, _Timed(getattr(s, attr), label, acc))
+            s.repulsions = tuple(
+                _Timed(t, f"repulsion: {type(t).__name__}", acc)  # type: ignore[misc]
+                for t in s.repulsions
+            )
+            timed_planner: Any = _Timed(planner, "diagnostics", acc)
+            planner._diagnostics = timed_planner._diagnostics
+            timed_module: Any = _Timed(planner_module, "input checks", acc)
+            planner_module.validate_step = timed_module.validate_step
+            try:
+                total = time_steps(planner, inputs, repeats)
+            finally:
+                planner_module.validate_step = validate
+            n = total.size
+            print(
+                f"{name} — {scene}: {n} steps, wall time per step: median {bare:.1f} µs "
+                f"(wrapped: median {np.median(total):.1f} µs, mean {total.mean():.1f} µs)"
+            )
+            # per stage: the median call × calls per step (medians: robust to preemption)
+            cost = {k: float(np.median(v)) / 1000.0 * len(v) / n for k, v in acc.items()}
+            for label, us in sorted(cost.items(), key=lambda kv: -kv[1]):
+                print(f"  {label:<40} {us:>7.1f} µs")
+            rest = bare - sum(cost.values())
+            print(f"  {'the rest: the step itself':<40} {rest:>7.1f} µs")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="replays of each recorded run")
+    ap.add_argument(
+        "--compare",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="another checkout whose bench_planner.py runs alternately with this one",
+    )
+    ap.add_argument("--rounds", type=int, default=3, help="with --compare: runs of each tree")
+    ap.add_argument(
+        "--as",
+        dest="aliases",
+        action="append",
+        default=[],
+        metavar="NAME=OTHER",
+        help="with --compare: this tree's planner NAME against the others' OTHER",
+    )
+    ap.add_argument("--stages", action="store_true", help="each stage's CPU time per step")
     args = ap.parse_args()
+    if args.stages:
+        stages(args.repeats)
+        return
+    if args.compare:
+        here = Path(__file__).resolve().parent.parent
+        aliases = dict(a.split("=", 1) for a in args.aliases)
+        compare([here, *args.compare], args.rounds, args.repeats, aliases)
+        return
     makers: dict[str, Callable[[], PlannerProtocol]] = {
         "apf (plain potential field)": lambda: PotentialFieldPlanner(),
         "pfoa (the navigator)": lambda: Planner(PFOAParams.navigator()),

@@ -8,7 +8,8 @@ One :meth:`Planner.step` per control tick runs a fixed pipeline of stages:
 3. route (the navigator only, :mod:`pfoa.route`): a route to the goal on the robot's own grid
    and the look-ahead point on it, written to ``ctx.target`` (else the target is the goal);
    heading (eqs. 1-6, :mod:`pfoa.heading`): e_θ toward the target, ω = k_ω·e_θ saturated;
-4. polar histogram (eq. 11) in the body frame, Gaussian-smoothed (eq. 12, :mod:`pfoa.histogram`);
+4. polar histogram (eq. 11) in the body frame, Gaussian-smoothed (eq. 12, :mod:`pfoa.histogram`),
+   computed when first asked for (VALLEY steering, a reader of the command's diagnostics);
 5. forces (:mod:`pfoa.terms`): F_att (eq. 7, saturated) toward the context's target (with the
    route: eq. 7's magnitude toward the goal, pointed at the target); the
    repulsion terms summed in order — the 9 rays (eq. 8), the grid cells between them (P9, P10)
@@ -35,6 +36,7 @@ All state lives on the instance; two planners with different parameters share a 
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Sequence
 
 import numpy as np
@@ -47,6 +49,7 @@ from pfoa.forces import goal_fade, travel_velocity
 from pfoa.geometry import StaticMap
 from pfoa.grid import CertaintyGrid
 from pfoa.heading import ir_sweep
+from pfoa.histogram import StepHistogram
 from pfoa.modes import driving_force
 from pfoa.params import PFOAParams
 from pfoa.peers import Peer, PeerParams
@@ -61,6 +64,10 @@ __all__ = ["Planner"]
 FloatArray = npt.NDArray[np.float64]
 
 
+def _no_histogram() -> FloatArray:
+    raise RuntimeError("the step's histogram is read from its command's diagnostics")
+
+
 class Planner:
     """PFOA with a grid certainty map and a minimum histogram: the paper's method
     (``PFOAParams()``), or the navigator with the route stage (``PFOAParams.navigator()``)."""
@@ -73,6 +80,11 @@ class Planner:
         self._ctx = StepContext()
         self._t = 0.0
         self._goal: tuple[float, float] | None = None
+        # this step's h' (eqs. 11, 12), computed when first asked for; the last step's, held
+        # weakly: while a command's diagnostics still hold it, the next step first copies the
+        # grid cells it needs (StepHistogram.detach), before it changes the grid
+        self._hist: StepHistogram | None = None
+        self._last_hist: weakref.ref[StepHistogram] | None = None
 
     # --- PlannerProtocol ---------------------------------------------------------------
     @property
@@ -116,6 +128,7 @@ class Planner:
     def reset(self) -> None:
         """Forget the grid, the steering mode and the progress memory."""
         s = self._s
+        self._detach_last()
         s.grid.reset()
         s.modes.reset()
         for term in s.terms():
@@ -141,6 +154,7 @@ class Planner:
         s = self._s
         ranges, pose_t, goal_t = validate_step(ranges_m, pose, goal, dt, s.n_ir)
         dt = float(dt)
+        self._detach_last()  # before the grid changes
         ctx = self._sense(ranges, pose_t, goal_t, dt, peers)
         # forces (eqs. 7, 8, 9, 13, 14, 15)
         fax, fay = s.attraction.force(ctx)
@@ -217,7 +231,9 @@ class Planner:
         if goal != self._goal:  # a new goal: progress and valley memory start afresh
             self._goal = goal
             s.modes.new_episode(t, dist)
-        ctx.histogram = s.histogram.compute(s.grid, yaw)  # eqs. 11, 12
+        # eqs. 11, 12: computed when first asked for (the steering in VALLEY, a reader of the
+        # diagnostics)
+        ctx.histogram = self._hist = s.histogram.for_step(s.grid, yaw)
         ctx.t_s, ctx.dt_s, ctx.x_m, ctx.y_m, ctx.yaw_rad = t, dt, x, y, yaw
         ctx.goal, ctx.target = goal, target
         ctx.goal_dx_m, ctx.goal_dy_m, ctx.goal_dist_m = gdx, gdy, dist
@@ -231,10 +247,21 @@ class Planner:
         ctx.peers = peers if type(peers) is tuple else tuple(peers)
         return ctx
 
+    def _detach_last(self) -> None:
+        """Let the last command's histogram, if someone still holds it, keep its step's cells."""
+        last = self._last_hist() if self._last_hist is not None else None
+        if last is not None:
+            last.detach()
+        self._last_hist = None
+
     def _diagnostics(
         self, mode: SteeringMode, sector: int | None, f_rep: float, f_total: float
     ) -> Diagnostics:
-        ctx = self._ctx
+        ctx, hist = self._ctx, self._hist
+        assert hist is not None
+        self._last_hist = weakref.ref(hist)
+        self._hist = None  # the command's diagnostics hold it now (and the weak reference)
+        ctx.histogram = _no_histogram
         return Diagnostics(
             cv_self=ctx.cv_self,
             cv_risk=ctx.cv_risk,
@@ -244,7 +271,7 @@ class Planner:
             f_total=f_total,
             mode=mode,
             sector=sector,
-            histogram=ctx.histogram,
+            histogram_source=hist,
         )
 
 

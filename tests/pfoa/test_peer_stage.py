@@ -273,3 +273,14 @@ def test_the_stage_lag_acts_only_with_a_peer_near() -> None:
         vx, vy = stage.velocity(ctx, 0.5, 0.0)
         assert vx == pytest.approx(want, abs=1e-12)
         assert vy == pytest.approx(0.0, abs=1e-12)
+
+
+def test_begin_without_peers_forgets_the_last_steps_and_stays_empty() -> None:
+    """No peers after some: none are kept (nor their discs); no peers again: still none."""
+    stage = PeerStage(PeerParams(), 0.2, 0.5)
+    stage.begin([Peer(1.0, 0.0, 0.0, 0.0, 0.2, 0.1, "b2")])
+    assert len(stage.peers) == 1
+    for _ in range(2):
+        assert stage.begin(()) == () and stage.peers == ()
+        assert stage._discs == () and stage._disc_array.shape == (0, 5)
+        assert stage.explained_rays(np.full(9, 0.5), 0.0, 0.0, np.ones(9), np.zeros(9)) is None
