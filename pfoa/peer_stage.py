@@ -12,7 +12,10 @@ enough, see :func:`pfoa.peers.usable`):
 3. :meth:`PeerStage.velocity` — the reciprocal velocity layer (:mod:`pfoa.orca`): the
    velocity the planner's forces ask for is replaced by the nearest one that keeps clear of
    every peer for the horizon (each robot taking half of the avoidance, keep right in a
-   symmetric encounter), within ``max_speed_mps``.
+   symmetric encounter), within ``max_speed_mps``;
+4. :meth:`PeerStage.track` — what moves among the IR hits that are not a peer's (robots that
+   publish no pose, :mod:`pfoa.movers`): tracked discs with a velocity, avoided by the same
+   layer without reciprocity.
 
 A peer that is not usable is ignored by all three: it stays an IR obstacle, in the grid like any
 other.  With no peers the stage changes nothing.
@@ -27,7 +30,9 @@ import numpy as np
 import numpy.typing as npt
 
 from pfoa.context import StepContext
+from pfoa.forces import velocity_lag
 from pfoa.grid import CertaintyGrid
+from pfoa.movers import MoverTracker
 from pfoa.orca import orca_velocity
 from pfoa.peers import Peer, PeerParams, usable
 
@@ -46,6 +51,8 @@ class PeerStage:
         "_discs",
         "_dj",
         "_grid",
+        "_lag",
+        "_movers",
         "_occupied_cv",
         "_peers",
         "_sides",
@@ -61,6 +68,8 @@ class PeerStage:
         max_speed_mps: float,
         grid: CertaintyGrid | None = None,
         occupied_cv: float = 0.1,
+        ir_max_range_m: float = 2.0,
+        smoothing_s: float = 0.0,
     ) -> None:
         self.params = params
         self.radius_m = float(radius_m)
@@ -82,6 +91,12 @@ class PeerStage:
         self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
         self._disc_array: FloatArray = np.zeros((0, 5))
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
+        self._lag = velocity_lag(smoothing_s)
+        self._movers = (
+            MoverTracker(params.movers, self.radius_m, ir_max_range_m)
+            if params.movers.enabled
+            else None
+        )
 
     @property
     def sides(self) -> dict[str, int]:
@@ -89,8 +104,24 @@ class PeerStage:
         return dict(self._sides)
 
     def reset(self) -> None:
-        """Forget the committed sides."""
+        """Forget the committed sides and the moving obstacles."""
         self._sides = {}
+        if self._movers is not None:
+            self._movers.reset()
+
+    def track(
+        self,
+        t_s: float,
+        ranges_m: FloatArray,
+        x_m: float,
+        y_m: float,
+        u: npt.NDArray[np.complex128],
+        explained: BoolArray | None,
+    ) -> None:
+        """The step's readings (``u``: the field-frame ray directions, complex) to the
+        moving-obstacle tracker (those ending on a peer left out); nothing when it is off."""
+        if self._movers is not None:
+            self._movers.update(t_s, ranges_m, x_m, y_m, u, explained)
 
     @property
     def peers(self) -> tuple[Peer, ...]:
@@ -192,25 +223,53 @@ class PeerStage:
             out.append((float(dx[m]) / d, float(dy[m]) / d, float(gap[m])))
         return out
 
-    def velocity(self, ctx: StepContext, pref_vx: float, pref_vy: float) -> tuple[float, float]:
+    def _moving(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
+        """The moving IR obstacles now (:meth:`pfoa.movers.MoverTracker.discs`), less those
+        within a peer's radius + the tracker's gate of a peer: what moves there is the peer
+        (its hits beyond the mask, a pose estimate a little off)."""
+        if self._movers is None:
+            return ()
+        gate = self.params.movers.gate_m
+        return tuple(
+            m
+            for m in self._movers.discs(t_s)
+            if all(math.hypot(m[0] - qx, m[1] - qy) > qr + gate for qx, qy, _, _, qr in self._discs)
+        )
+
+    def velocity(
+        self,
+        ctx: StepContext,
+        pref_vx: float,
+        pref_vy: float,
+        f_rep: tuple[float, float] = (0.0, 0.0),
+    ) -> tuple[float, float]:
         """The velocity nearest to the preferred one that keeps clear of this step's peers
         (:func:`pfoa.orca.orca_velocity`, from the robot's position and last command in
         ``ctx``) and never runs into what the certainty grid holds (:meth:`obstacles`; the
         peers are kept out of it); the preferred one itself when there is no peer.  A side
         chosen for a peer (by its id) is kept while the encounter lasts
-        (:func:`pfoa.orca.encounter_side`)."""
-        if not self._discs:
+        (:func:`pfoa.orca.encounter_side`).  With a peer within
+        ``PeerParams.smoothing_range_m``, the preferred velocity first goes through the stage's
+        velocity lag (``PeerParams.smoothing_s``, for a planner without its own; ``f_rep``: the
+        step's F'_rep, the lag never delays backing off)."""
+        movers = self._moving(ctx.t_s)
+        if not self._discs and not movers:
             return pref_vx, pref_vy
-        orca = self.params.orca
+        orca, mp = self.params.orca, self.params.movers
         peers, discs = self._peers, self._discs
         known = [self._sides.get(p.id, 0) if p.id else 0 for p in peers]
         # what the grid holds only counts with a peer in range (orca_velocity's own test)
         x, y, rad, margin = ctx.x_m, ctx.y_m, self.radius_m, orca.margin_m
         in_range = any(
             math.hypot(qx - x, qy - y) - (rad + qr + margin) <= orca.range_m
-            for qx, qy, _, _, qr in discs
+            for qx, qy, _, _, qr in (*discs, *movers)
         )
         seen = self.obstacles(x, y) if in_range else []
+        if any(
+            math.hypot(qx - x, qy - y) - (rad + qr + margin) <= self.params.smoothing_range_m
+            for qx, qy, _, _, qr in discs
+        ):  # a peer near: the lag (a mover alone is fled undelayed)
+            pref_vx, pref_vy = self._lag.apply((pref_vx, pref_vy), ctx.v_prev, f_rep, ctx.dt_s)
         vx, vy, _, sides = orca_velocity(
             ctx.x_m,
             ctx.y_m,
@@ -225,6 +284,8 @@ class PeerStage:
             ctx.dt_s,
             known,
             seen,
+            movers,
+            (mp.responsibility, mp.margin_m, mp.horizon_s),
         )
         self._sides = {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k}
         return vx, vy
