@@ -219,26 +219,31 @@ class MoverTracker:
             use &= ~skip
         idx = np.flatnonzero(use)
         if idx.size or self._tracks:
+            self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
             centres: list[tuple[float, float, bool]] = []
             if idx.size:
                 ui = u[idx]
                 h = o[idx] + ranges_m[idx] * ui
-                recent = self._ring_t > t_s - p.memory_s
-                if recent.any() and self._ring_r.shape[1] == ranges_m.size:
-                    mem_o, mem_u = self._ring_o[recent], self._ring_u[recent]
-                    moving = _moving(
-                        h, mem_o.ravel(), mem_u.ravel(), self._ring_r[recent].ravel(), p
-                    )
-                else:
-                    moving = np.zeros(idx.size, dtype=np.bool_)
                 c = h + p.radius_m * ui
-                centres = [
-                    (float(a), float(b), bool(m))
-                    for a, b, m in zip(
-                        c.real.tolist(), c.imag.tolist(), moving.tolist(), strict=True
+                cx, cy = c.real.tolist(), c.imag.tolist()
+                best = [self._nearest(t_s, a, b) for a, b in zip(cx, cy, strict=True)]
+                # a hit near a live track is the track's, moving or not: only the others are
+                # tested against the remembered rays
+                need = [k for k, b in enumerate(best) if b < 0]
+                moving = [False] * len(best)
+                recent = self._ring_t > t_s - p.memory_s
+                if need and self._ring_r.shape[1] == ranges_m.size and recent.any():
+                    mem_o, mem_u = self._ring_o[recent], self._ring_u[recent]
+                    hit = h if len(need) == len(best) else h[need]
+                    got = _moving(
+                        hit, mem_o.ravel(), mem_u.ravel(), self._ring_r[recent].ravel(), p
                     )
-                ]
-            self._associate(t_s, centres)
+                    for k, m in zip(need, got.tolist(), strict=True):
+                        moving[k] = m
+                centres = list(zip(cx, cy, moving, strict=True))
+                self._associate(t_s, centres, best)
+            else:
+                self._associate(t_s, [], [])
         if self._ring_r.shape[1] != ranges_m.size:
             n = ranges_m.size
             self._ring_o = np.zeros((_RING, n), dtype=np.complex128)
@@ -253,20 +258,28 @@ class MoverTracker:
         self._ring_t[self._next] = t_s
         self._next = (self._next + 1) % _RING
 
-    def _associate(self, t_s: float, centres: list[tuple[float, float, bool]]) -> None:
+    def _nearest(self, t_s: float, cx: float, cy: float) -> int:
+        """The live track whose prediction is nearest to (cx, cy) within ``gate_m`` (the last
+        of equals), −1 for none."""
+        best, best_d = -1, self.params.gate_m
+        for k, tr in enumerate(self._tracks):
+            px, py = tr.predict(t_s)
+            d = math.hypot(cx - px, cy - py)
+            if d <= best_d:
+                best, best_d = k, d
+        return best
+
+    def _associate(
+        self, t_s: float, centres: list[tuple[float, float, bool]], best: list[int]
+    ) -> None:
+        """The step's centres (x, y, moving) to the live tracks (``best``: each one's
+        :meth:`_nearest`, −1 for none) or, moving, to new tracks merged within ``gate_m``."""
         p = self.params
-        self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
         groups: dict[int, list[tuple[float, float]]] = {}
         new: list[list[tuple[float, float]]] = []
-        for cx, cy, moving in centres:
-            best, best_d = -1, p.gate_m
-            for k, tr in enumerate(self._tracks):
-                px, py = tr.predict(t_s)
-                d = math.hypot(cx - px, cy - py)
-                if d <= best_d:
-                    best, best_d = k, d
-            if best >= 0:
-                groups.setdefault(best, []).append((cx, cy))
+        for (cx, cy, moving), k in zip(centres, best, strict=True):
+            if k >= 0:
+                groups.setdefault(k, []).append((cx, cy))
             elif moving:
                 for g in new:
                     if math.hypot(cx - g[0][0], cy - g[0][1]) <= p.gate_m:

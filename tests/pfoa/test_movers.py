@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pfoa.movers import MoverParams, MoverTracker, moving_hits
 from pfoa.orca import OrcaParams, orca_velocity
@@ -180,3 +182,153 @@ def test_moving_hits_is_the_plain_rule() -> None:
         assert got == _plain_moving_hits(hx, hy, ox, oy, ux, uy, reach, P)
         seen.update(got)
     assert seen == {True, False}
+
+
+class _ReferenceTracker(MoverTracker):
+    """The tracker's step as first written (every hit tested against every remembered ray,
+    then associated): what the cheaper :meth:`MoverTracker.update` must equal to the bit."""
+
+    def update(  # type: ignore[override]
+        self,
+        t_s: float,
+        ranges_m: np.ndarray,
+        x_m: float,
+        y_m: float,
+        u: np.ndarray,
+        skip: np.ndarray | None = None,
+    ) -> None:
+        p = self.params
+        finite = np.isfinite(ranges_m)
+        o = complex(x_m, y_m) + self.robot_radius_m * u
+        use = finite & (ranges_m <= p.reach_m)
+        if skip is not None:
+            use &= ~skip
+        idx = np.flatnonzero(use)
+        if idx.size or self._tracks:
+            centres: list[tuple[float, float, bool]] = []
+            if idx.size:
+                ui = u[idx]
+                h = o[idx] + ranges_m[idx] * ui
+                recent = self._ring_t > t_s - p.memory_s
+                if recent.any() and self._ring_r.shape[1] == ranges_m.size:
+                    mem_o, mem_u = self._ring_o[recent], self._ring_u[recent]
+                    mem_r = self._ring_r[recent]
+                    moving = _plain_moving(h, mem_o.ravel(), mem_u.ravel(), mem_r.ravel(), p)
+                else:
+                    moving = np.zeros(idx.size, dtype=np.bool_)
+                c = h + p.radius_m * ui
+                centres = [
+                    (float(a), float(b), bool(m))
+                    for a, b, m in zip(
+                        c.real.tolist(), c.imag.tolist(), moving.tolist(), strict=True
+                    )
+                ]
+            self._reference_associate(t_s, centres)
+        if self._ring_r.shape[1] != ranges_m.size:
+            n = ranges_m.size
+            self._ring_o = np.zeros((64, n), dtype=np.complex128)
+            self._ring_u = np.zeros((64, n), dtype=np.complex128)
+            self._ring_r = np.zeros((64, n))
+            self._ring_t[:] = -math.inf
+        k = self._next
+        self._ring_o[k] = o
+        np.conjugate(u, out=self._ring_u[k])
+        reach = np.where(finite, ranges_m, self.max_range_m)
+        self._ring_r[k] = reach if skip is None else np.where(skip, -math.inf, reach)
+        self._ring_t[self._next] = t_s
+        self._next = (self._next + 1) % 64
+
+    def _reference_associate(self, t_s: float, centres: list[tuple[float, float, bool]]) -> None:
+        from pfoa.movers import _Track
+
+        p = self.params
+        self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
+        groups: dict[int, list[tuple[float, float]]] = {}
+        new: list[list[tuple[float, float]]] = []
+        for cx, cy, moving in centres:
+            best, best_d = -1, p.gate_m
+            for k, tr in enumerate(self._tracks):
+                px, py = tr.predict(t_s)
+                d = math.hypot(cx - px, cy - py)
+                if d <= best_d:
+                    best, best_d = k, d
+            if best >= 0:
+                groups.setdefault(best, []).append((cx, cy))
+            elif moving:
+                for g in new:
+                    if math.hypot(cx - g[0][0], cy - g[0][1]) <= p.gate_m:
+                        g.append((cx, cy))
+                        break
+                else:
+                    new.append([(cx, cy)])
+        for k, pts in groups.items():
+            n = len(pts)
+            self._tracks[k].add(t_s, sum(a for a, _ in pts) / n, sum(b for _, b in pts) / n, p)
+        for pts in new:
+            tr = _Track()
+            n = len(pts)
+            tr.add(t_s, sum(a for a, _ in pts) / n, sum(b for _, b in pts) / n, p)
+            self._tracks.append(tr)
+
+
+def _plain_moving(
+    h: np.ndarray, o: np.ndarray, u_conj: np.ndarray, reach: np.ndarray, params: MoverParams
+) -> np.ndarray:
+    """``pfoa.movers._moving`` as first written: every hit against every remembered ray."""
+    if h.size == 0 or o.size == 0:
+        return np.zeros(h.shape, dtype=np.bool_)
+    r = (h[:, None] - o[None, :]) * u_conj[None, :]
+    s = r.real
+    b = params.beyond_m
+    looked = (s > 0.0) & (np.abs(r.imag) <= params.lateral_m) & (reach[None, :] >= s - b)
+    passed = looked & (reach[None, :] >= s + b)
+    n_look = np.count_nonzero(looked, axis=1)
+    n_pass = np.count_nonzero(passed, axis=1)
+    return np.asarray((n_pass >= params.min_passes) & (n_pass >= params.pass_fraction * n_look))
+
+
+def _tracks_state(tr: MoverTracker) -> list[tuple[object, ...]]:
+    return [(t.t_s, t.x_m, t.y_m, t.vx_mps, t.vy_mps) for t in tr._tracks]
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_the_tracker_equals_the_plain_one_to_the_bit(seed: int) -> None:
+    """Random walks of a 9-ray robot among two discs driving about and a wall, with dropouts
+    and rays explained by a peer: every step the tracks (times, centres, velocities) and the
+    discs of :class:`MoverTracker` are the plain tracker's exactly."""
+    rng = np.random.default_rng(seed)
+    ux, uy = _rays()
+    fast, ref = MoverTracker(P, 0.2, 2.0), _ReferenceTracker(P, 0.2, 2.0)
+    x, y, yaw = rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(-math.pi, math.pi)
+    discs = [
+        [
+            rng.uniform(-1.5, 1.5),
+            rng.uniform(-1.5, 1.5),
+            rng.uniform(-0.5, 0.5),
+            rng.uniform(-0.5, 0.5),
+        ]
+        for _ in range(2)
+    ]
+    wall_x = rng.uniform(0.6, 1.5)
+    for k in range(60):
+        t = 0.05 * (k + 1)
+        rot = complex(math.cos(yaw), math.sin(yaw))
+        u = (ux + 1j * uy) * rot
+        ranges = np.full(ux.shape, math.inf)
+        for cx, cy, _, _ in discs:
+            ranges = np.minimum(ranges, _disc_ranges(x, y, u.real, u.imag, cx, cy, 0.2))
+        ox = x + 0.2 * u.real
+        with np.errstate(divide="ignore"):
+            tw = np.where(u.real > 1e-9, (wall_x - ox) / u.real, math.inf)
+        ranges = np.minimum(ranges, np.where((tw >= 0) & (tw <= 2.0), tw, math.inf))
+        ranges = np.where(rng.random(ux.size) < 0.1, math.inf, ranges)  # dropouts
+        skip = rng.random(ux.size) < 0.1 if rng.random() < 0.3 else None
+        fast.update(t, ranges, x, y, u, skip)
+        ref.update(t, ranges, x, y, u, skip)
+        assert _tracks_state(fast) == _tracks_state(ref)
+        assert fast.discs(t) == ref.discs(t)
+        x, y = x + 0.05 * rng.normal(0.0, 0.3), y + 0.05 * rng.normal(0.0, 0.3)
+        yaw += rng.normal(0.0, 0.1)
+        for d in discs:
+            d[0], d[1] = d[0] + 0.05 * d[2], d[1] + 0.05 * d[3]
