@@ -215,12 +215,21 @@ class PeerStage:
         dx, dy, dist, gap = dx[near], dy[near], dist[near], gap[near]
         b = np.floor((np.arctan2(dy, dx) + math.pi) / (2.0 * math.pi) * bins).astype(np.intp)
         b = np.minimum(b, bins - 1)
+        # per bin, in bin order, its nearest cell (the first of equal gaps): a stable sort by
+        # gap within bin, each bin's first
+        order = np.lexsort((gap, b))
+        bs = b[order]
+        first = order[np.flatnonzero(np.r_[True, bs[1:] != bs[:-1]])]
         out = []
-        for k in np.unique(b).tolist():
-            idx = np.flatnonzero(b == k)
-            m = idx[int(np.argmin(gap[idx]))]
-            d = max(float(dist[m]), 1e-9)
-            out.append((float(dx[m]) / d, float(dy[m]) / d, float(gap[m])))
+        for ex, ey, ed, eg in zip(
+            dx[first].tolist(),
+            dy[first].tolist(),
+            dist[first].tolist(),
+            gap[first].tolist(),
+            strict=True,
+        ):
+            d = max(ed, 1e-9)
+            out.append((ex / d, ey / d, eg))
         return out
 
     def _moving(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:

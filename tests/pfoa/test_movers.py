@@ -188,7 +188,7 @@ class _ReferenceTracker(MoverTracker):
     """The tracker's step as first written (every hit tested against every remembered ray,
     then associated): what the cheaper :meth:`MoverTracker.update` must equal to the bit."""
 
-    def update(  # type: ignore[override]
+    def update(
         self,
         t_s: float,
         ranges_m: np.ndarray,

@@ -284,3 +284,53 @@ def test_begin_without_peers_forgets_the_last_steps_and_stays_empty() -> None:
         assert stage.begin(()) == () and stage.peers == ()
         assert stage._discs == () and stage._disc_array.shape == (0, 5)
         assert stage.explained_rays(np.full(9, 0.5), 0.0, 0.0, np.ones(9), np.zeros(9)) is None
+
+
+def _plain_obstacles(
+    stage: PeerStage, grid: CertaintyGrid, x_m: float, y_m: float, bins: int = 16
+) -> list[tuple[float, float, float]]:
+    """:meth:`PeerStage.obstacles` as first written: per bin, ``argmin`` over the bin's cells."""
+    vals = grid.values_around(stage._di, stage._dj)
+    occ = vals >= stage._occupied_cv
+    if not occ.any():
+        return []
+    cs = grid.cell_size_m
+    assert grid.center_cell is not None
+    ci, cj = grid.center_cell
+    dx = (ci + stage._di[occ] + 0.5) * cs - x_m
+    dy = (cj + stage._dj[occ] + 0.5) * cs - y_m
+    dist = np.hypot(dx, dy)
+    gap = dist - stage.radius_m - 0.5 * cs
+    near = gap < stage.params.orca.obstacle_reach_m
+    if not near.any():
+        return []
+    dx, dy, dist, gap = dx[near], dy[near], dist[near], gap[near]
+    b = np.floor((np.arctan2(dy, dx) + math.pi) / (2.0 * math.pi) * bins).astype(np.intp)
+    b = np.minimum(b, bins - 1)
+    out = []
+    for k in np.unique(b).tolist():
+        idx = np.flatnonzero(b == k)
+        m = idx[int(np.argmin(gap[idx]))]
+        d = max(float(dist[m]), 1e-9)
+        out.append((float(dx[m]) / d, float(dy[m]) / d, float(gap[m])))
+    return out
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(0, 60),
+    x=st.floats(-0.3, 0.3),
+    y=st.floats(-0.3, 0.3),
+)
+def test_grid_obstacles_equal_the_plain_loop(seed: int, n: int, x: float, y: float) -> None:
+    """The one-sort form of :meth:`PeerStage.obstacles` against the per-bin loop, to the bit,
+    on random occupied cells round the robot (ties of gap within a bin included: the grid's
+    cells are symmetric about the robot at the origin)."""
+    rng = np.random.default_rng(seed)
+    grid = CertaintyGrid(0.1, 64, 1.0)
+    grid.recenter(0.0, 0.0)
+    pts = rng.uniform(-0.8, 0.8, n) + 1j * rng.uniform(-0.8, 0.8, n)
+    grid.add_points(np.r_[pts, pts.conj(), -pts], rng.uniform(0.0, 1.0, 3 * n))
+    stage = PeerStage(P, 0.2, 0.6, grid, 0.1)
+    assert stage.obstacles(x, y) == _plain_obstacles(stage, grid, x, y)
