@@ -136,13 +136,15 @@ def _moving(
     both."""
     if h.size == 0 or o.size == 0:
         return np.zeros(h.shape, dtype=np.bool_)
-    r = (h[:, None] - o[None, :]) * u_conj[None, :]
+    # the rays may come as any array (the tracker's: steps × rays); each hit against all
+    axes = tuple(range(1, o.ndim + 1))
+    r = (h.reshape(h.shape + (1,) * o.ndim) - o) * u_conj
     s = r.real
     b = params.beyond_m
-    looked = (s > 0.0) & (np.abs(r.imag) <= params.lateral_m) & (reach[None, :] >= s - b)
-    passed = looked & (reach[None, :] >= s + b)
-    n_look = np.count_nonzero(looked, axis=1)
-    n_pass = np.count_nonzero(passed, axis=1)
+    looked = (s > 0.0) & (np.abs(r.imag) <= params.lateral_m) & (reach >= s - b)
+    passed = looked & (reach >= s + b)
+    n_look = np.count_nonzero(looked, axis=axes)
+    n_pass = np.count_nonzero(passed, axis=axes)
     return np.asarray((n_pass >= params.min_passes) & (n_pass >= params.pass_fraction * n_look))
 
 
@@ -185,11 +187,10 @@ class MoverTracker:
         self.params = params
         self.robot_radius_m = float(robot_radius_m)
         self.max_range_m = float(max_range_m)
-        # the remembered rays, a ring of steps × rays: origins (x + iy), conjugated directions
-        # and reach (a ray left out reaches −inf: it never looked at anything); each step's time
-        self._ring_o: ComplexArray = np.zeros((_RING, 0), dtype=np.complex128)
-        self._ring_u: ComplexArray = np.zeros((_RING, 0), dtype=np.complex128)
-        self._ring_r: FloatArray = np.zeros((_RING, 0))
+        # the remembered rays, a ring of steps × (origin (x + iy), conjugated direction, reach
+        # (the real part; a ray left out reaches −inf: it never looked at anything)) × rays;
+        # each step's time
+        self._ring: ComplexArray = np.zeros((_RING, 3, 0), dtype=np.complex128)
         self._ring_t: FloatArray = np.full(_RING, -math.inf)
         self._next = 0
         self._tracks: list[_Track] = []
@@ -231,30 +232,26 @@ class MoverTracker:
                 # tested against the remembered rays
                 need = [k for k, b in enumerate(best) if b < 0]
                 moving = [False] * len(best)
-                recent = self._ring_t > t_s - p.memory_s
-                if need and self._ring_r.shape[1] == ranges_m.size and recent.any():
-                    mem_o, mem_u = self._ring_o[recent], self._ring_u[recent]
-                    hit = h if len(need) == len(best) else h[need]
-                    got = _moving(
-                        hit, mem_o.ravel(), mem_u.ravel(), self._ring_r[recent].ravel(), p
-                    )
-                    for k, m in zip(need, got.tolist(), strict=True):
-                        moving[k] = m
+                if need and self._ring.shape[2] == ranges_m.size:
+                    recent = self._ring_t > t_s - p.memory_s
+                    if recent.any():
+                        mem = self._ring[recent]
+                        hit = h if len(need) == len(best) else h[need]
+                        got = _moving(hit, mem[:, 0], mem[:, 1], mem[:, 2].real, p)
+                        for k, m in zip(need, got.tolist(), strict=True):
+                            moving[k] = m
                 centres = list(zip(cx, cy, moving, strict=True))
                 self._associate(t_s, centres, best)
             else:
                 self._associate(t_s, [], [])
-        if self._ring_r.shape[1] != ranges_m.size:
-            n = ranges_m.size
-            self._ring_o = np.zeros((_RING, n), dtype=np.complex128)
-            self._ring_u = np.zeros((_RING, n), dtype=np.complex128)
-            self._ring_r = np.zeros((_RING, n))
+        if self._ring.shape[2] != ranges_m.size:
+            self._ring = np.zeros((_RING, 3, ranges_m.size), dtype=np.complex128)
             self._ring_t[:] = -math.inf
-        k = self._next
-        self._ring_o[k] = o
-        np.conjugate(u, out=self._ring_u[k])
+        row = self._ring[self._next]
+        row[0] = o
+        np.conjugate(u, out=row[1])
         reach = np.where(finite, ranges_m, self.max_range_m)
-        self._ring_r[k] = reach if skip is None else np.where(skip, -math.inf, reach)
+        row[2] = reach if skip is None else np.where(skip, -math.inf, reach)
         self._ring_t[self._next] = t_s
         self._next = (self._next + 1) % _RING
 

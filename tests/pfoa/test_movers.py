@@ -188,6 +188,14 @@ class _ReferenceTracker(MoverTracker):
     """The tracker's step as first written (every hit tested against every remembered ray,
     then associated): what the cheaper :meth:`MoverTracker.update` must equal to the bit."""
 
+    def __init__(self, params: MoverParams, robot_radius_m: float, max_range_m: float) -> None:
+        super().__init__(params, robot_radius_m, max_range_m)
+        self._ref_o = np.zeros((64, 0), dtype=np.complex128)
+        self._ref_u = np.zeros((64, 0), dtype=np.complex128)
+        self._ref_r = np.zeros((64, 0))
+        self._ref_t = np.full(64, -math.inf)
+        self._ref_next = 0
+
     def update(
         self,
         t_s: float,
@@ -209,10 +217,10 @@ class _ReferenceTracker(MoverTracker):
             if idx.size:
                 ui = u[idx]
                 h = o[idx] + ranges_m[idx] * ui
-                recent = self._ring_t > t_s - p.memory_s
-                if recent.any() and self._ring_r.shape[1] == ranges_m.size:
-                    mem_o, mem_u = self._ring_o[recent], self._ring_u[recent]
-                    mem_r = self._ring_r[recent]
+                recent = self._ref_t > t_s - p.memory_s
+                if recent.any() and self._ref_r.shape[1] == ranges_m.size:
+                    mem_o, mem_u = self._ref_o[recent], self._ref_u[recent]
+                    mem_r = self._ref_r[recent]
                     moving = _plain_moving(h, mem_o.ravel(), mem_u.ravel(), mem_r.ravel(), p)
                 else:
                     moving = np.zeros(idx.size, dtype=np.bool_)
@@ -224,19 +232,19 @@ class _ReferenceTracker(MoverTracker):
                     )
                 ]
             self._reference_associate(t_s, centres)
-        if self._ring_r.shape[1] != ranges_m.size:
+        if self._ref_r.shape[1] != ranges_m.size:
             n = ranges_m.size
-            self._ring_o = np.zeros((64, n), dtype=np.complex128)
-            self._ring_u = np.zeros((64, n), dtype=np.complex128)
-            self._ring_r = np.zeros((64, n))
-            self._ring_t[:] = -math.inf
-        k = self._next
-        self._ring_o[k] = o
-        np.conjugate(u, out=self._ring_u[k])
+            self._ref_o = np.zeros((64, n), dtype=np.complex128)
+            self._ref_u = np.zeros((64, n), dtype=np.complex128)
+            self._ref_r = np.zeros((64, n))
+            self._ref_t[:] = -math.inf
+        k = self._ref_next
+        self._ref_o[k] = o
+        np.conjugate(u, out=self._ref_u[k])
         reach = np.where(finite, ranges_m, self.max_range_m)
-        self._ring_r[k] = reach if skip is None else np.where(skip, -math.inf, reach)
-        self._ring_t[self._next] = t_s
-        self._next = (self._next + 1) % 64
+        self._ref_r[k] = reach if skip is None else np.where(skip, -math.inf, reach)
+        self._ref_t[self._ref_next] = t_s
+        self._ref_next = (self._ref_next + 1) % 64
 
     def _reference_associate(self, t_s: float, centres: list[tuple[float, float, bool]]) -> None:
         from pfoa.movers import _Track
