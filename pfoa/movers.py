@@ -138,14 +138,22 @@ def _moving(
         return np.zeros(h.shape, dtype=np.bool_)
     # the rays may come as any array (the tracker's: steps × rays); each hit against all
     axes = tuple(range(1, o.ndim + 1))
-    r = (h.reshape(h.shape + (1,) * o.ndim) - o) * u_conj
+    r = h.reshape(h.shape + (1,) * o.ndim) - o
+    r *= u_conj
     s = r.real
     b = params.beyond_m
-    looked = (s > 0.0) & (np.abs(r.imag) <= params.lateral_m) & (reach >= s - b)
-    passed = looked & (reach >= s + b)
-    n_look = np.count_nonzero(looked, axis=axes)
-    n_pass = np.count_nonzero(passed, axis=axes)
-    return np.asarray((n_pass >= params.min_passes) & (n_pass >= params.pass_fraction * n_look))
+    looked = s > 0.0
+    looked &= np.abs(r.imag) <= params.lateral_m
+    lim = s - b
+    looked &= reach >= lim
+    passed = reach >= np.add(s, b, out=lim)
+    passed &= looked
+    n_look = looked.sum(axis=axes)  # the counts (np.count_nonzero's, at half its overhead)
+    n_pass = passed.sum(axis=axes)
+    # passes ≥ min_passes and ≥ pass_fraction × looks, as one comparison (small integers)
+    need = np.maximum(params.pass_fraction * n_look, float(params.min_passes))
+    out: BoolArray = n_pass >= need
+    return out
 
 
 @dataclass

@@ -340,3 +340,24 @@ def test_the_tracker_equals_the_plain_one_to_the_bit(seed: int) -> None:
         yaw += rng.normal(0.0, 0.1)
         for d in discs:
             d[0], d[1] = d[0] + 0.05 * d[2], d[1] + 0.05 * d[3]
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), hits=st.integers(1, 9), steps=st.integers(1, 30))
+def test_moving_on_steps_by_rays_equals_the_plain_one(seed: int, hits: int, steps: int) -> None:
+    """``_moving`` on the tracker's steps × rays arrays (strided views of its ring) gives the
+    plain form's flags on the same rays flattened, to the bit; rays crowd round the hits so that
+    both flags occur."""
+    from pfoa.movers import _moving
+
+    rng = np.random.default_rng(seed)
+    h = rng.uniform(-0.5, 0.5, hits) + 1j * rng.uniform(-0.5, 0.5, hits)
+    o = rng.uniform(-1, 1, (steps, 9)) + 1j * rng.uniform(-1, 1, (steps, 9))
+    k = rng.integers(0, hits, (steps, 9))
+    d = h[k] - o
+    u = d / np.abs(d) * np.exp(1j * rng.normal(0.0, 0.03, (steps, 9)))
+    reach = np.abs(d) + rng.choice([0.15, -0.05], (steps, 9)) + rng.normal(0.0, 0.08, (steps, 9))
+    ring = np.stack([o, u.conj(), reach + 0j], axis=1)  # as the tracker keeps them
+    got = _moving(h, ring[:, 0], ring[:, 1], ring[:, 2].real, P)
+    want = _plain_moving(h, o.ravel(), u.conj().ravel(), reach.ravel(), P)
+    assert got.tolist() == want.tolist()
