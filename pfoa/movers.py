@@ -174,10 +174,10 @@ class _Track:
         self.y_m.append(y_m)
         while self.t_s[0] < t_s - params.fit_window_s:
             del self.t_s[0], self.x_m[0], self.y_m[0]
-        t = np.asarray(self.t_s)
-        if t[-1] - t[0] < params.min_span_s:
+        if self.t_s[-1] - self.t_s[0] < params.min_span_s:  # (float64 either way)
             self.vx_mps = self.vy_mps = 0.0
             return
+        t = np.asarray(self.t_s)
         tc = t - t.mean()
         den = float(tc @ tc)
         vx = float(tc @ np.asarray(self.x_m)) / den
