@@ -30,6 +30,7 @@ a map of the scene:
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -157,6 +158,7 @@ class _Memory:
         "occ",
         "oi",
         "oj",
+        "pending",
         "prox",
         "r",
     )
@@ -183,6 +185,8 @@ class _Memory:
         self.infl: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within inflation
         self.body: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within the radius
         self.prox: FloatArray = np.zeros((0, 0))  # proximity to occupied cells (weighted)
+        # stamps (i, j, sign) not yet in body and prox: only a search reads those (flush)
+        self.pending: list[tuple[int, int, int]] = []
 
     def cover(self, i0: int, j0: int, i1: int, j1: int) -> None:
         """Make the arrays hold field cells [i0, i1) × [j0, j1) (and a kernel radius around)."""
@@ -206,18 +210,31 @@ class _Memory:
         self.oi, self.oj = ni, nj
 
     def stamp(self, i: int, j: int, sign: int) -> None:
-        """Add (sign +1) or remove (−1) occupied cell (i, j)'s disc in both counts."""
+        """Add (sign +1) or remove (−1) occupied cell (i, j)'s disc in the counts: in ``infl``
+        now, in ``body`` and ``prox`` at the next :meth:`flush` (in the same order, so the float
+        sums in ``prox`` come out the same)."""
         r = self.r
         a, b = i - self.oi, j - self.oj
         win = (slice(a - r, a + r + 1), slice(b - r, b + r + 1))
         if sign > 0:
             self.infl[win] += self.k_infl
-            self.body[win] += self.k_body
-            self.prox[win] += self.k_prox
         else:
             self.infl[win] -= self.k_infl
-            self.body[win] -= self.k_body
-            self.prox[win] -= self.k_prox
+        self.pending.append((i, j, sign))
+
+    def flush(self) -> None:
+        """Bring ``body`` and ``prox`` up to date with every stamp so far (before reading them)."""
+        r = self.r
+        for i, j, sign in self.pending:
+            a, b = i - self.oi, j - self.oj
+            win = (slice(a - r, a + r + 1), slice(b - r, b + r + 1))
+            if sign > 0:
+                self.body[win] += self.k_body
+                self.prox[win] += self.k_prox
+            else:
+                self.body[win] -= self.k_body
+                self.prox[win] -= self.k_prox
+        self.pending.clear()
 
 
 class RouteLayer:
@@ -252,6 +269,8 @@ class RouteLayer:
         self._route_origin = (0, 0)
         self._corners: list[tuple[float, float]] = []  # the route's corners, as plain floats
         self._corner_arc: list[float] = []  # arc length at each corner
+        self._length_m = 0.0  # the route's length (its last corner's arc length)
+        self._segs: list[tuple[float, float, float, float, float, float]] = []
         self._full_check = True  # the next blocked-route check looks at the whole route
         # route cell (field i, j) → its index along the route, and each index's arc length
         self._route_at: dict[tuple[int, int], int] = {}
@@ -322,11 +341,12 @@ class RouteLayer:
             self._drop_route()
             self._marks.clear()
             self._request("goal", time_s)
-        self._marks = [m for m in self._marks if m[0] > time_s]
+        if self._marks:
+            self._marks = [m for m in self._marks if m[0] > time_s]
         if self._line is not None:
             s, dev = self._project(x, y, self._s, 2.0 * p.lookahead_m + p.deviation_m)
             self._s = s
-            left = self._line.length_m - s  # what remains of the route: the progress measure
+            left = self._length_m - s  # what remains of the route: the progress measure
             if left <= self._best[0] - p.stall_progress_m:
                 self._best = (left, time_s)
             if self._blocked(mem):
@@ -335,7 +355,7 @@ class RouteLayer:
                 self._request("deviation", time_s)
             elif time_s - self._best[1] > p.stall_window_s and self._search is None:
                 self._mark_stall(mem, time_s)
-                self._best = (self._line.length_m - self._s, time_s)
+                self._best = (self._length_m - self._s, time_s)
                 self._request("stall", time_s)
             elif p.replan_period_s > 0.0 and time_s - self._last_plan_s >= p.replan_period_s:
                 self._request("period", time_s)
@@ -488,6 +508,7 @@ class RouteLayer:
         """The search's free map over the start/goal box + padding, its counts, and the cells
         of its corner, the start and the goal (array indices)."""
         i0, j0, i1, j1 = self._box(mem, cs, x, y, gx, gy)
+        mem.flush()
         box = (slice(i0 - mem.oi, i1 - mem.oi), slice(j0 - mem.oj, j1 - mem.oj))
         counts = mem.infl[box].copy()
         body = mem.body[box]
@@ -586,6 +607,13 @@ class RouteLayer:
         self._line = Polyline(_corners(pts))
         self._corners = [(float(u), float(v)) for u, v in self._line.points.tolist()]
         self._corner_arc = self._line.cum.tolist()
+        self._length_m = self._corner_arc[-1]
+        # per segment k (corner k to k + 1): its start, direction, squared length and length
+        self._segs = []
+        for (ax, ay), (bx, by) in itertools.pairwise(self._corners):
+            ex, ey = bx - ax, by - ay
+            ee = max(ex * ex + ey * ey, 1e-18)
+            self._segs.append((ax, ay, ex, ey, ee, math.sqrt(ee)))
         self._route_idx = (cells[:, 0].copy(), cells[:, 1].copy())
         fi, fj = (cells[:, 0] + i0).tolist(), (cells[:, 1] + j0).tolist()
         self._route_at = {(u, v): k for k, (u, v) in enumerate(zip(fi, fj, strict=True))}
@@ -609,14 +637,13 @@ class RouteLayer:
         lo = max(0, min(bisect.bisect_right(cum, from_s) - 1, len(pts) - 2))
         hi = max(lo + 1, min(bisect.bisect_right(cum, from_s + window_m), len(pts) - 1))
         best_d, best_s = math.inf, from_s
+        segs = self._segs
         for k in range(lo, hi):
-            (ax, ay), (bx, by) = pts[k], pts[k + 1]
-            ex, ey = bx - ax, by - ay
-            ee = max(ex * ex + ey * ey, 1e-18)
+            ax, ay, ex, ey, ee, le = segs[k]
             u = min(max(((x - ax) * ex + (y - ay) * ey) / ee, 0.0), 1.0)
             d = math.hypot(ax + u * ex - x, ay + u * ey - y)
             if d < best_d:
-                best_d, best_s = d, cum[k] + u * math.sqrt(ee)
+                best_d, best_s = d, cum[k] + u * le
         return max(from_s, best_s), best_d
 
     def _point_at(self, s: float) -> tuple[float, float]:
@@ -634,8 +661,10 @@ class RouteLayer:
         """The point lookahead_m ahead on the route, closer while the line to it is blocked."""
         la = self.params.lookahead_m
         skip = self.inflation_m  # the robot's own surroundings may be blocked (near a wall)
-        infl = mem.infl
-        q = self._point_at(self._s + la)
+        oi, oj = mem.oi, mem.oj
+        # a memoryview reads one cell in a third of numpy's time (same values, same indexing)
+        infl = mem.infl.data
+        q = (x, y)
         for frac in (1.0, 0.75, 0.5, 0.25):
             q = self._point_at(self._s + frac * la)
             dx, dy = q[0] - x, q[1] - y
@@ -647,9 +676,7 @@ class RouteLayer:
             ux, uy = dx / dist, dy / dist
             for k in range(n):
                 t = skip + k * step
-                if infl[
-                    math.floor((x + t * ux) / cs) - mem.oi, math.floor((y + t * uy) / cs) - mem.oj
-                ]:
+                if infl[math.floor((x + t * ux) / cs) - oi, math.floor((y + t * uy) / cs) - oj]:
                     break
             else:
                 return q

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import bisect
+import functools
 import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pfoa.grid import CertaintyGrid
-from pfoa.route import RouteLayer, RouteParams
+from pfoa.route import RouteLayer, RouteParams, _Memory
 from pfoa.search import GridAStar, Polyline, grid_astar
 
 CELL = 0.1
@@ -272,3 +276,133 @@ def test_periodic_replans_do_not_hide_a_stall() -> None:
         layer.target(grid, (0.0, 0.0), (2.5, 0.0), t + 0.05 * k)
         reasons.add(layer.last_reason)
     assert {"period", "stall"} <= reasons
+
+
+# --- the per-step work's restatements, pinned to the code they replaced -------------------------
+
+
+def _stamped_now(mem: _Memory, i: int, j: int, sign: int) -> None:
+    """The stamp as it was: every count and the proximity at once."""
+    r = mem.r
+    a, b = i - mem.oi, j - mem.oj
+    win = (slice(a - r, a + r + 1), slice(b - r, b + r + 1))
+    for arr, k in ((mem.infl, mem.k_infl), (mem.body, mem.k_body), (mem.prox, mem.k_prox)):
+        arr[win] += sign * k
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.integers(-30, 30), st.integers(-30, 30), st.sampled_from([1, -1])),
+        min_size=1,
+        max_size=25,
+    ),
+    st.integers(0, 24),
+)
+def test_deferred_body_and_prox_stamps_equal_immediate_ones(
+    stamps: list[tuple[int, int, int]], grow_at: int
+) -> None:
+    """body and prox brought up to date at flush (in order) are bit for bit the immediate sums,
+    across a growth of the arrays in between; infl is up to date at every stamp."""
+    new, old = (_Memory(2.5, 2.0, 7.5, 4) for _ in range(2))
+    for mem in (new, old):
+        mem.cover(-10, -10, 10, 10)
+    for k, (i, j, sign) in enumerate(stamps):
+        if k == grow_at:
+            for mem in (new, old):
+                mem.cover(i - 5, j - 5, i + 5, j + 5)
+        for mem in (new, old):
+            mem.cover(i, j, i + 1, j + 1)
+        new.stamp(i, j, sign)
+        _stamped_now(old, i, j, sign)
+        assert np.array_equal(new.infl, old.infl)
+    new.flush()
+    assert new.pending == []
+    assert (new.oi, new.oj) == (old.oi, old.oj)
+    assert np.array_equal(new.body, old.body)
+    assert np.array_equal(new.prox, old.prox)  # exact: the same additions in the same order
+
+
+@functools.cache
+def _bent_route() -> tuple[RouteLayer, CertaintyGrid, float]:
+    layer = RouteLayer(RouteParams(replan_period_s=0.0), robot_radius_m=0.2)
+    grid = make_grid()
+    wall(grid, 1.2, -1.0, 1.2, 0.6)
+    wall(grid, 2.0, 0.2, 2.0, 1.6)
+    _, t = settle(layer, grid, (0.0, 0.0), (3.0, 0.0))
+    assert layer.route is not None and layer.route.shape[0] >= 4
+    return layer, grid, t
+
+
+def _project_as_it_was(
+    layer: RouteLayer, x: float, y: float, from_s: float, window_m: float
+) -> tuple[float, float]:
+    pts, cum = layer._corners, layer._corner_arc
+    lo = max(0, min(bisect.bisect_right(cum, from_s) - 1, len(pts) - 2))
+    hi = max(lo + 1, min(bisect.bisect_right(cum, from_s + window_m), len(pts) - 1))
+    best_d, best_s = math.inf, from_s
+    for k in range(lo, hi):
+        (ax, ay), (bx, by) = pts[k], pts[k + 1]
+        ex, ey = bx - ax, by - ay
+        ee = max(ex * ex + ey * ey, 1e-18)
+        u = min(max(((x - ax) * ex + (y - ay) * ey) / ee, 0.0), 1.0)
+        d = math.hypot(ax + u * ex - x, ay + u * ey - y)
+        if d < best_d:
+            best_d, best_s = d, cum[k] + u * math.sqrt(ee)
+    return max(from_s, best_s), best_d
+
+
+def _lookahead_as_it_was(layer: RouteLayer, x: float, y: float) -> tuple[float, float]:
+    mem = layer._mem
+    assert mem is not None
+    cs = CELL
+    la = layer.params.lookahead_m
+    skip = layer.inflation_m
+    q = layer._point_at(layer._s + la)
+    for frac in (1.0, 0.75, 0.5, 0.25):
+        q = layer._point_at(layer._s + frac * la)
+        dx, dy = q[0] - x, q[1] - y
+        dist = math.hypot(dx, dy)
+        if dist <= skip:
+            return q
+        step = 0.5 * cs
+        n = math.ceil((dist - skip) / step)
+        ux, uy = dx / dist, dy / dist
+        for k in range(n):
+            t = skip + k * step
+            if mem.infl[
+                math.floor((x + t * ux) / cs) - mem.oi, math.floor((y + t * uy) / cs) - mem.oj
+            ]:
+                break
+        else:
+            return q
+    return q
+
+
+_coord = st.floats(-0.5, 3.2, allow_nan=False)
+
+
+@settings(max_examples=150, deadline=None)
+@given(_coord, _coord, st.floats(0.0, 5.0), st.floats(0.0, 3.0))
+def test_projection_on_per_route_segments_equals_the_old_loop(
+    x: float, y: float, from_s: float, window_m: float
+) -> None:
+    layer, _, _ = _bent_route()
+    assert layer._project(x, y, from_s, window_m) == _project_as_it_was(
+        layer, x, y, from_s, window_m
+    )
+    assert layer._length_m == Polyline(layer.route).length_m  # type: ignore[arg-type]
+
+
+@settings(max_examples=150, deadline=None)
+@given(_coord, _coord, st.floats(0.0, 5.0))
+def test_lookahead_through_a_memoryview_equals_numpy_indexing(x: float, y: float, s: float) -> None:
+    layer, _, _ = _bent_route()
+    mem = layer._mem
+    assert mem is not None
+    kept = layer._s
+    try:
+        layer._s = s
+        assert layer._lookahead(mem, CELL, x, y) == _lookahead_as_it_was(layer, x, y)
+    finally:
+        layer._s = kept
