@@ -148,6 +148,7 @@ class _Memory:
     """
 
     __slots__ = (
+        "asked",
         "body",
         "infl",
         "infl_offsets",
@@ -161,6 +162,7 @@ class _Memory:
         "pending",
         "prox",
         "r",
+        "win_asked",
     )
 
     def __init__(
@@ -187,6 +189,10 @@ class _Memory:
         self.prox: FloatArray = np.zeros((0, 0))  # proximity to occupied cells (weighted)
         # stamps (i, j, sign) not yet in body and prox: only a search reads those (flush)
         self.pending: list[tuple[int, int, int]] = []
+        # what the layer has asked to hold (each already held: asking again inside is a no-op):
+        # the start/goal box's bounds (min x, min y, max x, max y, m), the window centres' cells
+        self.asked = (math.inf, math.inf, -math.inf, -math.inf)
+        self.win_asked = (0, 0, -1, -1, 0)  # (min i, min j, max i, max j, window cells)
 
     def cover(self, i0: int, j0: int, i1: int, j1: int) -> None:
         """Make the arrays hold field cells [i0, i1) × [j0, j1) (and a kernel radius around)."""
@@ -387,11 +393,16 @@ class RouteLayer:
     def _ensure_box(
         self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float
     ) -> None:
+        lx, ly, hx, hy = min(x, gx), min(y, gy), max(x, gx), max(y, gy)
+        a = mem.asked
+        if a[0] <= lx and a[1] <= ly and hx <= a[2] and hy <= a[3]:
+            return  # inside boxes asked for before (floor is monotone): held already
+        mem.asked = (min(a[0], lx), min(a[1], ly), max(a[2], hx), max(a[3], hy))
         pad = self.params.padding_m + self.params.lookahead_m
-        i0 = math.floor((min(x, gx) - pad) / cs)
-        j0 = math.floor((min(y, gy) - pad) / cs)
-        i1 = math.floor((max(x, gx) + pad) / cs) + 1
-        j1 = math.floor((max(y, gy) + pad) / cs) + 1
+        i0 = math.floor((lx - pad) / cs)
+        j0 = math.floor((ly - pad) / cs)
+        i1 = math.floor((hx + pad) / cs) + 1
+        j1 = math.floor((hy + pad) / cs) + 1
         mem.cover(i0, j0, i1, j1)
 
     def _sync(self, mem: _Memory, grid: CertaintyGrid, time_s: float) -> None:
@@ -408,7 +419,13 @@ class RouteLayer:
         w = grid.window_cells
         h = w // 2
         ci, cj = grid.center_cell
-        mem.cover(ci - h, cj - h, ci - h + w, cj - h + w)
+        a0, b0, a1, b1, wa = mem.win_asked
+        if not (wa == w and a0 <= ci <= a1 and b0 <= cj <= b1):
+            mem.cover(ci - h, cj - h, ci - h + w, cj - h + w)
+            if wa == w:
+                mem.win_asked = (min(a0, ci), min(b0, cj), max(a1, ci), max(b1, cj), w)
+            else:
+                mem.win_asked = (ci, cj, ci, cj, w)
         a, b = ci - h - mem.oi, cj - h - mem.oj
         thr = self.params.occupied_cv
         occ = mem.occ
@@ -430,6 +447,8 @@ class RouteLayer:
         cs = grid.cell_size_m
         n = min(math.ceil(self.params.forget_radius_m / cs), h - 1)
         near = occ[a + h - n : a + h + n + 1, b + h - n : b + h + n + 1]
+        if not near.any():
+            return  # nothing remembered near: nothing to forget
         gone = near & (grid.cv[h - n : h + n + 1, h - n : h + n + 1] < thr)
         gone &= self._forget_disc(n, cs)
         flat = np.flatnonzero(gone)

@@ -406,3 +406,36 @@ def test_lookahead_through_a_memoryview_equals_numpy_indexing(x: float, y: float
         assert layer._lookahead(mem, CELL, x, y) == _lookahead_as_it_was(layer, x, y)
     finally:
         layer._s = kept
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(*(st.floats(-6.0, 6.0, allow_nan=False) for _ in range(4)), st.integers(-9, 9)),
+        min_size=1,
+        max_size=30,
+    )
+)
+def test_skipping_covers_asked_for_before_leaves_the_memory_as_it_was(
+    asks: list[tuple[float, float, float, float, int]],
+) -> None:
+    """The start/goal box and the window are only asked for when not inside what was asked
+    before: the memory's origin and size are those of asking every time."""
+    layer = RouteLayer()
+    skipped, every = _Memory(2.5, 2.0, 7.5, 4), _Memory(2.5, 2.0, 7.5, 4)
+    pad = layer.params.padding_m + layer.params.lookahead_m
+    grid = CertaintyGrid(CELL, 16, 1.0)
+    for x, y, gx, gy, di in asks:
+        layer._ensure_box(skipped, CELL, x, y, gx, gy)
+        every.cover(
+            math.floor((min(x, gx) - pad) / CELL),
+            math.floor((min(y, gy) - pad) / CELL),
+            math.floor((max(x, gx) + pad) / CELL) + 1,
+            math.floor((max(y, gy) + pad) / CELL) + 1,
+        )
+        grid.recenter(x + di * CELL, y - di * CELL)
+        layer._sync(skipped, grid, 0.0)
+        assert grid.center_cell is not None
+        ci, cj = grid.center_cell
+        every.cover(ci - 8, cj - 8, ci + 8, cj + 8)
+        assert (skipped.oi, skipped.oj, skipped.occ.shape) == (every.oi, every.oj, every.occ.shape)
