@@ -479,7 +479,7 @@ class RouteLayer:
         searched for), then only round the cells that became occupied since the last call.
         """
         ii, jj = self._route_idx
-        if ii.size == 0:
+        if ii.size == 0 or not (self._full_check or self._new_cells):
             return False
         k0 = max(0, min(bisect.bisect_right(self._route_arc_list, self._s) - 1, ii.size - 1))
         if self._full_check:
@@ -683,6 +683,7 @@ class RouteLayer:
         oi, oj = mem.oi, mem.oj
         # a memoryview reads one cell in a third of numpy's time (same values, same indexing)
         infl = mem.infl.data
+        floor, step = math.floor, 0.5 * cs
         q = (x, y)
         for frac in (1.0, 0.75, 0.5, 0.25):
             q = self._point_at(self._s + frac * la)
@@ -690,12 +691,11 @@ class RouteLayer:
             dist = math.hypot(dx, dy)
             if dist <= skip:
                 return q
-            step = 0.5 * cs
             n = math.ceil((dist - skip) / step)
             ux, uy = dx / dist, dy / dist
             for k in range(n):
                 t = skip + k * step
-                if infl[math.floor((x + t * ux) / cs) - oi, math.floor((y + t * uy) / cs) - oj]:
+                if infl[floor((x + t * ux) / cs) - oi, floor((y + t * uy) / cs) - oj]:
                     break
             else:
                 return q
