@@ -138,7 +138,16 @@ def build_stages(p: PFOAParams) -> Stages:
         max_speed_mps=m.max_speed_mps,
         full_speed_force=f.k_att * m.slowdown_radius_m,
         peers=(
-            PeerStage(p.peers, p.robot.radius_m, m.max_speed_mps, grid, p.grid.occupied_cv)
+            PeerStage(
+                p.peers,
+                p.robot.radius_m,
+                m.max_speed_mps,
+                grid,
+                p.grid.occupied_cv,
+                p.robot.ir_max_range_m,
+                # the stage's lag: only for a planner without its own (the navigator)
+                p.peers.smoothing_s if m.velocity_smoothing_s == 0.0 else 0.0,
+            )
             if p.peers.enabled
             else None
         ),

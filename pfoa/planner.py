@@ -187,7 +187,7 @@ class Planner:
         v = travel_velocity(dx_, dy_, s.max_speed_mps, s.full_speed_force)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
-            vx, vy = s.peers.velocity(ctx, vx, vy)
+            vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry))
         diag = self._diagnostics(s.modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))
         cmd = s.command.build(vx, vy, ctx.omega_radps, ctx.yaw_rad, diag)
         ctx.v_prev = (cmd.vx, cmd.vy)
@@ -217,7 +217,10 @@ class Planner:
             if explained is not None and explained.any():
                 seen = np.where(explained, math.inf, ranges)
         else:
+            explained = None
             s.mapper.update(ranges, x, y, u, dt, t)
+        if s.peers is not None:  # what moves among the other hits (pfoa.movers)
+            s.peers.track(t, ranges, x, y, u, explained)
         # the attraction's target: the goal, or the route's look-ahead point
         target = goal if s.route is None else s.route.target(s.grid, (x, y), goal, t)
         head = target if s.head_to_target else goal
