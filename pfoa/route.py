@@ -682,7 +682,8 @@ class RouteLayer:
         skip = self.inflation_m  # the robot's own surroundings may be blocked (near a wall)
         oi, oj = mem.oi, mem.oj
         # a memoryview reads one cell in a third of numpy's time (same values, same indexing)
-        infl = mem.infl.data
+        box = mem.infl
+        infl = box.data
         floor, step = math.floor, 0.5 * cs
         q = (x, y)
         for frac in (1.0, 0.75, 0.5, 0.25):
@@ -693,6 +694,14 @@ class RouteLayer:
                 return q
             n = math.ceil((dist - skip) / step)
             ux, uy = dx / dist, dy / dist
+            # the samples' cells lie between the first's and the last's (each coordinate is
+            # monotone in t, rounding included): nothing there, nothing on the line
+            t = skip + (n - 1) * step
+            ia, ja = floor((x + skip * ux) / cs) - oi, floor((y + skip * uy) / cs) - oj
+            ib, jb = floor((x + t * ux) / cs) - oi, floor((y + t * uy) / cs) - oj
+            i0, j0 = min(ia, ib), min(ja, jb)
+            if i0 >= 0 and j0 >= 0 and not box[i0 : max(ia, ib) + 1, j0 : max(ja, jb) + 1].any():
+                return q
             for k in range(n):
                 t = skip + k * step
                 if infl[floor((x + t * ux) / cs) - oi, floor((y + t * uy) / cs) - oj]:

@@ -439,3 +439,27 @@ def test_skipping_covers_asked_for_before_leaves_the_memory_as_it_was(
         ci, cj = grid.center_cell
         every.cover(ci - 8, cj - 8, ci + 8, cj + 8)
         assert (skipped.oi, skipped.oj, skipped.occ.shape) == (every.oi, every.oj, every.occ.shape)
+
+
+@settings(max_examples=200, deadline=None)
+@given(_coord, _coord, st.floats(0.0, 5.0), st.integers(0, 10**6), st.integers(1, 4))
+def test_lookahead_box_test_equals_the_sample_loop_with_cells_anywhere(
+    x: float, y: float, s: float, seed: int, cells: int
+) -> None:
+    """The look-ahead's early return (nothing in the box of the line's first and last sample
+    cells) against the sample loop, with a few blocked cells put anywhere near the robot (on
+    the box's edges too)."""
+    layer, _, _ = _bent_route()
+    mem = layer._mem
+    assert mem is not None
+    kept, kept_s = mem.infl, layer._s
+    rng = np.random.default_rng(seed)
+    infl = np.zeros_like(kept)
+    ci, cj = math.floor(x / CELL) - mem.oi, math.floor(y / CELL) - mem.oj
+    for _ in range(cells):
+        infl[ci + rng.integers(-10, 11), cj + rng.integers(-10, 11)] = 1
+    try:
+        mem.infl, layer._s = infl, s
+        assert layer._lookahead(mem, CELL, x, y) == _lookahead_as_it_was(layer, x, y)
+    finally:
+        mem.infl, layer._s = kept, kept_s
