@@ -136,14 +136,24 @@ def _moving(
     both."""
     if h.size == 0 or o.size == 0:
         return np.zeros(h.shape, dtype=np.bool_)
-    r = (h[:, None] - o[None, :]) * u_conj[None, :]
+    # the rays may come as any array (the tracker's: steps × rays); each hit against all
+    axes = tuple(range(1, o.ndim + 1))
+    r = h.reshape(h.shape + (1,) * o.ndim) - o
+    r *= u_conj
     s = r.real
     b = params.beyond_m
-    looked = (s > 0.0) & (np.abs(r.imag) <= params.lateral_m) & (reach[None, :] >= s - b)
-    passed = looked & (reach[None, :] >= s + b)
-    n_look = np.count_nonzero(looked, axis=1)
-    n_pass = np.count_nonzero(passed, axis=1)
-    return np.asarray((n_pass >= params.min_passes) & (n_pass >= params.pass_fraction * n_look))
+    looked = s > 0.0
+    looked &= np.abs(r.imag) <= params.lateral_m
+    lim = s - b
+    looked &= reach >= lim
+    passed = reach >= np.add(s, b, out=lim)
+    passed &= looked
+    n_look = looked.sum(axis=axes)  # the counts (np.count_nonzero's, at half its overhead)
+    n_pass = passed.sum(axis=axes)
+    # passes ≥ min_passes and ≥ pass_fraction × looks, as one comparison (small integers)
+    need = np.maximum(params.pass_fraction * n_look, float(params.min_passes))
+    out: BoolArray = n_pass >= need
+    return out
 
 
 @dataclass
@@ -164,10 +174,10 @@ class _Track:
         self.y_m.append(y_m)
         while self.t_s[0] < t_s - params.fit_window_s:
             del self.t_s[0], self.x_m[0], self.y_m[0]
-        t = np.asarray(self.t_s)
-        if t[-1] - t[0] < params.min_span_s:
+        if self.t_s[-1] - self.t_s[0] < params.min_span_s:  # (float64 either way)
             self.vx_mps = self.vy_mps = 0.0
             return
+        t = np.asarray(self.t_s)
         tc = t - t.mean()
         den = float(tc @ tc)
         vx = float(tc @ np.asarray(self.x_m)) / den
@@ -185,11 +195,10 @@ class MoverTracker:
         self.params = params
         self.robot_radius_m = float(robot_radius_m)
         self.max_range_m = float(max_range_m)
-        # the remembered rays, a ring of steps × rays: origins (x + iy), conjugated directions
-        # and reach (a ray left out reaches −inf: it never looked at anything); each step's time
-        self._ring_o: ComplexArray = np.zeros((_RING, 0), dtype=np.complex128)
-        self._ring_u: ComplexArray = np.zeros((_RING, 0), dtype=np.complex128)
-        self._ring_r: FloatArray = np.zeros((_RING, 0))
+        # the remembered rays, a ring of steps × (origin (x + iy), conjugated direction, reach
+        # (the real part; a ray left out reaches −inf: it never looked at anything)) × rays;
+        # each step's time
+        self._ring: ComplexArray = np.zeros((_RING, 3, 0), dtype=np.complex128)
         self._ring_t: FloatArray = np.full(_RING, -math.inf)
         self._next = 0
         self._tracks: list[_Track] = []
@@ -219,54 +228,63 @@ class MoverTracker:
             use &= ~skip
         idx = np.flatnonzero(use)
         if idx.size or self._tracks:
+            self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
             centres: list[tuple[float, float, bool]] = []
             if idx.size:
                 ui = u[idx]
                 h = o[idx] + ranges_m[idx] * ui
-                recent = self._ring_t > t_s - p.memory_s
-                if recent.any() and self._ring_r.shape[1] == ranges_m.size:
-                    mem_o, mem_u = self._ring_o[recent], self._ring_u[recent]
-                    moving = _moving(
-                        h, mem_o.ravel(), mem_u.ravel(), self._ring_r[recent].ravel(), p
-                    )
-                else:
-                    moving = np.zeros(idx.size, dtype=np.bool_)
                 c = h + p.radius_m * ui
-                centres = [
-                    (float(a), float(b), bool(m))
-                    for a, b, m in zip(
-                        c.real.tolist(), c.imag.tolist(), moving.tolist(), strict=True
-                    )
-                ]
-            self._associate(t_s, centres)
-        if self._ring_r.shape[1] != ranges_m.size:
-            n = ranges_m.size
-            self._ring_o = np.zeros((_RING, n), dtype=np.complex128)
-            self._ring_u = np.zeros((_RING, n), dtype=np.complex128)
-            self._ring_r = np.zeros((_RING, n))
+                cx, cy = c.real.tolist(), c.imag.tolist()
+                best = [self._nearest(t_s, a, b) for a, b in zip(cx, cy, strict=True)]
+                # a hit near a live track is the track's, moving or not: only the others are
+                # tested against the remembered rays
+                need = [k for k, b in enumerate(best) if b < 0]
+                moving = [False] * len(best)
+                if need and self._ring.shape[2] == ranges_m.size:
+                    recent = self._ring_t > t_s - p.memory_s
+                    if recent.any():
+                        mem = self._ring[recent]
+                        hit = h if len(need) == len(best) else h[need]
+                        got = _moving(hit, mem[:, 0], mem[:, 1], mem[:, 2].real, p)
+                        for k, m in zip(need, got.tolist(), strict=True):
+                            moving[k] = m
+                centres = list(zip(cx, cy, moving, strict=True))
+                self._associate(t_s, centres, best)
+            else:
+                self._associate(t_s, [], [])
+        if self._ring.shape[2] != ranges_m.size:
+            self._ring = np.zeros((_RING, 3, ranges_m.size), dtype=np.complex128)
             self._ring_t[:] = -math.inf
-        k = self._next
-        self._ring_o[k] = o
-        np.conjugate(u, out=self._ring_u[k])
+        row = self._ring[self._next]
+        row[0] = o
+        np.conjugate(u, out=row[1])
         reach = np.where(finite, ranges_m, self.max_range_m)
-        self._ring_r[k] = reach if skip is None else np.where(skip, -math.inf, reach)
+        row[2] = reach if skip is None else np.where(skip, -math.inf, reach)
         self._ring_t[self._next] = t_s
         self._next = (self._next + 1) % _RING
 
-    def _associate(self, t_s: float, centres: list[tuple[float, float, bool]]) -> None:
+    def _nearest(self, t_s: float, cx: float, cy: float) -> int:
+        """The live track whose prediction is nearest to (cx, cy) within ``gate_m`` (the last
+        of equals), −1 for none."""
+        best, best_d = -1, self.params.gate_m
+        for k, tr in enumerate(self._tracks):
+            px, py = tr.predict(t_s)
+            d = math.hypot(cx - px, cy - py)
+            if d <= best_d:
+                best, best_d = k, d
+        return best
+
+    def _associate(
+        self, t_s: float, centres: list[tuple[float, float, bool]], best: list[int]
+    ) -> None:
+        """The step's centres (x, y, moving) to the live tracks (``best``: each one's
+        :meth:`_nearest`, −1 for none) or, moving, to new tracks merged within ``gate_m``."""
         p = self.params
-        self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
         groups: dict[int, list[tuple[float, float]]] = {}
         new: list[list[tuple[float, float]]] = []
-        for cx, cy, moving in centres:
-            best, best_d = -1, p.gate_m
-            for k, tr in enumerate(self._tracks):
-                px, py = tr.predict(t_s)
-                d = math.hypot(cx - px, cy - py)
-                if d <= best_d:
-                    best, best_d = k, d
-            if best >= 0:
-                groups.setdefault(best, []).append((cx, cy))
+        for (cx, cy, moving), k in zip(centres, best, strict=True):
+            if k >= 0:
+                groups.setdefault(k, []).append((cx, cy))
             elif moving:
                 for g in new:
                     if math.hypot(cx - g[0][0], cy - g[0][1]) <= p.gate_m:
