@@ -163,6 +163,7 @@ class _Track:
     y_m: list[float] = field(default_factory=list)
     vx_mps: float = 0.0
     vy_mps: float = 0.0
+    moved_s: float = -math.inf  # when a moving hit last fed it
 
     def predict(self, t_s: float) -> tuple[float, float]:
         dt = t_s - self.t_s[-1]
@@ -228,6 +229,7 @@ class MoverTracker:
             use &= ~skip
         idx = np.flatnonzero(use)
         if idx.size or self._tracks:
+            # unseen, or seen only standing (a wall's hits that slid), for timeout_s: dropped
             self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
             centres: list[tuple[float, float, bool]] = []
             if idx.size:
@@ -236,9 +238,9 @@ class MoverTracker:
                 c = h + p.radius_m * ui
                 cx, cy = c.real.tolist(), c.imag.tolist()
                 best = [self._nearest(t_s, a, b) for a, b in zip(cx, cy, strict=True)]
-                # a hit near a live track is the track's, moving or not: only the others are
-                # tested against the remembered rays
-                need = [k for k, b in enumerate(best) if b < 0]
+                # every hit is tested against the remembered rays: a hit near a live track is
+                # the track's, moving or not, but only a moving one keeps it alive
+                need = list(range(len(best)))
                 moving = [False] * len(best)
                 if need and self._ring.shape[2] == ranges_m.size:
                     recent = self._ring_t > t_s - p.memory_s
@@ -285,6 +287,8 @@ class MoverTracker:
         for (cx, cy, moving), k in zip(centres, best, strict=True):
             if k >= 0:
                 groups.setdefault(k, []).append((cx, cy))
+                if moving:
+                    self._tracks[k].moved_s = t_s
             elif moving:
                 for g in new:
                     if math.hypot(cx - g[0][0], cy - g[0][1]) <= p.gate_m:
@@ -299,6 +303,7 @@ class MoverTracker:
             tr = _Track()
             n = len(pts)
             tr.add(t_s, sum(a for a, _ in pts) / n, sum(b for _, b in pts) / n, p)
+            tr.moved_s = t_s
             self._tracks.append(tr)
 
     def discs(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
@@ -307,6 +312,8 @@ class MoverTracker:
         p = self.params
         out = []
         for tr in self._tracks:
+            if tr.moved_s < t_s - p.timeout_s:  # fed only by standing hits of late
+                continue
             if math.hypot(tr.vx_mps, tr.vy_mps) < p.min_speed_mps:
                 continue
             x, y = tr.predict(t_s)
