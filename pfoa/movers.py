@@ -24,7 +24,10 @@ within ``gate_m`` (any finite hit near a live track keeps it: once tracked, the 
 are its own, moving or not); a track keeps the centres of the last ``fit_window_s`` and its
 velocity is their least-squares slope (once they span ``min_span_s``; capped at
 ``max_speed_mps``).  A track unseen for ``timeout_s`` is dropped.  Only tracks faster than
-``min_speed_mps`` are handed on: a slow or standing one is left to the grid and eq. 8.
+``min_speed_mps`` and fed a moving hit within the last ``timeout_s`` are handed on: a slow or
+standing one is left to the grid and eq. 8, and so is one that only standing hits feed — a
+wall's hits, sliding along it as the robot drives, after a ray grazing past the wall's end made
+one of them look moving (all the hits are tested, those near a track too).
 """
 
 from __future__ import annotations
@@ -229,7 +232,6 @@ class MoverTracker:
             use &= ~skip
         idx = np.flatnonzero(use)
         if idx.size or self._tracks:
-            # unseen, or seen only standing (a wall's hits that slid), for timeout_s: dropped
             self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
             centres: list[tuple[float, float, bool]] = []
             if idx.size:

@@ -102,6 +102,32 @@ def test_a_static_disc_and_a_robot_driving_at_a_wall_make_no_track() -> None:
     assert tr.discs(1.5) == ()
 
 
+def test_a_static_multi_wall_run_hands_on_few_movers() -> None:
+    """Nothing moves: the navigator drives the kinematic sandbox's multi-wall arena (the cost
+    benchmark's scene) from (0, 0) toward (9.5, 9.8).  A ray grazing past a wall's end makes a
+    wall hit look moving now and then; the wall's own hits, sliding along it as the robot
+    drives, would keep that track alive and handed on (about half the steps).  A track no moving
+    hit fed for ``timeout_s`` is not handed on: a disc on fewer than 15% of the steps."""
+    from pfoa.geometry import StaticMap
+    from pfoa.sandbox import KinematicWorld
+
+    walls = [(2.0, 1.5, 5.0, 1.5), (6.0, 3.0, 6.0, 6.5), (1.5, 4.0, 4.0, 5.5)]
+    walls += [(7.0, 7.5, 9.0, 7.5), (3.0, 8.0, 5.5, 8.0), (8.0, 1.0, 8.0, 4.0)]
+    world = StaticMap.build([*walls, *StaticMap.box(-0.3, -0.3, 10.3, 10.3)])
+    planner = Planner(PFOAParams.navigator())
+    sim = KinematicWorld(world, planner.robot, (0.0, 0.0, math.pi / 4))
+    stage = planner._s.peers
+    assert stage is not None
+    steps = with_disc = 0
+    while steps < 900 and math.hypot(sim.pose[0] - 9.5, sim.pose[1] - 9.8) > 0.15:
+        cmd = planner.step(sim.ranges().tolist(), sim.pose, (9.5, 9.8), 0.05)
+        sim.step(cmd.wheel_speeds, 0.05)
+        steps += 1
+        with_disc += bool(stage._moving(planner._t))
+    assert steps > 300
+    assert with_disc < 0.15 * steps
+
+
 def test_the_layer_backs_off_a_mover_by_hand() -> None:
     """Robot standing at the origin wanting to stand; a mover at (1, 0) driving at it at
     0.6 m/s: R = 0.2 + 0.2 + 0.1 = 0.5, v = v_self − v_mover = (0.6, 0), w = v − p/τ =
@@ -262,6 +288,8 @@ class _ReferenceTracker(MoverTracker):
                     best, best_d = k, d
             if best >= 0:
                 groups.setdefault(best, []).append((cx, cy))
+                if moving:  # a moving hit keeps it handed on
+                    self._tracks[best].moved_s = t_s
             elif moving:
                 for g in new:
                     if math.hypot(cx - g[0][0], cy - g[0][1]) <= p.gate_m:
@@ -276,6 +304,7 @@ class _ReferenceTracker(MoverTracker):
             tr = _Track()
             n = len(pts)
             tr.add(t_s, sum(a for a, _ in pts) / n, sum(b for _, b in pts) / n, p)
+            tr.moved_s = t_s
             self._tracks.append(tr)
 
 
@@ -296,7 +325,7 @@ def _plain_moving(
 
 
 def _tracks_state(tr: MoverTracker) -> list[tuple[object, ...]]:
-    return [(t.t_s, t.x_m, t.y_m, t.vx_mps, t.vy_mps) for t in tr._tracks]
+    return [(t.t_s, t.x_m, t.y_m, t.vx_mps, t.vy_mps, t.moved_s) for t in tr._tracks]
 
 
 @settings(max_examples=25, deadline=None)
