@@ -2,6 +2,8 @@
 # Set up the project's virtual environment (.venv) from pyproject.toml, then run one job:
 #   bash deploy/bootstrap.sh run [ARGS...]   a full match (router, sim, nav services, referee)
 #   bash deploy/bootstrap.sh test [PYTEST ARGS...]   lint, type checks and the test suite
+#     (without PYTEST ARGS: the whole suite over PFOA_TEST_WORKERS pytest-xdist workers, default 2,
+#     one test file per worker; with them: exactly what they say, in one process)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -39,6 +41,9 @@ case "$job" in
     echo "== ruff format --check"; .venv/bin/ruff format --check .
     echo "== mypy (pfoa, estimation, schemas)"; .venv/bin/mypy
     echo "== pytest"
+    if [ "$#" -eq 0 ]; then
+      set -- -n "${PFOA_TEST_WORKERS:-2}" --dist loadfile
+    fi
     set +e
     .venv/bin/python -m pytest "$@"
     rc=$?
