@@ -30,7 +30,7 @@ from pfoa.geometry import StaticMap, ray_directions
 from pfoa.heading import HeadingController
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
-from pfoa.validation import validate_step
+from pfoa.validation import require_finite, validate_step
 
 __all__ = ["PotentialFieldParams", "PotentialFieldPlanner"]
 
@@ -55,22 +55,20 @@ class PotentialFieldParams:
     velocity_smoothing_s: float = 0.3  # first-order lag on the commanded velocity; 0: none
 
     def __post_init__(self) -> None:
-        for name in (
-            "k_att",
-            "d0_m",
-            "k_omega",
-            "max_omega_radps",
-            "max_speed_mps",
-            "slowdown_radius_m",
-            "arrival_tolerance_m",
-        ):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"PotentialFieldParams.{name} must be finite and > 0")
-        for name in ("k_rep", "goal_fade_m", "velocity_smoothing_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"PotentialFieldParams.{name} must be finite and >= 0")
+        require_finite(
+            self,
+            (
+                "k_att",
+                "d0_m",
+                "k_omega",
+                "max_omega_radps",
+                "max_speed_mps",
+                "slowdown_radius_m",
+                "arrival_tolerance_m",
+            ),
+            strict=True,
+        )
+        require_finite(self, ("k_rep", "goal_fade_m", "velocity_smoothing_s"), strict=False)
 
     def replace(self, **changes: Any) -> PotentialFieldParams:
         return dataclasses.replace(self, **changes)

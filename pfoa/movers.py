@@ -38,6 +38,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from pfoa.validation import require_finite
+
 __all__ = ["MoverParams", "MoverTracker", "moving_hits"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -81,26 +83,24 @@ class MoverParams:
     horizon_s: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in (
-            "memory_s",
-            "lateral_m",
-            "beyond_m",
-            "reach_m",
-            "radius_m",
-            "gate_m",
-            "fit_window_s",
-            "min_span_s",
-            "timeout_s",
-            "max_speed_mps",
-            "horizon_s",
-        ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise ValueError(f"MoverParams.{name} must be finite and > 0, got {v!r}")
-        for name in ("min_speed_mps", "margin_m"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"MoverParams.{name} must be finite and >= 0, got {v!r}")
+        require_finite(
+            self,
+            (
+                "memory_s",
+                "lateral_m",
+                "beyond_m",
+                "reach_m",
+                "radius_m",
+                "gate_m",
+                "fit_window_s",
+                "min_span_s",
+                "timeout_s",
+                "max_speed_mps",
+                "horizon_s",
+            ),
+            strict=True,
+        )
+        require_finite(self, ("min_speed_mps", "margin_m"), strict=False)
         if not (0.0 <= self.pass_fraction <= 1.0):
             raise ValueError(
                 f"MoverParams.pass_fraction must be in [0, 1], got {self.pass_fraction!r}"

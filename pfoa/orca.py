@@ -42,6 +42,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from pfoa.validation import require_finite
+
 __all__ = [
     "HalfPlane",
     "OrcaParams",
@@ -97,20 +99,20 @@ class OrcaParams:
     lane_guard_m: float = 0.15
 
     def __post_init__(self) -> None:
-        for name in ("horizon_s", "range_m", "obstacle_horizon_s", "obstacle_reach_m"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise ValueError(f"OrcaParams.{name} must be finite and > 0, got {v!r}")
-        for name in (
-            "margin_m",
-            "symmetry_band_m",
-            "turn_ratio",
-            "obstacle_margin_m",
-            "lane_guard_m",
-        ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"OrcaParams.{name} must be finite and >= 0, got {v!r}")
+        require_finite(
+            self, ("horizon_s", "range_m", "obstacle_horizon_s", "obstacle_reach_m"), strict=True
+        )
+        require_finite(
+            self,
+            (
+                "margin_m",
+                "symmetry_band_m",
+                "turn_ratio",
+                "obstacle_margin_m",
+                "lane_guard_m",
+            ),
+            strict=False,
+        )
         for name in ("keep_right", "keep_lane"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"OrcaParams.{name} must be a bool, got {getattr(self, name)!r}")

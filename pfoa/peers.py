@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 from pfoa.movers import MoverParams
 from pfoa.orca import OrcaParams
+from pfoa.validation import require_finite
 
 if TYPE_CHECKING:
     from pfoa.command import Command
@@ -103,18 +104,8 @@ class PeerParams:
     smoothing_range_m: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.smoothing_s) and self.smoothing_s >= 0.0):
-            raise ValueError(
-                f"PeerParams.smoothing_s must be finite and >= 0, got {self.smoothing_s!r}"
-            )
-        for name in ("max_age_s", "max_position_sigma_m"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise ValueError(f"PeerParams.{name} must be finite and > 0, got {v!r}")
-        if not (math.isfinite(self.mask_margin_m) and self.mask_margin_m >= 0.0):
-            raise ValueError(
-                f"PeerParams.mask_margin_m must be finite and >= 0, got {self.mask_margin_m!r}"
-            )
+        require_finite(self, ("smoothing_s", "mask_margin_m"), strict=False)
+        require_finite(self, ("max_age_s", "max_position_sigma_m"), strict=True)
 
 
 # ------------------------------------------------------------------------------ the grid

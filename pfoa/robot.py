@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from pfoa.validation import require_finite
+
 __all__ = ["RobotParams"]
 
 
@@ -42,10 +44,11 @@ class RobotParams:
     ir_max_range_m: float = 2.00  # eq. 10's d_max
 
     def __post_init__(self) -> None:
-        for name in ("radius_m", "wheel_radius_m", "wheel_base_m", "max_wheel_speed_radps"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"RobotParams.{name} must be finite and > 0, got {value!r}")
+        require_finite(
+            self,
+            ("radius_m", "wheel_radius_m", "wheel_base_m", "max_wheel_speed_radps"),
+            strict=True,
+        )
         if len(self.wheel_angles_rad) != 3:
             raise ValueError("RobotParams.wheel_angles_rad must hold exactly 3 angles")
         if not 0.0 < self.ir_min_range_m < self.ir_max_range_m:

@@ -39,6 +39,7 @@ import numpy.typing as npt
 
 from pfoa.grid import CertaintyGrid
 from pfoa.search import GridAStar, Polyline
+from pfoa.validation import require_finite
 
 __all__ = ["RouteLayer", "RouteParams"]
 
@@ -93,10 +94,7 @@ class RouteParams:
             "occupied_cv",
             "forget_radius_m",
         )
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"RouteParams.{name} must be finite and > 0, got {value!r}")
+        require_finite(self, positive, strict=True)
         non_negative = (
             "margin_m",
             "padding_m",
@@ -109,10 +107,7 @@ class RouteParams:
             "proximity_reach_m",
             "forget_period_s",
         )
-        for name in non_negative:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"RouteParams.{name} must be finite and >= 0, got {value!r}")
+        require_finite(self, non_negative, strict=False)
         if self.expansions_per_step < 1 or self.max_expansions < 1:
             raise ValueError("RouteParams: expansions_per_step and max_expansions must be >= 1")
         if not self.heuristic_weight >= 1.0:

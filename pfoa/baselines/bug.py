@@ -35,7 +35,7 @@ from pfoa.equations import wrap_angle
 from pfoa.geometry import StaticMap, ray_directions
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
-from pfoa.validation import validate_step
+from pfoa.validation import require_finite, validate_step
 
 __all__ = ["BugParams", "BugPlanner", "CriticalPoint", "critical_point"]
 
@@ -82,14 +82,8 @@ class BugParams:
             "stall_distance_m",
             "max_yaw_rate_radps",
         )
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"BugParams.{name} must be finite and > 0, got {value!r}")
-        for name in ("safety_margin_m", "yaw_gain_per_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"BugParams.{name} must be finite and >= 0, got {value!r}")
+        require_finite(self, positive, strict=True)
+        require_finite(self, ("safety_margin_m", "yaw_gain_per_s"), strict=False)
         if self.retry_after_s is not None and not (
             math.isfinite(self.retry_after_s) and self.retry_after_s > 0.0
         ):

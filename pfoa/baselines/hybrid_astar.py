@@ -44,7 +44,7 @@ from pfoa.grid import CertaintyGrid
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
 from pfoa.search import Polyline
-from pfoa.validation import validate_step
+from pfoa.validation import require_finite, validate_step
 
 __all__ = ["HybridAStarParams", "HybridAStarPlanner"]
 
@@ -115,10 +115,7 @@ class HybridAStarParams:
             "preferred_clearance_m",
             "max_yaw_rate_radps",
         )
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"HybridAStarParams.{name} must be finite and > 0, got {value!r}")
+        require_finite(self, positive, strict=True)
         non_negative = (
             "safety_margin_m",
             "map_padding_m",
@@ -132,10 +129,7 @@ class HybridAStarParams:
             "sensed_padding_m",
             "yaw_gain_per_s",
         )
-        for name in non_negative:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"HybridAStarParams.{name} must be finite and >= 0, got {value!r}")
+        require_finite(self, non_negative, strict=False)
         if self.heading_bins < 4:
             raise ValueError("HybridAStarParams.heading_bins must be >= 4")
         if not 0 <= self.max_turn_bins < self.heading_bins // 2:
