@@ -61,3 +61,4 @@ class StepContext:
     f_rep: tuple[float, float] = (0.0, 0.0)  # Σ F_rep, faded near the goal (eq. 9's F_rep)
     cv_self: float = math.nan  # eq. 9, by the risk weighting
     cv_risk: float = math.nan  # eq. 13, by the risk weighting
+    rep_weight: float = 1.0  # eq. 14's CV (F'_rep = CV·F_rep), by the risk weighting

@@ -252,6 +252,10 @@ class MotionParams(_Group):
     # addition: first-order lag (time constant) on the commanded velocity that never delays
     # backing off an obstacle (P8); 0: none
     velocity_smoothing_s: float = param(0.3, "non_negative")
+    # addition: the velocity's part along each stiff direction of eq. 8's field is capped at the
+    # speed the wheels can still stop from before the force's zero (pfoa.stopping, P14); False:
+    # the explicit law (the paper's method)
+    stopping_cap: bool = param(False, "switch")
 
     @property
     def stop_distance_m(self) -> float:

@@ -45,7 +45,7 @@ import numpy.typing as npt
 from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
 from pfoa.context import StepContext
 from pfoa.equations import wrap_angle
-from pfoa.forces import goal_fade, travel_velocity
+from pfoa.forces import goal_fade
 from pfoa.geometry import StaticMap
 from pfoa.grid import CertaintyGrid
 from pfoa.heading import ir_sweep
@@ -165,8 +165,9 @@ class Planner:
         g = goal_fade(ctx.goal_dist_m, s.goal_fade_m)
         ctx.f_rep = (frx * g, fry * g)
         frx, fry = s.weighting.force(ctx)  # eq. 14's F'_rep
+        cut = None  # the direction whose push back the pass-through removed
         if s.pass_through is not None:
-            frx, fry = _pass_through(frx, fry, ctx, *s.pass_through)
+            frx, fry, cut = _pass_through(frx, fry, ctx, *s.pass_through)
         damp_x, damp_y = s.damping.force(ctx)
         ftx, fty = fax - frx - damp_x, fay - fry - damp_y  # eq. 15
         f_total = math.hypot(ftx, fty)
@@ -184,7 +185,8 @@ class Planner:
             sector = s.modes.update(ctx, balanced=balanced, blocked=blocked)
         ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt)
         dx_, dy_ = driving_force(ang, ctx.f_att_norm, (frx, fry, damp_x, damp_y), (ftx, fty))
-        v = travel_velocity(dx_, dy_, s.max_speed_mps, s.full_speed_force)
+        # along the driving force (eq. 15), with the stopping cap or without (pfoa.stopping)
+        v = s.translation.velocity(ctx, dx_, dy_, g * ctx.rep_weight, cut)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
             vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry))
@@ -277,9 +279,9 @@ class Planner:
 
 def _pass_through(
     frx: float, fry: float, ctx: StepContext, radius_m: float, corridor_m: float, reach_m: float
-) -> tuple[float, float]:
+) -> tuple[float, float, tuple[float, float] | None]:
     """F'_rep less its part that pushes back along the route, unless a ray sees something on
-    the way.
+    the way; with t̂ when that part was removed (else None).
 
     With t̂ the unit vector toward the look-ahead point: F'_rep − max(0, F'_rep·t̂)·t̂
     (F_total = F_att − F'_rep, eq. 15, so F'_rep·t̂ > 0 is repulsion from what lies ahead).
@@ -291,15 +293,15 @@ def _pass_through(
     tx, ty = ctx.target[0] - ctx.x_m, ctx.target[1] - ctx.y_m
     d = math.hypot(tx, ty)
     if d <= 1e-9:
-        return frx, fry
+        return frx, fry, None
     tx, ty = tx / d, ty / d
     along = frx * tx + fry * ty
     if along <= 0.0:
-        return frx, fry
+        return frx, fry, None
     for r, ux, uy in zip(ctx.ranges_m.tolist(), ctx.ray_x, ctx.ray_y, strict=True):
         if r < reach_m:
             hx, hy = (radius_m + r) * ux, (radius_m + r) * uy
             ahead = hx * tx + hy * ty
             if 0.0 < ahead < reach_m and abs(hx * ty - hy * tx) < corridor_m:
-                return frx, fry
-    return frx - along * tx, fry - along * ty
+                return frx, fry, None
+    return frx - along * tx, fry - along * ty, (tx, ty)

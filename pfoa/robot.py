@@ -67,6 +67,11 @@ class RobotParams:
         return self.max_wheel_speed_radps * self.wheel_radius_m
 
     @property
+    def max_rim_accel_mps2(self) -> float:
+        """Wheel rim acceleration at the acceleration limit (the body's in its worst direction)."""
+        return self.max_wheel_accel_radps2 * self.wheel_radius_m
+
+    @property
     def max_translation_speed_mps(self) -> float:
         """Speed reachable in every direction (ω = 0): rim speed / max_i |sin(θ_i − α)| ≥ rim."""
         slowest = min(

@@ -30,6 +30,7 @@ class RiskWeighting:
         cv_risk = eq13_cv_risk(cv_self)
         ctx.cv_self, ctx.cv_risk = cv_self, cv_risk
         w = repulsion_weight(cv_risk, self.boost_max, self.onset)  # eq. 14
+        ctx.rep_weight = w
         return w * frx, w * fry
 
     def reset(self) -> None:

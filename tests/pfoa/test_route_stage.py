@@ -90,20 +90,21 @@ def _ctx(ranges: list[float], target: tuple[float, float]) -> StepContext:
 
 def test_pass_through_drops_only_the_push_back_along_the_way() -> None:
     """Target along +x, F'_rep = (0.5, 0.3): the part along +x goes, the side part stays
-    (by hand: (0.5, 0.3) − 0.5·(1, 0) = (0, 0.3))."""
+    (by hand: (0.5, 0.3) − 0.5·(1, 0) = (0, 0.3)), and t̂ = (1, 0) is returned with it."""
     free = _ctx([INF] * 9, (1.0, 0.0))
-    assert _pass_through(0.5, 0.3, free, 0.2, 0.25, 1.5) == pytest.approx((0.0, 0.3))
+    fx, fy, cut = _pass_through(0.5, 0.3, free, 0.2, 0.25, 1.5)
+    assert (fx, fy) == pytest.approx((0.0, 0.3)) and cut == pytest.approx((1.0, 0.0))
     # repulsion that already pushes forward (from behind) is kept as it is
-    assert _pass_through(-0.5, 0.3, free, 0.2, 0.25, 1.5) == (-0.5, 0.3)
+    assert _pass_through(-0.5, 0.3, free, 0.2, 0.25, 1.5) == (-0.5, 0.3, None)
     # a jamb seen 40° off the way, 0.5 m away: (0.2 + 0.5)·sin 40° = 0.45 m > 0.25 m aside
     jamb = _ctx([INF, 0.5] + [INF] * 7, (1.0, 0.0))
-    assert _pass_through(0.5, 0.3, jamb, 0.2, 0.25, 1.5) == pytest.approx((0.0, 0.3))
+    assert _pass_through(0.5, 0.3, jamb, 0.2, 0.25, 1.5)[:2] == pytest.approx((0.0, 0.3))
     # something on the way (ray 0, 0.3 m ahead): the push back is kept whole
     ahead = _ctx([0.3] + [INF] * 8, (1.0, 0.0))
-    assert _pass_through(0.5, 0.3, ahead, 0.2, 0.25, 1.5) == (0.5, 0.3)
+    assert _pass_through(0.5, 0.3, ahead, 0.2, 0.25, 1.5) == (0.5, 0.3, None)
     # ... unless it lies beyond d₀ along the way
     far = _ctx([1.4] + [INF] * 8, (1.0, 0.0))
-    assert _pass_through(0.5, 0.3, far, 0.2, 0.25, 1.5) == pytest.approx((0.0, 0.3))
+    assert _pass_through(0.5, 0.3, far, 0.2, 0.25, 1.5)[:2] == pytest.approx((0.0, 0.3))
 
 
 def test_the_navigator_passes_a_door_to_the_side() -> None:

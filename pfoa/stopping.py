@@ -1,0 +1,158 @@
+"""The translation law with a stopping cap: no faster toward the field's zero than the wheels
+can stop in.
+
+The explicit law is v = g·F_total (eq. 15) saturated at ``max_speed`` (g = max_speed /
+(k_att·slowdown_radius): :func:`pfoa.forces.travel_velocity`).  Between two walls 0.9–1.1 m
+apart eq. 8's 1/d³ makes F stiff across the way — a few centimetres off the middle |F_lat| is
+several times |F_att| — so the lateral command is full speed until the robot crosses the
+middle, then full speed back; the wheels need ≈ 0.2 s to reverse, the robot overshoots, and the
+velocity, along F at full speed, stays mostly sideways: a limit cycle of the wheels'
+acceleration.
+
+The stopping cap keeps the command among the velocities the robot can still stop from before
+the point where the force vanishes (a dynamic window's admissible velocities, along the field's
+stiff directions).  With K = −∂F_total/∂p the field's stiffness, eᵢ its eigenvectors and κᵢ > 0
+its eigenvalues, Fᵢ = F·eᵢ and Δᵢ = |Fᵢ|/κᵢ the Newton distance to the force's zero along eᵢ:
+
+    v = the explicit law's velocity;  vᵢ = v·eᵢ  →  sign(vᵢ)·min(|vᵢ|, cᵢ),
+    cᵢ = a·(√(dt² + 2Δᵢ/a) − dt)                                        (cᵢ·dt + cᵢ²/2a = Δᵢ)
+
+— one tick at cᵢ, then braking at the drive's acceleration a, ends at the zero.  The cap only
+takes speed away (never faster than the explicit law along any eᵢ); where it does not bind it is
+the explicit law; across a corridor it caps the lateral part near the middle, so the speed goes
+along the way.  K is eq. 8's stiffness along each ray, each reading modelled as a surface facing
+the ray (moving δ changes dᵢ by −ûᵢ·δ, ûᵢ fixed):
+
+    K = w · Σᵢ |∂mᵢ/∂d| · ûᵢ ûᵢᵀ,   |∂m/∂d| = k_rep·(3/d − 2/d₀)/d³   (d_min ≤ d < d₀, eq. 8)
+
+with w the weight F_rep carries into eq. 15 (the goal fade and eq. 14's CV); the grid's
+gap-filling term and the attraction add none.  a = the wheels' acceleration at the rim (the
+body's in its worst direction).  Not in the paper (docs/paper-notes.md P14).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from pfoa.context import StepContext
+from pfoa.forces import travel_velocity
+
+__all__ = ["ExplicitLaw", "StoppingCap", "ray_stiffness", "stopping_velocity"]
+
+
+def ray_stiffness(
+    ranges_m: Sequence[float],
+    ux: Sequence[float],
+    uy: Sequence[float],
+    k_rep: float,
+    d0_m: float,
+    d_min_m: float,
+) -> tuple[float, float, float]:
+    """Σᵢ |∂m/∂d|(dᵢ)·ûᵢûᵢᵀ over the readings dᵢ < d₀ (clamped at d_min as in eq. 8): the
+    symmetric 2×2 stiffness (kxx, kxy, kyy) of eq. 8 along its rays (force per metre)."""
+    kxx = kxy = kyy = 0.0
+    for d, cx, cy in zip(ranges_m, ux, uy, strict=True):
+        if d < d0_m:
+            dc = d if d > d_min_m else d_min_m
+            s = k_rep * (3.0 / dc - 2.0 / d0_m) / (dc * dc * dc)
+            kxx += s * cx * cx
+            kxy += s * cx * cy
+            kyy += s * cy * cy
+    return kxx, kxy, kyy
+
+
+def stopping_speed(delta_m: float, accel_mps2: float, dt_s: float) -> float:
+    """The speed c with c·dt + c²/(2a) = Δ: one tick at c, then braking at a, covers Δ."""
+    return accel_mps2 * (math.sqrt(dt_s * dt_s + 2.0 * delta_m / accel_mps2) - dt_s)
+
+
+def stopping_velocity(
+    fx: float,
+    fy: float,
+    k: tuple[float, float, float],
+    max_speed_mps: float,
+    full_speed_force: float,
+    accel_mps2: float,
+    dt_s: float,
+) -> tuple[float, float]:
+    """The explicit law's velocity with its part along each stiff direction of K capped by the
+    stopping speed to the force's zero there (module docstring)."""
+    vx, vy = travel_velocity(fx, fy, max_speed_mps, full_speed_force)
+    kxx, kxy, kyy = k
+    if kxx <= 0.0 and kyy <= 0.0:
+        return vx, vy
+    # eigenvectors of the symmetric K: e₁ at angle φ, e₂ ⊥ e₁
+    half_tr, diff = 0.5 * (kxx + kyy), 0.5 * (kxx - kyy)
+    root = math.hypot(diff, kxy)
+    phi = 0.5 * math.atan2(2.0 * kxy, kxx - kyy)
+    c, s = math.cos(phi), math.sin(phi)
+    out_x = out_y = 0.0
+    for kappa, ex, ey in ((half_tr + root, c, s), (half_tr - root, -s, c)):
+        v = vx * ex + vy * ey
+        if kappa > 1e-9:
+            cap = stopping_speed(abs(fx * ex + fy * ey) / kappa, accel_mps2, dt_s)
+            if abs(v) > cap:
+                v = math.copysign(cap, v)
+        out_x += v * ex
+        out_y += v * ey
+    return out_x, out_y
+
+
+class StoppingCap:
+    """The translation law with the stopping cap over the IR rays' eq. 8 stiffness."""
+
+    __slots__ = ("_accel", "_d0_m", "_d_min_m", "_full", "_k_rep", "_vmax")
+
+    def __init__(
+        self,
+        k_rep: float,
+        d0_m: float,
+        d_min_m: float,
+        max_speed_mps: float,
+        full_speed_force: float,
+        accel_mps2: float,
+    ) -> None:
+        self._k_rep, self._d0_m, self._d_min_m = k_rep, d0_m, d_min_m
+        self._vmax, self._full = max_speed_mps, full_speed_force
+        self._accel = accel_mps2
+
+    def velocity(
+        self,
+        ctx: StepContext,
+        fx: float,
+        fy: float,
+        weight: float,
+        along: tuple[float, float] | None,
+    ) -> tuple[float, float]:
+        """The command for the driving force (fx, fy).  ``weight``: what eq. 15 multiplies
+        F_rep by; ``along``: a unit vector t̂ whose part of F_rep was removed (the pass-through),
+        whose part of K goes too (K ← P·K·P, P = I − t̂t̂ᵀ); None: K whole."""
+        kxx, kxy, kyy = ray_stiffness(
+            ctx.ranges_m.tolist(), ctx.ray_x, ctx.ray_y, self._k_rep, self._d0_m, self._d_min_m
+        )
+        if along is not None:  # P·K·P: only the stiffness across t̂ stays
+            tx, ty = along
+            knn = kxx * ty * ty - 2.0 * kxy * tx * ty + kyy * tx * tx  # n̂ = (−ty, tx)
+            kxx, kxy, kyy = knn * ty * ty, -knn * tx * ty, knn * tx * tx
+        k = (weight * kxx, weight * kxy, weight * kyy)
+        return stopping_velocity(fx, fy, k, self._vmax, self._full, self._accel, ctx.dt_s)
+
+
+class ExplicitLaw:
+    """No stopping cap: :func:`pfoa.forces.travel_velocity` (the paper's method)."""
+
+    __slots__ = ("_full", "_vmax")
+
+    def __init__(self, max_speed_mps: float, full_speed_force: float) -> None:
+        self._vmax, self._full = max_speed_mps, full_speed_force
+
+    def velocity(
+        self,
+        ctx: StepContext,
+        fx: float,
+        fy: float,
+        weight: float,
+        along: tuple[float, float] | None,
+    ) -> tuple[float, float]:
+        return travel_velocity(fx, fy, self._vmax, self._full)

@@ -1,0 +1,116 @@
+"""The stopping cap of the translation law (pfoa.stopping, paper-notes P14)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pfoa import PFOAParams, Planner
+from pfoa.equations import eq8_magnitude
+from pfoa.forces import travel_velocity
+from pfoa.geometry import StaticMap
+from pfoa.sandbox import KinematicWorld
+from pfoa.stopping import ray_stiffness, stopping_speed, stopping_velocity
+
+INF = math.inf
+
+
+def test_ray_stiffness_by_hand() -> None:
+    """One ray along +x at d = 0.3 m: |∂m/∂d| = 0.08·(3/0.3 − 2/1.5)/0.3³ = 25.679 (kxx only);
+    a reading beyond d₀ adds nothing; one below d_min is taken at d_min."""
+    k = ray_stiffness([0.3, 2.0], [1.0, 0.0], [0.0, 1.0], 0.08, 1.5, 0.1)
+    assert k == pytest.approx((25.679, 0.0, 0.0), abs=1e-3)
+    at_min = 0.08 * (3.0 / 0.1 - 2.0 / 1.5) / 0.1**3
+    assert ray_stiffness([0.05], [0.0], [1.0], 0.08, 1.5, 0.1) == pytest.approx((0, 0, at_min))
+
+
+@settings(max_examples=60)
+@given(st.floats(0.1, 1.45), st.floats(-math.pi, math.pi))
+def test_ray_stiffness_is_the_derivative_of_eq8(d: float, ang: float) -> None:
+    """Along the ray, K·û equals −∂(eq. 8)/∂d (central difference)."""
+    ux, uy = math.cos(ang), math.sin(ang)
+    kxx, kxy, kyy = ray_stiffness([d], [ux], [uy], 0.08, 1.5, 0.1)
+    h = 1e-6
+    dm = (eq8_magnitude(d - h, 0.08, 1.5) - eq8_magnitude(d + h, 0.08, 1.5)) / (2 * h)
+    assert kxx * ux + kxy * uy == pytest.approx(dm * ux, rel=1e-5, abs=1e-6)
+    assert kxy * ux + kyy * uy == pytest.approx(dm * uy, rel=1e-5, abs=1e-6)
+
+
+def test_stopping_speed_covers_the_distance() -> None:
+    """c·dt + c²/2a = Δ; by hand for Δ = 0.0667 m, a = 3, dt = 0.05: c = 3·(√(0.0025 +
+    0.0444) − 0.05) = 0.500 m/s."""
+    c = stopping_speed(1.0 / 15.0, 3.0, 0.05)
+    assert c == pytest.approx(0.5, abs=1e-3)
+    assert c * 0.05 + c * c / 6.0 == pytest.approx(1.0 / 15.0)
+
+
+def test_stopping_velocity_caps_the_stiff_part_only() -> None:
+    """F = (5, 1) with K = diag(75, 0): the explicit law 0.6·(5, 1)/|(5, 1)| = (0.5883, 0.1177);
+    Δ = 5/75 along x, whose cap is 0.5 m/s (above); y has no stiffness: (0.5, 0.1177)."""
+    assert travel_velocity(5.0, 1.0, 0.6, 0.5) == pytest.approx((0.5883, 0.1177), abs=1e-4)
+    v = stopping_velocity(5.0, 1.0, (75.0, 0.0, 0.0), 0.6, 0.5, 3.0, 0.05)
+    assert v == pytest.approx((0.5, 0.1177), abs=1e-4)
+    # the same field turned by 30°: the cap acts along the rotated stiff direction
+    c, s = math.cos(math.pi / 6), math.sin(math.pi / 6)
+    k = (75.0 * c * c, 75.0 * c * s, 75.0 * s * s)
+    vx, vy = stopping_velocity(5.0 * c - s, 5.0 * s + c, k, 0.6, 0.5, 3.0, 0.05)
+    assert (vx * c + vy * s, -vx * s + vy * c) == pytest.approx((0.5, 0.1177), abs=1e-4)
+
+
+@settings(max_examples=80)
+@given(
+    st.floats(-10, 10),
+    st.floats(-10, 10),
+    st.floats(0.0, 300.0),
+    st.floats(-1.0, 1.0),
+    st.floats(0.0, 300.0),
+)
+def test_stopping_velocity_is_the_explicit_law_without_stiffness_and_never_faster(
+    fx: float, fy: float, a: float, r: float, c: float
+) -> None:
+    explicit = travel_velocity(fx, fy, 0.6, 0.5)
+    assert stopping_velocity(fx, fy, (0.0, 0.0, 0.0), 0.6, 0.5, 3.0, 0.05) == explicit
+    k = (a, r * math.sqrt(a * c), c)  # positive semi-definite
+    vx, vy = stopping_velocity(fx, fy, k, 0.6, 0.5, 3.0, 0.05)
+    assert math.hypot(vx, vy) <= math.hypot(*explicit) + 1e-12
+    assert vx * fx + vy * fy >= -1e-9  # never against the force
+
+
+def _corridor_run(cap: bool, width_m: float) -> tuple[float, float, int]:
+    """The navigator 6 cm off the middle of a straight corridor for 4 s, the wheels ramped at
+    the robot's acceleration limit as in the simulator: (progress m, lateral peak-to-peak over
+    the last two thirds m, reversals of the lateral motion there)."""
+    h = width_m / 2.0
+    world = StaticMap.build([(-0.5, -h, 8.0, -h), (-0.5, h, 8.0, h), (-0.5, -h, -0.5, h)])
+    pl = Planner(PFOAParams.navigator({"motion.stopping_cap": cap}))
+    sim = KinematicWorld(world, pl.robot, (0.3, 0.06, 0.0))
+    wheels, step = np.zeros(3), pl.robot.max_wheel_accel_radps2 * 0.01
+    ys = []
+    for _ in range(80):
+        target = np.asarray(pl.step(sim.ranges(), sim.pose, (7.5, 0.0), 0.05).wheel_speeds)
+        for _ in range(5):  # the simulator's common-scale ramp, 0.01 s substeps
+            diff = target - wheels
+            peak = float(np.abs(diff).max())
+            if peak > 0.0:
+                wheels = wheels + diff * min(1.0, step / peak)
+            sim.step(wheels, 0.01, substeps=1)
+        ys.append(sim.pose[1])
+    assert sim.contacts == 0
+    tail = np.asarray(ys[len(ys) // 3 :])
+    sign = np.sign(np.diff(tail))
+    return sim.pose[0] - 0.3, float(np.ptp(tail)), int(np.sum(sign[1:] * sign[:-1] < 0))
+
+
+@pytest.mark.parametrize("width_m", [0.9, 1.0])
+def test_no_lateral_weave_in_a_narrow_corridor(width_m: float) -> None:
+    """Without the cap the robot weaves across a 0.9–1.0 m corridor (the wheels' acceleration
+    limit cycle) and gains less ground; with it, it runs down the middle."""
+    far0, ptp0, flips0 = _corridor_run(False, width_m)
+    far1, ptp1, flips1 = _corridor_run(True, width_m)
+    assert flips0 >= 8 and ptp0 > 0.03  # the weave, as is
+    assert flips1 <= 2 and ptp1 < 0.005
+    assert far1 > far0 + 0.2
