@@ -351,7 +351,9 @@ class PFOAParams:
         planned on the certainty grid, and the body turns toward it) and the VALLEY mode is off
         (the route goes round what it would), and so is the velocity lag (P8): its immediate
         backing-off drives the robot from one side of a narrow opening to the other at full
-        speed, a lateral oscillation that stalls it there (docs/results.md).  ``paper_grid``:
+        speed, a lateral oscillation that stalls it there (docs/results.md); and the translation
+        law has the stopping cap (:mod:`pfoa.stopping`): in the same openings the wheels'
+        acceleration limit made it weave across them.  ``paper_grid``:
         with the paper-mode grid and pose (:meth:`paper_mode`).  ``overrides`` (dotted keys) are
         applied on top.
         """
@@ -359,6 +361,7 @@ class PFOAParams:
             "route.enabled": True,
             "steering.valley": False,
             "motion.velocity_smoothing_s": 0.0,
+            "motion.stopping_cap": True,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)
