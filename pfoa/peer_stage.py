@@ -245,6 +245,15 @@ class PeerStage:
             if all(math.hypot(m[0] - qx, m[1] - qy) > qr + gate for qx, qy, _, _, qr in self._discs)
         )
 
+    def moving_within(self, x_m: float, y_m: float, t_s: float, reach_m: float) -> bool:
+        """Whether a peer or a moving IR obstacle (:meth:`_moving`) is within ``reach_m`` of the
+        robot's surface (surface to surface)."""
+        rad = self.radius_m
+        return any(
+            math.hypot(qx - x_m, qy - y_m) - (rad + qr) <= reach_m
+            for qx, qy, _, _, qr in (*self._discs, *self._moving(t_s))
+        )
+
     def velocity(
         self,
         ctx: StepContext,

@@ -67,6 +67,7 @@ class Stages:
     command: CommandBuilder
     n_ir: int
     goal_fade_m: float
+    d0_m: float  # eq. 8's influence distance
     stop_distance_m: float
     balance_ratio: float
     slowdown_radius_m: float
@@ -146,6 +147,7 @@ def build_stages(p: PFOAParams) -> Stages:
         command=CommandBuilder(drive),
         n_ir=p.robot.n_ir,
         goal_fade_m=f.goal_fade_m,
+        d0_m=f.d0_m,
         stop_distance_m=m.stop_distance_m,
         balance_ratio=st.balance_ratio,
         slowdown_radius_m=m.slowdown_radius_m,

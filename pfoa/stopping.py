@@ -124,10 +124,16 @@ class StoppingCap:
         fy: float,
         weight: float,
         along: tuple[float, float] | None,
+        still: bool = True,
     ) -> tuple[float, float]:
         """The command for the driving force (fx, fy).  ``weight``: what eq. 15 multiplies
         F_rep by; ``along``: a unit vector t̂ whose part of F_rep was removed (the pass-through),
-        whose part of K goes too (K ← P·K·P, P = I − t̂t̂ᵀ); None: K whole."""
+        whose part of K goes too (K ← P·K·P, P = I − t̂t̂ᵀ); None: K whole.  ``still``: False
+        when something moving is near — the force's zero then moves with it, and the explicit
+        law's velocity is returned as it is (a capped back-off from a mover that closes in
+        would be caught)."""
+        if not still:
+            return travel_velocity(fx, fy, self._vmax, self._full)
         kxx, kxy, kyy = ray_stiffness(
             ctx.ranges_m.tolist(), ctx.ray_x, ctx.ray_y, self._k_rep, self._d0_m, self._d_min_m
         )
@@ -154,5 +160,6 @@ class ExplicitLaw:
         fy: float,
         weight: float,
         along: tuple[float, float] | None,
+        still: bool = True,
     ) -> tuple[float, float]:
         return travel_velocity(fx, fy, self._vmax, self._full)
