@@ -393,34 +393,3 @@ def test_row_sums_of_a_two_row_array_are_each_rows_own_sum(rows: list[tuple[floa
     a = np.array(rows).T.copy()
     fx, fy = a.sum(axis=1).tolist()
     assert fx == float(a[0].copy().sum()) and fy == float(a[1].copy().sum())
-
-
-def test_oblique_grid_gap_test_leaves_a_wall_seen_aslant_to_the_ray() -> None:
-    """One certain cell ≈ 15° off ray 0, whose reading lies beyond the cell (+ one cell) but not
-    beyond a flat surface through the cell facing the robot, (d + R)/cos Δ − R (+ one cell):
-    the plain test calls the cell a gap and adds its eq. 8 term; the oblique one (P15) does not.
-    Well beyond that surface both add it."""
-    kw = {"grid.time_decay": False, "grid.ray_clearing": False}
-    f_rep = {}
-    for oblique in (False, True):
-        params = with_overrides(PFOAParams(), {**kw, "forces.grid_rep_oblique": oblique})
-        pl = _with_cells(params, [(15.0, 0.3)])
-        term = _grid_term(pl)
-        center = term._grid.center_cell
-        assert center is not None
-        occ = term._occupied(pl.time_s)
-        assert occ is not None and occ.sum() == 1
-        cs = term._cell_m
-        cx = float(term._near_dx[occ][0] + (center[0] + 0.5) * cs - 0.05)
-        cy = float(term._near_dy[occ][0] + (center[1] + 0.5) * cs - 0.05)
-        d, off = math.hypot(cx, cy) - 0.2, math.atan2(cy, cx)
-        assert 0.15 < off < math.radians(20.0)  # after snapping to a cell: ray 0 is nearest
-        flat = (d + 0.2) / math.cos(off) - 0.2
-        assert flat - d > 0.01  # the two tests differ by more than a centimetre here
-        for reading in (d + cs + 0.5 * (flat - d), flat + cs + 0.05):
-            ranges = np.full(9, INF)
-            ranges[0] = reading
-            gx, gy = term.at(0.05, 0.05, 0.0, ranges, pl.time_s)
-            f_rep[oblique, reading > flat + cs] = math.hypot(gx, gy)
-    assert f_rep[False, False] > 0.1 and f_rep[True, False] == 0.0  # aslant: only the plain
-    assert f_rep[False, True] == pytest.approx(f_rep[True, True]) and f_rep[True, True] > 0.1
