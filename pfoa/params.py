@@ -139,11 +139,6 @@ class ForceParams(_Group):
     # ... the cells within this of the nearest one share the term, weighted by how much nearer
     # they are — a soft nearest cell, so two gap corners push equally (paper-notes P10)
     grid_rep_blend_m: float = param(0.1, "positive")
-    # ... and a cell counts as between the rays only when the ray nearest its bearing reads
-    # beyond a flat surface through the cell facing the robot ((d + R)/cos Δ − R, Δ the ray's
-    # angle off the cell's bearing), not merely beyond the cell: a wall that the ray sees aslant
-    # is not a gap (paper-notes P15).  False: beyond the cell (+ one cell), the paper's method
-    grid_rep_oblique: bool = param(False, "switch")
 
 
 @dataclass(frozen=True, slots=True)
@@ -367,7 +362,6 @@ class PFOAParams:
             "steering.valley": False,
             "motion.velocity_smoothing_s": 0.0,
             "motion.stopping_cap": True,
-            "forces.grid_rep_oblique": True,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)

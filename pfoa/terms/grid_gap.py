@@ -55,7 +55,6 @@ class GridGapRepulsion:
         "_near_dx",
         "_near_dy",
         "_near_flat",
-        "_oblique",
         "_occupied_cv",
         "_radius_m",
         "_reach_m",
@@ -73,7 +72,6 @@ class GridGapRepulsion:
         )
         self._occupied_cv, self._cell_m = p.grid.occupied_cv, cs
         self._radius_m = p.robot.radius_m
-        self._oblique = f.grid_rep_oblique
         self._spacing_rad, self._n_ir = p.robot.ir_spacing_rad, p.robot.n_ir
         # the histogram's cells near the robot, nearest first (by cell-centre distance)
         near = np.flatnonzero(hist.dist_m <= p.robot.radius_m + f.grid_rep_reach_m + 0.5 * cs)
@@ -174,21 +172,11 @@ class GridGapRepulsion:
         """Σᵢ wᵢ·k_rep·(1/dᵢ − 1/d₀)/dᵢ²·r̂ᵢ / Σᵢ wᵢ (eq. 8 per cell) over the blended cells,
         wᵢ = 1 − (dᵢ − d_near)/blend; none when a ray sees a nearest cell."""
         cs, sp, n_ir, two_pi = self._cell_m, self._spacing_rad, self._n_ir, 2.0 * math.pi
-        # the ray nearest each cell's bearing; unseen: it reads beyond the cell (oblique: beyond
-        # where it would meet a flat surface through the cell facing the robot, (d + R)/cos Δ − R
-        # for a ray Δ off the cell's bearing — a wall seen aslant is not a gap)
-        if self._oblique:  # beyond a flat surface through the cell that faces the robot
-            r0 = self._radius_m
-            unseen = []
-            for b, dk in zip(bearing, d, strict=True):
-                j = round(((b - yaw) % two_pi) / sp) % n_ir
-                off = math.remainder(b - yaw - j * sp, two_pi)
-                unseen.append(ranges[j] > (dk + r0) / math.cos(off) - r0 + cs)
-        else:
-            unseen = [
-                ranges[round(((b - yaw) % two_pi) / sp) % n_ir] > dk + cs
-                for b, dk in zip(bearing, d, strict=True)
-            ]
+        # the ray nearest each cell's bearing; unseen: it reads beyond the cell
+        unseen = [
+            ranges[round(((b - yaw) % two_pi) / sp) % n_ir] > dk + cs
+            for b, dk in zip(bearing, d, strict=True)
+        ]
         tie = d_near + 1e-9
         if not all(u for u, dk in zip(unseen, d, strict=True) if dk <= tie):
             # a ray sees a nearest obstacle: eq. 8 has it (as P9); every cell tied for nearest
