@@ -26,7 +26,7 @@ from pfoa.params import PFOAParams
 from pfoa.path_check import NoPathCheck, PathCheck, make_path_check
 from pfoa.peer_stage import PeerStage
 from pfoa.route import RouteLayer
-from pfoa.stopping import ExplicitLaw, StoppingCap
+from pfoa.stopping import TranslationLaw
 from pfoa.terms import ForceTerm
 from pfoa.terms.attraction import Attraction, RouteAttraction
 from pfoa.terms.damping import Damping
@@ -62,7 +62,7 @@ class Stages:
     valley: bool  # the FORCE ⇄ VALLEY machine runs (the paper's); False: FORCE only
     path: PathCheck | NoPathCheck
     steer: DirectSteering | RateLimitedSteering
-    translation: StoppingCap | ExplicitLaw  # velocity from the driving force (eq. 15)
+    translation: TranslationLaw  # velocity from the driving force (eq. 15), stopping cap or not
     lag: VelocityLag | NoLag
     command: CommandBuilder
     n_ir: int
@@ -131,17 +131,14 @@ def build_stages(p: PFOAParams) -> Stages:
         valley=st.valley,
         path=make_path_check(p, grid, hist),
         steer=steer,
-        translation=(
-            StoppingCap(
-                f.k_rep,
-                f.d0_m,
-                p.d_min_m,
-                m.max_speed_mps,
-                f.k_att * m.slowdown_radius_m,
-                p.robot.max_rim_accel_mps2,
-            )
-            if m.stopping_cap
-            else ExplicitLaw(m.max_speed_mps, f.k_att * m.slowdown_radius_m)
+        translation=TranslationLaw(
+            f.k_rep,
+            f.d0_m,
+            p.d_min_m,
+            m.max_speed_mps,
+            f.k_att * m.slowdown_radius_m,
+            p.robot.max_rim_accel_mps2,
+            capped=m.stopping_cap,
         ),
         lag=velocity_lag(m.velocity_smoothing_s),
         command=CommandBuilder(drive),

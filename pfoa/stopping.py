@@ -38,7 +38,7 @@ from collections.abc import Sequence
 from pfoa.context import StepContext
 from pfoa.forces import travel_velocity
 
-__all__ = ["ExplicitLaw", "StoppingCap", "ray_stiffness", "stopping_velocity"]
+__all__ = ["TranslationLaw", "ray_stiffness", "stopping_speed", "stopping_velocity"]
 
 
 def ray_stiffness(
@@ -99,10 +99,12 @@ def stopping_velocity(
     return out_x, out_y
 
 
-class StoppingCap:
-    """The translation law with the stopping cap over the IR rays' eq. 8 stiffness."""
+class TranslationLaw:
+    """The velocity from the driving force: the explicit law (:func:`pfoa.forces.travel_velocity`,
+    the paper's method), with the stopping cap over the IR rays' eq. 8 stiffness when
+    ``capped``."""
 
-    __slots__ = ("_accel", "_d0_m", "_d_min_m", "_full", "_k_rep", "_vmax")
+    __slots__ = ("_accel", "_capped", "_d0_m", "_d_min_m", "_full", "_k_rep", "_vmax")
 
     def __init__(
         self,
@@ -112,10 +114,12 @@ class StoppingCap:
         max_speed_mps: float,
         full_speed_force: float,
         accel_mps2: float,
+        *,
+        capped: bool,
     ) -> None:
         self._k_rep, self._d0_m, self._d_min_m = k_rep, d0_m, d_min_m
         self._vmax, self._full = max_speed_mps, full_speed_force
-        self._accel = accel_mps2
+        self._accel, self._capped = accel_mps2, capped
 
     def velocity(
         self,
@@ -132,7 +136,7 @@ class StoppingCap:
         when something moving is near — the force's zero then moves with it, and the explicit
         law's velocity is returned as it is (a capped back-off from a mover that closes in
         would be caught)."""
-        if not still:
+        if not (self._capped and still):
             return travel_velocity(fx, fy, self._vmax, self._full)
         kxx, kxy, kyy = ray_stiffness(
             ctx.ranges_m.tolist(), ctx.ray_x, ctx.ray_y, self._k_rep, self._d0_m, self._d_min_m
@@ -143,23 +147,3 @@ class StoppingCap:
             kxx, kxy, kyy = knn * ty * ty, -knn * tx * ty, knn * tx * tx
         k = (weight * kxx, weight * kxy, weight * kyy)
         return stopping_velocity(fx, fy, k, self._vmax, self._full, self._accel, ctx.dt_s)
-
-
-class ExplicitLaw:
-    """No stopping cap: :func:`pfoa.forces.travel_velocity` (the paper's method)."""
-
-    __slots__ = ("_full", "_vmax")
-
-    def __init__(self, max_speed_mps: float, full_speed_force: float) -> None:
-        self._vmax, self._full = max_speed_mps, full_speed_force
-
-    def velocity(
-        self,
-        ctx: StepContext,
-        fx: float,
-        fy: float,
-        weight: float,
-        along: tuple[float, float] | None,
-        still: bool = True,
-    ) -> tuple[float, float]:
-        return travel_velocity(fx, fy, self._vmax, self._full)
