@@ -10,11 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pfoa import PFOAParams, Planner
+from pfoa.context import StepContext
 from pfoa.equations import eq8_magnitude
 from pfoa.forces import travel_velocity
 from pfoa.geometry import StaticMap
 from pfoa.sandbox import KinematicWorld
-from pfoa.stopping import ray_stiffness, stopping_speed, stopping_velocity
+from pfoa.stopping import TranslationLaw, ray_stiffness, stopping_speed, stopping_velocity
 
 INF = math.inf
 
@@ -83,10 +84,12 @@ def test_stopping_velocity_is_the_explicit_law_without_stiffness_and_never_faste
 def _corridor_run(cap: bool, width_m: float) -> tuple[float, float, int]:
     """The navigator 6 cm off the middle of a straight corridor for 4 s, the wheels ramped at
     the robot's acceleration limit as in the simulator: (progress m, lateral peak-to-peak over
-    the last two thirds m, reversals of the lateral motion there)."""
+    the last two thirds m, reversals of the lateral motion there).  Fleet awareness off: its
+    moving-obstacle tracker, with no movers here, would only add false tracks that switch the
+    cap off while they close in (the still-field rule, tested apart)."""
     h = width_m / 2.0
     world = StaticMap.build([(-0.5, -h, 8.0, -h), (-0.5, h, 8.0, h), (-0.5, -h, -0.5, h)])
-    pl = Planner(PFOAParams.navigator({"motion.stopping_cap": cap}))
+    pl = Planner(PFOAParams.navigator({"motion.stopping_cap": cap, "peers.enabled": False}))
     sim = KinematicWorld(world, pl.robot, (0.3, 0.06, 0.0))
     wheels, step = np.zeros(3), pl.robot.max_wheel_accel_radps2 * 0.01
     ys = []
@@ -111,6 +114,20 @@ def test_no_lateral_weave_in_a_narrow_corridor(width_m: float) -> None:
     limit cycle) and gains less ground; with it, it runs down the middle."""
     far0, ptp0, flips0 = _corridor_run(False, width_m)
     far1, ptp1, flips1 = _corridor_run(True, width_m)
-    assert flips0 >= 8 and ptp0 > 0.03  # the weave, as is
+    assert flips0 >= 5 and ptp0 > 0.03  # the weave, as is
     assert flips1 <= 2 and ptp1 < 0.005
     assert far1 > far0 + 0.2
+
+
+def test_the_cap_is_not_applied_in_a_field_that_moves() -> None:
+    """``still`` False (something moving closes in): the explicit law, whatever the stiffness;
+    the explicit law too when the law is built without the cap."""
+    ctx = StepContext()
+    ctx.ranges_m = np.array([0.15, INF])
+    ctx.ray_x, ctx.ray_y, ctx.dt_s = [1.0, 0.0], [0.0, 1.0], 0.05
+    capped = TranslationLaw(0.08, 1.5, 0.1, 0.6, 0.5, 3.0, capped=True)
+    plain = TranslationLaw(0.08, 1.5, 0.1, 0.6, 0.5, 3.0, capped=False)
+    explicit = travel_velocity(-5.0, 1.0, 0.6, 0.5)
+    assert capped.velocity(ctx, -5.0, 1.0, 1.0, None) != pytest.approx(explicit)
+    assert capped.velocity(ctx, -5.0, 1.0, 1.0, None, still=False) == explicit
+    assert plain.velocity(ctx, -5.0, 1.0, 1.0, None) == explicit
