@@ -245,21 +245,14 @@ class PeerStage:
             if all(math.hypot(m[0] - qx, m[1] - qy) > qr + gate for qx, qy, _, _, qr in self._discs)
         )
 
-    def closing_within(
-        self, x_m: float, y_m: float, v_mps: tuple[float, float], t_s: float, reach_m: float
-    ) -> bool:
-        """Whether a peer or a moving IR obstacle (:meth:`_moving`) within ``reach_m`` of the
-        robot's surface (surface to surface) closes in on a robot moving at ``v_mps``: their
-        relative velocity points from it toward the robot."""
-        rad, vx, vy = self.radius_m, v_mps[0], v_mps[1]
-        for qx, qy, qvx, qvy, qr in (*self._discs, *self._moving(t_s)):
-            dx, dy = x_m - qx, y_m - qy
-            if (
-                math.hypot(dx, dy) - (rad + qr) <= reach_m
-                and (qvx - vx) * dx + (qvy - vy) * dy > 0.0
-            ):
-                return True
-        return False
+    def moving_within(self, x_m: float, y_m: float, t_s: float, reach_m: float) -> bool:
+        """Whether a peer or a moving IR obstacle (:meth:`_moving`) is within ``reach_m`` of the
+        robot's surface (surface to surface)."""
+        rad = self.radius_m
+        return any(
+            math.hypot(qx - x_m, qy - y_m) - (rad + qr) <= reach_m
+            for qx, qy, _, _, qr in (*self._discs, *self._moving(t_s))
+        )
 
     def velocity(
         self,

@@ -336,16 +336,11 @@ def test_grid_obstacles_equal_the_plain_loop(seed: int, n: int, x: float, y: flo
     assert stage.obstacles(x, y) == _plain_obstacles(stage, grid, x, y)
 
 
-def test_closing_within_by_hand() -> None:
-    """Robot at (0, 0), r = 0.2, moving at (0.3, 0); a peer at (1.5, 0), r = 0.2: surface gap
-    1.1 m.  Peer still: relative velocity (−0.3, 0) points toward the robot → closing (within
-    1.5 m; not within 1.0 m).  Peer moving with the robot at (0.3, 0): not closing; peer moving
-    away at (0.6, 0): not."""
+def test_moving_within_by_hand() -> None:
+    """Robot at (0, 0), r = 0.2; a peer at (1.5, 0), r = 0.2: surface gap 1.1 m — within 1.5 m,
+    not within 1.0 m; no peers: nothing."""
     stage = PeerStage(P, 0.2, 1.0)
-    assert not stage.closing_within(0.0, 0.0, (0.3, 0.0), 0.0, 1.5)  # no peers
+    assert not stage.moving_within(0.0, 0.0, 0.0, 1.5)
     stage.begin([Peer(1.5, 0.0, 0.0, 0.0, 0.2, 0.0)])
-    assert stage.closing_within(0.0, 0.0, (0.3, 0.0), 0.0, 1.5)
-    assert not stage.closing_within(0.0, 0.0, (0.3, 0.0), 0.0, 1.0)
-    for v in (0.3, 0.6):
-        stage.begin([Peer(1.5, 0.0, v, 0.0, 0.2, 0.0)])
-        assert not stage.closing_within(0.0, 0.0, (0.3, 0.0), 0.0, 1.5)
+    assert stage.moving_within(0.0, 0.0, 0.0, 1.5)
+    assert not stage.moving_within(0.0, 0.0, 0.0, 1.0)
