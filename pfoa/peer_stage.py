@@ -56,6 +56,7 @@ class PeerStage:
         "_occupied_cv",
         "_peers",
         "_sides",
+        "_still",
         "max_speed_mps",
         "params",
         "radius_m",
@@ -91,6 +92,7 @@ class PeerStage:
         self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
         self._disc_array: FloatArray = np.zeros((0, 5))
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
+        self._still: dict[str, float] = {}  # peer id → since when it has stood (parked_s)
         self._lag = velocity_lag(smoothing_s)
         self._movers = (
             MoverTracker(params.movers, self.radius_m, ir_max_range_m)
@@ -106,6 +108,7 @@ class PeerStage:
     def reset(self) -> None:
         """Forget the committed sides and the moving obstacles."""
         self._sides = {}
+        self._still = {}
         if self._movers is not None:
             self._movers.reset()
 
@@ -128,8 +131,8 @@ class PeerStage:
         """This step's usable peers."""
         return self._peers
 
-    def begin(self, peers: Sequence[Peer]) -> tuple[Peer, ...]:
-        """Start a step: keep the usable peers (in the given order)."""
+    def begin(self, peers: Sequence[Peer], t_s: float = 0.0) -> tuple[Peer, ...]:
+        """Start a step at ``t_s``: keep the usable peers (in the given order)."""
         if not peers and not self._peers:  # none now, none before: nothing to rebuild
             return self._peers
         params = self.params
@@ -137,9 +140,25 @@ class PeerStage:
         self._discs = tuple(
             (p.x_now_m, p.y_now_m, p.vx_mps, p.vy_mps, p.radius_m) for p in self._peers
         )
-        # the same as an array, (peers, 5), for the grid mask and forgetting
-        self._disc_array = np.array(self._discs, dtype=np.float64).reshape(-1, 5)
+        # the same as an array, (peers, 5), for the grid mask and forgetting: the parked
+        # peers left out (their hits and cells stay in the grid)
+        parked = self._parked(t_s) if params.parked_s > 0.0 else set()
+        self._disc_array = np.array(
+            [d for p, d in zip(self._peers, self._discs, strict=True) if p.id not in parked],
+            dtype=np.float64,
+        ).reshape(-1, 5)
         return self._peers
+
+    def _parked(self, t_s: float) -> set[str]:
+        """The ids of this step's peers that have stood (speed below ``parked_speed_mps``)
+        for at least ``parked_s``; the standing times are kept by id."""
+        params, still = self.params, self._still
+        now = {}
+        for p in self._peers:
+            if p.id and math.hypot(p.vx_mps, p.vy_mps) < params.parked_speed_mps:
+                now[p.id] = still.get(p.id, t_s)
+        self._still = now
+        return {k for k, since in now.items() if t_s - since >= params.parked_s}
 
     def explained_rays(
         self,
@@ -153,7 +172,7 @@ class PeerStage:
         radius + reading along the ray; :func:`pfoa.peers.explained_points` for all rays and
         peers at once).  ``None`` when
         there is no peer."""
-        if not self._peers:
+        if not self._disc_array.shape[0]:
             return None
         finite = np.isfinite(ranges_m)
         d = np.where(finite, ranges_m, 0.0)
@@ -170,7 +189,7 @@ class PeerStage:
         """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
         of :func:`pfoa.peers.body_cells`, for every peer at once; a grid not yet centred
         anywhere holds nothing to forget."""
-        if grid.center_cell is None or not self._peers:
+        if grid.center_cell is None or not self._disc_array.shape[0]:
             return
         cs = grid.cell_size_m
         disc = self._disc_array

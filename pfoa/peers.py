@@ -92,6 +92,11 @@ class PeerParams:
       ``smoothing_range_m`` of the robot's (not for a mover alone), for a planner without a
       lag of its own (the navigator): the layer plans from the last command, and an undelayed
       one swings from step to step in a crowd.
+    - ``parked_s``, ``parked_speed_mps``: a peer (with an id) whose published speed has stayed
+      below ``parked_speed_mps`` for ``parked_s`` is *parked* — a robot that has arrived and
+      stands on its goal: its hits and cells stay in the certainty grid like any standing
+      obstacle's (the route and eq. 8 go round it; the velocity layer still has its disc), and
+      it is handed back to the peer bookkeeping once it moves again.  ``parked_s`` 0: never.
     """
 
     enabled: bool = True
@@ -102,9 +107,13 @@ class PeerParams:
     movers: MoverParams = field(default_factory=MoverParams)
     smoothing_s: float = 0.3
     smoothing_range_m: float = 1.0
+    parked_s: float = 0.0
+    parked_speed_mps: float = 0.05
 
     def __post_init__(self) -> None:
-        require_finite(self, ("smoothing_s", "mask_margin_m"), strict=False)
+        require_finite(
+            self, ("smoothing_s", "mask_margin_m", "parked_s", "parked_speed_mps"), strict=False
+        )
         require_finite(self, ("max_age_s", "max_position_sigma_m"), strict=True)
 
 

@@ -210,7 +210,7 @@ class Planner:
         t = self._t
         u = s.ir_body * complex(math.cos(yaw), math.sin(yaw))  # field-frame ray directions
         seen = ranges  # the readings the force terms repel from (a peer's: the velocity layer's)
-        if s.peers is not None and s.peers.begin(peers):
+        if s.peers is not None and s.peers.begin(peers, t):
             explained = s.peers.explained_rays(ranges, x, y, u.real, u.imag)
             s.mapper.update(ranges, x, y, u, dt, t, explained)
             s.peers.forget(s.grid)

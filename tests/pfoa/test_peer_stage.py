@@ -334,3 +334,43 @@ def test_grid_obstacles_equal_the_plain_loop(seed: int, n: int, x: float, y: flo
     grid.add_points(np.r_[pts, pts.conj(), -pts], rng.uniform(0.0, 1.0, 3 * n))
     stage = PeerStage(P, 0.2, 0.6, grid, 0.1)
     assert stage.obstacles(x, y) == _plain_obstacles(stage, grid, x, y)
+
+
+def test_a_parked_peer_stays_in_the_grid_until_it_moves() -> None:
+    """``parked_s`` 1 s, ``parked_speed_mps`` 0.05: ray 0 reads 0.5 m, its hit (0.7, 0) on a
+    peer at (0.9, 0).  Standing (speed 0.03 m/s) since t = 0: its hits are explained at t = 0
+    and 0.95 s, not from t = 1.0 s on (parked: an obstacle for the grid), and its cells are
+    no longer forgotten; once it moves (0.2 m/s) it is a peer for the grid again at once, and
+    standing anew needs the full second again.  A peer without an id is never parked; the
+    velocity layer keeps every peer's disc throughout."""
+    stage = PeerStage(PeerParams(parked_s=1.0, parked_speed_mps=0.05), 0.2, 0.6)
+    ranges = np.array([0.5])
+    ux, uy = np.array([1.0]), np.array([0.0])
+    standing = Peer(0.9, 0.0, 0.03, 0.0, 0.2, 0.0, "b2")
+    moving = Peer(0.9, 0.0, 0.2, 0.0, 0.2, 0.0, "b2")
+
+    def explained(peer: Peer, t: float) -> bool:
+        stage.begin([peer], t)
+        got = stage.explained_rays(ranges, 0.0, 0.0, ux, uy)
+        return got is not None and bool(got[0])
+
+    assert [explained(standing, t) for t in (0.0, 0.5, 0.95, 1.0, 3.0)] == [
+        True, True, True, False, False,
+    ]  # fmt: skip
+    grid = CertaintyGrid(0.1, 64, 3.0)
+    grid.recenter(0.0, 0.0)
+    grid.add_points(np.array([0.75 + 0.05j]), np.array([2.0]))
+    stage.forget(grid)
+    assert grid.value_at(0.75, 0.05) == 2.0  # parked: its cells stay
+    assert stage.velocity(_ctx(), 0.6, 0.0) != (0.6, 0.0)  # its disc still counts
+    assert explained(moving, 3.05)
+    stage.forget(grid)
+    assert grid.value_at(0.75, 0.05) == 0.0
+    assert [explained(standing, t) for t in (3.1, 4.05, 4.15)] == [True, True, False]
+    anonymous = Peer(0.9, 0.0, 0.0, 0.0, 0.2, 0.0)
+    assert all(explained(anonymous, t) for t in (5.0, 7.0, 9.0))
+    off = PeerStage(PeerParams(), 0.2, 0.6)  # the default: parked_s 0, never
+    off.begin([standing], 0.0)
+    off.begin([standing], 50.0)
+    got = off.explained_rays(ranges, 0.0, 0.0, ux, uy)
+    assert got is not None and bool(got[0])
