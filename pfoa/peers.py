@@ -107,7 +107,7 @@ class PeerParams:
     movers: MoverParams = field(default_factory=MoverParams)
     smoothing_s: float = 0.3
     smoothing_range_m: float = 1.0
-    parked_s: float = 0.0
+    parked_s: float = 1.0
     parked_speed_mps: float = 0.05
 
     def __post_init__(self) -> None:
