@@ -21,7 +21,7 @@ from pfoa.orca import (
 )
 from sim.fleet_demo import min_gap_m, simulate_discs
 
-P = OrcaParams()  # τ = 1 s, ρ = ½, margin 0.1 m, band 0.1 m, range 3 m, turn ratio 1
+P = OrcaParams()  # τ = 1 s, ρ = ½, margin 0.15 m, band 0.1 m, range 3 m, turn ratio 1
 
 # ---------------------------------------------------------------------------- by hand
 
@@ -57,17 +57,22 @@ def test_overlap_half_plane_by_hand() -> None:
 
 
 def test_face_to_face_both_step_right_by_hand() -> None:
-    """Two robots (r = 0.2 m) at rest 1 m apart, each wanting 0.6 m/s at the other: R = 0.5;
-    keep right (+1) for both.  A's right of the line of centres ŝ = (0, −1); the turn adds
-    0.6·ŝ: v_pref = (0.6, −0.6).  Half-plane: w = −p/τ = (−1, 0), the cut-off: u = (0.5, 0),
-    q = (0.25, 0), x ≤ 0.25.  Nearest to v_pref on x = 0.25 within 0.6 m/s: y = −√(0.36 −
-    0.0625).  B: the mirror image."""
-    y = math.sqrt(0.36 - 0.0625)
+    """Two robots (r = 0.2 m) at rest 1 m apart, each wanting 0.6 m/s at the other: R = 0.2 +
+    0.2 + 0.15 = 0.55; keep right (+1) for both.  A's right of the line of centres ŝ = (0, −1);
+    the turn adds 0.6·ŝ: v_pref = (0.6, −0.6).  Half-plane: w = −p/τ = (−1, 0), the cut-off of
+    radius R/τ = 0.55: u = (|w| − R/τ, 0) = (0.45, 0), q = ½u = (0.225, 0), x ≤ 0.225.  Nearest
+    to v_pref on x = 0.225 within 0.6 m/s: y = −√(0.36 − 0.225²).  B: the mirror image.  With
+    the old margin 0.10 m (R = 0.5) the line was x ≤ 0.25: the margin moves it by ½·0.05/τ."""
+    y = math.sqrt(0.36 - 0.225**2)
     a = orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 0.6, 0.0, [(1.0, 0.0, 0.0, 0.0, 0.2)], P, 0.6, 0.05)
     b = orca_velocity(1.0, 0.0, 0.0, 0.0, 0.2, -0.6, 0.0, [(0.0, 0.0, 0.0, 0.0, 0.2)], P, 0.6, 0.05)
-    assert a[:3] == pytest.approx((0.25, -y, True))
-    assert b[:3] == pytest.approx((-0.25, y, True))
+    assert a[:3] == pytest.approx((0.225, -y, True))
+    assert b[:3] == pytest.approx((-0.225, y, True))
     assert a[3] == b[3] == (1,)
+    old = OrcaParams(margin_m=0.10)
+    peer = [(1.0, 0.0, 0.0, 0.0, 0.2)]
+    c = orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 0.6, 0.0, peer, old, 0.6, 0.05)
+    assert c[:2] == pytest.approx((0.25, -math.sqrt(0.36 - 0.0625)))
 
 
 def test_encounter_side_by_hand() -> None:
@@ -221,4 +226,4 @@ def test_plain_orca_is_the_rule_off() -> None:
         0.0, 0.0, 0.0, 0.0, 0.2, 0.6, 0.0, [(1.0, 0.0, 0.0, 0.0, 0.2)], off, 0.6, 0.05
     )
     assert got[3] == (0,)
-    assert got[:2] == pytest.approx((0.25, 0.0))  # the cut-off: brake only
+    assert got[:2] == pytest.approx((0.225, 0.0))  # the cut-off: brake only (R = 0.55)
