@@ -337,12 +337,12 @@ def test_grid_obstacles_equal_the_plain_loop(seed: int, n: int, x: float, y: flo
 
 
 def test_a_parked_peer_stays_in_the_grid_until_it_moves() -> None:
-    """``parked_s`` 1 s, ``parked_speed_mps`` 0.05: ray 0 reads 0.5 m, its hit (0.7, 0) on a
-    peer at (0.9, 0).  Standing (speed 0.03 m/s) since t = 0: its hits are explained at t = 0
-    and 0.95 s, not from t = 1.0 s on (parked: an obstacle for the grid), and its cells are
-    no longer forgotten; once it moves (0.2 m/s) it is a peer for the grid again at once, and
-    standing anew needs the full second again.  A peer without an id is never parked; the
-    velocity layer keeps every peer's disc throughout."""
+    """``parked_s`` 1 s, ``parked_speed_mps`` 0.05 (the defaults): ray 0 reads 0.5 m, its hit
+    (0.7, 0) on a peer at (0.9, 0).  Standing (speed 0.03 m/s) since t = 0: its hits are
+    explained at t = 0 and 0.95 s, not from t = 1.0 s on (parked: an obstacle for the grid),
+    and its cells are no longer forgotten; once it moves (0.2 m/s) it is a peer for the grid
+    again at once, and standing anew needs the full second again.  A peer without an id is
+    never parked; the velocity layer keeps every peer's disc throughout."""
     stage = PeerStage(PeerParams(parked_s=1.0, parked_speed_mps=0.05), 0.2, 0.6)
     ranges = np.array([0.5])
     ux, uy = np.array([1.0]), np.array([0.0])
@@ -369,7 +369,7 @@ def test_a_parked_peer_stays_in_the_grid_until_it_moves() -> None:
     assert [explained(standing, t) for t in (3.1, 4.05, 4.15)] == [True, True, False]
     anonymous = Peer(0.9, 0.0, 0.0, 0.0, 0.2, 0.0)
     assert all(explained(anonymous, t) for t in (5.0, 7.0, 9.0))
-    off = PeerStage(PeerParams(), 0.2, 0.6)  # the default: parked_s 0, never
+    off = PeerStage(PeerParams(parked_s=0.0), 0.2, 0.6)  # parked_s 0: never
     off.begin([standing], 0.0)
     off.begin([standing], 50.0)
     got = off.explained_rays(ranges, 0.0, 0.0, ux, uy)
