@@ -42,7 +42,13 @@ def test_without_the_velocity_lag_the_navigator_passes_the_trap_the_lag_holds() 
             robot=s.robot,
             world_map=world_map,
             # as measured when the lag left the navigator: without the moving-obstacle tracker
-            **{"motion.velocity_smoothing_s": 0.3, "peers.movers.enabled": False},
+            # and with the explicit translation law (the stopping cap, P14, lets even the
+            # lagged navigator through)
+            **{
+                "motion.velocity_smoothing_s": 0.3,
+                "peers.movers.enabled": False,
+                "motion.stopping_cap": False,
+            },
         )
 
     lag = run_inproc(sc, seed=4, graph=graph, planner_factory=with_lag)
