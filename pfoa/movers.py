@@ -206,11 +206,14 @@ class MoverTracker:
         self._ring_t: FloatArray = np.full(_RING, -math.inf)
         self._next = 0
         self._tracks: list[_Track] = []
+        # this step's hits that are moving or a live track's (x + iy): not a static obstacle
+        self.transient: ComplexArray = np.zeros(0, dtype=np.complex128)
 
     def reset(self) -> None:
         self._ring_t[:] = -math.inf
         self._next = 0
         self._tracks = []
+        self.transient = np.zeros(0, dtype=np.complex128)
 
     def update(
         self,
@@ -231,6 +234,7 @@ class MoverTracker:
         if skip is not None:
             use &= ~skip
         idx = np.flatnonzero(use)
+        self.transient = np.zeros(0, dtype=np.complex128)
         if idx.size or self._tracks:
             self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
             centres: list[tuple[float, float, bool]] = []
@@ -254,6 +258,8 @@ class MoverTracker:
                             moving[k] = m
                 centres = list(zip(cx, cy, moving, strict=True))
                 self._associate(t_s, centres, best)
+                keep = [k for k, (b, m) in enumerate(zip(best, moving, strict=True)) if m or b >= 0]
+                self.transient = h[keep]
             else:
                 self._associate(t_s, [], [])
         if self._ring.shape[2] != ranges_m.size:
