@@ -53,7 +53,6 @@ class PeerStage:
         "_grid",
         "_lag",
         "_movers",
-        "_moving_now",
         "_occupied_cv",
         "_peers",
         "_sides",
@@ -98,11 +97,6 @@ class PeerStage:
             if params.movers.enabled
             else None
         )
-        # the last step's moving obstacles, (time, discs): asked for by the route and the layer
-        self._moving_now: tuple[float, tuple[tuple[float, float, float, float, float], ...]] = (
-            math.nan,
-            (),
-        )
 
     @property
     def sides(self) -> dict[str, int]:
@@ -112,7 +106,6 @@ class PeerStage:
     def reset(self) -> None:
         """Forget the committed sides and the moving obstacles."""
         self._sides = {}
-        self._moving_now = (math.nan, ())
         if self._movers is not None:
             self._movers.reset()
 
@@ -239,23 +232,18 @@ class PeerStage:
             out.append((ex / d, ey / d, eg))
         return out
 
-    def moving(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
+    def _moving(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
         """The moving IR obstacles now (:meth:`pfoa.movers.MoverTracker.discs`), less those
         within a peer's radius + the tracker's gate of a peer: what moves there is the peer
-        (its hits beyond the mask, a pose estimate a little off).  Once per step (the route
-        stage and the velocity layer ask for the same)."""
+        (its hits beyond the mask, a pose estimate a little off)."""
         if self._movers is None:
             return ()
-        if self._moving_now[0] == t_s:
-            return self._moving_now[1]
         gate = self.params.movers.gate_m
-        out = tuple(
+        return tuple(
             m
             for m in self._movers.discs(t_s)
             if all(math.hypot(m[0] - qx, m[1] - qy) > qr + gate for qx, qy, _, _, qr in self._discs)
         )
-        self._moving_now = (t_s, out)
-        return out
 
     def transient_hits(self) -> npt.NDArray[np.complex128]:
         """This step's IR hits (x + iy) that the tracker took for a moving obstacle's: moving
@@ -280,7 +268,7 @@ class PeerStage:
         ``PeerParams.smoothing_range_m``, the preferred velocity first goes through the stage's
         velocity lag (``PeerParams.smoothing_s``, for a planner without its own; ``f_rep``: the
         step's F'_rep, the lag never delays backing off)."""
-        movers = self.moving(ctx.t_s)
+        movers = self._moving(ctx.t_s)
         if not self._discs and not movers:
             return pref_vx, pref_vy
         orca, mp = self.params.orca, self.params.movers

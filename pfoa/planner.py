@@ -226,9 +226,8 @@ class Planner:
             target = goal
         elif s.peers is None:
             target = s.route.target(s.grid, (x, y), goal, t)
-        else:  # what the peer stage takes for moving obstacles does not stay in the route's memory
-            movers, transient = s.peers.moving(t), s.peers.transient_hits()
-            target = s.route.target(s.grid, (x, y), goal, t, movers, transient)
+        else:  # what the peer stage takes for a moving obstacle's hits: not kept by the route
+            target = s.route.target(s.grid, (x, y), goal, t, s.peers.transient_hits())
         head = target if s.head_to_target else goal
         sweep, sweep_rate = ir_sweep(t, *s.sweep)
         hs = s.heading.update((x, y, yaw), head, sweep, sweep_rate)  # eqs. 1-6

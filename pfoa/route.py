@@ -10,9 +10,11 @@ a map of the scene:
   ``occupied_cv``).  A cell the window shows occupied is remembered; a remembered cell is
   forgotten only when the window shows it free within ``forget_radius_m`` of the robot (a mover
   that went away).  Cells never seen count as free.
-  A moving obstacle the robot tracks (a disc with a velocity, handed to :meth:`RouteLayer.target`)
-  is not remembered: its hits are left out and the cells under it are forgotten, so that it does
-  not leave a trail of occupied cells that the route detours round after it has gone.
+  A cell that only a moving obstacle's hits made occupied (hits the robot's own moving-obstacle
+  estimate took for one, handed to :meth:`RouteLayer.target`) is kept only ``mover_memory_s``
+  after its last such hit, and only while the window shows it occupied: a robot that publishes
+  no pose does not leave a trail of remembered cells that the route detours round after it has
+  gone.  A static hit there makes it a cell like any other.
 * **inflation**: a cell is blocked when an occupied cell's centre lies closer than the robot's
   radius + ``margin_m`` to its centre (kept incrementally: a count per cell, raised and lowered
   by a disc as cells become occupied and free).  Near the start and the goal only the radius
@@ -35,7 +37,6 @@ from __future__ import annotations
 import bisect
 import itertools
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,15 +87,14 @@ class RouteParams:
     forget_radius_m: float = 1.2  # a remembered cell the window shows free this near is forgotten
     forget_period_s: float = 0.25  # ... checked this often (new hits are remembered every step)
     memory_margin_cells: int = 32  # the field-cell memory grows by this beyond what it must hold
-    # moving obstacles the robot tracks (the peer stage's moving IR obstacles, handed to
-    # target()) are kept out of the memory: their hits are not remembered and the remembered
-    # cells under them are forgotten, within the disc's radius + mover_margin_m (False: a
-    # mover's trail stays in the memory until the window shows it free near the robot)
-    ignore_movers: bool = True
-    mover_margin_m: float = 0.10
+    # a cell remembered from hits taken for a moving obstacle's (handed to target(): the peer
+    # stage's moving IR obstacles) is kept only while its hits go on, mover_memory_s after the
+    # last one, and while the window shows it occupied (0: a moving obstacle's cells are kept
+    # like any other — its trail stays until the window shows it free near the robot)
+    mover_memory_s: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("enabled", "head_to_target", "pass_through", "ignore_movers"):
+        for name in ("enabled", "head_to_target", "pass_through"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"RouteParams.{name} must be a bool, got {getattr(self, name)!r}")
         positive = (
@@ -116,7 +116,7 @@ class RouteParams:
             "proximity_weight",
             "proximity_reach_m",
             "forget_period_s",
-            "mover_margin_m",
+            "mover_memory_s",
         )
         require_finite(self, non_negative, strict=False)
         if self.expansions_per_step < 1 or self.max_expansions < 1:
@@ -288,8 +288,8 @@ class RouteLayer:
         self._route_at: dict[tuple[int, int], int] = {}
         self._route_arc_list: list[float] = []
         self._new_cells: list[tuple[int, int]] = []  # cells that became occupied this call
-        # remembered field cells that only a moving obstacle's hits put there
-        self._fleeting: set[tuple[int, int]] = set()
+        # remembered field cells that only a moving obstacle's hits put there → last such hit
+        self._fleeting: dict[tuple[int, int], float] = {}
         self._forget_s = -math.inf  # when the forgetting was last checked
         self._s = 0.0  # progress along the route (m), monotone
         # (route left, time): the last time what remains of the route (whichever route) shrank
@@ -339,14 +339,12 @@ class RouteLayer:
         pose: tuple[float, float, float] | tuple[float, float],
         goal: tuple[float, float],
         time_s: float,
-        movers: Sequence[tuple[float, float, float, float, float]] = (),
         transient: npt.NDArray[np.complex128] | None = None,
     ) -> tuple[float, float]:
         """Update from ``grid``, replan if needed, and return the look-ahead point (x, y).
 
-        ``movers``: the moving obstacles tracked now, (x, y, vx, vy, radius); ``transient``:
-        this step's hits (x + iy) taken for a moving obstacle's — both kept out of the memory
-        (the module docstring)."""
+        ``transient``: this step's hits (x + iy) taken for a moving obstacle's, remembered
+        briefly (the module docstring)."""
         p = self.params
         x, y = float(pose[0]), float(pose[1])
         gx, gy = float(goal[0]), float(goal[1])
@@ -354,10 +352,7 @@ class RouteLayer:
             return gx, gy
         mem = self._memory(grid)
         self._ensure_box(mem, grid.cell_size_m, x, y, gx, gy)
-        if p.ignore_movers:
-            self._sync(mem, grid, time_s, movers, transient)
-        else:
-            self._sync(mem, grid, time_s)
+        self._sync(mem, grid, time_s, transient if p.mover_memory_s > 0.0 else None)
         if self._goal is None or math.hypot(gx - self._goal[0], gy - self._goal[1]) > 1e-3:
             self._goal = (gx, gy)
             self._best = (math.inf, time_s)
@@ -427,7 +422,6 @@ class RouteLayer:
         mem: _Memory,
         grid: CertaintyGrid,
         time_s: float,
-        movers: Sequence[tuple[float, float, float, float, float]] = (),
         transient: npt.NDArray[np.complex128] | None = None,
     ) -> None:
         """The window's occupied cells into the memory.
@@ -437,10 +431,10 @@ class RouteLayer:
         looked at.  A remembered cell is forgotten only when the window shows it free within
         ``forget_radius_m`` of the robot, where the rays see it (a mover that went away), looked
         at every ``forget_period_s``; farther away the memory keeps it, whatever the window's
-        forgetting (time decay, grazing rays) did to it.  The cells under a tracked moving
-        obstacle (``movers``) are neither remembered nor kept; a cell remembered from a hit taken
-        for a moving obstacle's (``transient``) is kept only while the window shows it occupied
-        (anywhere in the window), unless a later hit there is a static one.
+        forgetting (time decay, grazing rays) did to it.  A cell remembered from hits taken for
+        a moving obstacle's (``transient``) is kept ``mover_memory_s`` after the last of them and
+        while the window shows it occupied, checked with the forgetting; a later static hit
+        there makes it a cell like any other.
         """
         assert grid.center_cell is not None
         w = grid.window_cells
@@ -461,9 +455,6 @@ class RouteLayer:
         new = self._new_cells
         new.clear()
         cs = grid.cell_size_m
-        under = self._mover_cells(movers, cs, i0, j0, w) if movers else set()
-        for fi, fj in under:  # what the memory holds of a mover: forgotten
-            self._unmark(mem, fi, fj)
         moving: set[tuple[int, int]] = set()
         if transient is not None and transient.size:
             moving = set(
@@ -476,13 +467,13 @@ class RouteLayer:
         fleeting = self._fleeting
         for fi, fj in grid.take_hits():
             wi, wj = fi - i0, fj - j0
-            if 0 <= wi < w and 0 <= wj < w and cv[wi, wj] >= thr and (fi, fj) not in under:
+            if 0 <= wi < w and 0 <= wj < w and cv[wi, wj] >= thr:
                 i, j = fi - mem.oi, fj - mem.oj
                 if (fi, fj) in moving:
-                    if not occ[i, j]:
-                        fleeting.add((fi, fj))
+                    if not occ[i, j] or (fi, fj) in fleeting:
+                        fleeting[(fi, fj)] = time_s
                 else:
-                    fleeting.discard((fi, fj))  # a static hit: kept like any other
+                    fleeting.pop((fi, fj), None)  # a static hit: kept like any other
                 if not occ[i, j]:
                     occ[i, j] = True
                     mem.stamp(fi, fj, +1)
@@ -490,10 +481,11 @@ class RouteLayer:
         if time_s - self._forget_s < self.params.forget_period_s:
             return
         self._forget_s = time_s
-        if fleeting:  # a moving obstacle's cells: kept while the window shows them occupied
-            for fi, fj in list(fleeting):
+        if fleeting:  # a moving obstacle's cells: kept while recent and shown occupied
+            keep_s = time_s - self.params.mover_memory_s
+            for (fi, fj), hit_s in list(fleeting.items()):
                 wi, wj = fi - i0, fj - j0
-                if not (0 <= wi < w and 0 <= wj < w and cv[wi, wj] >= thr):
+                if hit_s < keep_s or not (0 <= wi < w and 0 <= wj < w and cv[wi, wj] >= thr):
                     self._unmark(mem, fi, fj)
         n = min(math.ceil(self.params.forget_radius_m / cs), h - 1)
         near = occ[a + h - n : a + h + n + 1, b + h - n : b + h + n + 1]
@@ -508,40 +500,15 @@ class RouteLayer:
         for i, j in zip((ii + a + h - n).tolist(), (jj + b + h - n).tolist(), strict=True):
             occ[i, j] = False
             mem.stamp(i + mem.oi, j + mem.oj, -1)
-            self._fleeting.discard((i + mem.oi, j + mem.oj))
+            self._fleeting.pop((i + mem.oi, j + mem.oj), None)
 
     def _unmark(self, mem: _Memory, fi: int, fj: int) -> None:
         """Forget remembered field cell (fi, fj) (nothing if it is not remembered)."""
         i, j = fi - mem.oi, fj - mem.oj
-        self._fleeting.discard((fi, fj))
+        self._fleeting.pop((fi, fj), None)
         if mem.occ[i, j]:
             mem.occ[i, j] = False
             mem.stamp(fi, fj, -1)
-
-    def _mover_cells(
-        self,
-        movers: Sequence[tuple[float, float, float, float, float]],
-        cs: float,
-        i0: int,
-        j0: int,
-        w: int,
-    ) -> set[tuple[int, int]]:
-        """The field cells of the window (origin cell (i0, j0), w × w) whose centre lies within
-        a mover's radius + ``mover_margin_m`` of its centre."""
-        out: set[tuple[int, int]] = set()
-        margin = self.params.mover_margin_m
-        for mx, my, _, _, mr in movers:
-            r = mr + margin
-            a0, a1 = max(math.floor((mx - r) / cs), i0), min(math.floor((mx + r) / cs), i0 + w - 1)
-            b0, b1 = max(math.floor((my - r) / cs), j0), min(math.floor((my + r) / cs), j0 + w - 1)
-            rr = r * r
-            for i in range(a0, a1 + 1):
-                dx = (i + 0.5) * cs - mx
-                for j in range(b0, b1 + 1):
-                    dy = (j + 0.5) * cs - my
-                    if dx * dx + dy * dy <= rr:
-                        out.add((i, j))
-        return out
 
     def _forget_disc(self, n: int, cs: float) -> BoolArray:
         if self._disc_cache is None or self._disc_cache.shape[0] != 2 * n + 1:

@@ -123,7 +123,7 @@ def test_a_static_multi_wall_run_hands_on_few_movers() -> None:
         cmd = planner.step(sim.ranges().tolist(), sim.pose, (9.5, 9.8), 0.05)
         sim.step(cmd.wheel_speeds, 0.05)
         steps += 1
-        with_disc += bool(stage.moving(planner._t))
+        with_disc += bool(stage._moving(planner._t))
     assert steps > 300
     assert with_disc < 0.15 * steps
 

@@ -479,46 +479,6 @@ def _remembered(layer: RouteLayer) -> int:
     return 0 if mem is None else int(mem.occ.sum())
 
 
-def test_a_tracked_mover_on_the_route_is_not_remembered() -> None:
-    """A disc seen on the straight route 1.5 m ahead: as a plain obstacle it blocks the route
-    (a replan round it) and stays in the memory; handed on as a tracked mover (its disc, centre
-    and radius) none of its cells are remembered and the route stands."""
-    for tracked in (False, True):
-        layer = RouteLayer(RouteParams(replan_period_s=0.0), robot_radius_m=0.2)
-        grid = make_grid()
-        _, t = settle(layer, grid, (0.0, 0.0), (3.0, 0.0))
-        _blob(grid, 1.5, 0.0, 0.2)
-        movers = ((1.5, 0.0, 0.0, 0.4, 0.2),) if tracked else ()
-        layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.05, movers)
-        if tracked:
-            assert _remembered(layer) == 0 and layer.plan_count == 1 and not layer.searching
-        else:
-            assert _remembered(layer) > 0 and layer.last_reason == "blocked"
-
-
-def test_the_memory_of_a_tracked_mover_is_forgotten_under_it() -> None:
-    """Cells remembered before the mover was tracked are forgotten once its disc covers them
-    (within its radius + ``mover_margin_m``), those elsewhere are kept."""
-    layer = RouteLayer(RouteParams(replan_period_s=0.0), robot_radius_m=0.2)
-    grid = make_grid()
-    _, t = settle(layer, grid, (0.0, 0.0), (3.0, 0.0))
-    _blob(grid, 1.5, 1.0, 0.2)
-    wall(grid, -1.0, -1.5, 1.0, -1.5)
-    layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.05)
-    both = _remembered(layer)
-    layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.1)
-    assert _remembered(layer) == both
-    layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.15, ((1.5, 1.0, 0.3, 0.0, 0.2),))
-    kept = _remembered(layer)
-    assert 0 < kept < both
-    # the wall's cells are what is left: all farther than 0.3 m from the disc's centre
-    mem = layer._mem
-    assert mem is not None
-    ii, jj = np.nonzero(mem.occ)
-    cx, cy = (ii + mem.oi + 0.5) * CELL, (jj + mem.oj + 0.5) * CELL
-    assert np.all(np.hypot(cx - 1.5, cy - 1.0) > 0.3) and np.all(cy < -1.0)
-
-
 def test_a_moving_obstacles_cells_are_kept_only_while_the_window_shows_them() -> None:
     """Hits taken for a moving obstacle's (``transient``) 2.5 m from the robot — beyond
     ``forget_radius_m`` — are remembered; once the window no longer holds them (cleared by
@@ -529,7 +489,7 @@ def test_a_moving_obstacles_cells_are_kept_only_while_the_window_shows_them() ->
         grid = make_grid()
         _, t = settle(layer, grid, (0.0, 0.0), (3.0, 0.0))
         pts = _blob(grid, 0.0, 2.5, 0.2)
-        layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.05, (), pts if moving else None)
+        layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.05, pts if moving else None)
         n = _remembered(layer)
         assert n > 0
         grid.scale_points(pts, 0.0)  # the window forgets them
@@ -545,7 +505,7 @@ def test_a_static_hit_makes_a_moving_obstacles_cell_a_lasting_one() -> None:
     grid = make_grid()
     _, t = settle(layer, grid, (0.0, 0.0), (3.0, 0.0))
     pts = _blob(grid, 0.0, 2.5, 0.2)
-    layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.05, (), pts)
+    layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.05, pts)
     n = _remembered(layer)
     grid.add_points(pts, np.ones(pts.size))  # hit again, now as static hits
     layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.1)
@@ -553,3 +513,26 @@ def test_a_static_hit_makes_a_moving_obstacles_cell_a_lasting_one() -> None:
     for k in range(3, 10):
         layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.05 * k)
     assert _remembered(layer) == n
+
+
+def test_a_moving_obstacles_cells_last_mover_memory_s_after_their_last_hit() -> None:
+    """Hits taken for a moving obstacle's that the window still shows (the grid has not
+    forgotten them) are kept ``mover_memory_s`` (1 s) after their last hit, no longer: hit again
+    at 0.5 s they are there at 1.3 s, gone by 1.8 s; static hits stay."""
+    for moving in (False, True):
+        layer = RouteLayer(RouteParams(replan_period_s=0.0), robot_radius_m=0.2)
+        grid = make_grid()
+        _, t = settle(layer, grid, (0.0, 0.0), (3.0, 0.0))
+        pts = _blob(grid, 0.0, 2.5, 0.2)
+        transient = pts if moving else None
+        layer.target(grid, (0.0, 0.0), (3.0, 0.0), t, transient)
+        n = _remembered(layer)
+        for k in range(1, 37):  # 0.05 … 1.8 s
+            if k == 10:  # at 0.5 s: hit again
+                grid.add_points(pts, np.ones(pts.size))
+                layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.05 * k, transient)
+            else:
+                layer.target(grid, (0.0, 0.0), (3.0, 0.0), t + 0.05 * k)
+            if k == 26:  # 1.3 s: 0.8 s after the last hit
+                assert _remembered(layer) == n
+        assert _remembered(layer) == (0 if moving else n)
