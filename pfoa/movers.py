@@ -206,7 +206,7 @@ class MoverTracker:
         self._ring_t: FloatArray = np.full(_RING, -math.inf)
         self._next = 0
         self._tracks: list[_Track] = []
-        # this step's hits that are moving or a live track's (x + iy): not a static obstacle
+        # this step's hits (x + iy) that are moving or a handed-on track's: not a static obstacle
         self.transient: ComplexArray = np.zeros(0, dtype=np.complex128)
 
     def reset(self) -> None:
@@ -258,7 +258,18 @@ class MoverTracker:
                             moving[k] = m
                 centres = list(zip(cx, cy, moving, strict=True))
                 self._associate(t_s, centres, best)
-                keep = [k for k, (b, m) in enumerate(zip(best, moving, strict=True)) if m or b >= 0]
+                # moving hits, and hits of a track handed on (discs' rule: fed a moving hit of
+                # late, and fast enough); a track only standing hits feed keeps them static
+                live = [
+                    tr.moved_s >= t_s - p.timeout_s
+                    and math.hypot(tr.vx_mps, tr.vy_mps) >= p.min_speed_mps
+                    for tr in self._tracks
+                ]
+                keep = [
+                    k
+                    for k, (b, m) in enumerate(zip(best, moving, strict=True))
+                    if m or (b >= 0 and live[b])
+                ]
                 self.transient = h[keep]
             else:
                 self._associate(t_s, [], [])
