@@ -206,14 +206,11 @@ class MoverTracker:
         self._ring_t: FloatArray = np.full(_RING, -math.inf)
         self._next = 0
         self._tracks: list[_Track] = []
-        # this step's hits (x + iy) that are moving or a handed-on track's: not a static obstacle
-        self.transient: ComplexArray = np.zeros(0, dtype=np.complex128)
 
     def reset(self) -> None:
         self._ring_t[:] = -math.inf
         self._next = 0
         self._tracks = []
-        self.transient = np.zeros(0, dtype=np.complex128)
 
     def update(
         self,
@@ -234,7 +231,6 @@ class MoverTracker:
         if skip is not None:
             use &= ~skip
         idx = np.flatnonzero(use)
-        self.transient = np.zeros(0, dtype=np.complex128)
         if idx.size or self._tracks:
             self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
             centres: list[tuple[float, float, bool]] = []
@@ -258,19 +254,6 @@ class MoverTracker:
                             moving[k] = m
                 centres = list(zip(cx, cy, moving, strict=True))
                 self._associate(t_s, centres, best)
-                # moving hits, and hits of a track handed on (discs' rule: fed a moving hit of
-                # late, and fast enough); a track only standing hits feed keeps them static
-                live = [
-                    tr.moved_s >= t_s - p.timeout_s
-                    and math.hypot(tr.vx_mps, tr.vy_mps) >= p.min_speed_mps
-                    for tr in self._tracks
-                ]
-                keep = [
-                    k
-                    for k, (b, m) in enumerate(zip(best, moving, strict=True))
-                    if m or (b >= 0 and live[b])
-                ]
-                self.transient = h[keep]
             else:
                 self._associate(t_s, [], [])
         if self._ring.shape[2] != ranges_m.size:

@@ -245,13 +245,6 @@ class PeerStage:
             if all(math.hypot(m[0] - qx, m[1] - qy) > qr + gate for qx, qy, _, _, qr in self._discs)
         )
 
-    def transient_hits(self) -> npt.NDArray[np.complex128]:
-        """This step's IR hits (x + iy) that the tracker took for a moving obstacle's: moving
-        hits and hits near a live track (:attr:`pfoa.movers.MoverTracker.transient`)."""
-        if self._movers is None:
-            return np.zeros(0, dtype=np.complex128)
-        return self._movers.transient
-
     def velocity(
         self,
         ctx: StepContext,

@@ -10,11 +10,6 @@ a map of the scene:
   ``occupied_cv``).  A cell the window shows occupied is remembered; a remembered cell is
   forgotten only when the window shows it free within ``forget_radius_m`` of the robot (a mover
   that went away).  Cells never seen count as free.
-  A cell that only a moving obstacle's hits made occupied (hits the robot's own moving-obstacle
-  estimate took for one, handed to :meth:`RouteLayer.target`) is kept only ``mover_memory_s``
-  after its last such hit, and only while the window shows it occupied: a robot that publishes
-  no pose does not leave a trail of remembered cells that the route detours round after it has
-  gone.  A static hit there makes it a cell like any other.
 * **inflation**: a cell is blocked when an occupied cell's centre lies closer than the robot's
   radius + ``margin_m`` to its centre (kept incrementally: a count per cell, raised and lowered
   by a disc as cells become occupied and free).  Near the start and the goal only the radius
@@ -87,11 +82,6 @@ class RouteParams:
     forget_radius_m: float = 1.2  # a remembered cell the window shows free this near is forgotten
     forget_period_s: float = 0.25  # ... checked this often (new hits are remembered every step)
     memory_margin_cells: int = 32  # the field-cell memory grows by this beyond what it must hold
-    # a cell remembered from hits taken for a moving obstacle's (handed to target(): the peer
-    # stage's moving IR obstacles) is kept only while its hits go on, mover_memory_s after the
-    # last one, and while the window shows it occupied (0: a moving obstacle's cells are kept
-    # like any other — its trail stays until the window shows it free near the robot)
-    mover_memory_s: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("enabled", "head_to_target", "pass_through"):
@@ -116,7 +106,6 @@ class RouteParams:
             "proximity_weight",
             "proximity_reach_m",
             "forget_period_s",
-            "mover_memory_s",
         )
         require_finite(self, non_negative, strict=False)
         if self.expansions_per_step < 1 or self.max_expansions < 1:
@@ -288,8 +277,6 @@ class RouteLayer:
         self._route_at: dict[tuple[int, int], int] = {}
         self._route_arc_list: list[float] = []
         self._new_cells: list[tuple[int, int]] = []  # cells that became occupied this call
-        # remembered field cells that only a moving obstacle's hits put there → last such hit
-        self._fleeting: dict[tuple[int, int], float] = {}
         self._forget_s = -math.inf  # when the forgetting was last checked
         self._s = 0.0  # progress along the route (m), monotone
         # (route left, time): the last time what remains of the route (whichever route) shrank
@@ -339,12 +326,8 @@ class RouteLayer:
         pose: tuple[float, float, float] | tuple[float, float],
         goal: tuple[float, float],
         time_s: float,
-        transient: npt.NDArray[np.complex128] | None = None,
     ) -> tuple[float, float]:
-        """Update from ``grid``, replan if needed, and return the look-ahead point (x, y).
-
-        ``transient``: this step's hits (x + iy) taken for a moving obstacle's, remembered
-        briefly (the module docstring)."""
+        """Update from ``grid``, replan if needed, and return the look-ahead point (x, y)."""
         p = self.params
         x, y = float(pose[0]), float(pose[1])
         gx, gy = float(goal[0]), float(goal[1])
@@ -352,7 +335,7 @@ class RouteLayer:
             return gx, gy
         mem = self._memory(grid)
         self._ensure_box(mem, grid.cell_size_m, x, y, gx, gy)
-        self._sync(mem, grid, time_s, transient if p.mover_memory_s > 0.0 else None)
+        self._sync(mem, grid, time_s)
         if self._goal is None or math.hypot(gx - self._goal[0], gy - self._goal[1]) > 1e-3:
             self._goal = (gx, gy)
             self._best = (math.inf, time_s)
@@ -417,13 +400,7 @@ class RouteLayer:
         j1 = math.floor((hy + pad) / cs) + 1
         mem.cover(i0, j0, i1, j1)
 
-    def _sync(
-        self,
-        mem: _Memory,
-        grid: CertaintyGrid,
-        time_s: float,
-        transient: npt.NDArray[np.complex128] | None = None,
-    ) -> None:
+    def _sync(self, mem: _Memory, grid: CertaintyGrid, time_s: float) -> None:
         """The window's occupied cells into the memory.
 
         A cell the window shows occupied is remembered: a cell becomes occupied only where a ray
@@ -431,10 +408,7 @@ class RouteLayer:
         looked at.  A remembered cell is forgotten only when the window shows it free within
         ``forget_radius_m`` of the robot, where the rays see it (a mover that went away), looked
         at every ``forget_period_s``; farther away the memory keeps it, whatever the window's
-        forgetting (time decay, grazing rays) did to it.  A cell remembered from hits taken for
-        a moving obstacle's (``transient``) is kept ``mover_memory_s`` after the last of them and
-        while the window shows it occupied, checked with the forgetting; a later static hit
-        there makes it a cell like any other.
+        forgetting (time decay, grazing rays) did to it.
         """
         assert grid.center_cell is not None
         w = grid.window_cells
@@ -454,26 +428,10 @@ class RouteLayer:
         i0, j0 = ci - h, cj - h  # the window's origin cell
         new = self._new_cells
         new.clear()
-        cs = grid.cell_size_m
-        moving: set[tuple[int, int]] = set()
-        if transient is not None and transient.size:
-            moving = set(
-                zip(
-                    np.floor(transient.real / cs).astype(np.intp).tolist(),
-                    np.floor(transient.imag / cs).astype(np.intp).tolist(),
-                    strict=True,
-                )
-            )
-        fleeting = self._fleeting
         for fi, fj in grid.take_hits():
             wi, wj = fi - i0, fj - j0
             if 0 <= wi < w and 0 <= wj < w and cv[wi, wj] >= thr:
                 i, j = fi - mem.oi, fj - mem.oj
-                if (fi, fj) in moving:
-                    if not occ[i, j] or (fi, fj) in fleeting:
-                        fleeting[(fi, fj)] = time_s
-                else:
-                    fleeting.pop((fi, fj), None)  # a static hit: kept like any other
                 if not occ[i, j]:
                     occ[i, j] = True
                     mem.stamp(fi, fj, +1)
@@ -481,12 +439,7 @@ class RouteLayer:
         if time_s - self._forget_s < self.params.forget_period_s:
             return
         self._forget_s = time_s
-        if fleeting:  # a moving obstacle's cells: kept while recent and shown occupied
-            keep_s = time_s - self.params.mover_memory_s
-            for (fi, fj), hit_s in list(fleeting.items()):
-                wi, wj = fi - i0, fj - j0
-                if hit_s < keep_s or not (0 <= wi < w and 0 <= wj < w and cv[wi, wj] >= thr):
-                    self._unmark(mem, fi, fj)
+        cs = grid.cell_size_m
         n = min(math.ceil(self.params.forget_radius_m / cs), h - 1)
         near = occ[a + h - n : a + h + n + 1, b + h - n : b + h + n + 1]
         if not near.any():
@@ -500,15 +453,6 @@ class RouteLayer:
         for i, j in zip((ii + a + h - n).tolist(), (jj + b + h - n).tolist(), strict=True):
             occ[i, j] = False
             mem.stamp(i + mem.oi, j + mem.oj, -1)
-            self._fleeting.pop((i + mem.oi, j + mem.oj), None)
-
-    def _unmark(self, mem: _Memory, fi: int, fj: int) -> None:
-        """Forget remembered field cell (fi, fj) (nothing if it is not remembered)."""
-        i, j = fi - mem.oi, fj - mem.oj
-        self._fleeting.pop((fi, fj), None)
-        if mem.occ[i, j]:
-            mem.occ[i, j] = False
-            mem.stamp(fi, fj, -1)
 
     def _forget_disc(self, n: int, cs: float) -> BoolArray:
         if self._disc_cache is None or self._disc_cache.shape[0] != 2 * n + 1:

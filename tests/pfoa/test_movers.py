@@ -86,32 +86,6 @@ def test_an_approaching_disc_is_tracked_with_its_velocity() -> None:
     assert got[3] == pytest.approx(0.0, abs=1e-9)
 
 
-def test_the_transient_hits_are_the_approaching_discs_not_a_standing_ones() -> None:
-    """``MoverTracker.transient``: the step's hits taken for a moving obstacle's.  The disc
-    driving at the robot (as above) is seen on ray 0 at s_k = 1.6 − 0.3·t_k m from the rim
-    (t_k = 0.05·(k + 1)).  An earlier step j passed the hit when s_j ≥ s_k + 0.10, i.e. k − j ≥
-    7; two passes are needed, so from step 8 on (s = 1.465 m, within ``reach_m``; 2 passes of 8
-    looks ≥ 0.25 × 8) each step's hit, at (2.0 − 0.3·t − 0.2, 0), is one — then also the
-    track's; before, none.  A standing disc's hits never are."""
-    ux, uy = _rays()
-    tr = MoverTracker(P, 0.2, 2.0)
-    for k in range(14):
-        t = 0.05 * (k + 1)
-        ranges = _disc_ranges(0.0, 0.0, ux, uy, 2.0 - 0.3 * t, 0.0, 0.2)
-        tr.update(t, ranges, 0.0, 0.0, ux + 1j * uy)
-        if k < 8:
-            assert tr.transient.size == 0
-        else:
-            assert tr.transient.tolist() == [
-                pytest.approx(complex(2.0 - 0.3 * t - 0.2, 0.0), abs=1e-9)
-            ]
-    tr.reset()
-    for k in range(30):
-        ranges = _disc_ranges(0.0, 0.0, ux, uy, 1.0, 0.3, 0.2)
-        tr.update(0.05 * (k + 1), ranges, 0.0, 0.0, ux + 1j * uy)
-        assert tr.transient.size == 0
-
-
 def test_a_static_disc_and_a_robot_driving_at_a_wall_make_no_track() -> None:
     ux, uy = _rays()
     tr = MoverTracker(P, 0.2, 2.0)
