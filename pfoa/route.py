@@ -87,6 +87,9 @@ class RouteParams:
     # taken to continue this far beyond it (a virtual occupied cell, refreshed at every search
     # start): the rays, 40° apart, miss a thin wall's end approached end-on (0: off)
     end_extension_m: float = 0.0
+    # a cell no ray has passed through (unknown) costs this much more to cross than one seen
+    # free (the route prefers explored free space when the costs are near; 0: off)
+    unknown_cost: float = 0.0
     forget_radius_m: float = 1.2  # a remembered cell the window shows free this near is forgotten
     forget_period_s: float = 0.25  # ... checked this often (new hits are remembered every step)
     # ... and only when a ray of the last forget_period_s passed through it: its line within
@@ -124,6 +127,7 @@ class RouteParams:
             "forget_lateral_m",
             "forget_beyond_m",
             "end_extension_m",
+            "unknown_cost",
         )
         require_finite(self, non_negative, strict=False)
         if self.expansions_per_step < 1 or self.max_expansions < 1:
@@ -175,6 +179,7 @@ class _Memory:
         "pending",
         "prox",
         "r",
+        "seen",
         "win_asked",
     )
 
@@ -197,6 +202,7 @@ class _Memory:
         self.margin = margin
         self.oi = self.oj = 0
         self.occ: BoolArray = np.zeros((0, 0), dtype=bool)  # seen occupied (memory)
+        self.seen: BoolArray = np.zeros((0, 0), dtype=bool)  # a ray passed through (seen free)
         self.infl: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within inflation
         self.body: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within the radius
         self.prox: FloatArray = np.zeros((0, 0))  # proximity to occupied cells (weighted)
@@ -221,7 +227,7 @@ class _Memory:
         ni, nj = i0 - m, j0 - m
         shape = (i1 - i0 + 2 * m, j1 - j0 + 2 * m)
         a, b = self.oi - ni, self.oj - nj
-        for name in ("occ", "infl", "body", "prox"):
+        for name in ("occ", "seen", "infl", "body", "prox"):
             old = getattr(self, name)
             new = np.zeros(shape, dtype=old.dtype)
             new[a : a + nx, b : b + ny] = old
@@ -373,7 +379,7 @@ class RouteLayer:
             return gx, gy
         mem = self._memory(grid)
         self._ensure_box(mem, grid.cell_size_m, x, y, gx, gy)
-        if rays is not None and p.forget_lateral_m > 0.0:
+        if rays is not None and (p.forget_lateral_m > 0.0 or p.unknown_cost > 0.0):
             self._keep_rays(x, y, rays[0], rays[1])
         self._sync(mem, grid, time_s)
         if self._goal is None or math.hypot(gx - self._goal[0], gy - self._goal[1]) > 1e-3:
@@ -481,6 +487,8 @@ class RouteLayer:
         self._forget_s = time_s
         rays, self._rays = self._rays, []
         cs = grid.cell_size_m
+        if self.params.unknown_cost > 0.0 and rays:
+            self._mark_seen(mem, rays, cs)
         n = min(math.ceil(self.params.forget_radius_m / cs), h - 1)
         near = occ[a + h - n : a + h + n + 1, b + h - n : b + h + n + 1]
         if not near.any():
@@ -504,6 +512,20 @@ class RouteLayer:
         r0, cap = self.robot_radius_m, self.max_range_m
         for d, ux, uy in zip(ranges.tolist(), u.real.tolist(), u.imag.tolist(), strict=True):
             self._rays.append((x + r0 * ux, y + r0 * uy, ux, uy, min(d, cap)))
+
+    def _mark_seen(
+        self, mem: _Memory, rays: list[tuple[float, float, float, float, float]], cs: float
+    ) -> None:
+        """Mark the cells each ray passed through (half-cell samples up to a cell before its
+        reach) as seen free."""
+        ox, oy, ux, uy, reach = (np.array(c)[:, None] for c in zip(*rays, strict=True))
+        t = np.arange(0.0, self.max_range_m, 0.5 * cs)[None, :]
+        ok = t < reach - cs
+        fi = np.floor((ox + t * ux) / cs).astype(np.intp)[ok] - mem.oi
+        fj = np.floor((oy + t * uy) / cs).astype(np.intp)[ok] - mem.oj
+        nx, ny = mem.seen.shape
+        keep = (fi >= 0) & (fi < nx) & (fj >= 0) & (fj < ny)
+        mem.seen[fi[keep], fj[keep]] = True
 
     def _passed(
         self,
@@ -609,6 +631,10 @@ class RouteLayer:
         if w > 0.0:
             pos = np.maximum(prox, 0.0)
             cost = w * pos / (1.0 + pos)
+        uc = self.params.unknown_cost
+        if uc > 0.0:
+            unknown: FloatArray = np.where(mem.seen[box], 0.0, uc)
+            cost = unknown if cost is None else cost + unknown
         free: BoolArray = (body == 0) if relaxed else (counts == 0)
         for _, mi, mj in self._marks:
             ok = (mi >= i0) & (mi < i1) & (mj >= j0) & (mj < j1)
