@@ -463,3 +463,28 @@ def test_lookahead_box_test_equals_the_sample_loop_with_cells_anywhere(
         assert layer._lookahead(mem, CELL, x, y) == _lookahead_as_it_was(layer, x, y)
     finally:
         mem.infl, layer._s = kept, kept_s
+
+
+def _remembered(layer: RouteLayer, x: float, y: float) -> bool:
+    mem = layer._mem
+    assert mem is not None
+    return bool(mem.occ[math.floor(x / CELL) - mem.oi, math.floor(y / CELL) - mem.oj])
+
+
+@pytest.mark.parametrize("lateral", [0.0, 0.025])
+def test_a_cell_cleared_in_the_window_is_forgotten_only_where_a_ray_passed(lateral: float) -> None:
+    layer = RouteLayer(RouteParams(replan_period_s=0.0, forget_lateral_m=lateral))
+    grid = make_grid()
+    wall(grid, 0.65, -0.45, 0.65, 0.45)  # a wall 0.65 m ahead, within forget_radius_m
+    layer.target(grid, (0.0, 0.0), (2.5, 0.0), 0.0)
+    assert _remembered(layer, 0.65, 0.05) and _remembered(layer, 0.65, -0.35)
+    grid.cv.fill(0.0)  # the window forgot it (time decay, grazing rays)
+    # one ray along +x through the cell (0.65, 0.05) (its centre on the ray's line), nothing
+    # within its range: it reaches far beyond; no ray passes (0.65, -0.35)
+    ranges = np.array([math.inf])
+    u = np.array([1.0 + 0.05j]) / abs(1.0 + 0.05j)
+    y0 = 0.05 - 0.65 * u[0].imag / u[0].real  # the ray's line through the cell's centre
+    layer.target(grid, (0.0, y0), (2.5, 0.0), 1.0, (ranges, u))
+    assert not _remembered(layer, 0.65, 0.05)
+    # without a ray through it a cleared cell is kept (the switch on); forgotten (off)
+    assert _remembered(layer, 0.65, -0.35) == (lateral > 0.0)
