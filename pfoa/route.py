@@ -90,6 +90,7 @@ class RouteParams:
     # a cell no ray has passed through (unknown) costs this much more to cross than one seen
     # free (the route prefers explored free space when the costs are near; 0: off)
     unknown_cost: float = 0.5
+    unknown_near_only: bool = False  # ... only within the proximity reach of occupied cells
     forget_radius_m: float = 1.2  # a remembered cell the window shows free this near is forgotten
     forget_period_s: float = 0.25  # ... checked this often (new hits are remembered every step)
     # ... and only when a ray of the last forget_period_s passed through it: its line within
@@ -101,7 +102,7 @@ class RouteParams:
     memory_margin_cells: int = 32  # the field-cell memory grows by this beyond what it must hold
 
     def __post_init__(self) -> None:
-        for name in ("enabled", "head_to_target", "pass_through"):
+        for name in ("enabled", "head_to_target", "pass_through", "unknown_near_only"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"RouteParams.{name} must be a bool, got {getattr(self, name)!r}")
         positive = (
@@ -633,7 +634,10 @@ class RouteLayer:
             cost = w * pos / (1.0 + pos)
         uc = self.params.unknown_cost
         if uc > 0.0:
-            unknown: FloatArray = np.where(mem.seen[box], 0.0, uc)
+            unseen = ~mem.seen[box]
+            if self.params.unknown_near_only:
+                unseen &= prox > 0.0
+            unknown: FloatArray = np.where(unseen, uc, 0.0)
             cost = unknown if cost is None else cost + unknown
         free: BoolArray = (body == 0) if relaxed else (counts == 0)
         for _, mi, mj in self._marks:
