@@ -636,7 +636,7 @@ class RouteLayer:
         if uc > 0.0:
             unseen = ~mem.seen[box]
             if self.params.unknown_near_only:
-                unseen &= prox > 0.0
+                unseen &= prox > 1e-9
             unknown: FloatArray = np.where(unseen, uc, 0.0)
             cost = unknown if cost is None else cost + unknown
         free: BoolArray = (body == 0) if relaxed else (counts == 0)
