@@ -89,8 +89,8 @@ class RouteParams:
     end_extension_m: float = 0.0
     # a cell no ray has passed through (unknown) costs this much more to cross than one seen
     # free (the route prefers explored free space when the costs are near; 0: off)
-    unknown_cost: float = 0.5
-    unknown_near_only: bool = True  # ... only within the proximity reach of occupied cells
+    unknown_cost: float = 0.0
+    unknown_near_only: bool = False  # ... only within the proximity reach of occupied cells
     forget_radius_m: float = 1.2  # a remembered cell the window shows free this near is forgotten
     forget_period_s: float = 0.25  # ... checked this often (new hits are remembered every step)
     # ... and only when a ray of the last forget_period_s passed through it: its line within

@@ -488,3 +488,26 @@ def test_a_cell_cleared_in_the_window_is_forgotten_only_where_a_ray_passed(later
     assert not _remembered(layer, 0.65, 0.05)
     # without a ray through it a cleared cell is kept (the switch on); forgotten (off)
     assert _remembered(layer, 0.65, -0.35) == (lateral > 0.0)
+
+
+@pytest.mark.parametrize("seen_lower", [False, True])
+def test_unknown_cells_near_walls_cost_more_than_cells_seen_free(seen_lower: bool) -> None:
+    # a wall across x = 1.2 with two 1.0 m doors, the upper one a little nearer the straight
+    # line; rays (over 0.5 s) looked through the lower door only when ``seen_lower``
+    p = RouteParams(replan_period_s=0.0, unknown_cost=0.5, unknown_near_only=True)
+    layer = RouteLayer(p, robot_radius_m=0.2)
+    grid = make_grid()
+    for y0, y1 in ((-3.0, -1.7), (-0.7, 0.6), (1.6, 3.0)):
+        wall(grid, 1.2, y0, 1.2, y1)
+    ranges = np.full(9, math.inf)
+    ang = np.linspace(-0.95, -0.75, 9)  # through the lower door, y ∈ [-1.7, -0.7]
+    u = np.exp(1j * ang)
+    t = 0.0
+    for _ in range(12):
+        layer.target(grid, (0.0, 0.0), (2.5, 0.0), t, (ranges, u) if seen_lower else None)
+        t += 0.05
+    settle(layer, grid, (0.0, 0.0), (2.5, 0.0), t)
+    route = layer.route_cells
+    assert route is not None
+    crossing = route[np.argmin(np.abs(route[:, 0] - 1.25))]
+    assert (crossing[1] < 0.0) == seen_lower
