@@ -100,11 +100,7 @@ def build_stages(p: PFOAParams) -> Stages:
         if st.steer_rate_radps > 0.0
         else DirectSteering(h.sector_width_rad)
     )
-    route = (
-        RouteLayer(p.route, robot_radius_m=p.robot.radius_m, max_range_m=p.d_max_m)
-        if p.route.enabled
-        else None
-    )
+    route = RouteLayer(p.route, robot_radius_m=p.robot.radius_m) if p.route.enabled else None
     inflation_m = p.robot.radius_m + p.route.margin_m
     return Stages(
         heading=HeadingController(m.k_omega, m.max_omega_radps),

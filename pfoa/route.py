@@ -79,30 +79,12 @@ class RouteParams:
     expansions_per_step: int = 60  # A* node expansions per call (the search spreads over calls)
     max_expansions: int = 40_000  # a search expanding more gives up (no route: aim at the goal)
     heuristic_weight: float = 1.5  # weighted A*: the route is at most this × the shortest
-    # hysteresis: a replan's new route replaces the one followed only when it is cheaper than
-    # what remains of the old one (priced on the same map) by this fraction, or the old one is
-    # no longer free (blocked, avoided after a stall) or the robot strayed from it (0: always)
-    switch_fraction: float = 0.0
-    # a seen line's last cell (its other occupied cells within two cells all on one side) is
-    # taken to continue this far beyond it (a virtual occupied cell, refreshed at every search
-    # start): the rays, 40° apart, miss a thin wall's end approached end-on (0: off)
-    end_extension_m: float = 0.0
-    # a cell no ray has passed through (unknown) costs this much more to cross than one seen
-    # free (the route prefers explored free space when the costs are near; 0: off)
-    unknown_cost: float = 0.0
-    unknown_near_only: bool = False  # ... only within the proximity reach of occupied cells
     forget_radius_m: float = 1.2  # a remembered cell the window shows free this near is forgotten
     forget_period_s: float = 0.25  # ... checked this often (new hits are remembered every step)
-    # ... and only when a ray of the last forget_period_s passed through it: its line within
-    # forget_lateral_m of the cell's centre, reaching forget_beyond_m past it (a ray grazing a
-    # wall ends on it nearby); 0: the window's certainty alone decides (grazing rays and the
-    # time decay open holes in a wall driven along)
-    forget_lateral_m: float = 0.0
-    forget_beyond_m: float = 0.3
     memory_margin_cells: int = 32  # the field-cell memory grows by this beyond what it must hold
 
     def __post_init__(self) -> None:
-        for name in ("enabled", "head_to_target", "pass_through", "unknown_near_only"):
+        for name in ("enabled", "head_to_target", "pass_through"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"RouteParams.{name} must be a bool, got {getattr(self, name)!r}")
         positive = (
@@ -124,11 +106,6 @@ class RouteParams:
             "proximity_weight",
             "proximity_reach_m",
             "forget_period_s",
-            "switch_fraction",
-            "forget_lateral_m",
-            "forget_beyond_m",
-            "end_extension_m",
-            "unknown_cost",
         )
         require_finite(self, non_negative, strict=False)
         if self.expansions_per_step < 1 or self.max_expansions < 1:
@@ -180,7 +157,6 @@ class _Memory:
         "pending",
         "prox",
         "r",
-        "seen",
         "win_asked",
     )
 
@@ -203,7 +179,6 @@ class _Memory:
         self.margin = margin
         self.oi = self.oj = 0
         self.occ: BoolArray = np.zeros((0, 0), dtype=bool)  # seen occupied (memory)
-        self.seen: BoolArray = np.zeros((0, 0), dtype=bool)  # a ray passed through (seen free)
         self.infl: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within inflation
         self.body: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within the radius
         self.prox: FloatArray = np.zeros((0, 0))  # proximity to occupied cells (weighted)
@@ -228,7 +203,7 @@ class _Memory:
         ni, nj = i0 - m, j0 - m
         shape = (i1 - i0 + 2 * m, j1 - j0 + 2 * m)
         a, b = self.oi - ni, self.oj - nj
-        for name in ("occ", "seen", "infl", "body", "prox"):
+        for name in ("occ", "infl", "body", "prox"):
             old = getattr(self, name)
             new = np.zeros(shape, dtype=old.dtype)
             new[a : a + nx, b : b + ny] = old
@@ -270,19 +245,12 @@ class RouteLayer:
     only the :class:`~pfoa.grid.CertaintyGrid` it is given, with the pose and the goal.
     """
 
-    def __init__(
-        self,
-        params: RouteParams | None = None,
-        *,
-        robot_radius_m: float = 0.2,
-        max_range_m: float = 2.0,
-    ) -> None:
+    def __init__(self, params: RouteParams | None = None, *, robot_radius_m: float = 0.2) -> None:
         self.params = p = params if params is not None else RouteParams()
         if not (math.isfinite(robot_radius_m) and robot_radius_m > 0.0):
             raise ValueError(f"robot_radius_m must be finite and > 0, got {robot_radius_m!r}")
         self.robot_radius_m = float(robot_radius_m)
         self.inflation_m = self.robot_radius_m + p.margin_m
-        self.max_range_m = float(max_range_m)
         self._cell_m: float | None = None
         self._disc_cache: BoolArray | None = None
         self.reset()
@@ -310,9 +278,6 @@ class RouteLayer:
         self._route_arc_list: list[float] = []
         self._new_cells: list[tuple[int, int]] = []  # cells that became occupied this call
         self._forget_s = -math.inf  # when the forgetting was last checked
-        # the rays since the forgetting was last checked: (origin x, y, direction x, y, reach)
-        self._rays: list[tuple[float, float, float, float, float]] = []
-        self._ends: set[tuple[int, int]] = set()  # virtual cells stamped beyond lines' ends
         self._s = 0.0  # progress along the route (m), monotone
         # (route left, time): the last time what remains of the route (whichever route) shrank
         # by stall_progress_m; kept across replans, reset with the goal
@@ -322,16 +287,12 @@ class RouteLayer:
         self._search_counts: CountArray = np.zeros((0, 0), dtype=np.int32)
         self._search_relaxed = False  # the search uses the radius alone (the margin closed all)
         self._search_goal = (0.0, 0.0)
-        self._search_free: BoolArray = np.zeros((0, 0), dtype=bool)
-        self._search_cost: FloatArray | None = None
-        self._search_reason = ""
         self._pending = False  # a replan is wanted (started at the next call)
         self._last_plan_s = -math.inf
         self._marks: list[tuple[float, IntArray, IntArray]] = []  # (expiry, i, j) avoided cells
         self.plan_count = 0  # searches started since reset
         self.route_count = 0  # routes adopted since reset
         self.fail_count = 0  # searches that found no route since reset
-        self.kept_count = 0  # routes found but not adopted (the old one cheap enough) since reset
         self.last_reason = ""  # why the latest search was started
 
     @property
@@ -365,14 +326,8 @@ class RouteLayer:
         pose: tuple[float, float, float] | tuple[float, float],
         goal: tuple[float, float],
         time_s: float,
-        rays: tuple[FloatArray, npt.NDArray[np.complex128]] | None = None,
     ) -> tuple[float, float]:
-        """Update from ``grid``, replan if needed, and return the look-ahead point (x, y).
-
-        ``rays``: this step's readings (m from each sensor on the rim, inf: nothing within
-        range) and field-frame directions (complex); what the forgetting asks of a ray
-        (``forget_lateral_m``) is read from them.
-        """
+        """Update from ``grid``, replan if needed, and return the look-ahead point (x, y)."""
         p = self.params
         x, y = float(pose[0]), float(pose[1])
         gx, gy = float(goal[0]), float(goal[1])
@@ -380,8 +335,6 @@ class RouteLayer:
             return gx, gy
         mem = self._memory(grid)
         self._ensure_box(mem, grid.cell_size_m, x, y, gx, gy)
-        if rays is not None and (p.forget_lateral_m > 0.0 or p.unknown_cost > 0.0):
-            self._keep_rays(x, y, rays[0], rays[1])
         self._sync(mem, grid, time_s)
         if self._goal is None or math.hypot(gx - self._goal[0], gy - self._goal[1]) > 1e-3:
             self._goal = (gx, gy)
@@ -486,10 +439,7 @@ class RouteLayer:
         if time_s - self._forget_s < self.params.forget_period_s:
             return
         self._forget_s = time_s
-        rays, self._rays = self._rays, []
         cs = grid.cell_size_m
-        if self.params.unknown_cost > 0.0 and rays:
-            self._mark_seen(mem, rays, cs)
         n = min(math.ceil(self.params.forget_radius_m / cs), h - 1)
         near = occ[a + h - n : a + h + n + 1, b + h - n : b + h + n + 1]
         if not near.any():
@@ -497,62 +447,12 @@ class RouteLayer:
         gone = near & (grid.cv[h - n : h + n + 1, h - n : h + n + 1] < thr)
         gone &= self._forget_disc(n, cs)
         flat = np.flatnonzero(gone)
-        if self.params.forget_lateral_m > 0.0:
-            flat = self._passed(flat, rays, ci - n, cj - n, 2 * n + 1, cs)
         if flat.size == 0:
             return
         ii, jj = np.divmod(flat, 2 * n + 1)
         for i, j in zip((ii + a + h - n).tolist(), (jj + b + h - n).tolist(), strict=True):
             occ[i, j] = False
             mem.stamp(i + mem.oi, j + mem.oj, -1)
-
-    def _keep_rays(
-        self, x: float, y: float, ranges: FloatArray, u: npt.NDArray[np.complex128]
-    ) -> None:
-        """Keep this step's rays for the forgetting: origin on the rim, direction, reach."""
-        r0, cap = self.robot_radius_m, self.max_range_m
-        for d, ux, uy in zip(ranges.tolist(), u.real.tolist(), u.imag.tolist(), strict=True):
-            self._rays.append((x + r0 * ux, y + r0 * uy, ux, uy, min(d, cap)))
-
-    def _mark_seen(
-        self, mem: _Memory, rays: list[tuple[float, float, float, float, float]], cs: float
-    ) -> None:
-        """Mark the cells each ray passed through (half-cell samples up to a cell before its
-        reach) as seen free."""
-        ox, oy, ux, uy, reach = (np.array(c)[:, None] for c in zip(*rays, strict=True))
-        t = np.arange(0.0, self.max_range_m, 0.5 * cs)[None, :]
-        ok = t < reach - cs
-        fi = np.floor((ox + t * ux) / cs).astype(np.intp)[ok] - mem.oi
-        fj = np.floor((oy + t * uy) / cs).astype(np.intp)[ok] - mem.oj
-        nx, ny = mem.seen.shape
-        keep = (fi >= 0) & (fi < nx) & (fj >= 0) & (fj < ny)
-        mem.seen[fi[keep], fj[keep]] = True
-
-    def _passed(
-        self,
-        flat: IntArray,
-        rays: list[tuple[float, float, float, float, float]],
-        i0: int,
-        j0: int,
-        n: int,
-        cs: float,
-    ) -> IntArray:
-        """The cells (flat indices into the n × n block at field cell (i0, j0)) that a ray
-        passed through: the ray's line within ``forget_lateral_m`` of the cell's centre and
-        the ray reaching ``forget_beyond_m`` beyond it."""
-        if flat.size == 0 or not rays:
-            return flat[:0]
-        p = self.params
-        ii, jj = np.divmod(flat, n)
-        px = (ii + i0 + 0.5) * cs
-        py = (jj + j0 + 0.5) * cs
-        ox, oy, ux, uy, reach = (np.array(c)[:, None] for c in zip(*rays, strict=True))
-        ax, ay = px[None, :] - ox, py[None, :] - oy
-        t = ax * ux + ay * uy  # along each ray (rays × cells)
-        lat = np.abs(ax * uy - ay * ux)
-        ok = (t > 0.0) & (lat <= p.forget_lateral_m) & (t + p.forget_beyond_m <= reach)
-        out: IntArray = flat[ok.any(axis=0)]
-        return out
 
     def _forget_disc(self, n: int, cs: float) -> BoolArray:
         if self._disc_cache is None or self._disc_cache.shape[0] != 2 * n + 1:
@@ -632,13 +532,6 @@ class RouteLayer:
         if w > 0.0:
             pos = np.maximum(prox, 0.0)
             cost = w * pos / (1.0 + pos)
-        uc = self.params.unknown_cost
-        if uc > 0.0:
-            unseen = ~mem.seen[box]
-            if self.params.unknown_near_only:
-                unseen &= prox > 1e-9
-            unknown: FloatArray = np.where(unseen, uc, 0.0)
-            cost = unknown if cost is None else cost + unknown
         free: BoolArray = (body == 0) if relaxed else (counts == 0)
         for _, mi, mj in self._marks:
             ok = (mi >= i0) & (mi < i1) & (mj >= j0) & (mj < j1)
@@ -660,55 +553,6 @@ class RouteLayer:
         if 0 <= start[0] < free.shape[0] and 0 <= start[1] < free.shape[1]:
             free[start] = True
         return free, cost, counts, (i0, j0), start, goal
-
-    def _refresh_ends(self, mem: _Memory, cs: float, box: tuple[int, int, int, int]) -> None:
-        """Stamp a virtual occupied cell ``end_extension_m`` beyond each line end in ``box``
-        (and remove those of ends that are no longer ends there).
-
-        An occupied cell c is a line's end when at least two occupied cells lie within two
-        cells of it and their offsets d sum to |Σd| ≥ 0.7·Σ|d| (all on one side); the line
-        continues along −Σd/|Σd|.
-        """
-        i0, j0, i1, j1 = box
-        r = mem.r
-        nx, ny = mem.occ.shape
-        # the block read: the box and 2 cells round, within the memory
-        a0, b0 = max(i0 - 2 - mem.oi, 0), max(j0 - 2 - mem.oj, 0)
-        a1, b1 = min(i1 + 2 - mem.oi, nx), min(j1 + 2 - mem.oj, ny)
-        occ = mem.occ[a0:a1, b0:b1]
-        wanted: set[tuple[int, int]] = set()
-        if occ.shape[0] > 4 and occ.shape[1] > 4 and occ.any():
-            o = occ.astype(np.float64)
-            core = o[2:-2, 2:-2]
-            cnt = np.zeros_like(core)
-            sx = np.zeros_like(core)
-            sy = np.zeros_like(core)
-            ln = np.zeros_like(core)
-            for di in range(-2, 3):
-                for dj in range(-2, 3):
-                    if di == 0 and dj == 0:
-                        continue
-                    sh = o[2 + di : o.shape[0] - 2 + di, 2 + dj : o.shape[1] - 2 + dj]
-                    cnt += sh
-                    sx += di * sh
-                    sy += dj * sh
-                    ln += math.hypot(di, dj) * sh
-            norm = np.hypot(sx, sy)
-            end = (core > 0.0) & (cnt >= 2.0) & (norm >= 0.7 * ln)
-            e = self.params.end_extension_m / cs
-            for a, b in np.argwhere(end).tolist():
-                k = norm[a, b]
-                vi = a + 2 + a0 + mem.oi + round(-e * sx[a, b] / k)
-                vj = b + 2 + b0 + mem.oj + round(-e * sy[a, b] / k)
-                if r <= vi - mem.oi < nx - r and r <= vj - mem.oj < ny - r:
-                    wanted.add((vi, vj))
-        inside = {q for q in self._ends if i0 - 2 <= q[0] < i1 + 2 and j0 - 2 <= q[1] < j1 + 2}
-        for q in inside - wanted:
-            mem.stamp(q[0], q[1], -1)
-            self._ends.discard(q)
-        for q in wanted - self._ends:
-            mem.stamp(q[0], q[1], +1)
-            self._ends.add(q)
 
     def _box(
         self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float
@@ -742,8 +586,6 @@ class RouteLayer:
         self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, *, relaxed: bool
     ) -> None:
         p = self.params
-        if p.end_extension_m > 0.0:
-            self._refresh_ends(mem, cs, self._box(mem, cs, x, y, gx, gy))
         free, cost, counts, corner, start, goal = self._free_map(mem, cs, x, y, gx, gy, relaxed)
         self._search = GridAStar(
             free, start, goal, p.max_expansions, heuristic_weight=p.heuristic_weight, cost=cost
@@ -752,8 +594,6 @@ class RouteLayer:
         self._search_counts = counts
         self._search_relaxed = relaxed
         self._search_goal = (gx, gy)
-        self._search_free, self._search_cost = free, cost
-        self._search_reason = self.last_reason
         self.plan_count += 1
 
     def _advance(self, mem: _Memory, cs: float, x: float, y: float, time_s: float) -> None:
@@ -773,9 +613,6 @@ class RouteLayer:
                 self._pending = True
             else:
                 self._drop_route()
-            return
-        if self._keeps_old(res.cost_m, x, y):
-            self.kept_count += 1
             return
         cells = np.asarray(res.cells, dtype=np.intp).reshape(-1, 2)
         i0, j0 = self._search_box
@@ -803,42 +640,6 @@ class RouteLayer:
         if not math.isfinite(self._best[0]):
             self._best = (self._line.length_m - self._s, time_s)
         self.route_count += 1
-
-    def _keeps_old(self, new_cost: float, x: float, y: float) -> bool:
-        """Hysteresis: keep the route followed when it is still free on the search's map and
-        what remains of it costs at most ``new_cost`` / (1 − ``switch_fraction``), priced as the
-        search prices a path (cells; a move costs its length × (1 + cost of the cell entered)),
-        from the robot's cell.  The route's counts become the search's (its new reference for
-        the blocked check)."""
-        f = self.params.switch_fraction
-        if f <= 0.0 or self._line is None or self._search_reason == "deviation":
-            return False
-        ii, jj = self._route_idx
-        k0 = max(0, min(bisect.bisect_right(self._route_arc_list, self._s) - 1, ii.size - 1))
-        di = self._route_origin[0] - self._search_box[0]
-        dj = self._route_origin[1] - self._search_box[1]
-        ai, aj = ii[k0:] + di, jj[k0:] + dj
-        free = self._search_free
-        nx, ny = free.shape
-        if ai.size == 0 or ai.min() < 0 or aj.min() < 0 or ai.max() >= nx or aj.max() >= ny:
-            return False
-        if not free[ai, aj].all():
-            return False
-        assert self._cell_m is not None
-        cs = self._cell_m
-        si = math.floor(x / cs) - self._search_box[0]
-        sj = math.floor(y / cs) - self._search_box[1]
-        step = np.hypot(np.diff(ai, prepend=si), np.diff(aj, prepend=sj))
-        cost = self._search_cost
-        old = float((step * (1.0 + cost[ai, aj])).sum() if cost is not None else step.sum())
-        if new_cost < (1.0 - f) * old:
-            return False
-        self._route_counts = (
-            self._search_counts[ai, aj].copy()
-            if k0 == 0
-            else np.concatenate([self._route_counts[:k0], self._search_counts[ai, aj]])
-        )
-        return True
 
     # --- look-ahead ------------------------------------------------------------------
     def _project(self, x: float, y: float, from_s: float, window_m: float) -> tuple[float, float]:
