@@ -47,6 +47,7 @@ BoolArray = npt.NDArray[np.bool_]
 ComplexArray = npt.NDArray[np.complex128]
 
 _RING = 64  # steps of rays kept at most (the memory is ``memory_s``; 64 steps: 1.6 s at 40 Hz)
+_ROWS = 4 * _RING  # steps the memory's arrays hold before their last _RING move to the front
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,27 +137,64 @@ def _moving(
 ) -> BoolArray:
     """:func:`moving_hits` on complex points (x + iy; the rays' directions conjugated): with
     d = h − o, d·ū = s − iℓ' (s = d·û exactly as in the real form, |ℓ'| = ℓ), one product for
-    both."""
+    both.  The rays may come as any array (the tracker's: its memory's rays, flat); each hit
+    is tested against all of them (the counts do not depend on the rays' order)."""
     if h.size == 0 or o.size == 0:
         return np.zeros(h.shape, dtype=np.bool_)
-    # the rays may come as any array (the tracker's: steps × rays); each hit against all
-    axes = tuple(range(1, o.ndim + 1))
-    r = h.reshape(h.shape + (1,) * o.ndim) - o
-    r *= u_conj
+    m = o.size
+    r = h.reshape((*h.shape, 1)) - o.reshape(-1)  # hits × rays
+    r *= u_conj.reshape(-1)
     s = r.real
     b = params.beyond_m
-    looked = s > 0.0
-    looked &= np.abs(r.imag) <= params.lateral_m
-    lim = s - b
-    looked &= reach >= lim
-    passed = reach >= np.add(s, b, out=lim)
+    flags = np.empty((2, *r.shape), dtype=np.bool_)
+    looked, passed = flags[0], flags[1]
+    np.greater(s, 0.0, out=looked)
+    lim = np.abs(r.imag)
+    np.less_equal(lim, params.lateral_m, out=passed)
+    looked &= passed
+    reach = reach.reshape(-1)
+    np.subtract(s, b, out=lim)
+    np.greater_equal(reach, lim, out=passed)
+    looked &= passed
+    np.add(s, b, out=lim)
+    np.greater_equal(reach, lim, out=passed)
     passed &= looked
-    n_look = looked.sum(axis=axes)  # the counts (np.count_nonzero's, at half its overhead)
-    n_pass = passed.sum(axis=axes)
-    # passes ≥ min_passes and ≥ pass_fraction × looks, as one comparison (small integers)
-    need = np.maximum(params.pass_fraction * n_look, float(params.min_passes))
-    out: BoolArray = n_pass >= need
+    # both counts in one sum (np.count_nonzero's, at a fraction of its overhead); then passes ≥
+    # min_passes and ≥ pass_fraction × looks in Python (the same IEEE product and comparisons
+    # of small integers as numpy's)
+    counts = flags.reshape(2, -1, m).sum(axis=2).tolist()
+    frac, least = params.pass_fraction, float(params.min_passes)
+    out: BoolArray = np.array(
+        [p >= max(frac * k, least) for k, p in zip(counts[0], counts[1], strict=True)],
+        dtype=np.bool_,
+    ).reshape(h.shape)
     return out
+
+
+def _pairwise_sum(a: list[float]) -> float:
+    """numpy's sum of a float64 array of fewer than 16 elements (``np.add.reduce``: its
+    pairwise summation, which below 8 elements adds them in order from −0.0, and from 8 to
+    128 keeps eight partial sums and adds the remainder in order), from the identity 0.0."""
+    n = len(a)
+    if n < 8:
+        res = -0.0
+        for v in a:
+            res += v
+        return 0.0 + res
+    r0, r1, r2, r3, r4, r5, r6, r7 = a[:8]  # n < 16: one block of eight, then the rest
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for v in a[8:]:
+        res += v
+    return 0.0 + res
+
+
+def _dot(a: list[float], b: list[float]) -> float:
+    """``a @ b`` of two float64 vectors of fewer than 16 elements as numpy computes it here (the
+    BLAS dot's scalar loop below its 16-element blocks: products added in order from 0.0)."""
+    d = 0.0
+    for x, y in zip(a, b, strict=True):
+        d += x * y
+    return d
 
 
 @dataclass
@@ -181,15 +219,27 @@ class _Track:
         if self.t_s[-1] - self.t_s[0] < params.min_span_s:  # (float64 either way)
             self.vx_mps = self.vy_mps = 0.0
             return
-        t = np.asarray(self.t_s)
-        tc = t - t.mean()
-        den = float(tc @ tc)
-        vx = float(tc @ np.asarray(self.x_m)) / den
-        vy = float(tc @ np.asarray(self.y_m)) / den
+        vx, vy = _slope(self.t_s, self.x_m, self.y_m)
         speed = math.hypot(vx, vy)
         if speed > params.max_speed_mps:
             vx, vy = vx * params.max_speed_mps / speed, vy * params.max_speed_mps / speed
         self.vx_mps, self.vy_mps = vx, vy
+
+
+def _slope(t_s: list[float], x_m: list[float], y_m: list[float]) -> tuple[float, float]:
+    """The least-squares slopes of x and y over t: with t_c = t − mean(t), (t_c·x, t_c·y)/t_c·t_c.
+    Below 16 points in Python floats with numpy's own order of operations (:func:`_pairwise_sum`,
+    :func:`_dot`: the same bits as the numpy form, which longer windows use)."""
+    n = len(t_s)
+    if n >= 16:
+        t = np.asarray(t_s)
+        tc = t - t.mean()
+        den = float(tc @ tc)
+        return float(tc @ np.asarray(x_m)) / den, float(tc @ np.asarray(y_m)) / den
+    mean = _pairwise_sum(t_s) / n
+    tcl = [v - mean for v in t_s]
+    den = _dot(tcl, tcl)
+    return _dot(tcl, x_m) / den, _dot(tcl, y_m) / den
 
 
 class MoverTracker:
@@ -199,18 +249,27 @@ class MoverTracker:
         self.params = params
         self.robot_radius_m = float(robot_radius_m)
         self.max_range_m = float(max_range_m)
-        # the remembered rays, a ring of steps × (origin (x + iy), conjugated direction, reach
-        # (the real part; a ray left out reaches −inf: it never looked at anything)) × rays;
-        # each step's time
-        self._ring: ComplexArray = np.zeros((_RING, 3, 0), dtype=np.complex128)
-        self._ring_t: FloatArray = np.full(_RING, -math.inf)
-        self._next = 0
         self._tracks: list[_Track] = []
+        self._shape(0)
+
+    def _shape(self, rays: int) -> None:
+        """An empty memory for steps of ``rays`` rays: per ray its origin (x + iy) on the rim,
+        conjugated direction and reach (a ray left out reaches −inf: it never looked at
+        anything), step after step in flat arrays of ``_ROWS`` steps (full, the last ``_RING``
+        move to the front), so that the newest steps are always one slice; each step's time."""
+        self._rays = rays
+        self._o: ComplexArray = np.zeros(_ROWS * rays, dtype=np.complex128)
+        self._uc: ComplexArray = np.zeros(_ROWS * rays, dtype=np.complex128)
+        self._reach: FloatArray = np.zeros(_ROWS * rays)
+        self._times = [-math.inf] * _ROWS
+        # steps written; the step in the first row; the oldest step that may still be recent
+        self._new = self._base = self._old = 0
+        self._ordered = True  # every step's time above the one before
+        self._last_t = -math.inf
 
     def reset(self) -> None:
-        self._ring_t[:] = -math.inf
-        self._next = 0
         self._tracks = []
+        self._shape(self._rays)
 
     def update(
         self,
@@ -225,47 +284,86 @@ class MoverTracker:
         ``skip``: rays whose hit is a peer's body, which neither count as hits nor are
         remembered)."""
         p = self.params
-        finite = np.isfinite(ranges_m)
-        o = complex(x_m, y_m) + self.robot_radius_m * u  # the sensors on the rim
-        use = finite & (ranges_m <= p.reach_m)
-        if skip is not None:
-            use &= ~skip
-        idx = np.flatnonzero(use)
-        if idx.size or self._tracks:
+        n = ranges_m.size
+        if n != self._rays:  # a new memory (the rays before are not tested against)
+            self._shape(n)
+        row = self._row() * n
+        o = self._o[row : row + n]  # the sensors on the rim: o = (x + iy) + R·û
+        np.multiply(self.robot_radius_m, u, out=o)
+        o += complex(x_m, y_m)
+        rl = ranges_m.tolist()
+        finite = [math.isfinite(r) for r in rl]
+        left = [False] * n if skip is None else skip.tolist()
+        idx = [k for k, r in enumerate(rl) if finite[k] and r <= p.reach_m and not left[k]]
+        if idx or self._tracks:
             self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
-            centres: list[tuple[float, float, bool]] = []
-            if idx.size:
-                ui = u[idx]
-                h = o[idx] + ranges_m[idx] * ui
-                c = h + p.radius_m * ui
-                cx, cy = c.real.tolist(), c.imag.tolist()
-                best = [self._nearest(t_s, a, b) for a, b in zip(cx, cy, strict=True)]
-                # every hit is tested against the remembered rays: a hit near a live track is
-                # the track's, moving or not, but only a moving one keeps it alive
-                need = list(range(len(best)))
-                moving = [False] * len(best)
-                if need and self._ring.shape[2] == ranges_m.size:
-                    recent = self._ring_t > t_s - p.memory_s
-                    if recent.any():
-                        mem = self._ring[recent]
-                        hit = h if len(need) == len(best) else h[need]
-                        got = _moving(hit, mem[:, 0], mem[:, 1], mem[:, 2].real, p)
-                        for k, m in zip(need, got.tolist(), strict=True):
-                            moving[k] = m
-                centres = list(zip(cx, cy, moving, strict=True))
-                self._associate(t_s, centres, best)
+            if idx:
+                self._hits(t_s, idx, rl, o.tolist(), u.tolist())
             else:
                 self._associate(t_s, [], [])
-        if self._ring.shape[2] != ranges_m.size:
-            self._ring = np.zeros((_RING, 3, ranges_m.size), dtype=np.complex128)
-            self._ring_t[:] = -math.inf
-        row = self._ring[self._next]
-        row[0] = o
-        np.conjugate(u, out=row[1])
-        reach = np.where(finite, ranges_m, self.max_range_m)
-        row[2] = reach if skip is None else np.where(skip, -math.inf, reach)
-        self._ring_t[self._next] = t_s
-        self._next = (self._next + 1) % _RING
+        np.conjugate(u, out=self._uc[row : row + n])
+        m = self.max_range_m
+        self._reach[row : row + n] = [
+            -math.inf if s else r if f else m for r, f, s in zip(rl, finite, left, strict=True)
+        ]
+        if not t_s > self._last_t:
+            self._ordered = False
+        self._times[self._new - self._base] = self._last_t = t_s
+        self._new += 1
+
+    def _row(self) -> int:
+        """The row of the step to write; a full memory first moves its last ``_RING`` steps to
+        the front (older ones are never recent)."""
+        k = self._new - self._base
+        if k < _ROWS:
+            return k
+        n, keep = self._rays, _ROWS - _RING
+        for arr in (self._o, self._uc, self._reach):
+            arr[: _RING * n] = arr[keep * n :]
+        self._times[:_RING] = self._times[keep:]
+        self._base += keep
+        return _RING
+
+    def _hits(
+        self, t_s: float, idx: list[int], rl: list[float], o: list[complex], u: list[complex]
+    ) -> None:
+        """The step's hits (rays ``idx``) tested against the remembered rays and associated.
+        Each hit h = o + r·û and centre h + radius·û in Python complex numbers: numpy's
+        products of a real and a complex array (the real one made complex) are these."""
+        p = self.params
+        h = [o[k] + rl[k] * u[k] for k in idx]
+        c = [hk + p.radius_m * u[k] for hk, k in zip(h, idx, strict=True)]
+        cx, cy = [v.real for v in c], [v.imag for v in c]
+        best = [self._nearest(t_s, a, b) for a, b in zip(cx, cy, strict=True)]
+        # every hit is tested against the remembered rays: a hit near a live track is the
+        # track's, moving or not, but only a moving one keeps it alive
+        moving = [False] * len(best)
+        mem = self._memory(t_s)
+        if mem is not None:
+            moving = _moving(np.array(h, dtype=np.complex128), *mem, p).tolist()
+        self._associate(t_s, list(zip(cx, cy, moving, strict=True)), best)
+
+    def _memory(self, t_s: float) -> tuple[ComplexArray, ComplexArray, FloatArray] | None:
+        """The remembered rays of the last ``_RING`` steps later than ``t_s`` − ``memory_s``
+        (origins, conjugated directions, reaches, flat), None for none.  While the steps came
+        in time order those are the newest ones, one slice (each step found out once, as the
+        cut-off moves on); else each step's time is tested."""
+        thr = t_s - self.params.memory_s
+        times, base, new, n = self._times, self._base, self._new, self._rays
+        if self._ordered:
+            old = max(self._old, new - _RING)
+            while old < new and not times[old - base] > thr:
+                old += 1
+            self._old = old
+            if old == new:
+                return None
+            a, b = (old - base) * n, (new - base) * n
+            return self._o[a:b], self._uc[a:b], self._reach[a:b]
+        rows = [j - base for j in range(max(new - _RING, base), new) if times[j - base] > thr]
+        if not rows:
+            return None
+        o, uc = self._o.reshape(_ROWS, n)[rows], self._uc.reshape(_ROWS, n)[rows]
+        return o.ravel(), uc.ravel(), self._reach.reshape(_ROWS, n)[rows].ravel()
 
     def _nearest(self, t_s: float, cx: float, cy: float) -> int:
         """The live track whose prediction is nearest to (cx, cy) within ``gate_m`` (the last

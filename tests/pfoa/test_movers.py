@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pfoa.movers import MoverParams, MoverTracker, moving_hits
+from pfoa.movers import MoverParams, MoverTracker, _Track, moving_hits
 from pfoa.orca import OrcaParams, orca_velocity
 from pfoa.params import PFOAParams
 from pfoa.planner import Planner
@@ -222,6 +222,11 @@ class _ReferenceTracker(MoverTracker):
         self._ref_t = np.full(64, -math.inf)
         self._ref_next = 0
 
+    def reset(self) -> None:
+        super().reset()
+        self._ref_t = np.full(64, -math.inf)
+        self._ref_next = 0
+
     def update(
         self,
         t_s: float,
@@ -273,8 +278,6 @@ class _ReferenceTracker(MoverTracker):
         self._ref_next = (self._ref_next + 1) % 64
 
     def _reference_associate(self, t_s: float, centres: list[tuple[float, float, bool]]) -> None:
-        from pfoa.movers import _Track
-
         p = self.params
         self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
         groups: dict[int, list[tuple[float, float]]] = {}
@@ -301,11 +304,34 @@ class _ReferenceTracker(MoverTracker):
             n = len(pts)
             self._tracks[k].add(t_s, sum(a for a, _ in pts) / n, sum(b for _, b in pts) / n, p)
         for pts in new:
-            tr = _Track()
+            tr = _ReferenceTrack()
             n = len(pts)
             tr.add(t_s, sum(a for a, _ in pts) / n, sum(b for _, b in pts) / n, p)
             tr.moved_s = t_s
             self._tracks.append(tr)
+
+
+class _ReferenceTrack(_Track):
+    """A track whose velocity is the least-squares fit as first written, in numpy."""
+
+    def add(self, t_s: float, x_m: float, y_m: float, params: MoverParams) -> None:
+        self.t_s.append(t_s)
+        self.x_m.append(x_m)
+        self.y_m.append(y_m)
+        while self.t_s[0] < t_s - params.fit_window_s:
+            del self.t_s[0], self.x_m[0], self.y_m[0]
+        if self.t_s[-1] - self.t_s[0] < params.min_span_s:
+            self.vx_mps = self.vy_mps = 0.0
+            return
+        t = np.asarray(self.t_s)
+        tc = t - t.mean()
+        den = float(tc @ tc)
+        vx = float(tc @ np.asarray(self.x_m)) / den
+        vy = float(tc @ np.asarray(self.y_m)) / den
+        speed = math.hypot(vx, vy)
+        if speed > params.max_speed_mps:
+            vx, vy = vx * params.max_speed_mps / speed, vy * params.max_speed_mps / speed
+        self.vx_mps, self.vy_mps = vx, vy
 
 
 def _plain_moving(
@@ -390,3 +416,88 @@ def test_moving_on_steps_by_rays_equals_the_plain_one(seed: int, hits: int, step
     got = _moving(h, ring[:, 0], ring[:, 1], ring[:, 2].real, P)
     want = _plain_moving(h, o.ravel(), u.conj().ravel(), reach.ravel(), P)
     assert got.tolist() == want.tolist()
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 40),
+    t0=st.floats(0.0, 600.0),
+    dt=st.sampled_from([0.02, 0.05, 0.1]),
+)
+def test_the_tracks_fit_equals_numpys_to_the_bit(seed: int, n: int, t0: float, dt: float) -> None:
+    """The least-squares slope in Python floats (below 16 points; numpy's above) against the
+    numpy form, and the pairwise sum against ``np.add.reduce``, on seeded centres and times as
+    a track keeps them (a time accumulated step by step)."""
+    from pfoa.movers import _pairwise_sum, _slope
+
+    rng = np.random.default_rng(seed)
+    t = [t0]
+    for _ in range(n - 1):
+        t.append(t[-1] + dt)
+    x = (rng.uniform(-6.0, 6.0) + np.cumsum(rng.normal(0.0, 0.03, n))).tolist()
+    y = (rng.uniform(-4.5, 4.5) + np.cumsum(rng.normal(0.0, 0.03, n))).tolist()
+    ta = np.asarray(t)
+    tc = ta - ta.mean()
+    den = float(tc @ tc)
+    want = (float(tc @ np.asarray(x)) / den, float(tc @ np.asarray(y)) / den) if den else None
+    if want is not None:
+        assert _slope(t, x, y) == want
+    for a in (x, y, t):
+        if len(a) < 16:
+            assert _pairwise_sum(a) == float(np.add.reduce(np.asarray(a)))
+
+
+def _recorded_tracker_inputs(scene: str, steps: int) -> list[tuple[object, ...]]:
+    """The tracker's inputs over a closed-loop run of the navigator in the kinematic sandbox
+    (the cost benchmark's scenes: a multi-wall arena, a U trap)."""
+    from pfoa.geometry import StaticMap
+    from pfoa.sandbox import KinematicWorld
+
+    box = StaticMap.box(-0.3, -0.3, 10.3, 10.3)
+    if scene == "multi-wall":
+        walls = [(2.0, 1.5, 5.0, 1.5), (6.0, 3.0, 6.0, 6.5), (1.5, 4.0, 4.0, 5.5)]
+        walls += [(7.0, 7.5, 9.0, 7.5), (3.0, 8.0, 5.5, 8.0), (8.0, 1.0, 8.0, 4.0)]
+        start, goal = (0.0, 0.0, math.pi / 4), (9.5, 9.8)
+    else:
+        walls = [(4.5, 3.8, 4.5, 6.2), (3.0, 6.2, 4.5, 6.2), (3.0, 3.8, 4.5, 3.8)]
+        start, goal = (0.5, 5.0, 0.0), (8.0, 5.0)
+    planner = Planner(PFOAParams.navigator())
+    sim = KinematicWorld(StaticMap.build([*walls, *box]), planner.robot, start)
+    stage = planner._s.peers
+    assert stage is not None and stage._movers is not None
+    calls: list[tuple[object, ...]] = []
+    inner = stage._movers.update
+
+    def record(*a: object) -> None:
+        calls.append(tuple(v.copy() if isinstance(v, np.ndarray) else v for v in a))
+        inner(*a)  # type: ignore[arg-type]
+
+    stage._movers.update = record  # type: ignore[method-assign,assignment]
+    for _ in range(steps):
+        if math.hypot(sim.pose[0] - goal[0], sim.pose[1] - goal[1]) <= 0.15:
+            break
+        cmd = planner.step(sim.ranges().tolist(), sim.pose, goal, 0.05)
+        sim.step(cmd.wheel_speeds, 0.05)
+    return calls
+
+
+@pytest.mark.parametrize("scene", ["multi-wall", "u-trap"])
+def test_the_tracker_replays_a_recorded_run_as_the_plain_one(scene: str) -> None:
+    """A recorded run (more steps than the memory's arrays hold, so that they move their last
+    steps to the front), replayed into the tracker and the plain one, twice with a reset
+    between, then once more with the clock going back mid-way (the memory then tests each
+    step's time): the tracks and discs equal at every step."""
+    calls = _recorded_tracker_inputs(scene, 420)
+    assert len(calls) > 300
+    fast, ref = MoverTracker(P, 0.2, 2.0), _ReferenceTracker(P, 0.2, 2.0)
+    for replay in range(3):
+        fast.reset()
+        ref.reset()
+        for k, (t, ranges, x, y, u, skip) in enumerate(calls):
+            if replay == 2 and k >= 150:
+                t = float(t) - 2.0  # type: ignore[arg-type]
+            fast.update(t, ranges, x, y, u, skip)  # type: ignore[arg-type]
+            ref.update(t, ranges, x, y, u, skip)  # type: ignore[arg-type]
+            assert _tracks_state(fast) == _tracks_state(ref)
+            assert fast.discs(t) == ref.discs(t)  # type: ignore[arg-type]
