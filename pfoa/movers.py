@@ -188,15 +188,6 @@ def _pairwise_sum(a: list[float]) -> float:
     return 0.0 + res
 
 
-def _dot(a: list[float], b: list[float]) -> float:
-    """``a @ b`` of two float64 vectors of fewer than 16 elements as numpy computes it here (the
-    BLAS dot's scalar loop below its 16-element blocks: products added in order from 0.0)."""
-    d = 0.0
-    for x, y in zip(a, b, strict=True):
-        d += x * y
-    return d
-
-
 @dataclass
 class _Track:
     t_s: list[float] = field(default_factory=list)
@@ -228,18 +219,24 @@ class _Track:
 
 def _slope(t_s: list[float], x_m: list[float], y_m: list[float]) -> tuple[float, float]:
     """The least-squares slopes of x and y over t: with t_c = t − mean(t), (t_c·x, t_c·y)/t_c·t_c.
-    Below 16 points in Python floats with numpy's own order of operations (:func:`_pairwise_sum`,
-    :func:`_dot`: the same bits as the numpy form, which longer windows use)."""
+    Below 16 points in Python floats with numpy's own order of operations: the mean by
+    :func:`_pairwise_sum`, each dot product as ``a @ b`` computes it here (the BLAS dot's scalar
+    loop below its 16-element blocks: the products added in order from 0.0), the three in one
+    pass; longer windows by the numpy form."""
     n = len(t_s)
     if n >= 16:
-        t = np.asarray(t_s)
-        tc = t - t.mean()
-        den = float(tc @ tc)
-        return float(tc @ np.asarray(x_m)) / den, float(tc @ np.asarray(y_m)) / den
+        ta = np.asarray(t_s)
+        tc = ta - ta.mean()
+        d = float(tc @ tc)
+        return float(tc @ np.asarray(x_m)) / d, float(tc @ np.asarray(y_m)) / d
     mean = _pairwise_sum(t_s) / n
-    tcl = [v - mean for v in t_s]
-    den = _dot(tcl, tcl)
-    return _dot(tcl, x_m) / den, _dot(tcl, y_m) / den
+    den = sx = sy = 0.0
+    for t, x, y in zip(t_s, x_m, y_m, strict=True):
+        c = t - mean
+        den += c * c
+        sx += c * x
+        sy += c * y
+    return sx / den, sy / den
 
 
 class MoverTracker:
