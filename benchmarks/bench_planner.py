@@ -27,7 +27,7 @@ Compare:  .venv/bin/python benchmarks/bench_planner.py --repeats 3 --compare DIR
 the other, ``--rounds`` times, and prints per planner and scene the median over the rounds of
 each run's CPU median, its range, its ratio to the plain potential field of the same run and to
 each other tree's planner of the same name (or the one ``--as NAME=OTHER`` names, where that
-tree has it) in the same round.
+tree has it) in the same round, and the median over the rounds of each run's CPU p99 (range).
 """
 
 from __future__ import annotations
@@ -113,11 +113,12 @@ def time_steps(
     return np.asarray(samples, dtype=np.float64) / 1000.0
 
 
-Table = dict[tuple[str, str], float]  # (planner, scene) -> CPU median µs
+Table = dict[tuple[str, str], float]  # (planner, scene) -> CPU median µs (or p99)
 
 
-def _run_tree(tree: Path, repeats: int) -> Table:
-    """Run ``tree``'s own bench_planner.py in a fresh process; its CPU medians by row."""
+def _run_tree(tree: Path, repeats: int) -> tuple[Table, Table]:
+    """Run ``tree``'s own bench_planner.py in a fresh process; its CPU medians and p99s by
+    row."""
     py = tree / ".venv" / "bin" / "python"
     cmd = [
         str(py if py.exists() else sys.executable),
@@ -128,12 +129,15 @@ def _run_tree(tree: Path, repeats: int) -> Table:
         [*cmd, "--repeats", str(repeats)], env=env, check=True, capture_output=True, text=True
     ).stdout
     table: Table = {}
+    p99: Table = {}
     for line in out.splitlines():
         if line.startswith(("#", "-", "planner")) or len(line) < 40:
             continue
         name, fields = line[:30].strip(), line[31:].split()
-        table[(name, fields[0])] = float(fields[5])  # scene, steps, median, p99, mean, cpu median
-    return table
+        # scene, steps, median, p99, mean, cpu median, cpu p99
+        table[(name, fields[0])] = float(fields[5])
+        p99[(name, fields[0])] = float(fields[6])
+    return table, p99
 
 
 def _apf(table: Table, scene: str) -> float:
@@ -143,14 +147,19 @@ def _apf(table: Table, scene: str) -> float:
 def compare(trees: list[Path], rounds: int, repeats: int, aliases: dict[str, str]) -> None:
     """Run each tree's benchmark alternately ``rounds`` times; summarise (see the docstring)."""
     runs: list[list[Table]] = [[] for _ in trees]
+    tails: list[list[Table]] = [[] for _ in trees]
     for r in range(rounds):
         for k, tree in enumerate(trees):
             load = os.getloadavg()[0]
-            runs[k].append(_run_tree(tree, repeats))
+            med, p99 = _run_tree(tree, repeats)
+            runs[k].append(med)
+            tails[k].append(p99)
             print(f"# round {r + 1}: {tree} (load average {load:.2f} before)", flush=True)
     print(
         f"{'tree':<6} {'planner':<30} {'scene':<11} {'cpu median µs (range)':>24} "
-        f"{'× apf':>6} " + " ".join(f"{'÷ tree ' + str(k):>9}" for k in range(1, len(trees)))
+        f"{'× apf':>6} "
+        + " ".join(f"{'÷ tree ' + str(k):>9}" for k in range(1, len(trees)))
+        + f" {'cpu p99 µs (range)':>22}"
     )
     for k, tree_runs in enumerate(runs):
         for key in tree_runs[0]:
@@ -168,9 +177,12 @@ def compare(trees: list[Path], rounds: int, repeats: int, aliases: dict[str, str
                 ]
                 rel.append(f"{float(np.median(pairs)):>9.2f}" if pairs else f"{'—':>9}")
             rng = f"{np.median(vals):.0f} ({min(vals):.0f}–{max(vals):.0f})"
+            tail = [t[key] for t in tails[k] if key in t]
+            trng = f"{np.median(tail):.0f} ({min(tail):.0f}–{max(tail):.0f})"
             print(
                 f"{k:<6} {key[0]:<30} {key[1]:<11} {rng:>24} {float(np.median(ratio)):>6.2f} "
                 + " ".join(rel)
+                + f" {trng:>22}"
             )
     for k, tree in enumerate(trees):
         print(f"# tree {k}: {tree}")
