@@ -315,13 +315,8 @@ class _ReferenceTrack(_Track):
     """A track whose velocity is the least-squares fit as first written, in numpy."""
 
     def add(self, t_s: float, x_m: float, y_m: float, params: MoverParams) -> None:
-        self.t_s.append(t_s)
-        self.x_m.append(x_m)
-        self.y_m.append(y_m)
-        while self.t_s[0] < t_s - params.fit_window_s:
-            del self.t_s[0], self.x_m[0], self.y_m[0]
+        super().add(t_s, x_m, y_m, params)  # the window kept as before; the fit redone below
         if self.t_s[-1] - self.t_s[0] < params.min_span_s:
-            self.vx_mps = self.vy_mps = 0.0
             return
         t = np.asarray(self.t_s)
         tc = t - t.mean()
