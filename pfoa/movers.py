@@ -284,6 +284,8 @@ class MoverTracker:
         n = ranges_m.size
         if n != self._rays:  # a new memory (the rays before are not tested against)
             self._shape(n)
+        if not t_s > self._last_t:  # out of time order: the memory tests each step's time
+            self._ordered = False
         row = self._row() * n
         o = self._o[row : row + n]  # the sensors on the rim: o = (x + iy) + R·û
         np.multiply(self.robot_radius_m, u, out=o)
@@ -303,8 +305,6 @@ class MoverTracker:
         self._reach[row : row + n] = [
             -math.inf if s else r if f else m for r, f, s in zip(rl, finite, left, strict=True)
         ]
-        if not t_s > self._last_t:
-            self._ordered = False
         self._times[self._new - self._base] = self._last_t = t_s
         self._new += 1
 
@@ -347,7 +347,7 @@ class MoverTracker:
         cut-off moves on); else each step's time is tested."""
         thr = t_s - self.params.memory_s
         times, base, new, n = self._times, self._base, self._new, self._rays
-        if self._ordered:
+        if self._ordered and t_s > self._last_t:
             old = max(self._old, new - _RING)
             while old < new and not times[old - base] > thr:
                 old += 1

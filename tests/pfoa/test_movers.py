@@ -481,18 +481,62 @@ def _recorded_tracker_inputs(scene: str, steps: int) -> list[tuple[object, ...]]
 def test_the_tracker_replays_a_recorded_run_as_the_plain_one(scene: str) -> None:
     """A recorded run (more steps than the memory's arrays hold, so that they move their last
     steps to the front), replayed into the tracker and the plain one, twice with a reset
-    between, then once more with the clock going back mid-way (the memory then tests each
-    step's time): the tracks and discs equal at every step."""
+    between, then with the clock going back mid-way and with a step out of time order now and
+    then (the memory then tests each step's time): the tracks and discs equal at every step."""
     calls = _recorded_tracker_inputs(scene, 420)
     assert len(calls) > 300
     fast, ref = MoverTracker(P, 0.2, 2.0), _ReferenceTracker(P, 0.2, 2.0)
-    for replay in range(3):
+    for replay in range(4):
         fast.reset()
         ref.reset()
         for k, (t, ranges, x, y, u, skip) in enumerate(calls):
-            if replay == 2 and k >= 150:
-                t = float(t) - 2.0  # type: ignore[arg-type]
+            if replay == 2 and k >= 150:  # back by half the memory, then on again
+                t = float(t) - 0.5  # type: ignore[arg-type]
+            elif replay == 3 and k % 40 == 39:  # a step now and then out of time order
+                t = float(t) - 0.3  # type: ignore[arg-type]
             fast.update(t, ranges, x, y, u, skip)  # type: ignore[arg-type]
             ref.update(t, ranges, x, y, u, skip)  # type: ignore[arg-type]
             assert _tracks_state(fast) == _tracks_state(ref)
             assert fast.discs(t) == ref.discs(t)  # type: ignore[arg-type]
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    back=st.sampled_from([0.0, 0.3, 0.6, 1.5]),
+    every=st.integers(5, 90),
+)
+def test_the_memory_holds_the_recent_steps_of_the_ring(seed: int, back: float, every: int) -> None:
+    """Before each step, the rays the tracker tests against are those of the last 64 steps
+    later than t − ``memory_s`` (the ring's mask), as a multiset of (origin, direction, reach),
+    over 300 steps at 20 Hz with the clock going back by ``back`` every ``every`` steps."""
+    rng = np.random.default_rng(seed)
+    ux, uy = _rays()
+    tr = MoverTracker(P, 0.2, 2.0)
+    kept: list[tuple[float, list[tuple[complex, complex, float]]]] = []
+    t = 0.0
+    for k in range(300):
+        t += 0.05 - (back if k % every == every - 1 else 0.0)
+        want = sorted(
+            (o.real, o.imag, c.real, c.imag, r)
+            for ts, rows in kept[-64:]
+            if ts > t - P.memory_s
+            for o, c, r in rows
+        )
+        mem = tr._memory(t)
+        got = (
+            []
+            if mem is None
+            else sorted(
+                (o.real, o.imag, c.real, c.imag, r)
+                for o, c, r in zip(*(a.tolist() for a in mem), strict=True)
+            )
+        )
+        assert got == want
+        x, y = rng.uniform(-1, 1, 2)
+        u = (ux + 1j * uy) * complex(math.cos(k * 0.1), math.sin(k * 0.1))
+        ranges = np.where(rng.random(9) < 0.3, math.inf, rng.uniform(0.0, 2.0, 9))
+        tr.update(t, ranges, float(x), float(y), u)
+        o = complex(float(x), float(y)) + 0.2 * u
+        reach = np.where(np.isfinite(ranges), ranges, 2.0)
+        kept.append((t, list(zip(o.tolist(), u.conj().tolist(), reach.tolist(), strict=True))))
