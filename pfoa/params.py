@@ -252,6 +252,10 @@ class MotionParams(_Group):
     # addition: first-order lag (time constant) on the commanded velocity that never delays
     # backing off an obstacle (P8); 0: none
     velocity_smoothing_s: float = param(0.3, "non_negative")
+    # addition: the velocity's part along each stiff direction of eq. 8's field is capped at the
+    # speed the wheels can still stop from before the force's zero (pfoa.stopping, P14); False:
+    # the explicit law (the paper's method)
+    stopping_cap: bool = param(False, "switch")
 
     @property
     def stop_distance_m(self) -> float:
@@ -347,7 +351,9 @@ class PFOAParams:
         planned on the certainty grid, and the body turns toward it) and the VALLEY mode is off
         (the route goes round what it would), and so is the velocity lag (P8): its immediate
         backing-off drives the robot from one side of a narrow opening to the other at full
-        speed, a lateral oscillation that stalls it there (docs/results.md).  ``paper_grid``:
+        speed, a lateral oscillation that stalls it there (docs/results.md); and the translation
+        law has the stopping cap (:mod:`pfoa.stopping`): in the same openings the wheels'
+        acceleration limit made it weave across them.  ``paper_grid``:
         with the paper-mode grid and pose (:meth:`paper_mode`).  ``overrides`` (dotted keys) are
         applied on top.
         """
@@ -355,6 +361,7 @@ class PFOAParams:
             "route.enabled": True,
             "steering.valley": False,
             "motion.velocity_smoothing_s": 0.0,
+            "motion.stopping_cap": True,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)

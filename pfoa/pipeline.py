@@ -26,6 +26,7 @@ from pfoa.params import PFOAParams
 from pfoa.path_check import NoPathCheck, PathCheck, make_path_check
 from pfoa.peer_stage import PeerStage
 from pfoa.route import RouteLayer
+from pfoa.stopping import TranslationLaw
 from pfoa.terms import ForceTerm
 from pfoa.terms.attraction import Attraction, RouteAttraction
 from pfoa.terms.damping import Damping
@@ -61,10 +62,12 @@ class Stages:
     valley: bool  # the FORCE ⇄ VALLEY machine runs (the paper's); False: FORCE only
     path: PathCheck | NoPathCheck
     steer: DirectSteering | RateLimitedSteering
+    translation: TranslationLaw  # velocity from the driving force (eq. 15), stopping cap or not
     lag: VelocityLag | NoLag
     command: CommandBuilder
     n_ir: int
     goal_fade_m: float
+    d0_m: float  # eq. 8's influence distance
     stop_distance_m: float
     balance_ratio: float
     slowdown_radius_m: float
@@ -128,10 +131,20 @@ def build_stages(p: PFOAParams) -> Stages:
         valley=st.valley,
         path=make_path_check(p, grid, hist),
         steer=steer,
+        translation=TranslationLaw(
+            f.k_rep,
+            f.d0_m,
+            p.d_min_m,
+            m.max_speed_mps,
+            f.k_att * m.slowdown_radius_m,
+            p.robot.max_rim_accel_mps2,
+            capped=m.stopping_cap,
+        ),
         lag=velocity_lag(m.velocity_smoothing_s),
         command=CommandBuilder(drive),
         n_ir=p.robot.n_ir,
         goal_fade_m=f.goal_fade_m,
+        d0_m=f.d0_m,
         stop_distance_m=m.stop_distance_m,
         balance_ratio=st.balance_ratio,
         slowdown_radius_m=m.slowdown_radius_m,

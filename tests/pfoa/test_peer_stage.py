@@ -336,6 +336,16 @@ def test_grid_obstacles_equal_the_plain_loop(seed: int, n: int, x: float, y: flo
     assert stage.obstacles(x, y) == _plain_obstacles(stage, grid, x, y)
 
 
+def test_moving_within_by_hand() -> None:
+    """Robot at (0, 0), r = 0.2; a peer at (1.5, 0), r = 0.2: surface gap 1.1 m — within 1.5 m,
+    not within 1.0 m; no peers: nothing."""
+    stage = PeerStage(P, 0.2, 1.0)
+    assert not stage.moving_within(0.0, 0.0, 0.0, 1.5)
+    stage.begin([Peer(1.5, 0.0, 0.0, 0.0, 0.2, 0.0)])
+    assert stage.moving_within(0.0, 0.0, 0.0, 1.5)
+    assert not stage.moving_within(0.0, 0.0, 0.0, 1.0)
+
+
 def test_a_parked_peer_stays_in_the_grid_until_it_moves() -> None:
     """``parked_s`` 1 s, ``parked_speed_mps`` 0.05 (the defaults): ray 0 reads 0.5 m, its hit
     (0.7, 0) on a peer at (0.9, 0).  Standing (speed 0.03 m/s) since t = 0: its hits are
