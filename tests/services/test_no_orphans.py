@@ -105,16 +105,48 @@ def _start_env(run_dir: Path) -> dict[str, str]:
     return dict(os.environ, RUN_DIR=str(run_dir), PFOA=PFOA, PY=str(ROOT / ".venv/bin/python"))
 
 
+def _serving(port: int) -> set[int]:
+    """Live processes whose command line names ``127.0.0.1:port``: every service of the stack on
+    that port, whether or not start.sh recorded its pid."""
+    needle = f"127.0.0.1:{port}".encode()
+    out = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                cmdline = (entry / "cmdline").read_bytes()
+            except OSError:
+                continue
+            if needle in cmdline and _alive(int(entry.name)):
+                out.add(int(entry.name))
+    return out
+
+
+def _pfoa_without_sim(tmp_path: Path) -> str:
+    """A ``PFOA`` for start.sh that starts the real router, referee and navs, and for ``sim`` a
+    stand-in that never says "ready" (it sleeps until killed): start.sh's last step waits for
+    the sim, so it stays in its starting phase, whatever the machine's load, until it is ended."""
+    wrapper = tmp_path / "pfoa-without-sim"
+    wrapper.write_text(
+        f'#!/usr/bin/env bash\nif [ "$1" = sim ]; then while :; do sleep 0.1; done; fi\n'
+        f'exec {PFOA} "$@"\n'
+    )
+    wrapper.chmod(0o755)
+    return str(wrapper)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGKILL])
 def test_start_sh_ended_while_starting_stops_what_it_started(
     tmp_path: Path, sig: signal.Signals
 ) -> None:
+    """Ended between the referee's launch and the stack being up (which cannot come first: the
+    sim never gets ready), start.sh stops every service it had started."""
     run_dir = tmp_path / "run"
+    port = free_port()
     start = subprocess.Popen(
         ["bash", str(ROOT / "deploy/start.sh"), "soccer-2", "--mode", "lockstep",
-         "--port", str(free_port())],
-        cwd=ROOT, env=_start_env(run_dir), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-        start_new_session=True,
+         "--port", str(port)],
+        cwd=ROOT, env=dict(_start_env(run_dir), PFOA=_pfoa_without_sim(tmp_path)),
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
     )  # fmt: skip
     pids: set[int] = set()
     try:
@@ -127,15 +159,22 @@ def test_start_sh_ended_while_starting_stops_what_it_started(
         pids = {int(p.read_text()) for p in run_dir.glob("*.pid") if p.read_text().strip()}
         assert start.poll() is None and pids, "start.sh finished before it could be ended"
         start.send_signal(sig)
-        start.wait(30)
+        rc = start.wait(30)
+        out = start.stdout.read().decode() if start.stdout else ""
+        assert " on tcp/" not in out, f"the stack came up before {sig.name}:\n{out}"
+        if sig == signal.SIGKILL:
+            assert rc == -signal.SIGKILL, (rc, out)
+        else:  # the trap ran
+            assert rc == 1 and "interrupted; stopped what it had started" in out, (rc, out)
         time.sleep(0.5)
         pids |= {int(p.read_text()) for p in run_dir.glob("*.pid") if p.read_text().strip()}
-        left = _wait_gone(pids, 20.0)
+        pids |= _serving(port)
+        left = _wait_gone(pids, 20.0) | _serving(port)
         assert not left, f"left behind after {sig.name}: {left}"
     finally:
         if start.poll() is None:
             start.kill()
-        _kill_leftovers(pids)
+        _kill_leftovers(pids | _serving(port))
 
 
 def test_stop_sh_stops_every_service_at_once_within_the_grace_period(tmp_path: Path) -> None:
