@@ -70,15 +70,27 @@ abort() {  # message: stop what was started, say why in one line, exit 1
   set +e
   trap - TERM HUP INT
   for pid in "${started[@]}"; do kill -TERM -- "-$pid" 2>/dev/null || kill -TERM "$pid" 2>/dev/null; done
-  for pid in "${started[@]}"; do
-    for _ in $(seq 1 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL -- "-$pid" 2>/dev/null || true
+  # one grace period for all of them (5 s), not one each: then SIGKILL to whatever is left
+  for _ in $(seq 1 50); do
+    running=0
+    for pid in "${started[@]}"; do kill -0 "$pid" 2>/dev/null && { running=1; break; }; done
+    [ "$running" = 0 ] && break
+    sleep 0.1
   done
+  for pid in "${started[@]}"; do kill -KILL -- "-$pid" 2>/dev/null || kill -KILL "$pid" 2>/dev/null; done
   rm -f "$RUN_DIR"/*.pid "$RUN_DIR/.starting"
   echo "start.sh: $1" >&2
   exit 1
 }
-trap 'abort "interrupted; stopped what it had started"' TERM HUP INT
+# A signal while launch() has started a service but not yet recorded its pid would leave that
+# service unknown to abort(): there the trap only notes the signal, and launch() aborts once the
+# pid is recorded.
+launching=0
+interrupted=0
+on_signal() {
+  if [ "$launching" = 1 ]; then interrupted=1; else abort "interrupted; stopped what it had started"; fi
+}
+trap on_signal TERM HUP INT
 echo $$ >"$RUN_DIR/.starting"
 setsid bash -c 'while kill -0 "$1" 2>/dev/null; do sleep 0.2; done
   [ -f "$2/.starting" ] || exit 0
@@ -88,11 +100,14 @@ setsid bash -c 'while kill -0 "$1" 2>/dev/null; do sleep 0.2; done
   rm -f "$2/.starting"' watcher $$ "$RUN_DIR" </dev/null >/dev/null 2>&1 &
 
 launch() {  # name, args...
-  local name=$1; shift
+  local name=$1 pid; shift
+  launching=1
   setsid "$PFOA" "$@" >"$RUN_DIR/$name.log" 2>&1 < /dev/null &
-  local pid=$!
+  pid=$!
+  echo "$pid" >"$RUN_DIR/$name.pid"  # first, for the watcher (start.sh SIGKILLed)
   started+=("$pid")
-  echo "$pid" >"$RUN_DIR/$name.pid"
+  launching=0
+  [ "$interrupted" = 0 ] || abort "interrupted; stopped what it had started"
   echo "started $name (pid $pid)"
 }
 
