@@ -92,6 +92,7 @@ on_signal() {
 }
 trap on_signal TERM HUP INT
 echo $$ >"$RUN_DIR/.starting"
+# shellcheck disable=SC2016  # the watcher's own $1 and $2, expanded by its bash
 setsid bash -c 'while kill -0 "$1" 2>/dev/null; do sleep 0.2; done
   [ -f "$2/.starting" ] || exit 0
   for f in "$2"/*.pid; do [ -f "$f" ] && kill -TERM -- "-$(cat "$f")" 2>/dev/null; done
