@@ -66,8 +66,10 @@ class OrcaParams:
       not avoided yet).
     - ``responsibility``: ρ, the robot's share of the avoidance (½: both robots run the layer).
     - ``margin_m``: added to the two radii for the contact distance R.  The layer holds R on
-      the pose *estimates*, each a few centimetres off: the margin is the clearance wanted
-      between the true surfaces (0.10 m) plus the two estimates' error (docs/results.md §8.5).
+      the pose *estimates*, each a few centimetres off, so true passes come closer than this.
+      0.15 m keeps 0.10 m between the true surfaces in the soccer scenes but adds robot
+      contacts with scripted movers in the dynamic benchmark, so the default stays 0.10 m
+      (docs/results.md §8.5).
     - ``symmetry_band_m``: the keep-right rule applies while the wanted relative motion passes
       the peer's centre by less than this on the left.
     - ``range_m``: peers whose surface is farther than this are left out.
@@ -89,7 +91,7 @@ class OrcaParams:
 
     horizon_s: float = 1.0
     responsibility: float = 0.5
-    margin_m: float = 0.15
+    margin_m: float = 0.10
     symmetry_band_m: float = 0.10
     range_m: float = 3.0
     keep_right: bool = True

@@ -21,7 +21,8 @@ from pfoa.orca import (
 )
 from sim.fleet_demo import min_gap_m, simulate_discs
 
-P = OrcaParams()  # τ = 1 s, ρ = ½, margin 0.15 m, band 0.1 m, range 3 m, turn ratio 1
+# τ = 1 s, ρ = ½, margin 0.15 m (not the default 0.10 m), band 0.1 m, range 3 m, turn ratio 1
+P = OrcaParams(margin_m=0.15)
 
 # ---------------------------------------------------------------------------- by hand
 

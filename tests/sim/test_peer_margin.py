@@ -3,8 +3,9 @@
 At t ≈ 18.4 s b3 and y1 pass each other at 0.6 m/s each.  The layer holds the contact distance
 R = r + r + ``OrcaParams.margin_m`` between the robots' pose *estimates*; with the old margin of
 0.10 m the estimated surface gap stayed at 0.10 m while the true one fell to 0.063 m (each
-Kalman estimate a few centimetres off).  With the default 0.15 m every pass of two navigated
-robots keeps 0.10 m between the true surfaces.
+Kalman estimate a few centimetres off).  With 0.15 m every pass of two navigated robots keeps
+0.10 m between the true surfaces (not the default: it adds contacts with scripted movers in the
+dynamic benchmark).
 """
 
 from __future__ import annotations
@@ -40,5 +41,5 @@ def _closest_navigated_pair_m(margin_m: float) -> float:
 
 
 def test_the_margin_keeps_a_tenth_between_the_true_surfaces() -> None:
-    assert _closest_navigated_pair_m(0.15) >= 0.10  # the default
-    assert _closest_navigated_pair_m(0.10) < 0.08  # the old margin: the estimates' error eats it
+    assert _closest_navigated_pair_m(0.15) >= 0.10
+    assert _closest_navigated_pair_m(0.10) < 0.08  # the default: the estimates' error eats it
