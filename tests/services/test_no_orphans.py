@@ -101,6 +101,15 @@ def test_run_leaves_no_service_behind(tmp_path: Path, sig: signal.Signals) -> No
         _kill_leftovers(kids)
 
 
+def _default_signals() -> None:
+    """In the child before exec: SIGHUP, SIGTERM and SIGINT at their defaults, as a terminal's
+    shell starts start.sh.  A shell cannot trap a signal that was ignored when it started
+    (bash), so under ``nohup`` (which ignores SIGHUP for everything below it) start.sh would
+    rightly ignore the test's SIGHUP."""
+    for sig in (signal.SIGHUP, signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 def _start_env(run_dir: Path) -> dict[str, str]:
     return dict(os.environ, RUN_DIR=str(run_dir), PFOA=PFOA, PY=str(ROOT / ".venv/bin/python"))
 
@@ -147,6 +156,7 @@ def test_start_sh_ended_while_starting_stops_what_it_started(
          "--port", str(port)],
         cwd=ROOT, env=dict(_start_env(run_dir), PFOA=_pfoa_without_sim(tmp_path)),
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+        preexec_fn=_default_signals,
     )  # fmt: skip
     pids: set[int] = set()
     try:
