@@ -186,8 +186,13 @@ class Planner:
         ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt)
         dx_, dy_ = driving_force(ang, ctx.f_att_norm, (frx, fry, damp_x, damp_y), (ftx, fty))
         # along the driving force (eq. 15), with the stopping cap or without (pfoa.stopping);
-        # the cap assumes a still field: not while something moving is within d₀
-        still = s.peers is None or not s.peers.moving_within(ctx.x_m, ctx.y_m, ctx.t_s, s.d0_m)
+        # the cap assumes a still field: not while something moving is within d₀ (asked only
+        # when the cap is on)
+        still = (
+            not s.translation.capped
+            or s.peers is None
+            or not s.peers.moving_within(ctx.x_m, ctx.y_m, ctx.t_s, s.d0_m)
+        )
         v = s.translation.velocity(ctx, dx_, dy_, g * ctx.rep_weight, cut, still)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)

@@ -121,6 +121,11 @@ class TranslationLaw:
         self._vmax, self._full = max_speed_mps, full_speed_force
         self._accel, self._capped = accel_mps2, capped
 
+    @property
+    def capped(self) -> bool:
+        """Whether the stopping cap is on (False: the explicit law alone)."""
+        return self._capped
+
     def velocity(
         self,
         ctx: StepContext,
