@@ -393,3 +393,40 @@ def test_row_sums_of_a_two_row_array_are_each_rows_own_sum(rows: list[tuple[floa
     a = np.array(rows).T.copy()
     fx, fy = a.sum(axis=1).tolist()
     assert fx == float(a[0].copy().sum()) and fy == float(a[1].copy().sum())
+
+
+def test_same_wall_gap_test_leaves_a_wall_seen_aslant_and_keeps_a_lone_cell() -> None:
+    """A certain cell ≈ 15° off ray 0, whose reading lies beyond the cell (+ one cell) but not
+    beyond a flat surface through the cell facing the robot: when certain cells join the cell
+    to ray 0's hit point (a wall seen aslant) the same-wall test takes the cell for seen and
+    adds no term; a lone cell (a disc's rim that the ray passes beside) keeps its term, as with
+    the plain test."""
+    kw = {"grid.time_decay": False, "grid.ray_clearing": False}
+    f_rep = {}
+    for same_wall in (False, True):
+        for joined in (False, True):
+            params = with_overrides(PFOAParams(), {**kw, "forces.grid_rep_same_wall": same_wall})
+            pl = _with_cells(params, [(15.0, 0.3)])
+            term = _grid_term(pl)
+            center = term._grid.center_cell
+            assert center is not None
+            occ = term._occupied(pl.time_s)
+            assert occ is not None and occ.sum() == 1
+            cs = term._cell_m
+            px = float(term._near_dx[occ][0] + (center[0] + 0.5) * cs)
+            py = float(term._near_dy[occ][0] + (center[1] + 0.5) * cs)
+            d, off = math.hypot(px - 0.05, py - 0.05) - 0.2, math.atan2(py - 0.05, px - 0.05)
+            flat = (d + 0.2) / math.cos(off) - 0.2
+            assert flat - d > 0.01
+            reading = d + cs + 0.5 * (flat - d)
+            if joined:  # the wall from the cell to ray 0's hit point, (0.05 + R + reading, 0.05)
+                t = np.linspace(0.0, 1.0, 12)
+                hx = 0.05 + 0.2 + reading
+                pl.grid.add_hits(px + t * (hx - px), py + t * (0.05 - py), np.ones(12), t=pl.time_s)
+            ranges = np.full(9, INF)
+            ranges[0] = reading
+            gx, gy = term.at(0.05, 0.05, 0.0, ranges, pl.time_s)
+            f_rep[same_wall, joined] = math.hypot(gx, gy)
+    assert f_rep[False, False] > 0.1 and f_rep[False, True] > 0.1  # the plain test: a gap
+    assert f_rep[True, False] == pytest.approx(f_rep[False, False])  # a lone cell: still a gap
+    assert f_rep[True, True] == 0.0  # the same wall: seen
