@@ -139,10 +139,6 @@ class ForceParams(_Group):
     # ... the cells within this of the nearest one share the term, weighted by how much nearer
     # they are — a soft nearest cell, so two gap corners push equally (paper-notes P10)
     grid_rep_blend_m: float = param(0.1, "positive")
-    # ... and a cell the nearest ray reads beyond still counts as seen when that ray's hit point
-    # lies on the same stretch of certain cells as the cell (a wall seen aslant, not a gap)
-    # and no farther than a flat surface through the cell facing the robot would put it
-    grid_rep_same_wall: bool = param(False, "switch")
 
 
 @dataclass(frozen=True, slots=True)
@@ -366,7 +362,6 @@ class PFOAParams:
             "steering.valley": False,
             "motion.velocity_smoothing_s": 0.0,
             "motion.stopping_cap": True,
-            "forces.grid_rep_same_wall": True,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)

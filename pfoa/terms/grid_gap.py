@@ -3,9 +3,7 @@
 The rays are 40° apart: a wall's tip between two of them is invisible to eq. 8.  The nearest
 certain cells (CV ≥ ``occupied_cv``, hit within ``max_age_s``) within ``reach_m`` of the
 robot's surface add eq. 8 terms when the ray nearest each cell's bearing reads farther than it:
-the ray passes beside the cell, so eq. 8 misses it.  With ``forces.grid_rep_same_wall`` (the
-navigator) a cell also counts as seen when that ray meets, within a flat surface's reach, the
-same stretch of certain cells: a wall seen aslant, whose foot the ray reads beyond, is no gap.
+the ray passes beside the cell, so eq. 8 misses it.
 """
 
 from __future__ import annotations
@@ -60,9 +58,7 @@ class GridGapRepulsion:
         "_occupied_cv",
         "_radius_m",
         "_reach_m",
-        "_same_wall",
         "_spacing_rad",
-        "_xy",
     )
 
     def __init__(self, p: PFOAParams, grid: CertaintyGrid, hist: PolarHistogram) -> None:
@@ -76,8 +72,6 @@ class GridGapRepulsion:
         )
         self._occupied_cv, self._cell_m = p.grid.occupied_cv, cs
         self._radius_m = p.robot.radius_m
-        self._same_wall = f.grid_rep_same_wall
-        self._xy = (0.0, 0.0)  # the robot's position at the term being computed
         self._spacing_rad, self._n_ir = p.robot.ir_spacing_rad, p.robot.n_ir
         # the histogram's cells near the robot, nearest first (by cell-centre distance)
         near = np.flatnonzero(hist.dist_m <= p.robot.radius_m + f.grid_rep_reach_m + 0.5 * cs)
@@ -157,7 +151,6 @@ class GridGapRepulsion:
         ]
         if not sel:
             return 0.0, 0.0
-        self._xy = (x, y)
         cxs, cys = cx[sel], cy[sel]
         bearing = np.arctan2(cys, cxs).tolist()
         dist, d = [dist_all[k] for k in sel], [d_all[k] for k in sel]
@@ -184,11 +177,6 @@ class GridGapRepulsion:
             ranges[round(((b - yaw) % two_pi) / sp) % n_ir] > dk + cs
             for b, dk in zip(bearing, d, strict=True)
         ]
-        if self._same_wall:
-            unseen = [
-                u and not self._seen_aslant(yaw, ranges, b, dk, px, py)
-                for u, b, dk, px, py in zip(unseen, bearing, d, cx, cy, strict=True)
-            ]
         tie = d_near + 1e-9
         if not all(u for u, dk in zip(unseen, d, strict=True) if dk <= tie):
             # a ray sees a nearest obstacle: eq. 8 has it (as P9); every cell tied for nearest
@@ -214,34 +202,3 @@ class GridGapRepulsion:
             .tolist()
         )
         return fx, fy
-
-    def _seen_aslant(
-        self, yaw: float, ranges: list[float], b: float, dk: float, px: float, py: float
-    ) -> bool:
-        """The ray nearest bearing ``b`` (a cell at (px, py) from the robot, ``dk`` from its
-        surface) reads no farther than a flat surface through the cell facing the robot,
-        (dk + R)/cos Δ − R + one cell (Δ its angle off ``b``), and every half-cell sample from
-        the cell's centre to its hit point lies in a certain cell: it sees the same wall."""
-        cs, sp, r0 = self._cell_m, self._spacing_rad, self._radius_m
-        j = round(((b - yaw) % (2.0 * math.pi)) / sp) % self._n_ir
-        a = yaw + j * sp
-        off = math.remainder(b - a, 2.0 * math.pi)
-        reading = ranges[j]
-        if not (abs(off) < 0.5 * math.pi and reading <= (dk + r0) / math.cos(off) - r0 + cs):
-            return False
-        hx, hy = (r0 + reading) * math.cos(a), (r0 + reading) * math.sin(a)
-        grid = self._grid
-        center = grid.center_cell
-        assert center is not None
-        w = grid.window_cells
-        i0, j0 = center[0] - w // 2, center[1] - w // 2
-        x, y = self._xy
-        cv, thr = grid.cv, self._occupied_cv
-        n = max(1, math.ceil(math.hypot(hx - px, hy - py) / (0.5 * cs)))
-        for k in range(n + 1):
-            t = k / n
-            ia = math.floor((x + px + t * (hx - px)) / cs) - i0
-            ja = math.floor((y + py + t * (hy - py)) / cs) - j0
-            if not (0 <= ia < w and 0 <= ja < w) or cv[ia, ja] < thr:
-                return False
-        return True
