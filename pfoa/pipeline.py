@@ -69,6 +69,7 @@ class Stages:
     goal_fade_m: float
     d0_m: float  # eq. 8's influence distance
     stop_distance_m: float
+    hold_release_m: float  # with peers: a held robot (at its goal) drives again beyond this
     balance_ratio: float
     slowdown_radius_m: float
     max_speed_mps: float
@@ -146,6 +147,7 @@ def build_stages(p: PFOAParams) -> Stages:
         goal_fade_m=f.goal_fade_m,
         d0_m=f.d0_m,
         stop_distance_m=m.stop_distance_m,
+        hold_release_m=m.arrival_tolerance_m,
         balance_ratio=st.balance_ratio,
         slowdown_radius_m=m.slowdown_radius_m,
         max_speed_mps=m.max_speed_mps,

@@ -16,7 +16,9 @@ One :meth:`Planner.step` per control tick runs a fixed pipeline of stages:
    — and faded near the goal; the risk weighting F'_rep = CV·F_rep from CV_self (eq. 9) and
    CV_risk (eq. 13) (eq. 14) — with the route, less its push back along the way to the target
    when no ray sees anything on that way; damping; F_total = F_att − F'_rep − F_damp (eq. 15);
-6. arrival: stopped within the arrival tolerance less the pose margin (P12);
+6. arrival: stopped within the arrival tolerance less the pose margin (P12); with fleet
+   awareness the robot holds station there: at rest, but the reciprocal velocity layer still
+   moves it aside for a peer, and until pushed out of the arrival tolerance it stays ARRIVED;
 7. steering mode (:mod:`pfoa.modes`; the navigator has no VALLEY): FORCE follows F_total;
    VALLEY redirects the attraction along the free sector nearest the goal; the direction the
    attraction points along turns at most ``steering.steer_rate_radps``, the repulsion acts
@@ -80,6 +82,7 @@ class Planner:
         self._ctx = StepContext()
         self._t = 0.0
         self._goal: tuple[float, float] | None = None
+        self._held = False  # at the goal and holding station there (fleet awareness, _holds)
         # this step's h' (eqs. 11, 12), computed when first asked for; the last step's, held
         # weakly: while a command's diagnostics still hold it, the next step first copies the
         # grid cells it needs (StepHistogram.detach), before it changes the grid
@@ -140,6 +143,7 @@ class Planner:
         self._ctx = StepContext()
         self._t = 0.0
         self._goal = None
+        self._held = False
 
     def step(
         self,
@@ -173,10 +177,8 @@ class Planner:
         f_total = math.hypot(ftx, fty)
         f_rep = math.hypot(frx, fry)
         dist = ctx.goal_dist_m
-        if dist <= s.stop_distance_m:  # arrived (P12)
-            ctx.v_prev = (0.0, 0.0)
-            s.modes.new_episode(ctx.t_s, dist)
-            return stop_command(self._diagnostics(SteeringMode.ARRIVED, None, f_rep, f_total))
+        if self._holds(dist):  # arrived (P12): at rest, or giving way to a peer
+            return self._hold(dist, (frx, fry), f_rep, f_total)
         # FORCE ⇄ VALLEY; a local minimum: the forces balance (F_total ≈ 0) away from the goal
         balanced = f_total < s.balance_ratio * ctx.f_att_norm and dist > s.slowdown_radius_m
         sector = None
@@ -201,6 +203,37 @@ class Planner:
         cmd = s.command.build(vx, vy, ctx.omega_radps, ctx.yaw_rad, diag)
         ctx.v_prev = (cmd.vx, cmd.vy)
         return cmd
+
+    # --- arrival ---------------------------------------------------------------------------
+    def _holds(self, dist: float) -> bool:
+        """Whether this step is at the goal (ARRIVED): within the stop distance (P12); with
+        fleet awareness, once there, until pushed out of the arrival tolerance (a robot that
+        gave way stays at rest where it was left, so the stop distance is no edge to jitter on;
+        farther out the forces bring it back)."""
+        s = self._s
+        inside = dist <= s.stop_distance_m
+        if s.peers is None:
+            return inside
+        self._held = inside or (self._held and dist <= s.hold_release_m)
+        return self._held
+
+    def _hold(
+        self, dist: float, f_rep_xy: tuple[float, float], f_rep: float, f_total: float
+    ) -> Command:
+        """At the goal: at rest — unless the reciprocal velocity layer moves the robot aside
+        for a peer (a preferred velocity of zero, the layer's share of the avoidance), without
+        turning."""
+        s, ctx = self._s, self._ctx
+        s.modes.new_episode(ctx.t_s, dist)
+        diag = self._diagnostics(SteeringMode.ARRIVED, None, f_rep, f_total)
+        if s.peers is not None:
+            vx, vy = s.peers.velocity(ctx, 0.0, 0.0, f_rep_xy)
+            if vx != 0.0 or vy != 0.0:
+                cmd = s.command.build(vx, vy, 0.0, ctx.yaw_rad, diag)
+                ctx.v_prev = (cmd.vx, cmd.vy)
+                return cmd
+        ctx.v_prev = (0.0, 0.0)
+        return stop_command(diag)
 
     # --- stages --------------------------------------------------------------------------
     def _sense(
@@ -239,6 +272,7 @@ class Planner:
         dist = math.hypot(gdx, gdy)
         if goal != self._goal:  # a new goal: progress and valley memory start afresh
             self._goal = goal
+            self._held = False
             s.modes.new_episode(t, dist)
         # eqs. 11, 12: computed when first asked for (the steering in VALLEY, a reader of the
         # diagnostics)

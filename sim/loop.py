@@ -10,9 +10,13 @@ of them drives it):
 3. mark arrivals: a navigated robot whose true centre is within the scenario's arrival
    tolerance of its goal has arrived from this tick on (its arrival time is the tick's time);
 4. ask the command source for the wheel speeds of every navigated robot still under way; an
-   arrived robot gets zero wheel speeds;
+   arrived robot gets zero wheel speeds — unless the scenario holds arrived robots
+   (``Scenario.holds_after_arrival``): then every navigated robot is asked for, the arrived
+   ones hold station at their goals (their planners keep giving way to the others) and their
+   arrival stays latched;
 5. ``on_commands`` of every observer (the recorder, the trace, the progress bar);
-6. stop when every navigated robot has arrived (unless told not to), else step the world with
+6. stop when every navigated robot has arrived (unless told not to; held or not), else step
+   the world with
    the commands (movers are driven by the world itself).
 
 The run lasts at most ``scenario.duration_s`` (``round(duration_s / control_dt_s)`` ticks) and
@@ -94,7 +98,8 @@ class TickCommands:
 
 class CommandSource(Protocol):
     def commands(self, frame: Frame, active: Sequence[RobotSpec]) -> TickCommands:
-        """Wheel speeds for each robot of ``active`` (navigated, not arrived) at this tick."""
+        """Wheel speeds for each robot of ``active`` (navigated, not arrived — or all navigated
+        ones when the scenario holds arrived robots) at this tick."""
         ...
 
 
@@ -108,7 +113,7 @@ class Observer:
         self, frame: Frame, commands: TickCommands, arrived: Mapping[str, float]
     ) -> None:
         """After the commands: ``commands.wheels`` holds every navigated robot (arrived ones
-        zero), in the scenario's order; ``arrived`` robot id → arrival time."""
+        zero unless held), in the scenario's order; ``arrived`` robot id → arrival time."""
 
     def close(self) -> None:
         """When the loop ends (also when it fails)."""
@@ -147,6 +152,7 @@ class TickLoop:
         self.stop_when_done = stop_when_done
         self.should_stop = should_stop
         self.arrived: dict[str, float] = {}
+        self.hold = self.scenario.holds_after_arrival
         # wall seconds per phase: read (world + on_frame), commands, observe (on_commands),
         # world_step
         self.times_s: dict[str, float] = dict.fromkeys(_PHASES, 0.0)
@@ -182,11 +188,10 @@ class TickLoop:
             o.on_frame(frame)
         t_b = time.perf_counter()
         self._mark_arrivals(frame)
-        active = [r for r in navigated if r.id not in self.arrived]
+        stopped = {} if self.hold else self.arrived  # the robots that get zero wheel speeds
+        active = [r for r in navigated if r.id not in stopped]
         got = self.source.commands(frame, active)
-        got.wheels = {
-            r.id: ZERO_WHEELS if r.id in self.arrived else got.wheels[r.id] for r in navigated
-        }
+        got.wheels = {r.id: ZERO_WHEELS if r.id in stopped else got.wheels[r.id] for r in navigated}
         t_c = time.perf_counter()
         for o in self.observers:
             o.on_commands(frame, got, self.arrived)

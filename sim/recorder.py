@@ -10,7 +10,9 @@ Arrival (docs/referee.md) is decided here from truth: the first recorded tick at
 robot's centre is within ``scenario.arrival_tolerance_m`` of its goal (:func:`has_arrived`).
 
 A robot's metrics cover its active window: from tick 0 to its arrival (inclusive), or the whole
-run when it never arrives.
+run when it never arrives.  When the scenario holds arrived robots
+(``Scenario.holds_after_arrival``) its safety metrics — clearances, contacts, fouls — cover the
+whole run: a held robot still moves (it gives way to the others).
 """
 
 from __future__ import annotations
@@ -409,10 +411,14 @@ class Recorder:
         travel = arrival[1] if arrival is not None else None
         denom = travel if travel is not None else span
         mean_speed = L / denom if denom and denom > 0.0 else None
-        clear = m.obstacle_clearance_m(xy, sc.obstacles) - radius if t.size else np.zeros(0)
-        wall = m.wall_clearance_m(xy, sc.field) - radius if t.size else np.zeros(0)
-        rc = robot_clear[:end, i] if robot_clear is not None else np.zeros(0)
-        last_tick = arrival[0] if arrival is not None else (self._ticks[-1] if self._ticks else 0)
+        # the safety metrics (clearances, contacts): to the arrival, or to the run's end for a
+        # robot held after it (it still moves, giving way)
+        safe = len(self._ticks) if spec.navigated and sc.holds_after_arrival else end
+        sxy = traj.state[:safe, i, 0:2]
+        clear = m.obstacle_clearance_m(sxy, sc.obstacles) - radius if safe else np.zeros(0)
+        wall = m.wall_clearance_m(sxy, sc.field) - radius if safe else np.zeros(0)
+        rc = robot_clear[:safe, i] if robot_clear is not None else np.zeros(0)
+        last_tick = self._ticks[safe - 1] if safe else 0
         begins = [
             d
             for tk, d in self._contacts

@@ -132,6 +132,15 @@ class Scenario:
     physics_dt_s: float = 1.0 / 200.0
     arrival_tolerance_m: float = 0.15
     paper_mode: bool = False  # noise off, no grid forgetting, true pose
+    # an arrived navigated robot keeps getting its planner's commands (it holds station at its
+    # goal and gives way to the others); its arrival stays latched; never in paper mode
+    hold_after_arrival: bool = True
+
+    @property
+    def holds_after_arrival(self) -> bool:
+        """Whether arrived robots keep being commanded (``hold_after_arrival``, off in paper
+        mode)."""
+        return self.hold_after_arrival and not self.paper_mode
 
     @property
     def navigated(self) -> tuple[RobotSpec, ...]:

@@ -5,7 +5,7 @@ A file maps one to one onto :class:`sim.scenario.Scenario`::
     name = "my-scene"                 # default: the file's stem
     description = "..."
     duration_s = 60.0                 # also timing, control_dt_s, physics_dt_s,
-                                      # arrival_tolerance_m, paper_mode
+                                      # arrival_tolerance_m, paper_mode, hold_after_arrival
     [field]                           # FieldSpec: x_min_m, y_min_m, x_max_m, y_max_m, walls, ...
     [obstacles]                       # segments = [[x1, y1, x2, y2], ...], circles = [[x, y, r]],
                                       # polygons = [[[x, y], ...], ...], segment_thickness_m
