@@ -4,6 +4,7 @@ pushed out of the arrival tolerance (no edge to jitter on at the stop distance).
 
 from __future__ import annotations
 
+import itertools
 import math
 
 from pfoa import Peer, Planner
@@ -47,7 +48,7 @@ def test_at_the_goal_a_peer_coming_head_on_moves_the_robot_out_of_its_way() -> N
         assert cmd.omega == 0.0 and cmd.vy == 0.0
         vx.append(cmd.vx)
     assert math.isclose(vx[0], 0.1, abs_tol=1e-9)
-    assert all(b > a for a, b in zip(vx, vx[1:], strict=False))  # backs off faster as it nears
+    assert all(b > a for a, b in itertools.pairwise(vx))  # backs off faster as it nears
 
 
 def test_held_stays_at_rest_inside_the_tolerance_fresh_drives_in() -> None:

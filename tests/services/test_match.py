@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import msgpack
+import numpy as np
 import pytest
 import zenoh
 
@@ -41,6 +42,45 @@ def test_lockstep_over_zenoh_gives_the_inproc_results(tmp_path: Path) -> None:
     a, b = _results(inproc_dir), _results(zenoh_dir)
     assert a["robots"], a
     assert a == b
+
+
+def test_lockstep_with_a_robot_held_after_arrival_gives_the_inproc_results(
+    tmp_path: Path,
+) -> None:
+    """The give-way corridor (tests/sim/test_hold_after_arrival.py), 12 s: a arrives at 3 s
+    and is held (its nav keeps commanding it) while b comes at it; over Zenoh in lockstep the
+    results and the trajectory are the in-process ones bit for bit."""
+    from tests.sim.test_hold_after_arrival import GIVE_WAY_CORRIDOR
+
+    ref = tmp_path / "give-way-corridor.toml"
+    ref.write_text(GIVE_WAY_CORRIDOR.replace("duration_s = 30.0", "duration_s = 12.0"))
+    scenario = load_scenario(str(ref))
+    assert scenario.holds_after_arrival and scenario.duration_s == 12.0
+    inproc_dir, zenoh_dir = tmp_path / "inproc", tmp_path / "zenoh"
+    inproc = run_inproc(scenario, seed=0, progress=False)
+    write_results(inproc, inproc_dir)
+    run_match(
+        scenario,
+        seed=0,
+        out_dir=zenoh_dir,
+        progress=False,
+        scenario_ref=str(ref),
+        extra_sim_args=("--command-timeout", "15"),
+        referee=False,
+    )
+    a, b = _results(inproc_dir), _results(zenoh_dir)
+    assert a == b
+    ia = inproc.robot("a")
+    assert ia.reached and ia.time_s is not None and ia.time_s < 4.0
+    traj = inproc.trajectory
+    assert traj is not None
+    i = scenario.robot_ids.index("a")
+    moved = np.hypot(*traj.state[traj.t_s >= ia.time_s, i, 0:2].T)
+    assert moved.max() > 0.15  # a moved for b after its arrival (held, not standing)
+    with np.load(inproc_dir / "trajectory.npz") as x, np.load(zenoh_dir / "trajectory.npz") as y:
+        assert sorted(x.files) == sorted(y.files)
+        for k in x.files:
+            assert np.array_equal(x[k], y[k], equal_nan=True), k
 
 
 @pytest.mark.slow
@@ -97,7 +137,7 @@ def test_malformed_payloads_on_every_key_change_nothing(
     """Bad payloads on every key a service subscribes are dropped and counted; the lockstep
     match still gives exactly the in-process results."""
     scenario = dataclasses.replace(load_scenario("soccer-2"), duration_s=10.0)
-    write_results(run_inproc(scenario, seed=3, progress=False), tmp_path / "inproc")
+    write_results(run_inproc(scenario, seed=0, progress=False), tmp_path / "inproc")
     f = "field0"
     targets = [
         (keys.robot_key(f, rid, kind), kind)
@@ -131,7 +171,7 @@ def test_malformed_payloads_on_every_key_change_nothing(
     try:
         run_match(
             scenario,
-            seed=3,
+            seed=0,
             out_dir=tmp_path / "zenoh",
             progress=False,
             scenario_ref="soccer-2",
