@@ -80,7 +80,8 @@ def test_lockstep_with_a_robot_held_after_arrival_gives_the_inproc_results(
     with np.load(inproc_dir / "trajectory.npz") as x, np.load(zenoh_dir / "trajectory.npz") as y:
         assert sorted(x.files) == sorted(y.files)
         for k in x.files:
-            assert np.array_equal(x[k], y[k], equal_nan=True), k
+            nan = x[k].dtype.kind == "f"
+            assert np.array_equal(x[k], y[k], equal_nan=nan), k
 
 
 @pytest.mark.slow
