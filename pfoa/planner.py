@@ -207,12 +207,14 @@ class Planner:
     # --- arrival ---------------------------------------------------------------------------
     def _holds(self, dist: float) -> bool:
         """Whether this step is at the goal (ARRIVED): within the stop distance (P12); with
-        fleet awareness, once there, until pushed out of the arrival tolerance (a robot that
-        gave way stays at rest where it was left, so the stop distance is no edge to jitter on;
-        farther out the forces bring it back)."""
+        fleet awareness and peers handed to the step, once there, until pushed out of the
+        arrival tolerance (a robot that gave way stays at rest where it was left, so the stop
+        distance is no edge to jitter on; farther out the forces bring it back).  Alone (no
+        peers) the stop distance is the edge, as without fleet awareness."""
         s = self._s
         inside = dist <= s.stop_distance_m
-        if s.peers is None:
+        if s.peers is None or not self._ctx.peers:
+            self._held = False
             return inside
         self._held = inside or (self._held and dist <= s.hold_release_m)
         return self._held
@@ -220,13 +222,14 @@ class Planner:
     def _hold(
         self, dist: float, f_rep_xy: tuple[float, float], f_rep: float, f_total: float
     ) -> Command:
-        """At the goal: at rest — unless the reciprocal velocity layer moves the robot aside
-        for a peer (a preferred velocity of zero, the layer's share of the avoidance), without
+        """At the goal: at rest — unless, with peers handed to the step, the reciprocal
+        velocity layer moves the robot aside (a preferred velocity of zero: the layer's share
+        of the avoidance, against the peers and the moving IR obstacles it tracks), without
         turning."""
         s, ctx = self._s, self._ctx
         s.modes.new_episode(ctx.t_s, dist)
         diag = self._diagnostics(SteeringMode.ARRIVED, None, f_rep, f_total)
-        if s.peers is not None:
+        if s.peers is not None and ctx.peers:
             vx, vy = s.peers.velocity(ctx, 0.0, 0.0, f_rep_xy)
             if vx != 0.0 or vy != 0.0:
                 cmd = s.command.build(vx, vy, 0.0, ctx.yaw_rad, diag)

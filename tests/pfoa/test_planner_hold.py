@@ -53,16 +53,22 @@ def test_at_the_goal_a_peer_coming_head_on_moves_the_robot_out_of_its_way() -> N
 
 def test_held_stays_at_rest_inside_the_tolerance_fresh_drives_in() -> None:
     """0.12 m from the goal: between the stop distance (0.10 m) and the tolerance (0.15 m).  A
-    robot that was held there stays at rest; one that has not arrived yet still drives in; out
-    at 0.16 m the held one drives back too."""
+    robot that was held there (a peer handed, standing 2.1 m away) stays at rest; one that
+    has not arrived yet still drives in; out at 0.16 m the held one drives back too; with no
+    peer at all the stop distance is the edge (the planner alone, as before)."""
+    far = (Peer(2.5, 0.0, 0.0, 0.0, 0.2, 0.0, "b"),)
     held = _on()
-    held.step(FREE, (0.05, 0.0, 0.0), GOAL, 0.05, peers=())  # arrived: held
-    cmd = held.step(FREE, (0.12, 0.0, 0.0), GOAL, 0.05, peers=())
+    held.step(FREE, (0.05, 0.0, 0.0), GOAL, 0.05, peers=far)  # arrived: held
+    cmd = held.step(FREE, (0.12, 0.0, 0.0), GOAL, 0.05, peers=far)
     assert cmd.diagnostics.mode is SteeringMode.ARRIVED and cmd.wheel_speeds == (0.0, 0.0, 0.0)
     fresh = _on()
-    cmd = fresh.step(FREE, (0.12, 0.0, 0.0), GOAL, 0.05, peers=())
+    cmd = fresh.step(FREE, (0.12, 0.0, 0.0), GOAL, 0.05, peers=far)
     assert cmd.diagnostics.mode is not SteeringMode.ARRIVED and cmd.vx < 0.0
-    cmd = held.step(FREE, (0.16, 0.0, 0.0), GOAL, 0.05, peers=())
+    cmd = held.step(FREE, (0.16, 0.0, 0.0), GOAL, 0.05, peers=far)
+    assert cmd.diagnostics.mode is not SteeringMode.ARRIVED and cmd.vx < 0.0
+    alone = _on()
+    alone.step(FREE, (0.05, 0.0, 0.0), GOAL, 0.05, peers=())
+    cmd = alone.step(FREE, (0.12, 0.0, 0.0), GOAL, 0.05, peers=())
     assert cmd.diagnostics.mode is not SteeringMode.ARRIVED and cmd.vx < 0.0
 
 
