@@ -148,3 +148,40 @@ def test_planner_source_keeps_finite_cv_and_the_diagnostics() -> None:
     assert set(got.wheels) == set(got.diagnostics) == {"a", "b"}
     assert got.cv_self == {"a": 0.25}  # b's nan is left out
     assert got.wheels["a"] != ZERO_WHEELS and got.wheels["b"] != ZERO_WHEELS
+
+
+def test_held_after_arrival_every_navigated_robot_is_asked_and_the_run_still_ends() -> None:
+    """Outside paper mode (``hold_after_arrival`` on by default) an arrived robot keeps being
+    asked for, and its command is applied (not replaced by zero); its arrival stays latched
+    and the run ends at the tick at which the last robot arrives, as without the hold."""
+    held = OPEN.replace("paper_mode = true", "paper_mode = false")
+    loop, events = _loop(held)
+    assert loop.hold
+    ran = loop.run()
+    asked = [e for e in events if e[0] == "source"]
+    assert all(e[2] == ("a", "b") for e in asked)  # b too, after its arrival
+    assert set(loop.arrived) == {"a", "b"} and loop.arrived["b"] < loop.arrived["a"]
+    told = [e for e in events if e[0] == "commands"]
+    assert all(e[3].get("b") in (None, loop.arrived["b"]) for e in told)  # latched
+    assert ran == len(told) < n_ticks(loop.scenario)
+
+    sc = parse_scenario(held)
+    applied: list[dict[str, Any]] = []
+
+    class Wheels(Observer):
+        def on_commands(
+            self, frame: Frame, commands: TickCommands, arrived: Mapping[str, float]
+        ) -> None:
+            applied.append({"arrived": dict(arrived), **commands.wheels})
+
+    spin = (0.5, 0.5, 0.5)  # a turn on the spot: b stays on its goal
+    at_goal = sc.robots[1]
+    sc2 = dataclasses.replace(
+        sc, robots=(sc.robots[0], dataclasses.replace(at_goal, start=(3.0, 1.5, 0.0)))
+    )
+    world = World(sc2, seed=0)
+    loop2 = TickLoop(world, world.reset(seed=0), Recording([], spin), [Wheels()])
+    loop2.should_stop = lambda: world.tick >= 3
+    loop2.run()
+    assert applied[0]["arrived"] == {"b": 0.0}  # b starts on its goal
+    assert all(a["b"] == spin for a in applied)  # held: its command, not zero
