@@ -63,7 +63,6 @@ def make_planner(
     robot: RobotParams | None = None,
     world_map: StaticMap | None = None,
     paper_mode: bool = False,
-    field_bounds: tuple[float, float, float, float] | None = None,
     **overrides: Any,
 ) -> PlannerProtocol:
     """Construct planner ``name`` with default params, the given robot and any overrides.
@@ -79,17 +78,9 @@ def make_planner(
     ``pfoa-paper`` is the paper's method as published (``PFOAParams()``).
     ``hybrid-astar-sensed`` is hybrid A* without ``world_map`` whatever is passed: it plans on
     what its rays have seen.
-
-    ``field_bounds``: the outline of the field the robot is deployed on (x min, y min, x max,
-    y max, m) — configuration, like the robot's size, not a map of what stands on the field.
-    Planners with a route stage (``pfoa``) keep their routes inside it
-    (``route.field_bounds_m``); the others ignore it.
     """
     cls, params = _build(name, paper_mode)
-    changes: dict[str, Any] = {}
-    if field_bounds is not None and getattr(getattr(params, "route", None), "enabled", False):
-        changes["route.field_bounds_m"] = tuple(float(v) for v in field_bounds)
-    changes.update(overrides)
+    changes: dict[str, Any] = dict(overrides)
     if robot is not None:
         changes["robot"] = robot
     try:

@@ -82,12 +82,6 @@ class RouteParams:
     forget_radius_m: float = 1.2  # a remembered cell the window shows free this near is forgotten
     forget_period_s: float = 0.25  # ... checked this often (new hits are remembered every step)
     memory_margin_cells: int = 32  # the field-cell memory grows by this beyond what it must hold
-    # the field's outline (x min, y min, x max, y max, m), a deployment input — the size of the
-    # field the robot plays on, not the scene's obstacles: the route stays inside it (a cell
-    # closer than the inflation to it is blocked, as a seen wall there would block it) even
-    # where the field's edge was never seen.  None: no outline (cells never seen are free
-    # everywhere); ignored for a search whose start or goal lies outside it
-    field_bounds_m: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         for name in ("enabled", "head_to_target", "pass_through"):
@@ -120,14 +114,6 @@ class RouteParams:
             raise ValueError("RouteParams.heuristic_weight must be >= 1")
         if self.memory_margin_cells < 1:
             raise ValueError("RouteParams.memory_margin_cells must be >= 1")
-        fb = self.field_bounds_m
-        if fb is not None:
-            ok = len(fb) == 4 and all(math.isfinite(float(v)) for v in fb)
-            if not (ok and fb[0] < fb[2] and fb[1] < fb[3]):
-                raise ValueError(
-                    "RouteParams.field_bounds_m must be finite (x min, y min, x max, y max) "
-                    f"with min < max, got {fb!r}"
-                )
 
 
 def _disc(radius_cells: float, half: int) -> CountArray:
@@ -546,14 +532,7 @@ class RouteLayer:
         if w > 0.0:
             pos = np.maximum(prox, 0.0)
             cost = w * pos / (1.0 + pos)
-        body_free: BoolArray = body == 0
-        free: BoolArray = counts == 0
-        edge = self._field_edge(cs, i0, j0, counts.shape, (x, y), (gx, gy))
-        if edge is not None:  # the field's outline: blocked like a seen wall along it
-            free &= edge >= self.inflation_m
-            body_free &= edge >= self.robot_radius_m
-        if relaxed:
-            free = body_free.copy()
+        free: BoolArray = (body == 0) if relaxed else (counts == 0)
         for _, mi, mj in self._marks:
             ok = (mi >= i0) & (mi < i1) & (mj >= j0) & (mj < j1)
             free[mi[ok] - i0, mj[ok] - j0] = False
@@ -570,41 +549,10 @@ class RouteLayer:
             da = np.arange(a0, a1)[:, None] - ci
             db = np.arange(b0, b1)[None, :] - cj
             near = np.hypot(da, db) <= esc
-            free[a0:a1, b0:b1] |= near & body_free[a0:a1, b0:b1]
+            free[a0:a1, b0:b1] |= near & (body[a0:a1, b0:b1] == 0)
         if 0 <= start[0] < free.shape[0] and 0 <= start[1] < free.shape[1]:
             free[start] = True
         return free, cost, counts, (i0, j0), start, goal
-
-    def _bounds(self, *points: tuple[float, float]) -> tuple[float, float, float, float] | None:
-        """``field_bounds_m`` when every point lies inside it, else None (not applied)."""
-        fb = self.params.field_bounds_m
-        if fb is None:
-            return None
-        for px, py in points:
-            if not (fb[0] <= px <= fb[2] and fb[1] <= py <= fb[3]):
-                return None
-        return fb
-
-    def _field_edge(
-        self,
-        cs: float,
-        i0: int,
-        j0: int,
-        shape: tuple[int, ...],
-        start: tuple[float, float],
-        goal: tuple[float, float],
-    ) -> FloatArray | None:
-        """Per cell of the search's array (corner field cell (i0, j0)): how far its centre lies
-        inside the field's outline (negative outside), or None without an outline."""
-        fb = self._bounds(start, goal)
-        if fb is None:
-            return None
-        cx = (np.arange(shape[0]) + i0 + 0.5) * cs
-        cy = (np.arange(shape[1]) + j0 + 0.5) * cs
-        ex = np.minimum(cx - fb[0], fb[2] - cx)
-        ey = np.minimum(cy - fb[1], fb[3] - cy)
-        out: FloatArray = np.minimum(ex[:, None], ey[None, :])
-        return out
 
     def _box(
         self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float
@@ -623,10 +571,6 @@ class RouteLayer:
             n = math.ceil(pad / cs)
             i0, i1 = min(i0, int(rows[0]) + mem.oi - n), max(i1, int(rows[-1]) + mem.oi + n + 1)
             j0, j1 = min(j0, int(cols[0]) + mem.oj - n), max(j1, int(cols[-1]) + mem.oj + n + 1)
-        fb = self._bounds((x, y), (gx, gy))
-        if fb is not None:  # nothing beyond the field's outline is free: no need to search it
-            i0, j0 = max(i0, math.floor(fb[0] / cs) - 1), max(j0, math.floor(fb[1] / cs) - 1)
-            i1, j1 = min(i1, math.floor(fb[2] / cs) + 2), min(j1, math.floor(fb[3] / cs) + 2)
         nx, ny = mem.occ.shape
         i0, j0 = max(i0, mem.oi), max(j0, mem.oj)
         return i0, j0, min(i1, mem.oi + nx), min(j1, mem.oj + ny)

@@ -396,17 +396,6 @@ def _static_map(info: dict[str, Any] | None) -> StaticMap | None:
     return StaticMap.build(segments=sm.get("segments", ()), circles=sm.get("circles", ()))
 
 
-def _field_bounds(info: dict[str, Any] | None) -> tuple[float, float, float, float] | None:
-    """The field's outline (its walls' inner faces) from the scenario's answer, or None."""
-    f = (info or {}).get("field")
-    if not f:
-        return None
-    try:
-        return (float(f["x_min_m"]), float(f["y_min_m"]), float(f["x_max_m"]), float(f["y_max_m"]))
-    except (KeyError, TypeError, ValueError):
-        return None
-
-
 def build_instances(
     session: zenoh.Session, config: NavConfig, feeds: list[PeerFeed] | None = None
 ) -> list[NavInstance]:
@@ -427,7 +416,6 @@ def build_instances(
                 robot=robot,
                 world_map=world_map,
                 paper_mode=bool((info or {}).get("paper_mode", False)),
-                field_bounds=_field_bounds(info),
             ),
         )
     feed = _peer_feed(session, config, info, robot, [p for _, p in planners.values()])

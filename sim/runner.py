@@ -40,7 +40,6 @@ if TYPE_CHECKING:
 __all__ = [
     "PlannerFactory",
     "default_planner_factory",
-    "field_bounds",
     "format_table",
     "load_results",
     "make_planners",
@@ -59,19 +58,8 @@ def default_planner_factory(
     name: str, spec: RobotSpec, scenario: Scenario, world_map: StaticMap
 ) -> PlannerProtocol:
     return make_planner(
-        name,
-        robot=scenario.robot,
-        world_map=world_map,
-        paper_mode=scenario.paper_mode,
-        field_bounds=field_bounds(scenario),
+        name, robot=scenario.robot, world_map=world_map, paper_mode=scenario.paper_mode
     )
-
-
-def field_bounds(scenario: Scenario) -> tuple[float, float, float, float]:
-    """The outline of the scenario's field (its walls' inner faces): what a robot deployed on
-    it is told of the field's size (:func:`pfoa.registry.make_planner`'s ``field_bounds``)."""
-    f = scenario.field
-    return (f.x_min_m, f.y_min_m, f.x_max_m, f.y_max_m)
 
 
 def run_inproc(

@@ -96,14 +96,3 @@ def test_sensed_hybrid_astar_ignores_the_known_map() -> None:
     assert isinstance(known, HybridAStarPlanner) and isinstance(sensed, HybridAStarPlanner)
     assert known.map_source == "known"
     assert sensed.map_source == "sensed"
-
-
-def test_field_bounds_reach_the_route_stage_only() -> None:
-    bounds = (-0.3, -0.3, 10.3, 7.3)
-    nav = make_planner("pfoa", field_bounds=bounds)
-    assert isinstance(nav, Planner)
-    assert nav.params.route.field_bounds_m == bounds
-    assert make_planner("pfoa").params.route.field_bounds_m is None  # off when not given
-    paper = make_planner("pfoa-paper", field_bounds=bounds)  # no route stage: not set
-    assert isinstance(paper, Planner) and paper.params.route.field_bounds_m is None
-    make_planner("bug", field_bounds=bounds)  # planners without a route ignore it

@@ -228,53 +228,6 @@ def test_params_are_checked(bad: dict[str, float]) -> None:
         RouteParams(**bad)  # type: ignore[arg-type]
 
 
-# --- the field's outline ------------------------------------------------------------------
-def _round_a_wall_end(bounds: tuple[float, float, float, float] | None) -> np.ndarray:
-    """The route from (1, 2.5) to (3, 2.5) past a wall seen along x = 2 from y = 1 to y = 3;
-    the field (bounds) ends 0.2 m above the wall's top, a gap the robot does not fit through."""
-    layer = RouteLayer(RouteParams(replan_period_s=0.0, field_bounds_m=bounds), robot_radius_m=0.2)
-    grid = make_grid(2.0, 2.0)
-    wall(grid, 2.0, 1.0, 2.0, 3.0)
-    settle(layer, grid, (1.0, 2.5), (3.0, 2.5))
-    route = layer.route_cells
-    assert route is not None
-    return route
-
-
-def test_without_the_field_outline_the_route_goes_round_the_seen_end() -> None:
-    route = _round_a_wall_end(None)
-    # over the top: 3.0 + the inflation (0.25 m), beyond the field's edge at y = 3.2
-    assert route[:, 1].max() > 3.2
-
-
-def test_the_field_outline_keeps_the_route_inside_it() -> None:
-    bounds = (0.0, 0.0, 4.0, 3.2)
-    route = _round_a_wall_end(bounds)
-    inner = route[1:-1]
-    # every route cell keeps the inflation (0.25 m) from the field's edge: round the bottom
-    edge = np.minimum.reduce(
-        [
-            inner[:, 0] - bounds[0],
-            bounds[2] - inner[:, 0],
-            inner[:, 1] - bounds[1],
-            bounds[3] - inner[:, 1],
-        ]
-    )
-    assert edge.min() >= 0.25 - 1e-9
-    assert route[:, 1].min() < 1.0 - 0.25 + 1e-9
-
-
-def test_the_field_outline_is_ignored_when_the_goal_lies_outside_it() -> None:
-    route = _round_a_wall_end((0.0, 0.0, 2.9, 3.2))  # the goal (3, 2.5) is outside
-    assert route[:, 1].max() > 3.2
-
-
-@pytest.mark.parametrize("bad", [(0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 1.0, math.inf), (1.0, 2.0)])
-def test_field_outline_is_checked(bad: tuple[float, ...]) -> None:
-    with pytest.raises(ValueError, match="field_bounds_m"):
-        RouteParams(field_bounds_m=bad)  # type: ignore[arg-type]
-
-
 # --- the shared search -------------------------------------------------------------------
 def test_grid_astar_resumed_in_pieces_equals_one_run() -> None:
     free = np.ones((30, 20), dtype=bool)

@@ -179,14 +179,3 @@ def test_nav_rejects_a_bad_robot_id(spawn: Callable[..., ServiceProcess]) -> Non
     rc = nav.wait(30.0)
     assert rc not in (None, 0)
     assert "does not match" in nav.output()
-
-
-def test_the_field_outline_comes_from_the_scenario_answer() -> None:
-    import dataclasses
-
-    from services.nav import _field_bounds
-    from sim.scenario import FieldSpec
-
-    info = {"field": dataclasses.asdict(FieldSpec(x_min_m=-0.3, y_min_m=0.0, x_max_m=7.0))}
-    assert _field_bounds(info) == (-0.3, 0.0, 7.0, 10.3)
-    assert _field_bounds(None) is None and _field_bounds({"field": {"x_min_m": 1.0}}) is None
