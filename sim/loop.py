@@ -13,7 +13,9 @@ of them drives it):
    arrived robot gets zero wheel speeds — unless the scenario holds arrived robots
    (``Scenario.holds_after_arrival``): then every navigated robot is asked for, the arrived
    ones hold station at their goals (their planners keep giving way to the others) and their
-   arrival stays latched;
+   arrival stays latched; on the final tick (every navigated robot arrived, the run stops at
+   step 6) nobody is asked, held or not, so a run whose robots all arrive together (a
+   single-robot run) records the same as without the hold;
 5. ``on_commands`` of every observer (the recorder, the trace, the progress bar);
 6. stop when every navigated robot has arrived (unless told not to; held or not), else step
    the world with
@@ -188,7 +190,10 @@ class TickLoop:
             o.on_frame(frame)
         t_b = time.perf_counter()
         self._mark_arrivals(frame)
-        stopped = {} if self.hold else self.arrived  # the robots that get zero wheel speeds
+        done = bool(self.stop_when_done and navigated and len(self.arrived) == len(navigated))
+        # the robots that get zero wheel speeds (and are not asked): the arrived ones, unless
+        # held — but on the final tick nobody is asked (its commands are never applied)
+        stopped = self.arrived if (not self.hold or done) else {}
         active = [r for r in navigated if r.id not in stopped]
         got = self.source.commands(frame, active)
         got.wheels = {r.id: ZERO_WHEELS if r.id in stopped else got.wheels[r.id] for r in navigated}
@@ -199,7 +204,7 @@ class TickLoop:
         times["read_s"] += t_b - t_a
         times["commands_s"] += t_c - t_b
         times["observe_s"] += t_d - t_c
-        if self.stop_when_done and navigated and len(self.arrived) == len(navigated):
+        if done:
             return True
         self._obs = world.step(got.wheels)
         times["world_step_s"] += time.perf_counter() - t_d

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from sim.runner import run_inproc
 from sim.scenario import Scenario
@@ -60,6 +61,12 @@ def test_a_robot_held_on_its_goal_lets_another_pass() -> None:
     traj = res.trajectory
     assert traj is not None
     i = sc.robot_ids.index("a")
+    # held, a's safety metrics cover the whole run, not only the way to its goal: its nearest
+    # approach to b (when b passes, long after a arrived) is the trajectory's whole-run minimum
+    gap = np.hypot(*(traj.state[:, i, 0:2] - traj.state[:, 1 - i, 0:2]).T) - 2 * sc.robot.radius_m
+    arrived_at = int(np.searchsorted(traj.t_s, a.time_s)) + 1
+    assert a.min_robot_clearance_m == pytest.approx(gap.min(), abs=1e-9)
+    assert gap.min() < gap[:arrived_at].min() - 1.0  # the window matters here
     after = traj.t_s >= a.time_s
     off_goal = np.hypot(traj.state[after, i, 0], traj.state[after, i, 1])
     assert off_goal.max() > 0.3  # out of b's way, well beyond the arrival tolerance ...
@@ -68,3 +75,33 @@ def test_a_robot_held_on_its_goal_lets_another_pass() -> None:
     still = run_inproc(dataclasses.replace(sc, hold_after_arrival=False), seed=0, progress=False)
     assert still.robot("a").time_s == a.time_s
     assert not still.robot("b").reached
+
+
+ALONE = """
+name = "alone"
+description = "one robot, no peers: nothing to hold for"
+duration_s = 10.0
+[field]
+x_min_m = -3.0
+y_min_m = -2.0
+x_max_m = 3.0
+y_max_m = 2.0
+[[robots]]
+id = "a"
+start = [-1.5, 0.5]
+goal = [1.5, -0.5]
+"""
+
+
+def test_a_single_robot_run_is_the_same_held_or_not() -> None:
+    # the final tick (every navigated robot arrived) asks nobody for a command, held or not:
+    # the arriving robot's never-applied command must not reach the trajectory or mean_cv
+    sc = parse_scenario(ALONE)
+    assert sc.holds_after_arrival
+    held = run_inproc(sc, seed=0, progress=False)
+    still = run_inproc(dataclasses.replace(sc, hold_after_arrival=False), seed=0, progress=False)
+    assert held.all_arrived
+    assert held.to_dict() == still.to_dict()
+    assert held.trajectory is not None and still.trajectory is not None
+    for name, arr in held.trajectory.arrays().items():
+        np.testing.assert_array_equal(arr, still.trajectory.arrays()[name], err_msg=name)
