@@ -138,7 +138,7 @@ def test_malformed_payloads_on_every_key_change_nothing(
     """Bad payloads on every key a service subscribes are dropped and counted; the lockstep
     match still gives exactly the in-process results."""
     scenario = dataclasses.replace(load_scenario("soccer-2"), duration_s=10.0)
-    write_results(run_inproc(scenario, seed=0, progress=False), tmp_path / "inproc")
+    write_results(run_inproc(scenario, seed=3, progress=False), tmp_path / "inproc")
     f = "field0"
     targets = [
         (keys.robot_key(f, rid, kind), kind)
@@ -172,7 +172,7 @@ def test_malformed_payloads_on_every_key_change_nothing(
     try:
         run_match(
             scenario,
-            seed=0,
+            seed=3,
             out_dir=tmp_path / "zenoh",
             progress=False,
             scenario_ref="soccer-2",
