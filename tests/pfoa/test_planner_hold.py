@@ -72,6 +72,34 @@ def test_held_stays_at_rest_inside_the_tolerance_fresh_drives_in() -> None:
     assert cmd.diagnostics.mode is not SteeringMode.ARRIVED and cmd.vx < 0.0
 
 
+def _held_at_0_12_m(far: tuple[Peer, ...]) -> Planner:
+    """A planner held 0.12 m from GOAL (latched: arrived at 0.05 m, then left at 0.12 m)."""
+    p = _on()
+    p.step(FREE, (0.05, 0.0, 0.0), GOAL, 0.05, peers=far)
+    cmd = p.step(FREE, (0.12, 0.0, 0.0), GOAL, 0.05, peers=far)
+    assert cmd.diagnostics.mode is SteeringMode.ARRIVED and cmd.wheel_speeds == (0.0, 0.0, 0.0)
+    return p
+
+
+def test_the_hold_latch_clears_on_reset() -> None:
+    """After ``reset`` the robot held 0.12 m from its goal is a fresh one: it drives in."""
+    far = (Peer(2.5, 0.0, 0.0, 0.0, 0.2, 0.0, "b"),)
+    p = _held_at_0_12_m(far)
+    p.reset()
+    cmd = p.step(FREE, (0.12, 0.0, 0.0), GOAL, 0.05, peers=far)
+    assert cmd.diagnostics.mode is not SteeringMode.ARRIVED and cmd.vx < 0.0
+
+
+def test_the_hold_latch_clears_on_a_new_goal() -> None:
+    """Held 0.12 m from its goal, given a new goal 0.12 m away on the other side (the same
+    distance, inside the tolerance, outside the stop distance): not latched for it, it
+    drives there."""
+    far = (Peer(2.5, 0.0, 0.0, 0.0, 0.2, 0.0, "b"),)
+    p = _held_at_0_12_m(far)
+    cmd = p.step(FREE, (0.12, 0.0, 0.0), (0.24, 0.0), 0.05, peers=far)
+    assert cmd.diagnostics.mode is not SteeringMode.ARRIVED and cmd.vx > 0.0
+
+
 def test_without_fleet_awareness_the_stop_distance_is_the_edge() -> None:
     """The planner without the peer stage keeps the paper's rule: ARRIVED within the stop
     distance only."""
