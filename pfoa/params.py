@@ -262,6 +262,12 @@ class MotionParams(_Group):
         """The planner stops (ARRIVED) this close to the goal by its own position (P12)."""
         return self.arrival_tolerance_m - self.arrival_pose_margin_m
 
+    @property
+    def hold_release_m(self) -> float:
+        """Addition: with peers handed to the step, a robot held at its goal (ARRIVED, giving
+        way) drives back to it only beyond this, the arrival tolerance (P12)."""
+        return self.arrival_tolerance_m
+
     def _validate(self) -> None:
         if self.arrival_pose_margin_m >= self.arrival_tolerance_m:
             raise ValueError("MotionParams.arrival_pose_margin_m must be < arrival_tolerance_m")

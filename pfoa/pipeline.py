@@ -69,7 +69,7 @@ class Stages:
     goal_fade_m: float
     d0_m: float  # eq. 8's influence distance
     stop_distance_m: float
-    hold_release_m: float  # with peers: a held robot (at its goal) drives again beyond this
+    hold_release_m: float  # MotionParams.hold_release_m
     balance_ratio: float
     slowdown_radius_m: float
     max_speed_mps: float
@@ -84,26 +84,10 @@ class Stages:
 
 def build_stages(p: PFOAParams) -> Stages:
     """The stages for ``p``: optional ones present or absent by its parameters."""
-    f, m, st, h = p.forces, p.motion, p.steering, p.histogram
-    drive = KiwiDrive(p.robot)
+    f, m, st = p.forces, p.motion, p.steering
     grid = CertaintyGrid(p.grid.cell_size_m, p.grid.window_cells, p.grid.cv_max)
-    hist = PolarHistogram(
-        p.grid.cell_size_m,
-        p.histogram_reach_m,
-        h.n_sectors,
-        h.smoothing_sectors,
-        h.smoothing_sigma_sectors,
-        min_radius_m=0.5 * p.robot.radius_m,
-    )
-    repulsions: list[ForceTerm] = [RayRepulsion(f.k_rep, f.d0_m, p.d_min_m)]
-    if f.grid_repulsion:
-        repulsions.append(GridGapRepulsion(p, grid, hist))
-    modes = ModeMachine(st, h.n_sectors)
-    steer: DirectSteering | RateLimitedSteering = (
-        RateLimitedSteering(h.sector_width_rad, st.steer_rate_radps, modes)
-        if st.steer_rate_radps > 0.0
-        else DirectSteering(h.sector_width_rad)
-    )
+    hist = _histogram(p)
+    modes = ModeMachine(st, p.histogram.n_sectors)
     route = RouteLayer(p.route, robot_radius_m=p.robot.radius_m) if p.route.enabled else None
     inflation_m = p.robot.radius_m + p.route.margin_m
     return Stages(
@@ -125,45 +109,82 @@ def build_stages(p: PFOAParams) -> Stages:
             if route is not None
             else Attraction(f.k_att, f.att_saturation_m)
         ),
-        repulsions=tuple(repulsions),
+        repulsions=_repulsions(p, grid, hist),
         weighting=RiskWeighting(f.epsilon, f.rep_boost_max_ratio, f.rep_boost_onset_cv_risk),
         damping=Damping(f.damp_ns_per_m),
         modes=modes,
         valley=st.valley,
         path=make_path_check(p, grid, hist),
-        steer=steer,
-        translation=TranslationLaw(
-            f.k_rep,
-            f.d0_m,
-            p.d_min_m,
-            m.max_speed_mps,
-            f.k_att * m.slowdown_radius_m,
-            p.robot.max_rim_accel_mps2,
-            capped=m.stopping_cap,
-        ),
+        steer=_steering(p, modes),
+        translation=_translation_law(p),
         lag=velocity_lag(m.velocity_smoothing_s),
-        command=CommandBuilder(drive),
+        command=CommandBuilder(KiwiDrive(p.robot)),
         n_ir=p.robot.n_ir,
         goal_fade_m=f.goal_fade_m,
         d0_m=f.d0_m,
         stop_distance_m=m.stop_distance_m,
-        hold_release_m=m.arrival_tolerance_m,
+        hold_release_m=m.hold_release_m,
         balance_ratio=st.balance_ratio,
         slowdown_radius_m=m.slowdown_radius_m,
         max_speed_mps=m.max_speed_mps,
         full_speed_force=f.k_att * m.slowdown_radius_m,
-        peers=(
-            PeerStage(
-                p.peers,
-                p.robot.radius_m,
-                m.max_speed_mps,
-                grid,
-                p.grid.occupied_cv,
-                p.robot.ir_max_range_m,
-                # the stage's lag: only for a planner without its own (the navigator)
-                p.peers.smoothing_s if m.velocity_smoothing_s == 0.0 else 0.0,
-            )
-            if p.peers.enabled
-            else None
-        ),
+        peers=_peer_stage(p, grid),
+    )
+
+
+def _histogram(p: PFOAParams) -> PolarHistogram:
+    h = p.histogram
+    return PolarHistogram(
+        p.grid.cell_size_m,
+        p.histogram_reach_m,
+        h.n_sectors,
+        h.smoothing_sectors,
+        h.smoothing_sigma_sectors,
+        min_radius_m=0.5 * p.robot.radius_m,
+    )
+
+
+def _repulsions(p: PFOAParams, grid: CertaintyGrid, hist: PolarHistogram) -> tuple[ForceTerm, ...]:
+    """Eq. 8's terms, the rays first; the gap-filling grid repulsion when switched on."""
+    f = p.forces
+    repulsions: list[ForceTerm] = [RayRepulsion(f.k_rep, f.d0_m, p.d_min_m)]
+    if f.grid_repulsion:
+        repulsions.append(GridGapRepulsion(p, grid, hist))
+    return tuple(repulsions)
+
+
+def _steering(p: PFOAParams, modes: ModeMachine) -> DirectSteering | RateLimitedSteering:
+    st, h = p.steering, p.histogram
+    if st.steer_rate_radps > 0.0:
+        return RateLimitedSteering(h.sector_width_rad, st.steer_rate_radps, modes)
+    return DirectSteering(h.sector_width_rad)
+
+
+def _translation_law(p: PFOAParams) -> TranslationLaw:
+    """Eq. 15's velocity from the driving force, with the stopping cap when switched on."""
+    f, m = p.forces, p.motion
+    return TranslationLaw(
+        f.k_rep,
+        f.d0_m,
+        p.d_min_m,
+        m.max_speed_mps,
+        f.k_att * m.slowdown_radius_m,
+        p.robot.max_rim_accel_mps2,
+        capped=m.stopping_cap,
+    )
+
+
+def _peer_stage(p: PFOAParams, grid: CertaintyGrid) -> PeerStage | None:
+    """Fleet awareness (peers kept out of the grid, ORCA velocities); None when off."""
+    if not p.peers.enabled:
+        return None
+    return PeerStage(
+        p.peers,
+        p.robot.radius_m,
+        p.motion.max_speed_mps,
+        grid,
+        p.grid.occupied_cv,
+        p.robot.ir_max_range_m,
+        # the stage's lag: only for a planner without its own (the navigator)
+        p.peers.smoothing_s if p.motion.velocity_smoothing_s == 0.0 else 0.0,
     )
