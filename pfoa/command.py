@@ -18,7 +18,9 @@ class SteeringMode(str, Enum):  # noqa: UP042 — str(mode) stays "SteeringMode.
     FORCE = "force"  # plain F_total following (eq. 15)
     VALLEY = "valley"  # minimum-histogram steering along a valley sector
     FOLLOW = "follow"  # baseline-specific: boundary following (Bug) / path following (A*)
-    ARRIVED = "arrived"  # within tolerance of the goal: stopped
+    # at the goal (within tolerance; PFOA: the stop distance, P12): stopped — or, PFOA held
+    # with peers, moved aside by the velocity layer without turning
+    ARRIVED = "arrived"
     STOPPED = "stopped"  # no safe motion (e.g. blind sensors, no path)
 
 

@@ -3,7 +3,8 @@
 Both feed :class:`sim.loop.TickLoop` (the same loop the in-process runner runs):
 
 - :class:`LockstepSource` — after the tick's messages are published, wait (bounded by
-  ``command_timeout_s``) until every navigated robot still under way has answered this tick;
+  ``command_timeout_s``) until every robot the loop asks for has answered this tick (the
+  navigated robots not arrived; every navigated one when the scenario holds arrived robots);
   a late robot is counted (``late_commands``) and its last command held.  Same scenario and
   seed → the same results as the in-process runner.
 - :class:`RealtimeSource` — wait for the tick's wall-clock time; the watchdog does not apply a
@@ -124,7 +125,8 @@ class SimCounters:
 
 
 class _ZenohSource:
-    """Applies the latest command of every robot under way (the two timing modes' shared part)."""
+    """Applies the latest command of every robot the loop asks for (the two timing modes' shared
+    part)."""
 
     watchdog_s: float | None = None  # None: no watchdog (lockstep)
 
@@ -166,7 +168,7 @@ class _ZenohSource:
 
 
 class LockstepSource(_ZenohSource):
-    """Wait (≤ ``timeout_s``) for this tick's command of every robot under way, then apply."""
+    """Wait (≤ ``timeout_s``) for this tick's command of every robot asked for, then apply."""
 
     def __init__(
         self, inbox: CommandInbox, counters: SimCounters, control_dt_s: float, timeout_s: float

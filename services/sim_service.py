@@ -10,7 +10,8 @@ receives (:mod:`services.sim_commands`).
 Timing (docs/architecture.md):
 
 - lockstep (:class:`~services.sim_commands.LockstepSource`): after publishing tick k it waits
-  (bounded) for tick k's command of every navigated robot still under way; a late robot is
+  (bounded) for tick k's command of every navigated robot the loop asks for (not arrived, or
+  every one when the scenario holds arrived robots, :mod:`sim.loop`); a late robot is
   counted and its last command held.  Same scenario and seed → the same results as the
   in-process runner.
 - realtime (:class:`~services.sim_commands.RealtimeSource`): wall-clock ticks; a robot whose
