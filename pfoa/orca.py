@@ -549,7 +549,7 @@ def orca_velocity(
     obstacles: Sequence[tuple[float, float, float]] = (),
     movers: Sequence[tuple[float, float, float, float, float]] = (),
     mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
-    held: bool = False,
+    held: float = 0.0,
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -560,9 +560,9 @@ def orca_velocity(
     not a peer, (û_x, û_y, gap from the rim in m); with a peer in range each one nearer than
     ``obstacle_reach_m`` is a hard :func:`obstacle_half_plane` (the layer steers round the
     peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
-    each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``held``: the robot holds
-    station at its goal (v_pref = 0), its preferred velocity is the sidestep of
-    :func:`_held_preference`."""
+    each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``held``: > 0 while the
+    robot holds station at its goal (v_pref = 0): its preferred velocity is the sidestep of
+    :func:`_held_preference` × ``held`` (the room left before it leaves its goal, 1 on it)."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
     for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
@@ -580,8 +580,8 @@ def orca_velocity(
             side = encounter_side(px, py, *w, rvx, rvy, contact, params.horizon_s, band, known)
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
-    if held and params.hold_sidestep_ratio > 0.0:
-        pref_vx, pref_vy = _held_preference(near, params, max_speed_mps, vx_mps, vy_mps)
+    if held > 0.0 and params.hold_sidestep_ratio > 0.0:
+        pref_vx, pref_vy = _held_preference(near, params, held * max_speed_mps, vx_mps, vy_mps)
     else:
         pref_vx, pref_vy = _shape_preference(
             vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)

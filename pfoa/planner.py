@@ -231,7 +231,8 @@ class Planner:
         s.modes.new_episode(ctx.t_s, dist)
         diag = self._diagnostics(SteeringMode.ARRIVED, None, f_rep, f_total)
         if s.peers is not None and ctx.peers:
-            vx, vy = s.peers.velocity(ctx, 0.0, 0.0, f_rep_xy, held=True)
+            room = max(0.0, 1.0 - dist / s.hold_release_m)  # the sidestep stays at the goal
+            vx, vy = s.peers.velocity(ctx, 0.0, 0.0, f_rep_xy, held=room)
             if vx != 0.0 or vy != 0.0:
                 cmd = s.command.build(vx, vy, 0.0, ctx.yaw_rad, diag)
                 ctx.v_prev = (cmd.vx, cmd.vy)
