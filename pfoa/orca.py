@@ -561,8 +561,9 @@ def orca_velocity(
     ``obstacle_reach_m`` is a hard :func:`obstacle_half_plane` (the layer steers round the
     peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
     each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``held``: > 0 while the
-    robot holds station at its goal (v_pref = 0): its preferred velocity is the sidestep of
-    :func:`_held_preference` × ``held`` (the room left before it leaves its goal, 1 on it)."""
+    robot holds station at its goal (v_pref = 0, or the velocity lag's decay to it): the
+    sidestep of :func:`_held_preference` × ``held`` (the room left before it leaves its goal,
+    1 on it) is added to it."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
     for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
@@ -581,7 +582,8 @@ def orca_velocity(
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
     if held > 0.0 and params.hold_sidestep_ratio > 0.0:
-        pref_vx, pref_vy = _held_preference(near, params, held * max_speed_mps, vx_mps, vy_mps)
+        sx, sy = _held_preference(near, params, held * max_speed_mps, vx_mps, vy_mps)
+        pref_vx, pref_vy = pref_vx + sx, pref_vy + sy  # v_pref: zero, or the lag's decay to it
     else:
         pref_vx, pref_vy = _shape_preference(
             vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
