@@ -48,7 +48,6 @@ __all__ = [
     "HalfPlane",
     "OrcaParams",
     "encounter_side",
-    "hold_sidestep",
     "keep_lane",
     "obstacle_half_plane",
     "orca_half_plane",
@@ -88,10 +87,6 @@ class OrcaParams:
       back toward the peer's lane (a corridor's walls repelling it to the middle) does not
       undo the sidestep — unless something that is not a peer is nearer than
       ``lane_guard_m`` (then the forces' escape from it is kept whole).
-    - ``hold_sidestep_ratio``: a robot holding station at its goal (preferred velocity zero)
-      steps aside at up to this × the maximum speed for a peer whose predicted closest approach
-      (the held robot standing) comes within R inside ``hold_sidestep_horizon_s``, to the side
-      the keep-right rule picks (:func:`hold_sidestep`); 0: it only backs away (ORCA alone).
     """
 
     horizon_s: float = 1.0
@@ -106,8 +101,6 @@ class OrcaParams:
     obstacle_margin_m: float = 0.05
     obstacle_reach_m: float = 0.5
     lane_guard_m: float = 0.15
-    hold_sidestep_ratio: float = 0.5
-    hold_sidestep_horizon_s: float = 2.0
 
     def __post_init__(self) -> None:
         require_finite(
@@ -121,8 +114,6 @@ class OrcaParams:
                 "turn_ratio",
                 "obstacle_margin_m",
                 "lane_guard_m",
-                "hold_sidestep_ratio",
-                "hold_sidestep_horizon_s",
             ),
             strict=False,
         )
@@ -441,61 +432,6 @@ def _shape_preference(
     return pref_vx, pref_vy
 
 
-def hold_sidestep(
-    qvx: float,
-    qvy: float,
-    px: float,
-    py: float,
-    contact_m: float,
-    side: int,
-    horizon_s: float,
-) -> tuple[float, float]:
-    """A held robot's (at rest at its goal) sidestep for one peer: the unit direction to take,
-    weighted, or (0, 0).
-
-    The peer at p moves at v_q; the robot standing, their relative motion is w = −v_q and the
-    predicted closest approach comes at t* = (p·w)/|w|² with miss distance
-    d = |det(p, w)|/|w|.  When 0 < t* ≤ ``horizon_s`` and d < R the robot steps to the
-    committed ``side`` (+1: the right of w), perpendicular to w:
-
-        ŝ = side·(ŵ_y, −ŵ_x),    weight = 1 − d/R.
-
-    The side is the keep-right rule's (:func:`encounter_side` with w = −v_q): for the peer p and
-    its own wanted relative motion change sign, det(p, w) does not, so both step to their own
-    right and open the gap from both ends."""
-    ww = math.hypot(qvx, qvy)
-    if side == 0 or ww <= _EPS:
-        return 0.0, 0.0
-    wx, wy = -qvx / ww, -qvy / ww
-    t_star = (px * wx + py * wy) / ww
-    miss = abs(_det(px, py, wx, wy))
-    if t_star <= 0.0 or t_star > horizon_s or miss >= contact_m:
-        return 0.0, 0.0
-    weight = 1.0 - miss / contact_m
-    return weight * side * wy, -weight * side * wx
-
-
-def _held_preference(
-    near: Sequence[tuple[float, float, float, float, float, int]],
-    params: OrcaParams,
-    max_speed_mps: float,
-    vx_mps: float,
-    vy_mps: float,
-) -> tuple[float, float]:
-    """A held robot's preferred velocity: the :func:`hold_sidestep` of every peer in range
-    summed, capped at unit length, × ``hold_sidestep_ratio`` × the maximum speed (zero: none).
-    ``near``: (p, v_self − v_peer, R, side), the peer's velocity is v_self − (v_self − v_peer)."""
-    bx = by = 0.0
-    for px, py, rvx, rvy, contact, side in near:
-        sx, sy = hold_sidestep(
-            vx_mps - rvx, vy_mps - rvy, px, py, contact, side, params.hold_sidestep_horizon_s
-        )
-        bx, by = bx + sx, by + sy
-    bn = math.hypot(bx, by)
-    gain = params.hold_sidestep_ratio * max_speed_mps / max(bn, 1.0)
-    return gain * bx, gain * by
-
-
 def _mover_half_planes(
     x_m: float,
     y_m: float,
@@ -549,7 +485,6 @@ def orca_velocity(
     obstacles: Sequence[tuple[float, float, float]] = (),
     movers: Sequence[tuple[float, float, float, float, float]] = (),
     mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
-    held: float = 0.0,
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -560,10 +495,7 @@ def orca_velocity(
     not a peer, (û_x, û_y, gap from the rim in m); with a peer in range each one nearer than
     ``obstacle_reach_m`` is a hard :func:`obstacle_half_plane` (the layer steers round the
     peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
-    each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``held``: > 0 while the
-    robot holds station at its goal (v_pref = 0, or the velocity lag's decay to it): the
-    sidestep of :func:`_held_preference` × ``held`` (the room left before it leaves its goal,
-    1 on it) is added to it."""
+    each, no side (:func:`_mover_half_planes`, ``mover_layer``)."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
     for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
@@ -581,13 +513,9 @@ def orca_velocity(
             side = encounter_side(px, py, *w, rvx, rvy, contact, params.horizon_s, band, known)
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
-    if held > 0.0 and params.hold_sidestep_ratio > 0.0:
-        sx, sy = _held_preference(near, params, held * max_speed_mps, vx_mps, vy_mps)
-        pref_vx, pref_vy = pref_vx + sx, pref_vy + sy  # v_pref: zero, or the lag's decay to it
-    else:
-        pref_vx, pref_vy = _shape_preference(
-            vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
-        )
+    pref_vx, pref_vy = _shape_preference(
+        vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
+    )
     v_self, far = (x_m, y_m, vx_mps, vy_mps, radius_m), params.range_m
     moving = _mover_half_planes(*v_self, movers, mover_layer, far, dt_s)
     hard = [

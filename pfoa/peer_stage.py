@@ -279,8 +279,6 @@ class PeerStage:
         pref_vx: float,
         pref_vy: float,
         f_rep: tuple[float, float] = (0.0, 0.0),
-        *,
-        held: float = 0.0,
     ) -> tuple[float, float]:
         """The velocity nearest to the preferred one that keeps clear of this step's peers
         (:func:`pfoa.orca.orca_velocity`, from the robot's position and last command in
@@ -290,9 +288,7 @@ class PeerStage:
         (:func:`pfoa.orca.encounter_side`).  With a peer within
         ``PeerParams.smoothing_range_m``, the preferred velocity first goes through the stage's
         velocity lag (``PeerParams.smoothing_s``, for a planner without its own; ``f_rep``: the
-        step's F'_rep, the lag never delays backing off).  ``held``: > 0 while the robot holds
-        station at its goal (the preferred velocity is zero; it steps aside,
-        :func:`pfoa.orca.hold_sidestep`, scaled by ``held``: the room left to the goal)."""
+        step's F'_rep, the lag never delays backing off)."""
         movers = self._moving(ctx.t_s)
         if not self._discs and not movers:
             return pref_vx, pref_vy
@@ -327,7 +323,6 @@ class PeerStage:
             seen,
             movers,
             (mp.responsibility, mp.margin_m, mp.horizon_s),
-            held,
         )
         self._sides = {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k}
         return vx, vy

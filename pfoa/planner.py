@@ -224,15 +224,13 @@ class Planner:
     ) -> Command:
         """At the goal: at rest — unless, with peers handed to the step, the reciprocal
         velocity layer moves the robot aside (a preferred velocity of zero: the layer's share
-        of the avoidance, against the peers and the moving IR obstacles it tracks; for a peer
-        about to come within the contact distance, a sidestep to the keep-right side,
-        :func:`pfoa.orca.hold_sidestep`), without turning."""
+        of the avoidance, against the peers and the moving IR obstacles it tracks), without
+        turning."""
         s, ctx = self._s, self._ctx
         s.modes.new_episode(ctx.t_s, dist)
         diag = self._diagnostics(SteeringMode.ARRIVED, None, f_rep, f_total)
         if s.peers is not None and ctx.peers:
-            room = max(0.0, 1.0 - dist / s.hold_release_m)  # the sidestep stays at the goal
-            vx, vy = s.peers.velocity(ctx, 0.0, 0.0, f_rep_xy, held=room)
+            vx, vy = s.peers.velocity(ctx, 0.0, 0.0, f_rep_xy)
             if vx != 0.0 or vy != 0.0:
                 cmd = s.command.build(vx, vy, 0.0, ctx.yaw_rad, diag)
                 ctx.v_prev = (cmd.vx, cmd.vy)
