@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import tempfile
 import threading
@@ -191,7 +192,88 @@ def latency(n: int, endpoint: str, log_dir: Path) -> dict[str, Any]:
     return out
 
 
-def rtf(scenario: str, control_dt_s: float, duration_s: float, log_root: Path) -> dict[str, Any]:
+_CLK_TCK = os.sysconf("SC_CLK_TCK")
+
+
+class ChildCpu:
+    """Polls ``/proc`` for this process's children (the match's services) and keeps, per child,
+    a time series of (Unix time, CPU seconds = utime + stime): their CPU over the sim's loop
+    window is read from it afterwards (:meth:`over`)."""
+
+    def __init__(self, period_s: float = 0.1) -> None:
+        self.period_s = period_s
+        self.names: dict[int, str] = {}
+        self.series: dict[int, list[tuple[float, float]]] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, daemon=True)
+
+    def __enter__(self) -> ChildCpu:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def _loop(self) -> None:
+        me = os.getpid()
+        while not self._stop.wait(self.period_s):
+            now = time.time()
+            for d in os.listdir("/proc"):
+                if not d.isdigit():
+                    continue
+                try:
+                    with open(f"/proc/{d}/stat") as f:
+                        # fields after the command name (which may hold spaces): state ppid ...
+                        rest = f.read().rsplit(")", 1)[1].split()
+                except OSError:
+                    continue
+                if int(rest[1]) != me:
+                    continue
+                pid = int(d)
+                if pid not in self.names:
+                    self.names[pid] = _service_name(pid)
+                cpu = (int(rest[11]) + int(rest[12])) / _CLK_TCK  # utime, stime
+                self.series.setdefault(pid, []).append((now, cpu))
+
+    def over(self, t0: float, t1: float) -> dict[str, float]:
+        """CPU seconds of each child between Unix times ``t0`` and ``t1`` (linear between
+        samples; a child's series ends where it exited)."""
+        out: dict[str, float] = {}
+        for pid, ser in self.series.items():
+            ts = [t for t, _ in ser]
+            cs = [c for _, c in ser]
+            name = self.names[pid]
+            while name in out:
+                name += "'"
+            out[name] = float(np.interp(t1, ts, cs) - np.interp(t0, ts, cs))
+        return out
+
+
+def _service_name(pid: int) -> str:
+    """``sim``, ``router``, ``nav b1,b2,…``: the ``pfoa-soccer`` subcommand of a child."""
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            argv = f.read().decode(errors="replace").split("\0")
+    except OSError:
+        return str(pid)
+    if "services.cli" not in argv:
+        return " ".join(argv[:3])
+    sub = argv[argv.index("services.cli") + 1 :]
+    if sub and sub[0] == "nav" and "--robots" in sub:
+        return f"nav {sub[sub.index('--robots') + 1]}"
+    return sub[0] if sub else str(pid)
+
+
+def rtf(
+    scenario: str,
+    control_dt_s: float,
+    duration_s: float,
+    log_root: Path,
+    *,
+    inproc: bool = True,
+    nav_processes: int | None = None,
+) -> dict[str, Any]:
     import dataclasses
 
     from services.match import run_match
@@ -203,20 +285,16 @@ def rtf(scenario: str, control_dt_s: float, duration_s: float, log_root: Path) -
     out_dir = log_root / f"{scenario}-{control_dt_s}"
     t0 = time.monotonic()
     sim_args = ("--duration", str(duration_s), "--control-dt", str(control_dt_s))
-    run_match(sc, seed=0, out_dir=out_dir, progress=False, scenario_ref=scenario, referee=False,
-              extra_sim_args=sim_args)  # fmt: skip
+    kw: dict[str, Any] = {} if nav_processes is None else {"max_nav_processes": nav_processes}
+    with ChildCpu() as cpu:
+        run_match(sc, seed=0, out_dir=out_dir, progress=False, scenario_ref=scenario,
+                  referee=False, extra_sim_args=sim_args, **kw)  # fmt: skip
     wall = time.monotonic() - t0
     stats = json.loads((out_dir / "sim_stats.json").read_text())
-    # the same scenario and seed in this process, one thread, no Zenoh: the ceiling the
-    # transport is measured against (same run, same machine load)
-    from sim.runner import run_inproc
-
-    t1 = time.perf_counter()
-    inproc = run_inproc(sc, seed=0)
-    inproc_wall = time.perf_counter() - t1
-    ticks = max(1, round(stats["sim_time_s"] / control_dt_s))
-    split_ms = {k: v / ticks * 1e3 for k, v in stats.get("loop_time_split_s", {}).items()}
-    return {
+    sim_s = float(stats["sim_time_s"])
+    loop_cpu = cpu.over(stats["loop_start_unix_s"], stats["loop_end_unix_s"])
+    cpu_per_sim_s = {k: v / sim_s for k, v in sorted(loop_cpu.items())}
+    row = {
         "scenario": scenario,
         "robots": len(sc.robots),
         "navigated": len(sc.navigated),
@@ -226,35 +304,39 @@ def rtf(scenario: str, control_dt_s: float, duration_s: float, log_root: Path) -
         "real_time_factor": stats["real_time_factor"],
         "late_commands": sum(stats["late_commands"].values()),
         "match_wall_s_incl_startup": wall,
-        "per_tick_ms": split_ms,
-        "inproc_sim_time_s": inproc.end_time_s,
-        "inproc_wall_s": inproc_wall,
-        "inproc_real_time_factor": inproc.end_time_s / inproc_wall,
+        "cpu_s_per_sim_s": cpu_per_sim_s,
+        "sim_loop_cpu_s_per_sim_s": stats["loop_cpu_s"] / sim_s,
+        "load_average": os.getloadavg(),
     }
+    ticks = max(1, round(stats["sim_time_s"] / control_dt_s))
+    row["per_tick_ms"] = {k: v / ticks * 1e3 for k, v in stats.get("loop_time_split_s", {}).items()}
+    if not inproc:
+        return row
+    # the same scenario and seed in this process, one thread, no Zenoh: the ceiling the
+    # transport is measured against (same run, same machine load)
+    from sim.runner import run_inproc
+
+    t1 = time.perf_counter()
+    in_run = run_inproc(sc, seed=0)
+    inproc_wall = time.perf_counter() - t1
+    row.update(
+        inproc_sim_time_s=in_run.end_time_s,
+        inproc_wall_s=inproc_wall,
+        inproc_real_time_factor=in_run.end_time_s / inproc_wall,
+    )
+    return row
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--role", default="bench", choices=("bench", "echo"))
-    ap.add_argument("--endpoint", default=None)
-    ap.add_argument("--n", type=int, default=2000, help="round trips per measurement")
-    ap.add_argument("--skip-rtf", action="store_true")
-    ap.add_argument("--out", type=Path, default=None)
-    args = ap.parse_args()
-    if args.role == "echo":
-        return _echo(args.endpoint)
-    tmp = Path(tempfile.mkdtemp(prefix="bench-zenoh-"))
+def _latency_report(n: int, tmp: Path) -> dict[str, Any]:
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     router = ServiceProcess("router", ["router", "--listen", endpoint], tmp).start()
-    report: dict[str, Any] = {}
     try:
         if not wait_port("127.0.0.1", port, 30, router.alive):
             raise RuntimeError("router did not start")
-        report["latency"] = latency(args.n, endpoint, tmp)
+        lat = latency(n, endpoint, tmp)
     finally:
         router.stop()
-    lat = report["latency"]
     print(f"{'path':<22}{'median µs':>12}{'p99 µs':>12}")
     for k in ("bare_roundtrip", "planner_step", "sensor_to_command"):
         print(f"{k:<22}{lat[k]['median_us']:>12.1f}{lat[k]['p99_us']:>12.1f}")
@@ -267,25 +349,78 @@ def main() -> int:
     print(
         f"target: sensor_to_command p99 ≤ 2 × (bare p99 + planner p99) = {bound:.1f} µs → {verdict}"
     )
+    return lat
+
+
+def _print_rtf(rows: list[dict[str, Any]]) -> None:
+    print(f"\n{'scenario':<16}{'robots':>7}{'nav':>5}{'Hz':>5}", end="")
+    print(f"{'sim s':>8}{'wall s':>8}{'RTF':>8}{'late':>6}{'in-proc RTF':>13}")
+    for r in rows:
+        inproc = r.get("inproc_real_time_factor")
+        ceiling = "-" if inproc is None else f"{inproc:.2f}"
+        print(f"{r['scenario']:<16}{r['robots']:>7}{r['navigated']:>5}{r['control_hz']:>5.0f}"
+              f"{r['sim_time_s']:>8.1f}{r['loop_wall_s']:>8.2f}{r['real_time_factor']:>8.2f}"
+              f"{r['late_commands']:>6}{ceiling:>13}")  # fmt: skip
+    print("per tick, ms (the sim's loop):")
+    for r in rows:
+        split = ", ".join(f"{k.removesuffix('_s')} {v:.2f}" for k, v in r["per_tick_ms"].items())
+        print(f"  {r['scenario']:<14}{split}")
+    print("CPU seconds per simulated second over the sim's loop, per process:")
+    for r in rows:
+        cpu = r["cpu_s_per_sim_s"]
+        navs = sum(v for k, v in cpu.items() if k.startswith("nav"))
+        others = ", ".join(f"{k} {v:.2f}" for k, v in cpu.items() if not k.startswith("nav"))
+        print(f"  {r['scenario']:<14}total {sum(cpu.values()):.2f}: {others}, navs {navs:.2f} "
+              f"({', '.join(f'{v:.2f}' for k, v in cpu.items() if k.startswith('nav'))}); "
+              f"load average {r['load_average'][0]:.1f}")  # fmt: skip
+    print("targets: 6 robots ≥ 20× real time; 22 robots at 50 Hz ≥ 1× real time")
+    print("in-proc: the same scenario and seed in this process (one thread, no Zenoh)")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--role", default="bench", choices=("bench", "echo"))
+    ap.add_argument("--endpoint", default=None)
+    ap.add_argument("--n", type=int, default=2000, help="round trips per measurement")
+    ap.add_argument("--skip-rtf", action="store_true")
+    ap.add_argument("--skip-latency", action="store_true")
+    ap.add_argument(
+        "--no-inproc",
+        action="store_true",
+        help="skip the in-process ceiling of each match (it is the slow part)",
+    )
+    ap.add_argument(
+        "--only", choices=("soccer-movers", "soccer-22"), default=None, help="run this match only"
+    )
+    ap.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="simulated seconds of each match (default: 30 and 20)",
+    )
+    ap.add_argument(
+        "--nav-processes",
+        type=int,
+        default=None,
+        help="nav processes of a match (default: the match runner's)",
+    )
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args()
+    if args.role == "echo":
+        return _echo(args.endpoint)
+    tmp = Path(tempfile.mkdtemp(prefix="bench-zenoh-"))
+    report: dict[str, Any] = {}
+    if not args.skip_latency:
+        report["latency"] = _latency_report(args.n, tmp)
     if not args.skip_rtf:
+        matches = [("soccer-movers", 0.05, 30.0), ("soccer-22", 0.02, 20.0)]
         report["rtf"] = [
-            rtf("soccer-movers", 0.05, 30.0, tmp),
-            rtf("soccer-22", 0.02, 20.0, tmp),
-        ]
-        print(f"\n{'scenario':<16}{'robots':>7}{'nav':>5}{'Hz':>5}", end="")
-        print(f"{'sim s':>8}{'wall s':>8}{'RTF':>8}{'late':>6}{'in-proc RTF':>13}")
-        for r in report["rtf"]:
-            print(f"{r['scenario']:<16}{r['robots']:>7}{r['navigated']:>5}{r['control_hz']:>5.0f}"
-                  f"{r['sim_time_s']:>8.1f}{r['loop_wall_s']:>8.1f}{r['real_time_factor']:>8.1f}"
-                  f"{r['late_commands']:>6}{r['inproc_real_time_factor']:>13.1f}")  # fmt: skip
-        print("per tick, ms (the sim's loop):")
-        for r in report["rtf"]:
-            split = ", ".join(
-                f"{k.removesuffix('_s')} {v:.2f}" for k, v in r["per_tick_ms"].items()
-            )
-            print(f"  {r['scenario']:<14}{split}")
-        print("targets: 6 robots ≥ 20× real time; 22 robots at 50 Hz ≥ 1× real time")
-        print("in-proc: the same scenario and seed in this process (one thread, no Zenoh)")
+            rtf(name, dt, args.duration or dur, tmp, inproc=not args.no_inproc,
+                nav_processes=args.nav_processes)
+            for name, dt, dur in matches
+            if args.only in (None, name)
+        ]  # fmt: skip
+        _print_rtf(report["rtf"])
     if args.out:
         args.out.write_text(json.dumps(report, indent=2))
     return 0

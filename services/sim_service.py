@@ -278,11 +278,16 @@ class _SimService:
                     goal = {"x_m": r.goal[0], "y_m": r.goal[1]}
                     put_msg(publisher.robot[(r.id, "goal")], "goal", goal)
             print(f"sim ready: {sc.name}, {len(sc.robots)} robots, {self.mode}", flush=True)
-            t_wall0 = time.monotonic()
+            t_wall0, t_unix0, cpu0 = time.monotonic(), time.time(), time.process_time()
             self._run(publisher)
             result = self.recorder.finish()
             if cfg.out_dir is not None:
-                self._write(result, publisher, time.monotonic() - t_wall0)
+                window = {
+                    "loop_start_unix_s": t_unix0,
+                    "loop_end_unix_s": time.time(),
+                    "loop_cpu_s": time.process_time() - cpu0,
+                }
+                self._write(result, publisher, time.monotonic() - t_wall0, window)
                 if self.stop.is_set():  # stopped before the end: say so in the results
                     mark_interrupted(cfg.out_dir / "results.json")
             publisher.put_clock(
@@ -338,8 +343,16 @@ class _SimService:
             source.start()
         self.loop.run()
 
-    def _write(self, result: Any, publisher: FieldPublisher, loop_wall_s: float) -> None:
-        """``out_dir/results.json`` (and the trajectory) and ``out_dir/sim_stats.json``."""
+    def _write(
+        self,
+        result: Any,
+        publisher: FieldPublisher,
+        loop_wall_s: float,
+        window: dict[str, float],
+    ) -> None:
+        """``out_dir/results.json`` (and the trajectory) and ``out_dir/sim_stats.json``;
+        ``window``: the loop's start and end (Unix time) and this process's CPU seconds over it
+        (benchmarks read other processes' CPU over the same window)."""
         from sim.runner import write_results
 
         out_dir = self.config.out_dir
@@ -355,6 +368,7 @@ class _SimService:
             "sim_time_s": world.time_s,
             "loop_wall_s": loop_wall_s,
             "real_time_factor": world.time_s / loop_wall_s if loop_wall_s > 0 else None,
+            **window,
             "loop_time_split_s": {_SPLIT_NAMES[k]: v for k, v in self.loop.times_s.items()},
             "dropped": self.drops.snapshot(),
             "late_commands": self.counters.totals("late_commands"),
