@@ -14,12 +14,20 @@ same numbers, as the in-process runner, so a lockstep match over Zenoh plans on 
   navigated robots) — :meth:`PeerFeed.ready`.  A peer that does not come within ``wait_s`` (wall
   clock) is given up on for that tick (counted as ``peers: late``), so a lost message costs one
   late tick, not a robot driving on its last command.
+
+What one pose costs a process (with 22 robots on the field every process receives 1100 poses a
+second): its decode and entry, and the listeners are called only when the pose can have made
+some robot ready — when the lowest or second-lowest tick of the expected robots moved (a robot
+waits for every expected robot but itself, so for the lowest tick of the others, which is one of
+these two).  The peers handed out are built once per table state and asking time and shared by
+the robots of the process (each gets the others': the same tuple :func:`peers_from_estimates`
+builds for it, since a robot's peer does not depend on who asks).
 """
 
 from __future__ import annotations
 
+import heapq
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -85,6 +93,13 @@ class PeerFeed:
         self._table: dict[str, PoseEntry] = {}
         self._listeners: list[Callable[[], None]] = []
         self._waiting: dict[tuple[str, int], float] = {}  # (robot, tick) → when it began waiting
+        # the expected robots' newest ticks, their lowest two (what readiness depends on)
+        self._expected_ticks = dict.fromkeys(self.expected, -1)
+        self._lowest2 = self._lowest_two()
+        # the table's version (bumped by every pose) and the peers built from it: (version,
+        # asking time) → every robot's peer, sorted by id
+        self._version = 0
+        self._shared: tuple[int, float, tuple[Peer, ...]] | None = None
         self._closed = threading.Event()
         self._sub = declare_decoded_subscriber(
             session,
@@ -106,9 +121,21 @@ class PeerFeed:
         entry = entry_from_msg(msg)
         with self._lock:
             self._table[rid] = entry  # the newest received (a restarted robot counts anew)
+            self._version += 1
+            if rid not in self._expected_ticks:
+                return  # no robot waits for it
+            self._expected_ticks[rid] = entry.tick
+            lowest2 = self._lowest_two()
+            if lowest2 == self._lowest2:
+                return  # nobody's readiness changed (see the module's docstring)
+            self._lowest2 = lowest2
             listeners = list(self._listeners)
         for cb in listeners:  # outside the lock: a listener takes its own
             cb()
+
+    def _lowest_two(self) -> tuple[int, ...]:
+        """The two lowest ticks of the expected robots (fewer with fewer robots)."""
+        return tuple(heapq.nsmallest(2, self._expected_ticks.values()))
 
     def _tick_loop(self) -> None:
         period = max(0.01, self.wait_s / 4.0)
@@ -137,9 +164,11 @@ class PeerFeed:
         """Whether ``robot_id`` may plan ``tick``: every expected peer's pose of tick ≥ ``tick``
         is here, or the wait for them has lasted ``wait_s`` (then the missing are counted)."""
         with self._lock:
-            missing = [
-                p for p in self.expected if p != robot_id and self._table.get(p, _NONE).tick < tick
-            ]
+            if not self._lowest2 or self._lowest2[0] >= tick:
+                missing = []  # every expected robot is there
+            else:
+                ticks = self._expected_ticks
+                missing = [p for p, k in ticks.items() if k < tick and p != robot_id]
             key = (robot_id, tick)
             if not missing:
                 self._waiting.pop(key, None)
@@ -154,10 +183,17 @@ class PeerFeed:
         return True
 
     def peers_for(self, robot_id: str, now_s: float) -> tuple[Peer, ...]:
-        """The peers of ``robot_id`` at its pose time ``now_s`` (sorted by id)."""
+        """The peers of ``robot_id`` at its pose time ``now_s`` (sorted by id): what
+        :func:`peers_from_estimates` gives it on the table, built once for every robot of the
+        table and shared while the table and ``now_s`` stay the same."""
         with self._lock:
-            est = {rid: e.estimate for rid, e in self._table.items()}
-        return peers_from_estimates(robot_id, est, now_s, self.radius_m, self.params)
+            shared = self._shared
+            if shared is None or shared[0] != self._version or shared[1] != now_s:
+                est = {rid: e.estimate for rid, e in self._table.items()}
+                # no robot's id is empty (schemas.keys): "" asks for every robot's peer
+                everyone = peers_from_estimates("", est, now_s, self.radius_m, self.params)
+                shared = self._shared = (self._version, now_s, everyone)
+        return tuple(p for p in shared[2] if p.id != robot_id)
 
     def snapshot(self) -> dict[str, dict[str, float]]:
         """Per robot: tick and time of its newest pose (for state queries)."""
@@ -168,6 +204,3 @@ class PeerFeed:
         self._closed.set()
         self._sub.undeclare()
         self._ticker.join(timeout=1.0)
-
-
-_NONE = PoseEntry(-1, -math.inf, (math.nan, math.nan, math.nan, math.nan, (), -math.inf))

@@ -20,6 +20,7 @@ import zenoh
 
 import schemas
 from pfoa import Command, Peer, PeerParams, PlannerProtocol, RobotParams, make_planner
+from pfoa.peers import peers_from_estimates
 from schemas import keys
 from services.lifecycle import StopFlag
 from services.nav import NavInstance
@@ -84,6 +85,67 @@ def test_feed_keeps_peers_drops_stale_uncertain_and_scripted(
         time.sleep(0.35)
         assert feed.ready("b1", 5)
         assert feed.drops.snapshot().get("peers: late") == 1
+    finally:
+        feed.close()
+
+
+def test_feed_wakes_listeners_only_when_readiness_can_change_and_shares_the_peers(
+    client_session: zenoh.Session,
+) -> None:
+    """A pose wakes the listeners only when the lowest or second-lowest expected tick moved;
+    ``peers_for`` equals :func:`peers_from_estimates` for every robot, before and after the
+    table changes (the shared build is rebuilt)."""
+    params = PeerParams(max_age_s=0.5, max_position_sigma_m=0.25)
+    feed = PeerFeed(
+        client_session, "field0", radius_m=0.2, params=params, expected=["b1", "b2", "b3"]
+    )
+    calls: list[int] = []  # the calls a pose made (not the waiting robots' periodic ones)
+    feed.add_listener(
+        lambda: calls.append(1) if threading.current_thread().name != "peers-wait" else None
+    )
+    try:
+        time.sleep(0.3)  # the subscription reaches the router
+
+        def put_and_wait(rid: str, tick: int, x: float, n_robots: int) -> None:
+            _put(client_session, rid, _pose(tick, 0.02 * tick, x))
+            assert wait_until(
+                lambda: (
+                    feed.snapshot().get(rid, {}).get("tick") == tick
+                    and len(feed.snapshot()) == n_robots
+                ),
+                5.0,
+            ), feed.snapshot()
+
+        put_and_wait("b1", 1, 0.0, 1)  # ticks (1, -1, -1): the lowest two stay (-1, -1)
+        assert calls == []
+        put_and_wait("b2", 1, 1.0, 2)  # (1, 1, -1): (-1, 1)
+        assert len(calls) == 1
+        put_and_wait("x9", 1, 2.0, 3)  # not expected (a robot nobody waits for): no call
+        assert len(calls) == 1
+        put_and_wait("b3", 1, 3.0, 4)  # (1, 1, 1)
+        assert len(calls) == 2
+
+        def by_hand(rid: str, now_s: float) -> tuple[Peer, ...]:
+            with feed._lock:
+                est = {k: e.estimate for k, e in feed._table.items()}
+            return peers_from_estimates(rid, est, now_s, 0.2, params)
+
+        for rid in ("b1", "b2", "b3", "x9"):
+            assert feed.peers_for(rid, 0.05) == by_hand(rid, 0.05), rid
+            assert [p.id for p in feed.peers_for(rid, 0.05)] == sorted(
+                {"b1", "b2", "b3", "x9"} - {rid}
+            )
+        assert feed.ready("b1", 1)
+        put_and_wait("b2", 2, 1.5, 4)  # (1, 2, 1): the lowest two stay (1, 1)
+        assert len(calls) == 2
+        assert not feed.ready("b1", 2)  # b3 has not come
+        assert feed.peers_for("b1", 0.05) == by_hand("b1", 0.05)  # b2 moved: rebuilt
+        assert next(p.x_m for p in feed.peers_for("b1", 0.05) if p.id == "b2") == 1.5
+        put_and_wait("b3", 2, 3.5, 4)  # (1, 2, 2): (1, 2) — b1 may plan tick 2 now
+        assert len(calls) == 3
+        assert feed.ready("b1", 2)
+        assert not feed.ready("b2", 2)  # b1 itself is still behind for the others
+        assert "peers: late" not in feed.drops.snapshot()
     finally:
         feed.close()
 
