@@ -231,7 +231,7 @@ class ChildCpu:
                 if int(rest[1]) != me:
                     continue
                 pid = int(d)
-                if pid not in self.names:
+                if pid not in self.names or "/" in self.names[pid]:  # not yet exec'd: again
                     self.names[pid] = _service_name(pid)
                 cpu = (int(rest[11]) + int(rest[12])) / _CLK_TCK  # utime, stime
                 self.series.setdefault(pid, []).append((now, cpu))
