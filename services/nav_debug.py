@@ -4,7 +4,7 @@ The certainty grid, the polar histogram with the chosen valley sector and the pl
 one robot, published by its nav service only while a subscriber matches the key (a viewer showing
 that robot), and at most every ``min_interval_s`` of the robot's clock and ``min_wall_interval_s``
 of wall time (a lockstep match may run many times faster than real time).  Nobody looking costs
-one matching-status read per step.
+one attribute read per step (the publisher's matching status, kept by a matching listener).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 import zenoh
 
 from schemas import keys
-from services.transport import declare_msgpack_publisher, put_msg
+from services.transport import MatchingFlag, declare_msgpack_publisher, put_msg
 
 __all__ = ["NavDebugPublisher", "debug_message"]
 
@@ -42,11 +42,12 @@ class NavDebugPublisher:
         self._pub = declare_msgpack_publisher(
             session, keys.robot_key(field_name, robot_id, "nav_debug")
         )
+        self._heard = MatchingFlag(self._pub)
 
     def maybe_publish(self, time_s: float, build: Callable[[], Mapping[str, Any]]) -> bool:
         """Publish ``build()`` (a :func:`debug_message`) if someone listens and the interval has
         passed; ``build`` runs only then."""
-        if not self._pub.matching_status.matching:
+        if not self._heard.matching:
             return False
         if self._last_t <= time_s < self._last_t + self.min_interval_s:
             return False
@@ -58,6 +59,7 @@ class NavDebugPublisher:
         return True
 
     def close(self) -> None:
+        self._heard.close()
         self._pub.undeclare()
 
 

@@ -18,7 +18,7 @@ import zenoh
 
 import schemas
 from schemas import keys
-from services.transport import declare_msgpack_publisher, put_msg
+from services.transport import MatchingFlag, declare_msgpack_publisher, put_msg
 from sim.loop import Frame, Observer
 
 if TYPE_CHECKING:
@@ -52,6 +52,10 @@ class FieldPublisher(Observer):
             for rid in robot_ids
             for s in (*SENSOR_KINDS, "goal")
         }
+        # whether anyone listens to a robot's sensor, without asking the session every tick
+        self.heard = {
+            (rid, s): MatchingFlag(self.robot[(rid, s)]) for rid in robot_ids for s in SENSOR_KINDS
+        }
         self.clock, self.truth, self.contacts = (
             pub(keys.field_key(field, n)) for n in ("clock", "truth", "contacts")
         )
@@ -60,6 +64,12 @@ class FieldPublisher(Observer):
         self.clock_fields = dict(clock_fields)
         self.last_truth_tick = -1
         self.last_contact_seq = -1
+
+    def refresh_heard(self) -> None:
+        """Read every sensor publisher's matching status now: after waiting for the navs'
+        subscriptions, so that tick 0 goes to them whether or not the listeners have run."""
+        for flag in self.heard.values():
+            flag.refresh()
 
     def put_clock(
         self, tick: int, time_s: float, *, running: bool, end_reason: str | None = None
@@ -92,12 +102,11 @@ class FieldPublisher(Observer):
 
     def _put_sensors(self, rid: str, tick: int, t: float, o: Observation) -> None:
         for kind in SENSOR_KINDS:
-            p = self.robot[(rid, kind)]
-            if not p.matching_status.matching:
+            if not self.heard[(rid, kind)].matching:
                 continue
             body = _SENSOR_BODY[kind](o)
             if body is not None:
-                put_msg(p, kind, {"tick": tick, "time_s": t, **body})
+                put_msg(self.robot[(rid, kind)], kind, {"tick": tick, "time_s": t, **body})
 
 
 def _imu(o: Observation) -> dict[str, Any]:

@@ -273,6 +273,7 @@ class _SimService:
         try:
             if not self._wait_for_nav(session, publisher):
                 return 3
+            publisher.refresh_heard()
             for r in sc.navigated:
                 if r.goal is not None:
                     goal = {"x_m": r.goal[0], "y_m": r.goal[1]}

@@ -26,6 +26,7 @@ import schemas
 __all__ = [
     "DropCounter",
     "DropLog",
+    "MatchingFlag",
     "RouterUnreachableError",
     "ZenohEndpoints",
     "alive_tokens",
@@ -285,6 +286,32 @@ def declare_msgpack_publisher(session: zenoh.Session, key: str) -> zenoh.Publish
     return session.declare_publisher(
         key, encoding=MSGPACK, congestion_control=zenoh.CongestionControl.BLOCK
     )
+
+
+class MatchingFlag:
+    """Whether ``publisher`` has a matching subscriber, kept up to date by a matching listener:
+    reading :attr:`matching` costs an attribute, where ``publisher.matching_status`` asks the
+    session each time (tens of µs each in a busy simulator with every robot's sensors to check
+    every tick).  The listener runs on Zenoh's thread (status changes are rare)."""
+
+    def __init__(self, publisher: zenoh.Publisher) -> None:
+        self._pub = publisher
+        self.matching = False
+        handler = zenoh.handlers.Callback(self._on_status, indirect=False)
+        self._listener = publisher.declare_matching_listener(handler)
+        self.refresh()
+
+    def _on_status(self, status: zenoh.MatchingStatus) -> None:
+        self.matching = bool(status.matching)
+
+    def refresh(self) -> bool:
+        """Read the status now (after waiting for subscribers: the listener may not have run
+        yet); returns it."""
+        self.matching = bool(self._pub.matching_status.matching)
+        return self.matching
+
+    def close(self) -> None:
+        self._listener.undeclare()
 
 
 def put_msg(

@@ -81,7 +81,7 @@ def test_published_only_while_someone_subscribes(client_session: zenoh.Session) 
 
     sub = client_session.declare_subscriber("soccer/field0/robot/b1/nav/debug", on_sample)
     try:
-        assert wait_until(lambda: pub._pub.matching_status.matching, 5.0)
+        assert wait_until(lambda: pub._heard.matching, 5.0)  # what maybe_publish reads
         assert pub.maybe_publish(*at(0.0))
         # within the interval: skipped; after it: published
         assert not pub.maybe_publish(*at(0.05))
@@ -89,7 +89,7 @@ def test_published_only_while_someone_subscribes(client_session: zenoh.Session) 
         assert wait_until(lambda: len(got) == 2, 5.0)
     finally:
         sub.undeclare()
-    assert wait_until(lambda: not pub._pub.matching_status.matching, 5.0)
+    assert wait_until(lambda: not pub._heard.matching, 5.0)
     assert not pub.maybe_publish(*at(10.0))
     time.sleep(0.2)
     assert len(got) == 2

@@ -1,4 +1,4 @@
-"""services.transport.make_config: where a session listens."""
+"""services.transport: where a session listens (make_config); MatchingFlag over Zenoh."""
 
 from __future__ import annotations
 
@@ -6,8 +6,15 @@ import json
 from pathlib import Path
 
 import pytest
+import zenoh
 
-from services.transport import ZenohEndpoints, make_config
+from services.transport import (
+    MatchingFlag,
+    ZenohEndpoints,
+    declare_msgpack_publisher,
+    make_config,
+)
+from tests.services.helpers import wait_until
 
 
 def _listen(ep: ZenohEndpoints) -> object:
@@ -85,3 +92,25 @@ def test_drop_warnings_are_rate_limited_to_a_summary_per_key_and_reason(
         dl2._pending[("k", "r")] = (dl2._pending[("k", "r")][0], 41)
         dl2.drop("", "k", "r")
     assert "dropped 42 more" in caplog.records[-1].getMessage()
+
+
+def test_matching_flag_follows_subscribers_over_zenoh(
+    router_endpoint: str, client_session: zenoh.Session
+) -> None:
+    """A MatchingFlag turns true when a subscriber of another session reaches the publisher and
+    false when it leaves, without anyone asking the session; refresh() reads it at once."""
+    conf = make_config(ZenohEndpoints(mode="peer", connect=(router_endpoint,)))
+    with zenoh.open(conf) as other:
+        pub = declare_msgpack_publisher(client_session, "soccer/field0/robot/b1/imu")
+        flag = MatchingFlag(pub)
+        try:
+            assert not flag.matching and not flag.refresh()
+            sub = other.declare_subscriber("soccer/field0/robot/*/imu", lambda s: None)
+            assert wait_until(lambda: flag.matching, 10.0)
+            assert flag.refresh()
+            sub.undeclare()
+            assert wait_until(lambda: not flag.matching, 10.0)
+            assert not flag.refresh()
+        finally:
+            flag.close()
+            pub.undeclare()
