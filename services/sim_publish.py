@@ -2,8 +2,13 @@
 
 :class:`FieldPublisher` is a :class:`sim.loop.Observer`; at every tick (before the commands
 are asked for) it publishes the field's ``clock``, each robot's ``imu``, ``gps`` (when a fix is
-due), ``ir`` and ``pose`` (pose last — it is what triggers navigation), then the field's
-``truth`` and ``contacts``; it logs the truth frame and the contact events for the catch-up
+due), ``ir`` and ``pose``, then the field's ``truth`` and ``contacts``.  In realtime a robot's
+pose comes after its other sensors (a nav plans on each pose, with the IR it has).  In lockstep
+every robot's pose comes first and then each robot's other sensors: a nav plans tick k once it
+holds its robot's IR and pose and every peer's pose, so with the poses out first each nav can
+plan as soon as its own IR arrives, while the simulator is still publishing the others' (with
+the pose last per robot, no nav could plan before the last robot's pose was out).  What a nav
+plans on is the same in both orders; it logs the truth frame and the contact events for the catch-up
 queries and keeps each robot's truth for its ``state`` reply.  A robot's sensor message is
 encoded only when someone listens (raw gps/imu are for localize and tools; movers' sensors
 often go unheard).
@@ -28,7 +33,7 @@ if TYPE_CHECKING:
 
 __all__ = ["SENSOR_KINDS", "FieldPublisher"]
 
-SENSOR_KINDS = ("imu", "gps", "ir", "pose")  # in the order they are published
+SENSOR_KINDS = ("imu", "gps", "ir", "pose")  # a robot's, in the order they are published
 
 
 class FieldPublisher(Observer):
@@ -43,6 +48,7 @@ class FieldPublisher(Observer):
         logs: _Logs,
         counters: SimCounters,
         clock_fields: Mapping[str, Any],
+        poses_first: bool = False,
     ) -> None:
         def pub(key: str) -> zenoh.Publisher:
             return declare_msgpack_publisher(session, key)
@@ -62,6 +68,7 @@ class FieldPublisher(Observer):
         self.logs = logs
         self.counters = counters
         self.clock_fields = dict(clock_fields)
+        self.poses_first = poses_first
         self.last_truth_tick = -1
         self.last_contact_seq = -1
 
@@ -93,15 +100,23 @@ class FieldPublisher(Observer):
         if frame.contacts:
             self.last_contact_seq = int(frame.contacts[-1]["seq"])
         self.put_clock(tick, t, running=True)
-        for rid, o in frame.obs.items():
-            self._put_sensors(rid, tick, t, o)
+        if self.poses_first:  # lockstep (the module's docstring)
+            for rid, o in frame.obs.items():
+                self._put_sensors(rid, tick, t, o, ("pose",))
+            for rid, o in frame.obs.items():
+                self._put_sensors(rid, tick, t, o, SENSOR_KINDS[:-1])
+        else:
+            for rid, o in frame.obs.items():
+                self._put_sensors(rid, tick, t, o, SENSOR_KINDS)
         self.truth.put(truth_payload)
         if frame.contacts:
             msg = {"tick": tick, "time_s": t, "events": frame.contacts}
             put_msg(self.contacts, "contacts", msg)
 
-    def _put_sensors(self, rid: str, tick: int, t: float, o: Observation) -> None:
-        for kind in SENSOR_KINDS:
+    def _put_sensors(
+        self, rid: str, tick: int, t: float, o: Observation, kinds: tuple[str, ...]
+    ) -> None:
+        for kind in kinds:
             if not self.heard[(rid, kind)].matching:
                 continue
             body = _SENSOR_BODY[kind](o)

@@ -268,6 +268,7 @@ class _SimService:
             logs=self.logs,
             counters=self.counters,
             clock_fields={"dt_s": sc.control_dt_s, "mode": self.mode, "match_id": cfg.match_id},
+            poses_first=self.mode == "lockstep",
         )
         declared = self._declare(session)
         try:

@@ -215,6 +215,17 @@ def test_lockstep_over_zenoh_hands_the_inproc_peers(
         )
         for r in sc.navigated
     ]
+    # the order the sim's sensors arrive in, through one subscriber (one thread: as received)
+    arrivals: list[tuple[int, str, str]] = []
+
+    def on_sensor(sample: zenoh.Sample) -> None:
+        parts = str(sample.key_expr).split("/")
+        kind = parts[-1]
+        if kind in ("ir", "pose"):
+            tick = schemas.decode(kind, sample.payload.to_bytes())["tick"]
+            arrivals.append((tick, kind, parts[3]))
+
+    order_sub = client_session.declare_subscriber("soccer/field0/robot/*/*", on_sensor)
     stop = StopFlag(install_signals=False)
     cfg = SimServiceConfig(
         scenario=sc,
@@ -237,7 +248,15 @@ def test_lockstep_over_zenoh_hands_the_inproc_peers(
         for n in navs:
             n.close()
         feed.close()
+        order_sub.undeclare()
     assert "peers: late" not in feed.drops.snapshot()
+    # lockstep: every robot's pose of a tick before any robot's IR of it (services.sim_publish)
+    ticks = sorted({k for k, _, _ in arrivals})
+    assert len(ticks) > 10
+    for k in ticks:
+        seq = [kind for tick, kind, _ in arrivals if tick == k]
+        n_pose = len(sc.robots)  # the mover's pose too (the feed, not the sim, leaves it out)
+        assert seq[:n_pose] == ["pose"] * n_pose and set(seq[n_pose:]) == {"ir"}, (k, seq)
     for rid in nav_ids:
         assert logs_in[rid], rid
         # five peers per step (the mover is not one), at age 0 in lockstep
