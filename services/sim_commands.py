@@ -47,32 +47,40 @@ class CommandInbox:
         self.cond = threading.Condition()
         self.latest: dict[str, tuple[int, Wheels, float]] = {}
         self.cv_self: dict[tuple[str, int], float] = {}
+        # while wait_tick waits: the tick and the robots that have not answered it yet
+        self._awaited: tuple[int, set[str]] | None = None
 
     def on_wheels(self, key: str, msg: dict[str, Any]) -> None:
         rid = key.split("/")[3]
         w = msg["wheel_speeds_radps"]
         cv = msg.get("cv_self")
+        tick = int(msg["tick"])
         with self.cond:
             if cv is not None:
-                self.cv_self[(rid, int(msg["tick"]))] = float(cv)
-            self.latest[rid] = (
-                int(msg["tick"]),
-                (float(w[0]), float(w[1]), float(w[2])),
-                time.monotonic(),
-            )
-            self.cond.notify_all()
+                self.cv_self[(rid, tick)] = float(cv)
+            self.latest[rid] = (tick, (float(w[0]), float(w[1]), float(w[2])), time.monotonic())
+            awaited = self._awaited
+            if awaited is None or tick < awaited[0] or rid not in awaited[1]:
+                return  # nobody waits for it (in realtime nobody waits at all)
+            awaited[1].discard(rid)
+            if not awaited[1]:  # the last one: wake the loop (once a tick, not per robot)
+                self.cond.notify_all()
 
     def wait_tick(self, robots: Iterable[str], tick: int, timeout_s: float) -> set[str]:
         """Wait until every robot has answered ``tick``; return the late ones."""
         want = set(robots)
         deadline = time.monotonic() + timeout_s
         with self.cond:
-            while True:
-                late = {r for r in want if self.latest.get(r, (-1,))[0] < tick}
-                remaining = deadline - time.monotonic()
-                if not late or remaining <= 0:
-                    return late
-                self.cond.wait(remaining)
+            try:
+                while True:
+                    late = {r for r in want if self.latest.get(r, (-1,))[0] < tick}
+                    remaining = deadline - time.monotonic()
+                    if not late or remaining <= 0:
+                        return late
+                    self._awaited = (tick, set(late))
+                    self.cond.wait(remaining)
+            finally:
+                self._awaited = None
 
 
 @dataclasses.dataclass

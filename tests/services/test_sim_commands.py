@@ -3,6 +3,7 @@ fed by hand (no Zenoh)."""
 
 from __future__ import annotations
 
+import threading
 import time
 
 import pytest
@@ -49,6 +50,42 @@ def test_lockstep_holds_a_late_robots_last_command_and_counts_it() -> None:
     assert got.wheels == {"y1": ZERO_WHEELS}
     assert counters.robots["y1"].command_age_s is None
     assert counters.totals("watchdog_stops") == {}  # no watchdog in lockstep
+
+
+def test_lockstep_wait_is_woken_once_by_the_last_awaited_answer() -> None:
+    """The loop's wait is woken when the last robot it waits for answers its tick — not by
+    each answer, an older tick's, or a robot it does not wait for."""
+    inbox = CommandInbox()
+    notified: list[int] = []
+    notify_all = inbox.cond.notify_all
+
+    def counting_notify_all() -> None:
+        notified.append(1)
+        notify_all()
+
+    inbox.cond.notify_all = counting_notify_all  # type: ignore[method-assign]
+    _wheels(inbox, "b1", 6, 1.0)  # before anyone waits: no wake-up
+    got: list[set[str]] = []
+    waiter = threading.Thread(
+        target=lambda: got.append(inbox.wait_tick(["b1", "y1", "b2"], 7, 10.0))
+    )
+    waiter.start()
+    deadline = time.monotonic() + 5.0
+    while inbox._awaited is None and time.monotonic() < deadline:
+        time.sleep(0.001)
+    assert inbox._awaited == (7, {"b1", "y1", "b2"})
+    _wheels(inbox, "y1", 6, 1.0)  # an older tick
+    _wheels(inbox, "m1", 7, 1.0)  # not awaited
+    _wheels(inbox, "b1", 7, 1.0)
+    _wheels(inbox, "y1", 7, 1.0)
+    assert notified == [] and waiter.is_alive()
+    _wheels(inbox, "b2", 8, 1.0)  # a later tick answers this one too
+    waiter.join(5.0)
+    assert not waiter.is_alive() and got == [set()]
+    assert notified == [1]
+    assert inbox._awaited is None
+    _wheels(inbox, "b1", 8, 1.0)  # nobody waits
+    assert notified == [1]
 
 
 def test_realtime_watchdog_stops_a_stale_robot_once_and_a_fresh_command_restarts_it() -> None:
