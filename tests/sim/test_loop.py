@@ -153,13 +153,15 @@ def test_planner_source_keeps_finite_cv_and_the_diagnostics() -> None:
 def test_held_after_arrival_every_navigated_robot_is_asked_and_the_run_still_ends() -> None:
     """Outside paper mode (``hold_after_arrival`` on by default) an arrived robot keeps being
     asked for, and its command is applied (not replaced by zero); its arrival stays latched
-    and the run ends at the tick at which the last robot arrives, as without the hold."""
+    and the run ends at the tick at which the last robot arrives, as without the hold (that
+    tick asks nobody, as without the hold)."""
     held = OPEN.replace("paper_mode = true", "paper_mode = false")
     loop, events = _loop(held)
     assert loop.hold
     ran = loop.run()
     asked = [e for e in events if e[0] == "source"]
-    assert all(e[2] == ("a", "b") for e in asked)  # b too, after its arrival
+    assert all(e[2] == ("a", "b") for e in asked[:-1])  # b too, after its arrival
+    assert asked[-1][2] == ()  # but on the final tick nobody: its commands are never applied
     assert set(loop.arrived) == {"a", "b"} and loop.arrived["b"] < loop.arrived["a"]
     told = [e for e in events if e[0] == "commands"]
     assert all(e[3].get("b") in (None, loop.arrived["b"]) for e in told)  # latched
