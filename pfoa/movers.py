@@ -135,40 +135,42 @@ def moving_hits(
 def _moving(
     h: ComplexArray, o: ComplexArray, u_conj: ComplexArray, reach: FloatArray, params: MoverParams
 ) -> BoolArray:
-    """:func:`moving_hits` on complex points (x + iy; the rays' directions conjugated): with
-    d = h − o, d·ū = s − iℓ' (s = d·û exactly as in the real form, |ℓ'| = ℓ), one product for
-    both.  The rays may come as any array (the tracker's: its memory's rays, flat); each hit
-    is tested against all of them (the counts do not depend on the rays' order)."""
-    if h.size == 0 or o.size == 0:
-        return np.zeros(h.shape, dtype=np.bool_)
-    m = o.size
-    r = h.reshape((*h.shape, 1)) - o.reshape(-1)  # hits × rays
-    r *= u_conj.reshape(-1)
-    s = r.real
-    b = params.beyond_m
-    flags = np.empty((2, *r.shape), dtype=np.bool_)
-    looked, passed = flags[0], flags[1]
-    np.greater(s, 0.0, out=looked)
-    lim = np.abs(r.imag)
-    np.less_equal(lim, params.lateral_m, out=passed)
-    looked &= passed
-    reach = reach.reshape(-1)
-    np.subtract(s, b, out=lim)
-    np.greater_equal(reach, lim, out=passed)
-    looked &= passed
-    np.add(s, b, out=lim)
-    np.greater_equal(reach, lim, out=passed)
-    passed &= looked
-    # both counts in one sum (np.count_nonzero's, at a fraction of its overhead); then passes ≥
-    # min_passes and ≥ pass_fraction × looks in Python (the same IEEE product and comparisons
-    # of small integers as numpy's)
-    counts = flags.reshape(2, -1, m).sum(axis=2).tolist()
+    """:func:`moving_hits` on complex points (x + iy; the rays' directions conjugated), as an
+    array of ``h``'s shape (:func:`_moving_flags`)."""
+    flags = _moving_flags(h.reshape(-1), o, u_conj, reach, params)
+    return np.array(flags, dtype=np.bool_).reshape(h.shape)
+
+
+def _moving_flags(
+    h: ComplexArray, o: ComplexArray, u_conj: ComplexArray, reach: FloatArray, params: MoverParams
+) -> list[bool]:
+    """:func:`moving_hits` per hit of the flat ``h``: with d = h − o, d·ū = s − iℓ' (s = d·û
+    exactly as in the real form, |ℓ'| = ℓ), one product for both.  The rays may come as any
+    array (the tracker's: its memory's rays, flat); each hit is tested against all of them (the
+    counts do not depend on the rays' order).
+
+    The (hit, ray) pairs with ℓ ≤ ``lateral_m`` are picked by one ``nonzero`` (a few of
+    hits × rays); their tests s > 0, reach ≥ s ∓ ``beyond_m`` and the counts in Python floats
+    (the same IEEE subtraction, addition and comparisons as numpy's elementwise ones).
+    """
+    looks, passes = [0] * h.shape[0], [0] * h.shape[0]
+    if h.size and o.size:
+        r = h.reshape(-1, 1) - o.reshape(-1)  # hits × rays
+        r *= u_conj.reshape(-1)
+        hi, ri = (np.abs(r.imag) <= params.lateral_m).nonzero()
+        if hi.shape[0]:
+            b = params.beyond_m
+            for i, s, e in zip(
+                hi.tolist(), r.real[hi, ri].tolist(), reach.reshape(-1)[ri].tolist(), strict=True
+            ):
+                if s > 0.0 and e >= s - b:  # looked
+                    looks[i] += 1
+                    if e >= s + b:  # passed
+                        passes[i] += 1
+    # passes ≥ min_passes and ≥ pass_fraction × looks (the same IEEE product and comparisons of
+    # small integers as numpy's)
     frac, least = params.pass_fraction, float(params.min_passes)
-    out: BoolArray = np.array(
-        [p >= max(frac * k, least) for k, p in zip(counts[0], counts[1], strict=True)],
-        dtype=np.bool_,
-    ).reshape(h.shape)
-    return out
+    return [p >= max(frac * k, least) for k, p in zip(looks, passes, strict=True)]
 
 
 def _pairwise_sum(a: list[float]) -> float:
@@ -337,7 +339,7 @@ class MoverTracker:
         moving = [False] * len(best)
         mem = self._memory(t_s)
         if mem is not None:
-            moving = _moving(np.array(h, dtype=np.complex128), *mem, p).tolist()
+            moving = _moving_flags(np.array(h, dtype=np.complex128), *mem, p)
         self._associate(t_s, list(zip(cx, cy, moving, strict=True)), best)
 
     def _memory(self, t_s: float) -> tuple[ComplexArray, ComplexArray, FloatArray] | None:
