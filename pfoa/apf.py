@@ -8,16 +8,15 @@ paper's contribution.  It is trapped by a U-shaped obstacle that opens toward th
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
+from pfoa.fields import ParamGroup, param
 from pfoa.forces import (
     CommandBuilder,
     attraction,
@@ -30,7 +29,7 @@ from pfoa.geometry import StaticMap, ray_directions
 from pfoa.heading import HeadingController
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
-from pfoa.validation import require_finite, validate_step
+from pfoa.validation import validate_step
 
 __all__ = ["PotentialFieldParams", "PotentialFieldPlanner"]
 
@@ -38,40 +37,22 @@ FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True)
-class PotentialFieldParams:
+class PotentialFieldParams(ParamGroup):
     """Parameters of the plain potential field (the same defaults as :class:`PFOAParams`)."""
 
     robot: RobotParams = field(default_factory=RobotParams)
-    k_att: float = 1.0  # eq. 7
-    k_rep: float = 0.08  # eq. 8
-    d0_m: float = 1.5  # eq. 8
+    k_att: float = param(1.0, "positive")  # eq. 7
+    k_rep: float = param(0.08, "non_negative")  # eq. 8
+    d0_m: float = param(1.5, "positive")  # eq. 8
     att_saturation_m: float | None = 1.0
-    goal_fade_m: float = 0.8
-    k_omega: float = 0.8  # eq. 5
-    max_omega_radps: float = 1.5
-    max_speed_mps: float = 0.6
-    slowdown_radius_m: float = 0.5
-    arrival_tolerance_m: float = 0.15
-    velocity_smoothing_s: float = 0.3  # first-order lag on the commanded velocity; 0: none
-
-    def __post_init__(self) -> None:
-        require_finite(
-            self,
-            (
-                "k_att",
-                "d0_m",
-                "k_omega",
-                "max_omega_radps",
-                "max_speed_mps",
-                "slowdown_radius_m",
-                "arrival_tolerance_m",
-            ),
-            strict=True,
-        )
-        require_finite(self, ("k_rep", "goal_fade_m", "velocity_smoothing_s"), strict=False)
-
-    def replace(self, **changes: Any) -> PotentialFieldParams:
-        return dataclasses.replace(self, **changes)
+    goal_fade_m: float = param(0.8, "non_negative")
+    k_omega: float = param(0.8, "positive")  # eq. 5
+    max_omega_radps: float = param(1.5, "positive")
+    max_speed_mps: float = param(0.6, "positive")
+    slowdown_radius_m: float = param(0.5, "positive")
+    arrival_tolerance_m: float = param(0.15, "positive")
+    # first-order lag on the commanded velocity; 0: none
+    velocity_smoothing_s: float = param(0.3, "non_negative")
 
 
 class PotentialFieldPlanner:

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from pfoa.validation import require_finite
+from pfoa.fields import ParamGroup, param
 
 __all__ = ["MoverParams", "MoverTracker", "moving_hits"]
 
@@ -51,7 +51,7 @@ _ROWS = 4 * _RING  # steps the memory's arrays hold before their last _RING move
 
 
 @dataclass(frozen=True, slots=True)
-class MoverParams:
+class MoverParams(ParamGroup):
     """Parameters of the moving-obstacle estimate (none is in the PFOA paper).
 
     - ``enabled``: on (moving IR obstacles are avoided in velocity space) or off.
@@ -65,53 +65,23 @@ class MoverParams:
       horizon against a moving obstacle (:func:`pfoa.orca.orca_half_plane`).
     """
 
-    enabled: bool = True
-    memory_s: float = 1.0
-    lateral_m: float = 0.06
-    beyond_m: float = 0.10
-    min_passes: int = 2
-    pass_fraction: float = 0.25
-    reach_m: float = 1.5
-    radius_m: float = 0.20
-    gate_m: float = 0.35
-    fit_window_s: float = 0.6
-    min_span_s: float = 0.2
-    timeout_s: float = 0.4
-    max_speed_mps: float = 0.6
-    min_speed_mps: float = 0.1
-    responsibility: float = 1.0
-    margin_m: float = 0.10
-    horizon_s: float = 1.0
-
-    def __post_init__(self) -> None:
-        require_finite(
-            self,
-            (
-                "memory_s",
-                "lateral_m",
-                "beyond_m",
-                "reach_m",
-                "radius_m",
-                "gate_m",
-                "fit_window_s",
-                "min_span_s",
-                "timeout_s",
-                "max_speed_mps",
-                "horizon_s",
-            ),
-            strict=True,
-        )
-        require_finite(self, ("min_speed_mps", "margin_m"), strict=False)
-        if not (0.0 <= self.pass_fraction <= 1.0):
-            raise ValueError(
-                f"MoverParams.pass_fraction must be in [0, 1], got {self.pass_fraction!r}"
-            )
-        if not (0.0 < self.responsibility <= 1.0):
-            raise ValueError(
-                f"MoverParams.responsibility must be in (0, 1], got {self.responsibility!r}"
-            )
-        if not isinstance(self.enabled, bool) or not isinstance(self.min_passes, int):
-            raise ValueError("MoverParams.enabled must be a bool, min_passes an int")
+    enabled: bool = param(True, "switch")
+    memory_s: float = param(1.0, "positive")
+    lateral_m: float = param(0.06, "positive")
+    beyond_m: float = param(0.10, "positive")
+    min_passes: int = param(2, "count")
+    pass_fraction: float = param(0.25, "fraction")
+    reach_m: float = param(1.5, "positive")
+    radius_m: float = param(0.20, "positive")
+    gate_m: float = param(0.35, "positive")
+    fit_window_s: float = param(0.6, "positive")
+    min_span_s: float = param(0.2, "positive")
+    timeout_s: float = param(0.4, "positive")
+    max_speed_mps: float = param(0.6, "positive")
+    min_speed_mps: float = param(0.1, "non_negative")
+    responsibility: float = param(1.0, "share")
+    margin_m: float = param(0.10, "non_negative")
+    horizon_s: float = param(1.0, "positive")
 
 
 def moving_hits(

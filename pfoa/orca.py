@@ -42,7 +42,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from pfoa.validation import require_finite
+from pfoa.fields import ParamGroup, param
 
 __all__ = [
     "HalfPlane",
@@ -59,7 +59,7 @@ _EPS = 1e-9
 
 
 @dataclass(frozen=True, slots=True)
-class OrcaParams:
+class OrcaParams(ParamGroup):
     """Parameters of the reciprocal velocity layer (none is in the PFOA paper).
 
     - ``horizon_s``: τ, the velocity obstacle's time horizon (collisions later than this are
@@ -89,41 +89,18 @@ class OrcaParams:
       ``lane_guard_m`` (then the forces' escape from it is kept whole).
     """
 
-    horizon_s: float = 1.0
-    responsibility: float = 0.5
-    margin_m: float = 0.10
-    symmetry_band_m: float = 0.10
-    range_m: float = 3.0
-    keep_right: bool = True
-    keep_lane: bool = True
-    turn_ratio: float = 1.0
-    obstacle_horizon_s: float = 0.5
-    obstacle_margin_m: float = 0.05
-    obstacle_reach_m: float = 0.5
-    lane_guard_m: float = 0.15
-
-    def __post_init__(self) -> None:
-        require_finite(
-            self, ("horizon_s", "range_m", "obstacle_horizon_s", "obstacle_reach_m"), strict=True
-        )
-        require_finite(
-            self,
-            (
-                "margin_m",
-                "symmetry_band_m",
-                "turn_ratio",
-                "obstacle_margin_m",
-                "lane_guard_m",
-            ),
-            strict=False,
-        )
-        for name in ("keep_right", "keep_lane"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"OrcaParams.{name} must be a bool, got {getattr(self, name)!r}")
-        if not (0.0 < self.responsibility <= 1.0):
-            raise ValueError(
-                f"OrcaParams.responsibility must be in (0, 1], got {self.responsibility!r}"
-            )
+    horizon_s: float = param(1.0, "positive")
+    responsibility: float = param(0.5, "share")
+    margin_m: float = param(0.10, "non_negative")
+    symmetry_band_m: float = param(0.10, "non_negative")
+    range_m: float = param(3.0, "positive")
+    keep_right: bool = param(True, "switch")
+    keep_lane: bool = param(True, "switch")
+    turn_ratio: float = param(1.0, "non_negative")
+    obstacle_horizon_s: float = param(0.5, "positive")
+    obstacle_margin_m: float = param(0.05, "non_negative")
+    obstacle_reach_m: float = param(0.5, "positive")
+    lane_guard_m: float = param(0.15, "non_negative")
 
 
 @dataclass(frozen=True, slots=True)

@@ -18,10 +18,11 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
+from pfoa.fields import ParamGroup, param
 from pfoa.peers import PeerParams
 from pfoa.robot import RobotParams
 from pfoa.route import RouteParams
@@ -41,74 +42,11 @@ __all__ = [
 
 T = TypeVar("T")
 
-# --- field checks -----------------------------------------------------------------------------
-
-
-def _is_number(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool)
-
-
-def _positive(v: Any) -> bool:
-    return _is_number(v) and math.isfinite(v) and v > 0.0
-
-
-def _non_negative(v: Any) -> bool:
-    return _is_number(v) and math.isfinite(v) and v >= 0.0
-
-
-def _count(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
-
-
-# check name → (test, what it requires)
-_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
-    "positive": (_positive, "finite and > 0"),
-    "non_negative": (_non_negative, "finite and >= 0"),
-    "positive_or_inf": (lambda v: _is_number(v) and v > 0.0, "> 0 (inf: no limit)"),
-    "positive_or_none": (lambda v: v is None or _positive(v), "None or finite and > 0"),
-    "fraction": (lambda v: _is_number(v) and 0.0 <= v <= 1.0, "within [0, 1]"),
-    "onset": (lambda v: _is_number(v) and 0.0 <= v < 1.0, "within [0, 1)"),
-    "count": (_count, "an int >= 0"),
-    "switch": (lambda v: isinstance(v, bool), "a bool"),
-    "any": (lambda v: _is_number(v) and math.isfinite(v), "a finite number"),
-}
-
-
-def param(default: Any, check: str) -> Any:
-    """A parameter field with its default and the name of its check (see ``_CHECKS``)."""
-    if check not in _CHECKS:
-        raise ValueError(f"unknown parameter check {check!r}")
-    return field(default=default, metadata={"check": check})
-
-
-class _Group:
-    """Validates every field of a parameter group from its ``check`` metadata."""
-
-    __slots__ = ()
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            check = f.metadata.get("check")
-            if check is None:
-                continue
-            ok, what = _CHECKS[check]
-            value = getattr(self, f.name)
-            if not ok(value):
-                raise ValueError(f"{type(self).__name__}.{f.name} must be {what}, got {value!r}")
-        self._validate()
-
-    def _validate(self) -> None:
-        """Constraints between fields of the group (override where there are some)."""
-
-    def replace(self: T, **changes: Any) -> T:
-        return dataclasses.replace(self, **changes)  # type: ignore[type-var]
-
-
 # --- the groups -------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True, slots=True)
-class ForceParams(_Group):
+class ForceParams(ParamGroup):
     """The force field: eqs. 7, 8, 9, 14, damping, and the grid's gap-filling repulsion."""
 
     k_att: float = param(1.0, "positive")  # eq. 7, section 3: k_att = 1.0
@@ -142,7 +80,7 @@ class ForceParams(_Group):
 
 
 @dataclass(frozen=True, slots=True)
-class GridParams(_Group):
+class GridParams(ParamGroup):
     """The certainty grid (eq. 10) and its forgetting."""
 
     cv_max: float = param(1.0, "positive")  # eq. 10: CV_max = 1.0; also the cap of a cell
@@ -164,7 +102,7 @@ class GridParams(_Group):
 
 
 @dataclass(frozen=True, slots=True)
-class HistogramParams(_Group):
+class HistogramParams(ParamGroup):
     """The polar histogram (eqs. 11, 12)."""
 
     sector_width_deg: float = param(5.0, "positive")  # not in the paper; Fig. 9's ~5° steps
@@ -192,7 +130,7 @@ class HistogramParams(_Group):
 
 
 @dataclass(frozen=True, slots=True)
-class SteeringParams(_Group):
+class SteeringParams(ParamGroup):
     """Minimum-histogram steering: the FORCE ⇄ VALLEY machine and the steering direction."""
 
     # the VALLEY mode is present (the paper's minimum-histogram steering); False: FORCE only —
@@ -232,7 +170,7 @@ class SteeringParams(_Group):
 
 
 @dataclass(frozen=True, slots=True)
-class MotionParams(_Group):
+class MotionParams(ParamGroup):
     """Heading control (eqs. 3-6), translation, arrival and the planner's own position."""
 
     k_omega: float = param(0.8, "positive")  # eq. 5: k_ω = 0.8

@@ -22,9 +22,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
+from pfoa.fields import ParamGroup, param
 from pfoa.movers import MoverParams
 from pfoa.orca import OrcaParams
-from pfoa.validation import require_finite
 
 if TYPE_CHECKING:
     from pfoa.command import Command
@@ -76,7 +76,7 @@ class Peer:
 
 
 @dataclass(frozen=True)
-class PeerParams:
+class PeerParams(ParamGroup):
     """Parameters of fleet awareness (none is in the paper, which knows no peers).
 
     - ``enabled``: fleet awareness on (a planner with these params takes peers) or off.
@@ -99,22 +99,16 @@ class PeerParams:
       it is handed back to the peer bookkeeping once it moves again.  ``parked_s`` 0: never.
     """
 
-    enabled: bool = True
-    max_age_s: float = 0.5
-    max_position_sigma_m: float = 0.25
-    mask_margin_m: float = 0.10
+    enabled: bool = param(True, "switch")
+    max_age_s: float = param(0.5, "positive")
+    max_position_sigma_m: float = param(0.25, "positive")
+    mask_margin_m: float = param(0.10, "non_negative")
     orca: OrcaParams = field(default_factory=OrcaParams)
     movers: MoverParams = field(default_factory=MoverParams)
-    smoothing_s: float = 0.3
-    smoothing_range_m: float = 1.0
-    parked_s: float = 1.0
-    parked_speed_mps: float = 0.05
-
-    def __post_init__(self) -> None:
-        require_finite(
-            self, ("smoothing_s", "mask_margin_m", "parked_s", "parked_speed_mps"), strict=False
-        )
-        require_finite(self, ("max_age_s", "max_position_sigma_m"), strict=True)
+    smoothing_s: float = param(0.3, "non_negative")
+    smoothing_range_m: float = param(1.0, "non_negative")
+    parked_s: float = param(1.0, "non_negative")
+    parked_speed_mps: float = param(0.05, "non_negative")
 
 
 # ------------------------------------------------------------------------------ the grid

@@ -37,9 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pfoa.fields import ParamGroup, param
 from pfoa.grid import CertaintyGrid
 from pfoa.search import GridAStar, Polyline
-from pfoa.validation import require_finite
 
 __all__ = ["RouteLayer", "RouteParams"]
 
@@ -50,70 +50,52 @@ CountArray = npt.NDArray[np.int32]
 
 
 @dataclass(frozen=True, slots=True)
-class RouteParams:
+class RouteParams(ParamGroup):
     """Parameters of :class:`RouteLayer` (units in the names)."""
 
-    enabled: bool = False  # the planner's route stage is present (the navigator; not the paper's)
+    # the planner's route stage is present (the navigator; not the paper's)
+    enabled: bool = param(False, "switch")
     # the heading control (eqs. 3-6) turns the body toward the look-ahead point (ray 0 looks
     # along the route, into an opening it turns through); False: toward the goal
-    head_to_target: bool = True
+    head_to_target: bool = param(True, "switch")
     # the repulsion (eq. 14's F'_rep) loses its part that pushes back along the direction to
     # the look-ahead point (the sides of an opening still push; its mouth no longer holds)
-    pass_through: bool = True
-    margin_m: float = 0.05  # blocked: closer than robot radius + this to an occupied cell centre
-    occupied_cv: float = 0.1  # a cell at or above this certainty is occupied
-    lookahead_m: float = 0.8  # the attraction's target: this far ahead along the route
-    padding_m: float = 2.0  # planning area: the start/goal box + this
-    replan_period_s: float = 2.0  # replan at least this often (0: only on the triggers)
-    stall_window_s: float = 3.0  # stalled: less than stall_progress_m along the route ...
-    stall_progress_m: float = 0.2  # ... within stall_window_s
-    stall_block_radius_m: float = 0.3  # after a stall, the route ahead is avoided this wide ...
-    stall_block_ahead_m: float = 0.5  # ... around the point this far ahead of the robot ...
-    stall_block_s: float = 15.0  # ... for this long (0 radius: no avoidance, only a replan)
+    pass_through: bool = param(True, "switch")
+    # blocked: closer than robot radius + this to an occupied cell centre
+    margin_m: float = param(0.05, "non_negative")
+    occupied_cv: float = param(0.1, "positive")  # a cell at or above this certainty is occupied
+    # the attraction's target: this far ahead along the route
+    lookahead_m: float = param(0.8, "positive")
+    padding_m: float = param(2.0, "non_negative")  # planning area: the start/goal box + this
+    # replan at least this often (0: only on the triggers)
+    replan_period_s: float = param(2.0, "non_negative")
+    # stalled: less than stall_progress_m along the route ...
+    stall_window_s: float = param(3.0, "positive")
+    stall_progress_m: float = param(0.2, "non_negative")  # ... within stall_window_s
+    # after a stall, the route ahead is avoided this wide ...
+    stall_block_radius_m: float = param(0.3, "non_negative")
+    # ... around the point this far ahead of the robot ...
+    stall_block_ahead_m: float = param(0.5, "non_negative")
+    # ... for this long (0 radius: no avoidance, only a replan)
+    stall_block_s: float = param(15.0, "non_negative")
     # the route's price on closeness: a step costs its length × (1 + w·P/(1 + P)), P = Σ over
     # occupied cells of (1 − d/(inflation + reach))⁺ — routes keep off walls, through the middle
     # of openings (0 weight: shortest routes, hugging the inflation)
-    proximity_weight: float = 2.0
-    proximity_reach_m: float = 0.5
-    deviation_m: float = 0.6  # replan when farther than this from the route
-    expansions_per_step: int = 60  # A* node expansions per call (the search spreads over calls)
-    max_expansions: int = 40_000  # a search expanding more gives up (no route: aim at the goal)
-    heuristic_weight: float = 1.5  # weighted A*: the route is at most this × the shortest
-    forget_radius_m: float = 1.2  # a remembered cell the window shows free this near is forgotten
-    forget_period_s: float = 0.25  # ... checked this often (new hits are remembered every step)
-    memory_margin_cells: int = 32  # the field-cell memory grows by this beyond what it must hold
-
-    def __post_init__(self) -> None:
-        for name in ("enabled", "head_to_target", "pass_through"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"RouteParams.{name} must be a bool, got {getattr(self, name)!r}")
-        positive = (
-            "lookahead_m",
-            "stall_window_s",
-            "deviation_m",
-            "occupied_cv",
-            "forget_radius_m",
-        )
-        require_finite(self, positive, strict=True)
-        non_negative = (
-            "margin_m",
-            "padding_m",
-            "replan_period_s",
-            "stall_progress_m",
-            "stall_block_radius_m",
-            "stall_block_ahead_m",
-            "stall_block_s",
-            "proximity_weight",
-            "proximity_reach_m",
-            "forget_period_s",
-        )
-        require_finite(self, non_negative, strict=False)
-        if self.expansions_per_step < 1 or self.max_expansions < 1:
-            raise ValueError("RouteParams: expansions_per_step and max_expansions must be >= 1")
-        if not self.heuristic_weight >= 1.0:
-            raise ValueError("RouteParams.heuristic_weight must be >= 1")
-        if self.memory_margin_cells < 1:
-            raise ValueError("RouteParams.memory_margin_cells must be >= 1")
+    proximity_weight: float = param(2.0, "non_negative")
+    proximity_reach_m: float = param(0.5, "non_negative")
+    deviation_m: float = param(0.6, "positive")  # replan when farther than this from the route
+    # A* node expansions per call (the search spreads over calls)
+    expansions_per_step: int = param(60, "positive_count")
+    # a search expanding more gives up (no route: aim at the goal)
+    max_expansions: int = param(40_000, "positive_count")
+    # weighted A*: the route is at most this × the shortest
+    heuristic_weight: float = param(1.5, "at_least_one")
+    # a remembered cell the window shows free this near is forgotten
+    forget_radius_m: float = param(1.2, "positive")
+    # ... checked this often (new hits are remembered every step)
+    forget_period_s: float = param(0.25, "non_negative")
+    # the field-cell memory grows by this beyond what it must hold
+    memory_margin_cells: int = param(32, "positive_count")
 
 
 def _disc(radius_cells: float, half: int) -> CountArray:

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import pytest
 
 from pfoa import PFOAParams, RobotParams, make_planner
+from pfoa.apf import PotentialFieldParams
+from pfoa.fields import CHECKS
+from pfoa.movers import MoverParams
+from pfoa.orca import OrcaParams
 from pfoa.params import (
-    _CHECKS,
     ForceParams,
     GridParams,
     HistogramParams,
@@ -18,6 +22,8 @@ from pfoa.params import (
     flat_keys,
     with_overrides,
 )
+from pfoa.peers import PeerParams
+from pfoa.route import RouteParams
 
 GROUPS = (ForceParams, GridParams, HistogramParams, SteeringParams, MotionParams)
 
@@ -28,6 +34,9 @@ BAD = {
     "positive_or_inf": [0.0, -1.0],
     "positive_or_none": [0.0, math.inf],
     "fraction": [-0.1, 1.1],
+    "share": [0.0, 1.1, math.nan],
+    "at_least_one": [0.9, math.inf, math.nan],
+    "positive_count": [0, 1.5, True],
     "onset": [1.0, -0.1],
     "count": [-1, 1.5, True],
     "switch": [1, "yes"],
@@ -38,8 +47,8 @@ BAD = {
 def test_every_field_of_every_group_has_a_check() -> None:
     for cls in GROUPS:
         for f in dataclasses.fields(cls):
-            assert f.metadata.get("check") in _CHECKS, f"{cls.__name__}.{f.name}"
-    assert set(BAD) == set(_CHECKS)
+            assert f.metadata.get("check") in CHECKS, f"{cls.__name__}.{f.name}"
+    assert set(BAD) == set(CHECKS)
 
 
 @pytest.mark.parametrize("cls", GROUPS, ids=lambda c: c.__name__)
@@ -49,6 +58,41 @@ def test_each_group_rejects_bad_values_by_its_field_metadata(cls: type) -> None:
         for bad in BAD[f.metadata["check"]]:
             with pytest.raises(ValueError, match=f"{cls.__name__}.{f.name} must be"):
                 cls(**{f.name: bad})
+
+
+# the groups outside PFOAParams' own: every field but a nested group carries its check
+OTHER_GROUPS = (RouteParams, PeerParams, OrcaParams, MoverParams, PotentialFieldParams)
+
+
+@pytest.mark.parametrize("cls", OTHER_GROUPS, ids=lambda c: c.__name__)
+def test_the_other_groups_check_every_field_by_its_metadata(cls: type) -> None:
+    cls()  # the defaults are valid
+    for f in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(f.default_factory) or f.name == "att_saturation_m":
+            continue  # a nested group (checked by its own class); the APF's saturation: any
+        check = f.metadata.get("check")
+        assert check in CHECKS, f"{cls.__name__}.{f.name}"
+        for bad in BAD[check]:
+            with pytest.raises(ValueError, match=f"{cls.__name__}.{f.name} must be"):
+                cls(**{f.name: bad})
+
+
+def test_the_other_groups_errors_are_those_of_the_name_lists_they_replace() -> None:
+    """The messages of the finite-and-positive checks are the ones the hand-kept name lists
+    gave."""
+    cases = [
+        (RouteParams, "margin_m", -0.1, "finite and >= 0"),
+        (RouteParams, "lookahead_m", 0.0, "finite and > 0"),
+        (PeerParams, "max_age_s", math.nan, "finite and > 0"),
+        (PeerParams, "mask_margin_m", -1.0, "finite and >= 0"),
+        (MoverParams, "memory_s", math.inf, "finite and > 0"),
+        (OrcaParams, "lane_guard_m", -0.5, "finite and >= 0"),
+        (PotentialFieldParams, "k_att", 0.0, "finite and > 0"),
+    ]
+    for cls, name, bad, what in cases:
+        want = f"{cls.__name__}.{name} must be {what}, got {bad!r}"
+        with pytest.raises(ValueError, match=f"^{re.escape(want)}$"):
+            cls(**{name: bad})
 
 
 def test_constraints_within_and_between_groups() -> None:
