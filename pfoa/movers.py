@@ -263,9 +263,21 @@ class MoverTracker:
         np.multiply(self.robot_radius_m, u, out=o)
         o += complex(x_m, y_m)
         rl = ranges_m.tolist()
-        finite = [math.isfinite(r) for r in rl]
-        left = [False] * n if skip is None else skip.tolist()
-        idx = [k for k, r in enumerate(rl) if finite[k] and r <= p.reach_m and not left[k]]
+        left = None if skip is None else skip.tolist()
+        # how far each ray reached (left out: −inf, it never looked at anything; nothing within
+        # d_max: d_max), and the hits within reach_m of the rim, in one pass
+        reach: list[float] = []
+        idx: list[int] = []
+        lim, m = p.reach_m, self.max_range_m
+        for k, r in enumerate(rl):
+            if left is not None and left[k]:
+                reach.append(-math.inf)
+            elif math.isfinite(r):
+                reach.append(r)
+                if r <= lim:
+                    idx.append(k)
+            else:
+                reach.append(m)
         if idx or self._tracks:
             self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
             if idx:
@@ -273,10 +285,7 @@ class MoverTracker:
             else:
                 self._associate(t_s, [], [])
         np.conjugate(u, out=self._uc[row : row + n])
-        m = self.max_range_m
-        self._reach[row : row + n] = [
-            -math.inf if s else r if f else m for r, f, s in zip(rl, finite, left, strict=True)
-        ]
+        self._reach[row : row + n] = reach
         self._times[self._new - self._base] = self._last_t = t_s
         self._new += 1
 
@@ -300,10 +309,21 @@ class MoverTracker:
         Each hit h = o + r·û and centre h + radius·û in Python complex numbers: numpy's
         products of a real and a complex array (the real one made complex) are these."""
         p = self.params
-        h = [o[k] + rl[k] * u[k] for k in idx]
-        c = [hk + p.radius_m * u[k] for hk, k in zip(h, idx, strict=True)]
-        cx, cy = [v.real for v in c], [v.imag for v in c]
-        best = [self._nearest(t_s, a, b) for a, b in zip(cx, cy, strict=True)]
+        rad = p.radius_m
+        h: list[complex] = []
+        cx: list[float] = []
+        cy: list[float] = []
+        for k in idx:
+            uk = u[k]
+            hk = o[k] + rl[k] * uk
+            c = hk + rad * uk
+            h.append(hk)
+            cx.append(c.real)
+            cy.append(c.imag)
+        if self._tracks:
+            best = [self._nearest(t_s, a, b) for a, b in zip(cx, cy, strict=True)]
+        else:  # no live track: none is nearest
+            best = [-1] * len(idx)
         # every hit is tested against the remembered rays: a hit near a live track is the
         # track's, moving or not, but only a moving one keeps it alive
         moving = [False] * len(best)
