@@ -48,6 +48,9 @@ ComplexArray = npt.NDArray[np.complex128]
 
 _RING = 64  # steps of rays kept at most (the memory is ``memory_s``; 64 steps: 1.6 s at 40 Hz)
 _ROWS = 4 * _RING  # steps the memory's arrays hold before their last _RING move to the front
+# the moving-hit test counts in Python up to this many (hit, ray) pairs near a ray's line, in
+# numpy over the whole array beyond (the counts are the same; the cheaper way is taken)
+_FEW_PAIRS = 32
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,26 +122,44 @@ def _moving_flags(
     array (the tracker's: its memory's rays, flat); each hit is tested against all of them (the
     counts do not depend on the rays' order).
 
-    The (hit, ray) pairs with ℓ ≤ ``lateral_m`` are picked by one ``nonzero`` (a few of
-    hits × rays); their tests s > 0, reach ≥ s ∓ ``beyond_m`` and the counts in Python floats
-    (the same IEEE subtraction, addition and comparisons as numpy's elementwise ones).
+    Only the (hit, ray) pairs with ℓ ≤ ``lateral_m`` can count.  When they are few (a moving
+    robot: rays from elsewhere seldom pass within a few centimetres of a hit) their tests s > 0,
+    reach ≥ s ∓ ``beyond_m`` and the counts are done in Python floats on them alone; when there
+    are many (a standing robot: its sensor's earlier rays all end on the same hit) over the
+    whole hits × rays array in numpy.  Both are the same IEEE subtractions, additions and
+    comparisons, so the counts are the same either way.
     """
-    looks, passes = [0] * h.shape[0], [0] * h.shape[0]
-    if h.size and o.size:
-        r = h.reshape(-1, 1) - o.reshape(-1)  # hits × rays
-        r *= u_conj.reshape(-1)
-        hi, ri = (np.abs(r.imag) <= params.lateral_m).nonzero()
-        if hi.shape[0]:
-            b = params.beyond_m
-            for i, s, e in zip(
-                hi.tolist(), r.real[hi, ri].tolist(), reach.reshape(-1)[ri].tolist(), strict=True
-            ):
-                if s > 0.0 and e >= s - b:  # looked
-                    looks[i] += 1
-                    if e >= s + b:  # passed
-                        passes[i] += 1
-    # passes ≥ min_passes and ≥ pass_fraction × looks (the same IEEE product and comparisons of
-    # small integers as numpy's)
+    n = h.shape[0]
+    if not (n and o.size):
+        return _pass_rule([0] * n, [0] * n, params)
+    r = h.reshape(-1, 1) - o.reshape(-1)  # hits × rays
+    r *= u_conj.reshape(-1)
+    near = np.abs(r.imag) <= params.lateral_m
+    hi, ri = near.nonzero()
+    b = params.beyond_m
+    reach = reach.reshape(-1)
+    if hi.shape[0] > _FEW_PAIRS:
+        s = r.real
+        looked = near
+        looked &= s > 0.0
+        lim = s - b
+        looked &= reach >= lim
+        np.add(s, b, out=lim)
+        passed = reach >= lim
+        passed &= looked
+        return _pass_rule(looked.sum(axis=1).tolist(), passed.sum(axis=1).tolist(), params)
+    looks, passes = [0] * n, [0] * n
+    for i, sk, e in zip(hi.tolist(), r.real[hi, ri].tolist(), reach[ri].tolist(), strict=True):
+        if sk > 0.0 and e >= sk - b:  # looked
+            looks[i] += 1
+            if e >= sk + b:  # passed
+                passes[i] += 1
+    return _pass_rule(looks, passes, params)
+
+
+def _pass_rule(looks: list[int], passes: list[int], params: MoverParams) -> list[bool]:
+    """Moving: passes ≥ ``min_passes`` and ≥ ``pass_fraction`` × looks (the same IEEE product
+    and comparisons of small integers as numpy's)."""
     frac, least = params.pass_fraction, float(params.min_passes)
     return [p >= max(frac * k, least) for k, p in zip(looks, passes, strict=True)]
 

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pfoa import movers
 from pfoa.movers import MoverParams, MoverTracker, _Track, moving_hits
 from pfoa.orca import OrcaParams, orca_velocity
 from pfoa.params import PFOAParams
@@ -190,9 +191,12 @@ def _plain_moving_hits(hx, hy, ox, oy, ux, uy, reach, p):  # type: ignore[no-unt
     return out
 
 
-def test_moving_hits_is_the_plain_rule() -> None:
+@pytest.mark.parametrize("few", [0, 10**9], ids=["numpy counts", "python counts"])
+def test_moving_hits_is_the_plain_rule(few: int, monkeypatch: pytest.MonkeyPatch) -> None:
     """The vectorised complex form against the rule hit by hit, on seeded random rays crowded
-    round the hits (so that every branch is taken)."""
+    round the hits (so that every branch is taken), with the counts over the whole array in
+    numpy and over the pairs near a ray's line in Python."""
+    monkeypatch.setattr(movers, "_FEW_PAIRS", few)
     rng = np.random.default_rng(3)
     seen: set[bool] = set()
     for _ in range(20):
