@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from pfoa.validation import require_finite
+from pfoa.fields import ParamGroup, param
 
 __all__ = ["MoverParams", "MoverTracker", "moving_hits"]
 
@@ -48,10 +48,13 @@ ComplexArray = npt.NDArray[np.complex128]
 
 _RING = 64  # steps of rays kept at most (the memory is ``memory_s``; 64 steps: 1.6 s at 40 Hz)
 _ROWS = 4 * _RING  # steps the memory's arrays hold before their last _RING move to the front
+# the moving-hit test counts in Python up to this many (hit, ray) pairs near a ray's line, in
+# numpy over the whole array beyond (the counts are the same; the cheaper way is taken)
+_FEW_PAIRS = 32
 
 
 @dataclass(frozen=True, slots=True)
-class MoverParams:
+class MoverParams(ParamGroup):
     """Parameters of the moving-obstacle estimate (none is in the PFOA paper).
 
     - ``enabled``: on (moving IR obstacles are avoided in velocity space) or off.
@@ -65,53 +68,23 @@ class MoverParams:
       horizon against a moving obstacle (:func:`pfoa.orca.orca_half_plane`).
     """
 
-    enabled: bool = True
-    memory_s: float = 1.0
-    lateral_m: float = 0.06
-    beyond_m: float = 0.10
-    min_passes: int = 2
-    pass_fraction: float = 0.25
-    reach_m: float = 1.5
-    radius_m: float = 0.20
-    gate_m: float = 0.35
-    fit_window_s: float = 0.6
-    min_span_s: float = 0.2
-    timeout_s: float = 0.4
-    max_speed_mps: float = 0.6
-    min_speed_mps: float = 0.1
-    responsibility: float = 1.0
-    margin_m: float = 0.10
-    horizon_s: float = 1.0
-
-    def __post_init__(self) -> None:
-        require_finite(
-            self,
-            (
-                "memory_s",
-                "lateral_m",
-                "beyond_m",
-                "reach_m",
-                "radius_m",
-                "gate_m",
-                "fit_window_s",
-                "min_span_s",
-                "timeout_s",
-                "max_speed_mps",
-                "horizon_s",
-            ),
-            strict=True,
-        )
-        require_finite(self, ("min_speed_mps", "margin_m"), strict=False)
-        if not (0.0 <= self.pass_fraction <= 1.0):
-            raise ValueError(
-                f"MoverParams.pass_fraction must be in [0, 1], got {self.pass_fraction!r}"
-            )
-        if not (0.0 < self.responsibility <= 1.0):
-            raise ValueError(
-                f"MoverParams.responsibility must be in (0, 1], got {self.responsibility!r}"
-            )
-        if not isinstance(self.enabled, bool) or not isinstance(self.min_passes, int):
-            raise ValueError("MoverParams.enabled must be a bool, min_passes an int")
+    enabled: bool = param(True, "switch")
+    memory_s: float = param(1.0, "positive")
+    lateral_m: float = param(0.06, "positive")
+    beyond_m: float = param(0.10, "positive")
+    min_passes: int = param(2, "count")
+    pass_fraction: float = param(0.25, "fraction")
+    reach_m: float = param(1.5, "positive")
+    radius_m: float = param(0.20, "positive")
+    gate_m: float = param(0.35, "positive")
+    fit_window_s: float = param(0.6, "positive")
+    min_span_s: float = param(0.2, "positive")
+    timeout_s: float = param(0.4, "positive")
+    max_speed_mps: float = param(0.6, "positive")
+    min_speed_mps: float = param(0.1, "non_negative")
+    responsibility: float = param(1.0, "share")
+    margin_m: float = param(0.10, "non_negative")
+    horizon_s: float = param(1.0, "positive")
 
 
 def moving_hits(
@@ -135,40 +108,60 @@ def moving_hits(
 def _moving(
     h: ComplexArray, o: ComplexArray, u_conj: ComplexArray, reach: FloatArray, params: MoverParams
 ) -> BoolArray:
-    """:func:`moving_hits` on complex points (x + iy; the rays' directions conjugated): with
-    d = h − o, d·ū = s − iℓ' (s = d·û exactly as in the real form, |ℓ'| = ℓ), one product for
-    both.  The rays may come as any array (the tracker's: its memory's rays, flat); each hit
-    is tested against all of them (the counts do not depend on the rays' order)."""
-    if h.size == 0 or o.size == 0:
-        return np.zeros(h.shape, dtype=np.bool_)
-    m = o.size
-    r = h.reshape((*h.shape, 1)) - o.reshape(-1)  # hits × rays
+    """:func:`moving_hits` on complex points (x + iy; the rays' directions conjugated), as an
+    array of ``h``'s shape (:func:`_moving_flags`)."""
+    flags = _moving_flags(h.reshape(-1), o, u_conj, reach, params)
+    return np.array(flags, dtype=np.bool_).reshape(h.shape)
+
+
+def _moving_flags(
+    h: ComplexArray, o: ComplexArray, u_conj: ComplexArray, reach: FloatArray, params: MoverParams
+) -> list[bool]:
+    """:func:`moving_hits` per hit of the flat ``h``: with d = h − o, d·ū = s − iℓ' (s = d·û
+    exactly as in the real form, |ℓ'| = ℓ), one product for both.  The rays may come as any
+    array (the tracker's: its memory's rays, flat); each hit is tested against all of them (the
+    counts do not depend on the rays' order).
+
+    Only the (hit, ray) pairs with ℓ ≤ ``lateral_m`` can count.  When they are few (a moving
+    robot: rays from elsewhere seldom pass within a few centimetres of a hit) their tests s > 0,
+    reach ≥ s ∓ ``beyond_m`` and the counts are done in Python floats on them alone; when there
+    are many (a standing robot: its sensor's earlier rays all end on the same hit) over the
+    whole hits × rays array in numpy.  Both are the same IEEE subtractions, additions and
+    comparisons, so the counts are the same either way.
+    """
+    n = h.shape[0]
+    if not (n and o.size):
+        return _pass_rule([0] * n, [0] * n, params)
+    r = h.reshape(-1, 1) - o.reshape(-1)  # hits × rays
     r *= u_conj.reshape(-1)
-    s = r.real
+    near = np.abs(r.imag) <= params.lateral_m
+    hi, ri = near.nonzero()
     b = params.beyond_m
-    flags = np.empty((2, *r.shape), dtype=np.bool_)
-    looked, passed = flags[0], flags[1]
-    np.greater(s, 0.0, out=looked)
-    lim = np.abs(r.imag)
-    np.less_equal(lim, params.lateral_m, out=passed)
-    looked &= passed
     reach = reach.reshape(-1)
-    np.subtract(s, b, out=lim)
-    np.greater_equal(reach, lim, out=passed)
-    looked &= passed
-    np.add(s, b, out=lim)
-    np.greater_equal(reach, lim, out=passed)
-    passed &= looked
-    # both counts in one sum (np.count_nonzero's, at a fraction of its overhead); then passes ≥
-    # min_passes and ≥ pass_fraction × looks in Python (the same IEEE product and comparisons
-    # of small integers as numpy's)
-    counts = flags.reshape(2, -1, m).sum(axis=2).tolist()
+    if hi.shape[0] > _FEW_PAIRS:
+        s = r.real
+        looked = near
+        looked &= s > 0.0
+        lim = s - b
+        looked &= reach >= lim
+        np.add(s, b, out=lim)
+        passed = reach >= lim
+        passed &= looked
+        return _pass_rule(looked.sum(axis=1).tolist(), passed.sum(axis=1).tolist(), params)
+    looks, passes = [0] * n, [0] * n
+    for i, sk, e in zip(hi.tolist(), r.real[hi, ri].tolist(), reach[ri].tolist(), strict=True):
+        if sk > 0.0 and e >= sk - b:  # looked
+            looks[i] += 1
+            if e >= sk + b:  # passed
+                passes[i] += 1
+    return _pass_rule(looks, passes, params)
+
+
+def _pass_rule(looks: list[int], passes: list[int], params: MoverParams) -> list[bool]:
+    """Moving: passes ≥ ``min_passes`` and ≥ ``pass_fraction`` × looks (the same IEEE product
+    and comparisons of small integers as numpy's)."""
     frac, least = params.pass_fraction, float(params.min_passes)
-    out: BoolArray = np.array(
-        [p >= max(frac * k, least) for k, p in zip(counts[0], counts[1], strict=True)],
-        dtype=np.bool_,
-    ).reshape(h.shape)
-    return out
+    return [p >= max(frac * k, least) for k, p in zip(looks, passes, strict=True)]
 
 
 def _pairwise_sum(a: list[float]) -> float:
@@ -291,9 +284,21 @@ class MoverTracker:
         np.multiply(self.robot_radius_m, u, out=o)
         o += complex(x_m, y_m)
         rl = ranges_m.tolist()
-        finite = [math.isfinite(r) for r in rl]
-        left = [False] * n if skip is None else skip.tolist()
-        idx = [k for k, r in enumerate(rl) if finite[k] and r <= p.reach_m and not left[k]]
+        left = None if skip is None else skip.tolist()
+        # how far each ray reached (left out: −inf, it never looked at anything; nothing within
+        # d_max: d_max), and the hits within reach_m of the rim, in one pass
+        reach: list[float] = []
+        idx: list[int] = []
+        lim, m = p.reach_m, self.max_range_m
+        for k, r in enumerate(rl):
+            if left is not None and left[k]:
+                reach.append(-math.inf)
+            elif math.isfinite(r):
+                reach.append(r)
+                if r <= lim:
+                    idx.append(k)
+            else:
+                reach.append(m)
         if idx or self._tracks:
             self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
             if idx:
@@ -301,10 +306,7 @@ class MoverTracker:
             else:
                 self._associate(t_s, [], [])
         np.conjugate(u, out=self._uc[row : row + n])
-        m = self.max_range_m
-        self._reach[row : row + n] = [
-            -math.inf if s else r if f else m for r, f, s in zip(rl, finite, left, strict=True)
-        ]
+        self._reach[row : row + n] = reach
         self._times[self._new - self._base] = self._last_t = t_s
         self._new += 1
 
@@ -328,16 +330,27 @@ class MoverTracker:
         Each hit h = o + r·û and centre h + radius·û in Python complex numbers: numpy's
         products of a real and a complex array (the real one made complex) are these."""
         p = self.params
-        h = [o[k] + rl[k] * u[k] for k in idx]
-        c = [hk + p.radius_m * u[k] for hk, k in zip(h, idx, strict=True)]
-        cx, cy = [v.real for v in c], [v.imag for v in c]
-        best = [self._nearest(t_s, a, b) for a, b in zip(cx, cy, strict=True)]
+        rad = p.radius_m
+        h: list[complex] = []
+        cx: list[float] = []
+        cy: list[float] = []
+        for k in idx:
+            uk = u[k]
+            hk = o[k] + rl[k] * uk
+            c = hk + rad * uk
+            h.append(hk)
+            cx.append(c.real)
+            cy.append(c.imag)
+        if self._tracks:
+            best = [self._nearest(t_s, a, b) for a, b in zip(cx, cy, strict=True)]
+        else:  # no live track: none is nearest
+            best = [-1] * len(idx)
         # every hit is tested against the remembered rays: a hit near a live track is the
         # track's, moving or not, but only a moving one keeps it alive
         moving = [False] * len(best)
         mem = self._memory(t_s)
         if mem is not None:
-            moving = _moving(np.array(h, dtype=np.complex128), *mem, p).tolist()
+            moving = _moving_flags(np.array(h, dtype=np.complex128), *mem, p)
         self._associate(t_s, list(zip(cx, cy, moving, strict=True)), best)
 
     def _memory(self, t_s: float) -> tuple[ComplexArray, ComplexArray, FloatArray] | None:
