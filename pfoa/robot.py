@@ -10,13 +10,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pfoa.validation import require_finite
+from pfoa.fields import ParamGroup, param
 
 __all__ = ["RobotParams"]
 
 
 @dataclass(frozen=True, slots=True)
-class RobotParams:
+class RobotParams(ParamGroup):
     """A three-wheeled omnidirectional (kiwi-drive) robot with 9 IR range sensors.
 
     Wheel i sits at body angle ``wheel_angles_rad[i]`` at ``wheel_base_m`` from the centre and
@@ -28,33 +28,31 @@ class RobotParams:
     ≈0.6 m/s of the paper arenas.
     """
 
-    radius_m: float = 0.20
-    wheel_radius_m: float = 0.05
-    wheel_base_m: float = 0.17
+    radius_m: float = param(0.20, "positive")
+    wheel_radius_m: float = param(0.05, "positive")
+    wheel_base_m: float = param(0.17, "positive")
+    # three angles (checked in _validate)
     wheel_angles_rad: tuple[float, float, float] = (
         math.radians(60.0),
         math.radians(180.0),
         math.radians(300.0),
     )
-    max_wheel_speed_radps: float = 12.0
-    max_wheel_accel_radps2: float = 60.0
-    n_ir: int = 9
-    ir_spacing_rad: float = math.radians(40.0)
-    ir_min_range_m: float = 0.10  # eq. 10's d_min
-    ir_max_range_m: float = 2.00  # eq. 10's d_max
+    max_wheel_speed_radps: float = param(12.0, "positive")
+    max_wheel_accel_radps2: float = param(60.0, "positive")
+    n_ir: int = param(9, "positive_count")
+    ir_spacing_rad: float = param(math.radians(40.0), "positive")
+    ir_min_range_m: float = param(0.10, "positive")  # eq. 10's d_min
+    ir_max_range_m: float = param(2.00, "positive")  # eq. 10's d_max
 
-    def __post_init__(self) -> None:
-        require_finite(
-            self,
-            ("radius_m", "wheel_radius_m", "wheel_base_m", "max_wheel_speed_radps"),
-            strict=True,
-        )
+    def _validate(self) -> None:
         if len(self.wheel_angles_rad) != 3:
             raise ValueError("RobotParams.wheel_angles_rad must hold exactly 3 angles")
+        if not all(math.isfinite(a) for a in self.wheel_angles_rad):
+            raise ValueError(
+                f"RobotParams.wheel_angles_rad must be finite, got {self.wheel_angles_rad!r}"
+            )
         if not 0.0 < self.ir_min_range_m < self.ir_max_range_m:
             raise ValueError("RobotParams needs 0 < ir_min_range_m < ir_max_range_m")
-        if self.n_ir < 1:
-            raise ValueError("RobotParams.n_ir must be >= 1")
 
     @property
     def ir_angles_rad(self) -> tuple[float, ...]:

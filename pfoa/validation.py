@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["require_finite", "validate_step"]
+__all__ = ["validate_step"]
 
 
 def validate_step(
@@ -133,15 +133,3 @@ def _dt(dt: float) -> float:
     if not (math.isfinite(dt_f) and dt_f > 0.0):
         raise ValueError(f"dt must be finite and > 0, got {dt!r}")
     return dt_f
-
-
-def require_finite(params: object, names: Iterable[str], *, strict: bool) -> None:
-    """Each named field of a parameters dataclass finite and > 0 (``strict``) or >= 0, else a
-    ValueError naming the class, the field and the value."""
-    bound = ">" if strict else ">="
-    for name in names:
-        value = getattr(params, name)
-        if not (math.isfinite(value) and (value > 0.0 if strict else value >= 0.0)):
-            raise ValueError(
-                f"{type(params).__name__}.{name} must be finite and {bound} 0, got {value!r}"
-            )

@@ -32,64 +32,55 @@ from pfoa.baselines._common import (
 )
 from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
 from pfoa.equations import wrap_angle
+from pfoa.fields import ParamGroup, param
 from pfoa.geometry import StaticMap, ray_directions
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
-from pfoa.validation import require_finite, validate_step
+from pfoa.validation import validate_step
 
 __all__ = ["BugParams", "BugPlanner", "CriticalPoint", "critical_point"]
 
 
 @dataclass(frozen=True, slots=True)
-class BugParams:
+class BugParams(ParamGroup):
     """Parameters of :class:`BugPlanner` (units in the names)."""
 
     robot: RobotParams = field(default_factory=RobotParams)
-    max_speed_mps: float = 0.6  # constant travel speed (section 3: "constant magnitude")
-    arrival_tolerance_m: float = 0.15  # the referee's arrival rule
-    safety_margin_m: float = 0.10  # corridor half-width = radius + this (CP reachability)
-    follow_clearance_m: float = 0.25  # boundary following: robot surface ↔ obstacle
-    follow_gain_per_m: float = 2.5  # boundary following: pull toward the follow distance
-    progress_margin_m: float = 0.05  # δ: CP must be this much closer to the goal than the robot
-    memory_s: float = 15.0  # sensed points are kept this long
-    memory_max_points: int = 3000  # ... and at most this many (oldest dropped first)
-    forget_seen_through: bool = True  # forget points a ray now passes through (movers)
-    loop_radius_m: float = 0.35  # back within this of the hit point after ...
-    loop_min_length_m: float = 2.5  # ... following this far: a full loop → unreachable
-    max_travel_m: float = 250.0  # commanded path budget per goal; then STOPPED
+    # constant travel speed (section 3: "constant magnitude")
+    max_speed_mps: float = param(0.6, "positive")
+    arrival_tolerance_m: float = param(0.15, "positive")  # the referee's arrival rule
+    # corridor half-width = radius + this (CP reachability)
+    safety_margin_m: float = param(0.10, "non_negative")
+    # boundary following: robot surface ↔ obstacle
+    follow_clearance_m: float = param(0.25, "positive")
+    # boundary following: pull toward the follow distance
+    follow_gain_per_m: float = param(2.5, "positive")
+    # δ: CP must be this much closer to the goal than the robot
+    progress_margin_m: float = param(0.05, "positive")
+    memory_s: float = param(15.0, "positive")  # sensed points are kept this long
+    # ... and at most this many (oldest dropped first)
+    memory_max_points: int = param(3000, "positive_count")
+    # forget points a ray now passes through (movers)
+    forget_seen_through: bool = param(True, "switch")
+    loop_radius_m: float = param(0.35, "positive")  # back within this of the hit point after ...
+    # ... following this far: a full loop → unreachable
+    loop_min_length_m: float = param(2.5, "positive")
+    max_travel_m: float = param(250.0, "positive")  # commanded path budget per goal; then STOPPED
     # None: STOPPED is final until reset() or a new goal (Bug1: the goal is unreachable).  A
     # number: after that long stopped, forget the memory and start over (moving obstacles can
     # fake a closed loop; a closed trap then loops with pauses, never terminating)
-    retry_after_s: float | None = None
-    bump_steps: int = 3  # moved < 25 % of the commanded distance this many steps: a contact
-    stall_window_s: float = 6.0  # moved less than stall_distance_m over this long while ...
-    stall_distance_m: float = 0.25  # ... following: flip the side once, then STOPPED
-    yaw_gain_per_s: float = 0.0  # 0: the omni body keeps its yaw; > 0: turn toward travel
-    max_yaw_rate_radps: float = 1.5
+    retry_after_s: float | None = param(None, "positive_or_none")
+    # moved < 25 % of the commanded distance this many steps: a contact
+    bump_steps: int = param(3, "positive_count")
+    # moved less than stall_distance_m over this long while ...
+    stall_window_s: float = param(6.0, "positive")
+    # ... following: flip the side once, then STOPPED
+    stall_distance_m: float = param(0.25, "positive")
+    # 0: the omni body keeps its yaw; > 0: turn toward travel
+    yaw_gain_per_s: float = param(0.0, "non_negative")
+    max_yaw_rate_radps: float = param(1.5, "positive")
 
-    def __post_init__(self) -> None:
-        positive = (
-            "max_speed_mps",
-            "arrival_tolerance_m",
-            "follow_clearance_m",
-            "follow_gain_per_m",
-            "progress_margin_m",
-            "memory_s",
-            "loop_radius_m",
-            "loop_min_length_m",
-            "max_travel_m",
-            "stall_window_s",
-            "stall_distance_m",
-            "max_yaw_rate_radps",
-        )
-        require_finite(self, positive, strict=True)
-        require_finite(self, ("safety_margin_m", "yaw_gain_per_s"), strict=False)
-        if self.retry_after_s is not None and not (
-            math.isfinite(self.retry_after_s) and self.retry_after_s > 0.0
-        ):
-            raise ValueError("BugParams.retry_after_s must be None or finite and > 0")
-        if self.bump_steps < 1:
-            raise ValueError("BugParams.bump_steps must be >= 1")
+    def _validate(self) -> None:
         if self.memory_max_points < 9:
             raise ValueError("BugParams.memory_max_points must be >= 9")
         if self.follow_clearance_m <= self.safety_margin_m:

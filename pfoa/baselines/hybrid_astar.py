@@ -39,97 +39,81 @@ from pfoa.baselines.search import (
 )
 from pfoa.command import Command, Diagnostics, SteeringMode, stop_command
 from pfoa.equations import eq10_delta_cv, wrap_angle
+from pfoa.fields import ParamGroup, param
 from pfoa.geometry import StaticMap, ray_directions
 from pfoa.grid import CertaintyGrid
 from pfoa.kinematics import KiwiDrive
 from pfoa.robot import RobotParams
 from pfoa.search import Polyline
-from pfoa.validation import require_finite, validate_step
+from pfoa.validation import validate_step
 
 __all__ = ["HybridAStarParams", "HybridAStarPlanner"]
 
 
 @dataclass(frozen=True, slots=True)
-class HybridAStarParams:
+class HybridAStarParams(ParamGroup):
     """Parameters of :class:`HybridAStarPlanner` (units in the names)."""
 
     robot: RobotParams = field(default_factory=RobotParams)
-    max_speed_mps: float = 0.6
-    arrival_tolerance_m: float = 0.15  # the referee's arrival rule
+    max_speed_mps: float = param(0.6, "positive")
+    arrival_tolerance_m: float = param(0.15, "positive")  # the referee's arrival rule
     # --- configuration space -----------------------------------------------------------
-    safety_margin_m: float = 0.10  # obstacles inflated by robot radius + this
-    map_cell_m: float = 0.05  # clearance map resolution
-    map_padding_m: float = 0.5  # planning area: map bounds (and start, goal) + this
+    # obstacles inflated by robot radius + this
+    safety_margin_m: float = param(0.10, "non_negative")
+    map_cell_m: float = param(0.05, "positive")  # clearance map resolution
+    # planning area: map bounds (and start, goal) + this
+    map_padding_m: float = param(0.5, "non_negative")
     # --- stage 1 (coarse) --------------------------------------------------------------
-    coarse_cell_m: float = 0.4
-    coarse_max_expansions: int = 40_000
-    corridor_cells: int = 1  # stage-2 corridor: the coarse path dilated by this many cells
+    coarse_cell_m: float = param(0.4, "positive")
+    coarse_max_expansions: int = param(40_000, "positive_count")
+    # stage-2 corridor: the coarse path dilated by this many cells
+    corridor_cells: int = param(1, "count")
     # --- stage 2 (fine hybrid A*, eq. 17) -----------------------------------------------
-    fine_cell_m: float = 0.15  # state key cell; a primitive advances one such cell
-    heading_bins: int = 16
-    max_turn_bins: int = 2  # ±2 bins (±45° with 16 bins) per primitive
-    turn_cost_per_rad: float = 0.3  # g: turns
-    sharp_turn_rad: float = math.radians(45.0)  # g: a primitive turning more ...
-    sharp_turn_penalty_m: float = 0.5  # ... pays this manoeuvre penalty
-    proximity_cost_per_m: float = 1.0  # g: manoeuvre penalty per metre near obstacles ...
-    preferred_clearance_m: float = 0.30  # ... closer than this (robot surface; paper's 0.3 m)
-    goal_shot_m: float = 0.3  # straight connection to the exact goal from this close
-    max_expansions: int = 60_000
+    # state key cell; a primitive advances one such cell
+    fine_cell_m: float = param(0.15, "positive")
+    heading_bins: int = param(16, "positive_count")
+    max_turn_bins: int = param(2, "count")  # ±2 bins (±45° with 16 bins) per primitive
+    turn_cost_per_rad: float = param(0.3, "non_negative")  # g: turns
+    # g: a primitive turning more ...
+    sharp_turn_rad: float = param(math.radians(45.0), "non_negative")
+    sharp_turn_penalty_m: float = param(0.5, "non_negative")  # ... pays this manoeuvre penalty
+    # g: manoeuvre penalty per metre near obstacles ...
+    proximity_cost_per_m: float = param(1.0, "non_negative")
+    # ... closer than this (robot surface; paper's 0.3 m)
+    preferred_clearance_m: float = param(0.30, "positive")
+    # straight connection to the exact goal from this close
+    goal_shot_m: float = param(0.3, "positive")
+    max_expansions: int = param(60_000, "positive_count")
     # --- path following and replanning --------------------------------------------------
-    lookahead_m: float = 0.35  # pure pursuit carrot distance
-    slowdown_radius_m: float = 0.5  # speed ∝ distance to goal inside this radius
-    min_speed_mps: float = 0.08
-    replan_sense_range_m: float = 1.5  # IR hits closer than this can block the path
-    block_tolerance_m: float = 0.05  # blocked: a hit within inflation − this of the path ahead
-    deviation_replan_m: float = 0.5  # replan when farther than this from the path
-    retry_interval_s: float = 0.5  # no path: retry this often (STOPPED meanwhile)
-    sensed_memory_s: float = 8.0  # known-map mode: unknown obstacles seen by IR kept this long
+    lookahead_m: float = param(0.35, "positive")  # pure pursuit carrot distance
+    # speed ∝ distance to goal inside this radius
+    slowdown_radius_m: float = param(0.5, "positive")
+    min_speed_mps: float = param(0.08, "positive")
+    # IR hits closer than this can block the path
+    replan_sense_range_m: float = param(1.5, "positive")
+    # blocked: a hit within inflation − this of the path ahead
+    block_tolerance_m: float = param(0.05, "non_negative")
+    # replan when farther than this from the path
+    deviation_replan_m: float = param(0.5, "positive")
+    # no path: retry this often (STOPPED meanwhile)
+    retry_interval_s: float = param(0.5, "positive")
+    # known-map mode: unknown obstacles seen by IR kept this long
+    sensed_memory_s: float = param(8.0, "positive")
     # --- certainty-grid option (plan on the robot's own grid, eq. 10) -------------------
-    use_certainty_grid: bool = False
-    certainty_threshold: float = 0.1  # a cell at or above this CV is an obstacle
-    grid_cell_m: float = 0.1  # section 2: 0.1 m cells
-    grid_window_cells: int = 64
-    grid_decay_tau_s: float = 10.0  # 0: no time decay
-    grid_clear_factor: float = 0.6  # ray clearing; 1: off
-    sensed_padding_m: float = 3.0  # grid mode: planning area = start/goal box + this
+    use_certainty_grid: bool = param(False, "switch")
+    # a cell at or above this CV is an obstacle
+    certainty_threshold: float = param(0.1, "non_negative")
+    grid_cell_m: float = param(0.1, "positive")  # section 2: 0.1 m cells
+    grid_window_cells: int = param(64, "positive_count")
+    grid_decay_tau_s: float = param(10.0, "non_negative")  # 0: no time decay
+    grid_clear_factor: float = param(0.6, "share")  # ray clearing; 1: off
+    # grid mode: planning area = start/goal box + this
+    sensed_padding_m: float = param(3.0, "non_negative")
     # --- body ---------------------------------------------------------------------------
-    yaw_gain_per_s: float = 0.0  # 0: the omni body keeps its yaw
-    max_yaw_rate_radps: float = 1.5
+    yaw_gain_per_s: float = param(0.0, "non_negative")  # 0: the omni body keeps its yaw
+    max_yaw_rate_radps: float = param(1.5, "positive")
 
-    def __post_init__(self) -> None:
-        positive = (
-            "max_speed_mps",
-            "arrival_tolerance_m",
-            "map_cell_m",
-            "coarse_cell_m",
-            "fine_cell_m",
-            "goal_shot_m",
-            "lookahead_m",
-            "slowdown_radius_m",
-            "min_speed_mps",
-            "replan_sense_range_m",
-            "deviation_replan_m",
-            "retry_interval_s",
-            "sensed_memory_s",
-            "grid_cell_m",
-            "preferred_clearance_m",
-            "max_yaw_rate_radps",
-        )
-        require_finite(self, positive, strict=True)
-        non_negative = (
-            "safety_margin_m",
-            "map_padding_m",
-            "turn_cost_per_rad",
-            "sharp_turn_rad",
-            "sharp_turn_penalty_m",
-            "proximity_cost_per_m",
-            "block_tolerance_m",
-            "certainty_threshold",
-            "grid_decay_tau_s",
-            "sensed_padding_m",
-            "yaw_gain_per_s",
-        )
-        require_finite(self, non_negative, strict=False)
+    def _validate(self) -> None:
         if self.heading_bins < 4:
             raise ValueError("HybridAStarParams.heading_bins must be >= 4")
         if not 0 <= self.max_turn_bins < self.heading_bins // 2:
@@ -137,12 +121,8 @@ class HybridAStarParams:
         for name in ("coarse_max_expansions", "max_expansions", "grid_window_cells"):
             if getattr(self, name) < 2:
                 raise ValueError(f"HybridAStarParams.{name} must be >= 2")
-        if self.corridor_cells < 0:
-            raise ValueError("HybridAStarParams.corridor_cells must be >= 0")
         if self.coarse_cell_m < self.map_cell_m:
             raise ValueError("HybridAStarParams.coarse_cell_m must be >= map_cell_m")
-        if not 0.0 < self.grid_clear_factor <= 1.0:
-            raise ValueError("HybridAStarParams.grid_clear_factor must be in (0, 1]")
 
     @property
     def inflation_m(self) -> float:

@@ -10,6 +10,8 @@ import pytest
 
 from pfoa import PFOAParams, RobotParams, make_planner
 from pfoa.apf import PotentialFieldParams
+from pfoa.baselines.bug import BugParams
+from pfoa.baselines.hybrid_astar import HybridAStarParams
 from pfoa.fields import CHECKS
 from pfoa.movers import MoverParams
 from pfoa.orca import OrcaParams
@@ -61,15 +63,29 @@ def test_each_group_rejects_bad_values_by_its_field_metadata(cls: type) -> None:
 
 
 # the groups outside PFOAParams' own: every field but a nested group carries its check
-OTHER_GROUPS = (RouteParams, PeerParams, OrcaParams, MoverParams, PotentialFieldParams)
+OTHER_GROUPS = (
+    RouteParams,
+    PeerParams,
+    OrcaParams,
+    MoverParams,
+    PotentialFieldParams,
+    RobotParams,
+    BugParams,
+    HybridAStarParams,
+)
+# fields without a check of their own, each tested where its group checks it
+UNCHECKED = {
+    (PotentialFieldParams, "att_saturation_m"),  # any value (None: no saturation)
+    (RobotParams, "wheel_angles_rad"),  # three finite angles (RobotParams._validate)
+}
 
 
 @pytest.mark.parametrize("cls", OTHER_GROUPS, ids=lambda c: c.__name__)
 def test_the_other_groups_check_every_field_by_its_metadata(cls: type) -> None:
     cls()  # the defaults are valid
     for f in dataclasses.fields(cls):
-        if dataclasses.is_dataclass(f.default_factory) or f.name == "att_saturation_m":
-            continue  # a nested group (checked by its own class); the APF's saturation: any
+        if dataclasses.is_dataclass(f.default_factory) or (cls, f.name) in UNCHECKED:
+            continue  # a nested group (checked by its own class), or see UNCHECKED
         check = f.metadata.get("check")
         assert check in CHECKS, f"{cls.__name__}.{f.name}"
         for bad in BAD[check]:
@@ -88,11 +104,47 @@ def test_the_other_groups_errors_are_those_of_the_name_lists_they_replace() -> N
         (MoverParams, "memory_s", math.inf, "finite and > 0"),
         (OrcaParams, "lane_guard_m", -0.5, "finite and >= 0"),
         (PotentialFieldParams, "k_att", 0.0, "finite and > 0"),
+        (RobotParams, "wheel_base_m", -0.17, "finite and > 0"),
+        (BugParams, "safety_margin_m", math.nan, "finite and >= 0"),
+        (BugParams, "max_travel_m", math.inf, "finite and > 0"),
+        (HybridAStarParams, "grid_decay_tau_s", -1.0, "finite and >= 0"),
+        (HybridAStarParams, "sensed_memory_s", 0.0, "finite and > 0"),
     ]
     for cls, name, bad, what in cases:
         want = f"{cls.__name__}.{name} must be {what}, got {bad!r}"
         with pytest.raises(ValueError, match=f"^{re.escape(want)}$"):
             cls(**{name: bad})
+
+
+def test_the_converted_groups_keep_their_constraints_and_messages() -> None:
+    """What field metadata cannot say stays in each group's ``_validate``, message unchanged."""
+    cases = [
+        (RobotParams, {"wheel_angles_rad": (0.0, 1.0)}, "wheel_angles_rad must hold exactly 3"),
+        (RobotParams, {"wheel_angles_rad": (0.0, 1.0, math.nan)}, "wheel_angles_rad must be fin"),
+        (RobotParams, {"ir_min_range_m": 2.0}, "needs 0 < ir_min_range_m < ir_max_range_m"),
+        (BugParams, {"memory_max_points": 8}, "memory_max_points must be >= 9"),
+        (BugParams, {"follow_clearance_m": 0.1}, "follow_clearance_m must exceed safety_margin_m"),
+        (HybridAStarParams, {"heading_bins": 3}, "heading_bins must be >= 4"),
+        (HybridAStarParams, {"max_turn_bins": 8}, r"max_turn_bins must be in \[0, heading_bins/2"),
+        (HybridAStarParams, {"max_expansions": 1}, "max_expansions must be >= 2"),
+        (HybridAStarParams, {"grid_window_cells": 1}, "grid_window_cells must be >= 2"),
+        (HybridAStarParams, {"coarse_cell_m": 0.04}, "coarse_cell_m must be >= map_cell_m"),
+    ]
+    for cls, kwargs, what in cases:
+        with pytest.raises(ValueError, match=f"^{cls.__name__}.*{what}"):
+            cls(**kwargs)
+
+
+def test_the_converted_groups_replace_and_nest() -> None:
+    robot = dataclasses.replace(RobotParams(), radius_m=0.25)
+    assert robot.radius_m == 0.25 and robot.n_ir == 9
+    bug = dataclasses.replace(BugParams(), robot=robot, retry_after_s=2.0)
+    assert (bug.robot, bug.retry_after_s) == (robot, 2.0)
+    assert HybridAStarParams().replace(heading_bins=32).heading_bins == 32
+    with pytest.raises(ValueError, match=r"^HybridAStarParams\.grid_clear_factor must be"):
+        dataclasses.replace(HybridAStarParams(), grid_clear_factor=0.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        robot.radius_m = 0.3  # type: ignore[misc]
 
 
 def test_constraints_within_and_between_groups() -> None:
