@@ -296,16 +296,7 @@ class _Loader:
         return sc
 
     def robot_params(self, v: Any) -> RobotParams:
-        kwargs = self.table_kwargs(v, RobotParams, "robot")
-        for name in (
-            "radius_m",
-            "wheel_radius_m",
-            "wheel_base_m",
-            "max_wheel_speed_radps",
-            "max_wheel_accel_radps2",
-        ):
-            if name in kwargs and not kwargs[name] > 0.0:
-                self.fail(f"robot.{name}", f"must be > 0, got {kwargs[name]}")
+        kwargs = self.table_kwargs(v, RobotParams, "robot")  # RobotParams checks every field
         rp: RobotParams = self.build(RobotParams, kwargs, "robot")
         return rp
 

@@ -163,6 +163,8 @@ BAD = [
     (MINIMAL + "[obstacles]\nsegs = []\n", "obstacles.segs", "unknown key"),
     (MINIMAL + "[sensors.ir]\nsigma = 0.1\n", "sensors.ir.sigma", "unknown key"),
     (MINIMAL + "[robot]\nradius_m = -0.2\n", "robot.radius_m", "> 0"),
+    (MINIMAL + "[robot]\nmax_wheel_accel_radps2 = 0.0\n", "robot.max_wheel_accel_radps2", "> 0"),
+    (MINIMAL + "[robot]\nn_ir = 0\n", "robot.n_ir", ">= 1"),
     (MINIMAL + "[obstacles]\ncircles = [[3.0, 3.0, -1.0]]\n", "obstacles.circles[0]", "> 0"),
     (MINIMAL + "[obstacles]\ncircles = [[0.1, 0.0, 0.5]]\n", "robots[0].start", "obstacle"),
     (MINIMAL + "[obstacles]\nsegments = [[-1.0, 0.1, 1.0, 0.1]]\n", "robots[0].start", "obstacle"),
