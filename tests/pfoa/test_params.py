@@ -145,6 +145,12 @@ def test_the_converted_groups_replace_and_nest() -> None:
         dataclasses.replace(HybridAStarParams(), grid_clear_factor=0.0)
     with pytest.raises(dataclasses.FrozenInstanceError):
         robot.radius_m = 0.3  # type: ignore[misc]
+    # dotted overrides (a scenario's planner params, --set) reach the robot inside a baseline's
+    bug_planner = make_planner("bug", **{"robot.radius_m": 0.25, "max_speed_mps": 0.5})
+    bug_params = bug_planner.params  # type: ignore[attr-defined]
+    assert (bug_params.robot.radius_m, bug_params.max_speed_mps) == (0.25, 0.5)
+    with pytest.raises(ValueError, match=r"planner 'hybrid-astar': RobotParams\.n_ir must be"):
+        make_planner("hybrid-astar", **{"robot.n_ir": 0})
 
 
 def test_constraints_within_and_between_groups() -> None:
