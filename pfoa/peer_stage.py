@@ -136,10 +136,13 @@ class PeerStage:
         if not peers and not self._peers:  # none now, none before: nothing to rebuild
             return self._peers
         params = self.params
-        self._peers = tuple(p for p in peers if usable(p, params))
-        self._discs = tuple(
-            (p.x_now_m, p.y_now_m, p.vx_mps, p.vy_mps, p.radius_m) for p in self._peers
-        )
+        kept, discs = [], []
+        for p in peers:  # one pass: the usable ones and their discs now (Peer.x_now_m, y_now_m)
+            if usable(p, params):
+                vx, vy, age = p.vx_mps, p.vy_mps, p.age_s
+                kept.append(p)
+                discs.append((p.x_m + vx * age, p.y_m + vy * age, vx, vy, p.radius_m))
+        self._peers, self._discs = tuple(kept), tuple(discs)
         # the same as an array, (peers, 5), for the grid mask and forgetting: the parked
         # peers left out (their hits and cells stay in the grid)
         parked = self._parked(t_s) if params.parked_s > 0.0 else set()
@@ -193,22 +196,19 @@ class PeerStage:
             return
         cs = grid.cell_size_m
         disc = self._disc_array
-        cx, cy = disc[:, 0:1], disc[:, 1:2]  # (peers, 1)
+        c = disc[:, 0:2, None]  # (peers, 2, 1): x and y of each peer's centre
         r = disc[:, 4] + self.params.mask_margin_m
         k = math.ceil(float(r.max()) / cs) + 1
         d = np.arange(-k, k + 1)
-        # candidate cells round each peer's cell, i along one axis and j along the other:
-        # (peers, 2k+1) each
-        ii = np.floor(cx / cs).astype(np.intp) + d
-        jj = np.floor(cy / cs).astype(np.intp) + d
+        # candidate cells round each peer's cell, i (x) and j (y) at once: (peers, 2, 2k+1)
+        ij = np.floor(c / cs).astype(np.intp) + d
         # the squared distance from the peer's centre to the nearest point of each cell's
         # square is separable: (x part of cell row i) + (y part of cell column j)
         # (np.clip's value, without its overhead: the lower bound is below the upper one)
-        ax = (np.minimum(np.maximum(cx, ii * cs), (ii + 1) * cs) - cx) ** 2
-        ay = (np.minimum(np.maximum(cy, jj * cs), (jj + 1) * cs) - cy) ** 2
-        keep = ax[:, :, None] + ay[:, None, :] <= (r * r)[:, None, None]
+        a2 = (np.minimum(np.maximum(c, ij * cs), (ij + 1) * cs) - c) ** 2
+        keep = a2[:, 0, :, None] + a2[:, 1, None, :] <= (r * r)[:, None, None]
         p, a, b = np.nonzero(keep)
-        grid.scale_cells(ii[p, a], jj[p, b], 0.0)
+        grid.scale_cells(ij[p, 0, a], ij[p, 1, b], 0.0)
 
     def obstacles(self, x_m: float, y_m: float, bins: int = 16) -> list[tuple[float, float, float]]:
         """What the grid holds near the robot (CV ≥ ``occupied_cv`` within ``obstacle_reach_m``
