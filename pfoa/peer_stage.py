@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from math import hypot
 
 import numpy as np
 import numpy.typing as npt
@@ -47,11 +48,11 @@ class PeerStage:
 
     __slots__ = (
         "_di",
-        "_disc_array",
         "_discs",
         "_dj",
         "_grid",
         "_lag",
+        "_masked",
         "_movers",
         "_occupied_cv",
         "_peers",
@@ -90,7 +91,7 @@ class PeerStage:
             self._di, self._dj = di[keep].astype(np.intp), dj[keep].astype(np.intp)
         self._peers: tuple[Peer, ...] = ()
         self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
-        self._disc_array: FloatArray = np.zeros((0, 5))
+        self._masked: tuple[tuple[float, float, float, float], ...] = ()
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
         self._still: dict[str, float] = {}  # peer id → since when it has stood (parked_s)
         self._lag = velocity_lag(smoothing_s)
@@ -143,13 +144,15 @@ class PeerStage:
                 kept.append(p)
                 discs.append((p.x_m + vx * age, p.y_m + vy * age, vx, vy, p.radius_m))
         self._peers, self._discs = tuple(kept), tuple(discs)
-        # the same as an array, (peers, 5), for the grid mask and forgetting: the parked
-        # peers left out (their hits and cells stay in the grid)
+        # the discs of the grid mask and forgetting, as (x, y, r, r²) with r = radius +
+        # mask_margin_m: the parked peers left out (their hits and cells stay in the grid)
         parked = self._parked(t_s) if params.parked_s > 0.0 else set()
-        self._disc_array = np.array(
-            [d for p, d in zip(self._peers, self._discs, strict=True) if p.id not in parked],
-            dtype=np.float64,
-        ).reshape(-1, 5)
+        margin = params.mask_margin_m
+        self._masked = tuple(
+            (d[0], d[1], d[4] + margin, (d[4] + margin) * (d[4] + margin))
+            for p, d in zip(kept, discs, strict=True)
+            if p.id not in parked
+        )
         return self._peers
 
     def _parked(self, t_s: float) -> set[str]:
@@ -172,33 +175,42 @@ class PeerStage:
         uy: FloatArray,
     ) -> BoolArray | None:
         """Per ray: its (finite) reading ends on a peer's body (the hit is the sensor on the rim,
-        radius + reading along the ray; :func:`pfoa.peers.explained_points` for all rays and
-        peers at once).  ``None`` when
-        there is no peer."""
-        if not self._disc_array.shape[0]:
+        radius + reading along the ray, within the peer's radius + ``mask_margin_m``:
+        :func:`pfoa.peers.explained_points` for all rays and peers at once).  ``None`` when
+        there is no peer.
+
+        In Python floats (a few rays, a few peers near: cheaper than numpy's per-call
+        overhead); a peer farther from the robot than the longest ray's hit plus its radius
+        (and a nanometre for rounding) can hold no hit and is left out first."""
+        if not self._masked:
             return None
-        finite = np.isfinite(ranges_m)
-        d = np.where(finite, ranges_m, 0.0)
-        reach = self.radius_m + d
-        disc = self._disc_array
-        r = disc[:, 4] + self.params.mask_margin_m
-        hx, hy = x_m + reach * ux, y_m + reach * uy
-        # explained_points for this step's (usable) peers, all at once: rays × peers
-        dd = (hx[:, None] - disc[None, :, 0]) ** 2 + (hy[:, None] - disc[None, :, 1]) ** 2
-        hit = (dd <= (r * r)[None, :]).any(axis=1)
-        return np.asarray(hit & finite)
+        rad, isfinite = self.radius_m, math.isfinite
+        ranges = np.asarray(ranges_m).tolist()
+        rays = [
+            (k, rad + d, cx, cy)
+            for k, (d, cx, cy) in enumerate(zip(ranges, ux.tolist(), uy.tolist(), strict=True))
+            if isfinite(d)
+        ]
+        out = [False] * len(ranges)
+        far = max((reach for _, reach, _, _ in rays), default=0.0) + 1e-9
+        near = [
+            (qx, qy, rr) for qx, qy, r, rr in self._masked if hypot(qx - x_m, qy - y_m) <= far + r
+        ]
+        for k, reach, cx, cy in rays if near else ():
+            hx, hy = x_m + reach * cx, y_m + reach * cy
+            out[k] = any((hx - qx) * (hx - qx) + (hy - qy) * (hy - qy) <= rr for qx, qy, rr in near)
+        return np.array(out, dtype=np.bool_)
 
     def forget(self, grid: CertaintyGrid) -> None:
         """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
         of :func:`pfoa.peers.body_cells`, for every peer at once; a grid not yet centred
         anywhere holds nothing to forget."""
-        if grid.center_cell is None or not self._disc_array.shape[0]:
+        if grid.center_cell is None or not self._masked:
             return
         cs = grid.cell_size_m
-        disc = self._disc_array
+        disc = np.array(self._masked)  # (peers, 4): x, y, r, r²
         c = disc[:, 0:2, None]  # (peers, 2, 1): x and y of each peer's centre
-        r = disc[:, 4] + self.params.mask_margin_m
-        k = math.ceil(float(r.max()) / cs) + 1
+        k = math.ceil(float(disc[:, 2].max()) / cs) + 1
         d = np.arange(-k, k + 1)
         # candidate cells round each peer's cell, i (x) and j (y) at once: (peers, 2, 2k+1)
         ij = np.floor(c / cs).astype(np.intp) + d
@@ -206,7 +218,7 @@ class PeerStage:
         # square is separable: (x part of cell row i) + (y part of cell column j)
         # (np.clip's value, without its overhead: the lower bound is below the upper one)
         a2 = (np.minimum(np.maximum(c, ij * cs), (ij + 1) * cs) - c) ** 2
-        keep = a2[:, 0, :, None] + a2[:, 1, None, :] <= (r * r)[:, None, None]
+        keep = a2[:, 0, :, None] + a2[:, 1, None, :] <= disc[:, 3, None, None]
         p, a, b = np.nonzero(keep)
         grid.scale_cells(ij[p, 0, a], ij[p, 1, b], 0.0)
 

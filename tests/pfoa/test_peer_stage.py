@@ -282,7 +282,7 @@ def test_begin_without_peers_forgets_the_last_steps_and_stays_empty() -> None:
     assert len(stage.peers) == 1
     for _ in range(2):
         assert stage.begin(()) == () and stage.peers == ()
-        assert stage._discs == () and stage._disc_array.shape == (0, 5)
+        assert stage._discs == () and stage._masked == ()
         assert stage.explained_rays(np.full(9, 0.5), 0.0, 0.0, np.ones(9), np.zeros(9)) is None
 
 
