@@ -50,6 +50,7 @@ class PeerStage:
         "_di",
         "_discs",
         "_dj",
+        "_flat",
         "_grid",
         "_lag",
         "_masked",
@@ -78,7 +79,7 @@ class PeerStage:
         self.max_speed_mps = float(max_speed_mps)
         self._grid = grid
         self._occupied_cv = float(occupied_cv)
-        self._di = self._dj = np.zeros(0, dtype=np.intp)
+        self._di = self._dj = self._flat = np.zeros(0, dtype=np.intp)
         if grid is not None:  # the window offsets within reach of the robot's rim
             cs = grid.cell_size_m
             n = min(
@@ -89,6 +90,7 @@ class PeerStage:
             di, dj = np.meshgrid(d, d, indexing="ij")
             keep = np.hypot(di, dj) <= n
             self._di, self._dj = di[keep].astype(np.intp), dj[keep].astype(np.intp)
+            self._flat = grid.flat_offsets(self._di, self._dj)  # constant: the window moves
         self._peers: tuple[Peer, ...] = ()
         self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
         self._masked: tuple[tuple[float, float, float, float], ...] = ()
@@ -230,14 +232,13 @@ class PeerStage:
         grid = self._grid
         if grid is None or grid.center_cell is None or self._di.size == 0:
             return []
-        vals = grid.values_around(self._di, self._dj)
-        occ = vals >= self._occupied_cv
-        if not occ.any():
+        occ = np.flatnonzero(grid.cv_flat.take(self._flat) >= self._occupied_cv)
+        if not occ.size:
             return []
         cs = grid.cell_size_m
         ci, cj = grid.center_cell
-        dx = (ci + self._di[occ] + 0.5) * cs - x_m
-        dy = (cj + self._dj[occ] + 0.5) * cs - y_m
+        dx = (ci + self._di.take(occ) + 0.5) * cs - x_m
+        dy = (cj + self._dj.take(occ) + 0.5) * cs - y_m
         dist = np.hypot(dx, dy)
         gap = dist - self.radius_m - 0.5 * cs
         near = gap < self.params.orca.obstacle_reach_m
@@ -250,7 +251,7 @@ class PeerStage:
         # gap within bin, each bin's first
         order = np.lexsort((gap, b))
         bs = b[order]
-        first = order[np.flatnonzero(np.r_[True, bs[1:] != bs[:-1]])]
+        first = order[np.flatnonzero(np.concatenate(([True], bs[1:] != bs[:-1])))]
         out = []
         for ex, ey, ed, eg in zip(
             dx[first].tolist(),
