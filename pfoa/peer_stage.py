@@ -307,18 +307,19 @@ class PeerStage:
             return pref_vx, pref_vy
         orca, mp = self.params.orca, self.params.movers
         peers, discs = self._peers, self._discs
-        known = [self._sides.get(p.id, 0) if p.id else 0 for p in peers]
-        # what the grid holds only counts with a peer in range (orca_velocity's own test)
+        committed = self._sides  # none committed: orca_velocity's default, every side 0
+        known = [committed.get(p.id, 0) if p.id else 0 for p in peers] if committed else None
+        # each peer's and mover's gap, surface to surface less the layer's margin, once
         x, y, rad, margin = ctx.x_m, ctx.y_m, self.radius_m, orca.margin_m
-        in_range = any(
+        gaps = [math.hypot(qx - x, qy - y) - (rad + qr + margin) for qx, qy, _, _, qr in discs]
+        # what the grid holds only counts with a peer in range (orca_velocity's own test)
+        in_range = any(g <= orca.range_m for g in gaps) or any(
             math.hypot(qx - x, qy - y) - (rad + qr + margin) <= orca.range_m
-            for qx, qy, _, _, qr in (*discs, *movers)
+            for qx, qy, _, _, qr in movers
         )
         seen = self.obstacles(x, y) if in_range else []
-        if any(
-            math.hypot(qx - x, qy - y) - (rad + qr + margin) <= self.params.smoothing_range_m
-            for qx, qy, _, _, qr in discs
-        ):  # a peer near: the lag (a mover alone is fled undelayed)
+        near = self.params.smoothing_range_m
+        if any(g <= near for g in gaps):  # a peer near: the lag (a mover alone is fled undelayed)
             pref_vx, pref_vy = self._lag.apply((pref_vx, pref_vy), ctx.v_prev, f_rep, ctx.dt_s)
         vx, vy, _, sides = orca_velocity(
             ctx.x_m,
@@ -337,5 +338,7 @@ class PeerStage:
             movers,
             (mp.responsibility, mp.margin_m, mp.horizon_s),
         )
-        self._sides = {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k}
+        self._sides = (
+            {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}
+        )
         return vx, vy
