@@ -209,7 +209,8 @@ class PeerStage:
         anywhere holds nothing to forget."""
         if grid.center_cell is None or not self._masked:
             return
-        cs = grid.cell_size_m
+        cs, w = grid.cell_size_m, grid.window_cells
+        ci, cj = grid.center_cell
         disc = np.array(self._masked)  # (peers, 4): x, y, r, r²
         c = disc[:, 0:2, None]  # (peers, 2, 1): x and y of each peer's centre
         k = math.ceil(float(disc[:, 2].max()) / cs) + 1
@@ -220,9 +221,13 @@ class PeerStage:
         # square is separable: (x part of cell row i) + (y part of cell column j)
         # (np.clip's value, without its overhead: the lower bound is below the upper one)
         a2 = (np.minimum(np.maximum(c, ij * cs), (ij + 1) * cs) - c) ** 2
+        # the window's rows and columns (CertaintyGrid.scale_cells' cut: a cell outside the
+        # window holds nothing): the others' parts infinite, so that no sum passes
+        ab = ij - np.array([[ci - w // 2], [cj - w // 2]])
+        a2[(ab < 0) | (ab >= w)] = np.inf
         keep = a2[:, 0, :, None] + a2[:, 1, None, :] <= disc[:, 3, None, None]
         p, a, b = np.nonzero(keep)
-        grid.scale_cells(ij[p, 0, a], ij[p, 1, b], 0.0)
+        grid.scale_flat(ab[p, 0, a] * w + ab[p, 1, b], 0.0)  # storage index: row · W + column
 
     def obstacles(self, x_m: float, y_m: float, bins: int = 16) -> list[tuple[float, float, float]]:
         """What the grid holds near the robot (CV ≥ ``occupied_cv`` within ``obstacle_reach_m``
