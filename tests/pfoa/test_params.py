@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import pytest
 
 from pfoa import PFOAParams, RobotParams, make_planner
+from pfoa.apf import PotentialFieldParams
+from pfoa.baselines.bug import BugParams
+from pfoa.baselines.hybrid_astar import HybridAStarParams
+from pfoa.fields import CHECKS
+from pfoa.movers import MoverParams
+from pfoa.orca import OrcaParams
 from pfoa.params import (
-    _CHECKS,
     ForceParams,
     GridParams,
     HistogramParams,
@@ -18,6 +24,8 @@ from pfoa.params import (
     flat_keys,
     with_overrides,
 )
+from pfoa.peers import PeerParams
+from pfoa.route import RouteParams
 
 GROUPS = (ForceParams, GridParams, HistogramParams, SteeringParams, MotionParams)
 
@@ -28,6 +36,9 @@ BAD = {
     "positive_or_inf": [0.0, -1.0],
     "positive_or_none": [0.0, math.inf],
     "fraction": [-0.1, 1.1],
+    "share": [0.0, 1.1, math.nan],
+    "at_least_one": [0.9, math.inf, math.nan],
+    "positive_count": [0, 1.5, True],
     "onset": [1.0, -0.1],
     "count": [-1, 1.5, True],
     "switch": [1, "yes"],
@@ -38,8 +49,8 @@ BAD = {
 def test_every_field_of_every_group_has_a_check() -> None:
     for cls in GROUPS:
         for f in dataclasses.fields(cls):
-            assert f.metadata.get("check") in _CHECKS, f"{cls.__name__}.{f.name}"
-    assert set(BAD) == set(_CHECKS)
+            assert f.metadata.get("check") in CHECKS, f"{cls.__name__}.{f.name}"
+    assert set(BAD) == set(CHECKS)
 
 
 @pytest.mark.parametrize("cls", GROUPS, ids=lambda c: c.__name__)
@@ -49,6 +60,97 @@ def test_each_group_rejects_bad_values_by_its_field_metadata(cls: type) -> None:
         for bad in BAD[f.metadata["check"]]:
             with pytest.raises(ValueError, match=f"{cls.__name__}.{f.name} must be"):
                 cls(**{f.name: bad})
+
+
+# the groups outside PFOAParams' own: every field but a nested group carries its check
+OTHER_GROUPS = (
+    RouteParams,
+    PeerParams,
+    OrcaParams,
+    MoverParams,
+    PotentialFieldParams,
+    RobotParams,
+    BugParams,
+    HybridAStarParams,
+)
+# fields without a check of their own, each tested where its group checks it
+UNCHECKED = {
+    (PotentialFieldParams, "att_saturation_m"),  # any value (None: no saturation)
+    (RobotParams, "wheel_angles_rad"),  # three finite angles (RobotParams._validate)
+}
+
+
+@pytest.mark.parametrize("cls", OTHER_GROUPS, ids=lambda c: c.__name__)
+def test_the_other_groups_check_every_field_by_its_metadata(cls: type) -> None:
+    cls()  # the defaults are valid
+    for f in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(f.default_factory) or (cls, f.name) in UNCHECKED:
+            continue  # a nested group (checked by its own class), or see UNCHECKED
+        check = f.metadata.get("check")
+        assert check in CHECKS, f"{cls.__name__}.{f.name}"
+        for bad in BAD[check]:
+            with pytest.raises(ValueError, match=f"{cls.__name__}.{f.name} must be"):
+                cls(**{f.name: bad})
+
+
+def test_the_other_groups_errors_are_those_of_the_name_lists_they_replace() -> None:
+    """The messages of the finite-and-positive checks are the ones the hand-kept name lists
+    gave."""
+    cases = [
+        (RouteParams, "margin_m", -0.1, "finite and >= 0"),
+        (RouteParams, "lookahead_m", 0.0, "finite and > 0"),
+        (PeerParams, "max_age_s", math.nan, "finite and > 0"),
+        (PeerParams, "mask_margin_m", -1.0, "finite and >= 0"),
+        (MoverParams, "memory_s", math.inf, "finite and > 0"),
+        (OrcaParams, "lane_guard_m", -0.5, "finite and >= 0"),
+        (PotentialFieldParams, "k_att", 0.0, "finite and > 0"),
+        (RobotParams, "wheel_base_m", -0.17, "finite and > 0"),
+        (BugParams, "safety_margin_m", math.nan, "finite and >= 0"),
+        (BugParams, "max_travel_m", math.inf, "finite and > 0"),
+        (HybridAStarParams, "grid_decay_tau_s", -1.0, "finite and >= 0"),
+        (HybridAStarParams, "sensed_memory_s", 0.0, "finite and > 0"),
+    ]
+    for cls, name, bad, what in cases:
+        want = f"{cls.__name__}.{name} must be {what}, got {bad!r}"
+        with pytest.raises(ValueError, match=f"^{re.escape(want)}$"):
+            cls(**{name: bad})
+
+
+def test_the_converted_groups_keep_their_constraints_and_messages() -> None:
+    """What field metadata cannot say stays in each group's ``_validate``, message unchanged."""
+    cases = [
+        (RobotParams, {"wheel_angles_rad": (0.0, 1.0)}, "wheel_angles_rad must hold exactly 3"),
+        (RobotParams, {"wheel_angles_rad": (0.0, 1.0, math.nan)}, "wheel_angles_rad must be fin"),
+        (RobotParams, {"ir_min_range_m": 2.0}, "needs 0 < ir_min_range_m < ir_max_range_m"),
+        (BugParams, {"memory_max_points": 8}, "memory_max_points must be >= 9"),
+        (BugParams, {"follow_clearance_m": 0.1}, "follow_clearance_m must exceed safety_margin_m"),
+        (HybridAStarParams, {"heading_bins": 3}, "heading_bins must be >= 4"),
+        (HybridAStarParams, {"max_turn_bins": 8}, r"max_turn_bins must be in \[0, heading_bins/2"),
+        (HybridAStarParams, {"max_expansions": 1}, "max_expansions must be >= 2"),
+        (HybridAStarParams, {"grid_window_cells": 1}, "grid_window_cells must be >= 2"),
+        (HybridAStarParams, {"coarse_cell_m": 0.04}, "coarse_cell_m must be >= map_cell_m"),
+    ]
+    for cls, kwargs, what in cases:
+        with pytest.raises(ValueError, match=f"^{cls.__name__}.*{what}"):
+            cls(**kwargs)
+
+
+def test_the_converted_groups_replace_and_nest() -> None:
+    robot = dataclasses.replace(RobotParams(), radius_m=0.25)
+    assert robot.radius_m == 0.25 and robot.n_ir == 9
+    bug = dataclasses.replace(BugParams(), robot=robot, retry_after_s=2.0)
+    assert (bug.robot, bug.retry_after_s) == (robot, 2.0)
+    assert HybridAStarParams().replace(heading_bins=32).heading_bins == 32
+    with pytest.raises(ValueError, match=r"^HybridAStarParams\.grid_clear_factor must be"):
+        dataclasses.replace(HybridAStarParams(), grid_clear_factor=0.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        robot.radius_m = 0.3  # type: ignore[misc]
+    # dotted overrides (a scenario's planner params, --set) reach the robot inside a baseline's
+    bug_planner = make_planner("bug", **{"robot.radius_m": 0.25, "max_speed_mps": 0.5})
+    bug_params = bug_planner.params  # type: ignore[attr-defined]
+    assert (bug_params.robot.radius_m, bug_params.max_speed_mps) == (0.25, 0.5)
+    with pytest.raises(ValueError, match=r"planner 'hybrid-astar': RobotParams\.n_ir must be"):
+        make_planner("hybrid-astar", **{"robot.n_ir": 0})
 
 
 def test_constraints_within_and_between_groups() -> None:
