@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from math import hypot
 
 import numpy as np
 import numpy.typing as npt
@@ -47,11 +48,12 @@ class PeerStage:
 
     __slots__ = (
         "_di",
-        "_disc_array",
         "_discs",
         "_dj",
+        "_flat",
         "_grid",
         "_lag",
+        "_masked",
         "_movers",
         "_occupied_cv",
         "_peers",
@@ -77,7 +79,7 @@ class PeerStage:
         self.max_speed_mps = float(max_speed_mps)
         self._grid = grid
         self._occupied_cv = float(occupied_cv)
-        self._di = self._dj = np.zeros(0, dtype=np.intp)
+        self._di = self._dj = self._flat = np.zeros(0, dtype=np.intp)
         if grid is not None:  # the window offsets within reach of the robot's rim
             cs = grid.cell_size_m
             n = min(
@@ -88,9 +90,10 @@ class PeerStage:
             di, dj = np.meshgrid(d, d, indexing="ij")
             keep = np.hypot(di, dj) <= n
             self._di, self._dj = di[keep].astype(np.intp), dj[keep].astype(np.intp)
+            self._flat = grid.flat_offsets(self._di, self._dj)  # constant: the window moves
         self._peers: tuple[Peer, ...] = ()
         self._discs: tuple[tuple[float, float, float, float, float], ...] = ()
-        self._disc_array: FloatArray = np.zeros((0, 5))
+        self._masked: tuple[tuple[float, float, float, float], ...] = ()
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
         self._still: dict[str, float] = {}  # peer id → since when it has stood (parked_s)
         self._lag = velocity_lag(smoothing_s)
@@ -136,17 +139,22 @@ class PeerStage:
         if not peers and not self._peers:  # none now, none before: nothing to rebuild
             return self._peers
         params = self.params
-        self._peers = tuple(p for p in peers if usable(p, params))
-        self._discs = tuple(
-            (p.x_now_m, p.y_now_m, p.vx_mps, p.vy_mps, p.radius_m) for p in self._peers
-        )
-        # the same as an array, (peers, 5), for the grid mask and forgetting: the parked
-        # peers left out (their hits and cells stay in the grid)
+        kept, discs = [], []
+        for p in peers:  # one pass: the usable ones and their discs now (Peer.x_now_m, y_now_m)
+            if usable(p, params):
+                vx, vy, age = p.vx_mps, p.vy_mps, p.age_s
+                kept.append(p)
+                discs.append((p.x_m + vx * age, p.y_m + vy * age, vx, vy, p.radius_m))
+        self._peers, self._discs = tuple(kept), tuple(discs)
+        # the discs of the grid mask and forgetting, as (x, y, r, r²) with r = radius +
+        # mask_margin_m: the parked peers left out (their hits and cells stay in the grid)
         parked = self._parked(t_s) if params.parked_s > 0.0 else set()
-        self._disc_array = np.array(
-            [d for p, d in zip(self._peers, self._discs, strict=True) if p.id not in parked],
-            dtype=np.float64,
-        ).reshape(-1, 5)
+        margin = params.mask_margin_m
+        self._masked = tuple(
+            (d[0], d[1], d[4] + margin, (d[4] + margin) * (d[4] + margin))
+            for p, d in zip(kept, discs, strict=True)
+            if p.id not in parked
+        )
         return self._peers
 
     def _parked(self, t_s: float) -> set[str]:
@@ -169,46 +177,57 @@ class PeerStage:
         uy: FloatArray,
     ) -> BoolArray | None:
         """Per ray: its (finite) reading ends on a peer's body (the hit is the sensor on the rim,
-        radius + reading along the ray; :func:`pfoa.peers.explained_points` for all rays and
-        peers at once).  ``None`` when
-        there is no peer."""
-        if not self._disc_array.shape[0]:
+        radius + reading along the ray, within the peer's radius + ``mask_margin_m``:
+        :func:`pfoa.peers.explained_points` for all rays and peers at once).  ``None`` when
+        there is no peer.
+
+        In Python floats (a few rays, a few peers near: cheaper than numpy's per-call
+        overhead); a peer farther from the robot than the longest ray's hit plus its radius
+        (and a nanometre for rounding) can hold no hit and is left out first."""
+        if not self._masked:
             return None
-        finite = np.isfinite(ranges_m)
-        d = np.where(finite, ranges_m, 0.0)
-        reach = self.radius_m + d
-        disc = self._disc_array
-        r = disc[:, 4] + self.params.mask_margin_m
-        hx, hy = x_m + reach * ux, y_m + reach * uy
-        # explained_points for this step's (usable) peers, all at once: rays × peers
-        dd = (hx[:, None] - disc[None, :, 0]) ** 2 + (hy[:, None] - disc[None, :, 1]) ** 2
-        hit = (dd <= (r * r)[None, :]).any(axis=1)
-        return np.asarray(hit & finite)
+        rad, isfinite = self.radius_m, math.isfinite
+        ranges = np.asarray(ranges_m).tolist()
+        rays = [
+            (k, rad + d, cx, cy)
+            for k, (d, cx, cy) in enumerate(zip(ranges, ux.tolist(), uy.tolist(), strict=True))
+            if isfinite(d)
+        ]
+        out = [False] * len(ranges)
+        far = max((reach for _, reach, _, _ in rays), default=0.0) + 1e-9
+        near = [
+            (qx, qy, rr) for qx, qy, r, rr in self._masked if hypot(qx - x_m, qy - y_m) <= far + r
+        ]
+        for k, reach, cx, cy in rays if near else ():
+            hx, hy = x_m + reach * cx, y_m + reach * cy
+            out[k] = any((hx - qx) * (hx - qx) + (hy - qy) * (hy - qy) <= rr for qx, qy, rr in near)
+        return np.array(out, dtype=np.bool_)
 
     def forget(self, grid: CertaintyGrid) -> None:
         """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
         of :func:`pfoa.peers.body_cells`, for every peer at once; a grid not yet centred
         anywhere holds nothing to forget."""
-        if grid.center_cell is None or not self._disc_array.shape[0]:
+        if grid.center_cell is None or not self._masked:
             return
-        cs = grid.cell_size_m
-        disc = self._disc_array
-        cx, cy = disc[:, 0:1], disc[:, 1:2]  # (peers, 1)
-        r = disc[:, 4] + self.params.mask_margin_m
-        k = math.ceil(float(r.max()) / cs) + 1
+        cs, w = grid.cell_size_m, grid.window_cells
+        ci, cj = grid.center_cell
+        disc = np.array(self._masked)  # (peers, 4): x, y, r, r²
+        c = disc[:, 0:2, None]  # (peers, 2, 1): x and y of each peer's centre
+        k = math.ceil(float(disc[:, 2].max()) / cs) + 1
         d = np.arange(-k, k + 1)
-        # candidate cells round each peer's cell, i along one axis and j along the other:
-        # (peers, 2k+1) each
-        ii = np.floor(cx / cs).astype(np.intp) + d
-        jj = np.floor(cy / cs).astype(np.intp) + d
+        # candidate cells round each peer's cell, i (x) and j (y) at once: (peers, 2, 2k+1)
+        ij = np.floor(c / cs).astype(np.intp) + d
         # the squared distance from the peer's centre to the nearest point of each cell's
         # square is separable: (x part of cell row i) + (y part of cell column j)
         # (np.clip's value, without its overhead: the lower bound is below the upper one)
-        ax = (np.minimum(np.maximum(cx, ii * cs), (ii + 1) * cs) - cx) ** 2
-        ay = (np.minimum(np.maximum(cy, jj * cs), (jj + 1) * cs) - cy) ** 2
-        keep = ax[:, :, None] + ay[:, None, :] <= (r * r)[:, None, None]
+        a2 = (np.minimum(np.maximum(c, ij * cs), (ij + 1) * cs) - c) ** 2
+        # the window's rows and columns (CertaintyGrid.scale_cells' cut: a cell outside the
+        # window holds nothing): the others' parts infinite, so that no sum passes
+        ab = ij - np.array([[ci - w // 2], [cj - w // 2]])
+        a2[(ab < 0) | (ab >= w)] = np.inf
+        keep = a2[:, 0, :, None] + a2[:, 1, None, :] <= disc[:, 3, None, None]
         p, a, b = np.nonzero(keep)
-        grid.scale_cells(ii[p, a], jj[p, b], 0.0)
+        grid.scale_flat(ab[p, 0, a] * w + ab[p, 1, b], 0.0)  # storage index: row · W + column
 
     def obstacles(self, x_m: float, y_m: float, bins: int = 16) -> list[tuple[float, float, float]]:
         """What the grid holds near the robot (CV ≥ ``occupied_cv`` within ``obstacle_reach_m``
@@ -218,14 +237,13 @@ class PeerStage:
         grid = self._grid
         if grid is None or grid.center_cell is None or self._di.size == 0:
             return []
-        vals = grid.values_around(self._di, self._dj)
-        occ = vals >= self._occupied_cv
-        if not occ.any():
+        occ = np.flatnonzero(grid.cv_flat.take(self._flat) >= self._occupied_cv)
+        if not occ.size:
             return []
         cs = grid.cell_size_m
         ci, cj = grid.center_cell
-        dx = (ci + self._di[occ] + 0.5) * cs - x_m
-        dy = (cj + self._dj[occ] + 0.5) * cs - y_m
+        dx = (ci + self._di.take(occ) + 0.5) * cs - x_m
+        dy = (cj + self._dj.take(occ) + 0.5) * cs - y_m
         dist = np.hypot(dx, dy)
         gap = dist - self.radius_m - 0.5 * cs
         near = gap < self.params.orca.obstacle_reach_m
@@ -238,7 +256,7 @@ class PeerStage:
         # gap within bin, each bin's first
         order = np.lexsort((gap, b))
         bs = b[order]
-        first = order[np.flatnonzero(np.r_[True, bs[1:] != bs[:-1]])]
+        first = order[np.flatnonzero(np.concatenate(([True], bs[1:] != bs[:-1])))]
         out = []
         for ex, ey, ed, eg in zip(
             dx[first].tolist(),
@@ -294,18 +312,19 @@ class PeerStage:
             return pref_vx, pref_vy
         orca, mp = self.params.orca, self.params.movers
         peers, discs = self._peers, self._discs
-        known = [self._sides.get(p.id, 0) if p.id else 0 for p in peers]
-        # what the grid holds only counts with a peer in range (orca_velocity's own test)
+        committed = self._sides  # none committed: orca_velocity's default, every side 0
+        known = [committed.get(p.id, 0) if p.id else 0 for p in peers] if committed else None
+        # each peer's and mover's gap, surface to surface less the layer's margin, once
         x, y, rad, margin = ctx.x_m, ctx.y_m, self.radius_m, orca.margin_m
-        in_range = any(
+        gaps = [math.hypot(qx - x, qy - y) - (rad + qr + margin) for qx, qy, _, _, qr in discs]
+        # what the grid holds only counts with a peer in range (orca_velocity's own test)
+        in_range = any(g <= orca.range_m for g in gaps) or any(
             math.hypot(qx - x, qy - y) - (rad + qr + margin) <= orca.range_m
-            for qx, qy, _, _, qr in (*discs, *movers)
+            for qx, qy, _, _, qr in movers
         )
         seen = self.obstacles(x, y) if in_range else []
-        if any(
-            math.hypot(qx - x, qy - y) - (rad + qr + margin) <= self.params.smoothing_range_m
-            for qx, qy, _, _, qr in discs
-        ):  # a peer near: the lag (a mover alone is fled undelayed)
+        near = self.params.smoothing_range_m
+        if any(g <= near for g in gaps):  # a peer near: the lag (a mover alone is fled undelayed)
             pref_vx, pref_vy = self._lag.apply((pref_vx, pref_vy), ctx.v_prev, f_rep, ctx.dt_s)
         vx, vy, _, sides = orca_velocity(
             ctx.x_m,
@@ -324,5 +343,7 @@ class PeerStage:
             movers,
             (mp.responsibility, mp.margin_m, mp.horizon_s),
         )
-        self._sides = {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k}
+        self._sides = (
+            {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}
+        )
         return vx, vy
