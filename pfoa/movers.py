@@ -72,7 +72,7 @@ class MoverParams(ParamGroup):
     memory_s: float = param(1.0, "positive")
     lateral_m: float = param(0.06, "positive")
     beyond_m: float = param(0.10, "positive")
-    min_passes: int = param(2, "count")
+    min_passes: int = param(2, "positive_count")
     pass_fraction: float = param(0.25, "fraction")
     reach_m: float = param(1.5, "positive")
     radius_m: float = param(0.20, "positive")

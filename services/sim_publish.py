@@ -62,6 +62,7 @@ class FieldPublisher(Observer):
         self.heard = {
             (rid, s): MatchingFlag(self.robot[(rid, s)]) for rid in robot_ids for s in SENSOR_KINDS
         }
+        self._flags_closed = False
         self.clock, self.truth, self.contacts = (
             pub(keys.field_key(field, n)) for n in ("clock", "truth", "contacts")
         )
@@ -71,6 +72,15 @@ class FieldPublisher(Observer):
         self.poses_first = poses_first
         self.last_truth_tick = -1
         self.last_contact_seq = -1
+
+    def close(self) -> None:
+        """Undeclare the matching listeners (the publishers go with the session).  The loop
+        calls it when it ends, the service again when it leaves; the second call does nothing."""
+        if self._flags_closed:
+            return
+        self._flags_closed = True
+        for flag in self.heard.values():
+            flag.close()
 
     def refresh_heard(self) -> None:
         """Read every sensor publisher's matching status now: after waiting for the navs'

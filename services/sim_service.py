@@ -298,6 +298,7 @@ class _SimService:
             )
             self.stop.wait(cfg.linger_s)
         finally:
+            publisher.close()
             for d in declared:
                 d.undeclare()
         late = self.counters.totals("late_commands")

@@ -306,8 +306,12 @@ class MatchingFlag:
 
     def refresh(self) -> bool:
         """Read the status now (after waiting for subscribers: the listener may not have run
-        yet); returns it."""
-        self.matching = bool(self._pub.matching_status.matching)
+        yet); returns it.  It only ever raises the flag: the listener may have written a newer
+        status between this read and this write, and a stale ``True`` costs a put nobody
+        receives where a stale ``False`` would silently drop every message until the next
+        status change."""
+        if self._pub.matching_status.matching:
+            self.matching = True
         return self.matching
 
     def close(self) -> None:

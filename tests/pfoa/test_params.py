@@ -225,3 +225,9 @@ def test_make_planner_takes_dotted_keys() -> None:
     assert params.forces.k_rep == 0.1 and not params.grid.time_decay
     with pytest.raises(ValueError, match="planner 'pfoa': ForceParams has no parameter"):
         make_planner("pfoa", **{"forces.kk_rep": 0.1})
+
+
+def test_mover_min_passes_of_zero_is_refused() -> None:
+    """0 passes would make every hit a moving one."""
+    with pytest.raises(ValueError, match=r"MoverParams\.min_passes must be an int >= 1"):
+        MoverParams(min_passes=0)

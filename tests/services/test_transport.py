@@ -114,3 +114,41 @@ def test_matching_flag_follows_subscribers_over_zenoh(
         finally:
             flag.close()
             pub.undeclare()
+
+
+class _FakeStatus:
+    def __init__(self, matching: bool) -> None:
+        self.matching = matching
+
+
+class _FakePublisher:
+    """A publisher whose matching status is set by the test; its listener is never called."""
+
+    def __init__(self, matching: bool) -> None:
+        self.status = _FakeStatus(matching)
+        self.undeclared = 0
+
+    @property
+    def matching_status(self) -> _FakeStatus:
+        return self.status
+
+    def declare_matching_listener(self, handler: object) -> _FakePublisher:
+        return self
+
+    def undeclare(self) -> None:
+        self.undeclared += 1
+
+
+def test_refresh_raises_the_flag_but_never_lowers_what_the_listener_said() -> None:
+    """The listener runs on Zenoh's thread: a status it wrote after refresh() read the session
+    must survive refresh()'s write (a stale False would drop every message)."""
+    pub = _FakePublisher(matching=False)
+    flag = MatchingFlag(pub)  # type: ignore[arg-type]
+    assert flag.matching is False
+    flag._on_status(_FakeStatus(True))  # type: ignore[arg-type]  # a subscriber matched meanwhile
+    assert flag.refresh() is True and flag.matching is True
+    pub.status = _FakeStatus(True)
+    flag.matching = False
+    assert flag.refresh() is True  # the session says someone listens: raised
+    flag.close()
+    assert pub.undeclared == 1
