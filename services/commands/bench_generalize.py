@@ -54,6 +54,12 @@ def register_generalize(bsub: Any) -> None:
         "arrive in time or has stayed within 0.25 m for 20 s; the same rule for every method)",
     )
     gp.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the layouts DIR/episodes.jsonl already holds for every method (with the "
+        "same --seed, --noise and early end) and run only the others",
+    )
+    gp.add_argument(
         "--table-only",
         action="store_true",
         help="run nothing: rebuild the table and figures from DIR/episodes.jsonl and "
@@ -138,10 +144,20 @@ def _generalize_run(args: argparse.Namespace, out: Path) -> tuple[list[dict[str,
         for i in range(args.layouts)
         for fam in args.families
     ]
+    kept: list[dict[str, Any]] = []
+    kept_paths: list[dict[str, Any]] = []
+    if args.resume:
+        kept, kept_paths = _resumable(args, out, methods)
+        done = {(str(r["family"]), int(r["layout"])) for r in kept}
+        tasks = [t for t in tasks if (t.family, t.index) not in done]
     with (
         (out / "episodes.jsonl").open("w", encoding="utf-8") as fh,
         (out / "paths.jsonl").open("w", encoding="utf-8") as fp,
     ):
+        for rec in kept:
+            fh.write(json.dumps(rec, allow_nan=False) + "\n")
+        for line in kept_paths:
+            fp.write(json.dumps(line, allow_nan=False) + "\n")
 
         def keep(res: dict[str, Any]) -> None:
             for rec in res["records"]:
@@ -164,7 +180,38 @@ def _generalize_run(args: argparse.Namespace, out: Path) -> tuple[list[dict[str,
             on_result=keep,
         )
         wall = time.perf_counter() - t0
-    return [rec for res in results for rec in res["records"]], wall
+    if kept:
+        print(f"{len(tasks)} layouts run, {len(kept)} episodes kept", file=sys.stderr)
+    return kept + [rec for res in results for rec in res["records"]], wall
+
+
+def _resumable(
+    args: argparse.Namespace, out: Path, methods: tuple[str, ...]
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """The records (and sample paths) of an earlier run in DIR worth keeping: those of a
+    (family, layout) asked for again, run with the same layout seed, noise and early end, that
+    hold every requested method (a layout cut short by an interrupted run is run again)."""
+    early_end = not args.no_early_end
+    wanted = set(methods)
+    by_layout: dict[tuple[str, int], dict[str, dict[str, Any]]] = {}
+    for r in read_jsonl(out / "episodes.jsonl"):
+        if (
+            str(r["family"]) in args.families
+            and int(r["layout"]) < args.layouts
+            and int(r.get("layout_seed", 0)) == args.seed
+            and bool(r["noise"]) == args.noise
+            and bool(r.get("early_end", True)) == early_end
+            and str(r["method"]) in wanted
+        ):
+            by_layout.setdefault((str(r["family"]), int(r["layout"])), {})[str(r["method"])] = r
+    done = {key for key, recs in by_layout.items() if set(recs) == wanted}
+    kept = [by_layout[key][m] for key in sorted(done) for m in methods]
+    paths = [
+        line
+        for line in read_jsonl(out / "paths.jsonl")
+        if (str(line["family"]), int(line["layout"])) in done and str(line["method"]) in wanted
+    ]
+    return kept, paths
 
 
 def _generalize_figures(

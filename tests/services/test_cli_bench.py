@@ -208,3 +208,38 @@ def test_generalize_methods_come_from_the_registry() -> None:
     assert "hybrid-astar" not in meths  # it is handed the scene's map
     assert "pfoa-route" not in meths  # another name of the navigator: opt-in
     assert set(meths) == set(planner_names()) - {"hybrid-astar"} - OPT_IN_METHODS
+
+
+def test_bench_generalize_resume_keeps_complete_layouts_and_runs_the_rest(tmp_path: Path) -> None:
+    out = tmp_path / "gen"
+    base = ["bench", "generalize", "--out", str(out), "--no-progress", "--no-figures"]
+    base += ["--families", "corridor", "--methods", "apf", "bug"]
+    assert main([*base, "--layouts", "1"]) == 0
+    recs = [json.loads(ln) for ln in (out / "episodes.jsonl").read_text().splitlines()]
+    assert {(r["layout"], r["method"]) for r in recs} == {(0, "apf"), (0, "bug")}
+    assert all(r["early_end"] is True for r in recs)
+    # mark the kept records: a resumed run must carry them over, not run them again
+    for r in recs:
+        r["cpu_s"] = 12345.0
+    (out / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+    assert main([*base, "--layouts", "2", "--resume"]) == 0
+    eps = json.loads((out / "table.json").read_text())["episodes"]
+    assert len(eps) == 4 and {e["layout"] for e in eps} == {0, 1}
+    assert [e["cpu_s"] == 12345.0 for e in eps if e["layout"] == 0] == [True, True]
+    assert all(e["cpu_s"] != 12345.0 for e in eps if e["layout"] == 1)
+    # a layout missing one method is run again; records of another noise setting are not kept
+    lines = (out / "episodes.jsonl").read_text().splitlines()
+    cut = [ln for ln in lines if not ('"layout": 1' in ln and '"method": "bug"' in ln)]
+    (out / "episodes.jsonl").write_text("\n".join(cut) + "\n")
+    assert main([*base, "--layouts", "2", "--resume"]) == 0
+    eps = json.loads((out / "table.json").read_text())["episodes"]
+    assert sorted((e["layout"], e["method"]) for e in eps) == [
+        (0, "apf"),
+        (0, "bug"),
+        (1, "apf"),
+        (1, "bug"),
+    ]
+    assert all(e["cpu_s"] != 12345.0 for e in eps if e["layout"] == 1)
+    assert main([*base, "--layouts", "1", "--resume", "--noise"]) == 0
+    eps = json.loads((out / "table.json").read_text())["episodes"]
+    assert len(eps) == 2 and all(e["noise"] is True and e["cpu_s"] != 12345.0 for e in eps)
