@@ -411,6 +411,10 @@ def main() -> int:
     )
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0.0):
+        ap.error(f"--duration must be finite and > 0, got {args.duration}")
+    if args.nav_processes is not None and args.nav_processes < 1:
+        ap.error(f"--nav-processes must be >= 1, got {args.nav_processes}")
     if args.role == "echo":
         return _echo(args.endpoint)
     tmp = Path(tempfile.mkdtemp(prefix="bench-zenoh-"))
@@ -420,8 +424,8 @@ def main() -> int:
     if not args.skip_rtf:
         matches = [("soccer-movers", 0.05, 30.0), ("soccer-22", 0.02, 20.0)]
         report["rtf"] = [
-            rtf(name, dt, args.duration or dur, tmp, inproc=not args.no_inproc,
-                nav_processes=args.nav_processes)
+            rtf(name, dt, dur if args.duration is None else args.duration, tmp,
+                inproc=not args.no_inproc, nav_processes=args.nav_processes)
             for name, dt, dur in matches
             if args.only in (None, name)
         ]  # fmt: skip
