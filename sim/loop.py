@@ -18,8 +18,7 @@ of them drives it):
    single-robot run) records the same as without the hold;
 5. ``on_commands`` of every observer (the recorder, the trace, the progress bar);
 6. stop when every navigated robot has arrived (unless told not to; held or not), else step
-   the world with
-   the commands (movers are driven by the world itself).
+   the world with the commands (movers are driven by the world itself).
 
 The run lasts at most ``scenario.duration_s`` (``round(duration_s / control_dt_s)`` ticks) and
 ends early when ``should_stop()`` turns true at the start of a tick.
