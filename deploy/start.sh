@@ -100,12 +100,17 @@ setsid bash -c 'while kill -0 "$1" 2>/dev/null; do sleep 0.2; done
   for f in "$2"/*.pid; do [ -f "$f" ] && kill -KILL -- "-$(cat "$f")" 2>/dev/null; rm -f "$f"; done
   rm -f "$2/.starting"' watcher $$ "$RUN_DIR" </dev/null >/dev/null 2>&1 &
 
+# launch NAME ARGS...: the service records its own pid before it execs, then checks that
+# start.sh is still there (it exits if not), so a SIGKILL between the fork and start.sh's own
+# record cannot leave an unknown service: either its pid file was written before start.sh was
+# gone (the watcher reads it then) or the service sees start.sh gone and does not start.
 launch() {  # name, args...
   local name=$1 pid; shift
   launching=1
-  setsid "$PFOA" "$@" >"$RUN_DIR/$name.log" 2>&1 < /dev/null &
+  setsid bash deploy/launch-child.sh "$RUN_DIR/$name.pid" "$$" "$PFOA" "$@" \
+    >"$RUN_DIR/$name.log" 2>&1 < /dev/null &
   pid=$!
-  echo "$pid" >"$RUN_DIR/$name.pid"  # first, for the watcher (start.sh SIGKILLed)
+  echo "$pid" >"$RUN_DIR/$name.pid"  # the same pid, written once more (start.sh knows it now)
   started+=("$pid")
   launching=0
   [ "$interrupted" = 0 ] || abort "interrupted; stopped what it had started"

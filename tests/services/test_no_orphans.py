@@ -187,6 +187,37 @@ def test_start_sh_ended_while_starting_stops_what_it_started(
         _kill_leftovers(pids | _serving(port))
 
 
+def _dead_pid() -> int:
+    """The pid of a process that has ended and been reaped."""
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    return gone.pid
+
+
+def test_launch_child_records_its_pid_and_runs_only_while_the_starter_lives(
+    tmp_path: Path,
+) -> None:
+    """start.sh's services write their own pid before they exec: the pid in the file is the
+    service's, and with the starter already gone (a SIGKILL after the fork) nothing runs."""
+    launch = str(ROOT / "deploy/launch-child.sh")
+    pidfile, marker = tmp_path / "svc.pid", tmp_path / "ran"
+    script = f'echo $$ >"{marker}"'
+    done = subprocess.run(
+        ["bash", launch, str(pidfile), str(os.getpid()), "bash", "-c", script],
+        capture_output=True, text=True, timeout=30,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert pidfile.read_text().strip() == marker.read_text().strip()  # exec kept the pid
+    marker.unlink()
+    dead = _dead_pid()
+    done = subprocess.run(
+        ["bash", launch, str(pidfile), str(dead), "bash", "-c", script],
+        capture_output=True, text=True, timeout=30,
+    )  # fmt: skip
+    assert done.returncode == 1 and "is gone" in done.stderr, (done.returncode, done.stderr)
+    assert not marker.exists() and pidfile.read_text().strip().isdigit()
+
+
 def test_stop_sh_stops_every_service_at_once_within_the_grace_period(tmp_path: Path) -> None:
     """All at once: one at a time, each waiting for the last, took 15-29 s."""
     run_dir = tmp_path / "run"
