@@ -194,6 +194,13 @@ class MotionParams(ParamGroup):
     # speed the wheels can still stop from before the force's zero (pfoa.stopping, P14); False:
     # the explicit law (the paper's method)
     stopping_cap: bool = param(False, "switch")
+    # addition: the goal's slowdown is the distance the wheels need to stop at the stop distance
+    # (v ≤ c, c·dt + c²/2a = ρ − stop distance, a = goal_decel_mps2), and inside
+    # slowdown_radius_m full speed is ‖F‖ = ‖F_att‖ (what survives of the attraction), not
+    # k_att·slowdown_radius_m: the proportional slowdown of P8 no longer throttles the last
+    # half metre (pfoa.stopping, P15); False: P8's law (the paper's method)
+    goal_braking: bool = param(False, "switch")
+    goal_decel_mps2: float = param(1.5, "positive")  # half the rim's 3 m/s²: a margin for the pose
 
     @property
     def stop_distance_m(self) -> float:
@@ -297,7 +304,9 @@ class PFOAParams:
         backing-off drives the robot from one side of a narrow opening to the other at full
         speed, a lateral oscillation that stalls it there (docs/results.md); and the translation
         law has the stopping cap (:mod:`pfoa.stopping`): in the same openings the wheels'
-        acceleration limit made it weave across them.  ``paper_grid``:
+        acceleration limit made it weave across them; and it brakes for the goal by the
+        stopping distance (``motion.goal_braking``) rather than slowing in proportion to the
+        distance over the last half metre.  ``paper_grid``:
         with the paper-mode grid and pose (:meth:`paper_mode`).  ``overrides`` (dotted keys) are
         applied on top.
         """
@@ -306,6 +315,7 @@ class PFOAParams:
             "steering.valley": False,
             "motion.velocity_smoothing_s": 0.0,
             "motion.stopping_cap": True,
+            "motion.goal_braking": True,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)

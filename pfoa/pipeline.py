@@ -161,7 +161,8 @@ def _steering(p: PFOAParams, modes: ModeMachine) -> DirectSteering | RateLimited
 
 
 def _translation_law(p: PFOAParams) -> TranslationLaw:
-    """Eq. 15's velocity from the driving force, with the stopping cap when switched on."""
+    """Eq. 15's velocity from the driving force, with the stopping cap and the goal braking
+    when switched on."""
     f, m = p.forces, p.motion
     return TranslationLaw(
         f.k_rep,
@@ -171,6 +172,7 @@ def _translation_law(p: PFOAParams) -> TranslationLaw:
         f.k_att * m.slowdown_radius_m,
         p.robot.max_rim_accel_mps2,
         capped=m.stopping_cap,
+        goal=(m.stop_distance_m, m.goal_decel_mps2) if m.goal_braking else None,
     )
 
 

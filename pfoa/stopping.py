@@ -38,7 +38,13 @@ from collections.abc import Sequence
 from pfoa.context import StepContext
 from pfoa.forces import travel_velocity
 
-__all__ = ["TranslationLaw", "ray_stiffness", "stopping_speed", "stopping_velocity"]
+__all__ = [
+    "TranslationLaw",
+    "goal_braking",
+    "ray_stiffness",
+    "stopping_speed",
+    "stopping_velocity",
+]
 
 
 def ray_stiffness(
@@ -99,12 +105,34 @@ def stopping_velocity(
     return out_x, out_y
 
 
+def goal_braking(
+    full_speed_force: float,
+    f_att_norm: float,
+    goal_dist_m: float,
+    stop_distance_m: float,
+    decel_mps2: float,
+    dt_s: float,
+) -> tuple[float, float]:
+    """The goal's part of the speed law (P15): (the force that gives full speed, the speed
+    limit) = (min(F_full, ‖F_att‖), c) with c·dt + c²/2a = max(0, ρ − stop distance).
+
+    P8's law reaches full speed at ‖F‖ = k_att·slowdown_radius, so inside the slowdown radius
+    (where eq. 7's ‖F_att‖ = k_att·ρ falls below that) the robot slows in proportion to ρ even
+    with nothing about: from 0.5 m to the arrival tolerance's 0.15 m it takes ln(0.5/0.15)/1.2 s
+    ≈ 1.0 s instead of 0.58 s.  Here full speed is what survives of the attraction (the
+    repulsion still brakes by the ratio ‖F‖/‖F_att‖, as it does farther out), and the goal's own
+    limit is the speed from which a braking at a stops at the stop distance."""
+    full = min(full_speed_force, f_att_norm) if f_att_norm > 0.0 else full_speed_force
+    return full, stopping_speed(max(0.0, goal_dist_m - stop_distance_m), decel_mps2, dt_s)
+
+
 class TranslationLaw:
     """The velocity from the driving force: the explicit law (:func:`pfoa.forces.travel_velocity`,
     the paper's method), with the stopping cap over the IR rays' eq. 8 stiffness when
-    ``capped``."""
+    ``capped``, and braking for the goal by its stopping distance (:func:`goal_braking`) when
+    ``goal`` = (stop distance, deceleration) is given."""
 
-    __slots__ = ("_accel", "_capped", "_d0_m", "_d_min_m", "_full", "_k_rep", "_vmax")
+    __slots__ = ("_accel", "_capped", "_d0_m", "_d_min_m", "_full", "_goal", "_k_rep", "_vmax")
 
     def __init__(
         self,
@@ -116,10 +144,12 @@ class TranslationLaw:
         accel_mps2: float,
         *,
         capped: bool,
+        goal: tuple[float, float] | None = None,
     ) -> None:
         self._k_rep, self._d0_m, self._d_min_m = k_rep, d0_m, d_min_m
         self._vmax, self._full = max_speed_mps, full_speed_force
         self._accel, self._capped = accel_mps2, capped
+        self._goal = goal
 
     @property
     def capped(self) -> bool:
@@ -141,8 +171,29 @@ class TranslationLaw:
         when something moving is near — the force's zero then moves with it, and the explicit
         law's velocity is returned as it is (a capped back-off from a mover that closes in
         would be caught)."""
+        full, limit = self._full, math.inf
+        if self._goal is not None:
+            full, limit = goal_braking(
+                full, ctx.f_att_norm, ctx.goal_dist_m, self._goal[0], self._goal[1], ctx.dt_s
+            )
+        vx, vy = self._velocity(ctx, fx, fy, full, weight, along, still)
+        speed = math.hypot(vx, vy)
+        if speed > limit:
+            vx, vy = vx * limit / speed, vy * limit / speed
+        return vx, vy
+
+    def _velocity(
+        self,
+        ctx: StepContext,
+        fx: float,
+        fy: float,
+        full: float,
+        weight: float,
+        along: tuple[float, float] | None,
+        still: bool,
+    ) -> tuple[float, float]:
         if not (self._capped and still):
-            return travel_velocity(fx, fy, self._vmax, self._full)
+            return travel_velocity(fx, fy, self._vmax, full)
         kxx, kxy, kyy = ray_stiffness(
             ctx.ranges_m.tolist(), ctx.ray_x, ctx.ray_y, self._k_rep, self._d0_m, self._d_min_m
         )
@@ -151,4 +202,4 @@ class TranslationLaw:
             knn = kxx * ty * ty - 2.0 * kxy * tx * ty + kyy * tx * tx  # n̂ = (−ty, tx)
             kxx, kxy, kyy = knn * ty * ty, -knn * tx * ty, knn * tx * tx
         k = (weight * kxx, weight * kxy, weight * kyy)
-        return stopping_velocity(fx, fy, k, self._vmax, self._full, self._accel, ctx.dt_s)
+        return stopping_velocity(fx, fy, k, self._vmax, full, self._accel, ctx.dt_s)

@@ -15,7 +15,13 @@ from pfoa.equations import eq8_magnitude
 from pfoa.forces import travel_velocity
 from pfoa.geometry import StaticMap
 from pfoa.sandbox import KinematicWorld
-from pfoa.stopping import TranslationLaw, ray_stiffness, stopping_speed, stopping_velocity
+from pfoa.stopping import (
+    TranslationLaw,
+    goal_braking,
+    ray_stiffness,
+    stopping_speed,
+    stopping_velocity,
+)
 
 INF = math.inf
 
@@ -131,3 +137,65 @@ def test_the_cap_is_not_applied_in_a_field_that_moves() -> None:
     assert capped.velocity(ctx, -5.0, 1.0, 1.0, None) != pytest.approx(explicit)
     assert capped.velocity(ctx, -5.0, 1.0, 1.0, None, still=False) == explicit
     assert plain.velocity(ctx, -5.0, 1.0, 1.0, None) == explicit
+
+
+def test_goal_braking_by_hand() -> None:
+    """ρ = 0.3 m, stop distance 0.1 m, a = 1.5 m/s², dt = 0.05 s: c = 1.5·(√(0.0025 + 0.4/1.5)
+    − 0.05) = 0.7032 m/s; full speed at ‖F‖ = min(0.5, ‖F_att‖ = 0.3) = 0.3.  Farther than the
+    slowdown radius (‖F_att‖ = 1): 0.5; at the stop distance the limit is 0."""
+    full, limit = goal_braking(0.5, 0.3, 0.3, 0.1, 1.5, 0.05)
+    assert full == pytest.approx(0.3)
+    assert limit == pytest.approx(0.7032, abs=1e-4)
+    assert goal_braking(0.5, 1.0, 2.0, 0.1, 1.5, 0.05)[0] == 0.5
+    assert goal_braking(0.5, 0.1, 0.1, 0.1, 1.5, 0.05)[1] == 0.0
+    assert goal_braking(0.5, 0.05, 0.05, 0.1, 1.5, 0.05)[1] == 0.0  # inside: no speed
+
+
+def test_goal_braking_in_the_translation_law() -> None:
+    """Nothing about, 0.3 m from the goal, F = F_att = 0.3 toward it: P8's law gives 0.6·0.3/0.5 =
+    0.36 m/s; with the goal braking full speed (its limit 0.70 m/s does not bind); 0.12 m
+    from the goal (limit 1.5·(√(0.0025 + 0.02/0.75) − 0.05) = 0.1812 m/s) that limit."""
+    ctx = StepContext()
+    ctx.ranges_m = np.array([INF, INF])
+    ctx.ray_x, ctx.ray_y, ctx.dt_s = [1.0, 0.0], [0.0, 1.0], 0.05
+    plain = TranslationLaw(0.08, 1.5, 0.1, 0.6, 0.5, 3.0, capped=True)
+    braking = TranslationLaw(0.08, 1.5, 0.1, 0.6, 0.5, 3.0, capped=True, goal=(0.1, 1.5))
+    ctx.f_att_norm, ctx.goal_dist_m = 0.3, 0.3
+    assert plain.velocity(ctx, 0.3, 0.0, 1.0, None) == pytest.approx((0.36, 0.0))
+    assert braking.velocity(ctx, 0.3, 0.0, 1.0, None) == pytest.approx((0.6, 0.0))
+    ctx.f_att_norm, ctx.goal_dist_m = 0.12, 0.12
+    assert braking.velocity(ctx, 0.12, 0.0, 1.0, None) == pytest.approx((0.1812, 0.0), abs=1e-4)
+    # the repulsion still brakes by the ratio: half the attraction left, half speed
+    ctx.f_att_norm, ctx.goal_dist_m = 0.3, 0.3
+    assert braking.velocity(ctx, 0.15, 0.0, 1.0, None) == pytest.approx((0.3, 0.0))
+
+
+def _arrival_time(braking: bool) -> tuple[float, float]:
+    """The navigator alone in an open field, 2.5 m to its goal, the wheels ramped as in the
+    simulator: (time until the robot is within the arrival tolerance, its distance from the goal
+    when the planner has stopped)."""
+    world = StaticMap.build([(-3.0, -3.0, 6.0, -3.0)])
+    pl = Planner(PFOAParams.navigator({"motion.goal_braking": braking, "peers.enabled": False}))
+    sim = KinematicWorld(world, pl.robot, (0.0, 0.0, 0.0))
+    wheels, step = np.zeros(3), pl.robot.max_wheel_accel_radps2 * 0.01
+    arrived = math.nan
+    for k in range(160):
+        target = np.asarray(pl.step(sim.ranges(), sim.pose, (2.5, 0.0), 0.05).wheel_speeds)
+        for _ in range(5):
+            diff = target - wheels
+            peak = float(np.abs(diff).max())
+            if peak > 0.0:
+                wheels = wheels + diff * min(1.0, step / peak)
+            sim.step(wheels, 0.01, substeps=1)
+        if math.isnan(arrived) and math.hypot(sim.pose[0] - 2.5, sim.pose[1]) < 0.15:
+            arrived = 0.05 * (k + 1)
+    return arrived, math.hypot(sim.pose[0] - 2.5, sim.pose[1])
+
+
+def test_goal_braking_arrives_sooner_and_stops_at_the_goal() -> None:
+    """P8's law slows in proportion over the last 0.5 m; braking by the stopping distance
+    arrives ≥ 0.3 s sooner over 2.5 m and still comes to rest inside the stop distance."""
+    t0, rest0 = _arrival_time(False)
+    t1, rest1 = _arrival_time(True)
+    assert t1 < t0 - 0.3
+    assert rest0 < 0.101 and rest1 < 0.101  # the stop distance, 0.10 m
