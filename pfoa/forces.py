@@ -97,15 +97,14 @@ class CommandBuilder:
     after that scale, i.e. what the wheels will actually do.
     """
 
-    __slots__ = ("_rows", "limit", "translation_first")
+    __slots__ = ("_rows", "limit")
 
-    def __init__(self, drive: KiwiDrive, *, translation_first: bool = False) -> None:
+    def __init__(self, drive: KiwiDrive) -> None:
         cols = [
             drive.inverse(*e).tolist() for e in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
         ]
         self._rows = tuple((cols[0][i], cols[1][i], cols[2][i]) for i in range(3))
         self.limit = drive.robot.max_wheel_speed_radps
-        self.translation_first = translation_first
 
     def build(
         self, vx: float, vy: float, omega: float, yaw_rad: float, diagnostics: Diagnostics
@@ -116,20 +115,6 @@ class CommandBuilder:
         w1 = a1 * bx + b1 * by + c1 * omega
         w2 = a2 * bx + b2 * by + c2 * omega
         peak = max(abs(w0), abs(w1), abs(w2))
-        if peak > self.limit and self.translation_first:
-            # the turn gets what the wheels leave: the largest share s of ω with every wheel
-            # within the limit (c_i = the ω column; wheel i: |t_i + s·c_i·ω| ≤ limit)
-            share = 1.0
-            for ti, ci in ((w0 - c0 * omega, c0), (w1 - c1 * omega, c1), (w2 - c2 * omega, c2)):
-                wo = ci * omega
-                if abs(ti + wo) > self.limit and wo != 0.0:
-                    bound = (math.copysign(self.limit, wo) - ti) / wo
-                    share = min(share, max(0.0, bound))
-            omega *= share
-            w0 = a0 * bx + b0 * by + c0 * omega
-            w1 = a1 * bx + b1 * by + c1 * omega
-            w2 = a2 * bx + b2 * by + c2 * omega
-            peak = max(abs(w0), abs(w1), abs(w2))
         if peak > self.limit:
             s = self.limit / peak
             w0, w1, w2 = w0 * s, w1 * s, w2 * s

@@ -201,9 +201,6 @@ class MotionParams(ParamGroup):
     # half metre (pfoa.stopping, P15); False: P8's law (the paper's method)
     goal_braking: bool = param(False, "switch")
     goal_decel_mps2: float = param(1.5, "positive")  # half the rim's 3 m/s²: a margin for the pose
-    # the wheels' saturation keeps the translation and gives the turn what is left (False: the
-    # kiwi drive's common scale, which slows both)
-    translation_first: bool = param(False, "switch")
 
     @property
     def stop_distance_m(self) -> float:
