@@ -48,6 +48,7 @@ def test_pfoa_and_pfoa_route_are_the_navigator_pfoa_paper_the_papers_method() ->
     assert paper.params == PFOAParams()
     assert paper.route is None and paper.params.steering.valley
     assert not paper.params.motion.stopping_cap  # the explicit translation law (P8)
+    assert not paper.params.motion.goal_braking  # P8's proportional slowdown at the goal
     for name in ("pfoa", "pfoa-route"):  # the default, and its second name
         nav = make_planner(name)
         assert isinstance(nav, Planner)
@@ -55,6 +56,7 @@ def test_pfoa_and_pfoa_route_are_the_navigator_pfoa_paper_the_papers_method() ->
         assert nav.route is not None and not nav.params.steering.valley
         assert nav.params.motion.velocity_smoothing_s == 0.0  # no velocity lag (P8)
         assert nav.params.motion.stopping_cap  # the stopping cap (P14)
+        assert nav.params.motion.goal_braking  # braking for the goal (P15)
         # in paper mode it keeps its stages, on the paper's grid and pose
         nav_pm = make_planner(name, paper_mode=True)
         assert isinstance(nav_pm, Planner)
