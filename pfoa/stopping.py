@@ -28,6 +28,11 @@ the ray (moving δ changes dᵢ by −ûᵢ·δ, ûᵢ fixed):
 with w the weight F_rep carries into eq. 15 (the goal fade and eq. 14's CV); the grid's
 gap-filling term and the attraction add none.  a = the wheels' acceleration at the rim (the
 body's in its worst direction).  Not in the paper (docs/paper-notes.md P14).
+
+The goal braking (:func:`goal_braking`, P15) is the same idea at the goal: instead of P8's speed
+in proportion to the distance over the last ``slowdown_radius``, full speed at what survives of
+the attraction and no faster than the speed from which a braking at ``goal_decel`` stops at the
+stop distance.
 """
 
 from __future__ import annotations
