@@ -88,11 +88,7 @@ def build_stages(p: PFOAParams) -> Stages:
     grid = CertaintyGrid(p.grid.cell_size_m, p.grid.window_cells, p.grid.cv_max)
     hist = _histogram(p)
     modes = ModeMachine(st, p.histogram.n_sectors)
-    route = (
-        RouteLayer(p.route, robot_radius_m=p.robot.radius_m, max_range_m=p.d_max_m)
-        if p.route.enabled
-        else None
-    )
+    route = RouteLayer(p.route, robot_radius_m=p.robot.radius_m) if p.route.enabled else None
     inflation_m = p.robot.radius_m + p.route.margin_m
     return Stages(
         heading=HeadingController(m.k_omega, m.max_omega_radps),

@@ -267,7 +267,7 @@ class Planner:
         if s.peers is not None:  # what moves among the other hits (pfoa.movers)
             s.peers.track(t, ranges, x, y, u, explained)
         # the attraction's target: the goal, or the route's look-ahead point
-        target = goal if s.route is None else s.route.target(s.grid, (x, y), goal, t, (ranges, u))
+        target = goal if s.route is None else s.route.target(s.grid, (x, y), goal, t)
         head = target if s.head_to_target else goal
         sweep, sweep_rate = ir_sweep(t, *s.sweep)
         hs = s.heading.update((x, y, yaw), head, sweep, sweep_rate)  # eqs. 1-6

@@ -96,14 +96,6 @@ class RouteParams(ParamGroup):
     forget_period_s: float = param(0.25, "non_negative")
     # the field-cell memory grows by this beyond what it must hold
     memory_margin_cells: int = param(32, "positive_count")
-    # walls continue: the end of a straight run of ``wall_run_cells`` occupied cells (along one of
-    # the 8 grid directions) is taken to continue this far along it through cells no ray has
-    # passed through, stopping at the first seen free or occupied one; a move into a cell within
-    # the inflation of such a cell costs ``wall_continuation_cost`` more (0 m: off)
-    wall_continuation_m: float = param(0.0, "non_negative")
-    wall_run_cells: int = param(3, "positive_count")
-    wall_bridge_only: bool = param(False, "switch")
-    wall_continuation_cost: float = param(3.0, "non_negative")
 
 
 def _disc(radius_cells: float, half: int) -> CountArray:
@@ -111,18 +103,6 @@ def _disc(radius_cells: float, half: int) -> CountArray:
     d = np.arange(-half, half + 1)
     k: CountArray = (np.hypot(d[:, None], d[None, :]) < radius_cells).astype(np.int32)
     return k
-
-
-def _shifted(a: BoolArray, di: int, dj: int, fill: bool) -> BoolArray:
-    """b[i, j] = a[i + di, j + dj], ``fill`` where that lies outside ``a``."""
-    nx, ny = a.shape
-    out: BoolArray = np.full((nx, ny), fill, dtype=bool)
-    if abs(di) >= nx or abs(dj) >= ny:
-        return out
-    out[max(-di, 0) : nx - max(di, 0), max(-dj, 0) : ny - max(dj, 0)] = a[
-        max(di, 0) : nx + min(di, 0), max(dj, 0) : ny + min(dj, 0)
-    ]
-    return out
 
 
 def _corners(pts: FloatArray) -> FloatArray:
@@ -159,7 +139,6 @@ class _Memory:
         "pending",
         "prox",
         "r",
-        "seen",
         "win_asked",
     )
 
@@ -182,7 +161,6 @@ class _Memory:
         self.margin = margin
         self.oi = self.oj = 0
         self.occ: BoolArray = np.zeros((0, 0), dtype=bool)  # seen occupied (memory)
-        self.seen: BoolArray = np.zeros((0, 0), dtype=bool)  # a ray passed through (seen free)
         self.infl: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within inflation
         self.body: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within the radius
         self.prox: FloatArray = np.zeros((0, 0))  # proximity to occupied cells (weighted)
@@ -207,7 +185,7 @@ class _Memory:
         ni, nj = i0 - m, j0 - m
         shape = (i1 - i0 + 2 * m, j1 - j0 + 2 * m)
         a, b = self.oi - ni, self.oj - nj
-        for name in ("occ", "seen", "infl", "body", "prox"):
+        for name in ("occ", "infl", "body", "prox"):
             old = getattr(self, name)
             new = np.zeros(shape, dtype=old.dtype)
             new[a : a + nx, b : b + ny] = old
@@ -249,20 +227,11 @@ class RouteLayer:
     only the :class:`~pfoa.grid.CertaintyGrid` it is given, with the pose and the goal.
     """
 
-    def __init__(
-        self,
-        params: RouteParams | None = None,
-        *,
-        robot_radius_m: float = 0.2,
-        max_range_m: float = 2.0,
-    ) -> None:
+    def __init__(self, params: RouteParams | None = None, *, robot_radius_m: float = 0.2) -> None:
         self.params = p = params if params is not None else RouteParams()
         if not (math.isfinite(robot_radius_m) and robot_radius_m > 0.0):
             raise ValueError(f"robot_radius_m must be finite and > 0, got {robot_radius_m!r}")
-        if not (math.isfinite(max_range_m) and max_range_m > 0.0):
-            raise ValueError(f"max_range_m must be finite and > 0, got {max_range_m!r}")
         self.robot_radius_m = float(robot_radius_m)
-        self.max_range_m = float(max_range_m)
         self.inflation_m = self.robot_radius_m + p.margin_m
         self._cell_m: float | None = None
         self._disc_cache: BoolArray | None = None
@@ -291,8 +260,6 @@ class RouteLayer:
         self._route_arc_list: list[float] = []
         self._new_cells: list[tuple[int, int]] = []  # cells that became occupied this call
         self._forget_s = -math.inf  # when the forgetting was last checked
-        # the rays since the seen cells were last marked: (origin x, y, direction x, y, reach)
-        self._rays: list[tuple[float, float, float, float, float]] = []
         self._s = 0.0  # progress along the route (m), monotone
         # (route left, time): the last time what remains of the route (whichever route) shrank
         # by stall_progress_m; kept across replans, reset with the goal
@@ -341,14 +308,8 @@ class RouteLayer:
         pose: tuple[float, float, float] | tuple[float, float],
         goal: tuple[float, float],
         time_s: float,
-        rays: tuple[FloatArray, npt.NDArray[np.complex128]] | None = None,
     ) -> tuple[float, float]:
-        """Update from ``grid``, replan if needed, and return the look-ahead point (x, y).
-
-        ``rays``: this step's readings (m from each sensor on the rim, inf: nothing within range)
-        and field-frame directions (complex): the cells they passed through are seen free (read
-        by ``wall_continuation_m``).
-        """
+        """Update from ``grid``, replan if needed, and return the look-ahead point (x, y)."""
         p = self.params
         x, y = float(pose[0]), float(pose[1])
         gx, gy = float(goal[0]), float(goal[1])
@@ -356,8 +317,6 @@ class RouteLayer:
             return gx, gy
         mem = self._memory(grid)
         self._ensure_box(mem, grid.cell_size_m, x, y, gx, gy)
-        if rays is not None and p.wall_continuation_m > 0.0:
-            self._keep_rays(x, y, rays[0], rays[1])
         self._sync(mem, grid, time_s)
         if self._goal is None or math.hypot(gx - self._goal[0], gy - self._goal[1]) > 1e-3:
             self._goal = (gx, gy)
@@ -463,8 +422,6 @@ class RouteLayer:
             return
         self._forget_s = time_s
         cs = grid.cell_size_m
-        if self._rays:
-            self._mark_seen(mem, cs)
         n = min(math.ceil(self.params.forget_radius_m / cs), h - 1)
         near = occ[a + h - n : a + h + n + 1, b + h - n : b + h + n + 1]
         if not near.any():
@@ -478,65 +435,6 @@ class RouteLayer:
         for i, j in zip((ii + a + h - n).tolist(), (jj + b + h - n).tolist(), strict=True):
             occ[i, j] = False
             mem.stamp(i + mem.oi, j + mem.oj, -1)
-
-    def _keep_rays(
-        self, x: float, y: float, ranges: FloatArray, u: npt.NDArray[np.complex128]
-    ) -> None:
-        """Keep this step's rays for :meth:`_mark_seen`: origin on the rim, direction, reach."""
-        r0, cap = self.robot_radius_m, self.max_range_m
-        for d, ux, uy in zip(ranges.tolist(), u.real.tolist(), u.imag.tolist(), strict=True):
-            self._rays.append((x + r0 * ux, y + r0 * uy, ux, uy, min(d, cap)))
-
-    def _mark_seen(self, mem: _Memory, cs: float) -> None:
-        """Mark the cells the kept rays passed through (half-cell samples up to a cell before
-        each ray's reach) as seen free, and drop the rays."""
-        rays, self._rays = self._rays, []
-        ox, oy, ux, uy, reach = (np.array(c)[:, None] for c in zip(*rays, strict=True))
-        t = np.arange(0.0, self.max_range_m, 0.5 * cs)[None, :]
-        ok = t < reach - cs
-        fi = np.floor((ox + t * ux) / cs).astype(np.intp)[ok] - mem.oi
-        fj = np.floor((oy + t * uy) / cs).astype(np.intp)[ok] - mem.oj
-        nx, ny = mem.seen.shape
-        keep = (fi >= 0) & (fi < nx) & (fj >= 0) & (fj < ny)
-        mem.seen[fi[keep], fj[keep]] = True
-
-    def _continuations(self, mem: _Memory, box: tuple[slice, slice], cs: float) -> BoolArray:
-        """The cells of ``box`` that continue a seen wall (``wall_continuation_m``).
-
-        A cell c ends a wall along grid direction d (one of 8) when c and the ``wall_run_cells``
-        − 1 cells behind it (c − d, c − 2d, …) are occupied and c + d is not.  When
-        ``wall_bridge_only``, the wall is taken to continue only where it meets another occupied
-        cell c + kd within ``wall_continuation_m`` through cells no ray has passed through
-        (c + d … c + (k − 1)d: a gap between two seen walls that no ray has seen through);
-        otherwise through such cells up to ``wall_continuation_m``, stopping at the first seen
-        free or occupied one.
-        """
-        p = self.params
-        occ, seen = mem.occ[box], mem.seen[box]
-        nx, ny = occ.shape
-        out: BoolArray = np.zeros((nx, ny), dtype=bool)
-        run = p.wall_run_cells
-        for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)):
-            ends = occ & ~_shifted(occ, di, dj, True)
-            for k in range(1, run):
-                ends &= _shifted(occ, -k * di, -k * dj, False)
-            if not ends.any():
-                continue
-            n = int(p.wall_continuation_m / (cs * math.hypot(di, dj)))
-            alive = ends  # still in unseen cells k − 1 beyond the end
-            reach = np.zeros((nx, ny), dtype=np.int32)  # how far each end's wall continues
-            for k in range(1, n + 1):
-                at_occ = _shifted(occ, k * di, k * dj, False)
-                if p.wall_bridge_only:
-                    reach[alive & at_occ] = k - 1
-                alive = alive & ~at_occ & ~_shifted(seen, k * di, k * dj, True)
-                if not p.wall_bridge_only:
-                    reach[alive] = k
-                if not alive.any():
-                    break
-            for k in range(1, int(reach.max(initial=0)) + 1):
-                out |= _shifted(reach >= k, -k * di, -k * dj, False)
-        return out
 
     def _forget_disc(self, n: int, cs: float) -> BoolArray:
         if self._disc_cache is None or self._disc_cache.shape[0] != 2 * n + 1:
@@ -599,15 +497,7 @@ class RouteLayer:
         self._s = 0.0
 
     def _free_map(
-        self,
-        mem: _Memory,
-        cs: float,
-        x: float,
-        y: float,
-        gx: float,
-        gy: float,
-        relaxed: bool,
-        walls: bool = False,
+        self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, relaxed: bool
     ) -> tuple[
         BoolArray, FloatArray | None, CountArray, tuple[int, int], tuple[int, int], tuple[int, int]
     ]:
@@ -625,14 +515,6 @@ class RouteLayer:
             pos = np.maximum(prox, 0.0)
             cost = w * pos / (1.0 + pos)
         free: BoolArray = (body == 0) if relaxed else (counts == 0)
-        if walls:
-            virtual = self._continuations(mem, box, cs)
-            if virtual.any():
-                near = np.zeros_like(virtual)
-                for a, b in np.argwhere(mem.k_infl > 0).tolist():
-                    near |= _shifted(virtual, a - mem.r, b - mem.r, False)
-                extra = np.where(near, self.params.wall_continuation_cost, 0.0)
-                cost = extra if cost is None else cost + extra
         for _, mi, mj in self._marks:
             ok = (mi >= i0) & (mi < i1) & (mj >= j0) & (mj < j1)
             free[mi[ok] - i0, mj[ok] - j0] = False
@@ -680,25 +562,13 @@ class RouteLayer:
     ) -> None:
         self._pending = False
         self._last_plan_s = time_s
-        walls = self.params.wall_continuation_m > 0.0
-        self._begin(mem, cs, x, y, gx, gy, relaxed=False, walls=walls)
+        self._begin(mem, cs, x, y, gx, gy, relaxed=False)
 
     def _begin(
-        self,
-        mem: _Memory,
-        cs: float,
-        x: float,
-        y: float,
-        gx: float,
-        gy: float,
-        *,
-        relaxed: bool,
-        walls: bool = False,
+        self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, *, relaxed: bool
     ) -> None:
         p = self.params
-        free, cost, counts, corner, start, goal = self._free_map(
-            mem, cs, x, y, gx, gy, relaxed, walls
-        )
+        free, cost, counts, corner, start, goal = self._free_map(mem, cs, x, y, gx, gy, relaxed)
         self._search = GridAStar(
             free, start, goal, p.max_expansions, heuristic_weight=p.heuristic_weight, cost=cost
         )
@@ -719,8 +589,7 @@ class RouteLayer:
             self.fail_count += 1
             if not self._search_relaxed:  # the margin closes every way: the radius alone
                 gx, gy = self._search_goal
-                walls = self.params.wall_continuation_m > 0.0
-                self._begin(mem, cs, x, y, gx, gy, relaxed=True, walls=walls)
+                self._begin(mem, cs, x, y, gx, gy, relaxed=True)
             elif self._marks:  # the avoided cells close every way: forget them
                 self._marks.clear()
                 self._pending = True

@@ -463,39 +463,3 @@ def test_lookahead_box_test_equals_the_sample_loop_with_cells_anywhere(
         assert layer._lookahead(mem, CELL, x, y) == _lookahead_as_it_was(layer, x, y)
     finally:
         mem.infl, layer._s = kept, kept_s
-
-
-def _continuation_cells(
-    bridge: bool, extra: tuple[float, float] | None = None, seen: tuple[int, int] | None = None
-) -> list[tuple[int, int]]:
-    """The field cells that continue a wall of cells i = 5..14, j = 10 (0.5 m of continuation)."""
-    grid = make_grid()
-    wall(grid, 0.55, 1.05, 1.45, 1.05)
-    if extra is not None:
-        grid.add_points(np.array([complex(*extra)]), np.ones(1))
-    p = RouteParams(wall_continuation_m=0.5, wall_bridge_only=bridge, replan_period_s=0.0)
-    layer = RouteLayer(p, robot_radius_m=0.2)
-    layer.target(grid, (0.0, 0.0), (2.5, 2.5), 0.0)
-    mem = layer._mem
-    assert mem is not None
-    if seen is not None:
-        mem.seen[seen[0] - mem.oi, seen[1] - mem.oj] = True
-    box = (slice(0, mem.occ.shape[0]), slice(0, mem.occ.shape[1]))
-    v = layer._continuations(mem, box, CELL)
-    return sorted((int(a) + mem.oi, int(b) + mem.oj) for a, b in np.argwhere(v))
-
-
-def test_a_seen_wall_continues_through_unseen_cells_up_to_the_length() -> None:
-    # 5 cells (0.5 m) beyond each end of the run i = 5..14 along j = 10
-    west, east = [(i, 10) for i in range(0, 5)], [(i, 10) for i in range(15, 20)]
-    assert _continuation_cells(False) == west + east
-    # a cell a ray passed through (seen free) stops the continuation before it
-    assert _continuation_cells(False, seen=(18, 10)) == [*west, (15, 10), (16, 10), (17, 10)]
-
-
-def test_a_bridge_closes_only_an_unseen_gap_between_two_seen_walls() -> None:
-    assert _continuation_cells(True) == []  # nothing beyond either end within 0.5 m
-    # an occupied cell at i = 18: the gap 15..17 between it and the wall's end is closed
-    assert _continuation_cells(True, extra=(1.85, 1.05)) == [(15, 10), (16, 10), (17, 10)]
-    # ... unless a ray has seen through it
-    assert _continuation_cells(True, extra=(1.85, 1.05), seen=(16, 10)) == []
