@@ -1,4 +1,5 @@
-"""The velocity layer's peer margin in the closed loop: soccer-movers seed 1, its first 19 s.
+"""The velocity layer's peer margin in the closed loop: soccer-movers seed 1, its first 18.7 s
+(b1 arrives at 18.9 s: the test is of robots under way).
 
 At t ≈ 18.4 s b3 and y1 pass each other at 0.6 m/s each.  The layer holds the contact distance
 R = r + r + ``OrcaParams.margin_m`` between the robots' pose *estimates*; with the old margin of
@@ -21,8 +22,8 @@ from sim.scenarios import load_scenario
 
 
 def _closest_navigated_pair_m(margin_m: float) -> float:
-    """The smallest true surface gap between two navigated robots in the first 19 s."""
-    sc = dataclasses.replace(load_scenario("soccer-movers"), duration_s=19.0)
+    """The smallest true surface gap between two navigated robots in the first 18.7 s."""
+    sc = dataclasses.replace(load_scenario("soccer-movers"), duration_s=18.7)
     over: dict[str, Any] = {"peers.orca.margin_m": margin_m}
 
     def factory(name, spec, scenario, world_map):  # type: ignore[no-untyped-def]
