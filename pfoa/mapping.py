@@ -36,10 +36,10 @@ class GridMapper:
         "_flat_w",
         "_grid",
         "_inv_cell",
+        "_n_cap",
         "_prefix",
         "_radius_m",
         "_ray_r",
-        "_ray_t",
         "_ray_t_list",
         "clearing",
         "decaying",
@@ -61,11 +61,14 @@ class GridMapper:
         self.clearing = p.grid.ray_clearing
         self.decaying = p.grid.time_decay
         # sample distances along a ray from its sensor, half a cell apart, and from the centre
-        self._ray_t: FloatArray = np.arange(0.5 * cs, p.d_max_m, 0.5 * cs)
-        self._ray_r: FloatArray = (p.robot.radius_m + self._ray_t)[None, :]
-        self._ray_t_list: list[float] = self._ray_t.tolist()
+        # (as complex numbers r + 0i: numpy multiplies a real array by a complex one by making
+        # it complex first, so the products are the same and the cast is done here, once)
+        ray_t: FloatArray = np.arange(0.5 * cs, p.d_max_m, 0.5 * cs)
+        self._ray_r: ComplexArray = (p.robot.radius_m + ray_t).astype(np.complex128)[None, :]
+        self._ray_t_list: list[float] = ray_t.tolist()
         # row n: the first n samples of a ray (a ray whose hit is beyond n samples clears them)
-        k = self._ray_t.shape[0]
+        k = ray_t.shape[0]
+        self._n_cap = bisect_left(self._ray_t_list, self._d_cap_m - cs)  # a reading beyond d_cap
         self._prefix = np.arange(k)[None, :] < np.arange(k + 1)[:, None]
         self._dcv_scale = p.grid.cv_max / (p.d_max_m - p.d_min_m)  # eq. 10
         self._flat_w: IntArray = np.array([grid.window_cells, 1], dtype=np.intp)
@@ -96,17 +99,18 @@ class GridMapper:
         grid.recenter(x, y, math.exp(-dt / self._decay_tau_s) if self.decaying else 1.0)
         zq = (complex(x, y) - grid.origin_m) * self._inv_cell  # robot centre, window cell units
         uc = u * self._inv_cell  # ray directions in cell units
-        d, flat, dcv = self._hits(ranges.tolist(), zq, uc.view(np.float64).tolist())
+        n, flat, dcv = self._hits(ranges.tolist(), zq, uc.view(np.float64).tolist())
         if explained is not None:
             dcv = [0.0 if e else v for v, e in zip(dcv, explained.tolist(), strict=True)]
         if self.clearing:
-            grid.scale_flat(self._cleared(d, zq, uc), self._clear_factor)
+            grid.scale_flat(self._cleared(n, zq, uc), self._clear_factor)
         grid.add_flat(flat, dcv, distinct=self.distinct_hits, t=t)
 
     def _hits(
         self, ranges: list[float], zq: complex, uq: list[float]
-    ) -> tuple[list[float], list[int], list[float]]:
-        """Each ray's clipped reading d, its hit cell (storage flat index) and eq. 10's ΔCV:
+    ) -> tuple[list[int], list[int], list[float]]:
+        """Each ray's count of clearing samples (those t < d − cell), its hit cell (storage
+        flat index) and eq. 10's ΔCV, with d its clipped reading:
 
             d = min(max(r, d_min), d_max + cell);  q = z + (R + d)·û   (window cell units)
             ΔCV = max(d_max − d, 0) · CV_max / (d_max − d_min)        (eq. 10)
@@ -115,25 +119,32 @@ class GridMapper:
         """
         d_min, d_cap, d_max, r0 = self._d_min_m, self._d_cap_m, self._d_max_m, self._radius_m
         scale, w, zx, zy = self._dcv_scale, self._grid.window_cells, zq.real, zq.imag
-        ds: list[float] = []
+        cs, ts = self._cell_m, self._ray_t_list
+        ns: list[int] = []
         flat: list[int] = []
         dcv: list[float] = []
+        n_cap = self._n_cap
         for r, ux, uy in zip(ranges, uq[0::2], uq[1::2], strict=True):
-            d = d_min if r < d_min else (d_cap if r > d_cap else r)
-            ds.append(d)
+            if r >= d_max:  # ΔCV = 0: the cell is left as it is (any index in the window does)
+                ns.append(n_cap if r > d_cap else bisect_left(ts, r - cs))
+                flat.append(0)
+                dcv.append(0.0)
+                continue
+            d = d_min if r < d_min else r
+            ns.append(bisect_left(ts, d - cs))
             flat.append(int(zx + (r0 + d) * ux) * w + int(zy + (r0 + d) * uy))
-            dcv.append((d_max - d) * scale if d < d_max else 0.0)  # eq. 10
-        return ds, flat, dcv
+            dcv.append((d_max - d) * scale)  # eq. 10
+        return ns, flat, dcv
 
-    def _cleared(self, d: list[float], zq: complex, uc: ComplexArray) -> IntArray:
+    def _cleared(self, n: list[int], zq: complex, uc: ComplexArray) -> IntArray:
         """Storage flat indices of the cells sampled along each ray, half a cell apart, up to
-        one cell before its hit (samples t < d − cell; a cell may appear more than once).
+        one cell before its hit (its first ``n`` samples, t < d − cell; a cell may appear more
+        than once).
 
         ``uc``: the rays' directions in window cell units, as complex numbers.
         """
-        cs, ts = self._cell_m, self._ray_t_list
-        mask = self._prefix.take([bisect_left(ts, v - cs) for v in d], axis=0)  # (rays, samples)
-        pts = (zq + self._ray_r * uc[:, None])[mask]
+        mask = self._prefix.take(n, axis=0)  # (rays, samples)
+        pts = (zq + self._ray_r * uc.reshape(-1, 1))[mask]
         # all ≥ 0 inside the window: truncation = floor; (i, j) · (W, 1) = i·W + j
         flat: IntArray = pts.view(np.float64).astype(np.intp).reshape(-1, 2) @ self._flat_w
         return flat

@@ -280,29 +280,26 @@ class MoverTracker:
         if not t_s > self._last_t:  # out of time order: the memory tests each step's time
             self._ordered = False
         row = self._row() * n
-        o = self._o[row : row + n]  # the sensors on the rim: o = (x + iy) + R·û
-        np.multiply(self.robot_radius_m, u, out=o)
-        o += complex(x_m, y_m)
+        # the sensors on the rim, o = (x + iy) + R·û, in Python complex numbers: a real times a
+        # complex number (numpy makes the real one complex: the same products), then a sum
+        z, rad, ul = complex(x_m, y_m), self.robot_radius_m, u.tolist()
+        o = [rad * uk + z for uk in ul]
+        self._o[row : row + n] = o
         rl = ranges_m.tolist()
-        left = None if skip is None else skip.tolist()
         # how far each ray reached (left out: −inf, it never looked at anything; nothing within
-        # d_max: d_max), and the hits within reach_m of the rim, in one pass
-        reach: list[float] = []
-        idx: list[int] = []
-        lim, m = p.reach_m, self.max_range_m
-        for k, r in enumerate(rl):
-            if left is not None and left[k]:
-                reach.append(-math.inf)
-            elif math.isfinite(r):
-                reach.append(r)
-                if r <= lim:
-                    idx.append(k)
-            else:
-                reach.append(m)
+        # d_max, as every reading that is not finite), and the hits within reach_m of the rim
+        lim, m, inf = p.reach_m, self.max_range_m, math.inf
+        if skip is None:
+            reach = [r if -inf < r < inf else m for r in rl]
+            idx = [k for k, r in enumerate(rl) if -inf < r <= lim]
+        else:
+            pairs = list(zip(rl, skip.tolist(), strict=True))
+            reach = [-inf if e else (r if -inf < r < inf else m) for r, e in pairs]
+            idx = [k for k, (r, e) in enumerate(pairs) if -inf < r <= lim and not e]
         if idx or self._tracks:
             self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
             if idx:
-                self._hits(t_s, idx, rl, o.tolist(), u.tolist())
+                self._hits(t_s, idx, rl, o, ul)
             else:
                 self._associate(t_s, [], [])
         np.conjugate(u, out=self._uc[row : row + n])
