@@ -13,13 +13,14 @@ potential field's in the same run (the figure to compare across loaded machines)
 and scene, with the load average.  ``pfoa`` is the navigator (the default: the route stage on),
 ``pfoa-paper`` the paper's method, as in the soccer scenes and in paper mode.
 
-Stages:  .venv/bin/python benchmarks/bench_planner.py --stages [--repeats N] prints, per PFOA
-planner and scene, each stage's wall time per step (its median call × its calls per step, over
-the replays: medians, so that preemption on a loaded machine does not count), timed with
-``time.perf_counter_ns`` by wrapping each stage the step calls (which adds ≈ 1 µs per wrapped
-call; ``time.thread_time_ns`` itself costs ≈ 2 µs a call on a VM, too much to wrap a dozen
-stages with), and the rest: the median step before wrapping less those, the step's own code
-(the wrappers' own cost, ≈ 2–3 µs a call, falls outside both).
+Stages:  .venv/bin/python benchmarks/bench_planner.py --stages [--repeats N] [--wall] prints,
+per PFOA planner and scene, each stage's thread CPU time per step (its median call × its calls
+per step, over the replays: medians, so that preemption on a loaded machine does not count),
+timed with ``time.thread_time_ns`` (``--wall``: ``time.perf_counter_ns``) by wrapping each stage
+the step calls (``thread_time_ns`` costs ≈ 0.35 µs a call on the development VM, the wrapper
+≈ 1 µs more), the peer stage's methods apart (its ``track`` is the moving-obstacle tracker), and
+the rest: the median step before wrapping less those, the step's own code (the wrappers' own
+cost falls outside both).
 
 Compare:  .venv/bin/python benchmarks/bench_planner.py --repeats 3 --compare DIR [--compare DIR2]
 [--rounds N] runs this tree's benchmark and each other checkout's own ``bench_planner.py`` (with
@@ -189,16 +190,26 @@ def compare(trees: list[Path], rounds: int, repeats: int, aliases: dict[str, str
 
 
 class _Timed:
-    """A stage whose method calls append their wall time to ``acc[label]`` (ns)."""
+    """A stage whose method calls append their time to ``acc[label]`` (ns; ``clock``: thread
+    CPU time or wall time); ``per_method``: one label per method (``label: method``)."""
 
-    def __init__(self, inner: object, label: str, acc: dict[str, list[int]]) -> None:
+    def __init__(
+        self,
+        inner: object,
+        label: str,
+        acc: dict[str, list[int]],
+        clock: Callable[[], int] = time.thread_time_ns,
+        per_method: bool = False,
+    ) -> None:
         self._inner, self._label, self._acc = inner, label, acc
+        self._clock, self._per_method = clock, per_method
 
     def __getattr__(self, name: str) -> object:
         attr = getattr(self._inner, name)
         if not callable(attr):
             return attr
-        label, acc, clock = self._label, self._acc, time.perf_counter_ns
+        label = f"{self._label}: {name}" if self._per_method else self._label
+        acc, clock = self._acc, self._clock
 
         def timed(*a: object, **k: object) -> object:
             t0 = clock()
@@ -225,10 +236,13 @@ _STAGE_LABELS = {
     "command": "wheel command",
     "peers": "peer stage",
 }
+# stages whose methods are timed apart (the peer stage's tracker, `track`, is most of it)
+_PER_METHOD = {"peers"}
 
 
-def stages(repeats: int) -> None:
-    """Each stage's wall time per step (see the module docstring)."""
+def stages(repeats: int, wall: bool = False) -> None:
+    """Each stage's thread CPU time (``wall``: wall time) per step (see the module
+    docstring)."""
     import pfoa.planner as planner_module
 
     makers = {
@@ -241,27 +255,30 @@ def stages(repeats: int) -> None:
         for name, make in makers.items():
             planner = Planner(make())
             inputs = record(planner, scene)
-            bare = float(np.median(time_steps(planner, inputs, repeats)))  # before wrapping
+            clock = time.perf_counter_ns if wall else time.thread_time_ns
+            bare = float(np.median(time_steps(planner, inputs, repeats, clock)))  # unwrapped
             acc: dict[str, list[int]] = {}
             s = planner._s
             for attr, label in _STAGE_LABELS.items():
                 if getattr(s, attr, None) is not None:
-                    setattr(s, attr, _Timed(getattr(s, attr), label, acc))
+                    stage = _Timed(getattr(s, attr), label, acc, clock, attr in _PER_METHOD)
+                    setattr(s, attr, stage)
             s.repulsions = tuple(
-                _Timed(t, f"repulsion: {type(t).__name__}", acc)  # type: ignore[misc]
+                _Timed(t, f"repulsion: {type(t).__name__}", acc, clock)  # type: ignore[misc]
                 for t in s.repulsions
             )
-            timed_planner: Any = _Timed(planner, "diagnostics", acc)
+            timed_planner: Any = _Timed(planner, "diagnostics", acc, clock)
             planner._diagnostics = timed_planner._diagnostics
-            timed_module: Any = _Timed(planner_module, "input checks", acc)
+            timed_module: Any = _Timed(planner_module, "input checks", acc, clock)
             planner_module.validate_step = timed_module.validate_step
             try:
-                total = time_steps(planner, inputs, repeats)
+                total = time_steps(planner, inputs, repeats, clock)
             finally:
                 planner_module.validate_step = validate
             n = total.size
+            kind = "wall time" if wall else "thread CPU time"
             print(
-                f"{name} — {scene}: {n} steps, wall time per step: median {bare:.1f} µs "
+                f"{name} — {scene}: {n} steps, {kind} per step: median {bare:.1f} µs "
                 f"(wrapped: median {np.median(total):.1f} µs, mean {total.mean():.1f} µs)"
             )
             # per stage: the median call × calls per step (medians: robust to preemption)
@@ -293,9 +310,10 @@ def main() -> None:
         help="with --compare: this tree's planner NAME against the others' OTHER",
     )
     ap.add_argument("--stages", action="store_true", help="each stage's CPU time per step")
+    ap.add_argument("--wall", action="store_true", help="with --stages: wall time, not CPU")
     args = ap.parse_args()
     if args.stages:
-        stages(args.repeats)
+        stages(args.repeats, args.wall)
         return
     if args.compare:
         here = Path(__file__).resolve().parent.parent

@@ -135,10 +135,10 @@ def _moving_flags(
     r = h.reshape(-1, 1) - o.reshape(-1)  # hits × rays
     r *= u_conj.reshape(-1)
     near = np.abs(r.imag) <= params.lateral_m
-    hi, ri = near.nonzero()
+    pairs = near.reshape(-1).nonzero()[0]  # hit k · rays + ray j
     b = params.beyond_m
     reach = reach.reshape(-1)
-    if hi.shape[0] > _FEW_PAIRS:
+    if pairs.shape[0] > _FEW_PAIRS:
         s = r.real
         looked = near
         looked &= s > 0.0
@@ -149,8 +149,11 @@ def _moving_flags(
         passed &= looked
         return _pass_rule(looked.sum(axis=1).tolist(), passed.sum(axis=1).tolist(), params)
     looks, passes = [0] * n, [0] * n
-    for i, sk, e in zip(hi.tolist(), r.real[hi, ri].tolist(), reach[ri].tolist(), strict=True):
+    m = reach.shape[0]
+    sks = r.reshape(-1).take(pairs).real.tolist()
+    for f, sk, e in zip(pairs.tolist(), sks, reach.take(pairs % m).tolist(), strict=True):
         if sk > 0.0 and e >= sk - b:  # looked
+            i = f // m
             looks[i] += 1
             if e >= sk + b:  # passed
                 passes[i] += 1

@@ -308,16 +308,18 @@ class Planner:
         self._last_hist = weakref.ref(hist)
         self._hist = None  # the command's diagnostics hold it now (and the weak reference)
         ctx.histogram = _no_histogram
+        # positional (cheaper than keywords): cv_self, cv_risk, heading_error_rad, f_att,
+        # f_rep, f_total, mode, sector, histogram_source
         return Diagnostics(
-            cv_self=ctx.cv_self,
-            cv_risk=ctx.cv_risk,
-            heading_error_rad=ctx.e_theta_rad,
-            f_att=ctx.f_att_norm,
-            f_rep=f_rep,
-            f_total=f_total,
-            mode=mode,
-            sector=sector,
-            histogram_source=hist,
+            ctx.cv_self,
+            ctx.cv_risk,
+            ctx.e_theta_rad,
+            ctx.f_att_norm,
+            f_rep,
+            f_total,
+            mode,
+            sector,
+            hist,
         )
 
 

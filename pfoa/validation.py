@@ -77,15 +77,20 @@ def _fast_pose(pose: object) -> tuple[float, float, float] | None:
 def _fast_goal(goal: object) -> tuple[float, float] | None:
     """(x, y) when ``goal`` is a tuple of two or three finite Python floats, else None (then
     :func:`_goal` converts and checks it)."""
-    if type(goal) is tuple and 2 <= len(goal) <= 3:
-        gx, gy = goal[0], goal[1]
-        if (
-            type(gx) is float
-            and type(gy) is float
-            and all(type(v) is float for v in goal[2:])
-            and math.isfinite(sum(goal))
-        ):
-            return gx, gy
+    if type(goal) is tuple:
+        if len(goal) == 2:
+            gx, gy = goal
+            if type(gx) is float and type(gy) is float and math.isfinite(gx + gy):
+                return gx, gy
+        elif len(goal) == 3:
+            gx, gy, gyaw = goal
+            if (
+                type(gx) is float
+                and type(gy) is float
+                and type(gyaw) is float
+                and math.isfinite(gx + gy + gyaw)
+            ):
+                return gx, gy
     return None
 
 

@@ -438,3 +438,33 @@ def test_path_check_equals_the_band_test_over_every_cell(
     pl.grid.add_hits(hx, hy, np.full(12, 0.5))
     pl._s.histogram.gather(pl.grid)
     assert pl._s.path.blocked(x, y, dx, dy, dist) == _blocked_over_every_cell(pl, x, y, dx, dy)
+
+
+def test_diagnostics_fields_in_the_order_the_planner_passes_them() -> None:
+    """Planner._diagnostics builds Diagnostics positionally (cheaper than keywords): its fields
+    must stay in this order, and a step's record must carry the step's context values."""
+    from dataclasses import fields
+
+    from pfoa.command import Diagnostics
+
+    assert [f.name for f in fields(Diagnostics)] == [
+        "cv_self",
+        "cv_risk",
+        "heading_error_rad",
+        "f_att",
+        "f_rep",
+        "f_total",
+        "mode",
+        "sector",
+        "histogram_source",
+    ]
+    pl = Planner()
+    d = pl.step([0.4] + [math.inf] * 8, (1.0, 1.0, 0.0), (5.0, 2.0), 0.05).diagnostics
+    ctx = pl._ctx
+    assert (d.cv_self, d.cv_risk, d.heading_error_rad, d.f_att) == (
+        ctx.cv_self,
+        ctx.cv_risk,
+        ctx.e_theta_rad,
+        ctx.f_att_norm,
+    )
+    assert d.mode is pl.mode and d.histogram is not None
