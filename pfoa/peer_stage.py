@@ -55,6 +55,7 @@ class PeerStage:
         "_lag",
         "_masked",
         "_movers",
+        "_moving_now",
         "_occupied_cv",
         "_peers",
         "_sides",
@@ -102,6 +103,9 @@ class PeerStage:
             if params.movers.enabled
             else None
         )
+        # (t, _moving(t)) since the tracker's and the peers' last change (a step asks twice)
+        self._moving_now: tuple[float, tuple[tuple[float, float, float, float, float], ...]] | None
+        self._moving_now = None
 
     @property
     def sides(self) -> dict[str, int]:
@@ -112,6 +116,7 @@ class PeerStage:
         """Forget the committed sides and the moving obstacles."""
         self._sides = {}
         self._still = {}
+        self._moving_now = None
         if self._movers is not None:
             self._movers.reset()
 
@@ -127,6 +132,7 @@ class PeerStage:
         """The step's readings (``u``: the field-frame ray directions, complex) to the
         moving-obstacle tracker (those ending on a peer left out); nothing when it is off."""
         if self._movers is not None:
+            self._moving_now = None
             self._movers.update(t_s, ranges_m, x_m, y_m, u, explained)
 
     @property
@@ -138,6 +144,7 @@ class PeerStage:
         """Start a step at ``t_s``: keep the usable peers (in the given order)."""
         if not peers and not self._peers:  # none now, none before: nothing to rebuild
             return self._peers
+        self._moving_now = None  # _moving leaves out what is near a peer
         params = self.params
         kept, discs = [], []
         for p in peers:  # one pass: the usable ones and their discs now (Peer.x_now_m, y_now_m)
@@ -272,15 +279,22 @@ class PeerStage:
     def _moving(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
         """The moving IR obstacles now (:meth:`pfoa.movers.MoverTracker.discs`), less those
         within a peer's radius + the tracker's gate of a peer: what moves there is the peer
-        (its hits beyond the mask, a pose estimate a little off)."""
+        (its hits beyond the mask, a pose estimate a little off).  Computed once for a time
+        while neither the tracker nor the peers change (the stopping cap and the velocity
+        layer both ask within a step)."""
         if self._movers is None:
             return ()
+        now = self._moving_now
+        if now is not None and now[0] == t_s:
+            return now[1]
         gate = self.params.movers.gate_m
-        return tuple(
+        out = tuple(
             m
             for m in self._movers.discs(t_s)
             if all(math.hypot(m[0] - qx, m[1] - qy) > qr + gate for qx, qy, _, _, qr in self._discs)
         )
+        self._moving_now = (t_s, out)
+        return out
 
     def moving_within(self, x_m: float, y_m: float, t_s: float, reach_m: float) -> bool:
         """Whether a peer or a moving IR obstacle (:meth:`_moving`) is within ``reach_m`` of the

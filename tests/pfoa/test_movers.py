@@ -544,3 +544,42 @@ def test_the_memory_holds_the_recent_steps_of_the_ring(seed: int, back: float, e
         o = complex(float(x), float(y)) + 0.2 * u
         reach = np.where(np.isfinite(ranges), ranges, 2.0)
         kept.append((t, list(zip(o.tolist(), u.conj().tolist(), reach.tolist(), strict=True))))
+
+
+def test_the_peer_stage_asks_the_tracker_once_a_step_with_the_plain_answer() -> None:
+    """PeerStage._moving keeps its answer for a time until the tracker or the peers change (the
+    stopping cap and the velocity layer both ask within a step): every answer equals the
+    tracker's discs filtered by the peers as written out, before and after a peer comes near
+    the tracked disc and leaves again."""
+    from pfoa.peer_stage import PeerStage
+    from pfoa.peers import Peer, PeerParams
+
+    pp = PeerParams()
+    stage = PeerStage(pp, 0.2, 0.6)
+    ux, uy = _rays()
+    gate = pp.movers.gate_m
+    seen = 0
+    for k in range(40):
+        t = 0.05 * (k + 1)
+        cx = 2.0 - 0.3 * t
+        peers = [Peer(cx, 0.1, 0.0, 0.0, 0.2, 0.0, "b2")] if 20 <= k < 30 else []
+        stage.begin(peers, t)
+        stage.track(t, _disc_ranges(0.0, 0.0, ux, uy, cx, 0.0, 0.2), 0.0, 0.0, ux + 1j * uy, None)
+        assert stage._movers is not None
+        want = tuple(
+            m
+            for m in stage._movers.discs(t)
+            if all(math.hypot(m[0] - d[0], m[1] - d[1]) > d[4] + gate for d in stage._discs)
+        )
+        assert stage._moving(t) == want and stage._moving(t) == want
+        assert stage._moving(t + 0.01) == tuple(
+            m
+            for m in stage._movers.discs(t + 0.01)
+            if all(math.hypot(m[0] - d[0], m[1] - d[1]) > d[4] + gate for d in stage._discs)
+        )
+        seen += bool(want)
+        if 20 <= k < 30:
+            assert not want  # the peer explains what moves there
+    assert seen >= 10
+    stage.reset()
+    assert stage._moving(2.0) == ()
