@@ -254,7 +254,7 @@ class PeerStage:
         dist = np.hypot(dx, dy)
         gap = dist - self.radius_m - 0.5 * cs
         near = gap < self.params.orca.obstacle_reach_m
-        if not near.any():
+        if not np.count_nonzero(near):
             return []
         dx, dy, dist, gap = dx[near], dy[near], dist[near], gap[near]
         b = np.floor((np.arctan2(dy, dx) + math.pi) / (2.0 * math.pi) * bins).astype(np.intp)

@@ -259,7 +259,7 @@ class Planner:
             explained = s.peers.explained_rays(ranges, x, y, u.real, u.imag)
             s.mapper.update(ranges, x, y, u, dt, t, explained)
             s.peers.forget(s.grid)
-            if explained is not None and explained.any():
+            if explained is not None and np.count_nonzero(explained):
                 seen = np.where(explained, math.inf, ranges)
         else:
             explained = None

@@ -424,7 +424,7 @@ class RouteLayer:
         cs = grid.cell_size_m
         n = min(math.ceil(self.params.forget_radius_m / cs), h - 1)
         near = occ[a + h - n : a + h + n + 1, b + h - n : b + h + n + 1]
-        if not near.any():
+        if not np.count_nonzero(near):
             return  # nothing remembered near: nothing to forget
         gone = near & (grid.cv[h - n : h + n + 1, h - n : h + n + 1] < thr)
         gone &= self._forget_disc(n, cs)
@@ -463,7 +463,7 @@ class RouteLayer:
             self._full_check = False
             di, dj = self._route_origin[0] - mem.oi, self._route_origin[1] - mem.oj
             now = mem.infl[ii[k0:] + di, jj[k0:] + dj]
-            return bool((now > self._route_counts[k0:]).any())
+            return bool(np.count_nonzero(now > self._route_counts[k0:]))
         at = self._route_at
         for ci, cj in self._new_cells:
             for di, dj in mem.infl_offsets:
@@ -677,7 +677,12 @@ class RouteLayer:
             ia, ja = floor((x + skip * ux) / cs) - oi, floor((y + skip * uy) / cs) - oj
             ib, jb = floor((x + t * ux) / cs) - oi, floor((y + t * uy) / cs) - oj
             i0, j0 = min(ia, ib), min(ja, jb)
-            if i0 >= 0 and j0 >= 0 and not box[i0 : max(ia, ib) + 1, j0 : max(ja, jb) + 1].any():
+            # (np.count_nonzero: ndarray.any's answer at a third of its cost on small slices)
+            if (
+                i0 >= 0
+                and j0 >= 0
+                and not np.count_nonzero(box[i0 : max(ia, ib) + 1, j0 : max(ja, jb) + 1])
+            ):
                 return q
             for k in range(n):
                 t = skip + k * step

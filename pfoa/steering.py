@@ -86,7 +86,7 @@ def choose_valley(
     n = h_smooth.shape[0]
     free = free_sectors(h_smooth, threshold, half_width)
     sectors = np.arange(n, dtype=np.float64)
-    if not free.any():
+    if not np.count_nonzero(free):
         cost = circular_distance(sectors, goal_sector, n)
         return int(np.argmin(h_smooth + 1e-9 * cost)), side, False
     if side == 0:
