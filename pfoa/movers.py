@@ -132,12 +132,12 @@ def _moving_flags(
     n = h.shape[0]
     if not (n and o.size):
         return _pass_rule([0] * n, [0] * n, params)
-    r = h.reshape(-1, 1) - o.reshape(-1)  # hits × rays
+    reach = reach.reshape(-1)
+    r = np.subtract.outer(h, o.reshape(-1))  # hits × rays
     r *= u_conj.reshape(-1)
     near = np.abs(r.imag) <= params.lateral_m
     pairs = near.reshape(-1).nonzero()[0]  # hit k · rays + ray j
     b = params.beyond_m
-    reach = reach.reshape(-1)
     if pairs.shape[0] > _FEW_PAIRS:
         s = r.real
         looked = near
