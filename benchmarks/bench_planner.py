@@ -22,6 +22,11 @@ the step calls (``thread_time_ns`` costs ≈ 0.35 µs a call on the development 
 the rest: the median step before wrapping less those, the step's own code (the wrappers' own
 cost falls outside both).
 
+Digest:  .venv/bin/python benchmarks/bench_planner.py --digest 700 prints a SHA-256 of every
+command, its diagnostics, the grid, the tracker's discs and the route's progress over 700
+closed-loop sandbox steps of each PFOA planner on each scene: a change meant to keep the outputs
+bit for bit keeps it (run it before and after, or with ``PYTHONPATH`` to another checkout).
+
 Compare:  .venv/bin/python benchmarks/bench_planner.py --repeats 3 --compare DIR [--compare DIR2]
 [--rounds N] runs this tree's benchmark and each other checkout's own ``bench_planner.py`` (with
 ``PYTHONPATH=DIR``, and DIR/.venv/bin/python when there is one) in fresh processes, one after
@@ -289,6 +294,50 @@ def stages(repeats: int, wall: bool = False) -> None:
             print(f"  {'the rest: the step itself':<40} {rest:>7.1f} µs")
 
 
+def digest(steps: int) -> None:
+    """A SHA-256 of what the PFOA planners do over ``steps`` closed-loop sandbox steps on each
+    scene (the multi-wall goal moved half way): every command, its diagnostics (h' every third
+    step), the grid's certainty and stamps, the moving-obstacle tracker's discs and the route's
+    progress — equal before and after a change that keeps the outputs bit for bit."""
+    import hashlib
+    import struct
+
+    makers: dict[str, Callable[[], PFOAParams]] = {
+        "pfoa (the navigator)": PFOAParams.navigator,
+        "pfoa-paper": PFOAParams,
+        "pfoa-paper (paper mode)": PFOAParams.paper_mode,
+    }
+    total = hashlib.sha256()
+    for name, make in makers.items():
+        for scene, (world, start, goal) in SCENES.items():
+            planner = Planner(make())
+            sim = KinematicWorld(world, planner.robot, start)
+            h = hashlib.sha256()
+            for k in range(steps):
+                g = goal if k < steps // 2 or scene == "u-trap" else (goal[0] - 3.0, goal[1] - 1.0)
+                cmd = planner.step(sim.ranges().tolist(), sim.pose, g, 0.05)
+                d = cmd.diagnostics
+                h.update(struct.pack("7d", cmd.vx, cmd.vy, cmd.omega, *cmd.wheel_speeds, d.cv_self))
+                fields = (d.cv_risk, d.heading_error_rad, d.f_att, d.f_rep, d.f_total, d.mode)
+                h.update(repr((*fields, d.sector)).encode())
+                if k % 3 == 0:
+                    hist = d.histogram
+                    assert hist is not None
+                    h.update(hist.tobytes())
+                h.update(planner.grid.cv.tobytes())
+                h.update(planner.grid.stamp.tobytes())
+                stage = planner._s.peers
+                if stage is not None and stage._movers is not None:
+                    h.update(repr(stage._movers.discs(planner.time_s)).encode())
+                route = planner.route
+                if route is not None:
+                    h.update(repr((route.progress_m, route.plan_count, route.route_count)).encode())
+                sim.step(cmd.wheel_speeds, 0.05)
+            print(f"{name:<30} {scene:<11} {h.hexdigest()[:16]}", flush=True)
+            total.update(h.digest())
+    print(f"{'all':<42} {total.hexdigest()[:16]}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="replays of each recorded run")
@@ -311,7 +360,17 @@ def main() -> None:
     )
     ap.add_argument("--stages", action="store_true", help="each stage's CPU time per step")
     ap.add_argument("--wall", action="store_true", help="with --stages: wall time, not CPU")
+    ap.add_argument(
+        "--digest",
+        type=int,
+        default=0,
+        metavar="STEPS",
+        help="print a hash of the planners' outputs over STEPS closed-loop steps a scene",
+    )
     args = ap.parse_args()
+    if args.digest:
+        digest(args.digest)
+        return
     if args.stages:
         stages(args.repeats, args.wall)
         return
