@@ -82,15 +82,10 @@ def _fast_goal(goal: object) -> tuple[float, float] | None:
             gx, gy = goal
             if type(gx) is float and type(gy) is float and math.isfinite(gx + gy):
                 return gx, gy
-        elif len(goal) == 3:
-            gx, gy, gyaw = goal
-            if (
-                type(gx) is float
-                and type(gy) is float
-                and type(gyaw) is float
-                and math.isfinite(gx + gy + gyaw)
-            ):
-                return gx, gy
+        elif len(goal) == 3:  # (x, y, yaw): checked as a pose
+            pose = _fast_pose(goal)
+            if pose is not None:
+                return pose[0], pose[1]
     return None
 
 

@@ -468,3 +468,17 @@ def test_diagnostics_fields_in_the_order_the_planner_passes_them() -> None:
         ctx.f_att_norm,
     )
     assert d.mode is pl.mode and d.histogram is not None
+
+
+def test_the_goals_fast_check_equals_the_plain_one() -> None:
+    """validate_step's fast goal check (tuples of floats) gives what the converting check
+    gives, and leaves every problem to it: (x, y) and (x, y, yaw), ints, NaN, inf, wrong
+    lengths."""
+    from pfoa.validation import _goal, validate_step
+
+    r = [INF] * 9
+    for goal in [(1.0, 2.0), (1.0, 2.0, 0.5), (1, 2), (1.0, 2.0, 3), [1.0, 2.0], (-0.0, 5e300)]:
+        assert validate_step(r, (0.0, 0.0, 0.0), goal, 0.05, 9)[2] == _goal(goal)
+    for bad in [(1.0, math.nan), (1.0, 2.0, math.inf), (1.0,), (1.0, 2.0, 3.0, 4.0), (INF, 0.0)]:
+        with pytest.raises(ValueError, match="goal"):
+            validate_step(r, (0.0, 0.0, 0.0), bad, 0.05, 9)
