@@ -66,10 +66,6 @@ class MoverParams(ParamGroup):
     - ``responsibility``: the robot's share of the avoidance (1: the obstacle does not avoid).
     - ``margin_m``, ``horizon_s``: the velocity layer's margin added to the radii and its time
       horizon against a moving obstacle (:func:`pfoa.orca.orca_half_plane`).
-    - ``other_leg``: when the velocity layer's half-planes leave nothing, a moving obstacle's may
-      be taken on the other leg of its velocity obstacle (the robot leaves by the side away
-      from a wall; :func:`pfoa.orca.orca_velocity`); off: ORCA's nearest leg, and the least
-      violation when nothing is left.
     """
 
     enabled: bool = param(True, "switch")
@@ -89,7 +85,6 @@ class MoverParams(ParamGroup):
     responsibility: float = param(1.0, "share")
     margin_m: float = param(0.10, "non_negative")
     horizon_s: float = param(1.0, "positive")
-    other_leg: bool = param(True, "switch")
 
 
 def moving_hits(

@@ -170,7 +170,6 @@ def orca_half_plane(
     self_vx: float = 0.0,
     self_vy: float = 0.0,
     responsibility: float = 0.5,
-    leg: int = 0,
 ) -> HalfPlane:
     """The robot's ORCA half-plane for one peer.
 
@@ -184,9 +183,6 @@ def orca_half_plane(
       direction is d = (p_x ℓ − p_y R, p_x R + p_y ℓ)/|p|² (left) or
       −(p_x ℓ + p_y R, −p_x R + p_y ℓ)/|p|² (right), and u = (v·d)d − v.
     - Overlapping (|p| ≤ R): the cut-off of one step: w = v − p/dt, u = (R/dt − |w|)·ŵ.
-
-    ``leg``: 0 — the boundary nearest to v, as above (ORCA's choice); +1 / −1 — the left /
-    right leg whatever v (apart only; :func:`orca_velocity`'s other leg of a mover).
     """
     dist_sq = px * px + py * py
     r_sq = contact_m * contact_m
@@ -195,10 +191,10 @@ def orca_half_plane(
         wx, wy = vx - inv_t * px, vy - inv_t * py
         w_sq = wx * wx + wy * wy
         dot = wx * px + wy * py
-        if not leg and dot < 0.0 and dot * dot > r_sq * w_sq:
+        if dot < 0.0 and dot * dot > r_sq * w_sq:
             return _cutoff(wx, wy, contact_m * inv_t, self_vx, self_vy, responsibility)
         ell = math.sqrt(dist_sq - r_sq)
-        if leg > 0 or (not leg and _det(px, py, wx, wy) > 0.0):
+        if _det(px, py, wx, wy) > 0.0:
             dx = (px * ell - py * contact_m) / dist_sq
             dy = (px * contact_m + py * ell) / dist_sq
         else:
@@ -423,11 +419,9 @@ def _mover_half_planes(
     layer: tuple[float, float, float],
     range_m: float,
     dt_s: float,
-    leg: int = 0,
 ) -> list[HalfPlane]:
     """One :func:`orca_half_plane` per mover within ``range_m`` (surface to surface), with
-    ``layer`` = (responsibility — 1: the robot takes the whole avoidance —, margin m, horizon s);
-    ``leg``: its boundary (0: ORCA's nearest; ±1: that leg, and the nearest when overlapping)."""
+    ``layer`` = (responsibility — 1: the robot takes the whole avoidance —, margin m, horizon s)."""
     rho, margin_m, tau_s = layer
     out = []
     for qx, qy, qvx, qvy, qr in movers:
@@ -447,44 +441,9 @@ def _mover_half_planes(
                 self_vx=vx_mps,
                 self_vy=vy_mps,
                 responsibility=rho,
-                leg=leg,
             )
         )
     return out
-
-
-def _other_leg(
-    lines: list[HalfPlane],
-    hard: int,
-    legs: tuple[list[HalfPlane], list[HalfPlane]],
-    pref_vx: float,
-    pref_vy: float,
-    max_speed_mps: float,
-) -> tuple[float, float] | None:
-    """When the half-planes leave nothing: the velocity nearest to v_pref that meets them all
-    with one mover's half-plane taken on a leg of its velocity obstacle other than ORCA's
-    nearest (``legs``: every mover's left and right one, in the order of the movers, the last
-    ``len(legs[0])`` of ``lines``), or None when no such choice leaves anything either.
-
-    ORCA's half-plane is one convex piece of the velocity obstacle's complement, the one next
-    to the current relative velocity; against an obstacle that does not reciprocate (the robot
-    takes the whole avoidance) the robot may as well leave by the other side — a mover driving
-    it into a wall: the piece beside the wall is empty, the one away from it is not.  Peers
-    keep ORCA's choice (both robots of a pair choose alike)."""
-    n = len(legs[0])
-    first = len(lines) - n
-    best: tuple[float, float] | None = None
-    best_d = math.inf
-    for k in range(n):
-        for alt in (legs[0][k], legs[1][k]):
-            if alt == lines[first + k]:
-                continue
-            trial = [*lines[: first + k], alt, *lines[first + k + 1 :]]
-            vx, vy, ok = solve(trial, pref_vx, pref_vy, max_speed_mps, hard=hard)
-            d = math.hypot(vx - pref_vx, vy - pref_vy)
-            if ok and d < best_d:
-                best, best_d = (vx, vy), d
-    return best
 
 
 def orca_velocity(
@@ -503,7 +462,6 @@ def orca_velocity(
     obstacles: Sequence[tuple[float, float, float]] = (),
     movers: Sequence[tuple[float, float, float, float, float]] = (),
     mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
-    other_leg: bool = False,
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -514,9 +472,7 @@ def orca_velocity(
     not a peer, (û_x, û_y, gap from the rim in m); with a peer in range each one nearer than
     ``obstacle_reach_m`` is a hard :func:`obstacle_half_plane` (the layer steers round the
     peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
-    each, no side (:func:`_mover_half_planes`, ``mover_layer``); ``other_leg``: when the
-    half-planes leave nothing, a mover's may be taken on its other leg first
-    (:func:`_other_leg`)."""
+    each, no side (:func:`_mover_half_planes`, ``mover_layer``)."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
     for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
@@ -569,12 +525,4 @@ def orca_velocity(
             pref_vx, pref_vy = pref_vx * max_speed_mps / n, pref_vy * max_speed_mps / n
         return pref_vx, pref_vy, True, tuple(out_sides)
     vx, vy, ok = solve(lines, pref_vx, pref_vy, max_speed_mps, hard=len(hard))
-    if not ok and other_leg and moving:
-        legs = (
-            _mover_half_planes(*v_self, movers, mover_layer, far, dt_s, leg=1),
-            _mover_half_planes(*v_self, movers, mover_layer, far, dt_s, leg=-1),
-        )
-        got = _other_leg(lines, len(hard), legs, pref_vx, pref_vy, max_speed_mps)
-        if got is not None:
-            vx, vy, ok = got[0], got[1], True
     return vx, vy, ok, tuple(out_sides)

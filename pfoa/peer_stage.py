@@ -342,7 +342,6 @@ class PeerStage:
             seen,
             movers,
             (mp.responsibility, mp.margin_m, mp.horizon_s),
-            mp.other_leg,
         )
         self._sides = (
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}

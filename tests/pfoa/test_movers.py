@@ -148,38 +148,6 @@ def test_the_layer_backs_off_a_mover_by_hand() -> None:
     assert vx == pytest.approx(-0.05)
 
 
-def test_a_mover_driving_the_robot_into_a_wall_is_left_by_the_other_leg_by_hand() -> None:
-    """Robot at the origin moving at (−0.3, 0), wanting (−0.3, 0); a wall 0.10 m below its
-    rim (hard: v'·(0, −1) ≤ (0.10 − 0.05)/0.5, i.e. v'_y ≥ −0.1); a mover at p = (−0.1, 0.6)
-    coming down at 0.5 m/s.  R = 0.5, |p|² = 0.37, ℓ = √0.12, v = (−0.3, 0.5).
-
-    ORCA's leg (nearest to v, det(p, v − p) > 0): the left one, d = (pₓℓ − p_yR, pₓR +
-    p_yℓ)/|p|² = (−0.904435, 0.426611), u = (v·d)d − v = (−0.138322, −0.293247): admissible
-    0.426611·v'ₓ + 0.904435·v'_y ≤ −0.452215, with v'_y ≥ −0.1 only for v'ₓ ≤ −0.848 —
-    nothing within 0.6 m/s: the least violation, (−0.59, −0.1), runs along under the mover.
-    The right leg: d = −(pₓℓ + p_yR, −pₓR + p_yℓ)/|p|² = (−0.717186, −0.696881), u =
-    (0.395590, −0.407117): admissible 0.696881·v'ₓ − 0.717186·v'_y ≥ 0.358594; nearest to
-    v_pref with v'_y ≥ −0.1: v'ₓ = (0.358594 − 0.0717186)/0.696881 = 0.411657.  Relative
-    motion then (0.411657, 0.4): the closest approach is R exactly (on the leg)."""
-    wall = [(0.0, -1.0, 0.10)]
-    mover = [(-0.1, 0.6, 0.0, -0.5, 0.2)]
-    o = OrcaParams()
-    vx, vy, ok, _ = orca_velocity(
-        0.0, 0.0, -0.3, 0.0, 0.2, -0.3, 0.0, (), o, 0.6, 0.05, None, wall, mover, other_leg=True
-    )
-    assert ok
-    assert vx == pytest.approx(0.411657, abs=1e-5) and vy == pytest.approx(-0.1, abs=1e-9)
-    rx, ry = vx - 0.0, vy + 0.5  # relative to the mover
-    t = (-0.1 * rx + 0.6 * ry) / (rx * rx + ry * ry)
-    assert math.hypot(-0.1 - rx * t, 0.6 - ry * t) == pytest.approx(0.5, abs=1e-5)
-    vx, vy, ok, _ = orca_velocity(
-        0.0, 0.0, -0.3, 0.0, 0.2, -0.3, 0.0, (), o, 0.6, 0.05, None, wall, mover, other_leg=False
-    )
-    assert not ok
-    assert vx < -0.5 and vy == pytest.approx(-0.1, abs=1e-9)
-    assert MoverParams().other_leg  # on by default
-
-
 def _closed_loop(params: PFOAParams) -> float:
     """The robot heads for (4, 0) from the origin; a disc drives from (2.5, 0) at it at
     0.45 m/s (it never avoids).  The rays are cast against the disc by hand, the robot flies its
