@@ -259,7 +259,7 @@ class Planner:
             explained = s.peers.explained_rays(ranges, x, y, u.real, u.imag)
             s.mapper.update(ranges, x, y, u, dt, t, explained)
             s.peers.forget(s.grid)
-            if explained is not None and explained.any():
+            if explained is not None and np.count_nonzero(explained):
                 seen = np.where(explained, math.inf, ranges)
         else:
             explained = None
@@ -308,16 +308,18 @@ class Planner:
         self._last_hist = weakref.ref(hist)
         self._hist = None  # the command's diagnostics hold it now (and the weak reference)
         ctx.histogram = _no_histogram
+        # positional (cheaper than keywords): cv_self, cv_risk, heading_error_rad, f_att,
+        # f_rep, f_total, mode, sector, histogram_source
         return Diagnostics(
-            cv_self=ctx.cv_self,
-            cv_risk=ctx.cv_risk,
-            heading_error_rad=ctx.e_theta_rad,
-            f_att=ctx.f_att_norm,
-            f_rep=f_rep,
-            f_total=f_total,
-            mode=mode,
-            sector=sector,
-            histogram_source=hist,
+            ctx.cv_self,
+            ctx.cv_risk,
+            ctx.e_theta_rad,
+            ctx.f_att_norm,
+            f_rep,
+            f_total,
+            mode,
+            sector,
+            hist,
         )
 
 
