@@ -73,6 +73,9 @@ class OrcaParams(ParamGroup):
     - ``symmetry_band_m``: the keep-right rule applies while the wanted relative motion passes
       the peer's centre by less than this on the left.
     - ``range_m``: peers whose surface is farther than this are left out.
+    - ``yield_mps``: a robot committed to the left gives it up for keep right when the peer
+      moves across the line of centres its own way faster than this (the two decided
+      differently: :func:`encounter_side`; a very large value: never).
     - ``keep_right``: the tie-break of symmetric encounters (:func:`encounter_side`); off:
       plain ORCA, each leg chosen by where the current relative velocity lies.
     - ``turn_ratio``: the tie-break turns the preferred velocity toward the committed side by
@@ -94,6 +97,7 @@ class OrcaParams(ParamGroup):
     margin_m: float = param(0.10, "non_negative")
     symmetry_band_m: float = param(0.10, "non_negative")
     range_m: float = param(3.0, "positive")
+    yield_mps: float = param(0.05, "positive")
     keep_right: bool = param(True, "switch")
     keep_lane: bool = param(True, "switch")
     turn_ratio: float = param(1.0, "non_negative")
@@ -132,6 +136,8 @@ def encounter_side(
     horizon_s: float,
     band_m: float,
     committed: int = 0,
+    peer_v: tuple[float, float] = (0.0, 0.0),
+    yield_mps: float = math.inf,
 ) -> int:
     """The leg of the velocity obstacle the robot passes the peer by: +1 the right one (keep
     right), −1 the left one, 0 none decided (ORCA's own choice).
@@ -143,9 +149,23 @@ def encounter_side(
     horizon: keep right (+1) unless w passes the peer's centre by more than ``band_m`` on the
     left (det(p, w)/|w| > band: −1).  For the peer, p, w and v all change sign and det(p, w)
     does not: both decide the same side, each of its own motion.
+
+    *Disagreement.*  Each robot decides from its own estimates (its preferred velocity, the
+    peer's published pose), and far from the peer the miss distance of w is mostly their
+    noise: one may take the left (−1) while the other keeps right.  Then both step the same
+    way across the line of centres and stay face to face.  What the peer does shows it: with
+    n̂ = (p̂_y, −p̂_x) (the robot's right of the line of centres), a peer that keeps the same
+    side moves along −side·n̂, one that took the other along +side·n̂.  A robot committed to
+    the left whose peer (velocity ``peer_v``) moves along its own sidestep faster than
+    ``yield_mps`` — −(v_peer·n̂) > yield — takes the default, keep right (+1); one that keeps
+    right keeps it.  So the two agree within a step of seeing it, always on the default.
     """
     if wx * px + wy * py <= 0.0 and vx * px + vy * py <= 0.0:
         return 0
+    if committed == -1:
+        n = math.hypot(px, py)
+        lateral = (peer_v[0] * py - peer_v[1] * px) / n if n > _EPS else 0.0  # v_peer·n̂
+        return 1 if -lateral > yield_mps else -1
     if committed:
         return committed
     ww = math.hypot(wx, wy)
@@ -487,7 +507,19 @@ def orca_velocity(
             known = sides[k] if sides is not None else 0
             w = (pref_vx - qvx, pref_vy - qvy)
             band = params.symmetry_band_m
-            side = encounter_side(px, py, *w, rvx, rvy, contact, params.horizon_s, band, known)
+            side = encounter_side(
+                px,
+                py,
+                *w,
+                rvx,
+                rvy,
+                contact,
+                params.horizon_s,
+                band,
+                known,
+                (qvx, qvy),
+                params.yield_mps,
+            )
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
     pref_vx, pref_vy = _shape_preference(

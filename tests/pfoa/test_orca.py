@@ -87,6 +87,36 @@ def test_encounter_side_by_hand() -> None:
     assert encounter_side(2.0, 0.0, 1.0, 0.35, 1.0, 0.0, 0.5, 1.0, 0.1, committed=-1) == -1
 
 
+def test_a_robot_committed_left_yields_when_its_peer_steps_the_same_way_by_hand() -> None:
+    """Peer at p = (2, 0): n̂ = (p̂_y, −p̂_x) = (0, −1) (the robot's right).  Committed left
+    (−1), the robot steps along −n̂ = +y.  A peer moving (−0.6, 0.06) steps +y too: v_peer·n̂ =
+    −0.06, −(−0.06) > 0.05: it kept right, the robot takes keep right (+1).  At 0.04 m/s across,
+    or stepping −y (it took the left too), the robot keeps the left.  Committed right, the robot
+    keeps it whatever the peer does; without a yield speed (the default ∞) nothing changes."""
+    a = (2.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.5, 1.0, 0.1)
+    assert encounter_side(*a, committed=-1, peer_v=(-0.6, 0.06), yield_mps=0.05) == 1
+    assert encounter_side(*a, committed=-1, peer_v=(-0.6, 0.04), yield_mps=0.05) == -1
+    assert encounter_side(*a, committed=-1, peer_v=(-0.6, -0.3), yield_mps=0.05) == -1
+    assert encounter_side(*a, committed=1, peer_v=(-0.6, -0.3), yield_mps=0.05) == 1
+    assert encounter_side(*a, committed=-1, peer_v=(-0.6, 0.3)) == -1
+    # the encounter over (neither w nor v approaches): no side, yielding or not
+    gone = (2.0, 0.0, -1.0, 0.0, -1.0, 0.0, 0.5, 1.0, 0.1)
+    assert encounter_side(*gone, committed=-1, peer_v=(-0.6, 0.3), yield_mps=0.05) == 0
+
+
+def test_two_robots_that_decided_differently_agree_on_keep_right() -> None:
+    """A at the origin committed left, B at (2, 0) committed right; both step +y (A to its
+    left, B to its right), as each one's velocity layer asks.  A sees B step its way: it takes
+    keep right; B keeps right.  After that both sidesteps are opposite (A −y, B +y)."""
+    va, vb = (0.5, 0.2), (-0.5, 0.2)
+    rv = (va[0] - vb[0], va[1] - vb[1])
+    kw = {"yield_mps": 0.05}
+    side_a = encounter_side(2.0, 0.0, *rv, *rv, 0.5, 1.0, 0.1, committed=-1, peer_v=vb, **kw)
+    neg = (-rv[0], -rv[1])
+    side_b = encounter_side(-2.0, 0.0, *neg, *neg, 0.5, 1.0, 0.1, committed=1, peer_v=va, **kw)
+    assert side_a == side_b == 1
+
+
 def test_keep_lane_by_hand() -> None:
     """Peer at (1, 0), keep right: ŝ = (0, −1); (0.5, 0.3) loses its +y part, (0.5, −0.3)
     keeps everything; no side: unchanged."""
