@@ -306,6 +306,7 @@ class PFOAParams:
             "steering.valley": False,
             "motion.velocity_smoothing_s": 0.0,
             "motion.stopping_cap": True,
+            "route.contact_guard": True,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)

@@ -96,6 +96,11 @@ class RouteParams(ParamGroup):
     forget_period_s: float = param(0.25, "non_negative")
     # the field-cell memory grows by this beyond what it must hold
     memory_margin_cells: int = param(32, "positive_count")
+    # the contact guard: the command's speed toward every cell ever seen occupied (forgotten
+    # or not) within reach is no more than the wheels can stop from before the body comes
+    # within guard_margin_m of its centre (:meth:`RouteLayer.guard`); False: no guard
+    contact_guard: bool = param(False, "switch")
+    guard_margin_m: float = param(0.05, "non_negative")
 
 
 def _disc(radius_cells: float, half: int) -> CountArray:
@@ -127,6 +132,7 @@ class _Memory:
     __slots__ = (
         "asked",
         "body",
+        "ever",
         "infl",
         "infl_offsets",
         "k_body",
@@ -161,6 +167,7 @@ class _Memory:
         self.margin = margin
         self.oi = self.oj = 0
         self.occ: BoolArray = np.zeros((0, 0), dtype=bool)  # seen occupied (memory)
+        self.ever: BoolArray = np.zeros((0, 0), dtype=bool)  # ever seen occupied (never cleared)
         self.infl: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within inflation
         self.body: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within the radius
         self.prox: FloatArray = np.zeros((0, 0))  # proximity to occupied cells (weighted)
@@ -185,7 +192,7 @@ class _Memory:
         ni, nj = i0 - m, j0 - m
         shape = (i1 - i0 + 2 * m, j1 - j0 + 2 * m)
         a, b = self.oi - ni, self.oj - nj
-        for name in ("occ", "infl", "body", "prox"):
+        for name in ("occ", "ever", "infl", "body", "prox"):
             old = getattr(self, name)
             new = np.zeros(shape, dtype=old.dtype)
             new[a : a + nx, b : b + ny] = old
@@ -353,6 +360,54 @@ class RouteLayer:
             return gx, gy
         return self._lookahead(mem, grid.cell_size_m, x, y)
 
+    def guard(
+        self, x: float, y: float, vx: float, vy: float, accel_mps2: float, dt_s: float
+    ) -> tuple[float, float]:
+        """The command (vx, vy) with its speed toward each cell ever seen occupied capped at
+        the stopping speed to that cell: with c the cell's centre, n̂ = (c − p)/|c − p| and
+        Δ = |c − p| − R − ``guard_margin_m`` (R the robot's radius),
+
+            v·n̂ ≤ s(Δ),  s·dt + s²/(2a) = max(Δ, 0)         (:func:`pfoa.stopping.stopping_speed`)
+
+        — one tick at s, then braking at the drive's acceleration a, and the body stops short
+        of the cell.  Each violated constraint takes away only the speed along its n̂ (the
+        command slides past the cell), cells nearest first.  The cells are the memory's ever
+        seen occupied: the memory forgets a thin wall's end that rays passing just beyond it
+        show free (the window's ray clearing), while the body has still to pass it; the rays
+        repel only from what they read.  Reach: the cells closer than the distance a stop from
+        full speed needs."""
+        mem = self._mem
+        cs = self._cell_m
+        if mem is None or cs is None or not mem.ever.size or (vx == 0.0 and vy == 0.0):
+            return vx, vy
+        r = self.robot_radius_m + self.params.guard_margin_m
+        speed = math.hypot(vx, vy)
+        reach = r + speed * dt_s + speed * speed / (2.0 * accel_mps2)
+        n = math.ceil(reach / cs) + 1
+        ci, cj = math.floor(x / cs) - mem.oi, math.floor(y / cs) - mem.oj
+        i0, j0 = max(ci - n, 0), max(cj - n, 0)
+        near = mem.ever[i0 : ci + n + 1, j0 : cj + n + 1]
+        if not near.any():
+            return vx, vy
+        ii, jj = np.nonzero(near)
+        px = (ii + (i0 + mem.oi) + 0.5) * cs - x
+        py = (jj + (j0 + mem.oj) + 0.5) * cs - y
+        d = np.hypot(px, py)
+        for k in np.argsort(d, kind="stable").tolist():
+            dk = float(d[k])
+            if dk >= reach or dk <= 1e-9:
+                continue
+            ux, uy = float(px[k]) / dk, float(py[k]) / dk
+            toward = vx * ux + vy * uy
+            if toward <= 0.0:
+                continue
+            delta = max(dk - r, 0.0)
+            cap = accel_mps2 * (math.sqrt(dt_s * dt_s + 2.0 * delta / accel_mps2) - dt_s)
+            if toward > cap:
+                vx -= (toward - cap) * ux
+                vy -= (toward - cap) * uy
+        return vx, vy
+
     # --- memory ----------------------------------------------------------------------
     def _memory(self, grid: CertaintyGrid) -> _Memory:
         cs = grid.cell_size_m
@@ -416,6 +471,7 @@ class RouteLayer:
                 i, j = fi - mem.oi, fj - mem.oj
                 if not occ[i, j]:
                     occ[i, j] = True
+                    mem.ever[i, j] = True
                     mem.stamp(fi, fj, +1)
                     new.append((fi, fj))
         if time_s - self._forget_s < self.params.forget_period_s:
