@@ -463,3 +463,42 @@ def test_lookahead_box_test_equals_the_sample_loop_with_cells_anywhere(
         assert layer._lookahead(mem, CELL, x, y) == _lookahead_as_it_was(layer, x, y)
     finally:
         mem.infl, layer._s = kept, kept_s
+
+
+def _guarded_layer(x: float = 0.0, y: float = 0.0) -> tuple[RouteLayer, CertaintyGrid]:
+    layer = RouteLayer(RouteParams(contact_guard=True, replan_period_s=0.0), robot_radius_m=0.2)
+    grid = make_grid(x, y)
+    return layer, grid
+
+
+def test_contact_guard_caps_the_speed_toward_a_cell_at_its_stopping_speed() -> None:
+    """One cell ever seen occupied, centre (0.55, 0.05); the robot at (0.05, 0.05) drives at it
+    at 0.6 m/s: Δ = 0.5 − 0.2 − 0.05 = 0.25 m, a = 3 m/s², dt = 0.05 s →
+    s = 3·(√(0.05² + 2·0.25/3) − 0.05) = 1.0839 m/s > 0.6: no cap.  At (0.25, 0.05): Δ = 0.05 m,
+    s = 3·(√(0.0025 + 0.0333…) − 0.05) = 0.41789 m/s along +x, the sideways part untouched."""
+    layer, grid = _guarded_layer()
+    wall(grid, 0.55, 0.05, 0.55, 0.05)
+    layer.target(grid, (0.05, 0.05), (3.0, 0.05), 0.0)
+    assert layer.guard(0.05, 0.05, 0.6, 0.0, 3.0, 0.05) == (0.6, 0.0)
+    vx, vy = layer.guard(0.25, 0.05, 0.6, 0.0, 3.0, 0.05)
+    expect = 3.0 * (math.sqrt(0.05**2 + 2.0 * 0.05 / 3.0) - 0.05)
+    assert vx == pytest.approx(expect, abs=1e-12) and expect == pytest.approx(0.41789, abs=1e-5)
+    assert vy == 0.0
+    # sideways past the cell (v·n̂ ≤ 0 toward it): untouched; inside the margin: no approach
+    assert layer.guard(0.25, 0.05, 0.0, 0.6, 3.0, 0.05) == (0.0, 0.6)
+    vx, vy = layer.guard(0.3, 0.05, 0.3, 0.3, 3.0, 0.05)
+    assert vx == pytest.approx(0.0, abs=1e-12) and vy == pytest.approx(0.3)
+
+
+def test_contact_guard_keeps_a_forgotten_cell() -> None:
+    """The memory forgets a cell the window shows free near the robot; the guard does not."""
+    layer, grid = _guarded_layer()
+    wall(grid, 0.55, 0.05, 0.55, 0.05)
+    layer.target(grid, (0.05, 0.05), (3.0, 0.05), 0.0)
+    grid.reset()
+    grid.recenter(0.0, 0.0)
+    layer.target(grid, (0.05, 0.05), (3.0, 0.05), 1.0)  # the forgetting: window free there
+    mem = layer._mem
+    assert mem is not None and not mem.occ.any() and mem.ever.any()
+    vx, _ = layer.guard(0.25, 0.05, 0.6, 0.0, 3.0, 0.05)
+    assert vx == pytest.approx(3.0 * (math.sqrt(0.05**2 + 2.0 * 0.05 / 3.0) - 0.05), abs=1e-12)
