@@ -200,8 +200,13 @@ class Planner:
         )
         v = s.translation.velocity(ctx, dx_, dy_, g * ctx.rep_weight, cut, still)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
-        if s.guard_accel_mps2 is not None and s.route is not None:  # pfoa.route: contact guard
-            vx, vy = s.route.guard(ctx.x_m, ctx.y_m, vx, vy, s.guard_accel_mps2, dt)
+        # the route memory's contact guard (pfoa.route), like the cap for a still field only
+        if (
+            s.guard_accel_mps2 is not None
+            and s.route is not None
+            and (s.peers is None or not s.peers.moving_within(ctx.x_m, ctx.y_m, ctx.t_s, s.d0_m))
+        ):
+            vx, vy = s.route.guard(ctx.x_m, ctx.y_m, vx, vy, s.guard_accel_mps2, dt, ctx.t_s)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
             vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry))
         diag = self._diagnostics(s.modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))

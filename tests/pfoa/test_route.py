@@ -479,19 +479,20 @@ def test_contact_guard_caps_the_speed_toward_a_cell_at_its_stopping_speed() -> N
     layer, grid = _guarded_layer()
     wall(grid, 0.55, 0.05, 0.55, 0.05)
     layer.target(grid, (0.05, 0.05), (3.0, 0.05), 0.0)
-    assert layer.guard(0.05, 0.05, 0.6, 0.0, 3.0, 0.05) == (0.6, 0.0)
-    vx, vy = layer.guard(0.25, 0.05, 0.6, 0.0, 3.0, 0.05)
+    assert layer.guard(0.05, 0.05, 0.6, 0.0, 3.0, 0.05, 0.0) == (0.6, 0.0)
+    vx, vy = layer.guard(0.25, 0.05, 0.6, 0.0, 3.0, 0.05, 0.0)
     expect = 3.0 * (math.sqrt(0.05**2 + 2.0 * 0.05 / 3.0) - 0.05)
     assert vx == pytest.approx(expect, abs=1e-12) and expect == pytest.approx(0.41789, abs=1e-5)
     assert vy == 0.0
     # sideways past the cell (v·n̂ ≤ 0 toward it): untouched; inside the margin: no approach
-    assert layer.guard(0.25, 0.05, 0.0, 0.6, 3.0, 0.05) == (0.0, 0.6)
-    vx, vy = layer.guard(0.3, 0.05, 0.3, 0.3, 3.0, 0.05)
+    assert layer.guard(0.25, 0.05, 0.0, 0.6, 3.0, 0.05, 0.0) == (0.0, 0.6)
+    vx, vy = layer.guard(0.3, 0.05, 0.3, 0.3, 3.0, 0.05, 0.0)
     assert vx == pytest.approx(0.0, abs=1e-12) and vy == pytest.approx(0.3)
 
 
 def test_contact_guard_keeps_a_forgotten_cell() -> None:
-    """The memory forgets a cell the window shows free near the robot; the guard does not."""
+    """The memory forgets a cell the window shows free near the robot; the guard holds it for
+    ``guard_hold_s``."""
     layer, grid = _guarded_layer()
     wall(grid, 0.55, 0.05, 0.55, 0.05)
     layer.target(grid, (0.05, 0.05), (3.0, 0.05), 0.0)
@@ -499,6 +500,8 @@ def test_contact_guard_keeps_a_forgotten_cell() -> None:
     grid.recenter(0.0, 0.0)
     layer.target(grid, (0.05, 0.05), (3.0, 0.05), 1.0)  # the forgetting: window free there
     mem = layer._mem
-    assert mem is not None and not mem.occ.any() and mem.ever.any()
-    vx, _ = layer.guard(0.25, 0.05, 0.6, 0.0, 3.0, 0.05)
+    assert mem is not None and not mem.occ.any()
+    vx, _ = layer.guard(0.25, 0.05, 0.6, 0.0, 3.0, 0.05, 1.5)  # forgotten 0.5 s ago: held
     assert vx == pytest.approx(3.0 * (math.sqrt(0.05**2 + 2.0 * 0.05 / 3.0) - 0.05), abs=1e-12)
+    # guard_hold_s (1 s) after the forgetting: a mover that went away no longer slows it
+    assert layer.guard(0.25, 0.05, 0.6, 0.0, 3.0, 0.05, 2.01) == (0.6, 0.0)
