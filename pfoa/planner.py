@@ -200,12 +200,8 @@ class Planner:
         )
         v = s.translation.velocity(ctx, dx_, dy_, g * ctx.rep_weight, cut, still)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
-        # the route memory's contact guard (pfoa.route), like the cap for a still field only
-        if (
-            s.guard_accel_mps2 is not None
-            and s.route is not None
-            and (s.peers is None or not s.peers.moving_within(ctx.x_m, ctx.y_m, ctx.t_s, s.d0_m))
-        ):
+        # the route memory's contact guard (pfoa.route), when no peers share the field
+        if s.guard_accel_mps2 is not None and s.route is not None and not ctx.peers:
             vx, vy = s.route.guard(ctx.x_m, ctx.y_m, vx, vy, s.guard_accel_mps2, dt, ctx.t_s)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
             vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry))

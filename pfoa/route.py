@@ -97,11 +97,13 @@ class RouteParams(ParamGroup):
     # the field-cell memory grows by this beyond what it must hold
     memory_margin_cells: int = param(32, "positive_count")
     # the contact guard: the command's speed toward every cell the memory holds occupied, or
-    # forgot less than guard_hold_s ago, is no more than the wheels can stop from before the
-    # body comes within guard_margin_m of its centre (:meth:`RouteLayer.guard`); False: none
+    # forgot less than guard_hold_s ago (inf: ever held), is no more than the wheels can stop
+    # from before the body comes within guard_margin_m of its centre (:meth:`RouteLayer.guard`);
+    # not while peers are handed to the step (what the memory forgets there is mostly what
+    # moved); False: no guard
     contact_guard: bool = param(False, "switch")
     guard_margin_m: float = param(0.05, "non_negative")
-    guard_hold_s: float = param(1.0, "non_negative")
+    guard_hold_s: float = param(math.inf, "positive_or_inf")
 
 
 def _disc(radius_cells: float, half: int) -> CountArray:

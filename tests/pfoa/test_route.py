@@ -466,7 +466,8 @@ def test_lookahead_box_test_equals_the_sample_loop_with_cells_anywhere(
 
 
 def _guarded_layer(x: float = 0.0, y: float = 0.0) -> tuple[RouteLayer, CertaintyGrid]:
-    layer = RouteLayer(RouteParams(contact_guard=True, replan_period_s=0.0), robot_radius_m=0.2)
+    p = RouteParams(contact_guard=True, guard_hold_s=3.0, replan_period_s=0.0)
+    layer = RouteLayer(p, robot_radius_m=0.2)
     grid = make_grid(x, y)
     return layer, grid
 
@@ -503,5 +504,5 @@ def test_contact_guard_keeps_a_forgotten_cell() -> None:
     assert mem is not None and not mem.occ.any()
     vx, _ = layer.guard(0.25, 0.05, 0.6, 0.0, 3.0, 0.05, 1.5)  # forgotten 0.5 s ago: held
     assert vx == pytest.approx(3.0 * (math.sqrt(0.05**2 + 2.0 * 0.05 / 3.0) - 0.05), abs=1e-12)
-    # guard_hold_s (1 s) after the forgetting: a mover that went away no longer slows it
-    assert layer.guard(0.25, 0.05, 0.6, 0.0, 3.0, 0.05, 2.01) == (0.6, 0.0)
+    # guard_hold_s (3 s) after the forgetting: a mover that went away no longer slows it
+    assert layer.guard(0.25, 0.05, 0.6, 0.0, 3.0, 0.05, 4.01) == (0.6, 0.0)

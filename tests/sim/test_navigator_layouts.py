@@ -58,7 +58,7 @@ def test_without_the_velocity_lag_the_navigator_passes_the_trap_the_lag_holds() 
 
 def test_the_contact_guard_keeps_the_body_off_a_stub_end_the_memory_forgot() -> None:
     """Slalom 25 with noise: rays passing just beyond a stub's lower end clear its cells and
-    the route's memory forgets them 0.3 s before the body, rounding the end toward the
+    the route's memory forgets them (1-3 s) before the body, rounding the end toward the
     look-ahead point, reaches it; no ray reads the end in time.  Without the contact guard the
     body touches it; with it (the cells ever seen occupied) it does not, and still arrives."""
     sc, graph = generate_layout_and_graph("slalom", 25, seed=0, noise=True)
