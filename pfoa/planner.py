@@ -24,9 +24,9 @@ One :meth:`Planner.step` per control tick runs a fixed pipeline of stages:
    attraction points along turns at most ``steering.steer_rate_radps``, the repulsion acts
    undelayed;
 8. translation along the driving force (omni robot) through a velocity lag that never delays
-   backing off (P8); with the route's contact guard, the speed toward each cell the route's
-   memory ever held occupied no more than the wheels can stop from before it
-   (:meth:`pfoa.route.RouteLayer.guard`); wheel speeds through the kiwi drive with common-scale
+   backing off (P8); with the route's contact guard and no peers, the speed toward each cell
+   the route's memory holds or ever held occupied no more than the wheels can stop from before
+   it (:meth:`pfoa.route.RouteLayer.guard`); wheel speeds through the kiwi drive with common-scale
    saturation.
 
 Which optional stages are present (the route, VALLEY, grid repulsion, the path check, the rate
