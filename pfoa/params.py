@@ -315,7 +315,6 @@ class PFOAParams:
             "steering.valley": False,
             "motion.velocity_smoothing_s": 0.0,
             "motion.stopping_cap": True,
-            "route.contact_guard": True,
             "motion.goal_braking": True,
         }
         base.update(overrides or {})

@@ -64,8 +64,6 @@ class Stages:
     steer: DirectSteering | RateLimitedSteering
     translation: TranslationLaw  # velocity from the driving force (eq. 15), stopping cap or not
     lag: VelocityLag | NoLag
-    # the route memory's contact guard's acceleration (m/s²), None: no guard
-    guard_accel_mps2: float | None
     command: CommandBuilder
     n_ir: int
     goal_fade_m: float
@@ -120,9 +118,6 @@ def build_stages(p: PFOAParams) -> Stages:
         steer=_steering(p, modes),
         translation=_translation_law(p),
         lag=velocity_lag(m.velocity_smoothing_s),
-        guard_accel_mps2=(
-            p.robot.max_rim_accel_mps2 if route is not None and p.route.contact_guard else None
-        ),
         command=CommandBuilder(KiwiDrive(p.robot)),
         n_ir=p.robot.n_ir,
         goal_fade_m=f.goal_fade_m,

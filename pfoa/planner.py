@@ -24,13 +24,10 @@ One :meth:`Planner.step` per control tick runs a fixed pipeline of stages:
    attraction points along turns at most ``steering.steer_rate_radps``, the repulsion acts
    undelayed;
 8. translation along the driving force (omni robot) through a velocity lag that never delays
-   backing off (P8); with the route's contact guard and no peers, the speed toward each cell
-   the route's memory holds or ever held occupied no more than the wheels can stop from before
-   it (:meth:`pfoa.route.RouteLayer.guard`); wheel speeds through the kiwi drive with common-scale
-   saturation.
+   backing off (P8); wheel speeds through the kiwi drive with common-scale saturation.
 
 Which optional stages are present (the route, VALLEY, grid repulsion, the path check, the rate
-limit, the lag, the contact guard) is decided when the planner is built; the step reads no
+limit, the lag) is decided when the planner is built; the step reads no
 parameter to decide it.
 The stages share one :class:`~pfoa.context.StepContext` per planner: a stage that moves the
 attraction's target writes ``ctx.target``, one that reacts to other robots reads ``ctx.peers``.
@@ -200,9 +197,6 @@ class Planner:
         )
         v = s.translation.velocity(ctx, dx_, dy_, g * ctx.rep_weight, cut, still)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
-        # the route memory's contact guard (pfoa.route), when no peers share the field
-        if s.guard_accel_mps2 is not None and s.route is not None and not ctx.peers:
-            vx, vy = s.route.guard(ctx.x_m, ctx.y_m, vx, vy, s.guard_accel_mps2, dt, ctx.t_s)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
             vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry))
         diag = self._diagnostics(s.modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))

@@ -96,14 +96,6 @@ class RouteParams(ParamGroup):
     forget_period_s: float = param(0.25, "non_negative")
     # the field-cell memory grows by this beyond what it must hold
     memory_margin_cells: int = param(32, "positive_count")
-    # the contact guard: the command's speed toward every cell the memory holds occupied, or
-    # forgot less than guard_hold_s ago (inf: ever held), is no more than the wheels can stop
-    # from before the body comes within guard_margin_m of its centre (:meth:`RouteLayer.guard`);
-    # not while peers are handed to the step (what the memory forgets there is mostly what
-    # moved); False: no guard
-    contact_guard: bool = param(False, "switch")
-    guard_margin_m: float = param(0.05, "non_negative")
-    guard_hold_s: float = param(math.inf, "positive_or_inf")
 
 
 def _disc(radius_cells: float, half: int) -> CountArray:
@@ -135,7 +127,6 @@ class _Memory:
     __slots__ = (
         "asked",
         "body",
-        "gone_s",
         "infl",
         "infl_offsets",
         "k_body",
@@ -170,7 +161,6 @@ class _Memory:
         self.margin = margin
         self.oi = self.oj = 0
         self.occ: BoolArray = np.zeros((0, 0), dtype=bool)  # seen occupied (memory)
-        self.gone_s: FloatArray = np.zeros((0, 0))  # when each cell was last forgotten (or −∞)
         self.infl: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within inflation
         self.body: CountArray = np.zeros((0, 0), dtype=np.int32)  # occupied within the radius
         self.prox: FloatArray = np.zeros((0, 0))  # proximity to occupied cells (weighted)
@@ -195,9 +185,9 @@ class _Memory:
         ni, nj = i0 - m, j0 - m
         shape = (i1 - i0 + 2 * m, j1 - j0 + 2 * m)
         a, b = self.oi - ni, self.oj - nj
-        for name in ("occ", "gone_s", "infl", "body", "prox"):
+        for name in ("occ", "infl", "body", "prox"):
             old = getattr(self, name)
-            new = np.full(shape, -np.inf) if name == "gone_s" else np.zeros(shape, dtype=old.dtype)
+            new = np.zeros(shape, dtype=old.dtype)
             new[a : a + nx, b : b + ny] = old
             setattr(self, name, new)
         self.oi, self.oj = ni, nj
@@ -363,64 +353,6 @@ class RouteLayer:
             return gx, gy
         return self._lookahead(mem, grid.cell_size_m, x, y)
 
-    def guard(
-        self,
-        x: float,
-        y: float,
-        vx: float,
-        vy: float,
-        accel_mps2: float,
-        dt_s: float,
-        time_s: float,
-    ) -> tuple[float, float]:
-        """The command (vx, vy) with its speed toward each cell the memory holds occupied, or
-        forgot less than ``guard_hold_s`` before ``time_s``, capped at the stopping speed to
-        that cell: with c the cell's centre, n̂ = (c − p)/|c − p| and
-        Δ = |c − p| − R − ``guard_margin_m`` (R the robot's radius),
-
-            v·n̂ ≤ s(Δ),  s·dt + s²/(2a) = max(Δ, 0)         (:func:`pfoa.stopping.stopping_speed`)
-
-        — one tick at s, then braking at the drive's acceleration a, and the body stops short
-        of the cell.  Each violated constraint takes away only the speed along its n̂ (the
-        command slides past the cell), cells nearest first.  The forgotten cells too: the
-        memory forgets a thin wall's end that rays passing just beyond it show free (the
-        window's ray clearing) while the body has still to pass it, and the rays repel only
-        from what they read; for a while only, since what the memory forgets is also a mover
-        that went away.  Reach: the cells closer than the distance a stop from the command's
-        speed needs."""
-        mem = self._mem
-        cs = self._cell_m
-        if mem is None or cs is None or not mem.occ.size or (vx == 0.0 and vy == 0.0):
-            return vx, vy
-        r = self.robot_radius_m + self.params.guard_margin_m
-        speed = math.hypot(vx, vy)
-        reach = r + speed * dt_s + speed * speed / (2.0 * accel_mps2)
-        n = math.ceil(reach / cs) + 1
-        ci, cj = math.floor(x / cs) - mem.oi, math.floor(y / cs) - mem.oj
-        i0, j0 = max(ci - n, 0), max(cj - n, 0)
-        win = (slice(i0, ci + n + 1), slice(j0, cj + n + 1))
-        near = mem.occ[win] | (mem.gone_s[win] > time_s - self.params.guard_hold_s)
-        if not near.any():
-            return vx, vy
-        ii, jj = np.nonzero(near)
-        px = (ii + (i0 + mem.oi) + 0.5) * cs - x
-        py = (jj + (j0 + mem.oj) + 0.5) * cs - y
-        d = np.hypot(px, py)
-        for k in np.argsort(d, kind="stable").tolist():
-            dk = float(d[k])
-            if dk >= reach or dk <= 1e-9:
-                continue
-            ux, uy = float(px[k]) / dk, float(py[k]) / dk
-            toward = vx * ux + vy * uy
-            if toward <= 0.0:
-                continue
-            delta = max(dk - r, 0.0)
-            cap = accel_mps2 * (math.sqrt(dt_s * dt_s + 2.0 * delta / accel_mps2) - dt_s)
-            if toward > cap:
-                vx -= (toward - cap) * ux
-                vy -= (toward - cap) * uy
-        return vx, vy
-
     # --- memory ----------------------------------------------------------------------
     def _memory(self, grid: CertaintyGrid) -> _Memory:
         cs = grid.cell_size_m
@@ -502,7 +434,6 @@ class RouteLayer:
         ii, jj = np.divmod(flat, 2 * n + 1)
         for i, j in zip((ii + a + h - n).tolist(), (jj + b + h - n).tolist(), strict=True):
             occ[i, j] = False
-            mem.gone_s[i, j] = time_s
             mem.stamp(i + mem.oi, j + mem.oj, -1)
 
     def _forget_disc(self, n: int, cs: float) -> BoolArray:

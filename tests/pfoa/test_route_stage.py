@@ -115,29 +115,3 @@ def test_the_navigator_passes_a_door_to_the_side() -> None:
     nav = run_episode(Planner(PFOAParams.navigator()), wall, start, goal, time_limit_s=40.0)
     assert nav.reached and nav.contacts == 0
     assert nav.min_clearance_m > 0.1
-
-
-def test_the_contact_guard_acts_alone_and_not_with_peers(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The navigator's contact guard is asked at every step without peers, never with them
-    (a guard on what the memory forgot would hold what moved away)."""
-    from pfoa.peers import Peer
-
-    planner = Planner(PFOAParams.navigator())
-    route = planner.route
-    assert route is not None and route.params.contact_guard
-    asked: list[float] = []
-    original = route.guard
-
-    def counting(*args: float) -> tuple[float, float]:
-        asked.append(args[-1])
-        return original(*args)
-
-    monkeypatch.setattr(route, "guard", counting)
-    ranges = [2.0] * planner.robot.n_ir
-    for _ in range(3):
-        planner.step(ranges, (0.0, 0.0, 0.0), (3.0, 0.0), 0.05)
-    assert len(asked) == 3
-    peer = Peer(0.0, 2.5, 0.0, 0.0, 0.2, 0.0, "b2")
-    for _ in range(3):
-        planner.step(ranges, (0.0, 0.0, 0.0), (3.0, 0.0), 0.05, peers=(peer,))
-    assert len(asked) == 3

@@ -54,22 +54,3 @@ def test_without_the_velocity_lag_the_navigator_passes_the_trap_the_lag_holds() 
     lag = run_inproc(sc, seed=4, graph=graph, planner_factory=with_lag)
     assert not lag.navigated[0].reached
     assert run_inproc(sc, seed=4, planner="pfoa", graph=graph).navigated[0].reached
-
-
-def test_the_contact_guard_keeps_the_body_off_a_stub_end_the_memory_forgot() -> None:
-    """Slalom 25 with noise: rays passing just beyond a stub's lower end clear its cells and
-    the route's memory forgets them (1-3 s) before the body, rounding the end toward the
-    look-ahead point, reaches it; no ray reads the end in time.  Without the contact guard the
-    body touches it; with it (the cells ever seen occupied) it does not, and still arrives."""
-    sc, graph = generate_layout_and_graph("slalom", 25, seed=0, noise=True)
-
-    def unguarded(name: str, spec: RobotSpec, s: Scenario, world_map: StaticMap) -> PlannerProtocol:
-        return make_planner(
-            "pfoa", robot=s.robot, world_map=world_map, **{"route.contact_guard": False}
-        )
-
-    off = run_inproc(sc, seed=25, graph=graph, planner_factory=unguarded).navigated[0]
-    assert off.collisions >= 1
-    on = run_inproc(sc, seed=25, planner="pfoa", graph=graph).navigated[0]
-    assert on.reached and on.collisions == 0
-    assert on.min_clearance_m is not None and on.min_clearance_m > 0.05
