@@ -506,20 +506,9 @@ def orca_velocity(
         if params.keep_right:
             known = sides[k] if sides is not None else 0
             w = (pref_vx - qvx, pref_vy - qvy)
-            band = params.symmetry_band_m
-            side = encounter_side(
-                px,
-                py,
-                *w,
-                rvx,
-                rvy,
-                contact,
-                params.horizon_s,
-                band,
-                known,
-                (qvx, qvy),
-                params.yield_mps,
-            )
+            band, tau = params.symmetry_band_m, params.horizon_s
+            yield_at = ((qvx, qvy), params.yield_mps)  # the peer's velocity, the yield speed
+            side = encounter_side(px, py, *w, rvx, rvy, contact, tau, band, known, *yield_at)
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
     pref_vx, pref_vy = _shape_preference(
