@@ -80,8 +80,9 @@ def _heading_errors(params: PFOAParams, peers: tuple[Peer, ...], steps: int) -> 
     """eq. 4's e_θ of each step, held at the origin facing the goal (5, 0), nothing seen."""
     pl = Planner(params)
     return [
-        pl.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05, peers=peers)
-        .diagnostics.heading_error_rad
+        pl.step(
+            [math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05, peers=peers
+        ).diagnostics.heading_error_rad
         for _ in range(steps)
     ]
 
@@ -91,11 +92,12 @@ def test_sweep_alone_is_off_while_peers_are_handed_by_hand() -> None:
     offset and rate, in a step that is handed peers (H5)."""
     sweep = {"motion.ir_sweep_amplitude_deg": 20.0, "motion.ir_sweep_period_s": 4.0}
     alone = PFOAParams.navigator({**sweep, "motion.ir_sweep_alone": True})
-    always = PFOAParams.navigator(sweep)
+    always = PFOAParams.navigator({**sweep, "motion.ir_sweep_alone": False})
     peer = (Peer(-3.0, 3.0, 0.0, 0.0, 0.2, 0.0, "y1"),)  # far behind, at rest
     # the route's look-ahead point, not the goal, is eq. 3's target: e_θ without a sweep
-    plain = _heading_errors(PFOAParams.navigator(), (), 20)
-    assert _heading_errors(PFOAParams.navigator(), peer, 20) == plain
+    off = PFOAParams.navigator({"motion.ir_sweep_amplitude_deg": 0.0})
+    plain = _heading_errors(off, (), 20)
+    assert _heading_errors(off, peer, 20) == plain
     # 10 steps: t = 0.5 s, an eighth of the period: the offset is 4A/P · t = 10°, and the body,
     # held at yaw 0, is 10° farther off the target
     assert _heading_errors(alone, (), 10)[-1] - plain[9] == pytest.approx(math.radians(10.0))
@@ -105,5 +107,6 @@ def test_sweep_alone_is_off_while_peers_are_handed_by_hand() -> None:
     # where the clock is (t = 1.0 s: the +20° top), not where it stopped
     pl = Planner(alone)
     for k in range(20):
-        cmd = pl.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05, peers=peer if k < 10 else ())
+        handed = peer if k < 10 else ()
+        cmd = pl.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05, peers=handed)
     assert cmd.diagnostics.heading_error_rad - plain[19] == pytest.approx(math.radians(20.0))

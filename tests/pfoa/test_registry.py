@@ -49,6 +49,7 @@ def test_pfoa_and_pfoa_route_are_the_navigator_pfoa_paper_the_papers_method() ->
     assert paper.route is None and paper.params.steering.valley
     assert not paper.params.motion.stopping_cap  # the explicit translation law (P8)
     assert not paper.params.motion.goal_braking  # P8's proportional slowdown at the goal
+    assert paper.params.motion.ir_sweep_amplitude_deg == 0.0  # no IR sweep (H5)
     for name in ("pfoa", "pfoa-route"):  # the default, and its second name
         nav = make_planner(name)
         assert isinstance(nav, Planner)
@@ -57,6 +58,8 @@ def test_pfoa_and_pfoa_route_are_the_navigator_pfoa_paper_the_papers_method() ->
         assert nav.params.motion.velocity_smoothing_s == 0.0  # no velocity lag (P8)
         assert nav.params.motion.stopping_cap  # the stopping cap (P14)
         assert nav.params.motion.goal_braking  # braking for the goal (P15)
+        m = nav.params.motion  # the IR sweep (H5), ±10° / 2 s, only while no peers are handed
+        assert (m.ir_sweep_amplitude_deg, m.ir_sweep_period_s, m.ir_sweep_alone) == (10, 2, True)
         # in paper mode it keeps its stages, on the paper's grid and pose
         nav_pm = make_planner(name, paper_mode=True)
         assert isinstance(nav_pm, Planner)

@@ -8,6 +8,8 @@ the trap whose 0.9 m way round held the navigator with the velocity lag (P8) on.
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from pfoa.geometry import StaticMap
@@ -54,3 +56,24 @@ def test_without_the_velocity_lag_the_navigator_passes_the_trap_the_lag_holds() 
     lag = run_inproc(sc, seed=4, graph=graph, planner_factory=with_lag)
     assert not lag.navigated[0].reached
     assert run_inproc(sc, seed=4, planner="pfoa", graph=graph).navigated[0].reached
+
+
+def test_the_ir_sweep_sees_the_trap_arm_the_body_runs_into() -> None:
+    """Trap 24, noise off, the first 3 s: the end of the U's lower arm lies 0.06 m beside the
+    straight line, head-on, between the rays fixed to the body (at 0° the arm's side is 0.03 m
+    under the ray, at 320° the ray meets its line inside the body).  Without the IR sweep (H5)
+    the robot drives into it at full speed; the navigator's sweep (±10° / 2 s, alone) turns the
+    forward ray across the lane, the arm is seen, and the robot passes it."""
+    sc, graph = generate_layout_and_graph("trap", 24, seed=0, noise=False)
+    sc = dataclasses.replace(sc, duration_s=3.0)
+
+    def fixed(name: str, spec: RobotSpec, s: Scenario, world_map: StaticMap) -> PlannerProtocol:
+        return make_planner(
+            "pfoa", robot=s.robot, world_map=world_map, **{"motion.ir_sweep_amplitude_deg": 0.0}
+        )
+
+    without = run_inproc(sc, seed=24, graph=graph, planner_factory=fixed).navigated[0]
+    assert without.collisions >= 1
+    swept = run_inproc(sc, seed=24, planner="pfoa", graph=graph).navigated[0]
+    assert swept.collisions == 0
+    assert swept.min_clearance_m is not None and swept.min_clearance_m > 0.2
