@@ -180,9 +180,6 @@ class MotionParams(ParamGroup):
     # (paper-notes H5).  0: no sweep.
     ir_sweep_amplitude_deg: float = param(0.0, "non_negative")
     ir_sweep_period_s: float = param(4.0, "positive")
-    # the sweep only while no peers are handed to the step (fleet awareness on and other
-    # robots reported): among robots the wheels keep their whole speed for moving (H5)
-    ir_sweep_alone: bool = param(False, "switch")
     max_speed_mps: float = param(0.6, "positive")  # Table 2's ≈0.55 m/s
     slowdown_radius_m: float = param(0.5, "positive")  # speed ∝ distance to goal inside this
     arrival_tolerance_m: float = param(0.15, "positive")  # the referee's rule (docs/referee.md)
@@ -309,11 +306,7 @@ class PFOAParams:
         law has the stopping cap (:mod:`pfoa.stopping`): in the same openings the wheels'
         acceleration limit made it weave across them; and it brakes for the goal by the
         stopping distance (``motion.goal_braking``) rather than slowing in proportion to the
-        distance over the last half metre.  The IR sweep (H5) is on, ±10° with a 2 s period,
-        while no peers are handed to the step: the forward ray, swept, sees a thin wall that
-        lies along the way inside the lane the body sweeps, which no ray fixed to the body
-        meets before the body does; among other robots it is off, and the wheels keep their
-        whole speed for moving.  ``paper_grid``:
+        distance over the last half metre.  ``paper_grid``:
         with the paper-mode grid and pose (:meth:`paper_mode`).  ``overrides`` (dotted keys) are
         applied on top.
         """
@@ -323,9 +316,6 @@ class PFOAParams:
             "motion.velocity_smoothing_s": 0.0,
             "motion.stopping_cap": True,
             "motion.goal_braking": True,
-            "motion.ir_sweep_amplitude_deg": 10.0,
-            "motion.ir_sweep_period_s": 2.0,
-            "motion.ir_sweep_alone": True,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)

@@ -45,7 +45,6 @@ class Stages:
 
     heading: HeadingController  # eqs. 1-6
     sweep: tuple[float, float]  # the IR sweep's amplitude (rad) and period (s), H5
-    sweep_alone: bool  # the sweep only while no peers are handed to the step, H5
     ir_body: ComplexArray  # body-frame ray directions as complex numbers
     grid: CertaintyGrid
     mapper: GridMapper  # eq. 10 and forgetting
@@ -94,7 +93,6 @@ def build_stages(p: PFOAParams) -> Stages:
     return Stages(
         heading=HeadingController(m.k_omega, m.max_omega_radps),
         sweep=(math.radians(m.ir_sweep_amplitude_deg), m.ir_sweep_period_s),
-        sweep_alone=m.ir_sweep_alone,
         ir_body=np.exp(1j * np.asarray(p.robot.ir_angles_rad)),
         grid=grid,
         mapper=GridMapper(p, grid),

@@ -270,8 +270,6 @@ class Planner:
         target = goal if s.route is None else s.route.target(s.grid, (x, y), goal, t)
         head = target if s.head_to_target else goal
         sweep, sweep_rate = ir_sweep(t, *s.sweep)
-        if s.sweep_alone and peers:  # among other robots: no sweep (H5)
-            sweep, sweep_rate = 0.0, 0.0
         hs = s.heading.update((x, y, yaw), head, sweep, sweep_rate)  # eqs. 1-6
         gdx, gdy = (hs.dx, hs.dy) if head is goal else (goal[0] - x, goal[1] - y)
         dist = math.hypot(gdx, gdy)

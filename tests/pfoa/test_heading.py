@@ -10,8 +10,6 @@ from hypothesis import strategies as st
 
 from pfoa.heading import HeadingController, ir_sweep
 from pfoa.params import MotionParams, PFOAParams
-from pfoa.peers import Peer
-from pfoa.planner import Planner
 
 
 def test_ir_sweep_triangle_by_hand() -> None:
@@ -74,39 +72,3 @@ def test_sweep_params_validate() -> None:
         PFOAParams(motion=MotionParams(ir_sweep_amplitude_deg=-1.0))
     with pytest.raises(ValueError, match="ir_sweep_period_s"):
         PFOAParams(motion=MotionParams(ir_sweep_period_s=0.0))
-
-
-def _heading_errors(params: PFOAParams, peers: tuple[Peer, ...], steps: int) -> list[float]:
-    """eq. 4's e_θ of each step, held at the origin facing the goal (5, 0), nothing seen."""
-    pl = Planner(params)
-    return [
-        pl.step(
-            [math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05, peers=peers
-        ).diagnostics.heading_error_rad
-        for _ in range(steps)
-    ]
-
-
-def test_sweep_alone_is_off_while_peers_are_handed_by_hand() -> None:
-    """``motion.ir_sweep_alone``: the sweep (A = 20°, P = 4 s) runs without peers and is off,
-    offset and rate, in a step that is handed peers (H5)."""
-    sweep = {"motion.ir_sweep_amplitude_deg": 20.0, "motion.ir_sweep_period_s": 4.0}
-    alone = PFOAParams.navigator({**sweep, "motion.ir_sweep_alone": True})
-    always = PFOAParams.navigator({**sweep, "motion.ir_sweep_alone": False})
-    peer = (Peer(-3.0, 3.0, 0.0, 0.0, 0.2, 0.0, "y1"),)  # far behind, at rest
-    # the route's look-ahead point, not the goal, is eq. 3's target: e_θ without a sweep
-    off = PFOAParams.navigator({"motion.ir_sweep_amplitude_deg": 0.0})
-    plain = _heading_errors(off, (), 20)
-    assert _heading_errors(off, peer, 20) == plain
-    # 10 steps: t = 0.5 s, an eighth of the period: the offset is 4A/P · t = 10°, and the body,
-    # held at yaw 0, is 10° farther off the target
-    assert _heading_errors(alone, (), 10)[-1] - plain[9] == pytest.approx(math.radians(10.0))
-    assert _heading_errors(always, peer, 10)[-1] - plain[9] == pytest.approx(math.radians(10.0))
-    assert _heading_errors(alone, peer, 20) == plain
-    # peers in the first 10 steps only: the sweep's phase is the planner's clock, so it resumes
-    # where the clock is (t = 1.0 s: the +20° top), not where it stopped
-    pl = Planner(alone)
-    for k in range(20):
-        handed = peer if k < 10 else ()
-        cmd = pl.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05, peers=handed)
-    assert cmd.diagnostics.heading_error_rad - plain[19] == pytest.approx(math.radians(20.0))

@@ -58,8 +58,7 @@ def test_pfoa_and_pfoa_route_are_the_navigator_pfoa_paper_the_papers_method() ->
         assert nav.params.motion.velocity_smoothing_s == 0.0  # no velocity lag (P8)
         assert nav.params.motion.stopping_cap  # the stopping cap (P14)
         assert nav.params.motion.goal_braking  # braking for the goal (P15)
-        m = nav.params.motion  # the IR sweep (H5), ±10° / 2 s, only while no peers are handed
-        assert (m.ir_sweep_amplitude_deg, m.ir_sweep_period_s, m.ir_sweep_alone) == (10, 2, True)
+        assert nav.params.motion.ir_sweep_amplitude_deg == 0.0  # no IR sweep (H5, §9.18)
         # in paper mode it keeps its stages, on the paper's grid and pose
         nav_pm = make_planner(name, paper_mode=True)
         assert isinstance(nav_pm, Planner)

@@ -61,19 +61,20 @@ def test_without_the_velocity_lag_the_navigator_passes_the_trap_the_lag_holds() 
 def test_the_ir_sweep_sees_the_trap_arm_the_body_runs_into() -> None:
     """Trap 24, noise off, the first 3 s: the end of the U's lower arm lies 0.06 m beside the
     straight line, head-on, between the rays fixed to the body (at 0° the arm's side is 0.03 m
-    under the ray, at 320° the ray meets its line inside the body).  Without the IR sweep (H5)
-    the robot drives into it at full speed; the navigator's sweep (±10° / 2 s, alone) turns the
-    forward ray across the lane, the arm is seen, and the robot passes it."""
+    under the ray, at 320° the ray meets its line inside the body).  The navigator (no IR
+    sweep) drives into it at full speed; with the sweep of paper-notes H5 at ±10° / 2 s the
+    forward ray turns across the lane, the arm is seen, and the robot passes it.  (The sweep
+    stays off: on the whole families it costs time and moves the contacts elsewhere,
+    docs/results.md §9.18.)"""
     sc, graph = generate_layout_and_graph("trap", 24, seed=0, noise=False)
     sc = dataclasses.replace(sc, duration_s=3.0)
 
-    def fixed(name: str, spec: RobotSpec, s: Scenario, world_map: StaticMap) -> PlannerProtocol:
-        return make_planner(
-            "pfoa", robot=s.robot, world_map=world_map, **{"motion.ir_sweep_amplitude_deg": 0.0}
-        )
+    def swept(name: str, spec: RobotSpec, s: Scenario, world_map: StaticMap) -> PlannerProtocol:
+        sweep = {"motion.ir_sweep_amplitude_deg": 10.0, "motion.ir_sweep_period_s": 2.0}
+        return make_planner("pfoa", robot=s.robot, world_map=world_map, **sweep)
 
-    without = run_inproc(sc, seed=24, graph=graph, planner_factory=fixed).navigated[0]
+    without = run_inproc(sc, seed=24, planner="pfoa", graph=graph).navigated[0]
     assert without.collisions >= 1
-    swept = run_inproc(sc, seed=24, planner="pfoa", graph=graph).navigated[0]
-    assert swept.collisions == 0
-    assert swept.min_clearance_m is not None and swept.min_clearance_m > 0.2
+    with_sweep = run_inproc(sc, seed=24, graph=graph, planner_factory=swept).navigated[0]
+    assert with_sweep.collisions == 0
+    assert with_sweep.min_clearance_m is not None and with_sweep.min_clearance_m > 0.2
