@@ -150,13 +150,17 @@ def _moving_flags(
         return _pass_rule(looked.sum(axis=1).tolist(), passed.sum(axis=1).tolist(), params)
     looks, passes = [0] * n, [0] * n
     m = reach.shape[0]
-    sks = r.reshape(-1).take(pairs).real.tolist()
-    for f, sk, e in zip(pairs.tolist(), sks, reach.take(pairs % m).tolist(), strict=True):
-        if sk > 0.0 and e >= sk - b:  # looked
-            i = f // m
-            looks[i] += 1
-            if e >= sk + b:  # passed
-                passes[i] += 1
+    # each pair's s and reach read as Python floats (``item``: the same values as a gather)
+    rf, reach_at = r.reshape(-1).item, reach.item
+    for f in pairs.tolist():
+        sk = rf(f).real
+        if sk > 0.0:
+            i, j = divmod(f, m)
+            e = reach_at(j)
+            if e >= sk - b:  # looked
+                looks[i] += 1
+                if e >= sk + b:  # passed
+                    passes[i] += 1
     return _pass_rule(looks, passes, params)
 
 
@@ -182,6 +186,17 @@ def _pairwise_sum(a: list[float]) -> float:
     for v in a[8:]:
         res += v
     return 0.0 + res
+
+
+def _nearest(pred: list[tuple[float, float]], cx: float, cy: float, gate_m: float) -> int:
+    """The live track whose prediction (``pred``: each track's, in order) is nearest to
+    (cx, cy) within ``gate_m`` (the last of equals), −1 for none."""
+    best, best_d = -1, gate_m
+    for k, (px, py) in enumerate(pred):
+        d = math.hypot(cx - px, cy - py)
+        if d <= best_d:
+            best, best_d = k, d
+    return best
 
 
 @dataclass
@@ -301,10 +316,8 @@ class MoverTracker:
             idx = [k for k, (r, e) in enumerate(pairs) if -inf < r <= lim and not e]
         if idx or self._tracks:
             self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
-            if idx:
+            if idx:  # (no hits: nothing to associate)
                 self._hits(t_s, idx, rl, o, ul)
-            else:
-                self._associate(t_s, [], [])
         np.conjugate(u, out=self._uc[row : row + n])
         self._reach[row : row + n] = reach
         self._times[self._new - self._base] = self._last_t = t_s
@@ -342,7 +355,8 @@ class MoverTracker:
             cx.append(c.real)
             cy.append(c.imag)
         if self._tracks:
-            best = [self._nearest(t_s, a, b) for a, b in zip(cx, cy, strict=True)]
+            pred = [tr.predict(t_s) for tr in self._tracks]
+            best = [_nearest(pred, a, b, p.gate_m) for a, b in zip(cx, cy, strict=True)]
         else:  # no live track: none is nearest
             best = [-1] * len(idx)
         # every hit is tested against the remembered rays: a hit near a live track is the
@@ -375,22 +389,11 @@ class MoverTracker:
         o, uc = self._o.reshape(_ROWS, n)[rows], self._uc.reshape(_ROWS, n)[rows]
         return o.ravel(), uc.ravel(), self._reach.reshape(_ROWS, n)[rows].ravel()
 
-    def _nearest(self, t_s: float, cx: float, cy: float) -> int:
-        """The live track whose prediction is nearest to (cx, cy) within ``gate_m`` (the last
-        of equals), −1 for none."""
-        best, best_d = -1, self.params.gate_m
-        for k, tr in enumerate(self._tracks):
-            px, py = tr.predict(t_s)
-            d = math.hypot(cx - px, cy - py)
-            if d <= best_d:
-                best, best_d = k, d
-        return best
-
     def _associate(
         self, t_s: float, centres: list[tuple[float, float, bool]], best: list[int]
     ) -> None:
         """The step's centres (x, y, moving) to the live tracks (``best``: each one's
-        :meth:`_nearest`, −1 for none) or, moving, to new tracks merged within ``gate_m``."""
+        :func:`_nearest`, −1 for none) or, moving, to new tracks merged within ``gate_m``."""
         p = self.params
         groups: dict[int, list[tuple[float, float]]] = {}
         new: list[list[tuple[float, float]]] = []
