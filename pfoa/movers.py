@@ -39,6 +39,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pfoa.fields import ParamGroup, param
+from pfoa.sums import pairwise_sum
 
 __all__ = ["MoverParams", "MoverTracker", "moving_hits"]
 
@@ -171,23 +172,6 @@ def _pass_rule(looks: list[int], passes: list[int], params: MoverParams) -> list
     return [p >= max(frac * k, least) for k, p in zip(looks, passes, strict=True)]
 
 
-def _pairwise_sum(a: list[float]) -> float:
-    """numpy's sum of a float64 array of fewer than 16 elements (``np.add.reduce``: its
-    pairwise summation, which below 8 elements adds them in order from −0.0, and from 8 to
-    128 keeps eight partial sums and adds the remainder in order), from the identity 0.0."""
-    n = len(a)
-    if n < 8:
-        res = -0.0
-        for v in a:
-            res += v
-        return 0.0 + res
-    r0, r1, r2, r3, r4, r5, r6, r7 = a[:8]  # n < 16: one block of eight, then the rest
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    for v in a[8:]:
-        res += v
-    return 0.0 + res
-
-
 def _nearest(pred: list[tuple[float, float]], cx: float, cy: float, gate_m: float) -> int:
     """The live track whose prediction (``pred``: each track's, in order) is nearest to
     (cx, cy) within ``gate_m`` (the last of equals), −1 for none."""
@@ -231,16 +215,16 @@ class _Track:
 def _slope(t_s: list[float], x_m: list[float], y_m: list[float]) -> tuple[float, float]:
     """The least-squares slopes of x and y over t: with t_c = t − mean(t), (t_c·x, t_c·y)/t_c·t_c.
     Below 16 points in Python floats with numpy's own order of operations: the mean by
-    :func:`_pairwise_sum`, each dot product as ``a @ b`` computes it here (the BLAS dot's scalar
-    loop below its 16-element blocks: the products added in order from 0.0), the three in one
-    pass; longer windows by the numpy form."""
+    :func:`pfoa.sums.pairwise_sum`, each dot product as ``a @ b`` computes it here (the BLAS
+    dot's scalar loop below its 16-element blocks: the products added in order from 0.0), the
+    three in one pass; longer windows by the numpy form."""
     n = len(t_s)
     if n >= 16:
         ta = np.asarray(t_s)
         tc = ta - ta.mean()
         d = float(tc @ tc)
         return float(tc @ np.asarray(x_m)) / d, float(tc @ np.asarray(y_m)) / d
-    mean = _pairwise_sum(t_s) / n
+    mean = pairwise_sum(t_s) / n
     den = sx = sy = 0.0
     for t, x, y in zip(t_s, x_m, y_m, strict=True):
         c = t - mean
@@ -422,12 +406,15 @@ class MoverTracker:
     def discs(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
         """The moving obstacles now, (x, y, vx, vy, radius): tracks faster than
         ``min_speed_mps``, moved on at their velocity since last seen."""
+        if not self._tracks:
+            return ()
         p = self.params
         out = []
+        since, slow = t_s - p.timeout_s, p.min_speed_mps
         for tr in self._tracks:
-            if tr.moved_s < t_s - p.timeout_s:  # fed only by standing hits of late
+            if tr.moved_s < since:  # fed only by standing hits of late
                 continue
-            if math.hypot(tr.vx_mps, tr.vy_mps) < p.min_speed_mps:
+            if math.hypot(tr.vx_mps, tr.vy_mps) < slow:
                 continue
             x, y = tr.predict(t_s)
             out.append((x, y, tr.vx_mps, tr.vy_mps, p.radius_m))

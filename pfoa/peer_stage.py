@@ -287,22 +287,29 @@ class PeerStage:
         now = self._moving_now
         if now is not None and now[0] == t_s:
             return now[1]
-        gate = self.params.movers.gate_m
-        out = tuple(
-            m
-            for m in self._movers.discs(t_s)
-            if all(math.hypot(m[0] - qx, m[1] - qy) > qr + gate for qx, qy, _, _, qr in self._discs)
-        )
+        out = self._movers.discs(t_s)
+        if out and self._discs:  # (no peer: every disc is kept)
+            gate = self.params.movers.gate_m
+            out = tuple(
+                m
+                for m in out
+                if all(
+                    math.hypot(m[0] - qx, m[1] - qy) > qr + gate for qx, qy, _, _, qr in self._discs
+                )
+            )
         self._moving_now = (t_s, out)
         return out
 
     def moving_within(self, x_m: float, y_m: float, t_s: float, reach_m: float) -> bool:
         """Whether a peer or a moving IR obstacle (:meth:`_moving`) is within ``reach_m`` of the
         robot's surface (surface to surface)."""
+        moving = self._moving(t_s)
+        if not (moving or self._discs):
+            return False
         rad = self.radius_m
         return any(
             math.hypot(qx - x_m, qy - y_m) - (rad + qr) <= reach_m
-            for qx, qy, _, _, qr in (*self._discs, *self._moving(t_s))
+            for qx, qy, _, _, qr in (*self._discs, *moving)
         )
 
     def velocity(

@@ -18,6 +18,7 @@ from pfoa.equations import eq8_magnitude
 from pfoa.grid import CertaintyGrid
 from pfoa.histogram import PolarHistogram
 from pfoa.params import PFOAParams
+from pfoa.sums import array_sum
 
 __all__ = ["GridGapRepulsion"]
 
@@ -188,17 +189,9 @@ class GridGapRepulsion:
         for u, dk in zip(unseen, d, strict=True):
             dc = max(dk, d_min)
             mag.append(eq8_magnitude(dc, k_rep, d0) if u and dc < d0 else 0.0)  # eq. 8
-        w_sum = float(np.array(w).sum())
+        # the sums as numpy's of the same arrays (pfoa.sums: in Python floats for a few cells)
+        w_sum = array_sum(w)
         scale = [wk * mk / (rk * w_sum) for wk, mk, rk in zip(w, mag, dist, strict=True)]
-        # both sums in one call: a row's sum along the last axis is the sum of that row alone
-        fx, fy = (
-            np.array(
-                [
-                    [sk * ck for sk, ck in zip(scale, cx, strict=True)],
-                    [sk * ck for sk, ck in zip(scale, cy, strict=True)],
-                ]
-            )
-            .sum(axis=1)
-            .tolist()
-        )
+        fx = array_sum([sk * ck for sk, ck in zip(scale, cx, strict=True)])
+        fy = array_sum([sk * ck for sk, ck in zip(scale, cy, strict=True)])
         return fx, fy

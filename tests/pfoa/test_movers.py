@@ -428,7 +428,8 @@ def test_the_tracks_fit_equals_numpys_to_the_bit(seed: int, n: int, t0: float, d
     """The least-squares slope in Python floats (below 16 points; numpy's above) against the
     numpy form, and the pairwise sum against ``np.add.reduce``, on seeded centres and times as
     a track keeps them (a time accumulated step by step)."""
-    from pfoa.movers import _pairwise_sum, _slope
+    from pfoa.movers import _slope
+    from pfoa.sums import array_sum, pairwise_sum
 
     rng = np.random.default_rng(seed)
     t = [t0]
@@ -444,7 +445,8 @@ def test_the_tracks_fit_equals_numpys_to_the_bit(seed: int, n: int, t0: float, d
         assert _slope(t, x, y) == want
     for a in (x, y, t):
         if len(a) < 16:
-            assert _pairwise_sum(a) == float(np.add.reduce(np.asarray(a)))
+            assert pairwise_sum(a) == float(np.add.reduce(np.asarray(a)))
+        assert array_sum(a) == float(np.asarray(a).sum())
 
 
 def _recorded_tracker_inputs(scene: str, steps: int) -> list[tuple[object, ...]]:
