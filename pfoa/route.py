@@ -131,6 +131,7 @@ class _Memory:
         "infl_offsets",
         "k_body",
         "k_infl",
+        "k_infl_core",
         "k_prox",
         "margin",
         "occ",
@@ -152,6 +153,12 @@ class _Memory:
         self.infl_offsets: list[tuple[int, int]] = [
             (int(a) - self.r, int(b) - self.r) for a, b in np.argwhere(self.k_infl > 0)
         ]
+        # the inflation kernel's non-zero core, (2·ri + 1)² round the middle: a stamp adds it
+        # alone (the zeros round it change no count)
+        ri = max((max(abs(a), abs(b)) for a, b in self.infl_offsets), default=0)
+        self.k_infl_core: CountArray = self.k_infl[
+            self.r - ri : self.r + ri + 1, self.r - ri : self.r + ri + 1
+        ].copy()
         d = np.arange(-self.r, self.r + 1)
         dist = np.hypot(d[:, None], d[None, :])
         # proximity: Σ over occupied cells of (1 − d/reach)⁺ (0 when reach is 0)
@@ -196,13 +203,14 @@ class _Memory:
         """Add (sign +1) or remove (−1) occupied cell (i, j)'s disc in the counts: in ``infl``
         now, in ``body`` and ``prox`` at the next :meth:`flush` (in the same order, so the float
         sums in ``prox`` come out the same)."""
-        r = self.r
+        k = self.k_infl_core
+        r = k.shape[0] // 2
         a, b = i - self.oi, j - self.oj
         win = (slice(a - r, a + r + 1), slice(b - r, b + r + 1))
         if sign > 0:
-            self.infl[win] += self.k_infl
+            self.infl[win] += k
         else:
-            self.infl[win] -= self.k_infl
+            self.infl[win] -= k
         self.pending.append((i, j, sign))
 
     def flush(self) -> None:
@@ -412,9 +420,9 @@ class RouteLayer:
         new.clear()
         for fi, fj in grid.take_hits():
             wi, wj = fi - i0, fj - j0
-            if 0 <= wi < w and 0 <= wj < w and cv[wi, wj] >= thr:
+            if 0 <= wi < w and 0 <= wj < w and cv.item(wi, wj) >= thr:
                 i, j = fi - mem.oi, fj - mem.oj
-                if not occ[i, j]:
+                if not occ.item(i, j):
                     occ[i, j] = True
                     mem.stamp(fi, fj, +1)
                     new.append((fi, fj))
