@@ -34,6 +34,15 @@ the other, ``--rounds`` times, and prints per planner and scene the median over 
 each run's CPU median, its range, its ratio to the plain potential field of the same run and to
 each other tree's planner of the same name (or the one ``--as NAME=OTHER`` names, where that
 tree has it) in the same round, and the median over the rounds of each run's CPU p99 (range).
+
+In one process:  .venv/bin/python benchmarks/bench_planner.py --inproc DIR [--rounds N] loads
+DIR's ``pfoa`` as a second package (a copy under a temporary directory, its imports renamed),
+records each PFOA planner's inputs on both scenes with this tree's planner, and replays them on
+both trees' planners alternately (the order flipped each round; ``--repeats`` replays a round),
+with the plain potential field in the same rounds: per planner and scene the median over the
+rounds of each tree's CPU median and p99 and of the per-round ratio this / other (range).  The
+same process, the same inputs and interleaved rounds resolve a few per cent that separate
+processes on a loaded machine do not.
 """
 
 from __future__ import annotations
@@ -194,6 +203,82 @@ def compare(trees: list[Path], rounds: int, repeats: int, aliases: dict[str, str
         print(f"# tree {k}: {tree}")
 
 
+def _other_pfoa(tree: Path) -> Any:
+    """``tree``'s ``pfoa`` imported as the package ``pfoa_other`` (a renamed copy)."""
+    import importlib
+    import re
+    import shutil
+    import tempfile
+
+    root = Path(tempfile.mkdtemp(prefix="bench_planner_"))
+    dst = root / "pfoa_other"
+    shutil.copytree(tree / "pfoa", dst, ignore=shutil.ignore_patterns("__pycache__"))
+    pat = re.compile(r"\bpfoa(?=[. ]|$)", re.MULTILINE)
+    for f in dst.rglob("*.py"):
+        f.write_text(pat.sub("pfoa_other", f.read_text()))
+    sys.path.insert(0, str(root))
+    return importlib.import_module("pfoa_other")
+
+
+def inproc(tree: Path, rounds: int, repeats: int) -> None:
+    """This tree's and ``tree``'s planners on the same recorded inputs in one process,
+    alternately (see the module docstring)."""
+    other = _other_pfoa(tree)
+    kinds: dict[str, str | None] = {
+        "pfoa (the navigator)": "navigator",
+        "pfoa-paper": None,
+        "pfoa-paper (paper mode)": "paper_mode",
+    }
+
+    def make(mod: Any, kind: str | None) -> Any:
+        return mod.Planner(getattr(mod.PFOAParams, kind)() if kind else mod.PFOAParams())
+
+    inputs = {
+        (n, s): record(make(sys.modules["pfoa"], k), s) for n, k in kinds.items() for s in SCENES
+    }
+    res: dict[tuple[str, str, str], list[tuple[float, float]]] = {}
+    loads = []
+    for r in range(rounds):
+        loads.append(os.getloadavg()[0])
+        for (name, scene), inp in inputs.items():
+            trees = [("this", sys.modules["pfoa"]), ("other", other)]
+            for label, mod in trees if r % 2 == 0 else trees[::-1]:
+                cpu = time_steps(make(mod, kinds[name]), inp, repeats, time.thread_time_ns)
+                res.setdefault((name, scene, label), []).append(
+                    (float(np.median(cpu)), float(np.percentile(cpu, 99)))
+                )
+        for scene in SCENES:
+            cpu = time_steps(
+                PotentialFieldPlanner(), inputs[("pfoa-paper", scene)], repeats, time.thread_time_ns
+            )
+            res.setdefault(("apf (plain potential field)", scene, "this"), []).append(
+                (float(np.median(cpu)), float(np.percentile(cpu, 99)))
+            )
+    print(
+        f"# {rounds} rounds in one process against {tree} (load average "
+        f"{min(loads):.2f}–{max(loads):.2f})"
+    )
+    print(
+        f"{'planner':<30} {'scene':<11} {'this µs':>8} {'other µs':>9} {'this / other (range)':>22}"
+        f" {'p99 this':>9} {'p99 other':>10}"
+    )
+    for (name, scene, label), runs in res.items():
+        if label != "this":
+            continue
+        med = float(np.median([a for a, _ in runs]))
+        tail = float(np.median([b for _, b in runs]))
+        if (name, scene, "other") not in res:
+            print(f"{name:<30} {scene:<11} {med:>8.1f} {'—':>9} {'—':>22} {tail:>9.0f}")
+            continue
+        oth = res[(name, scene, "other")]
+        ratio = [a[0] / b[0] for a, b in zip(runs, oth, strict=True)]
+        rng = f"{np.median(ratio):.3f} ({min(ratio):.2f}–{max(ratio):.2f})"
+        print(
+            f"{name:<30} {scene:<11} {med:>8.1f} {np.median([a for a, _ in oth]):>9.1f} {rng:>22}"
+            f" {tail:>9.0f} {np.median([b for _, b in oth]):>10.0f}"
+        )
+
+
 class _Timed:
     """A stage whose method calls append their time to ``acc[label]`` (ns; ``clock``: thread
     CPU time or wall time); ``per_method``: one label per method (``label: method``)."""
@@ -349,7 +434,16 @@ def main() -> None:
         metavar="DIR",
         help="another checkout whose bench_planner.py runs alternately with this one",
     )
-    ap.add_argument("--rounds", type=int, default=3, help="with --compare: runs of each tree")
+    ap.add_argument(
+        "--inproc",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="another checkout's planners replayed alternately with this tree's, in one process",
+    )
+    ap.add_argument(
+        "--rounds", type=int, default=3, help="with --compare or --inproc: runs of each tree"
+    )
     ap.add_argument(
         "--as",
         dest="aliases",
@@ -373,6 +467,9 @@ def main() -> None:
         return
     if args.stages:
         stages(args.repeats, args.wall)
+        return
+    if args.inproc is not None:
+        inproc(args.inproc.resolve(), args.rounds, args.repeats)
         return
     if args.compare:
         here = Path(__file__).resolve().parent.parent
