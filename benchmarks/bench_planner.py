@@ -42,7 +42,9 @@ both trees' planners alternately (the order flipped each round; ``--repeats`` re
 with the plain potential field in the same rounds: per planner and scene the median over the
 rounds of each tree's CPU median and p99 and of the per-round ratio this / other (range).  The
 same process, the same inputs and interleaved rounds resolve a few per cent that separate
-processes on a loaded machine do not.
+processes on a loaded machine do not.  ``--inproc . --set KEY=VALUE`` (JSON values, dotted keys,
+repeatable) replays this tree's planners with the overrides against the same planners without
+them: what a change of parameters would cost or save on the same inputs.
 """
 
 from __future__ import annotations
@@ -220,18 +222,20 @@ def _other_pfoa(tree: Path) -> Any:
     return importlib.import_module("pfoa_other")
 
 
-def inproc(tree: Path, rounds: int, repeats: int) -> None:
+def inproc(tree: Path, rounds: int, repeats: int, overrides: dict[str, Any] | None = None) -> None:
     """This tree's and ``tree``'s planners on the same recorded inputs in one process,
-    alternately (see the module docstring)."""
-    other = _other_pfoa(tree)
+    alternately (see the module docstring); ``overrides``: for this tree's planners only."""
+    here = sys.modules["pfoa"]
+    other = here if overrides else _other_pfoa(tree)
     kinds: dict[str, str | None] = {
         "pfoa (the navigator)": "navigator",
         "pfoa-paper": None,
         "pfoa-paper (paper mode)": "paper_mode",
     }
 
-    def make(mod: Any, kind: str | None) -> Any:
-        return mod.Planner(getattr(mod.PFOAParams, kind)() if kind else mod.PFOAParams())
+    def make(mod: Any, kind: str | None, ov: dict[str, Any] | None = None) -> Any:
+        p = getattr(mod.PFOAParams, kind)() if kind else mod.PFOAParams()
+        return mod.Planner(p.replace(**ov) if ov else p)
 
     inputs = {
         (n, s): record(make(sys.modules["pfoa"], k), s) for n, k in kinds.items() for s in SCENES
@@ -241,9 +245,9 @@ def inproc(tree: Path, rounds: int, repeats: int) -> None:
     for r in range(rounds):
         loads.append(os.getloadavg()[0])
         for (name, scene), inp in inputs.items():
-            trees = [("this", sys.modules["pfoa"]), ("other", other)]
-            for label, mod in trees if r % 2 == 0 else trees[::-1]:
-                cpu = time_steps(make(mod, kinds[name]), inp, repeats, time.thread_time_ns)
+            trees = [("this", here, overrides), ("other", other, None)]
+            for label, mod, ov in trees if r % 2 == 0 else trees[::-1]:
+                cpu = time_steps(make(mod, kinds[name], ov), inp, repeats, time.thread_time_ns)
                 res.setdefault((name, scene, label), []).append(
                     (float(np.median(cpu)), float(np.percentile(cpu, 99)))
                 )
@@ -254,8 +258,9 @@ def inproc(tree: Path, rounds: int, repeats: int) -> None:
             res.setdefault(("apf (plain potential field)", scene, "this"), []).append(
                 (float(np.median(cpu)), float(np.percentile(cpu, 99)))
             )
+    against = f"this tree without {overrides}" if overrides else str(tree)
     print(
-        f"# {rounds} rounds in one process against {tree} (load average "
+        f"# {rounds} rounds in one process against {against} (load average "
         f"{min(loads):.2f}–{max(loads):.2f})"
     )
     print(
@@ -445,6 +450,13 @@ def main() -> None:
         "--rounds", type=int, default=3, help="with --compare or --inproc: runs of each tree"
     )
     ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="with --inproc .: this tree's planners with these parameters against without",
+    )
+    ap.add_argument(
         "--as",
         dest="aliases",
         action="append",
@@ -469,7 +481,9 @@ def main() -> None:
         stages(args.repeats, args.wall)
         return
     if args.inproc is not None:
-        inproc(args.inproc.resolve(), args.rounds, args.repeats)
+        from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
+
+        inproc(args.inproc.resolve(), args.rounds, args.repeats, parse_overrides(args.set))
         return
     if args.compare:
         here = Path(__file__).resolve().parent.parent
