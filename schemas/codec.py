@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import sys
 from collections.abc import Callable, Mapping
 from importlib import resources
 from typing import Any, Final
@@ -183,6 +184,11 @@ class _AnyKey:
 
 
 Validator = Callable[[Any], None]
+#: A number check's fast path: ``(lo, hi, floats_ok)`` — a value of type ``int`` (or ``float``,
+#: when ``floats_ok``) with ``lo <= x <= hi`` passes the check (NaN fails every comparison).  A
+#: sufficient condition only: anything else goes through the check itself, which accepts or
+#: raises as before (numpy scalars, bools, out-of-range or non-finite values, huge ints).
+_Fast = tuple[float, float, bool]
 
 _ANNOTATIONS: Final = frozenset(
     {
@@ -280,10 +286,15 @@ _PREDICATES: Final[dict[str, Callable[[Any], bool]]] = {
 
 
 class _Compiler:
-    def __init__(self, root: Mapping[str, Any], name: str) -> None:
+    """Compiles one schema document; ``fast_paths=False`` compiles it without the number
+    checks' fast paths (_Fast): the reference the tests hold the fast paths to."""
+
+    def __init__(self, root: Mapping[str, Any], name: str, *, fast_paths: bool = True) -> None:
         self.root = root
         self.name = name
         self.refs: dict[str, Validator] = {}
+        self.fast_paths = fast_paths
+        self.fast: dict[Validator, _Fast] = {}  # number checks → their fast path
 
     def err(self, where: str, msg: str) -> ValueError:
         return ValueError(f"schema {self.name}: {where}: {msg}")
@@ -473,6 +484,8 @@ class _Compiler:
                 if has_bounds:
                     check_bounds(x)
 
+            if self.fast_paths:
+                self.fast[check_int] = _fast_interval(lo, hi, xlo, xhi, unbounded=math.inf)
             return check_int, kw
 
         def check_num(x: Any) -> None:
@@ -491,6 +504,10 @@ class _Compiler:
             if has_bounds:
                 check_bounds(x)
 
+        if self.fast_paths:
+            limit = math.inf if allow_inf else sys.float_info.max  # ±inf only when allowed
+            low, high, _ = _fast_interval(lo, hi, xlo, xhi, unbounded=limit)
+            self.fast[check_num] = (low, high, True)
         return check_num, kw
 
     # ---- strings
@@ -536,6 +553,7 @@ class _Compiler:
         mn = self.nonneg(s, "minItems", where)
         mx = self.nonneg(s, "maxItems", where)
         item = self.compile(s["items"], f"{where}/items") if "items" in s else None
+        fast = self.fast.get(item) if item is not None else None
         if mn is not None and mn == mx:
             r_len = f"must have {mn} items"
             r_mn = r_mx = r_len
@@ -557,6 +575,8 @@ class _Compiler:
                 raise _CheckError("length", r_mx, n)
             if mn is not None and n < mn:
                 raise _CheckError("length", r_mn, n)
+            if fast is not None and _all_fast(x, fast):
+                return
             if item is not None:
                 i = 0
                 try:
@@ -609,6 +629,7 @@ class _Compiler:
         mxp = self.nonneg(s, "maxProperties", where)
         r_mxp = f"must have at most {mxp} entries"
         r_mnp = f"must have at least {mnp} entries"
+        fast = {k: spec for k, v in props.items() if (spec := self.fast.get(v)) is not None}
 
         def check_object(x: Any) -> None:
             if type(x) is not dict and not isinstance(x, Mapping):
@@ -623,6 +644,11 @@ class _Compiler:
                     f.path.append(r)
                     raise f
             for k, item in x.items():
+                spec = fast.get(k)
+                if spec is not None:
+                    t = type(item)
+                    if (t is int or (t is float and spec[2])) and spec[0] <= item <= spec[1]:
+                        continue  # what v(item) would accept (_Fast)
                 v = props.get(k)
                 try:
                     if v is not None:
@@ -645,6 +671,33 @@ class _Compiler:
                     raise
 
         return check_object, kw
+
+
+def _fast_interval(
+    lo: float | None, hi: float | None, xlo: float | None, xhi: float | None, *, unbounded: float
+) -> _Fast:
+    """The closed interval inside a number check's bounds (an exclusive bound as the next float
+    inside it), ``±unbounded`` where there is none; ``floats_ok`` False (an integer check)."""
+    low, high = -unbounded, unbounded
+    if lo is not None:
+        low = max(low, lo)
+    if xlo is not None:
+        low = max(low, math.nextafter(xlo, math.inf))
+    if hi is not None:
+        high = min(high, hi)
+    if xhi is not None:
+        high = min(high, math.nextafter(xhi, -math.inf))
+    return (low, high, False)
+
+
+def _all_fast(x: Any, fast: _Fast) -> bool:
+    """Whether every item of the list ``x`` passes its number check's fast path (_Fast)."""
+    lo, hi, floats_ok = fast
+    for e in x:
+        t = type(e)
+        if not ((t is int or (t is float and floats_ok)) and lo <= e <= hi):
+            return False
+    return True
 
 
 def _accept_any(x: Any) -> None:
