@@ -26,13 +26,11 @@ builds for it, since a robot's peer does not depend on who asks).
 
 from __future__ import annotations
 
-import heapq
 import logging
 import threading
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import zenoh
 
@@ -45,9 +43,9 @@ __all__ = ["PeerFeed", "PoseEntry"]
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
-class PoseEntry:
-    """The newest pose message of one robot, as published."""
+class PoseEntry(NamedTuple):
+    """The newest pose message of one robot, as published (a named tuple: built for each of
+    the 1100 poses a second of a 22-robot field, cheaper than a frozen dataclass)."""
 
     tick: int
     time_s: float
@@ -56,15 +54,16 @@ class PoseEntry:
 
 def entry_from_msg(msg: dict[str, Any]) -> PoseEntry:
     """A decoded ``pose`` message → its entry (the floats as they travelled)."""
+    t = float(msg["time_s"])
     est: Estimate = (
         float(msg["x_m"]),
         float(msg["y_m"]),
         float(msg["vx_mps"]),
         float(msg["vy_mps"]),
-        [float(v) for v in msg["cov"]],
-        float(msg["time_s"]),
+        list(map(float, msg["cov"])),
+        t,
     )
-    return PoseEntry(int(msg["tick"]), float(msg["time_s"]), est)
+    return PoseEntry(int(msg["tick"]), t, est)
 
 
 class PeerFeed:
@@ -134,8 +133,9 @@ class PeerFeed:
             cb()
 
     def _lowest_two(self) -> tuple[int, ...]:
-        """The two lowest ticks of the expected robots (fewer with fewer robots)."""
-        return tuple(heapq.nsmallest(2, self._expected_ticks.values()))
+        """The two lowest ticks of the expected robots (fewer with fewer robots); ``sorted``
+        (in C) over the 22 ticks of a full field costs less than ``heapq.nsmallest``."""
+        return tuple(sorted(self._expected_ticks.values())[:2])
 
     def _tick_loop(self) -> None:
         period = max(0.01, self.wait_s / 4.0)
