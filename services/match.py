@@ -12,6 +12,7 @@ import dataclasses
 import json
 import logging
 import math
+import os
 import tempfile
 import time
 import uuid
@@ -41,7 +42,8 @@ class MatchConfig:
     router: str | None = None  # connect to this router instead of starting one
     field: str = "field0"
     match_id: str | None = None
-    max_nav_processes: int = 6
+    # None: one per core this process may run on, at most six (default_nav_processes)
+    max_nav_processes: int | None = None
     referee: bool = True
     db_path: Path | None = None
     mode: str | None = None  # lockstep / realtime override
@@ -53,6 +55,18 @@ class MatchConfig:
     secure: Path | None = None
     record: Path | None = None  # record the field to this MCAP file (services.recording)
     view: str | None = None  # serve the field console on this HOST:PORT during the match
+
+
+def default_nav_processes() -> int:
+    """How many nav processes a match starts by default: one per core this process may run
+    on, at most six.  A process plans its robots one after the other under one interpreter
+    lock, so more processes than cores add no planning in parallel, only each process's fixed
+    cost (every robot's pose arrives in each); the results are the same with any count."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not on Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(6, cores))
 
 
 def _chunks(items: list[str], n: int) -> list[list[str]]:
@@ -157,7 +171,8 @@ class _Match:
     def start_navs(self, common: list[str]) -> None:
         """One nav process per robot in the secure profile, else at most max_nav_processes."""
         navigated = [r.id for r in self.scenario.navigated]
-        n_nav = len(navigated) if self.profile is not None else self.cfg.max_nav_processes
+        most = self.cfg.max_nav_processes or default_nav_processes()
+        n_nav = len(navigated) if self.profile is not None else most
         for i, group in enumerate(_chunks(navigated, n_nav)):
             args = ["nav", *common, "--robots", ",".join(group)]
             if self.profile is not None:

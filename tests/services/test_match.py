@@ -192,3 +192,14 @@ def test_malformed_payloads_on_every_key_change_nothing(
     assert nav_drops.get("y1", 0) > 0, nav_drops
     score = json.loads((tmp_path / "zenoh" / "score.json").read_text())
     assert score["robots"]["b1"]["fouls"] == 0
+
+
+def test_default_nav_processes_one_per_core_at_most_six(monkeypatch: pytest.MonkeyPatch) -> None:
+    from services import match
+
+    for cores, want in ((1, 1), (2, 2), (4, 4), (6, 6), (32, 6)):
+        monkeypatch.setattr(match.os, "sched_getaffinity", lambda _pid, n=cores: set(range(n)))
+        assert match.default_nav_processes() == want
+    # 22 robots on two cores: two processes of eleven
+    robots = [f"r{i}" for i in range(22)]
+    assert [len(g) for g in match._chunks(robots, 2)] == [11, 11]
