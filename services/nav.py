@@ -1,8 +1,10 @@
 """Per-robot navigation service: IR + pose + goal in, wheel speeds + status out.
 
 One :class:`NavInstance` per robot; several may share a process (and a session) when asked.
-Each instance subscribes ``robot/{id}/ir``, ``robot/{id}/pose``, ``robot/{id}/goal`` and the
-field's ``clock``; it runs its planner on every pose (the sim publishes a tick's IR before its
+Each instance subscribes ``robot/{id}/ir``, ``robot/{id}/goal`` and the field's ``clock``, and
+gets ``robot/{id}/pose`` from the process's peer table (:class:`~services.peers.PeerFeed`, which
+receives every robot's pose anyway) when its planner takes peers, else from a subscription of
+its own; it runs its planner on every pose (the sim publishes a tick's IR before its
 pose) and publishes ``robot/{id}/cmd/wheels`` (tagged with the pose's tick, which is what the
 lockstep sim waits for) and ``robot/{id}/nav/status``.  It holds the liveliness token
 ``alive/nav/{id}`` and answers ``robot/{id}/state``.
@@ -117,26 +119,31 @@ class NavInstance:
         )
         self._debug = NavDebugPublisher(session, field_name, robot_id)
         name = f"nav {robot_id}"
-        subscriptions = (
+        # peers (services.peers) only for a planner that takes them; the peer table then hands
+        # this robot its own poses too (one pose subscription in the process, not two)
+        self._peers = peer_feed if planner_peer_params(planner) is not None else None
+        subscriptions = [
             (keys.robot_key(field_name, robot_id, "ir"), "ir", self._on_ir),
             (keys.robot_key(field_name, robot_id, "goal"), "goal", self._on_goal),
             (keys.field_key(field_name, "clock"), "clock", self._on_clock),
-            (keys.robot_key(field_name, robot_id, "pose"), "pose", self._on_pose),
-        )
+        ]
+        if self._peers is None:
+            subscriptions.append(
+                (keys.robot_key(field_name, robot_id, "pose"), "pose", self._on_pose)
+            )
         self._subs = [
             declare_decoded_subscriber(session, key, kind, handler, self.drops, name=name)
             for key, kind, handler in subscriptions
         ]
+        if self._peers is not None:  # before the token: the sim starts once it sees the token
+            self._peers.add_listener(self._on_peers)
+            self._peers.add_own(robot_id, self._on_pose, self.drops)
         self._state_q = session.declare_queryable(
             keys.robot_key(field_name, robot_id, "robot_state"), self._on_state_query
         )
         self._token = session.liveliness().declare_token(
             keys.alive_key(field_name, "nav", robot_id)
         )
-        # peers (services.peers) only for a planner that takes them
-        self._peers = peer_feed if planner_peer_params(planner) is not None else None
-        if self._peers is not None:
-            self._peers.add_listener(self._on_peers)
 
     # -- handlers (Zenoh threads) ------------------------------------------------------------
     def _on_ir(self, key: str, msg: dict[str, Any]) -> None:
@@ -296,6 +303,7 @@ class NavInstance:
 
     def close(self) -> None:
         if self._peers is not None:
+            self._peers.remove_own(self.robot_id)
             self._peers.remove_listener(self._on_peers)
         for s in self._subs:
             s.undeclare()

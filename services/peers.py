@@ -6,6 +6,9 @@ newest pose per robot (tick, time, position, velocity, covariance) and hands a r
 :class:`pfoa.Peer` through :func:`pfoa.peers.peers_from_estimates` — the same function, on the
 same numbers, as the in-process runner, so a lockstep match over Zenoh plans on the same peers.
 
+- The process's own robots get their own poses from the table too (:meth:`PeerFeed.add_own`):
+  each pose is received and decoded once in the process; a malformed pose on a hosted robot's
+  key is counted by that robot's nav, any other by the table.
 - Robots the scenario lists as scripted (movers) are not peers: they stay IR obstacles.
 - A pose older than ``max_age_s`` (at the asking robot's pose time) or with a position σ above
   ``max_position_sigma_m`` is left out: that robot is then seen by IR only.
@@ -91,6 +94,8 @@ class PeerFeed:
         self._lock = threading.Lock()
         self._table: dict[str, PoseEntry] = {}
         self._listeners: list[Callable[[], None]] = []
+        # the process's own robots: their pose handler and drop counter (add_own)
+        self._own: dict[str, tuple[Callable[[str, dict[str, Any]], None], DropCounter]] = {}
         self._waiting: dict[tuple[str, int], float] = {}  # (robot, tick) → when it began waiting
         # the expected robots' newest ticks, their lowest two (what readiness depends on)
         self._expected_ticks = dict.fromkeys(self.expected, -1)
@@ -105,7 +110,7 @@ class PeerFeed:
             keys.robot_pattern(field_name, "pose"),
             "pose",
             self._on_pose,
-            self.drops,
+            self._drops_for,
             name="peers",
         )
         # wakes the listeners while someone waits, so that a lost pose ends in wait_s
@@ -113,24 +118,38 @@ class PeerFeed:
         self._ticker.start()
 
     # -- Zenoh thread ----------------------------------------------------------------------
+    def _drops_for(self, key: str) -> DropCounter:
+        """A pose that does not decode (or whose own handler fails) on a robot of this process
+        is counted by that robot's nav; any other robot's by the table."""
+        own = self._own.get(key.split("/")[3])
+        return self.drops if own is None else own[1]
+
     def _on_pose(self, key: str, msg: dict[str, Any]) -> None:
         rid = key.split("/")[3]
-        if rid in self.scripted:
-            return
+        own = self._own.get(rid)
+        listeners = self._enter(rid, msg) if rid not in self.scripted else []
+        try:
+            if own is not None:
+                own[0](key, msg)
+        finally:
+            for cb in listeners:  # outside the lock: a listener takes its own
+                cb()
+
+    def _enter(self, rid: str, msg: dict[str, Any]) -> list[Callable[[], None]]:
+        """Put ``msg`` in the table; the listeners to call (none when nobody's readiness can
+        have changed, see the module's docstring)."""
         entry = entry_from_msg(msg)
         with self._lock:
             self._table[rid] = entry  # the newest received (a restarted robot counts anew)
             self._version += 1
             if rid not in self._expected_ticks:
-                return  # no robot waits for it
+                return []  # no robot waits for it
             self._expected_ticks[rid] = entry.tick
             lowest2 = self._lowest_two()
             if lowest2 == self._lowest2:
-                return  # nobody's readiness changed (see the module's docstring)
+                return []
             self._lowest2 = lowest2
-            listeners = list(self._listeners)
-        for cb in listeners:  # outside the lock: a listener takes its own
-            cb()
+            return list(self._listeners)
 
     def _lowest_two(self) -> tuple[int, ...]:
         """The two lowest ticks of the expected robots (fewer with fewer robots); ``sorted``
@@ -154,6 +173,19 @@ class PeerFeed:
         :meth:`ready`."""
         with self._lock:
             self._listeners.append(cb)
+
+    def add_own(
+        self, robot_id: str, handler: Callable[[str, dict[str, Any]], None], drops: DropCounter
+    ) -> None:
+        """Hand ``robot_id``'s own poses to ``handler(key, msg)`` (a robot of this process: its
+        nav needs no pose subscription of its own, so each pose is received and decoded once
+        in the process); its malformed poses and ``handler``'s errors count in ``drops``."""
+        with self._lock:
+            self._own[robot_id] = (handler, drops)
+
+    def remove_own(self, robot_id: str) -> None:
+        with self._lock:
+            self._own.pop(robot_id, None)
 
     def remove_listener(self, cb: Callable[[], None]) -> None:
         with self._lock:

@@ -244,11 +244,14 @@ def declare_decoded_subscriber(
     key_expr: str,
     kind: str | Callable[[str], str],
     handler: Callable[[str, dict[str, Any]], None],
-    drops: DropCounter,
+    drops: DropCounter | Callable[[str], DropCounter],
     *,
     name: str = "",
 ) -> zenoh.Subscriber:
     """Subscribe ``key_expr``; decode each payload as ``kind`` and call ``handler(key, msg)``.
+
+    ``drops`` counts what is dropped; a function of the key gives the counter of each key (a
+    wildcard subscription that serves several owners counts each one's drops to it).
 
     ``kind`` may be a function of the key (for wildcard subscriptions).  A payload that does not
     decode is dropped and counted under ``schemas.drop_reason`` (``"<kind>: <field pattern>:
@@ -259,6 +262,9 @@ def declare_decoded_subscriber(
     prefix = f"{name}: " if name else ""
     drop_log = DropLog(log)
 
+    def counter_for(key: str) -> DropCounter:
+        return drops if isinstance(drops, DropCounter) else drops(key)
+
     def on_sample(sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
         if sample.kind != zenoh.SampleKind.PUT:
@@ -267,13 +273,13 @@ def declare_decoded_subscriber(
         try:
             msg = schemas.decode(k, sample.payload.to_bytes())
         except schemas.SchemaError as exc:
-            reason = drops.add(schemas.drop_reason(k, exc))
+            reason = counter_for(key).add(schemas.drop_reason(k, exc))
             drop_log.drop(prefix, key, reason, f"({exc})")
             return
         try:
             handler(key, msg)
         except Exception:
-            reason = drops.add(f"{k}: handler error")
+            reason = counter_for(key).add(f"{k}: handler error")
             if drop_log.drop(prefix, key, reason):
                 log.warning("%shandler failed for %s", prefix, key, exc_info=True)
 

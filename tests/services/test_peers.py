@@ -150,6 +150,55 @@ def test_feed_wakes_listeners_only_when_readiness_can_change_and_shares_the_peer
         feed.close()
 
 
+def test_feed_hands_a_hosted_robot_its_own_poses_and_counts_its_drops(
+    client_session: zenoh.Session,
+) -> None:
+    """A robot of the process gets its own poses from the table (once each), its malformed
+    poses and its handler's failures count in its own counter, another robot's in the
+    table's, and a failing handler still lets the pose wake the listeners."""
+    from services.transport import DropCounter
+
+    feed = PeerFeed(client_session, "field0", radius_m=0.2, expected=["b1", "b2"])
+    own: list[tuple[str, int]] = []
+    b1_drops = DropCounter()
+    woken: list[int] = []
+
+    def on_b1(key: str, msg: dict[str, Any]) -> None:
+        own.append((key, msg["tick"]))
+        if msg["tick"] == 3:
+            raise RuntimeError("the handler fails on tick 3")
+
+    feed.add_own("b1", on_b1, b1_drops)
+    feed.add_listener(
+        lambda: woken.append(1) if threading.current_thread().name != "peers-wait" else None
+    )
+    b1_key = keys.robot_key("field0", "b1", "pose")
+    try:
+        time.sleep(0.3)  # the subscription reaches the router
+        _put(client_session, "b2", _pose(1, 0.02, 1.0))
+        _put(client_session, "b1", _pose(1, 0.02, 0.0))
+        assert wait_until(lambda: own == [(b1_key, 1)], 5.0), own
+        assert [p.id for p in feed.peers_for("b2", 0.02)] == ["b1"]  # and it is a peer
+        bad = b"\xc1 not msgpack"
+        for rid in ("b1", "b2"):
+            client_session.put(keys.robot_key("field0", rid, "pose"), bad, encoding=_ENC)
+        assert wait_until(lambda: b1_drops.total == 1 and feed.drops.total == 1, 5.0)
+        assert list(b1_drops.snapshot()) == ["pose: <payload>: malformed"]
+        _put(client_session, "b2", _pose(3, 0.06, 1.0))
+        n_woken = len(woken)
+        _put(client_session, "b1", _pose(3, 0.06, 0.0))  # the handler raises
+        assert wait_until(lambda: b1_drops.snapshot().get("pose: handler error") == 1, 5.0)
+        assert wait_until(lambda: len(woken) > n_woken, 5.0)  # the lowest ticks moved to 3
+        assert feed.snapshot()["b1"]["tick"] == 3
+        feed.remove_own("b1")
+        _put(client_session, "b1", _pose(4, 0.08, 0.0))
+        assert wait_until(lambda: feed.snapshot()["b1"]["tick"] == 4, 5.0)
+        assert own == [(b1_key, 1), (b1_key, 3)]
+        assert feed.drops.total == 1
+    finally:
+        feed.close()
+
+
 class _Recording:
     """PFOA with a peer log: takes peers (``peer_params``), records them, plans without them."""
 
