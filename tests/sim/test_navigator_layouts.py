@@ -8,6 +8,8 @@ the trap whose 0.9 m way round held the navigator with the velocity lag (P8) on.
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from pfoa.geometry import StaticMap
@@ -54,3 +56,25 @@ def test_without_the_velocity_lag_the_navigator_passes_the_trap_the_lag_holds() 
     lag = run_inproc(sc, seed=4, graph=graph, planner_factory=with_lag)
     assert not lag.navigated[0].reached
     assert run_inproc(sc, seed=4, planner="pfoa", graph=graph).navigated[0].reached
+
+
+def test_the_ir_sweep_sees_the_trap_arm_the_body_runs_into() -> None:
+    """Trap 24, noise off, the first 3 s: the end of the U's lower arm lies 0.06 m beside the
+    straight line, head-on, between the rays fixed to the body (at 0° the arm's side is 0.03 m
+    under the ray, at 320° the ray meets its line inside the body).  The navigator (no IR
+    sweep) drives into it at full speed; with the sweep of paper-notes H5 at ±10° / 2 s the
+    forward ray turns across the lane, the arm is seen, and the robot passes it.  (The sweep
+    stays off: on the whole families it costs time and moves the contacts elsewhere,
+    docs/results.md §9.18.)"""
+    sc, graph = generate_layout_and_graph("trap", 24, seed=0, noise=False)
+    sc = dataclasses.replace(sc, duration_s=3.0)
+
+    def swept(name: str, spec: RobotSpec, s: Scenario, world_map: StaticMap) -> PlannerProtocol:
+        sweep = {"motion.ir_sweep_amplitude_deg": 10.0, "motion.ir_sweep_period_s": 2.0}
+        return make_planner("pfoa", robot=s.robot, world_map=world_map, **sweep)
+
+    without = run_inproc(sc, seed=24, planner="pfoa", graph=graph).navigated[0]
+    assert without.collisions >= 1
+    with_sweep = run_inproc(sc, seed=24, graph=graph, planner_factory=swept).navigated[0]
+    assert with_sweep.collisions == 0
+    assert with_sweep.min_clearance_m is not None and with_sweep.min_clearance_m > 0.2
