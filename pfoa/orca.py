@@ -78,6 +78,9 @@ class OrcaParams(ParamGroup):
       differently: :func:`encounter_side`; a very large value: never).
     - ``keep_right``: the tie-break of symmetric encounters (:func:`encounter_side`); off:
       plain ORCA, each leg chosen by where the current relative velocity lies.
+    - ``goal_zone_m``: within this distance of its goal the robot decides no side and keeps
+      none (ORCA's own legs, no turn, no lane): it is arriving, and a side committed on the way
+      would turn it round a peer beside its goal (0: the tie-break everywhere).
     - ``turn_ratio``: the tie-break turns the preferred velocity toward the committed side by
       up to this × its speed (1: 45°), weighted by how fast the peer comes on (or how blocked
       the robot is).
@@ -99,6 +102,7 @@ class OrcaParams(ParamGroup):
     range_m: float = param(3.0, "positive")
     yield_mps: float = param(0.05, "positive")
     keep_right: bool = param(True, "switch")
+    goal_zone_m: float = param(0.6, "non_negative")
     keep_lane: bool = param(True, "switch")
     turn_ratio: float = param(1.0, "non_negative")
     obstacle_horizon_s: float = param(0.5, "positive")
@@ -482,6 +486,7 @@ def orca_velocity(
     obstacles: Sequence[tuple[float, float, float]] = (),
     movers: Sequence[tuple[float, float, float, float, float]] = (),
     mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
+    goal_dist_m: float = math.inf,
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -492,9 +497,11 @@ def orca_velocity(
     not a peer, (û_x, û_y, gap from the rim in m); with a peer in range each one nearer than
     ``obstacle_reach_m`` is a hard :func:`obstacle_half_plane` (the layer steers round the
     peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
-    each, no side (:func:`_mover_half_planes`, ``mover_layer``)."""
+    each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``goal_dist_m``: the robot's
+    distance to its goal; nearer than ``goal_zone_m`` no side is decided or kept."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
+    sided = params.keep_right and goal_dist_m >= params.goal_zone_m
     for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
         px, py = qx - x_m, qy - y_m
         contact = radius_m + qr + params.margin_m
@@ -503,7 +510,7 @@ def orca_velocity(
             continue
         rvx, rvy = vx_mps - qvx, vy_mps - qvy
         side = 0
-        if params.keep_right:
+        if sided:
             known = sides[k] if sides is not None else 0
             w = (pref_vx - qvx, pref_vy - qvy)
             band, tau = params.symmetry_band_m, params.horizon_s

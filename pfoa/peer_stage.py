@@ -356,6 +356,7 @@ class PeerStage:
             seen,
             movers,
             (mp.responsibility, mp.margin_m, mp.horizon_s),
+            ctx.goal_dist_m,
         )
         self._sides = (
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}

@@ -69,7 +69,7 @@ def simulate_discs(
             vx, vy, _, got = orca_velocity(
                 float(pos[i, 0]), float(pos[i, 1]), float(vel[i, 0]), float(vel[i, 1]),
                 radius_m, float(pref[0]), float(pref[1]), others, params, speed_mps, dt_s,
-                sides[i],
+                sides[i], goal_dist_m=dist,
             )  # fmt: skip
             sides[i] = list(got)
             new_vel[i] = (vx, vy)
