@@ -142,6 +142,7 @@ def encounter_side(
     committed: int = 0,
     peer_v: tuple[float, float] = (0.0, 0.0),
     yield_mps: float = math.inf,
+    release: bool = False,
 ) -> int:
     """The leg of the velocity obstacle the robot passes the peer by: +1 the right one (keep
     right), −1 the left one, 0 none decided (ORCA's own choice).
@@ -166,13 +167,15 @@ def encounter_side(
     """
     if wx * px + wy * py <= 0.0 and vx * px + vy * py <= 0.0:
         return 0
+    ww = math.hypot(wx, wy)
+    if release and committed * _det(px, py, wx, wy) >= contact_m * ww > 0.0:
+        return 0  # w clears the peer by R on the side not committed: nothing left to resolve
     if committed == -1:
         n = math.hypot(px, py)
         lateral = (peer_v[0] * py - peer_v[1] * px) / n if n > _EPS else 0.0  # v_peer·n̂
         return 1 if -lateral > yield_mps else -1
     if committed:
         return committed
-    ww = math.hypot(wx, wy)
     if ww <= _EPS:
         return 0
     along = (wx * px + wy * py) / ww
@@ -501,7 +504,8 @@ def orca_velocity(
     distance to its goal; nearer than ``goal_zone_m`` no side is decided or kept."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
-    sided = params.keep_right and goal_dist_m >= params.goal_zone_m
+    # near the goal a committed side is given up once w clears the peer on the other side
+    release = params.goal_zone_m > goal_dist_m
     for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
         px, py = qx - x_m, qy - y_m
         contact = radius_m + qr + params.margin_m
@@ -510,12 +514,14 @@ def orca_velocity(
             continue
         rvx, rvy = vx_mps - qvx, vy_mps - qvy
         side = 0
-        if sided:
+        if params.keep_right:
             known = sides[k] if sides is not None else 0
             w = (pref_vx - qvx, pref_vy - qvy)
             band, tau = params.symmetry_band_m, params.horizon_s
             yield_at = ((qvx, qvy), params.yield_mps)  # the peer's velocity, the yield speed
-            side = encounter_side(px, py, *w, rvx, rvy, contact, tau, band, known, *yield_at)
+            side = encounter_side(
+                px, py, *w, rvx, rvy, contact, tau, band, known, *yield_at, release
+            )
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
     pref_vx, pref_vy = _shape_preference(

@@ -125,6 +125,36 @@ def test_keep_lane_by_hand() -> None:
     assert keep_lane(1.0, 0.0, 0, 0.5, 0.3) == (0.5, 0.3)
 
 
+def test_near_its_goal_the_robot_keeps_no_side_by_hand() -> None:
+    """A peer stands at (−0.6, 0); the robot, at rest at the origin, wants (−0.1, −0.5) (its
+    goal to the south) and is committed to keep right of it (+1).  R = 0.2 + 0.2 + 0.1 =
+    0.5 m; w = v_pref = (−0.1, −0.5) still approaches the peer (w·p = 0.06 > 0), so the
+    encounter lasts although w passes it on the left by det(p, w)/|w| = 0.3/0.51 = 0.59 m > R.
+    The peer's half-plane: w′ = v − p/τ = (0.6, 0), on the cut-off side (w′·p = −0.36,
+    0.36² > R²|w′|² = 0.09): n̂ = (1, 0), u = (R/τ − |w′|)n̂ = (−0.1, 0), admissible
+    v_x ≥ ½u_x = −0.05.
+
+    Far from its goal (1 m): blocked = 1 (at rest), the lane drops the part toward the left
+    of the line of centres (ŝ = (0, 1), v_pref·ŝ = −0.5: v_pref → (−0.1, 0)), the turn adds
+    |v_pref|·ŝ = 0.5099·(0, 1), and the program moves v_x onto the half-plane's line:
+    (−0.05, 0.5099), away from the goal.  Within ``goal_zone_m`` (0.6 m; here 0.3 m) no side:
+    v_pref is only projected onto the line, (−0.05, −0.5), toward the goal."""
+    peer = [(-0.6, 0.0, 0.0, 0.0, 0.2)]
+    q = OrcaParams()
+    assert q.goal_zone_m == 0.6
+    args = (0.0, 0.0, 0.0, 0.0, 0.2, -0.1, -0.5, peer, q, 0.6, 0.05, [1])
+    vx, vy, ok, sides = orca_velocity(*args, goal_dist_m=1.0)
+    assert (vx, vy) == pytest.approx((-0.05, math.hypot(0.1, 0.5)))
+    assert ok and sides == (1,)
+    vx, vy, ok, sides = orca_velocity(*args, goal_dist_m=0.3)
+    assert (vx, vy) == pytest.approx((-0.05, -0.5))
+    assert ok and sides == (0,)
+    # the zone at 0: the rule everywhere (the earlier behaviour)
+    off = dataclasses.replace(q, goal_zone_m=0.0)
+    got = orca_velocity(*args[:8], off, *args[9:], goal_dist_m=0.3)
+    assert got[:2] == pytest.approx((-0.05, math.hypot(0.1, 0.5))) and got[3] == (1,)
+
+
 def test_no_peer_in_range_caps_the_speed() -> None:
     far = [(10.0, 0.0, 0.0, 0.0, 0.2)]
     assert orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 0.3, 0.4, far, P, 0.6, 0.05) == (

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,35 @@ def test_without_the_rule_symmetric_discs_deadlock(layout: object) -> None:
     traj = simulate_discs(starts, goals, dataclasses.replace(OrcaParams(), keep_right=False))
     assert not _arrived(traj, goals).any()
     assert min_gap_m(traj) > 0.05  # stopped, not crashed
+
+
+def _circle_12() -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
+    """Twelve discs on a 1.5 m circle, each 2 cm off its place (seeded), goals opposite."""
+    rng = np.random.default_rng(0)
+    starts, goals = [], []
+    for k in range(12):
+        a = 2.0 * math.pi * k / 12
+        x, y = 1.5 * math.cos(a), 1.5 * math.sin(a)
+        dx, dy = 0.02 * rng.standard_normal(2)
+        starts.append((x + float(dx), y + float(dy)))
+        goals.append((-x, -y))
+    return starts, goals
+
+
+@pytest.mark.parametrize("zone_m", [0.0, 0.6], ids=["sides-everywhere", "goal-zone"])
+def test_near_the_goal_no_side_ends_the_orbits_of_a_12_swap(zone_m: float) -> None:
+    """A 12-disc circle swap: with keep right kept up to the goal (zone 0) two discs are
+    turned round peers beside their goals and still orbit after 40 s; with no side within
+    0.6 m of the goal (the default) all twelve arrive, none touching another."""
+    starts, goals = _circle_12()
+    params = dataclasses.replace(OrcaParams(), goal_zone_m=zone_m)
+    traj = simulate_discs(starts, goals, params, duration_s=40.0)
+    arrived = int(_arrived(traj, goals).sum())
+    assert min_gap_m(traj) > 0.05
+    if zone_m == 0.0:
+        assert arrived <= 10
+    else:
+        assert arrived == 12
 
 
 def test_figure_is_written(tmp_path: Path) -> None:
