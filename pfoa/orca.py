@@ -78,9 +78,10 @@ class OrcaParams(ParamGroup):
       differently: :func:`encounter_side`; a very large value: never).
     - ``keep_right``: the tie-break of symmetric encounters (:func:`encounter_side`); off:
       plain ORCA, each leg chosen by where the current relative velocity lies.
-    - ``goal_zone_m``: within this distance of its goal the robot decides no side and keeps
-      none (ORCA's own legs, no turn, no lane): it is arriving, and a side committed on the way
-      would turn it round a peer beside its goal (0: the tie-break everywhere).
+    - ``goal_zone_m``: within this distance of its goal the robot gives up a committed side
+      once its wanted relative motion clears the peer by R on the other side
+      (:func:`encounter_side`'s ``release``): a side committed on the way would turn it round a
+      peer beside its goal, away from the goal (0: sides kept everywhere, as before).
     - ``turn_ratio``: the tie-break turns the preferred velocity toward the committed side by
       up to this × its speed (1: 45°), weighted by how fast the peer comes on (or how blocked
       the robot is).
@@ -164,6 +165,11 @@ def encounter_side(
     the left whose peer (velocity ``peer_v``) moves along its own sidestep faster than
     ``yield_mps`` — −(v_peer·n̂) > yield — takes the default, keep right (+1); one that keeps
     right keeps it.  So the two agree within a step of seeing it, always on the default.
+
+    *Release.*  With ``release`` (the robot near its goal: :func:`orca_velocity`), a committed
+    side is given up (0) when w clears the peer by R on the other side,
+    side·det(p, w)/|w| ≥ R: nothing is left to resolve, and keeping the side would turn the
+    robot round the peer, away from where it wants to go.
     """
     if wx * px + wy * py <= 0.0 and vx * px + vy * py <= 0.0:
         return 0
@@ -501,7 +507,8 @@ def orca_velocity(
     ``obstacle_reach_m`` is a hard :func:`obstacle_half_plane` (the layer steers round the
     peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
     each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``goal_dist_m``: the robot's
-    distance to its goal; nearer than ``goal_zone_m`` no side is decided or kept."""
+    distance to its goal; nearer than ``goal_zone_m`` a committed side may be released
+    (:func:`encounter_side`)."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
     # near the goal a committed side is given up once w clears the peer on the other side

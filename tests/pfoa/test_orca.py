@@ -137,8 +137,9 @@ def test_near_its_goal_the_robot_keeps_no_side_by_hand() -> None:
     Far from its goal (1 m): blocked = 1 (at rest), the lane drops the part toward the left
     of the line of centres (ŝ = (0, 1), v_pref·ŝ = −0.5: v_pref → (−0.1, 0)), the turn adds
     |v_pref|·ŝ = 0.5099·(0, 1), and the program moves v_x onto the half-plane's line:
-    (−0.05, 0.5099), away from the goal.  Within ``goal_zone_m`` (0.6 m; here 0.3 m) no side:
-    v_pref is only projected onto the line, (−0.05, −0.5), toward the goal."""
+    (−0.05, 0.5099), away from the goal.  Within ``goal_zone_m`` (0.6 m; here 0.3 m) the side
+    is given up (w clears the peer by 0.59 m ≥ R on the side not committed): v_pref is only
+    projected onto the line, (−0.05, −0.5), toward the goal."""
     peer = [(-0.6, 0.0, 0.0, 0.0, 0.2)]
     q = OrcaParams()
     assert q.goal_zone_m == 0.6
@@ -149,7 +150,11 @@ def test_near_its_goal_the_robot_keeps_no_side_by_hand() -> None:
     vx, vy, ok, sides = orca_velocity(*args, goal_dist_m=0.3)
     assert (vx, vy) == pytest.approx((-0.05, -0.5))
     assert ok and sides == (0,)
-    # the zone at 0: the rule everywhere (the earlier behaviour)
+    # a head-on peer near the goal (w through it): the side stays
+    head_on = orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 0.5, 0.0, [(1.0, 0.0, -0.5, 0.0, 0.2)], q,
+                            0.6, 0.05, [1], goal_dist_m=0.3)  # fmt: skip
+    assert head_on[3] == (1,)
+    # the zone at 0: sides kept everywhere (the earlier behaviour)
     off = dataclasses.replace(q, goal_zone_m=0.0)
     got = orca_velocity(*args[:8], off, *args[9:], goal_dist_m=0.3)
     assert got[:2] == pytest.approx((-0.05, math.hypot(0.1, 0.5))) and got[3] == (1,)

@@ -53,9 +53,10 @@ def _circle_12() -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
 
 @pytest.mark.parametrize("zone_m", [0.0, 0.6], ids=["sides-everywhere", "goal-zone"])
 def test_near_the_goal_no_side_ends_the_orbits_of_a_12_swap(zone_m: float) -> None:
-    """A 12-disc circle swap: with keep right kept up to the goal (zone 0) two discs are
-    turned round peers beside their goals and still orbit after 40 s; with no side within
-    0.6 m of the goal (the default) all twelve arrive, none touching another."""
+    """A 12-disc circle swap: with every side kept up to the goal (zone 0) two discs are
+    turned round peers beside their goals and still orbit after 40 s; with sides given up
+    within 0.6 m of the goal once the disc's wanted motion clears the peer on the other side
+    (the default) all twelve arrive, none touching another."""
     starts, goals = _circle_12()
     params = dataclasses.replace(OrcaParams(), goal_zone_m=zone_m)
     traj = simulate_discs(starts, goals, params, duration_s=40.0)
