@@ -39,6 +39,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pfoa.fields import ParamGroup, param
+from pfoa.sums import pairwise_sum
 
 __all__ = ["MoverParams", "MoverTracker", "moving_hits"]
 
@@ -150,13 +151,17 @@ def _moving_flags(
         return _pass_rule(looked.sum(axis=1).tolist(), passed.sum(axis=1).tolist(), params)
     looks, passes = [0] * n, [0] * n
     m = reach.shape[0]
-    sks = r.reshape(-1).take(pairs).real.tolist()
-    for f, sk, e in zip(pairs.tolist(), sks, reach.take(pairs % m).tolist(), strict=True):
-        if sk > 0.0 and e >= sk - b:  # looked
-            i = f // m
-            looks[i] += 1
-            if e >= sk + b:  # passed
-                passes[i] += 1
+    # each pair's s and reach read as Python floats (``item``: the same values as a gather)
+    rf, reach_at = r.reshape(-1).item, reach.item
+    for f in pairs.tolist():
+        sk = rf(f).real
+        if sk > 0.0:
+            i, j = divmod(f, m)
+            e = reach_at(j)
+            if e >= sk - b:  # looked
+                looks[i] += 1
+                if e >= sk + b:  # passed
+                    passes[i] += 1
     return _pass_rule(looks, passes, params)
 
 
@@ -167,21 +172,15 @@ def _pass_rule(looks: list[int], passes: list[int], params: MoverParams) -> list
     return [p >= max(frac * k, least) for k, p in zip(looks, passes, strict=True)]
 
 
-def _pairwise_sum(a: list[float]) -> float:
-    """numpy's sum of a float64 array of fewer than 16 elements (``np.add.reduce``: its
-    pairwise summation, which below 8 elements adds them in order from −0.0, and from 8 to
-    128 keeps eight partial sums and adds the remainder in order), from the identity 0.0."""
-    n = len(a)
-    if n < 8:
-        res = -0.0
-        for v in a:
-            res += v
-        return 0.0 + res
-    r0, r1, r2, r3, r4, r5, r6, r7 = a[:8]  # n < 16: one block of eight, then the rest
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    for v in a[8:]:
-        res += v
-    return 0.0 + res
+def _nearest(pred: list[tuple[float, float]], cx: float, cy: float, gate_m: float) -> int:
+    """The live track whose prediction (``pred``: each track's, in order) is nearest to
+    (cx, cy) within ``gate_m`` (the last of equals), −1 for none."""
+    best, best_d = -1, gate_m
+    for k, (px, py) in enumerate(pred):
+        d = math.hypot(cx - px, cy - py)
+        if d <= best_d:
+            best, best_d = k, d
+    return best
 
 
 @dataclass
@@ -216,16 +215,16 @@ class _Track:
 def _slope(t_s: list[float], x_m: list[float], y_m: list[float]) -> tuple[float, float]:
     """The least-squares slopes of x and y over t: with t_c = t − mean(t), (t_c·x, t_c·y)/t_c·t_c.
     Below 16 points in Python floats with numpy's own order of operations: the mean by
-    :func:`_pairwise_sum`, each dot product as ``a @ b`` computes it here (the BLAS dot's scalar
-    loop below its 16-element blocks: the products added in order from 0.0), the three in one
-    pass; longer windows by the numpy form."""
+    :func:`pfoa.sums.pairwise_sum`, each dot product as ``a @ b`` computes it here (the BLAS
+    dot's scalar loop below its 16-element blocks: the products added in order from 0.0), the
+    three in one pass; longer windows by the numpy form."""
     n = len(t_s)
     if n >= 16:
         ta = np.asarray(t_s)
         tc = ta - ta.mean()
         d = float(tc @ tc)
         return float(tc @ np.asarray(x_m)) / d, float(tc @ np.asarray(y_m)) / d
-    mean = _pairwise_sum(t_s) / n
+    mean = pairwise_sum(t_s) / n
     den = sx = sy = 0.0
     for t, x, y in zip(t_s, x_m, y_m, strict=True):
         c = t - mean
@@ -301,10 +300,8 @@ class MoverTracker:
             idx = [k for k, (r, e) in enumerate(pairs) if -inf < r <= lim and not e]
         if idx or self._tracks:
             self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
-            if idx:
+            if idx:  # (no hits: nothing to associate)
                 self._hits(t_s, idx, rl, o, ul)
-            else:
-                self._associate(t_s, [], [])
         np.conjugate(u, out=self._uc[row : row + n])
         self._reach[row : row + n] = reach
         self._times[self._new - self._base] = self._last_t = t_s
@@ -342,7 +339,8 @@ class MoverTracker:
             cx.append(c.real)
             cy.append(c.imag)
         if self._tracks:
-            best = [self._nearest(t_s, a, b) for a, b in zip(cx, cy, strict=True)]
+            pred = [tr.predict(t_s) for tr in self._tracks]
+            best = [_nearest(pred, a, b, p.gate_m) for a, b in zip(cx, cy, strict=True)]
         else:  # no live track: none is nearest
             best = [-1] * len(idx)
         # every hit is tested against the remembered rays: a hit near a live track is the
@@ -375,22 +373,11 @@ class MoverTracker:
         o, uc = self._o.reshape(_ROWS, n)[rows], self._uc.reshape(_ROWS, n)[rows]
         return o.ravel(), uc.ravel(), self._reach.reshape(_ROWS, n)[rows].ravel()
 
-    def _nearest(self, t_s: float, cx: float, cy: float) -> int:
-        """The live track whose prediction is nearest to (cx, cy) within ``gate_m`` (the last
-        of equals), −1 for none."""
-        best, best_d = -1, self.params.gate_m
-        for k, tr in enumerate(self._tracks):
-            px, py = tr.predict(t_s)
-            d = math.hypot(cx - px, cy - py)
-            if d <= best_d:
-                best, best_d = k, d
-        return best
-
     def _associate(
         self, t_s: float, centres: list[tuple[float, float, bool]], best: list[int]
     ) -> None:
         """The step's centres (x, y, moving) to the live tracks (``best``: each one's
-        :meth:`_nearest`, −1 for none) or, moving, to new tracks merged within ``gate_m``."""
+        :func:`_nearest`, −1 for none) or, moving, to new tracks merged within ``gate_m``."""
         p = self.params
         groups: dict[int, list[tuple[float, float]]] = {}
         new: list[list[tuple[float, float]]] = []
@@ -419,12 +406,15 @@ class MoverTracker:
     def discs(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
         """The moving obstacles now, (x, y, vx, vy, radius): tracks faster than
         ``min_speed_mps``, moved on at their velocity since last seen."""
+        if not self._tracks:
+            return ()
         p = self.params
         out = []
+        since, slow = t_s - p.timeout_s, p.min_speed_mps
         for tr in self._tracks:
-            if tr.moved_s < t_s - p.timeout_s:  # fed only by standing hits of late
+            if tr.moved_s < since:  # fed only by standing hits of late
                 continue
-            if math.hypot(tr.vx_mps, tr.vy_mps) < p.min_speed_mps:
+            if math.hypot(tr.vx_mps, tr.vy_mps) < slow:
                 continue
             x, y = tr.predict(t_s)
             out.append((x, y, tr.vx_mps, tr.vy_mps, p.radius_m))
