@@ -78,6 +78,10 @@ class OrcaParams(ParamGroup):
       differently: :func:`encounter_side`; a very large value: never).
     - ``keep_right``: the tie-break of symmetric encounters (:func:`encounter_side`); off:
       plain ORCA, each leg chosen by where the current relative velocity lies.
+    - ``goal_zone_m``: within this distance of its goal the robot gives up a committed side
+      once its wanted relative motion clears the peer by R on the other side
+      (:func:`encounter_side`'s ``release``): a side committed on the way would turn it round a
+      peer beside its goal, away from the goal (0: sides kept everywhere, as before).
     - ``turn_ratio``: the tie-break turns the preferred velocity toward the committed side by
       up to this × its speed (1: 45°), weighted by how fast the peer comes on (or how blocked
       the robot is).
@@ -99,6 +103,7 @@ class OrcaParams(ParamGroup):
     range_m: float = param(3.0, "positive")
     yield_mps: float = param(0.05, "positive")
     keep_right: bool = param(True, "switch")
+    goal_zone_m: float = param(0.6, "non_negative")
     keep_lane: bool = param(True, "switch")
     turn_ratio: float = param(1.0, "non_negative")
     obstacle_horizon_s: float = param(0.5, "positive")
@@ -138,6 +143,7 @@ def encounter_side(
     committed: int = 0,
     peer_v: tuple[float, float] = (0.0, 0.0),
     yield_mps: float = math.inf,
+    release: bool = False,
 ) -> int:
     """The leg of the velocity obstacle the robot passes the peer by: +1 the right one (keep
     right), −1 the left one, 0 none decided (ORCA's own choice).
@@ -159,16 +165,23 @@ def encounter_side(
     the left whose peer (velocity ``peer_v``) moves along its own sidestep faster than
     ``yield_mps`` — −(v_peer·n̂) > yield — takes the default, keep right (+1); one that keeps
     right keeps it.  So the two agree within a step of seeing it, always on the default.
+
+    *Release.*  With ``release`` (the robot near its goal: :func:`orca_velocity`), a committed
+    side is given up (0) when w clears the peer by R on the other side,
+    side·det(p, w)/|w| ≥ R: nothing is left to resolve, and keeping the side would turn the
+    robot round the peer, away from where it wants to go.
     """
     if wx * px + wy * py <= 0.0 and vx * px + vy * py <= 0.0:
         return 0
+    ww = math.hypot(wx, wy)
+    if release and committed * _det(px, py, wx, wy) >= contact_m * ww > 0.0:
+        return 0  # w clears the peer by R on the side not committed: nothing left to resolve
     if committed == -1:
         n = math.hypot(px, py)
         lateral = (peer_v[0] * py - peer_v[1] * px) / n if n > _EPS else 0.0  # v_peer·n̂
         return 1 if -lateral > yield_mps else -1
     if committed:
         return committed
-    ww = math.hypot(wx, wy)
     if ww <= _EPS:
         return 0
     along = (wx * px + wy * py) / ww
@@ -482,6 +495,7 @@ def orca_velocity(
     obstacles: Sequence[tuple[float, float, float]] = (),
     movers: Sequence[tuple[float, float, float, float, float]] = (),
     mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
+    goal_dist_m: float = math.inf,
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -492,9 +506,13 @@ def orca_velocity(
     not a peer, (û_x, û_y, gap from the rim in m); with a peer in range each one nearer than
     ``obstacle_reach_m`` is a hard :func:`obstacle_half_plane` (the layer steers round the
     peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
-    each, no side (:func:`_mover_half_planes`, ``mover_layer``)."""
+    each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``goal_dist_m``: the robot's
+    distance to its goal; nearer than ``goal_zone_m`` a committed side may be released
+    (:func:`encounter_side`)."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
+    # near the goal a committed side is given up once w clears the peer on the other side
+    release = params.goal_zone_m > goal_dist_m
     for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
         px, py = qx - x_m, qy - y_m
         contact = radius_m + qr + params.margin_m
@@ -508,7 +526,9 @@ def orca_velocity(
             w = (pref_vx - qvx, pref_vy - qvy)
             band, tau = params.symmetry_band_m, params.horizon_s
             yield_at = ((qvx, qvy), params.yield_mps)  # the peer's velocity, the yield speed
-            side = encounter_side(px, py, *w, rvx, rvy, contact, tau, band, known, *yield_at)
+            side = encounter_side(
+                px, py, *w, rvx, rvy, contact, tau, band, known, *yield_at, release
+            )
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
     pref_vx, pref_vy = _shape_preference(
