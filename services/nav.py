@@ -1,8 +1,10 @@
 """Per-robot navigation service: IR + pose + goal in, wheel speeds + status out.
 
 One :class:`NavInstance` per robot; several may share a process (and a session) when asked.
-Each instance subscribes ``robot/{id}/ir``, ``robot/{id}/goal`` and the field's ``clock``, and
-gets ``robot/{id}/pose`` from the process's peer table (:class:`~services.peers.PeerFeed`, which
+Each instance subscribes ``robot/{id}/ir`` and ``robot/{id}/goal``; it gets the field's
+``clock`` from the process's :class:`~services.clock_feed.ClockFeed` (one subscription for every
+instance of the process; a subscription of its own when it is given none), and
+``robot/{id}/pose`` from the process's peer table (:class:`~services.peers.PeerFeed`, which
 receives every robot's pose anyway) when its planner takes peers, else from a subscription of
 its own; it runs its planner on every pose (the sim publishes a tick's IR before its
 pose) and publishes ``robot/{id}/cmd/wheels`` (tagged with the pose's tick, which is what the
@@ -29,6 +31,7 @@ from pfoa import PlannerProtocol, RobotParams, StaticMap, make_planner
 from pfoa.geometry import has_arrived
 from pfoa.peers import planner_peer_params, step_with_peers
 from schemas import keys
+from services.clock_feed import ClockFeed
 from services.lifecycle import StopFlag
 from services.nav_debug import NavDebugPublisher, debug_message
 from services.peers import PeerFeed
@@ -86,6 +89,7 @@ class NavInstance:
         arrival_tolerance_m: float = 0.15,
         peer_feed: PeerFeed | None = None,
         step_dt_range_s: tuple[float, float] = (0.001, 0.25),
+        clock_feed: ClockFeed | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.field = field_name
@@ -122,11 +126,14 @@ class NavInstance:
         # peers (services.peers) only for a planner that takes them; the peer table then hands
         # this robot its own poses too (one pose subscription in the process, not two)
         self._peers = peer_feed if planner_peer_params(planner) is not None else None
+        # the clock from the process's clock feed when there is one (one subscription for all)
+        self._clock_feed = clock_feed
         subscriptions = [
             (keys.robot_key(field_name, robot_id, "ir"), "ir", self._on_ir),
             (keys.robot_key(field_name, robot_id, "goal"), "goal", self._on_goal),
-            (keys.field_key(field_name, "clock"), "clock", self._on_clock),
         ]
+        if clock_feed is None:
+            subscriptions.append((keys.field_key(field_name, "clock"), "clock", self._on_clock))
         if self._peers is None:
             subscriptions.append(
                 (keys.robot_key(field_name, robot_id, "pose"), "pose", self._on_pose)
@@ -135,7 +142,10 @@ class NavInstance:
             declare_decoded_subscriber(session, key, kind, handler, self.drops, name=name)
             for key, kind, handler in subscriptions
         ]
-        if self._peers is not None:  # before the token: the sim starts once it sees the token
+        # before the token: the sim starts once it sees the token
+        if clock_feed is not None:
+            clock_feed.add(robot_id, self._on_clock, self.drops)
+        if self._peers is not None:
             self._peers.add_listener(self._on_peers)
             self._peers.add_own(robot_id, self._on_pose, self.drops)
         self._state_q = session.declare_queryable(
@@ -302,6 +312,8 @@ class NavInstance:
             log.exception("nav %s: state reply failed", self.robot_id)
 
     def close(self) -> None:
+        if self._clock_feed is not None:
+            self._clock_feed.remove(self.robot_id)
         if self._peers is not None:
             self._peers.remove_own(self.robot_id)
             self._peers.remove_listener(self._on_peers)
@@ -405,10 +417,12 @@ def _static_map(info: dict[str, Any] | None) -> StaticMap | None:
 
 
 def build_instances(
-    session: zenoh.Session, config: NavConfig, feeds: list[PeerFeed] | None = None
+    session: zenoh.Session, config: NavConfig, feeds: list[PeerFeed | ClockFeed] | None = None
 ) -> list[NavInstance]:
     """One instance per robot of ``config``; when a planner takes peers, one :class:`PeerFeed`
-    for them all (appended to ``feeds``, which the caller closes after the instances)."""
+    for them all; with ``feeds``, one :class:`ClockFeed` for them all too (both appended to
+    ``feeds``, which the caller closes after the instances; without it, each instance
+    subscribes the clock itself)."""
     info = fetch_scenario(session, config.field, config.scenario_timeout_s)
     robots_info = {r["id"]: r for r in (info or {}).get("robots", [])}
     robot = config.robot or _robot_params(info)
@@ -427,8 +441,9 @@ def build_instances(
             ),
         )
     feed = _peer_feed(session, config, info, robot, [p for _, p in planners.values()])
-    if feed is not None and feeds is not None:
-        feeds.append(feed)
+    clock = None if feeds is None else ClockFeed(session, config.field)
+    if feeds is not None:
+        feeds += [f for f in (feed, clock) if f is not None]
     out = []
     for rid in config.robots:
         name, planner = planners[rid]
@@ -450,6 +465,7 @@ def build_instances(
                 arrival_tolerance_m=float((info or {}).get("arrival_tolerance_m") or 0.15),
                 peer_feed=feed,
                 step_dt_range_s=(config.min_step_dt_s, config.max_step_dt_s),
+                clock_feed=clock,
             )
         )
         log.info("nav %s: planner %s, goal %s", rid, name, goal)
@@ -502,7 +518,7 @@ def main(config: NavConfig, stop: StopFlag | None = None) -> int:
             return 3
         if served:
             log.warning("nav: taking over %s", ", ".join(served))
-        feeds: list[PeerFeed] = []
+        feeds: list[PeerFeed | ClockFeed] = []
         instances = build_instances(session, config, feeds)
         print(f"nav ready: {', '.join(config.robots)}", flush=True)
         try:

@@ -15,8 +15,9 @@ same numbers, as the in-process runner, so a lockstep match over Zenoh plans on 
 - Lockstep: the sim publishes every robot's tick-k pose before it waits for tick-k commands, so
   a nav plans tick k once it holds tick k of every *expected* peer (the scenario's other
   navigated robots) — :meth:`PeerFeed.ready`.  A peer that does not come within ``wait_s`` (wall
-  clock) is given up on for that tick (counted as ``peers: late``), so a lost message costs one
-  late tick, not a robot driving on its last command.
+  clock) is given up on for that tick (counted as ``peers: late`` in that robot's nav's drops,
+  which its ``nav/status`` and state reply publish), so a lost message costs one late tick, not
+  a robot driving on its last command.
 
 What one pose costs a process (with 22 robots on the field every process receives 1100 poses a
 second): its decode and entry, and the listeners are called only when the pose can have made
@@ -194,7 +195,9 @@ class PeerFeed:
 
     def ready(self, robot_id: str, tick: int) -> bool:
         """Whether ``robot_id`` may plan ``tick``: every expected peer's pose of tick ≥ ``tick``
-        is here, or the wait for them has lasted ``wait_s`` (then the missing are counted)."""
+        is here, or the wait for them has lasted ``wait_s`` (then the late tick is counted as
+        ``peers: late`` by ``robot_id``'s nav when it is a robot of this process, else by the
+        table)."""
         with self._lock:
             if not self._lowest2 or self._lowest2[0] >= tick:
                 missing = []  # every expected robot is there
@@ -210,7 +213,9 @@ class PeerFeed:
             if now - began < self.wait_s:
                 return False
             del self._waiting[key]
-        self.drops.add("peers: late")
+            own = self._own.get(robot_id)
+        # in the asking robot's nav's drops (published in its nav/status and state reply)
+        (self.drops if own is None else own[1]).add("peers: late")
         log.warning("peers: %s tick %d: no pose of %s in time", robot_id, tick, sorted(missing))
         return True
 

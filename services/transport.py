@@ -17,7 +17,7 @@ from collections import Counter
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import zenoh
 
@@ -26,6 +26,7 @@ import schemas
 __all__ = [
     "DropCounter",
     "DropLog",
+    "DropSink",
     "MatchingFlag",
     "RouterUnreachableError",
     "ZenohEndpoints",
@@ -202,6 +203,13 @@ class DropCounter:
             return sum(self._counts.values())
 
 
+class DropSink(Protocol):
+    """Where a dropped message is counted: ``add(reason)`` returns the reason it was counted
+    under (a :class:`DropCounter`, or anything that counts in several)."""
+
+    def add(self, reason: str) -> str: ...
+
+
 class DropLog:
     """Rate-limited drop warnings: the first drop of a (key, reason) is logged at once, later
     ones as one summary line per (key, reason) at most every ``interval_s``."""
@@ -244,14 +252,16 @@ def declare_decoded_subscriber(
     key_expr: str,
     kind: str | Callable[[str], str],
     handler: Callable[[str, dict[str, Any]], None],
-    drops: DropCounter | Callable[[str], DropCounter],
+    drops: DropSink | Callable[[str], DropSink],
     *,
     name: str = "",
 ) -> zenoh.Subscriber:
     """Subscribe ``key_expr``; decode each payload as ``kind`` and call ``handler(key, msg)``.
 
     ``drops`` counts what is dropped; a function of the key gives the counter of each key (a
-    wildcard subscription that serves several owners counts each one's drops to it).
+    wildcard subscription that serves several owners counts each one's drops to it); a
+    :class:`DropSink` other than a :class:`DropCounter` may count one drop in several places
+    (a subscription shared by several owners of one key).
 
     ``kind`` may be a function of the key (for wildcard subscriptions).  A payload that does not
     decode is dropped and counted under ``schemas.drop_reason`` (``"<kind>: <field pattern>:
@@ -262,8 +272,8 @@ def declare_decoded_subscriber(
     prefix = f"{name}: " if name else ""
     drop_log = DropLog(log)
 
-    def counter_for(key: str) -> DropCounter:
-        return drops if isinstance(drops, DropCounter) else drops(key)
+    def counter_for(key: str) -> DropSink:
+        return drops(key) if callable(drops) else drops
 
     def on_sample(sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
