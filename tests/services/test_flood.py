@@ -131,7 +131,9 @@ def _counts(session: zenoh.Session) -> dict[str, int]:
                 continue
             st = schemas.decode("state", reply.ok.payload.to_bytes())
             who = "sim" if st["source"] == "sim" else f"nav-{rid}"
-            out[who] = sum(st["dropped"].values())
+            # a lockstep tick given up on for a peer's pose is no message received: the
+            # results' equality below already says that none came late
+            out[who] = sum(v for k, v in st["dropped"].items() if k != "peers: late")
             out[f"reasons-{who}"] = len(st["dropped"])
             for reason in st["dropped"]:
                 assert MARK not in reason and len(reason) <= 120, reason

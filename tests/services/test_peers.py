@@ -22,6 +22,7 @@ import schemas
 from pfoa import Command, Peer, PeerParams, PlannerProtocol, RobotParams, make_planner
 from pfoa.peers import peers_from_estimates
 from schemas import keys
+from services.clock_feed import ClockFeed
 from services.lifecycle import StopFlag
 from services.nav import NavInstance
 from services.peers import PeerFeed
@@ -251,6 +252,7 @@ def test_lockstep_over_zenoh_hands_the_inproc_peers(
     feed = PeerFeed(
         client_session, "field0", radius_m=sc.robot.radius_m, scripted=["m1"], expected=nav_ids
     )
+    clock = ClockFeed(client_session, "field0")  # one clock subscription, as in a nav process
     navs = [
         NavInstance(
             client_session,
@@ -261,6 +263,7 @@ def test_lockstep_over_zenoh_hands_the_inproc_peers(
             goal=r.goal,
             lockstep=True,
             peer_feed=feed,
+            clock_feed=clock,
         )
         for r in sc.navigated
     ]
@@ -297,8 +300,10 @@ def test_lockstep_over_zenoh_hands_the_inproc_peers(
         for n in navs:
             n.close()
         feed.close()
+        clock.close()
         order_sub.undeclare()
     assert "peers: late" not in feed.drops.snapshot()
+    assert all(n.drops.total == 0 for n in navs), [n.drops.snapshot() for n in navs]
     # lockstep: every robot's pose of a tick before any robot's IR of it (services.sim_publish)
     ticks = sorted({k for k, _, _ in arrivals})
     assert len(ticks) > 10
@@ -317,3 +322,44 @@ def test_lockstep_over_zenoh_hands_the_inproc_peers(
     b = json.loads((tmp_path / "zenoh" / "results.json").read_text())
     assert a == b
     assert math.isfinite(a["end_time_s"])
+
+
+def test_a_late_peer_counts_in_the_waiting_navs_published_drops(
+    client_session: zenoh.Session,
+) -> None:
+    """A peer's pose that does not come within ``wait_s`` is counted as ``peers: late`` by the
+    nav that waited for it — in its ``nav/status`` and its state reply — not by the table."""
+    feed = PeerFeed(client_session, "field0", radius_m=0.2, expected=["b1", "b2"], wait_s=0.2)
+    log: list[Any] = []
+    planner = _Recording(make_planner("pfoa"), log)
+    nav = NavInstance(
+        client_session, "field0", "b1", planner, "pfoa",  # type: ignore[arg-type]
+        goal=(3.0, 1.0), lockstep=True, peer_feed=feed,
+    )  # fmt: skip
+    statuses: list[dict[str, Any]] = []
+    sub = client_session.declare_subscriber(
+        keys.robot_key("field0", "b1", "nav_status"),
+        lambda s: statuses.append(schemas.decode("nav_status", s.payload.to_bytes())),
+    )
+    try:
+        time.sleep(0.3)  # the subscriptions reach the router
+        _put(client_session, "b2", _pose(1, 0.02, 1.0))
+        ir = {"tick": 1, "time_s": 0.02, "ranges_m": [2.0] * planner.robot.n_ir}
+        for tick, t in ((1, 0.02), (2, 0.04)):  # b2's tick-2 pose never comes
+            ir.update(tick=tick, time_s=t)
+            client_session.put(
+                keys.robot_key("field0", "b1", "ir"), schemas.encode("ir", ir), encoding=_ENC
+            )
+            _put(client_session, "b1", _pose(tick, t, 0.0))
+            assert wait_until(lambda: len(statuses) == tick, 5.0), statuses  # noqa: B023
+        assert [s["tick"] for s in statuses] == [1, 2]
+        assert statuses[0]["dropped"] == {}  # tick 1: b2's pose was there
+        assert statuses[1]["dropped"] == {"peers: late": 1}
+        replies = list(client_session.get(keys.robot_key("field0", "b1", "robot_state")))
+        state = schemas.decode("state", replies[0].ok.payload.to_bytes())  # type: ignore[union-attr]
+        assert state["dropped"] == {"peers: late": 1}
+        assert "peers: late" not in feed.drops.snapshot()
+    finally:
+        sub.undeclare()
+        nav.close()
+        feed.close()
