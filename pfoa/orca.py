@@ -82,11 +82,6 @@ class OrcaParams(ParamGroup):
       once its wanted relative motion clears the peer by R on the other side
       (:func:`encounter_side`'s ``release``): a side committed on the way would turn it round a
       peer beside its goal, away from the goal (0: sides kept everywhere, as before).
-    - ``alongside_ratio``: against a peer moving *alongside* — faster than ``alongside_mps``,
-      mostly across the line of centres, and the current relative velocity below this × the
-      peer's speed — the side is the one that passes *behind* the peer
-      (:func:`encounter_side`): keep right there would make the robot outrun the peer to
-      cross in front of it (0: off, keep right as before).
     - ``turn_ratio``: the tie-break turns the preferred velocity toward the committed side by
       up to this × its speed (1: 45°), weighted by how fast the peer comes on (or how blocked
       the robot is).
@@ -109,8 +104,6 @@ class OrcaParams(ParamGroup):
     yield_mps: float = param(0.05, "positive")
     keep_right: bool = param(True, "switch")
     goal_zone_m: float = param(0.6, "non_negative")
-    alongside_ratio: float = param(0.5, "non_negative")
-    alongside_mps: float = param(0.2, "non_negative")
     keep_lane: bool = param(True, "switch")
     turn_ratio: float = param(1.0, "non_negative")
     obstacle_horizon_s: float = param(0.5, "positive")
@@ -151,7 +144,6 @@ def encounter_side(
     peer_v: tuple[float, float] = (0.0, 0.0),
     yield_mps: float = math.inf,
     release: bool = False,
-    alongside: tuple[float, float] = (0.0, 0.0),
 ) -> int:
     """The leg of the velocity obstacle the robot passes the peer by: +1 the right one (keep
     right), −1 the left one, 0 none decided (ORCA's own choice).
@@ -178,45 +170,7 @@ def encounter_side(
     side is given up (0) when w clears the peer by R on the other side,
     side·det(p, w)/|w| ≥ R: nothing is left to resolve, and keeping the side would turn the
     robot round the peer, away from where it wants to go.
-
-    *Alongside.*  With ``alongside`` = (ratio, speed m/s), ratio > 0: a peer that moves faster
-    than that speed, mostly across the line of centres (|det(p̂, v_peer)| ≥ |v_peer|/√2), while
-    the current relative velocity is below ratio × |v_peer| (the two move nearly together,
-    side by side), is passed *behind*: the side is sign(det(p, v_peer)) (the robot's turn
-    −side·n̂ points against the peer's motion), whatever was committed.  Keep right there
-    may ask the robot to outrun the peer to cross in front of it.
     """
-    side = _encounter_side(
-        px, py, wx, wy, vx, vy, contact_m, band_m, committed, peer_v, yield_mps, release
-    )
-    ratio, floor_mps = alongside
-    if side == 0 or ratio <= 0.0:
-        return side
-    qx, qy = peer_v
-    speed, n = math.hypot(qx, qy), math.hypot(px, py)
-    if speed <= max(floor_mps, _EPS) or n <= _EPS or math.hypot(vx, vy) >= ratio * speed:
-        return side
-    across = _det(px, py, qx, qy) / n  # the peer's velocity across the line of centres
-    if abs(across) * math.sqrt(2.0) < speed:
-        return side
-    return 1 if across > 0.0 else -1  # behind the peer: turn against its motion
-
-
-def _encounter_side(
-    px: float,
-    py: float,
-    wx: float,
-    wy: float,
-    vx: float,
-    vy: float,
-    contact_m: float,
-    band_m: float,
-    committed: int,
-    peer_v: tuple[float, float],
-    yield_mps: float,
-    release: bool,
-) -> int:
-    """:func:`encounter_side` without the alongside rule."""
     if wx * px + wy * py <= 0.0 and vx * px + vy * py <= 0.0:
         return 0
     ww = math.hypot(wx, wy)
@@ -572,9 +526,8 @@ def orca_velocity(
             w = (pref_vx - qvx, pref_vy - qvy)
             band, tau = params.symmetry_band_m, params.horizon_s
             yield_at = ((qvx, qvy), params.yield_mps)  # the peer's velocity, the yield speed
-            along = (params.alongside_ratio, params.alongside_mps)
             side = encounter_side(
-                px, py, *w, rvx, rvy, contact, tau, band, known, *yield_at, release, along
+                px, py, *w, rvx, rvy, contact, tau, band, known, *yield_at, release
             )
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))

@@ -293,21 +293,3 @@ def test_plain_orca_is_the_rule_off() -> None:
     )
     assert got[3] == (0,)
     assert got[:2] == pytest.approx((0.225, 0.0))  # the cut-off: brake only (R = 0.55)
-
-
-def test_a_peer_moving_alongside_is_passed_behind_by_hand() -> None:
-    """The peer at p = (0.51, 0) moves at (−0.2, −0.46) m/s (|v_peer| = 0.5016), the robot at
-    (−0.25, −0.49): the current relative velocity v = (−0.05, −0.03), |v| = 0.058 <
-    ½·0.5016; the robot wants w = (0.03, −0.03) relative to it (w·p = 0.0153 > 0: the
-    encounter lasts) and has committed keep right (+1).  The peer's velocity across the line
-    of centres: det(p, v_peer)/|p| = 0.51·(−0.46)/0.51 = −0.46, |−0.46|·√2 = 0.65 ≥ 0.5016:
-    alongside, passed behind: side −1 (the turn −side·n̂ = (0, 1), against the peer's motion).
-    Off (ratio 0) the committed side is kept; a peer moving along the line of centres
-    (v_peer = (−0.5, 0): across = 0) keeps it too, and so does one slower than the floor."""
-    args = (0.51, 0.0, 0.03, -0.03, -0.05, -0.03, 0.5, 1.0, 0.1, 1)
-    peer_v = (-0.2, -0.46)
-    assert encounter_side(*args, peer_v, math.inf, False, (0.5, 0.2)) == -1
-    assert encounter_side(*args, peer_v, math.inf, False, (0.0, 0.2)) == 1
-    assert encounter_side(*args, (-0.5, 0.0), math.inf, False, (0.5, 0.2)) == 1
-    slow = (-0.04, -0.092)  # |v_peer| = 0.1 < 0.2
-    assert encounter_side(*args, slow, math.inf, False, (0.5, 0.2)) == 1
