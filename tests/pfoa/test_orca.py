@@ -293,3 +293,19 @@ def test_plain_orca_is_the_rule_off() -> None:
     )
     assert got[3] == (0,)
     assert got[:2] == pytest.approx((0.225, 0.0))  # the cut-off: brake only (R = 0.55)
+
+
+def test_a_peer_moving_alongside_is_passed_in_front_by_hand() -> None:
+    """The 12-swap's slowest robot, traced on one step: the peer at p = (0.51, 0) moves at
+    (−0.2, −0.46) m/s beside the robot (at (−0.25, −0.49): v = (−0.05, −0.03)); the robot
+    wants w = (0.03, −0.03) relative to it — across the peer's path.  w·p = 0.0153 > 0, and
+    w passes the centre by det(p, w)/|w| = −0.0153/0.0424 = −0.36 m, |−0.36| < R = 0.5 m and
+    not more than the band on the left: keep right (+1), committed or new.  Its turn
+    ŝ = (p̂_y, −p̂_x) = (0, −1) points along the peer's motion (ŝ·v_peer = 0.46 > 0): the rule
+    sends the robot round the *front* of a peer moving alongside, never behind it (passing
+    behind it, tried as a tie-break, measured worse: docs/experiments/
+    orca-pass-behind-alongside.md)."""
+    args = (0.51, 0.0, 0.03, -0.03, -0.05, -0.03, 0.5, 1.0, 0.1)
+    peer_v = (-0.2, -0.46)
+    assert encounter_side(*args, 0, peer_v, 0.05) == 1
+    assert encounter_side(*args, 1, peer_v, 0.05) == 1
