@@ -138,7 +138,6 @@ def encounter_side(
     vx: float,
     vy: float,
     contact_m: float,
-    horizon_s: float,
     band_m: float,
     committed: int = 0,
     peer_v: tuple[float, float] = (0.0, 0.0),
@@ -151,8 +150,8 @@ def encounter_side(
     p: the peer relative to the robot; w = v_pref − v_peer: the relative velocity the robot
     wants; v = v_self − v_peer: the current one.  An encounter lasts while either approaches
     the peer (w·p > 0 or v·p > 0); a side once ``committed`` is kept as long as it lasts.  A new
-    one is decided when w heads for the peer — touching it (miss distance below R) within the
-    horizon: keep right (+1) unless w passes the peer's centre by more than ``band_m`` on the
+    one is decided when w heads for the peer — ahead of it (w·p > 0) and missing its centre by
+    less than R: keep right (+1) unless w passes the peer's centre by more than ``band_m`` on the
     left (det(p, w)/|w| > band: −1).  For the peer, p, w and v all change sign and det(p, w)
     does not: both decide the same side, each of its own motion.
 
@@ -524,11 +523,9 @@ def orca_velocity(
         if params.keep_right:
             known = sides[k] if sides is not None else 0
             w = (pref_vx - qvx, pref_vy - qvy)
-            band, tau = params.symmetry_band_m, params.horizon_s
+            band = params.symmetry_band_m
             yield_at = ((qvx, qvy), params.yield_mps)  # the peer's velocity, the yield speed
-            side = encounter_side(
-                px, py, *w, rvx, rvy, contact, tau, band, known, *yield_at, release
-            )
+            side = encounter_side(px, py, *w, rvx, rvy, contact, band, known, *yield_at, release)
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
     pref_vx, pref_vy = _shape_preference(

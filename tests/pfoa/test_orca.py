@@ -79,12 +79,12 @@ def test_face_to_face_both_step_right_by_hand() -> None:
 def test_encounter_side_by_hand() -> None:
     """Head-on (det 0): keep right; passing 0.15 m left (> band): left; 0.6 m (> R): no
     encounter; receding: none; a committed side is kept while approaching."""
-    assert encounter_side(2.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.5, 1.0, 0.1) == 1
+    assert encounter_side(2.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.5, 0.1) == 1
     w = (1.0, 0.15 / 2.0)  # w·p / |w| ≈ 2, det(p, w)/|w| ≈ 0.15
-    assert encounter_side(2.0, 0.0, *w, 1.0, 0.0, 0.5, 1.0, 0.1) == -1
-    assert encounter_side(2.0, 0.0, 1.0, 0.35, 1.0, 0.0, 0.5, 1.0, 0.1) == 0
-    assert encounter_side(2.0, 0.0, -1.0, 0.0, -1.0, 0.0, 0.5, 1.0, 0.1, committed=1) == 0
-    assert encounter_side(2.0, 0.0, 1.0, 0.35, 1.0, 0.0, 0.5, 1.0, 0.1, committed=-1) == -1
+    assert encounter_side(2.0, 0.0, *w, 1.0, 0.0, 0.5, 0.1) == -1
+    assert encounter_side(2.0, 0.0, 1.0, 0.35, 1.0, 0.0, 0.5, 0.1) == 0
+    assert encounter_side(2.0, 0.0, -1.0, 0.0, -1.0, 0.0, 0.5, 0.1, committed=1) == 0
+    assert encounter_side(2.0, 0.0, 1.0, 0.35, 1.0, 0.0, 0.5, 0.1, committed=-1) == -1
 
 
 def test_a_robot_committed_left_yields_when_its_peer_steps_the_same_way_by_hand() -> None:
@@ -93,14 +93,14 @@ def test_a_robot_committed_left_yields_when_its_peer_steps_the_same_way_by_hand(
     −0.06, −(−0.06) > 0.05: it kept right, the robot takes keep right (+1).  At 0.04 m/s across,
     or stepping −y (it took the left too), the robot keeps the left.  Committed right, the robot
     keeps it whatever the peer does; without a yield speed (the default ∞) nothing changes."""
-    a = (2.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.5, 1.0, 0.1)
+    a = (2.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.5, 0.1)
     assert encounter_side(*a, committed=-1, peer_v=(-0.6, 0.06), yield_mps=0.05) == 1
     assert encounter_side(*a, committed=-1, peer_v=(-0.6, 0.04), yield_mps=0.05) == -1
     assert encounter_side(*a, committed=-1, peer_v=(-0.6, -0.3), yield_mps=0.05) == -1
     assert encounter_side(*a, committed=1, peer_v=(-0.6, -0.3), yield_mps=0.05) == 1
     assert encounter_side(*a, committed=-1, peer_v=(-0.6, 0.3)) == -1
     # the encounter over (neither w nor v approaches): no side, yielding or not
-    gone = (2.0, 0.0, -1.0, 0.0, -1.0, 0.0, 0.5, 1.0, 0.1)
+    gone = (2.0, 0.0, -1.0, 0.0, -1.0, 0.0, 0.5, 0.1)
     assert encounter_side(*gone, committed=-1, peer_v=(-0.6, 0.3), yield_mps=0.05) == 0
 
 
@@ -111,9 +111,9 @@ def test_two_robots_that_decided_differently_agree_on_keep_right() -> None:
     va, vb = (0.5, 0.2), (-0.5, 0.2)
     rv = (va[0] - vb[0], va[1] - vb[1])
     kw = {"yield_mps": 0.05}
-    side_a = encounter_side(2.0, 0.0, *rv, *rv, 0.5, 1.0, 0.1, committed=-1, peer_v=vb, **kw)
+    side_a = encounter_side(2.0, 0.0, *rv, *rv, 0.5, 0.1, committed=-1, peer_v=vb, **kw)
     neg = (-rv[0], -rv[1])
-    side_b = encounter_side(-2.0, 0.0, *neg, *neg, 0.5, 1.0, 0.1, committed=1, peer_v=va, **kw)
+    side_b = encounter_side(-2.0, 0.0, *neg, *neg, 0.5, 0.1, committed=1, peer_v=va, **kw)
     assert side_a == side_b == 1
 
 
@@ -267,8 +267,8 @@ def test_half_planes_are_reciprocal(
     assert (b.qx - vbx, b.qy - vby) == pytest.approx((-(a.qx - vax), -(a.qy - vay)), abs=1e-9)
     assert (b.dx, b.dy) == pytest.approx((-a.dx, -a.dy), abs=1e-9)
     rv = (vax - vbx, vay - vby)
-    side_a = encounter_side(px, py, wx, wy, *rv, 0.5, 1.0, 0.1)
-    side_b = encounter_side(-px, -py, -wx, -wy, -rv[0], -rv[1], 0.5, 1.0, 0.1)
+    side_a = encounter_side(px, py, wx, wy, *rv, 0.5, 0.1)
+    side_b = encounter_side(-px, -py, -wx, -wy, -rv[0], -rv[1], 0.5, 0.1)
     assert side_a == side_b
 
 
@@ -305,7 +305,7 @@ def test_a_peer_moving_alongside_is_passed_in_front_by_hand() -> None:
     sends the robot round the *front* of a peer moving alongside, never behind it (passing
     behind it, tried as a tie-break, measured worse: docs/experiments/
     orca-pass-behind-alongside.md)."""
-    args = (0.51, 0.0, 0.03, -0.03, -0.05, -0.03, 0.5, 1.0, 0.1)
+    args = (0.51, 0.0, 0.03, -0.03, -0.05, -0.03, 0.5, 0.1)
     peer_v = (-0.2, -0.46)
     assert encounter_side(*args, 0, peer_v, 0.05) == 1
     assert encounter_side(*args, 1, peer_v, 0.05) == 1
