@@ -28,6 +28,7 @@ import numpy as np
 import zenoh
 
 from pfoa import PlannerProtocol, RobotParams, StaticMap, make_planner
+from pfoa.command import Diagnostics
 from pfoa.geometry import has_arrived
 from pfoa.peers import planner_peer_params, step_with_peers
 from schemas import keys
@@ -218,42 +219,7 @@ class NavInstance:
         elif not self._have_ir:
             status["mode"] = "no-ir"
         else:
-            try:
-                dt = step_dt_s(
-                    self._last_time_s,
-                    self._last_tick,
-                    t,
-                    tick,
-                    self._dt_s,
-                    self._step_dt_range_s,
-                )
-                peers = None if self._peers is None else self._peers.peers_for(self.robot_id, t)
-                cmd = step_with_peers(self.planner, self._ranges, pose, goal, dt, peers)
-            except ValueError as exc:
-                self.drops.add("planner: invalid input")
-                log.warning("nav %s: planner rejected input: %s", self.robot_id, exc)
-            else:
-                diag = cmd.diagnostics
-                status["mode"] = diag.mode.value
-                status["sector"] = diag.sector
-                verdict = assess(self._safety, t, self._ir_time_s, msg["cov"])
-                scale = verdict.scale
-                wheels = (
-                    cmd.wheel_speeds[0] * scale,
-                    cmd.wheel_speeds[1] * scale,
-                    cmd.wheel_speeds[2] * scale,
-                )
-                if verdict.mode is not None:
-                    status["mode"] = verdict.mode
-                    if verdict.mode != self._fault:
-                        log.warning(
-                            "nav %s: %s (IR age %.2f s, position σ %.2f m)",
-                            self.robot_id,
-                            verdict.mode,
-                            verdict.ir_age_s,
-                            verdict.position_sigma_m,
-                        )
-                self._fault = verdict.mode
+            wheels, diag = self._command(msg, pose, goal, status)
         self._last_time_s, self._last_tick = t, tick
         self._steps += 1
         reached = has_arrived(pose[0], pose[1], goal, self._tolerance_m)
@@ -291,6 +257,47 @@ class NavInstance:
                 log.warning("nav %s: nav/status not published: %s", self.robot_id, exc)
         # after the command: a viewer's look does not delay the lockstep tick
         self._debug.maybe_publish(t, lambda: self._debug_view(tick, t, pose, goal, status, diag))
+
+    def _command(
+        self,
+        msg: dict[str, Any],
+        pose: tuple[float, float, float],
+        goal: tuple[float, float],
+        status: dict[str, Any],
+    ) -> tuple[tuple[float, float, float], Diagnostics | None]:
+        """The planner's wheel speeds for this pose, scaled by the safety verdict, and the
+        step's diagnostics (``None`` when the planner rejected its input: the wheels stop).
+        Writes the step's mode and sector into ``status``."""
+        tick, t = int(msg["tick"]), float(msg["time_s"])
+        try:
+            dt = step_dt_s(
+                self._last_time_s, self._last_tick, t, tick, self._dt_s, self._step_dt_range_s
+            )
+            peers = None if self._peers is None else self._peers.peers_for(self.robot_id, t)
+            cmd = step_with_peers(self.planner, self._ranges, pose, goal, dt, peers)
+        except ValueError as exc:
+            self.drops.add("planner: invalid input")
+            log.warning("nav %s: planner rejected input: %s", self.robot_id, exc)
+            return (0.0, 0.0, 0.0), None
+        diag = cmd.diagnostics
+        status["mode"] = diag.mode.value
+        status["sector"] = diag.sector
+        verdict = assess(self._safety, t, self._ir_time_s, msg["cov"])
+        scale = verdict.scale
+        w = cmd.wheel_speeds
+        wheels = (w[0] * scale, w[1] * scale, w[2] * scale)
+        if verdict.mode is not None:
+            status["mode"] = verdict.mode
+            if verdict.mode != self._fault:
+                log.warning(
+                    "nav %s: %s (IR age %.2f s, position σ %.2f m)",
+                    self.robot_id,
+                    verdict.mode,
+                    verdict.ir_age_s,
+                    verdict.position_sigma_m,
+                )
+        self._fault = verdict.mode
+        return wheels, diag
 
     def _on_state_query(self, query: zenoh.Query) -> None:
         with self._lock:
