@@ -150,24 +150,8 @@ def test_start_sh_ended_while_starting_stops_what_it_started(
     """Ended between the referee's launch and the stack being up (which cannot come first: the
     sim never gets ready), start.sh stops every service it had started."""
     run_dir = tmp_path / "run"
-    port = free_port()
-    start = subprocess.Popen(
-        ["bash", str(ROOT / "deploy/start.sh"), "soccer-2", "--mode", "lockstep",
-         "--port", str(port)],
-        cwd=ROOT, env=dict(_start_env(run_dir), PFOA=_pfoa_without_sim(tmp_path)),
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
-        preexec_fn=_default_signals,
-    )  # fmt: skip
-    pids: set[int] = set()
+    start, port, pids = _start_until_referee(tmp_path, run_dir)
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and start.poll() is None:  # the router and the referee
-            found = {p.stem: p for p in run_dir.glob("*.pid")} if run_dir.is_dir() else {}
-            if "referee" in found:
-                break
-            time.sleep(0.02)
-        pids = {int(p.read_text()) for p in run_dir.glob("*.pid") if p.read_text().strip()}
-        assert start.poll() is None and pids, "start.sh finished before it could be ended"
         start.send_signal(sig)
         rc = start.wait(30)
         out = start.stdout.read().decode() if start.stdout else ""
@@ -185,6 +169,39 @@ def test_start_sh_ended_while_starting_stops_what_it_started(
         if start.poll() is None:
             start.kill()
         _kill_leftovers(pids | _serving(port))
+
+
+def _start_until_referee(
+    tmp_path: Path, run_dir: Path, attempts: int = 3
+) -> tuple[subprocess.Popen[bytes], int, set[int]]:
+    """start.sh launched (its sim never gets ready) and watched until the referee's pid file
+    exists: (start.sh, its port, the pids recorded so far).  A port taken by another process
+    between ``free_port`` and the router's bind (start.sh then aborts with "could not listen")
+    is the harness's race, not what the tests check: a fresh port, at most ``attempts`` times.
+    Anything else that ends start.sh before the referee fails with its output."""
+    for _ in range(attempts):
+        port = free_port()
+        start = subprocess.Popen(
+            ["bash", str(ROOT / "deploy/start.sh"), "soccer-2", "--mode", "lockstep",
+             "--port", str(port)],
+            cwd=ROOT, env=dict(_start_env(run_dir), PFOA=_pfoa_without_sim(tmp_path)),
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+            preexec_fn=_default_signals,
+        )  # fmt: skip
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and start.poll() is None:  # the router and the referee
+            if (run_dir / "referee.pid").is_file():
+                break
+            time.sleep(0.02)
+        pids = {int(p.read_text()) for p in run_dir.glob("*.pid") if p.read_text().strip()}
+        if start.poll() is None and pids:
+            return start, port, pids
+        if start.poll() is None:  # the 60 s went by: no referee
+            start.kill()
+            start.wait(30)
+        out = start.stdout.read().decode() if start.stdout else ""
+        assert "could not listen" in out, f"start.sh finished before it could be ended:\n{out}"
+    raise AssertionError(f"start.sh could not listen on a free port in {attempts} attempts")
 
 
 def _dead_pid() -> int:
