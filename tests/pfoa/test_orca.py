@@ -150,6 +150,8 @@ def test_near_its_goal_the_robot_keeps_no_side_by_hand() -> None:
     vx, vy, ok, sides = orca_velocity(*args, goal_dist_m=0.3)
     assert (vx, vy) == pytest.approx((-0.05, -0.5))
     assert ok and sides == (0,)
+    # the zone is open: at exactly goal_zone_m from the goal the side is still kept
+    assert orca_velocity(*args, goal_dist_m=0.6)[3] == (1,)
     # a head-on peer near the goal (w through it): the side stays
     head_on = orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 0.5, 0.0, [(1.0, 0.0, -0.5, 0.0, 0.2)], q,
                             0.6, 0.05, [1], goal_dist_m=0.3)  # fmt: skip
