@@ -29,6 +29,8 @@ def test_array_sum_is_numpys_sum(a: list[float]) -> None:
 def test_sums_by_hand() -> None:
     assert pairwise_sum([]) == 0.0
     assert pairwise_sum([1.0, 2.0, 3.0]) == 6.0
-    # eight or more: eight partial sums paired, then the rest in order
+    # eight or more: eight partial sums paired, then the rest in order.  1e16 + 1.0 and
+    # -1e16 + 1.0 round (ties to even, the ulp at 1e16 being 2) to ±1e16, so the pairs give
+    # 0.0, the zeros 0.0, and the ninth value 1.0; in order it would be 2.0
     a = [1e16, 1.0, -1e16, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
-    assert pairwise_sum(a) == float(np.array(a).sum())
+    assert pairwise_sum(a) == 1.0 == float(np.array(a).sum())
