@@ -134,3 +134,24 @@ def test_fast_interval_is_inside_the_bounds() -> None:
         -math.inf,
         math.nextafter(1.0, 0.0),
     )
+
+
+def test_a_list_of_integers_takes_no_float_through_its_fast_path() -> None:
+    """No kind has a list of integers yet: one compiled here, with and without the fast paths,
+    gives the same verdicts on the values an integer list's fast path must not wave through."""
+    doc = {
+        "type": "object",
+        "properties": {
+            "ticks": {"type": "array", "items": {"type": "integer", "minimum": 0, "maximum": 10}}
+        },
+    }
+    compiler = codec._Compiler(doc, "ticks", fast_paths=True)
+    fast = compiler.compile(doc)
+    assert list(compiler.fast.values()) == [(0, 10, False)]  # the fast path is there
+    ref = codec._Compiler(doc, "ticks", fast_paths=False).compile(doc)
+    values = [[0, 10], [1.0], [0.0, 1], [True], [-1], [11], [2**70], [1, 2.5], [math.nan]]
+    values += [[np.int64(3)], [np.float64(3.0)]]
+    for ticks in values:
+        assert _verdict(fast, {"ticks": ticks}) == _verdict(ref, {"ticks": ticks}), ticks
+    assert _verdict(fast, {"ticks": [0, 10]}) is None
+    assert _verdict(fast, {"ticks": [0.0, 1]}) == ("type", "ticks[0]", "must be an integer")
