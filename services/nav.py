@@ -147,7 +147,7 @@ class NavInstance:
         if clock_feed is not None:
             clock_feed.add(robot_id, self._on_clock, self.drops)
         if self._peers is not None:
-            self._peers.add_listener(self._on_peers)
+            self._peers.add_listener(self._on_peers, self.drops)
             self._peers.add_own(robot_id, self._on_pose, self.drops)
         self._state_q = session.declare_queryable(
             keys.robot_key(field_name, robot_id, "robot_state"), self._on_state_query

@@ -40,7 +40,7 @@ import zenoh
 
 from pfoa.peers import Estimate, Peer, PeerParams, peers_from_estimates
 from schemas import keys
-from services.transport import DropCounter, declare_decoded_subscriber
+from services.transport import DropCounter, DropLog, declare_decoded_subscriber
 
 __all__ = ["PeerFeed", "PoseEntry"]
 
@@ -94,7 +94,9 @@ class PeerFeed:
         self.drops = drops or DropCounter()
         self._lock = threading.Lock()
         self._table: dict[str, PoseEntry] = {}
-        self._listeners: list[Callable[[], None]] = []
+        # the listeners and where each one's failures count (add_listener)
+        self._listeners: list[tuple[Callable[[], None], DropCounter]] = []
+        self._drop_log = DropLog(log)
         # the process's own robots: their pose handler and drop counter (add_own)
         self._own: dict[str, tuple[Callable[[str, dict[str, Any]], None], DropCounter]] = {}
         self._waiting: dict[tuple[str, int], float] = {}  # (robot, tick) → when it began waiting
@@ -133,10 +135,20 @@ class PeerFeed:
             if own is not None:
                 own[0](key, msg)
         finally:
-            for cb in listeners:  # outside the lock: a listener takes its own
-                cb()
+            self._wake(listeners)  # outside the lock: a listener takes its own
 
-    def _enter(self, rid: str, msg: dict[str, Any]) -> list[Callable[[], None]]:
+    def _wake(self, listeners: list[tuple[Callable[[], None], DropCounter]]) -> None:
+        """Call every listener; one that fails is counted as ``peers: handler error`` in its
+        own counter and does not keep the others from being called."""
+        for cb, drops in listeners:
+            try:
+                cb()
+            except Exception:
+                reason = drops.add("peers: handler error")
+                if self._drop_log.drop("peers: ", "listener", reason):
+                    log.warning("peers: listener failed", exc_info=True)
+
+    def _enter(self, rid: str, msg: dict[str, Any]) -> list[tuple[Callable[[], None], DropCounter]]:
         """Put ``msg`` in the table; the listeners to call (none when nobody's readiness can
         have changed, see the module's docstring)."""
         entry = entry_from_msg(msg)
@@ -162,18 +174,15 @@ class PeerFeed:
         while not self._closed.wait(period):
             with self._lock:
                 listeners = list(self._listeners) if self._waiting else []
-            for cb in listeners:
-                try:
-                    cb()
-                except Exception:
-                    log.exception("peers: listener failed")
+            self._wake(listeners)
 
     # -- navs ------------------------------------------------------------------------------
-    def add_listener(self, cb: Callable[[], None]) -> None:
+    def add_listener(self, cb: Callable[[], None], drops: DropCounter | None = None) -> None:
         """``cb()`` after every pose (and periodically while a robot waits): recheck
-        :meth:`ready`."""
+        :meth:`ready`.  A ``cb`` that raises is counted in ``drops`` (the table's by default)
+        and the other listeners are still called."""
         with self._lock:
-            self._listeners.append(cb)
+            self._listeners.append((cb, drops or self.drops))
 
     def add_own(
         self, robot_id: str, handler: Callable[[str, dict[str, Any]], None], drops: DropCounter
@@ -190,8 +199,7 @@ class PeerFeed:
 
     def remove_listener(self, cb: Callable[[], None]) -> None:
         with self._lock:
-            if cb in self._listeners:
-                self._listeners.remove(cb)
+            self._listeners = [(c, d) for c, d in self._listeners if c != cb]
 
     def ready(self, robot_id: str, tick: int) -> bool:
         """Whether ``robot_id`` may plan ``tick``: every expected peer's pose of tick ≥ ``tick``

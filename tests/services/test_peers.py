@@ -200,6 +200,42 @@ def test_feed_hands_a_hosted_robot_its_own_poses_and_counts_its_drops(
         feed.close()
 
 
+def test_a_failing_listener_counts_in_its_own_drops_and_the_others_are_still_woken(
+    client_session: zenoh.Session,
+) -> None:
+    """A pose wakes every listener even when one raises (one hosted robot's failed step must
+    not keep the others from planning); the failure counts as ``peers: handler error`` in the
+    failing listener's counter, not in the counter of the robot whose pose it was."""
+    from services.transport import DropCounter
+
+    feed = PeerFeed(client_session, "field0", radius_m=0.2, expected=["b1", "b2"])
+    b1_drops, failing_drops = DropCounter(), DropCounter()
+    woken: list[int] = []
+
+    def failing() -> None:
+        raise RuntimeError("this robot's step fails")
+
+    feed.add_own("b1", lambda key, msg: None, b1_drops)
+    feed.add_listener(failing, failing_drops)  # first: called before the other
+    feed.add_listener(lambda: woken.append(1))
+    try:
+        time.sleep(0.3)  # the subscription reaches the router
+        _put(client_session, "b2", _pose(1, 0.02, 1.0))
+        assert wait_until(lambda: failing_drops.total == 1, 5.0)
+        assert wait_until(lambda: len(woken) == 1, 5.0)
+        _put(client_session, "b1", _pose(1, 0.02, 0.0))  # b1's pose moves the lowest ticks
+        assert wait_until(lambda: len(woken) == 2, 5.0)
+        assert failing_drops.snapshot() == {"peers: handler error": 2}
+        assert b1_drops.total == 0 and feed.drops.total == 0
+        feed.remove_listener(failing)
+        _put(client_session, "b1", _pose(2, 0.04, 0.0))
+        _put(client_session, "b2", _pose(2, 0.04, 1.0))
+        assert wait_until(lambda: len(woken) >= 3, 5.0)
+        assert failing_drops.total == 2
+    finally:
+        feed.close()
+
+
 class _Recording:
     """PFOA with a peer log: takes peers (``peer_params``), records them, plans without them."""
 
