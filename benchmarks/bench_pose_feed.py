@@ -33,6 +33,7 @@ import json
 import resource
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -190,9 +191,10 @@ def main() -> int:
         return _receive(args.endpoint, args.variant, args.seconds)
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
-    log_dir = Path(f"/tmp/bench-pose-feed-{port}")
+    log_dir = Path(tempfile.mkdtemp(prefix="bench-pose-feed-"))
     router = ServiceProcess("router", ["router", "--listen", endpoint], log_dir).start()
     rows = []
+    children: list[subprocess.Popen[str]] = []
     try:
         if not wait_port("127.0.0.1", port, 30, router.alive):
             raise RuntimeError("router did not start")
@@ -200,10 +202,15 @@ def main() -> int:
             for variant in CLOCK_VARIANTS if args.clock else VARIANTS:
                 pub = _child("pub", endpoint, args.seconds + 6.0, variant)
                 recv = _child("recv", endpoint, args.seconds, variant)
+                children = [pub, recv]
                 out, _ = recv.communicate(timeout=args.seconds + 60)
                 pub.wait(timeout=args.seconds + 60)
                 rows.append(json.loads(out.strip().splitlines()[-1]))
     finally:
+        for child in children:  # a round that failed or timed out leaves none running
+            if child.poll() is None:
+                child.kill()
+                child.wait()
         router.stop()
     unit = "µs / clock" if args.clock else "µs / pose"
     print(f"{'receiver':<12}{'CPU s / s':>11}{unit:>12}")
