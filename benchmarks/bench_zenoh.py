@@ -11,7 +11,8 @@ Everything runs on loopback through a router process (zenoh-python, mode router)
 
 Target: pipeline p99 ≤ 2 × (bare p99 + planner p99).
 
-Then lockstep real-time factors of full matches (router, one nav process per robot up to 6, sim):
+Then lockstep real-time factors of full matches (router, the match runner's nav processes: one
+per core, at most 6, or ``--nav-processes N``; sim):
 6 navigated robots at 20 Hz, and 22 robots at a 50 Hz control rate (target ≥ 20× and ≥ 1×),
 with each service's CPU seconds per simulated second over the sim's loop (from ``/proc``; on a
 shared machine steadier than the real-time factor).  One match alone, about a minute:
