@@ -197,8 +197,9 @@ def _start_until_referee(
         if start.poll() is None and pids:
             return start, port, pids
         if start.poll() is None:  # the 60 s went by: no referee
-            start.kill()
+            os.killpg(start.pid, signal.SIGKILL)  # start.sh and what it started (its session)
             start.wait(30)
+            _kill_leftovers(pids)
         out = start.stdout.read().decode() if start.stdout else ""
         assert "could not listen" in out, f"start.sh finished before it could be ended:\n{out}"
     raise AssertionError(f"start.sh could not listen on a free port in {attempts} attempts")
