@@ -612,19 +612,7 @@ class _Compiler:
         ):
             raise self.err(where, "required must be a list of unique strings")
         required = tuple(req)
-        addl_s = s.get("additionalProperties", True)
-        addl: Validator | None
-        if isinstance(addl_s, bool):
-            addl_ok = addl_s
-            addl = None
-        else:
-            addl_ok = True
-            addl = self.compile(addl_s, f"{where}/additionalProperties")
-        names = (
-            self.compile(s["propertyNames"], f"{where}/propertyNames")
-            if "propertyNames" in s
-            else None
-        )
+        addl_ok, addl, names = self.other_keys(s, where)
         mnp = self.nonneg(s, "minProperties", where)
         mxp = self.nonneg(s, "maxProperties", where)
         r_mxp = f"must have at most {mxp} entries"
@@ -671,6 +659,27 @@ class _Compiler:
                     raise
 
         return check_object, kw
+
+    def other_keys(
+        self, s: Mapping[str, Any], where: str
+    ) -> tuple[bool, Validator | None, Validator | None]:
+        """An object schema's keys not in its ``properties``: whether they are allowed, the
+        check of their values (``additionalProperties``) and of their names
+        (``propertyNames``)."""
+        addl_s = s.get("additionalProperties", True)
+        addl: Validator | None
+        if isinstance(addl_s, bool):
+            addl_ok = addl_s
+            addl = None
+        else:
+            addl_ok = True
+            addl = self.compile(addl_s, f"{where}/additionalProperties")
+        names = (
+            self.compile(s["propertyNames"], f"{where}/propertyNames")
+            if "propertyNames" in s
+            else None
+        )
+        return addl_ok, addl, names
 
 
 def _fast_interval(
