@@ -478,6 +478,32 @@ def _mover_half_planes(
     return out
 
 
+def _peer_half_planes(
+    near: list[tuple[float, float, float, float, float, int]],
+    params: OrcaParams,
+    dt_s: float,
+    vx_mps: float,
+    vy_mps: float,
+) -> list[HalfPlane]:
+    """Each near peer's :func:`orca_half_plane` (``near``: p, v, R, side, as in
+    :func:`orca_velocity`), in order."""
+    return [
+        orca_half_plane(
+            px,
+            py,
+            rvx,
+            rvy,
+            contact,
+            params.horizon_s,
+            dt_s,
+            self_vx=vx_mps,
+            self_vy=vy_mps,
+            responsibility=params.responsibility,
+        )
+        for px, py, rvx, rvy, contact, _side in near
+    ]
+
+
 def orca_velocity(
     x_m: float,
     y_m: float,
@@ -538,25 +564,7 @@ def orca_velocity(
         for ux, uy, gap in obstacles
         if gap < params.obstacle_reach_m
     ]
-    lines = (
-        hard
-        + [
-            orca_half_plane(
-                px,
-                py,
-                rvx,
-                rvy,
-                contact,
-                params.horizon_s,
-                dt_s,
-                self_vx=vx_mps,
-                self_vy=vy_mps,
-                responsibility=params.responsibility,
-            )
-            for px, py, rvx, rvy, contact, side in near
-        ]
-        + moving
-    )
+    lines = hard + _peer_half_planes(near, params, dt_s, vx_mps, vy_mps) + moving
     if not near and not moving:
         n = math.hypot(pref_vx, pref_vy)
         if n > max_speed_mps:
