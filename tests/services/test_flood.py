@@ -131,8 +131,8 @@ def _counts(session: zenoh.Session) -> dict[str, int]:
                 continue
             st = schemas.decode("state", reply.ok.payload.to_bytes())
             who = "sim" if st["source"] == "sim" else f"nav-{rid}"
-            # a lockstep tick given up on for a peer's pose is no message received: the
-            # results' equality below already says that none came late
+            # a lockstep tick given up on for a peer's pose is no message received, so it is
+            # left out of the received-message count (the flood's drops are what is counted)
             out[who] = sum(v for k, v in st["dropped"].items() if k != "peers: late")
             out[f"reasons-{who}"] = len(st["dropped"])
             for reason in st["dropped"]:

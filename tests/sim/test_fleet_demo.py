@@ -53,11 +53,10 @@ def _circle_12() -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
 
 @pytest.mark.parametrize("zone_m", [0.0, 0.6], ids=["sides-everywhere", "goal-zone"])
 def test_near_the_goal_no_side_ends_the_orbits_of_a_12_swap(zone_m: float) -> None:
-    """A 12-disc circle swap: with every side kept up to the goal (zone 0) two discs come
-    within 0.09 m of their goals, are turned round peers beside them and are still moving after
-    40 s (a third arrives at 38.6 s); with sides given up
-    within 0.6 m of the goal once the disc's wanted motion clears the peer on the other side
-    (the default) all twelve arrive, by 10.6 s, none touching another."""
+    """A 12-disc circle swap: with every side kept up to the goal (zone 0) discs close to their
+    goals are turned round peers beside them and some are still moving after 40 s; with sides
+    given up within 0.6 m of the goal once the disc's wanted motion clears the peer on the other
+    side (the default) all twelve arrive, none touching another (docs/results.md §8.8)."""
     starts, goals = _circle_12()
     params = dataclasses.replace(OrcaParams(), goal_zone_m=zone_m)
     traj = simulate_discs(starts, goals, params, duration_s=40.0)
