@@ -15,12 +15,13 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import zenoh
 
 from schemas import keys
-from services.transport import DropCounter, DropLog, declare_decoded_subscriber
+from services.transport import DropCounter, DropLog, call_each, declare_decoded_subscriber
 
 __all__ = ["ClockFeed"]
 
@@ -75,13 +76,8 @@ class ClockFeed:
     def _on_clock(self, key: str, msg: dict[str, Any]) -> None:
         with self._lock:
             members = list(self._members.items())
-        for rid, (handler, drops) in members:  # outside the lock: a handler takes its own
-            try:
-                handler(key, msg)
-            except Exception:
-                reason = drops.add("clock: handler error")
-                if self._drop_log.drop(f"nav {rid}: ", key, reason):
-                    log.warning("nav %s: clock handler failed", rid, exc_info=True)
+        calls = ((f"nav {rid}", partial(h, key, msg), drops) for rid, (h, drops) in members)
+        call_each(calls, "clock: handler error", self._drop_log, log)  # outside the lock
 
     def close(self) -> None:
         self._sub.undeclare()

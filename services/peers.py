@@ -40,7 +40,7 @@ import zenoh
 
 from pfoa.peers import Estimate, Peer, PeerParams, peers_from_estimates
 from schemas import keys
-from services.transport import DropCounter, DropLog, declare_decoded_subscriber
+from services.transport import DropCounter, DropLog, call_each, declare_decoded_subscriber
 
 __all__ = ["PeerFeed", "PoseEntry"]
 
@@ -140,13 +140,8 @@ class PeerFeed:
     def _wake(self, listeners: list[tuple[Callable[[], None], DropCounter]]) -> None:
         """Call every listener; one that fails is counted as ``peers: handler error`` in its
         own counter and does not keep the others from being called."""
-        for cb, drops in listeners:
-            try:
-                cb()
-            except Exception:
-                reason = drops.add("peers: handler error")
-                if self._drop_log.drop("peers: ", "listener", reason):
-                    log.warning("peers: listener failed", exc_info=True)
+        calls = (("peers", cb, drops) for cb, drops in listeners)
+        call_each(calls, "peers: handler error", self._drop_log, log)
 
     def _enter(self, rid: str, msg: dict[str, Any]) -> list[tuple[Callable[[], None], DropCounter]]:
         """Put ``msg`` in the table; the listeners to call (none when nobody's readiness can

@@ -14,7 +14,7 @@ import sys
 import threading
 import time
 from collections import Counter
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -31,6 +31,7 @@ __all__ = [
     "RouterUnreachableError",
     "ZenohEndpoints",
     "alive_tokens",
+    "call_each",
     "declare_decoded_subscriber",
     "declare_msgpack_publisher",
     "make_config",
@@ -245,6 +246,25 @@ class DropLog:
         else:
             self._log.warning("%sdropped a message on %s: %s %s", prefix, key, reason, detail)
         return True
+
+
+def call_each(
+    calls: Iterable[tuple[str, Callable[[], None], DropSink]],
+    reason: str,
+    drop_log: DropLog,
+    logger: logging.Logger,
+) -> None:
+    """Call each ``(label, fn, drops)`` in turn; one that raises counts ``reason`` in its own
+    ``drops`` (logged with its traceback, at most once per ``drop_log`` interval per label) and
+    does not keep the others from being called: one subscription fanned out to several
+    receivers, each of which fails on its own."""
+    for label, fn, drops in calls:
+        try:
+            fn()
+        except Exception:
+            counted = drops.add(reason)
+            if drop_log.drop(f"{label}: ", label, counted):
+                logger.warning("%s: %s", label, counted, exc_info=True)
 
 
 def declare_decoded_subscriber(

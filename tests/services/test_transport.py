@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -152,3 +153,30 @@ def test_refresh_raises_the_flag_but_never_lowers_what_the_listener_said() -> No
     assert flag.refresh() is True  # the session says someone listens: raised
     flag.close()
     assert pub.undeclared == 1
+
+
+def test_call_each_counts_a_failure_in_its_own_drops_and_calls_the_rest() -> None:
+    """Three receivers of one message, the second failing: the first and third are called,
+    the failure is counted once under the reason in the second's counter only, and a second
+    failure within the log interval is counted but not logged again."""
+    import logging
+
+    from services.transport import DropCounter, DropLog, call_each
+
+    called: list[str] = []
+
+    def ok(name: str) -> Callable[[], None]:
+        return lambda: called.append(name)
+
+    def fails() -> None:
+        raise RuntimeError("boom")
+
+    a, b, c = DropCounter(), DropCounter(), DropCounter()
+    drop_log = DropLog(logging.getLogger("test"))
+    calls = [("nav a", ok("a"), a), ("nav b", fails, b), ("nav c", ok("c"), c)]
+    call_each(calls, "clock: handler error", drop_log, logging.getLogger("test"))
+    call_each(calls, "clock: handler error", drop_log, logging.getLogger("test"))
+    assert called == ["a", "c", "a", "c"]
+    assert b.snapshot() == {"clock: handler error": 2}
+    assert a.snapshot() == {} and c.snapshot() == {}
+    assert drop_log.lines == 1
