@@ -158,10 +158,15 @@ def test_every_flood_payload_is_malformed() -> None:
 def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
     tmp_path: Path, router_endpoint: str, client_session: zenoh.Session
 ) -> None:
-    scenario = dataclasses.replace(load_scenario("soccer-2"), duration_s=12.0)
+    scenario = dataclasses.replace(load_scenario("soccer-2"), duration_s=16.0)
     write_results(run_inproc(scenario, seed=3, progress=False), tmp_path / "inproc")
     enc = zenoh.Encoding("application/msgpack")
     targets = _targets()
+    # built before the match, so that the flood's pace is the puts' alone
+    rounds = -(-FLOOD_MESSAGES // len(targets))
+    payloads = [
+        (key, who, _malformed(kind, i)) for i in range(rounds) for key, kind, who in targets
+    ]
     sent: collections.Counter[str] = collections.Counter()
     statuses: list[dict[str, Any]] = []
     clock = {"started": threading.Event(), "ended": threading.Event()}
@@ -190,17 +195,13 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
             errors.append("the match never started")
             return
         memory["before"] = _rss_mb()
-        i = 0
-        while sum(sent.values()) < FLOOD_MESSAGES and not clock["ended"].is_set():
-            for key, kind, who in targets:
-                client_session.put(
-                    key,
-                    _malformed(kind, i),
-                    encoding=enc,
-                    congestion_control=zenoh.CongestionControl.BLOCK,
-                )
-                sent[who] += 1
-            i += 1
+        for key, who, payload in payloads:
+            if clock["ended"].is_set():
+                break
+            client_session.put(
+                key, payload, encoding=enc, congestion_control=zenoh.CongestionControl.BLOCK
+            )
+            sent[who] += 1
         flood_done.set()
         memory["after"] = _rss_mb()
         # every drop counted: each service's own counters reach what was sent to it
@@ -242,7 +243,7 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
             out_dir=tmp_path / "zenoh",
             progress=False,
             scenario_ref="soccer-2",
-            extra_sim_args=("--duration", "12", "--command-timeout", "15", "--linger", "3"),
+            extra_sim_args=("--duration", "16", "--command-timeout", "15", "--linger", "3"),
             router=router_endpoint,
         )
     finally:
