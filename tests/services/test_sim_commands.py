@@ -6,8 +6,6 @@ from __future__ import annotations
 import threading
 import time
 
-import pytest
-
 from services.lifecycle import StopFlag
 from services.sim_commands import CommandInbox, LockstepSource, RealtimeSource, SimCounters
 from sim.loop import ZERO_WHEELS, Frame
@@ -99,21 +97,28 @@ def test_realtime_watchdog_stops_a_stale_robot_once_and_a_fresh_command_restarts
         stop=StopFlag(install_signals=False),
     )
     src.t_wall0 = time.monotonic() - 1000.0  # every tick is already due: no wait
+    t_sent = time.monotonic()
     _wheels(inbox, "b1", 0, 1.0)
     assert src.commands(_frame(0), [B1]).wheels == {"b1": (1.0, -1.0, 0.5)}
+    fresh = [time.monotonic() - t_sent]  # the most the applied commands' ages can be
     assert not counters.robots["b1"].watchdog_stopped
     # 0.21 s old: it would be 0.26 s old before the next tick → not applied
     tick, w, _ = inbox.latest["b1"]
-    inbox.latest["b1"] = (tick, w, time.monotonic() - 0.21)
+    t_set = time.monotonic()
+    inbox.latest["b1"] = (tick, w, t_set - 0.21)
     assert src.commands(_frame(1), [B1]).wheels == {"b1": ZERO_WHEELS}
+    waited = time.monotonic() - t_set  # the age it had at the stop is 0.21 s + at most this
     assert src.commands(_frame(2), [B1]).wheels == {"b1": ZERO_WHEELS}
     c = counters.robots["b1"]
     assert c.watchdog_stopped and c.watchdog_stops == 1  # one stop, however long it lasts
-    assert c.watchdog_stopped_after_s == pytest.approx(0.21, abs=0.05)
+    assert c.watchdog_stopped_after_s is not None
+    assert 0.21 <= c.watchdog_stopped_after_s <= 0.21 + waited
+    t_sent = time.monotonic()
     _wheels(inbox, "b1", 3, 2.0)
     assert src.commands(_frame(3), [B1]).wheels == {"b1": (2.0, -2.0, 1.0)}
+    fresh.append(time.monotonic() - t_sent)
     assert not c.watchdog_stopped and c.watchdog_stops == 1
-    assert c.max_applied_command_age_s < 0.2
+    assert c.max_applied_command_age_s <= max(fresh)  # the 0.21 s old one was not applied
     reply = counters.state_reply("b1", arrived=False)
     assert reply is None  # no truth published yet
     c.truth = {"id": "b1", "x_m": 0.0}
