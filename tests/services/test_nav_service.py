@@ -79,6 +79,40 @@ def _sensors(session: zenoh.Session, tick: int, x: float, ranges: list[float]) -
     )
 
 
+def _nav_state(session: zenoh.Session) -> dict[str, Any]:
+    replies = [
+        schemas.decode("robot_state", r.ok.payload.to_bytes())
+        for r in session.get(
+            keys.robot_key(FIELD, RID, "robot_state"),
+            timeout=5.0,
+            consolidation=zenoh.ConsolidationMode.NONE,
+        )
+        if r.ok is not None
+    ]
+    assert [r["source"] for r in replies] == ["nav"]
+    return replies[0]
+
+
+def _first_command(s: zenoh.Session, inbox: _Inbox, nav: ServiceProcess) -> tuple[int, list[float]]:
+    """The nav's first command planned with an IR scan: (its tick, its wheel speeds).
+
+    A tick's IR and pose reach the nav on separate subscriber threads, so its pose can be planned
+    before its IR is handled, however long the test waits between the two puts (20 ms) on a
+    loaded machine: the nav then answers "no-ir" with zero wheel speeds.  Only that case is sent
+    again, as the next tick (the IR is there by then), at most 5 times, each time saying so."""
+    free = [math.inf] * 9
+    for tick in range(5):
+        _sensors(s, tick, 0.0, free)
+        wheels = inbox.wait_tick(tick, 10.0)
+        assert wheels is not None, nav.output()
+        status = _nav_state(s)["status"]
+        assert status["tick"] == tick, status
+        if status["mode"] != "no-ir":
+            return tick, wheels
+        print(f"nav planned tick {tick}'s pose before its IR was handled: the next tick")
+    raise AssertionError(f"no IR in 5 ticks: {nav.output()}")
+
+
 def test_nav_answers_every_pose_and_survives_malformed_payloads(
     router_endpoint: str, client_session: zenoh.Session, spawn: Callable[..., ServiceProcess]
 ) -> None:
@@ -106,9 +140,7 @@ def test_nav_answers_every_pose_and_survives_malformed_payloads(
     time.sleep(0.3)  # subscriptions propagate after the token
 
     free = [math.inf] * 9
-    _sensors(s, 0, 0.0, free)
-    first = inbox.wait_tick(0, 10.0)
-    assert first is not None, nav.output()
+    start, first = _first_command(s, inbox, nav)
     assert max(abs(w) for w in first) > 0.1  # a goal 5 m ahead: it drives
 
     # Every subscribed key gets garbage, wrong types, NaN, wrong lengths and an oversized payload.
@@ -134,14 +166,14 @@ def test_nav_answers_every_pose_and_survives_malformed_payloads(
         s.put(key, payload, encoding=ENC, congestion_control=BLOCK)
 
     # it still answers, and it is still heading for the same goal
-    for tick in range(1, 6):
+    for tick in range(start + 1, start + 6):
         _sensors(s, tick, 0.0, free)
         assert inbox.wait_tick(tick, 10.0) is not None, nav.output()
 
     # the drops are counted per reason in nav/status and in the state queryable
     # subscriber callbacks run on their own threads: a bad payload on one key may be counted
     # after a later good one on another, so keep stepping until the count settles
-    tick = 6
+    tick = start + 6
 
     def counted() -> int:
         nonlocal tick
@@ -157,17 +189,7 @@ def test_nav_answers_every_pose_and_survives_malformed_payloads(
     assert settled, (len(bad_payloads), last["dropped"], nav.output())
     assert sum(last["dropped"].values()) == len(bad_payloads), last["dropped"]
     assert any(r.startswith("ir: ranges_m") for r in last["dropped"]), last["dropped"]
-    replies = [
-        schemas.decode("robot_state", r.ok.payload.to_bytes())
-        for r in s.get(
-            keys.robot_key(FIELD, RID, "robot_state"),
-            timeout=5.0,
-            consolidation=zenoh.ConsolidationMode.NONE,
-        )
-        if r.ok is not None
-    ]
-    assert [r["source"] for r in replies] == ["nav"]
-    assert sum(replies[0]["dropped"].values()) == len(bad_payloads)
+    assert sum(_nav_state(s)["dropped"].values()) == len(bad_payloads)
     assert nav.alive()
     for sub in subs:
         sub.undeclare()
