@@ -65,11 +65,23 @@ def _kill_leftovers(pids: set[int]) -> None:
             os.kill(p, signal.SIGKILL)
 
 
+def _realtime_soccer2(tmp_path: Path) -> Path:
+    """soccer-2 paced in real time: its robots arrive about 17 s after the sim's "ready", so a
+    signal sent once it is ready lands mid-match, however fast the machine (in lockstep the
+    match can be over in a second or two)."""
+    text = (ROOT / "sim" / "scenarios" / "soccer-2.toml").read_text()
+    assert text.count('timing = "lockstep"') == 1
+    path = tmp_path / "soccer-2-realtime.toml"
+    path.write_text(text.replace('timing = "lockstep"', 'timing = "realtime"'))
+    return path
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGKILL])
 def test_run_leaves_no_service_behind(tmp_path: Path, sig: signal.Signals) -> None:
     out = tmp_path / "out"
+    scenario = str(_realtime_soccer2(tmp_path))
     parent = subprocess.Popen(
-        [PFOA, "run", "--scenario", "soccer-2", "--out", str(out), "--no-progress"],
+        [PFOA, "run", "--scenario", scenario, "--out", str(out), "--no-progress"],
         cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
         start_new_session=True,
     )  # fmt: skip
@@ -84,6 +96,7 @@ def test_run_leaves_no_service_behind(tmp_path: Path, sig: signal.Signals) -> No
         sim_log = out / "logs" / "sim.log"
         while time.monotonic() < deadline and "sim ready" not in _read(sim_log):
             time.sleep(0.1)  # the match is under way
+        assert "realtime" in _read(sim_log), _read(sim_log)
         parent.send_signal(sig)
         rc = parent.wait(30)
         left = _wait_gone(kids, 20.0)
