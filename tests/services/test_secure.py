@@ -113,6 +113,20 @@ def _wait(pred: Callable[[], bool], timeout_s: float = 3.0) -> bool:
     return pred()
 
 
+def _send_until(send_round: Callable[[], None], seen: Callable[[], bool]) -> bool:
+    """Send rounds of puts, 20 ms apart, until ``seen`` holds (at least 5 rounds, at most 20 s).
+    A subscription declared a moment ago reaches the router asynchronously, and a put that gets
+    there first is lost: the allowed flows are sent again until they arrive, however slowly the
+    declarations propagate, and every round tries the denied ones again too."""
+    deadline = time.monotonic() + 20.0
+    rounds = 0
+    while rounds < 5 or (not seen() and time.monotonic() < deadline):
+        send_round()
+        rounds += 1
+        time.sleep(0.02)
+    return _wait(seen)
+
+
 class _Inbox:
     """Keys (and payloads) a subscriber received, thread-safe."""
 
@@ -310,13 +324,15 @@ def test_the_acl_needs_both_certificate_name_and_user_name(
             impostor.declare_subscriber(ir_b1, at_impostor),
             impostor.declare_subscriber(keys.robot_pattern(F, "wheels"), at_impostor),
         ]
-        time.sleep(0.3)
-        for _ in range(5):
+
+        def send_round() -> None:
             impostor.put(wheels_b1, b"impostor")  # not delivered
             nav.put(wheels_b1, b"nav")
             sim.put(ir_b1, b"ir")
-            time.sleep(0.02)
-        assert _wait(lambda: wheels_b1 in at_sim.key_set() and ir_b1 in at_nav.key_set())
+
+        assert _send_until(
+            send_round, lambda: wheels_b1 in at_sim.key_set() and ir_b1 in at_nav.key_set()
+        )
         time.sleep(0.3)
         assert {p for _, p in at_sim.samples} == {b"nav"}
         # (a session delivers its own puts to its own subscribers without the router)
@@ -346,11 +362,11 @@ def test_nav_b1_cannot_drive_or_read_b2(profile: secure.SecureProfile, router: s
         ]
         pub_b1 = nav_b1.declare_publisher(wheels["b1"])
         pub_b2 = nav_b1.declare_publisher(wheels["b2"])
-        time.sleep(0.3)
         cmd = schemas.encode(
             "wheels", {"tick": 1, "time_s": 0.05, "wheel_speeds_radps": [9.0, 9.0, 9.0]}
         )
-        for _ in range(5):
+
+        def send_round() -> None:
             pub_b1.put(cmd)
             pub_b2.put(cmd)  # returns normally, is not delivered
             nav_b1.put(wheels["b2"], cmd)
@@ -358,13 +374,14 @@ def test_nav_b1_cannot_drive_or_read_b2(profile: secure.SecureProfile, router: s
             nav_b1.put(keys.field_key(F, "clock"), b"forged")
             sim.put(ir["b1"], b"ir")
             sim.put(ir["b2"], b"ir")
-            time.sleep(0.02)
-        assert _wait(
+
+        assert _send_until(
+            send_round,
             lambda: (
                 wheels["b1"] in at_sim.key_set()
                 and wheels["b1"] in at_viewer.key_set()
                 and ir["b1"] in at_nav.key_set()
-            )
+            ),
         )
         time.sleep(0.3)
         assert at_sim.key_set() == {wheels["b1"]}
@@ -380,12 +397,12 @@ def test_nav_b1_cannot_drive_or_read_b2(profile: secure.SecureProfile, router: s
         q_b2 = nav_b1.declare_queryable(
             keys.robot_key(F, "b2", "robot_state"), lambda q: q.reply(q.key_expr, b"b2")
         )
-        time.sleep(0.3)
 
         def ask(key: str) -> list[bytes]:
             return [r.ok.payload.to_bytes() for r in viewer.get(key, timeout=1.0) if r.ok]
 
-        assert ask(keys.robot_key(F, "b1", "robot_state")) == [b"b1"]
+        # (the queryables' declarations reach the router asynchronously: asked until b1 answers)
+        assert _wait(lambda: ask(keys.robot_key(F, "b1", "robot_state")) == [b"b1"], 20.0)
         assert ask(keys.robot_key(F, "b2", "robot_state")) == []
         q_b1.undeclare()
         q_b2.undeclare()
@@ -416,16 +433,16 @@ def test_viewer_reads_and_queries_but_cannot_put(
             keys.field_key(F, "referee_score"), lambda q: q.reply(q.key_expr, b"fake")
         )
         token = viewer.liveliness().declare_token(keys.alive_key(F, "nav", "y1"))  # denied
-        time.sleep(0.3)
-        for _ in range(5):
+
+        def send_round() -> None:
             viewer.put(keys.robot_key(F, "y1", "wheels"), b"w")
             viewer.put(keys.robot_key(F, "y1", "goal"), b"g")
             viewer.put(keys.field_key(F, "truth"), b"t")
             viewer.put(keys.field_key(F, "referee_event"), b"e")
             sim.put(keys.field_key(F, "clock"), b"clock")
             sim.put(keys.robot_key(F, "y1", "goal"), b"sim-goal")
-            time.sleep(0.02)
-        assert _wait(lambda: bool(at_viewer.samples) and bool(at_nav.samples))
+
+        assert _send_until(send_round, lambda: bool(at_viewer.samples) and bool(at_nav.samples))
         time.sleep(0.3)
         assert at_sim.samples == [] and at_referee.samples == []
         assert {p for _, p in at_nav.samples} == {b"sim-goal"}
@@ -591,8 +608,8 @@ def test_a_real_robot_and_its_localize_stick_to_their_own_keys(
             robot.declare_subscriber(k[("b1", "wheels")], at_robot),
             viewer.declare_subscriber(f"soccer/{F}/**", at_viewer),
         ]
-        time.sleep(0.3)
-        for _ in range(5):
+
+        def send_round() -> None:
             for kind in ("ir", "gps", "imu"):
                 robot.put(k[("b1", kind)], b"own")
                 robot.put(k[("b2", kind)], b"other")  # another robot's sensors: denied
@@ -601,15 +618,18 @@ def test_a_real_robot_and_its_localize_stick_to_their_own_keys(
             loc.put(k[("b1", "pose")], b"pose")
             loc.put(k[("b2", "pose")], b"other")
             nav.put(k[("b1", "wheels")], b"cmd")
-            time.sleep(0.02)
+
         want_loc = {k[("b1", "imu")], k[("b1", "wheels")]}
         want_nav = {k[("b1", "pose")], k[("b1", "ir")]}
-        assert _wait(
+        assert _send_until(
+            send_round,
             lambda: (
                 at_loc.key_set() == want_loc
                 and at_nav.key_set() == want_nav
                 and bool(at_robot.samples)
-            )
+                and k[("b1", "gps")] in at_viewer.key_set()
+                and k[("b1", "wheels")] in at_viewer.key_set()
+            ),
         )
         time.sleep(0.3)
         assert at_loc.key_set() == want_loc and at_nav.key_set() == want_nav
