@@ -192,8 +192,11 @@ def test_live_match_in_the_browser(browser: Any, tmp_path: Path) -> None:
                 )
                 runner.join(240.0)
                 assert not runner.is_alive() and not errors, errors
-                page.wait_for_timeout(1500)
-                assert "ended" in page.inner_text("#mode")
+                # the sim's last clock (running: false) reaches the page through the viewer
+                page.wait_for_function(
+                    "() => document.querySelector('#mode').textContent.includes('ended')",
+                    timeout=30_000,
+                )
                 _shot(page, tmp_path / "viewer-live-end.png")
                 assert not page_errors, page_errors
                 page.close()
