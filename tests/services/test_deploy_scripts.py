@@ -8,7 +8,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from services.procs import free_port
+from tests.services.helpers import run_start_sh
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -48,12 +48,7 @@ def test_start_runs_a_lockstep_match_and_stop_ends_every_process(tmp_path: Path)
     run_dir = tmp_path / "run"
     env = dict(os.environ, RUN_DIR=str(run_dir), PFOA=str(ROOT / ".venv/bin/pfoa-soccer"),
                PY=str(ROOT / ".venv/bin/python"))  # fmt: skip
-    port = free_port()
-    script = str(ROOT / "deploy/start.sh")
-    start = subprocess.run(
-        ["bash", script, "soccer-2", "--mode", "lockstep", "--port", str(port)],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
+    start, _ = run_start_sh(["soccer-2", "--mode", "lockstep"], env, run_dir, 60)
     try:
         assert start.returncode == 0, start.stderr
         pids = {p.stem: int(p.read_text()) for p in run_dir.glob("*.pid")}
@@ -75,12 +70,7 @@ def test_start_secure_runs_the_match_in_the_secure_profile(tmp_path: Path) -> No
     run_dir, creds = tmp_path / "run", tmp_path / "creds"
     env = dict(os.environ, RUN_DIR=str(run_dir), PFOA=str(ROOT / ".venv/bin/pfoa-soccer"),
                PY=str(ROOT / ".venv/bin/python"), SECURE_DIR=str(creds))  # fmt: skip
-    port = free_port()
-    script = str(ROOT / "deploy/start.sh")
-    start = subprocess.run(
-        ["bash", script, "soccer-2", "--mode", "lockstep", "--port", str(port), "--secure"],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+    start, port = run_start_sh(["soccer-2", "--mode", "lockstep", "--secure"], env, run_dir, 120)
     pids: dict[str, int] = {}
     try:
         assert start.returncode == 0, start.stderr

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from services.procs import free_port
+from tests.services.helpers import run_start_sh
 
 ROOT = Path(__file__).resolve().parents[2]
 PFOA = str(ROOT / ".venv/bin/pfoa-soccer")
@@ -253,11 +254,7 @@ def test_stop_sh_stops_every_service_at_once_within_the_grace_period(tmp_path: P
     """All at once: one at a time, each waiting for the last, took 15-29 s."""
     run_dir = tmp_path / "run"
     env = _start_env(run_dir)
-    start = subprocess.run(
-        ["bash", str(ROOT / "deploy/start.sh"), "soccer-2", "--mode", "realtime",
-         "--port", str(free_port())],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+    start, _ = run_start_sh(["soccer-2", "--mode", "realtime"], env, run_dir, 120)
     pids = {int(p.read_text()) for p in run_dir.glob("*.pid")}
     try:
         assert start.returncode == 0, start.stdout + start.stderr
