@@ -52,6 +52,7 @@ class PeerStage:
         "_dj",
         "_flat",
         "_grid",
+        "_ir_min_m",
         "_lag",
         "_masked",
         "_movers",
@@ -74,8 +75,10 @@ class PeerStage:
         occupied_cv: float = 0.1,
         ir_max_range_m: float = 2.0,
         smoothing_s: float = 0.0,
+        ir_min_range_m: float = 0.10,
     ) -> None:
         self.params = params
+        self._ir_min_m = float(ir_min_range_m)
         self.radius_m = float(radius_m)
         self.max_speed_mps = float(max_speed_mps)
         self._grid = grid
@@ -209,6 +212,55 @@ class PeerStage:
             hx, hy = x_m + reach * cx, y_m + reach * cy
             out[k] = any((hx - qx) * (hx - qx) + (hy - qy) * (hy - qy) <= rr for qx, qy, rr in near)
         return np.array(out, dtype=np.bool_)
+
+    def fix(
+        self, ranges_m: FloatArray, x_m: float, y_m: float, ux: FloatArray, uy: FloatArray
+    ) -> None:
+        """Correct each peer's disc (the velocity layer's) from the robot's own rays.
+
+        A reading d ≤ ``ir_fix_range_m`` puts a surface at the hit h = (x, y) + (R + d)·û; one
+        whose residual e = r − |c − h| (c the peer's centre, r its radius; e > 0: the disc
+        reaches past the hit) is within ±``ir_fix_gate_m`` is taken as a point of the peer's
+        rim.  With n̂ = (c − h)/|c − h| per hit, one Gauss–Newton step of the fixed-radius fit
+        min Σ(r − |c + δ − h|)² moves c by δ = (Σ n̂n̂ᵀ + λI)⁻¹ Σ e·n̂ (λ = 10⁻³ so that one hit
+        moves c along its own n̂ only).  A reading at the sensor's minimum range says "this
+        near or nearer": it may only bring the disc closer (e ≤ 0).  With no such hit the disc
+        stays where the pose puts it.  Off with ``ir_fix_range_m`` 0."""
+        reach, gate = self.params.ir_fix_range_m, self.params.ir_fix_gate_m
+        if not self._discs or reach <= 0.0:
+            return
+        rad, d_min = self.radius_m, self._ir_min_m
+        hits = [
+            (x_m + (rad + d) * cx, y_m + (rad + d) * cy, d <= d_min)
+            for d, cx, cy in zip(
+                np.asarray(ranges_m).tolist(), ux.tolist(), uy.tolist(), strict=True
+            )
+            if d <= reach  # (inf: no hit)
+        ]
+        if not hits:
+            return
+        out = []
+        for qx, qy, vx, vy, qr in self._discs:
+            a11 = a12 = a22 = b1 = b2 = 0.0
+            for hx, hy, clamped in hits:
+                ex, ey = qx - hx, qy - hy
+                dist = hypot(ex, ey)
+                e = qr - dist
+                if clamped:
+                    e = min(e, 0.0)
+                if abs(e) > gate or dist <= 1e-9:
+                    continue
+                nx, ny = ex / dist, ey / dist
+                a11, a12, a22 = a11 + nx * nx, a12 + nx * ny, a22 + ny * ny
+                b1, b2 = b1 + e * nx, b2 + e * ny
+            if a11 + a22 > 0.0:
+                a11, a22 = a11 + 1e-3, a22 + 1e-3
+                det = a11 * a22 - a12 * a12
+                qx += (a22 * b1 - a12 * b2) / det
+                qy += (a11 * b2 - a12 * b1) / det
+            out.append((qx, qy, vx, vy, qr))
+        self._discs = tuple(out)
+        self._moving_now = None
 
     def forget(self, grid: CertaintyGrid) -> None:
         """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells

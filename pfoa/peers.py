@@ -97,6 +97,12 @@ class PeerParams(ParamGroup):
       stands on its goal: its hits and cells stay in the certainty grid like any standing
       obstacle's (the route and eq. 8 go round it; the velocity layer still has its disc), and
       it is handed back to the peer bookkeeping once it moves again.  ``parked_s`` 0: never.
+    - ``ir_fix_range_m``, ``ir_fix_gate_m``: the robot's own rays correct where a near peer is
+      (:meth:`pfoa.peer_stage.PeerStage.fix`): each reading of at most ``ir_fix_range_m`` whose
+      hit lies within ``ir_fix_gate_m`` of the peer's estimated surface moves the peer's disc
+      so that its surface passes through the hit (least squares over the hits).  The published
+      pose is the peer's estimate less the robot's own, each a filter's estimate a centimetre
+      or two off; a ray measures the gap itself.  ``ir_fix_range_m`` 0: off.
     """
 
     enabled: bool = param(True, "switch")
@@ -109,6 +115,8 @@ class PeerParams(ParamGroup):
     smoothing_range_m: float = param(1.0, "non_negative")
     parked_s: float = param(1.0, "non_negative")
     parked_speed_mps: float = param(0.05, "non_negative")
+    ir_fix_range_m: float = param(0.5, "non_negative")
+    ir_fix_gate_m: float = param(0.05, "non_negative")
 
 
 # ------------------------------------------------------------------------------ the grid

@@ -189,4 +189,5 @@ def _peer_stage(p: PFOAParams, grid: CertaintyGrid) -> PeerStage | None:
         p.robot.ir_max_range_m,
         # the stage's lag: only for a planner without its own (the navigator)
         p.peers.smoothing_s if p.motion.velocity_smoothing_s == 0.0 else 0.0,
+        p.robot.ir_min_range_m,
     )

@@ -257,6 +257,7 @@ class Planner:
         seen = ranges  # the readings the force terms repel from (a peer's: the velocity layer's)
         if s.peers is not None and s.peers.begin(peers, t):
             explained = s.peers.explained_rays(ranges, x, y, u.real, u.imag)
+            s.peers.fix(ranges, x, y, u.real, u.imag)  # the layer's discs from the rays
             s.mapper.update(ranges, x, y, u, dt, t, explained)
             s.peers.forget(s.grid)
             if explained is not None and np.count_nonzero(explained):
