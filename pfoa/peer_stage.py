@@ -37,7 +37,7 @@ from pfoa.movers import MoverTracker
 from pfoa.orca import orca_velocity
 from pfoa.peers import Peer, PeerParams, usable
 
-__all__ = ["PeerStage", "fit_disc"]
+__all__ = ["PeerStage"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -52,7 +52,6 @@ class PeerStage:
         "_dj",
         "_flat",
         "_grid",
-        "_hits",
         "_ir_min_m",
         "_lag",
         "_masked",
@@ -80,7 +79,6 @@ class PeerStage:
     ) -> None:
         self.params = params
         self._ir_min_m = float(ir_min_range_m)
-        self._hits: tuple[tuple[float, float, bool], ...] = ()  # this step's (fix)
         self.radius_m = float(radius_m)
         self.max_speed_mps = float(max_speed_mps)
         self._grid = grid
@@ -218,24 +216,50 @@ class PeerStage:
     def fix(
         self, ranges_m: FloatArray, x_m: float, y_m: float, ux: FloatArray, uy: FloatArray
     ) -> None:
-        """Correct each peer's disc (the velocity layer's) from the robot's own rays: the
-        step's hits (a reading d ≤ ``ir_fix_range_m`` puts a surface at h = (x, y) + (R + d)·û)
-        through :func:`fit_disc`; kept for the moving IR obstacles' discs too
-        (``ir_fix_movers``, :meth:`_moving`).  Off with ``ir_fix_range_m`` 0."""
+        """Correct each peer's disc (the velocity layer's) from the robot's own rays.
+
+        A reading d ≤ ``ir_fix_range_m`` puts a surface at the hit h = (x, y) + (R + d)·û; one
+        whose residual e = r − |c − h| (c the peer's centre, r its radius; e > 0: the disc
+        reaches past the hit) is within ±``ir_fix_gate_m`` is taken as a point of the peer's
+        rim.  With n̂ = (c − h)/|c − h| per hit, one Gauss–Newton step of the fixed-radius fit
+        min Σ(r − |c + δ − h|)² moves c by δ = (Σ n̂n̂ᵀ + λI)⁻¹ Σ e·n̂ (λ = 10⁻³ so that one hit
+        moves c along its own n̂ only).  A reading at the sensor's minimum range says "this
+        near or nearer": it may only bring the disc closer (e ≤ 0).  With no such hit the disc
+        stays where the pose puts it.  Off with ``ir_fix_range_m`` 0."""
         reach, gate = self.params.ir_fix_range_m, self.params.ir_fix_gate_m
-        self._hits = ()
-        if reach <= 0.0:
+        if not self._discs or reach <= 0.0:
             return
         rad, d_min = self.radius_m, self._ir_min_m
-        self._hits = tuple(
+        hits = [
             (x_m + (rad + d) * cx, y_m + (rad + d) * cy, d <= d_min)
             for d, cx, cy in zip(
                 np.asarray(ranges_m).tolist(), ux.tolist(), uy.tolist(), strict=True
             )
             if d <= reach  # (inf: no hit)
-        )
-        if self._hits and self._discs:
-            self._discs = tuple(fit_disc(d, self._hits, gate) for d in self._discs)
+        ]
+        if not hits:
+            return
+        out = []
+        for qx, qy, vx, vy, qr in self._discs:
+            a11 = a12 = a22 = b1 = b2 = 0.0
+            for hx, hy, clamped in hits:
+                ex, ey = qx - hx, qy - hy
+                dist = hypot(ex, ey)
+                e = qr - dist
+                if clamped:
+                    e = min(e, 0.0)
+                if abs(e) > gate or dist <= 1e-9:
+                    continue
+                nx, ny = ex / dist, ey / dist
+                a11, a12, a22 = a11 + nx * nx, a12 + nx * ny, a22 + ny * ny
+                b1, b2 = b1 + e * nx, b2 + e * ny
+            if a11 + a22 > 0.0:
+                a11, a22 = a11 + 1e-3, a22 + 1e-3
+                det = a11 * a22 - a12 * a12
+                qx += (a22 * b1 - a12 * b2) / det
+                qy += (a11 * b2 - a12 * b1) / det
+            out.append((qx, qy, vx, vy, qr))
+        self._discs = tuple(out)
         self._moving_now = None
 
     def forget(self, grid: CertaintyGrid) -> None:
@@ -316,9 +340,6 @@ class PeerStage:
         if now is not None and now[0] == t_s:
             return now[1]
         out = self._movers.discs(t_s)
-        if out and self._hits and self.params.ir_fix_movers:  # where the rays put them now
-            gate = self.params.ir_fix_gate_m
-            out = tuple(fit_disc(m, self._hits, gate) for m in out)
         if out and self._discs:  # (no peer: every disc is kept)
             gate = self.params.movers.gate_m
             out = tuple(
@@ -400,34 +421,3 @@ class PeerStage:
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}
         )
         return vx, vy
-
-
-Disc = tuple[float, float, float, float, float]
-
-
-def fit_disc(disc: Disc, hits: Sequence[tuple[float, float, bool]], gate_m: float) -> Disc:
-    """A disc (x, y, vx, vy, r) moved so that its rim passes through the IR hits that lie near
-    it.
-
-    A hit h whose residual e = r − |c − h| (c the disc's centre; e > 0: the disc reaches past
-    the hit) is within ±``gate_m`` is taken as a point of the rim.  With n̂ = (c − h)/|c − h|
-    per hit, one Gauss–Newton step of the fixed-radius fit min Σ(r − |c + δ − h|)² moves c by
-    δ = (Σ n̂n̂ᵀ + λI)⁻¹ Σ e·n̂ (λ = 10⁻³, so that a single hit moves c along its own n̂ only).
-    A hit flagged True (a reading at the sensor's minimum range: "this near or nearer") may
-    only bring the disc closer (e ≤ 0).  No hit near it: the disc unchanged."""
-    qx, qy, vx, vy, qr = disc
-    a11 = a12 = a22 = b1 = b2 = 0.0
-    for hx, hy, clamped in hits:
-        ex, ey = qx - hx, qy - hy
-        dist = hypot(ex, ey)
-        e = min(qr - dist, 0.0) if clamped else qr - dist
-        if abs(e) > gate_m or dist <= 1e-9:
-            continue
-        nx, ny = ex / dist, ey / dist
-        a11, a12, a22 = a11 + nx * nx, a12 + nx * ny, a22 + ny * ny
-        b1, b2 = b1 + e * nx, b2 + e * ny
-    if a11 + a22 <= 0.0:
-        return disc
-    a11, a22 = a11 + 1e-3, a22 + 1e-3
-    det = a11 * a22 - a12 * a12
-    return (qx + (a22 * b1 - a12 * b2) / det, qy + (a11 * b2 - a12 * b1) / det, vx, vy, qr)

@@ -103,8 +103,6 @@ class PeerParams(ParamGroup):
       so that its surface passes through the hit (least squares over the hits).  The published
       pose is the peer's estimate less the robot's own, each a filter's estimate a centimetre
       or two off; a ray measures the gap itself.  ``ir_fix_range_m`` 0: off.
-      ``ir_fix_movers``: the same for the moving IR obstacles' discs (:mod:`pfoa.movers`: their
-      tracks lag a mover that turns).
     """
 
     enabled: bool = param(True, "switch")
@@ -119,7 +117,6 @@ class PeerParams(ParamGroup):
     parked_speed_mps: float = param(0.05, "non_negative")
     ir_fix_range_m: float = param(0.5, "non_negative")
     ir_fix_gate_m: float = param(0.05, "non_negative")
-    ir_fix_movers: bool = param(True, "switch")
 
 
 # ------------------------------------------------------------------------------ the grid

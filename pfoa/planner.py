@@ -257,6 +257,7 @@ class Planner:
         seen = ranges  # the readings the force terms repel from (a peer's: the velocity layer's)
         if s.peers is not None and s.peers.begin(peers, t):
             explained = s.peers.explained_rays(ranges, x, y, u.real, u.imag)
+            s.peers.fix(ranges, x, y, u.real, u.imag)  # the layer's discs from the rays
             s.mapper.update(ranges, x, y, u, dt, t, explained)
             s.peers.forget(s.grid)
             if explained is not None and np.count_nonzero(explained):
@@ -264,8 +265,7 @@ class Planner:
         else:
             explained = None
             s.mapper.update(ranges, x, y, u, dt, t)
-        if s.peers is not None:  # the layer's discs from the rays; what moves among the other
-            s.peers.fix(ranges, x, y, u.real, u.imag)  # hits (pfoa.movers)
+        if s.peers is not None:  # what moves among the other hits (pfoa.movers)
             s.peers.track(t, ranges, x, y, u, explained)
         # the attraction's target: the goal, or the route's look-ahead point
         target = goal if s.route is None else s.route.target(s.grid, (x, y), goal, t)
