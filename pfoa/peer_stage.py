@@ -37,7 +37,7 @@ from pfoa.movers import MoverTracker
 from pfoa.orca import orca_velocity
 from pfoa.peers import Peer, PeerParams, usable
 
-__all__ = ["PeerStage"]
+__all__ = ["PeerStage", "fit_disc"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -143,6 +143,12 @@ class PeerStage:
         """This step's usable peers."""
         return self._peers
 
+    @property
+    def discs(self) -> tuple[tuple[float, float, float, float, float], ...]:
+        """This step's peers as the velocity layer takes them: (x, y, vx, vy, r) now, after
+        :meth:`fix`."""
+        return self._discs
+
     def begin(self, peers: Sequence[Peer], t_s: float = 0.0) -> tuple[Peer, ...]:
         """Start a step at ``t_s``: keep the usable peers (in the given order)."""
         if not peers and not self._peers:  # none now, none before: nothing to rebuild
@@ -216,17 +222,13 @@ class PeerStage:
     def fix(
         self, ranges_m: FloatArray, x_m: float, y_m: float, ux: FloatArray, uy: FloatArray
     ) -> None:
-        """Correct each peer's disc (the velocity layer's) from the robot's own rays.
-
-        A reading d ≤ ``ir_fix_range_m`` puts a surface at the hit h = (x, y) + (R + d)·û; one
-        whose residual e = r − |c − h| (c the peer's centre, r its radius; e > 0: the disc
-        reaches past the hit) is within ±``ir_fix_gate_m`` is taken as a point of the peer's
-        rim.  With n̂ = (c − h)/|c − h| per hit, one Gauss–Newton step of the fixed-radius fit
-        min Σ(r − |c + δ − h|)² moves c by δ = (Σ n̂n̂ᵀ + λI)⁻¹ Σ e·n̂ (λ = 10⁻³ so that one hit
-        moves c along its own n̂ only).  A reading at the sensor's minimum range says "this
-        near or nearer": it may only bring the disc closer (e ≤ 0).  With no such hit the disc
-        stays where the pose puts it.  Off with ``ir_fix_range_m`` 0."""
-        reach, gate = self.params.ir_fix_range_m, self.params.ir_fix_gate_m
+        """Correct each peer's disc (the velocity layer's, :attr:`discs`) from the robot's own
+        rays: a reading d ≤ ``ir_fix_range_m`` puts a surface at the hit
+        h = (x, y) + (R + d)·û (the sensor on the rim), and each disc goes through
+        :func:`fit_disc` with the step's hits.  The published poses are two filters' estimates
+        (the peer's and the robot's own), each a centimetre or two off; a ray measures the gap
+        itself.  Off with ``ir_fix_range_m`` 0."""
+        reach = self.params.ir_fix_range_m
         if not self._discs or reach <= 0.0:
             return
         rad, d_min = self.radius_m, self._ir_min_m
@@ -237,30 +239,10 @@ class PeerStage:
             )
             if d <= reach  # (inf: no hit)
         ]
-        if not hits:
-            return
-        out = []
-        for qx, qy, vx, vy, qr in self._discs:
-            a11 = a12 = a22 = b1 = b2 = 0.0
-            for hx, hy, clamped in hits:
-                ex, ey = qx - hx, qy - hy
-                dist = hypot(ex, ey)
-                e = qr - dist
-                if clamped:
-                    e = min(e, 0.0)
-                if abs(e) > gate or dist <= 1e-9:
-                    continue
-                nx, ny = ex / dist, ey / dist
-                a11, a12, a22 = a11 + nx * nx, a12 + nx * ny, a22 + ny * ny
-                b1, b2 = b1 + e * nx, b2 + e * ny
-            if a11 + a22 > 0.0:
-                a11, a22 = a11 + 1e-3, a22 + 1e-3
-                det = a11 * a22 - a12 * a12
-                qx += (a22 * b1 - a12 * b2) / det
-                qy += (a11 * b2 - a12 * b1) / det
-            out.append((qx, qy, vx, vy, qr))
-        self._discs = tuple(out)
-        self._moving_now = None
+        if hits:
+            gate = self.params.ir_fix_gate_m
+            self._discs = tuple(fit_disc(d, hits, gate) for d in self._discs)
+            self._moving_now = None
 
     def forget(self, grid: CertaintyGrid) -> None:
         """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
@@ -421,3 +403,33 @@ class PeerStage:
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}
         )
         return vx, vy
+
+
+Disc = tuple[float, float, float, float, float]
+
+
+def fit_disc(disc: Disc, hits: Sequence[tuple[float, float, bool]], gate_m: float) -> Disc:
+    """A disc (x, y, vx, vy, r) moved so that its rim passes through the IR hits near it.
+
+    A hit h whose residual e = r − |c − h| (c the disc's centre; e > 0: the disc reaches past
+    the hit) is within ±``gate_m`` is taken as a point of the rim.  With n̂ = (c − h)/|c − h|
+    per hit, one Gauss–Newton step of the fixed-radius fit min Σ(r − |c + δ − h|)² moves c by
+    δ = (Σ n̂n̂ᵀ + λI)⁻¹ Σ e·n̂ (λ = 10⁻³, so that a single hit moves c along its own n̂ only).
+    A hit flagged True (a reading at the sensor's minimum range: "this near or nearer") may
+    only bring the disc closer (e ≤ 0).  No hit near it: the disc unchanged."""
+    qx, qy, vx, vy, qr = disc
+    a11 = a12 = a22 = b1 = b2 = 0.0
+    for hx, hy, clamped in hits:
+        ex, ey = qx - hx, qy - hy
+        dist = hypot(ex, ey)
+        e = min(qr - dist, 0.0) if clamped else qr - dist
+        if abs(e) > gate_m or dist <= 1e-9:
+            continue
+        nx, ny = ex / dist, ey / dist
+        a11, a12, a22 = a11 + nx * nx, a12 + nx * ny, a22 + ny * ny
+        b1, b2 = b1 + e * nx, b2 + e * ny
+    if a11 + a22 <= 0.0:
+        return disc
+    a11, a22 = a11 + 1e-3, a22 + 1e-3
+    det = a11 * a22 - a12 * a12
+    return (qx + (a22 * b1 - a12 * b2) / det, qy + (a11 * b2 - a12 * b1) / det, vx, vy, qr)

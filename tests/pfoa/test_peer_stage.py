@@ -384,3 +384,44 @@ def test_a_parked_peer_stays_in_the_grid_until_it_moves() -> None:
     off.begin([standing], 50.0)
     got = off.explained_rays(ranges, 0.0, 0.0, ux, uy)
     assert got is not None and bool(got[0])
+
+
+def test_fit_disc_by_hand() -> None:
+    """A peer's disc at (1, 0), r = 0.2 m.  One hit at (0.77, 0): e = 0.2 − 0.23 = −0.03 m,
+    n̂ = (1, 0); δ = e·n̂/(1 + λ), λ = 10⁻³: the centre to 1 − 0.03/1.001.  Hits at (0.78, 0)
+    and (1, −0.21): n̂ = (1, 0), (0, 1), e = −0.02, −0.01: δ = (−0.02, −0.01)/1.001.  A hit
+    0.10 m from the rim (beyond the gate of 0.05 m) moves nothing; a reading at the sensor's
+    minimum range inside the disc (e = +0.02 m: "this near or nearer") pushes nothing away."""
+    from pfoa.peer_stage import fit_disc
+
+    disc = (1.0, 0.0, 0.3, 0.0, 0.2)
+    got = fit_disc(disc, [(0.77, 0.0, False)], 0.05)
+    assert got[0] == pytest.approx(1.0 - 0.03 / 1.001, abs=1e-12)
+    assert got[1:] == pytest.approx((0.0, 0.3, 0.0, 0.2), abs=1e-12)
+    got = fit_disc(disc, [(0.78, 0.0, False), (1.0, -0.21, False)], 0.05)
+    assert got[:2] == pytest.approx((1.0 - 0.02 / 1.001, -0.01 / 1.001), abs=1e-12)
+    assert fit_disc(disc, [(0.70, 0.0, False)], 0.05) == disc
+    assert fit_disc(disc, [(0.82, 0.0, True)], 0.05) == disc
+    assert fit_disc(disc, [(0.82, 0.0, False)], 0.05)[0] == pytest.approx(1.0 + 0.02 / 1.001)
+
+
+def test_fix_moves_a_near_peer_onto_the_rays_hit() -> None:
+    """Robot (radius 0.2 m) at (0, 0); the published peer at (0.8, 0), r = 0.2 m (a gap of
+    0.40 m); ray 0 along +x reads 0.37 m: the hit at (0.57, 0) is 0.23 m from the peer's centre
+    (e = −0.03 m): the layer's disc moves to x = 0.8 − 0.03/1.001 — the rays say the gap is
+    0.37 m.  The same geometry 0.2 m farther out (a reading of 0.57 m, beyond
+    ``ir_fix_range_m`` = 0.5 m), or the fix switched off, leaves the disc where the pose puts
+    it."""
+    ux, uy = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    stage = PeerStage(P, 0.2, 1.0)
+    stage.begin([Peer(0.8, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
+    stage.fix(np.array([0.37, math.inf]), 0.0, 0.0, ux, uy)
+    assert stage.discs[0][0] == pytest.approx(0.8 - 0.03 / 1.001, abs=1e-12)
+    assert stage.discs[0][1] == pytest.approx(0.0, abs=1e-12)
+    stage.begin([Peer(1.0, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
+    stage.fix(np.array([0.57, math.inf]), 0.0, 0.0, ux, uy)
+    assert stage.discs[0][:2] == (1.0, 0.0)
+    off = PeerStage(PeerParams(ir_fix_range_m=0.0), 0.2, 1.0)
+    off.begin([Peer(0.8, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
+    off.fix(np.array([0.37, math.inf]), 0.0, 0.0, ux, uy)
+    assert off.discs[0][:2] == (0.8, 0.0)
