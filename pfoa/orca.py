@@ -66,7 +66,9 @@ class OrcaParams(ParamGroup):
       not avoided yet).
     - ``responsibility``: ρ, the robot's share of the avoidance (½: both robots run the layer).
     - ``margin_m``: added to the two radii for the contact distance R.  The layer holds R on
-      the pose *estimates*, each a few centimetres off, so true passes come closer than this.
+      the pose *estimates*, each a few centimetres off, so true passes come closer than this
+      (a near peer's disc is first fixed from the robot's own rays: ``PeerParams``'
+      ``ir_fix_range_m``).
       0.15 m keeps 0.10 m between the true surfaces in the soccer scenes but adds robot
       contacts with scripted movers in the dynamic benchmark, so the default stays 0.10 m
       (docs/results.md §8.5).
