@@ -37,7 +37,7 @@ from pfoa.movers import MoverTracker
 from pfoa.orca import orca_velocity
 from pfoa.peers import Peer, PeerParams, usable
 
-__all__ = ["PeerStage"]
+__all__ = ["PeerStage", "fit_disc"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -52,6 +52,7 @@ class PeerStage:
         "_dj",
         "_flat",
         "_grid",
+        "_ir_min_m",
         "_lag",
         "_masked",
         "_movers",
@@ -74,8 +75,10 @@ class PeerStage:
         occupied_cv: float = 0.1,
         ir_max_range_m: float = 2.0,
         smoothing_s: float = 0.0,
+        ir_min_range_m: float = 0.10,
     ) -> None:
         self.params = params
+        self._ir_min_m = float(ir_min_range_m)
         self.radius_m = float(radius_m)
         self.max_speed_mps = float(max_speed_mps)
         self._grid = grid
@@ -139,6 +142,12 @@ class PeerStage:
     def peers(self) -> tuple[Peer, ...]:
         """This step's usable peers."""
         return self._peers
+
+    @property
+    def discs(self) -> tuple[tuple[float, float, float, float, float], ...]:
+        """This step's peers as the velocity layer takes them: (x, y, vx, vy, r) now, after
+        :meth:`fix`."""
+        return self._discs
 
     def begin(self, peers: Sequence[Peer], t_s: float = 0.0) -> tuple[Peer, ...]:
         """Start a step at ``t_s``: keep the usable peers (in the given order)."""
@@ -209,6 +218,31 @@ class PeerStage:
             hx, hy = x_m + reach * cx, y_m + reach * cy
             out[k] = any((hx - qx) * (hx - qx) + (hy - qy) * (hy - qy) <= rr for qx, qy, rr in near)
         return np.array(out, dtype=np.bool_)
+
+    def fix(
+        self, ranges_m: FloatArray, x_m: float, y_m: float, ux: FloatArray, uy: FloatArray
+    ) -> None:
+        """Correct each peer's disc (the velocity layer's, :attr:`discs`) from the robot's own
+        rays: a reading d ≤ ``ir_fix_range_m`` puts a surface at the hit
+        h = (x, y) + (R + d)·û (the sensor on the rim), and each disc goes through
+        :func:`fit_disc` with the step's hits.  The published poses are two filters' estimates
+        (the peer's and the robot's own), each a centimetre or two off; a ray measures the gap
+        itself.  Off with ``ir_fix_range_m`` 0."""
+        reach = self.params.ir_fix_range_m
+        if not self._discs or reach <= 0.0:
+            return
+        rad, d_min = self.radius_m, self._ir_min_m
+        hits = [
+            (x_m + (rad + d) * cx, y_m + (rad + d) * cy, d <= d_min)
+            for d, cx, cy in zip(
+                np.asarray(ranges_m).tolist(), ux.tolist(), uy.tolist(), strict=True
+            )
+            if d <= reach  # (inf: no hit)
+        ]
+        if hits:
+            gate = self.params.ir_fix_gate_m
+            self._discs = tuple(fit_disc(d, hits, gate) for d in self._discs)
+            self._moving_now = None
 
     def forget(self, grid: CertaintyGrid) -> None:
         """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
@@ -369,3 +403,33 @@ class PeerStage:
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}
         )
         return vx, vy
+
+
+Disc = tuple[float, float, float, float, float]
+
+
+def fit_disc(disc: Disc, hits: Sequence[tuple[float, float, bool]], gate_m: float) -> Disc:
+    """A disc (x, y, vx, vy, r) moved so that its rim passes through the IR hits near it.
+
+    A hit h whose residual e = r − |c − h| (c the disc's centre; e > 0: the disc reaches past
+    the hit) is within ±``gate_m`` is taken as a point of the rim.  With n̂ = (c − h)/|c − h|
+    per hit, one Gauss–Newton step of the fixed-radius fit min Σ(r − |c + δ − h|)² moves c by
+    δ = (Σ n̂n̂ᵀ + λI)⁻¹ Σ e·n̂ (λ = 10⁻³, so that a single hit moves c along its own n̂ only).
+    A hit flagged True (a reading at the sensor's minimum range: "this near or nearer") may
+    only bring the disc closer (e ≤ 0).  No hit near it: the disc unchanged."""
+    qx, qy, vx, vy, qr = disc
+    a11 = a12 = a22 = b1 = b2 = 0.0
+    for hx, hy, clamped in hits:
+        ex, ey = qx - hx, qy - hy
+        dist = hypot(ex, ey)
+        e = min(qr - dist, 0.0) if clamped else qr - dist
+        if abs(e) > gate_m or dist <= 1e-9:
+            continue
+        nx, ny = ex / dist, ey / dist
+        a11, a12, a22 = a11 + nx * nx, a12 + nx * ny, a22 + ny * ny
+        b1, b2 = b1 + e * nx, b2 + e * ny
+    if a11 + a22 <= 0.0:
+        return disc
+    a11, a22 = a11 + 1e-3, a22 + 1e-3
+    det = a11 * a22 - a12 * a12
+    return (qx + (a22 * b1 - a12 * b2) / det, qy + (a11 * b2 - a12 * b1) / det, vx, vy, qr)
