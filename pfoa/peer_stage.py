@@ -212,15 +212,29 @@ class PeerStage:
 
     def forget(self, grid: CertaintyGrid) -> None:
         """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
-        of :func:`pfoa.peers.body_cells`, for every peer at once; a grid not yet centred
-        anywhere holds nothing to forget."""
+        of :func:`pfoa.peers.body_cells`, for every peer with a candidate cell in the window at
+        once (in a soccer match about 9 of the 21); a grid not yet centred anywhere holds
+        nothing to forget."""
         if grid.center_cell is None or not self._masked:
             return
         cs, w = grid.cell_size_m, grid.window_cells
         ci, cj = grid.center_cell
-        disc = np.array(self._masked)  # (peers, 4): x, y, r, r²
+        lo_i, lo_j = ci - w // 2, cj - w // 2  # the window's first row and column
+        k = math.ceil(max(m[2] for m in self._masked) / cs) + 1
+        # the peers with a candidate row ⌊x/c⌋ − k … ⌊x/c⌋ + k among the window's rows lo …
+        # lo + W − 1 and a candidate column among its columns: the others' cells are all
+        # outside it (cut below), so they empty nothing
+        floor = math.floor
+        masked = [
+            m
+            for m in self._masked
+            if lo_i - k <= floor(m[0] / cs) < lo_i + w + k
+            and lo_j - k <= floor(m[1] / cs) < lo_j + w + k
+        ]
+        if not masked:
+            return
+        disc = np.array(masked)  # (peers, 4): x, y, r, r²
         c = disc[:, 0:2, None]  # (peers, 2, 1): x and y of each peer's centre
-        k = math.ceil(float(disc[:, 2].max()) / cs) + 1
         d = np.arange(-k, k + 1)
         # candidate cells round each peer's cell, i (x) and j (y) at once: (peers, 2, 2k+1)
         ij = np.floor(c / cs).astype(np.intp) + d
@@ -229,12 +243,13 @@ class PeerStage:
         # (np.clip's value, without its overhead: the lower bound is below the upper one)
         a2 = (np.minimum(np.maximum(c, ij * cs), (ij + 1) * cs) - c) ** 2
         # the window's rows and columns (CertaintyGrid.scale_cells' cut: a cell outside the
-        # window holds nothing): the others' parts infinite, so that no sum passes
-        ab = ij - np.array([[ci - w // 2], [cj - w // 2]])
-        a2[(ab < 0) | (ab >= w)] = np.inf
+        # window holds nothing): the others' parts infinite, so that no sum passes (a row
+        # before the window's is negative, so past W as an unsigned number)
+        ab = ij - np.array([[lo_i], [lo_j]])
+        a2[ab.view(np.uintp) >= w] = np.inf
         keep = a2[:, 0, :, None] + a2[:, 1, None, :] <= disc[:, 3, None, None]
-        p, a, b = np.nonzero(keep)
-        grid.scale_flat(ab[p, 0, a] * w + ab[p, 1, b], 0.0)  # storage index: row · W + column
+        # storage index: row · W + column, of every candidate cell, the kept ones emptied
+        grid.scale_flat((ab[:, 0, :, None] * w + ab[:, 1, None, :])[keep], 0.0)
 
     def obstacles(self, x_m: float, y_m: float, bins: int = 16) -> list[tuple[float, float, float]]:
         """What the grid holds near the robot (CV ≥ ``occupied_cv`` within ``obstacle_reach_m``

@@ -154,6 +154,61 @@ _far = st.tuples(
 )
 
 
+def _forget_every_peer(stage: PeerStage, grid: CertaintyGrid) -> None:
+    """PeerStage.forget as it was before the peers with no candidate cell in the window were
+    left out first: every masked peer in one array, the window cut by setting the outside parts
+    to infinity."""
+    masked = stage._masked
+    if grid.center_cell is None or not masked:
+        return
+    cs, w = grid.cell_size_m, grid.window_cells
+    ci, cj = grid.center_cell
+    disc = np.array(masked)
+    c = disc[:, 0:2, None]
+    k = math.ceil(float(disc[:, 2].max()) / cs) + 1
+    ij = np.floor(c / cs).astype(np.intp) + np.arange(-k, k + 1)
+    a2 = (np.minimum(np.maximum(c, ij * cs), (ij + 1) * cs) - c) ** 2
+    ab = ij - np.array([[ci - w // 2], [cj - w // 2]])
+    a2[(ab < 0) | (ab >= w)] = np.inf
+    keep = a2[:, 0, :, None] + a2[:, 1, None, :] <= disc[:, 3, None, None]
+    p, a, b = np.nonzero(keep)
+    grid.scale_flat(ab[p, 0, a] * w + ab[p, 1, b], 0.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-7.0, 7.0), st.floats(-7.0, 7.0), st.floats(0.05, 0.45)),
+        min_size=1,
+        max_size=21,
+    ),
+    st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)),
+)
+def test_forget_equals_the_every_peer_form(
+    raw: list[tuple[float, float, float]], centre: tuple[float, float]
+) -> None:
+    """Peers of mixed radii inside, across and beyond the 6.4 m window (some within a few
+    cells of its edges, whose candidate rows reach into it): forget leaves the grid bit for bit
+    as the form over every peer at once; with every peer far outside it changes nothing."""
+    grids = []
+    for _ in range(2):
+        g = CertaintyGrid(0.1, 64, 3.0)
+        g.recenter(*centre)
+        ii, jj = np.meshgrid(np.arange(-45, 45), np.arange(-45, 45), indexing="ij")
+        pts = (ii.ravel() + 0.5) * 0.1 + 1j * ((jj.ravel() + 0.5) * 0.1)
+        g.add_points(pts + complex(*centre), np.linspace(0.1, 2.0, pts.size))
+        grids.append(g)
+    stage = PeerStage(P, 0.2, 0.6)
+    stage.begin([Peer(x, y, 0.0, 0.0, r, 0.0, f"p{k}") for k, (x, y, r) in enumerate(raw)])
+    stage.forget(grids[0])
+    _forget_every_peer(stage, grids[1])
+    assert np.array_equal(grids[0].cv, grids[1].cv)
+    before = grids[0].cv.copy()
+    stage.begin([Peer(centre[0] + 3.2 + 0.7, centre[1], 0.0, 0.0, 0.3, 0.0, "far")])
+    stage.forget(grids[0])  # 0.4 m beyond the window's edge (its last row ends at 3.2 m)
+    assert np.array_equal(grids[0].cv, before)
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     st.lists(_far, min_size=1, max_size=12),
