@@ -105,14 +105,16 @@ def test_grid_obstacles_bound_the_velocity() -> None:
     )
 
 
+def _discs(
+    reach_m: float, r_min_m: float, r_max_m: float, max_size: int
+) -> st.SearchStrategy[list[tuple[float, float, float]]]:
+    """1 to ``max_size`` peer discs (x, y, r): x and y within ± ``reach_m``."""
+    xy = st.floats(-reach_m, reach_m)
+    return st.lists(st.tuples(xy, xy, st.floats(r_min_m, r_max_m)), min_size=1, max_size=max_size)
+
+
 @settings(max_examples=50, deadline=None)
-@given(
-    st.lists(
-        st.tuples(st.floats(-2.5, 2.5), st.floats(-2.5, 2.5), st.floats(0.1, 0.3)),
-        min_size=1,
-        max_size=6,
-    )
-)
+@given(_discs(2.5, 0.1, 0.3, 6))
 def test_forget_empties_exactly_the_body_cells(raw: list[tuple[float, float, float]]) -> None:
     """forget (all peers at once) empties the union of pfoa.peers.body_cells and nothing else."""
     grid = CertaintyGrid(0.1, 64, 3.0)
@@ -176,14 +178,7 @@ def _forget_every_peer(stage: PeerStage, grid: CertaintyGrid) -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(
-    st.lists(
-        st.tuples(st.floats(-7.0, 7.0), st.floats(-7.0, 7.0), st.floats(0.05, 0.45)),
-        min_size=1,
-        max_size=21,
-    ),
-    st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)),
-)
+@given(_discs(7.0, 0.05, 0.45, 21), st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)))
 def test_forget_equals_the_every_peer_form(
     raw: list[tuple[float, float, float]], centre: tuple[float, float]
 ) -> None:
