@@ -105,14 +105,16 @@ def test_grid_obstacles_bound_the_velocity() -> None:
     )
 
 
+def _discs(
+    reach_m: float, r_min_m: float, r_max_m: float, max_size: int
+) -> st.SearchStrategy[list[tuple[float, float, float]]]:
+    """1 to ``max_size`` peer discs (x, y, r): x and y within ± ``reach_m``."""
+    xy = st.floats(-reach_m, reach_m)
+    return st.lists(st.tuples(xy, xy, st.floats(r_min_m, r_max_m)), min_size=1, max_size=max_size)
+
+
 @settings(max_examples=50, deadline=None)
-@given(
-    st.lists(
-        st.tuples(st.floats(-2.5, 2.5), st.floats(-2.5, 2.5), st.floats(0.1, 0.3)),
-        min_size=1,
-        max_size=6,
-    )
-)
+@given(_discs(2.5, 0.1, 0.3, 6))
 def test_forget_empties_exactly_the_body_cells(raw: list[tuple[float, float, float]]) -> None:
     """forget (all peers at once) empties the union of pfoa.peers.body_cells and nothing else."""
     grid = CertaintyGrid(0.1, 64, 3.0)
@@ -152,6 +154,54 @@ def test_forget_empties_exactly_the_body_cells(raw: list[tuple[float, float, flo
 _far = st.tuples(
     st.floats(-6.0, 6.0), st.floats(-6.0, 6.0), st.floats(-0.6, 0.6), st.floats(-0.6, 0.6)
 )
+
+
+def _forget_every_peer(stage: PeerStage, grid: CertaintyGrid) -> None:
+    """PeerStage.forget as it was before the peers with no candidate cell in the window were
+    left out first: every masked peer in one array, the window cut by setting the outside parts
+    to infinity."""
+    masked = stage._masked
+    if grid.center_cell is None or not masked:
+        return
+    cs, w = grid.cell_size_m, grid.window_cells
+    ci, cj = grid.center_cell
+    disc = np.array(masked)
+    c = disc[:, 0:2, None]
+    k = math.ceil(float(disc[:, 2].max()) / cs) + 1
+    ij = np.floor(c / cs).astype(np.intp) + np.arange(-k, k + 1)
+    a2 = (np.minimum(np.maximum(c, ij * cs), (ij + 1) * cs) - c) ** 2
+    ab = ij - np.array([[ci - w // 2], [cj - w // 2]])
+    a2[(ab < 0) | (ab >= w)] = np.inf
+    keep = a2[:, 0, :, None] + a2[:, 1, None, :] <= disc[:, 3, None, None]
+    p, a, b = np.nonzero(keep)
+    grid.scale_flat(ab[p, 0, a] * w + ab[p, 1, b], 0.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(_discs(7.0, 0.05, 0.45, 21), st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)))
+def test_forget_equals_the_every_peer_form(
+    raw: list[tuple[float, float, float]], centre: tuple[float, float]
+) -> None:
+    """Peers of mixed radii inside, across and beyond the 6.4 m window (some within a few
+    cells of its edges, whose candidate rows reach into it): forget leaves the grid bit for bit
+    as the form over every peer at once; with every peer far outside it changes nothing."""
+    grids = []
+    for _ in range(2):
+        g = CertaintyGrid(0.1, 64, 3.0)
+        g.recenter(*centre)
+        ii, jj = np.meshgrid(np.arange(-45, 45), np.arange(-45, 45), indexing="ij")
+        pts = (ii.ravel() + 0.5) * 0.1 + 1j * ((jj.ravel() + 0.5) * 0.1)
+        g.add_points(pts + complex(*centre), np.linspace(0.1, 2.0, pts.size))
+        grids.append(g)
+    stage = PeerStage(P, 0.2, 0.6)
+    stage.begin([Peer(x, y, 0.0, 0.0, r, 0.0, f"p{k}") for k, (x, y, r) in enumerate(raw)])
+    stage.forget(grids[0])
+    _forget_every_peer(stage, grids[1])
+    assert np.array_equal(grids[0].cv, grids[1].cv)
+    before = grids[0].cv.copy()
+    stage.begin([Peer(centre[0] + 3.2 + 0.7, centre[1], 0.0, 0.0, 0.3, 0.0, "far")])
+    stage.forget(grids[0])  # 0.4 m beyond the window's edge (its last row ends at 3.2 m)
+    assert np.array_equal(grids[0].cv, before)
 
 
 @settings(max_examples=60, deadline=None)
@@ -384,3 +434,44 @@ def test_a_parked_peer_stays_in_the_grid_until_it_moves() -> None:
     off.begin([standing], 50.0)
     got = off.explained_rays(ranges, 0.0, 0.0, ux, uy)
     assert got is not None and bool(got[0])
+
+
+def test_fit_disc_by_hand() -> None:
+    """A peer's disc at (1, 0), r = 0.2 m.  One hit at (0.77, 0): e = 0.2 − 0.23 = −0.03 m,
+    n̂ = (1, 0); δ = e·n̂/(1 + λ), λ = 10⁻³: the centre to 1 − 0.03/1.001.  Hits at (0.78, 0)
+    and (1, −0.21): n̂ = (1, 0), (0, 1), e = −0.02, −0.01: δ = (−0.02, −0.01)/1.001.  A hit
+    0.10 m from the rim (beyond the gate of 0.05 m) moves nothing; a reading at the sensor's
+    minimum range inside the disc (e = +0.02 m: "this near or nearer") pushes nothing away."""
+    from pfoa.peer_stage import fit_disc
+
+    disc = (1.0, 0.0, 0.3, 0.0, 0.2)
+    got = fit_disc(disc, [(0.77, 0.0, False)], 0.05)
+    assert got[0] == pytest.approx(1.0 - 0.03 / 1.001, abs=1e-12)
+    assert got[1:] == pytest.approx((0.0, 0.3, 0.0, 0.2), abs=1e-12)
+    got = fit_disc(disc, [(0.78, 0.0, False), (1.0, -0.21, False)], 0.05)
+    assert got[:2] == pytest.approx((1.0 - 0.02 / 1.001, -0.01 / 1.001), abs=1e-12)
+    assert fit_disc(disc, [(0.70, 0.0, False)], 0.05) == disc
+    assert fit_disc(disc, [(0.82, 0.0, True)], 0.05) == disc
+    assert fit_disc(disc, [(0.82, 0.0, False)], 0.05)[0] == pytest.approx(1.0 + 0.02 / 1.001)
+
+
+def test_fix_moves_a_near_peer_onto_the_rays_hit() -> None:
+    """Robot (radius 0.2 m) at (0, 0); the published peer at (0.8, 0), r = 0.2 m (a gap of
+    0.40 m); ray 0 along +x reads 0.37 m: the hit at (0.57, 0) is 0.23 m from the peer's centre
+    (e = −0.03 m): the layer's disc moves to x = 0.8 − 0.03/1.001 — the rays say the gap is
+    0.37 m.  The same geometry 0.2 m farther out (a reading of 0.57 m, beyond
+    ``ir_fix_range_m`` = 0.5 m), or the fix switched off, leaves the disc where the pose puts
+    it."""
+    ux, uy = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    stage = PeerStage(P, 0.2, 1.0)
+    stage.begin([Peer(0.8, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
+    stage.fix(np.array([0.37, math.inf]), 0.0, 0.0, ux, uy)
+    assert stage.discs[0][0] == pytest.approx(0.8 - 0.03 / 1.001, abs=1e-12)
+    assert stage.discs[0][1] == pytest.approx(0.0, abs=1e-12)
+    stage.begin([Peer(1.0, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
+    stage.fix(np.array([0.57, math.inf]), 0.0, 0.0, ux, uy)
+    assert stage.discs[0][:2] == (1.0, 0.0)
+    off = PeerStage(PeerParams(ir_fix_range_m=0.0), 0.2, 1.0)
+    off.begin([Peer(0.8, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
+    off.fix(np.array([0.37, math.inf]), 0.0, 0.0, ux, uy)
+    assert off.discs[0][:2] == (0.8, 0.0)
