@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from services.procs import free_port
+from tests.services.helpers import run_start_sh
 
 ROOT = Path(__file__).resolve().parents[2]
 PFOA = str(ROOT / ".venv/bin/pfoa-soccer")
@@ -65,11 +66,23 @@ def _kill_leftovers(pids: set[int]) -> None:
             os.kill(p, signal.SIGKILL)
 
 
+def _realtime_soccer2(tmp_path: Path) -> Path:
+    """soccer-2 paced in real time: its robots arrive about 17 s after the sim's "ready", so a
+    signal sent once it is ready lands mid-match, however fast the machine (in lockstep the
+    match can be over in a second or two)."""
+    text = (ROOT / "sim" / "scenarios" / "soccer-2.toml").read_text()
+    assert text.count('timing = "lockstep"') == 1
+    path = tmp_path / "soccer-2-realtime.toml"
+    path.write_text(text.replace('timing = "lockstep"', 'timing = "realtime"'))
+    return path
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGKILL])
 def test_run_leaves_no_service_behind(tmp_path: Path, sig: signal.Signals) -> None:
     out = tmp_path / "out"
+    scenario = str(_realtime_soccer2(tmp_path))
     parent = subprocess.Popen(
-        [PFOA, "run", "--scenario", "soccer-2", "--out", str(out), "--no-progress"],
+        [PFOA, "run", "--scenario", scenario, "--out", str(out), "--no-progress"],
         cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
         start_new_session=True,
     )  # fmt: skip
@@ -84,6 +97,7 @@ def test_run_leaves_no_service_behind(tmp_path: Path, sig: signal.Signals) -> No
         sim_log = out / "logs" / "sim.log"
         while time.monotonic() < deadline and "sim ready" not in _read(sim_log):
             time.sleep(0.1)  # the match is under way
+        assert "realtime" in _read(sim_log), _read(sim_log)
         parent.send_signal(sig)
         rc = parent.wait(30)
         left = _wait_gone(kids, 20.0)
@@ -240,11 +254,7 @@ def test_stop_sh_stops_every_service_at_once_within_the_grace_period(tmp_path: P
     """All at once: one at a time, each waiting for the last, took 15-29 s."""
     run_dir = tmp_path / "run"
     env = _start_env(run_dir)
-    start = subprocess.run(
-        ["bash", str(ROOT / "deploy/start.sh"), "soccer-2", "--mode", "realtime",
-         "--port", str(free_port())],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+    start, _ = run_start_sh(["soccer-2", "--mode", "realtime"], env, run_dir, 120)
     pids = {int(p.read_text()) for p in run_dir.glob("*.pid")}
     try:
         assert start.returncode == 0, start.stdout + start.stderr
