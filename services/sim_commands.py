@@ -10,7 +10,9 @@ Both feed :class:`sim.loop.TickLoop` (the same loop the in-process runner runs):
 - :class:`RealtimeSource` — wait for the tick's wall-clock time; the watchdog does not apply a
   command that would be older than ``watchdog_s`` before the next tick (the robot gets zero
   wheel speeds, counted in ``watchdog_stops``), so no robot runs on a command older than
-  ``watchdog_s``.
+  ``watchdog_s``.  A tick runs at its wall-clock time or late (a loaded machine): how late is
+  measured, so a stop's command age (at most ``watchdog_s`` plus its tick's lateness) can be
+  checked against it.
 
 :class:`CommandInbox` holds the latest ``cmd/wheels`` per robot (the subscriber's callback
 writes it); :class:`RobotCounters` is what the service knows of one robot (the ``state``
@@ -96,6 +98,7 @@ class RobotCounters:
     watchdog_stopped: bool = False  # realtime: stopped now
     watchdog_stops: int = 0
     watchdog_stopped_after_s: float | None = None  # command age at the last stop
+    watchdog_stop_tick_late_s: float | None = None  # how late the tick of the last stop ran
     max_applied_command_age_s: float = 0.0
 
 
@@ -123,6 +126,7 @@ class SimCounters:
             "watchdog_stopped": c.watchdog_stopped,
             "watchdog_stops": c.watchdog_stops,
             "watchdog_stopped_after_s": c.watchdog_stopped_after_s,
+            "watchdog_stop_tick_late_s": c.watchdog_stop_tick_late_s,
             "max_applied_command_age_s": c.max_applied_command_age_s,
         }
 
@@ -143,8 +147,13 @@ class _ZenohSource:
         self.counters = counters
         self.control_dt_s = control_dt_s
 
+    def _tick_late_s(self, frame: Frame, now: float) -> float | None:
+        """How late past its wall-clock time tick ``frame`` is applied (None: no schedule)."""
+        return None
+
     def _apply(self, frame: Frame, active: Sequence[RobotSpec]) -> TickCommands:
         now = time.monotonic()
+        late_s = self._tick_late_s(frame, now)
         out = TickCommands()
         with self.inbox.cond:
             for r in active:
@@ -154,19 +163,22 @@ class _ZenohSource:
                     self.watchdog_s is not None and age + self.control_dt_s > self.watchdog_s
                 )
                 out.wheels[r.id] = ZERO_WHEELS if stale or entry is None else entry[1]
-                self._count(r.id, out.wheels[r.id], age, stale)
+                self._count(r.id, out.wheels[r.id], age, stale, late_s)
                 cv = self.inbox.cv_self.pop((r.id, frame.tick), None)
                 if cv is not None:
                     out.cv_self[r.id] = cv
         return out
 
-    def _count(self, rid: str, wheels: Wheels, age: float | None, stale: bool) -> None:
+    def _count(
+        self, rid: str, wheels: Wheels, age: float | None, stale: bool, late_s: float | None
+    ) -> None:
         with self.counters.lock:
             c = self.counters.robots[rid]
             if stale and age is not None and not c.watchdog_stopped:
                 c.watchdog_stopped = True
                 c.watchdog_stops += 1
                 c.watchdog_stopped_after_s = age
+                c.watchdog_stop_tick_late_s = late_s
                 log.warning("sim: watchdog stopped %s (command %.3f s old)", rid, age)
             elif not stale and age is not None:
                 c.watchdog_stopped = False
@@ -215,11 +227,32 @@ class RealtimeSource(_ZenohSource):
         self.realtime_factor = realtime_factor
         self.stop = stop
         self.t_wall0 = time.monotonic()  # sim time 0; reset by start()
+        self.max_tick_late_s = 0.0  # the latest any tick was applied past its wall-clock time
+        self.sum_tick_late_s = 0.0
+        self.ticks = 0
 
     def start(self) -> None:
         self.t_wall0 = time.monotonic()
 
+    def _due(self, frame: Frame) -> float:
+        """Tick ``frame``'s wall-clock time (monotonic): the end of its control period."""
+        return self.t_wall0 + (frame.time_s + self.control_dt_s) / self.realtime_factor
+
+    def _tick_late_s(self, frame: Frame, now: float) -> float:
+        late = max(0.0, now - self._due(frame))
+        self.max_tick_late_s = max(self.max_tick_late_s, late)
+        self.sum_tick_late_s += late
+        self.ticks += 1
+        return late
+
+    def tick_lateness(self) -> dict[str, float | int]:
+        """How late the ticks were applied past their wall-clock times (``sim_stats.json``)."""
+        mean = self.sum_tick_late_s / self.ticks if self.ticks else 0.0
+        return {"ticks": self.ticks, "max_s": self.max_tick_late_s, "mean_s": mean}
+
     def commands(self, frame: Frame, active: Sequence[RobotSpec]) -> TickCommands:
-        target = self.t_wall0 + (frame.time_s + self.control_dt_s) / self.realtime_factor
-        self.stop.wait(max(0.0, target - time.monotonic()))
+        # never before the tick's time (an Event's wait may wake early): a tick is on time or late
+        due = self._due(frame)
+        while (left := due - time.monotonic()) > 0 and not self.stop.wait(left):
+            pass
         return self._apply(frame, active)

@@ -253,6 +253,7 @@ class _SimService:
         self.counters = SimCounters(sc.robot_ids)
         self.recorder = Recorder(sc, seed=config.seed, planner=config.planner)
         self.loop: TickLoop | None = None
+        self.realtime: RealtimeSource | None = None  # the realtime command source, once running
         self.state_keys = {
             rid: zenoh.KeyExpr(keys.robot_key(config.field, rid, "robot_state"))
             for rid in sc.robot_ids
@@ -344,6 +345,7 @@ class _SimService:
             should_stop=self.stop.is_set,
         )
         if isinstance(source, RealtimeSource):
+            self.realtime = source
             source.start()
         self.loop.run()
 
@@ -377,6 +379,7 @@ class _SimService:
             "dropped": self.drops.snapshot(),
             "late_commands": self.counters.totals("late_commands"),
             "watchdog_stops": self.counters.totals("watchdog_stops"),
+            "realtime_tick_late_s": self.realtime.tick_lateness() if self.realtime else None,
         }
         (out_dir / "sim_stats.json").write_text(json.dumps(stats, indent=2))
 

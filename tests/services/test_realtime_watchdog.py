@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -17,7 +18,6 @@ from tests.services.helpers import wait_until
 ROOT = Path(__file__).resolve().parents[2]
 FIELD = "field0"
 WATCHDOG_S = 0.25
-CONTROL_DT_S = 0.05
 
 
 def _state(session: zenoh.Session, rid: str) -> dict[str, Any] | None:
@@ -70,11 +70,14 @@ def test_killed_nav_stops_its_robot_and_a_restart_brings_it_home(
     assert wait_until(
         lambda: (st := _state(s, "b1")) is not None and st["command_age_s"] is not None, 60.0
     ), sim.output() + navs["b1"].output()
-    time.sleep(2.0)
-    st = _state(s, "b1")
-    assert st is not None
-    assert not st["watchdog_stopped"]
-    assert max(abs(w) for w in st["wheels_applied_radps"]) > 0.5
+    assert wait_until(
+        lambda: (
+            (st := _state(s, "b1")) is not None
+            and not st["watchdog_stopped"]
+            and max(abs(w) for w in st["wheels_applied_radps"]) > 0.5
+        ),
+        30.0,
+    ), sim.output() + navs["b1"].output()
 
     # a wildcard query gets the sim's state of every robot, each on its own key
     replies = [
@@ -95,8 +98,11 @@ def test_killed_nav_stops_its_robot_and_a_restart_brings_it_home(
     assert st is not None
     assert st["wheels_applied_radps"] == [0.0, 0.0, 0.0]
     # measured by the sim on its own clock: the robot was stopped when its latest command was at
-    # most watchdog_s old (one tick of scheduling slack), and no older command was ever applied
-    assert st["watchdog_stopped_after_s"] <= WATCHDOG_S + CONTROL_DT_S, st
+    # most watchdog_s old — plus however late the stopping tick ran (a loaded machine), also
+    # measured by the sim — and no older command was ever applied
+    late_s = st["watchdog_stop_tick_late_s"]
+    assert late_s is not None and late_s >= 0.0, st
+    assert st["watchdog_stopped_after_s"] <= WATCHDOG_S + late_s + 1e-6, st
     assert st["max_applied_command_age_s"] <= WATCHDOG_S, st
     # the robot physically comes to rest (wheel acceleration limit) and stays there
     time.sleep(1.0)
@@ -121,3 +127,5 @@ def test_killed_nav_stops_its_robot_and_a_restart_brings_it_home(
         sim.output()
     )
     assert sim.wait(60.0) == 0, sim.output()
+    lateness = json.loads((tmp_path / "out" / "sim_stats.json").read_text())["realtime_tick_late_s"]
+    assert lateness["ticks"] > 0 and late_s <= lateness["max_s"], lateness

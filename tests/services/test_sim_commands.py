@@ -113,6 +113,9 @@ def test_realtime_watchdog_stops_a_stale_robot_once_and_a_fresh_command_restarts
     assert c.watchdog_stopped and c.watchdog_stops == 1  # one stop, however long it lasts
     assert c.watchdog_stopped_after_s is not None
     assert 0.21 <= c.watchdog_stopped_after_s <= 0.21 + waited
+    # tick 1 was due ≈ 1000 s before it ran: the stop records how late its tick was
+    assert c.watchdog_stop_tick_late_s is not None
+    assert 999.0 < c.watchdog_stop_tick_late_s < 1000.0
     t_sent = time.monotonic()
     _wheels(inbox, "b1", 3, 2.0)
     assert src.commands(_frame(3), [B1]).wheels == {"b1": (2.0, -2.0, 1.0)}
@@ -126,6 +129,34 @@ def test_realtime_watchdog_stops_a_stale_robot_once_and_a_fresh_command_restarts
     assert reply is not None
     assert reply["arrived"] and reply["watchdog_stops"] == 1 and not reply["watchdog_stopped"]
     assert reply["wheels_applied_radps"] == [2.0, -2.0, 1.0]
+    assert reply["watchdog_stop_tick_late_s"] == c.watchdog_stop_tick_late_s
+    lateness = src.tick_lateness()
+    assert lateness["ticks"] == 4 and 999.0 < lateness["max_s"] < 1000.0
+
+
+def test_realtime_ticks_run_at_their_time_or_late_and_the_lateness_is_measured() -> None:
+    inbox, counters = CommandInbox(), SimCounters(["b1"])
+    src = RealtimeSource(
+        inbox,
+        counters,
+        DT,
+        watchdog_s=0.25,
+        realtime_factor=2.0,  # a tick every DT / 2 wall seconds
+        stop=StopFlag(install_signals=False),
+    )
+    src.start()
+    for tick in range(3):
+        src.commands(_frame(tick), [B1])
+        # never before the tick's wall-clock time (the end of its control period)
+        assert time.monotonic() >= src.t_wall0 + (tick + 1) * DT / 2.0
+    lateness = src.tick_lateness()
+    assert lateness["ticks"] == 3
+    assert 0.0 <= lateness["mean_s"] <= lateness["max_s"]
+    time.sleep(0.1)  # tick 3 is due 0.1 s after the start: after this sleep it runs late
+    t_before = time.monotonic()
+    src.commands(_frame(3), [B1])
+    late_at_least = t_before - (src.t_wall0 + 4 * DT / 2.0)
+    assert src.tick_lateness()["max_s"] >= late_at_least > 0.0
 
 
 def test_realtime_waits_for_the_ticks_wall_clock_end() -> None:
