@@ -6,7 +6,7 @@ pfoa's kinematic sandbox so that the example runs anywhere; on a robot, replace 
 your drivers and keep the rest.
 
     python deploy/examples/minimal_robot.py --connect tcp/127.0.0.1:7447 --robot r1 \
-        --start 1,1,0 --goal 8,7 --duration 60
+        --start 1,1,0 --goal 8,7 --duration 60 --until-arrived
 
 It needs the ``localize`` service (raw gps + imu → pose) and a ``nav`` service for the robot:
 
@@ -69,7 +69,12 @@ def main() -> int:
     ap.add_argument("--robot", default="r1")
     ap.add_argument("--start", default="1,1,0", help="x,y,yaw of the stand-in hardware")
     ap.add_argument("--goal", default=None, help="x,y: publish this goal for the robot at start")
-    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--duration", type=float, default=60.0, help="run at most this long (s)")
+    ap.add_argument(
+        "--until-arrived",
+        action="store_true",
+        help="end earlier, once the nav service says the robot reached its goal (nav/status)",
+    )
     ap.add_argument("--rate", type=float, default=20.0, help="sensor rate (Hz)")
     ap.add_argument("--log", default=None, help="CSV trace: monotonic time, x, y, command age")
     args = ap.parse_args()
@@ -87,6 +92,7 @@ def main() -> int:
     base = f"soccer/{args.field}/robot/{args.robot}"
     lock = threading.Lock()
     last_cmd = [0.0]  # monotonic time of the latest command
+    arrived = threading.Event()  # the nav said "reached" (--until-arrived)
     enc = zenoh.Encoding("application/msgpack")
 
     def on_wheels(sample: zenoh.Sample) -> None:
@@ -101,8 +107,18 @@ def main() -> int:
             hw.wheels = (w[0], w[1], w[2])
             last_cmd[0] = time.monotonic()
 
+    def on_nav_status(sample: zenoh.Sample) -> None:
+        try:
+            reached = msgpack.unpackb(sample.payload.to_bytes())["reached"] is True
+        except Exception:
+            return
+        if reached:
+            arrived.set()
+
     with zenoh.open(conf) as session:
         session.declare_subscriber(f"{base}/cmd/wheels", on_wheels)
+        if args.until_arrived:
+            session.declare_subscriber(f"{base}/nav/status", on_nav_status)
         token = session.liveliness().declare_token(f"soccer/{args.field}/alive/robot/{args.robot}")
 
         def put(key: str, msg: dict[str, object]) -> None:
@@ -116,7 +132,7 @@ def main() -> int:
         t0 = time.monotonic()
         tick = 0
         trace = open(args.log, "w") if args.log else None  # noqa: SIM115 - closed below
-        while time.monotonic() - t0 < args.duration:
+        while time.monotonic() - t0 < args.duration and not arrived.is_set():
             now = time.monotonic()
             with lock:
                 if now - last_cmd[0] > WATCHDOG_S:
@@ -141,7 +157,8 @@ def main() -> int:
         if trace is not None:
             trace.close()
     x, y, _ = hw.world.pose
-    print(f"final pose=({x:.3f}, {y:.3f})", flush=True)
+    end = "arrived" if arrived.is_set() else "time up"
+    print(f"final pose=({x:.3f}, {y:.3f}) after {time.monotonic() - t0:.1f} s ({end})", flush=True)
     return 0
 
 

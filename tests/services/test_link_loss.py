@@ -28,9 +28,10 @@ ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "deploy" / "examples" / "minimal_robot.py"
 WATCHDOG_S = 0.25
 RATE_HZ = 20.0
-# 3.7 m from the start: ≈ 8 s of driving, the 2 s cut and the restart, inside the robot's run
+# 3.7 m from the start: ≈ 8 s of driving, the 2 s cut and the restart; the robot ends when the nav
+# says it arrived, at the latest after this long (a slow machine gets all of it)
 GOAL = (3.5, 1.2)
-DURATION_S = 16.0
+DURATION_S = 60.0
 
 
 def _ip(*args: str) -> None:
@@ -76,8 +77,8 @@ def test_robot_stops_on_link_loss_and_resumes(
         assert wait_alive(router, keys.alive_key("field0", "localize", "r1"), 30.0)
         robot = subprocess.Popen(
             ["ip", "netns", "exec", ns, sys.executable, str(EXAMPLE), "--connect", field_ep,
-             "--robot", "r1", "--start", "0,0,0", "--duration", str(DURATION_S), "--log",
-             str(trace)],
+             "--robot", "r1", "--start", "0,0,0", "--duration", str(DURATION_S),
+             "--until-arrived", "--log", str(trace)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
         try:
@@ -95,7 +96,7 @@ def test_robot_stops_on_link_loss_and_resumes(
             time.sleep(2.0)
             _ip("link", "set", vh, "up")
             t_restore = time.monotonic()
-            out, err = robot.communicate(timeout=60)
+            out, err = robot.communicate(timeout=DURATION_S + 30)
         finally:
             if robot.poll() is None:
                 robot.kill()
@@ -110,7 +111,7 @@ def test_robot_stops_on_link_loss_and_resumes(
     ages = [age for t, _, _, age in rows if stop_by <= t <= t_restore]
     assert min(ages) > WATCHDOG_S
     # then it resumed and arrived
-    m = re.search(r"final pose=\(([-\d.]+), ([-\d.]+)\)", out)
+    m = re.search(r"final pose=\(([-\d.]+), ([-\d.]+)\) after [\d.]+ s \(arrived\)", out)
     assert m, out
     x, y = float(m.group(1)), float(m.group(2))
     assert ((x - GOAL[0]) ** 2 + (y - GOAL[1]) ** 2) ** 0.5 < 0.35, out

@@ -16,9 +16,10 @@ from services.procs import ServiceProcess
 from tests.services.helpers import wait_alive
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "deploy" / "examples" / "minimal_robot.py"
-# 3 m from the start: ≈ 6 s of driving inside the robot's 11 s run
+# 3 m from the start: ≈ 6 s of driving; the robot ends when the nav says it arrived, at the latest
+# after this long (a slow machine gets all of it)
 GOAL = (2.4, 1.8)
-DURATION_S = 11.0
+DURATION_S = 60.0
 
 
 def test_minimal_robot_peer_arrives_through_localize_and_nav(
@@ -44,13 +45,13 @@ def test_minimal_robot_peer_arrives_through_localize_and_nav(
     time.sleep(0.3)
     robot = subprocess.run(
         [sys.executable, str(EXAMPLE), "--connect", router_endpoint, "--robot", "r1",
-         "--start", "0,0,0", "--duration", str(DURATION_S)],
+         "--start", "0,0,0", "--duration", str(DURATION_S), "--until-arrived"],
         capture_output=True,
         text=True,
-        timeout=90,
+        timeout=DURATION_S + 30,
     )  # fmt: skip
     assert robot.returncode == 0, robot.stderr
-    m = re.search(r"final pose=\(([-\d.]+), ([-\d.]+)\)", robot.stdout)
+    m = re.search(r"final pose=\(([-\d.]+), ([-\d.]+)\) after [\d.]+ s \(arrived\)", robot.stdout)
     assert m, robot.stdout
     x, y = float(m.group(1)), float(m.group(2))
     # arrived within the nav's tolerance plus GPS noise (σ = 0.05 m per axis, Kalman-filtered)
