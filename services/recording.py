@@ -11,10 +11,12 @@ answers) and writes the reply on the channel ``soccer/{field}/scenario``.
 
 The referee's ``referee/score`` (a queryable too) is asked once a second and recorded the same way.
 
-``replay``: the messages in the order they arrived, each put on its key (optionally on another
-field) at its ``log_time`` offset divided by ``speed``; the recorded scenario reply is answered
-on the replayed field's ``scenario`` key (recorded scores are not: a referee scoring the replay
-answers its own).  Viewers, referees and ``zenoh get`` see it as live.
+``replay``: first waits (bounded) for subscribers on the replayed field's ``clock``, ``truth``
+and ``contacts`` (those a console and a referee subscribe: nothing of the start is put before
+they can hear it), then puts the messages in the order they arrived, each on its key (optionally
+on another field) at its ``log_time`` offset divided by ``speed``; the recorded scenario reply is
+answered on the replayed field's ``scenario`` key (recorded scores are not: a referee scoring the
+replay answers its own).  Viewers, referees and ``zenoh get`` see it as live.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from mcap.writer import CompressionType, Writer
 import schemas
 from schemas import keys
 from services.lifecycle import StopFlag
-from services.transport import MSGPACK, ZenohEndpoints, make_config
+from services.transport import MSGPACK, ZenohEndpoints, make_config, wait_matching
 
 __all__ = [
     "RecordConfig",
@@ -73,7 +75,11 @@ class ReplayConfig:
     speed: float = 1.0  # 2.0: twice as fast; 0: as fast as possible
     field: str | None = None  # replay on this field instead of the recorded one
     zenoh: ZenohEndpoints = dataclasses.field(default_factory=ZenohEndpoints)
-    start_delay_s: float = 1.0  # let subscribers find the session before the first put
+    # before the first put: wait until each of these field keys has a subscriber (those a console
+    # and a referee subscribe), at most wait_subscribers_s (then warn, and replay all the same)
+    wait_subscribers: tuple[str, ...] = ("clock", "truth", "contacts")
+    wait_subscribers_s: float = 10.0
+    start_delay_s: float = 0.0  # then wait this long too
     linger_s: float = 1.0  # keep answering the scenario after the last message
 
 
@@ -285,22 +291,55 @@ def replay_messages(
     return n
 
 
+def _recorded_field(path: Path) -> str | None:
+    """The field of a recording's first message (None: an empty recording)."""
+    first = next(read_recording(path), None)
+    if first is None:
+        return None
+    parts = first.key.split("/", 2)
+    return parts[1] if len(parts) == 3 and parts[0] == "soccer" else None
+
+
+def _wait_subscribers(
+    config: ReplayConfig, publisher: Callable[[str], zenoh.Publisher], stop: StopFlag
+) -> None:
+    """Wait (bounded) until the replayed field's ``wait_subscribers`` keys have subscribers;
+    warn of those that have none in time."""
+    field_name = config.field or _recorded_field(config.path)
+    if field_name is None or not config.wait_subscribers:
+        return
+    pubs = [publisher(keys.field_key(field_name, kind)) for kind in config.wait_subscribers]
+    unmatched = wait_matching(pubs, config.wait_subscribers_s, stop)
+    if unmatched and not stop.is_set():
+        log.warning(
+            "replay: no subscriber on %s after %g s; replaying all the same (a subscriber that "
+            "comes later misses the first messages)",
+            ", ".join(unmatched),
+            config.wait_subscribers_s,
+        )
+
+
 def main_replay(config: ReplayConfig, stop: StopFlag | None = None) -> int:
     """``pfoa-soccer replay``: republish a recording on Zenoh with its timing."""
     if config.field is not None:
         keys.field_key(config.field, "clock")  # validates the field name
+    for kind in config.wait_subscribers:
+        keys.field_key("f", kind)  # validates the kinds (ValueError)
     stop = stop or StopFlag()
     scenario: dict[str, bytes] = {}
     with zenoh.open(make_config(config.zenoh)) as session:
         pubs: dict[str, zenoh.Publisher] = {}
 
-        def put(key: str, payload: bytes) -> None:
+        def publisher(key: str) -> zenoh.Publisher:
             pub = pubs.get(key)
             if pub is None:
                 pub = pubs[key] = session.declare_publisher(
                     key, encoding=MSGPACK, congestion_control=zenoh.CongestionControl.BLOCK
                 )
-            pub.put(payload)
+            return pub
+
+        def put(key: str, payload: bytes) -> None:
+            publisher(key).put(payload)
 
         def on_scenario(key: str, payload: bytes) -> None:
             if key not in scenario:
@@ -315,6 +354,7 @@ def main_replay(config: ReplayConfig, stop: StopFlag | None = None) -> int:
             if _kind_of(key) == "scenario":
                 on_scenario(key, m.payload)
                 break
+        _wait_subscribers(config, publisher, stop)
         print(f"replaying {config.path} at speed {config.speed:g}", flush=True)
         if stop.wait(config.start_delay_s):
             return 0

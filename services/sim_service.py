@@ -52,6 +52,7 @@ from services.transport import (
     open_session,
     put_msg,
     reply_msg,
+    wait_matching,
 )
 from sim.loop import Observer, ProgressObserver, RecorderObserver, TickLoop, n_ticks
 from sim.scenario import Scenario
@@ -197,17 +198,6 @@ def _wait_tokens(
         if missing:
             stop.wait(0.1)
     return missing
-
-
-def _wait_matching(pubs: list[zenoh.Publisher], timeout_s: float, stop: StopFlag) -> list[str]:
-    """Wait until every publisher has a matching subscriber; return the keys still unmatched."""
-    deadline = time.monotonic() + timeout_s
-    missing = pubs
-    while missing and time.monotonic() < deadline and not stop.is_set():
-        missing = [p for p in missing if not p.matching_status.matching]
-        if missing:
-            stop.wait(0.02)
-    return [str(p.key_expr) for p in missing]
 
 
 def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
@@ -399,7 +389,7 @@ class _SimService:
             return False
         # liveliness says a nav is up; matching says its subscriptions have reached us
         sensor_pubs = [publisher.robot[(rid, kind)] for rid in navigated for kind in ("ir", "pose")]
-        unmatched = _wait_matching(sensor_pubs, cfg.wait_for_nav_s, self.stop)
+        unmatched = wait_matching(sensor_pubs, cfg.wait_for_nav_s, self.stop)
         if unmatched:
             log.error("sim: no subscriber for %s", ", ".join(unmatched))
             return False

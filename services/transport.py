@@ -22,6 +22,7 @@ from typing import Any, Protocol
 import zenoh
 
 import schemas
+from services.lifecycle import StopFlag
 
 __all__ = [
     "DropCounter",
@@ -38,6 +39,7 @@ __all__ = [
     "open_session",
     "put_msg",
     "reply_msg",
+    "wait_matching",
 ]
 
 log = logging.getLogger(__name__)
@@ -352,6 +354,18 @@ class MatchingFlag:
 
     def close(self) -> None:
         self._listener.undeclare()
+
+
+def wait_matching(pubs: Sequence[zenoh.Publisher], timeout_s: float, stop: StopFlag) -> list[str]:
+    """Wait (≤ ``timeout_s``, or until ``stop``) until every publisher has a matching
+    subscriber; return the keys still unmatched."""
+    deadline = time.monotonic() + timeout_s
+    missing = list(pubs)
+    while missing and time.monotonic() < deadline and not stop.is_set():
+        missing = [p for p in missing if not p.matching_status.matching]
+        if missing:
+            stop.wait(0.02)
+    return [str(p.key_expr) for p in missing]
 
 
 def put_msg(

@@ -45,6 +45,24 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--speed", type=float, default=1.0, help="time factor (2: twice as fast; 0: no waits)"
     )
+    p.add_argument(
+        "--wait-subscribers",
+        default="clock,truth,contacts",
+        metavar="KINDS",
+        help="before the first message, wait until these field keys have a subscriber "
+        "(comma-separated; '' to not wait; default: %(default)s, what a console and a referee "
+        "subscribe)",
+    )
+    p.add_argument(
+        "--wait-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="wait at most this long for them, then warn and replay all the same",
+    )
+    p.add_argument(
+        "--start-delay", type=float, default=0.0, metavar="S", help="then wait this long too"
+    )
     p.set_defaults(func=_replay)
 
 
@@ -64,6 +82,7 @@ def _record(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    from schemas import keys
     from services.recording import ReplayConfig, main_replay
 
     if not args.file.is_file():
@@ -72,11 +91,21 @@ def _replay(args: argparse.Namespace) -> int:
     if args.speed < 0:
         print("error: --speed must be >= 0")
         return 2
+    wait = tuple(k.strip() for k in args.wait_subscribers.split(",") if k.strip())
+    for kind in wait:
+        try:
+            keys.field_key("f", kind)
+        except ValueError as exc:
+            print(f"error: --wait-subscribers: {exc}")
+            return 2
     return main_replay(
         ReplayConfig(
             path=args.file,
             speed=args.speed,
             field=args.field,
             zenoh=zenoh_endpoints(args, default_connect=(DEFAULT_ROUTER,)),
+            wait_subscribers=wait,
+            wait_subscribers_s=args.wait_timeout,
+            start_delay_s=args.start_delay,
         )
     )
