@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import logging
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
 import msgpack
+import pytest
 import zenoh
 from mcap.reader import make_reader
+from mcap.writer import Writer
 
 import schemas
 from services.lifecycle import StopFlag
@@ -62,6 +67,91 @@ def test_replay_keeps_the_recorded_offsets_divided_by_speed() -> None:
     assert [(k, t) for k, _, t in put] == [("soccer/g/clock", 100.0), ("soccer/g/truth", 101.0)]
     assert scen == ["soccer/g/scenario"]  # answered, not published
     assert slept == [0.25, 0.75]
+
+
+def _write_recording(path: Path, field: str, n: int) -> list[tuple[str, bytes]]:
+    """An MCAP file of a scenario reply, then ``n`` messages on the field's clock, truth and
+    contacts keys in turn (returned)."""
+    kinds = ("clock", "truth", "contacts")
+    msgs = [(f"soccer/{field}/{kinds[i % 3]}", b"m%d" % i) for i in range(n)]
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start()
+        channels: dict[str, int] = {}
+        for i, (key, payload) in enumerate([(f"soccer/{field}/scenario", b"s"), *msgs]):
+            if key not in channels:
+                channels[key] = w.register_channel(key, "msgpack", 0)
+            t_ns = 1_000_000 * i
+            w.add_message(channels[key], t_ns, payload, t_ns, i)
+        w.finish()
+    return msgs
+
+
+def _replay_in_thread(cfg: ReplayConfig) -> threading.Thread:
+    t = threading.Thread(
+        target=main_replay, args=(cfg, StopFlag(install_signals=False)), daemon=True
+    )
+    t.start()
+    return t
+
+
+def test_replay_waits_for_a_late_subscriber_and_it_misses_nothing(
+    tmp_path: Path, router_endpoint: str, client_session: zenoh.Session
+) -> None:
+    rec = tmp_path / "r.mcap"
+    msgs = _write_recording(rec, "rec", 30)
+    cfg = ReplayConfig(
+        rec,
+        speed=0.0,
+        field="late",
+        zenoh=ZenohEndpoints("peer", (router_endpoint,)),
+        wait_subscribers_s=60.0,
+    )
+    t = _replay_in_thread(cfg)
+    # the replay is up (it answers its scenario); the subscriber comes well after that
+    assert wait_until(
+        lambda: any(r.ok is not None for r in client_session.get("soccer/late/scenario")), 30.0
+    )
+    time.sleep(2.0)
+    assert t.is_alive()  # still waiting
+    got: list[tuple[str, bytes]] = []
+    sub = client_session.declare_subscriber(
+        "soccer/late/**", lambda s: got.append((str(s.key_expr), s.payload.to_bytes()))
+    )
+    t.join(60.0)
+    assert not t.is_alive()
+    assert wait_until(lambda: len(got) >= len(msgs), 10.0, 0.05)
+    sub.undeclare()
+    assert got == [(remap_field(k, "late"), p) for k, p in msgs]
+
+
+def test_replay_warns_of_keys_nobody_subscribes_and_replays_all_the_same(
+    tmp_path: Path,
+    router_endpoint: str,
+    client_session: zenoh.Session,
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    rec = tmp_path / "r.mcap"
+    msgs = _write_recording(rec, "rec", 9)
+    got: list[str] = []
+    sub = client_session.declare_subscriber(  # the clock only
+        "soccer/rec/clock", lambda s: got.append(s.payload.to_bytes().decode())
+    )
+    cfg = ReplayConfig(rec, speed=0.0, zenoh=ZenohEndpoints("peer", (router_endpoint,)),
+                       wait_subscribers_s=2.0)  # fmt: skip
+    with caplog.at_level(logging.WARNING, logger="services.recording"):
+        t = _replay_in_thread(cfg)
+        t.join(60.0)
+    assert not t.is_alive()
+    assert wait_until(lambda: len(got) == 3, 10.0, 0.05), got
+    sub.undeclare()
+    assert got == [p.decode() for k, p in msgs if k.endswith("/clock")]
+    warned = [r.getMessage() for r in caplog.records if "no subscriber" in r.getMessage()]
+    assert len(warned) == 1
+    assert "soccer/rec/truth, soccer/rec/contacts" in warned[0]
+    assert "soccer/rec/clock" not in warned[0]
+    with pytest.raises(ValueError, match="not a field kind"):
+        main_replay(dataclasses.replace(cfg, wait_subscribers=("nope",)))
 
 
 def _score(session: zenoh.Session, field: str, match_id: str, tick: int) -> dict[str, Any] | None:
