@@ -86,16 +86,21 @@ def test_lockstep_wait_is_woken_once_by_the_last_awaited_answer() -> None:
     assert notified == [1]
 
 
-def test_realtime_watchdog_stops_a_stale_robot_once_and_a_fresh_command_restarts_it() -> None:
+def _realtime(realtime_factor: float) -> tuple[CommandInbox, SimCounters, RealtimeSource]:
     inbox, counters = CommandInbox(), SimCounters(["b1"])
     src = RealtimeSource(
         inbox,
         counters,
         DT,
         watchdog_s=0.25,
-        realtime_factor=1.0,
+        realtime_factor=realtime_factor,
         stop=StopFlag(install_signals=False),
     )
+    return inbox, counters, src
+
+
+def test_realtime_watchdog_stops_a_stale_robot_once_and_a_fresh_command_restarts_it() -> None:
+    inbox, counters, src = _realtime(1.0)
     src.t_wall0 = time.monotonic() - 1000.0  # every tick is already due: no wait
     t_sent = time.monotonic()
     _wheels(inbox, "b1", 0, 1.0)
@@ -135,15 +140,7 @@ def test_realtime_watchdog_stops_a_stale_robot_once_and_a_fresh_command_restarts
 
 
 def test_realtime_ticks_run_at_their_time_or_late_and_the_lateness_is_measured() -> None:
-    inbox, counters = CommandInbox(), SimCounters(["b1"])
-    src = RealtimeSource(
-        inbox,
-        counters,
-        DT,
-        watchdog_s=0.25,
-        realtime_factor=2.0,  # a tick every DT / 2 wall seconds
-        stop=StopFlag(install_signals=False),
-    )
+    _, _, src = _realtime(2.0)  # a tick every DT / 2 wall seconds
     src.start()
     for tick in range(3):
         src.commands(_frame(tick), [B1])
