@@ -225,7 +225,8 @@ class PeerStage:
         """Correct each peer's disc (the velocity layer's, :attr:`discs`) from the robot's own
         rays: a reading d ≤ ``ir_fix_range_m`` puts a surface at the hit
         h = (x, y) + (R + d)·û (the sensor on the rim), and each disc goes through
-        :func:`fit_disc` with the step's hits.  The published poses are two filters' estimates
+        :func:`fit_disc` with the step's hits whose nearest rim is its own (a ray hits one
+        surface; of equal ones, the first peer's).  The published poses are two filters' estimates
         (the peer's and the robot's own), each a centimetre or two off; a ray measures the gap
         itself.  Off with ``ir_fix_range_m`` 0."""
         reach = self.params.ir_fix_range_m
@@ -239,10 +240,19 @@ class PeerStage:
             )
             if d <= reach  # (inf: no hit)
         ]
-        if hits:
-            gate = self.params.ir_fix_gate_m
-            self._discs = tuple(fit_disc(d, hits, gate) for d in self._discs)
-            self._moving_now = None
+        if not hits:
+            return
+        gate, discs = self.params.ir_fix_gate_m, self._discs
+        if len(discs) == 1:
+            self._discs = (fit_disc(discs[0], hits, gate),)
+        else:  # a ray hits one surface: each hit to the disc whose rim is nearest it
+            own: list[list[tuple[float, float, bool]]] = [[] for _ in discs]
+            for h in hits:
+                miss = [abs(_rim_residual(d, h)) for d in discs]
+                k = min(range(len(discs)), key=miss.__getitem__)  # (the first of equal ones)
+                own[k].append(h)
+            self._discs = tuple(fit_disc(d, o, gate) for d, o in zip(discs, own, strict=True))
+        self._moving_now = None
 
     def forget(self, grid: CertaintyGrid) -> None:
         """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
@@ -431,14 +441,16 @@ def fit_disc(disc: Disc, hits: Sequence[tuple[float, float, bool]], gate_m: floa
     per hit, one Gauss–Newton step of the fixed-radius fit min Σ(r − |c + δ − h|)² moves c by
     δ = (Σ n̂n̂ᵀ + λI)⁻¹ Σ e·n̂ (λ = 10⁻³, so that a single hit moves c along its own n̂ only).
     A hit flagged True (a reading at the sensor's minimum range: "this near or nearer") may
-    only bring the disc closer (e ≤ 0).  No hit near it: the disc unchanged."""
+    only bring the disc closer: inside the disc (e > 0) it is left out.  No hit near it: the
+    disc unchanged."""
     qx, qy, vx, vy, qr = disc
     a11 = a12 = a22 = b1 = b2 = 0.0
     for hx, hy, clamped in hits:
         ex, ey = qx - hx, qy - hy
         dist = hypot(ex, ey)
-        e = min(qr - dist, 0.0) if clamped else qr - dist
-        if abs(e) > gate_m or dist <= 1e-9:
+        e = qr - dist
+        # (a clamped hit inside the disc agrees with it: it neither pushes nor holds it)
+        if abs(e) > gate_m or dist <= 1e-9 or (clamped and e > 0.0):
             continue
         nx, ny = ex / dist, ey / dist
         a11, a12, a22 = a11 + nx * nx, a12 + nx * ny, a22 + ny * ny
@@ -448,3 +460,9 @@ def fit_disc(disc: Disc, hits: Sequence[tuple[float, float, bool]], gate_m: floa
     a11, a22 = a11 + 1e-3, a22 + 1e-3
     det = a11 * a22 - a12 * a12
     return (qx + (a22 * b1 - a12 * b2) / det, qy + (a11 * b2 - a12 * b1) / det, vx, vy, qr)
+
+
+def _rim_residual(disc: Disc, hit: tuple[float, float, bool]) -> float:
+    """:func:`fit_disc`'s residual e = r − |c − h| of a hit (0 for a clamped hit inside)."""
+    e = disc[4] - hypot(disc[0] - hit[0], disc[1] - hit[1])
+    return min(e, 0.0) if hit[2] else e

@@ -475,3 +475,38 @@ def test_fix_moves_a_near_peer_onto_the_rays_hit() -> None:
     off.begin([Peer(0.8, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
     off.fix(np.array([0.37, math.inf]), 0.0, 0.0, ux, uy)
     assert off.discs[0][:2] == (0.8, 0.0)
+
+
+def test_fit_disc_a_clamped_hit_inside_the_disc_holds_nothing() -> None:
+    """A reading at the sensor's minimum whose hit lies inside the disc says only "the surface
+    is this near or nearer": the disc already is, so the hit is left out — it neither pushes
+    the disc away nor holds back another hit's pull.  Disc at (1, 0), r = 0.2 m; a hit at
+    (0.77, 0) (e = −0.03 m, n̂ = (1, 0)) alone moves the centre by −0.03/1.001 along x; a
+    clamped hit at (0.83, 0.05), 0.177 m from the centre (inside), changes nothing of that,
+    and one deep inside (at the centre's 0.05 m, past the gate of a rim hit) neither."""
+    from pfoa.peer_stage import fit_disc
+
+    disc = (1.0, 0.0, 0.0, 0.0, 0.2)
+    alone = fit_disc(disc, [(0.77, 0.0, False)], 0.05)
+    assert alone[0] == pytest.approx(1.0 - 0.03 / 1.001, abs=1e-12)
+    for inside in ((0.83, 0.05, True), (0.95, 0.0, True)):
+        assert fit_disc(disc, [(0.77, 0.0, False), inside], 0.05) == alone
+        assert fit_disc(disc, [inside], 0.05) == disc
+
+
+def test_fix_gives_a_hit_to_the_peer_whose_rim_is_nearest() -> None:
+    """Robot (r = 0.2 m) at (0, 0), a ray along +x reading 0.40 m: the hit at (0.6, 0).  Two
+    peers (r = 0.2 m, 0.008 m apart) at 0.21 m from the hit (bearing 65°: e = −0.01 m) and at
+    0.24 m (bearing −65°: e = −0.04 m), both within the gate of 0.05 m.  A ray hits one
+    surface: the hit is the first peer's (the rim nearest it), which moves onto it; the other
+    disc stays where its pose puts it."""
+    a = math.radians(65.0)
+    upper = (0.6 + 0.21 * math.cos(a), 0.21 * math.sin(a))
+    lower = (0.6 + 0.24 * math.cos(a), -0.24 * math.sin(a))
+    assert math.hypot(upper[0] - lower[0], upper[1] - lower[1]) > 0.4  # apart
+    stage = PeerStage(P, 0.2, 1.0)
+    stage.begin([Peer(*upper, 0.0, 0.0, 0.2, 0.0, "up"), Peer(*lower, 0.0, 0.0, 0.2, 0.0, "lo")])
+    stage.fix(np.array([0.40]), 0.0, 0.0, np.array([1.0]), np.array([0.0]))
+    assert stage.discs[1][:2] == lower
+    got = stage.discs[0]
+    assert math.hypot(got[0] - 0.6, got[1]) == pytest.approx(0.2, abs=1e-4)
