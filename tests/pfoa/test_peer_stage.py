@@ -510,3 +510,17 @@ def test_fix_gives_a_hit_to_the_peer_whose_rim_is_nearest() -> None:
     assert stage.discs[1][:2] == lower
     got = stage.discs[0]
     assert math.hypot(got[0] - 0.6, got[1]) == pytest.approx(0.2, abs=1e-4)
+
+
+def test_fix_a_reading_at_the_minimum_range_never_pushes_a_peer_away() -> None:
+    """Robot (r = 0.2 m) at (0, 0), the published peer at (0.46, 0), r = 0.2 m; ray 0 reads
+    the sensor's minimum, 0.10 m ("this near or nearer"): the hit (0.30, 0) lies 0.04 m inside
+    the disc, which stays.  The same reading with a sensor whose minimum is 0.05 m (so a true
+    0.10 m) pushes the disc out by 0.04/1.001 m."""
+    ux, uy = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    peer = Peer(0.46, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")
+    for d_min, want in ((0.10, 0.46), (0.05, 0.46 + 0.04 / 1.001)):
+        stage = PeerStage(P, 0.2, 1.0, ir_min_range_m=d_min)
+        stage.begin([peer])
+        stage.fix(np.array([0.10, math.inf]), 0.0, 0.0, ux, uy)
+        assert stage.discs[0][0] == pytest.approx(want, abs=1e-12)
