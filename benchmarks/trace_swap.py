@@ -29,17 +29,38 @@ import pfoa.orca as orca_mod
 import pfoa.peer_stage as ps
 from pfoa import make_planner
 from sim.bench.swap import circle_scenario
+from sim.metrics import max_speed_mps
 from sim.runner import run_inproc
 
 
 def _parse(kv: list[str]) -> dict[str, Any]:
+    """``key=value`` overrides: True/False, an integer, a float, else the string itself."""
     out: dict[str, Any] = {}
     for s in kv:
-        k, v = s.split("=", 1)
+        k, sep, v = s.partition("=")
+        if not sep or not k:
+            raise ValueError(f"--set wants key=value, not {s!r}")
         if v in ("True", "False"):
             out[k] = v == "True"
+            continue
+        for kind in (int, float):
+            try:
+                out[k] = kind(v)
+                break
+            except ValueError:
+                pass
         else:
-            out[k] = int(v) if v.isdigit() else float(v)
+            out[k] = v
+    return out
+
+
+def _episodes(text: str) -> list[int]:
+    try:
+        out = [int(s) for s in text.split(",")]
+    except ValueError:
+        raise ValueError(f"--episodes wants comma-separated integers, not {text!r}") from None
+    if any(e < 0 for e in out):
+        raise ValueError(f"--episodes wants seeds >= 0, not {text!r}")
     return out
 
 
@@ -47,6 +68,7 @@ def trace(
     n: int, episode: int, overrides: dict[str, Any], crowd_m: float, profile: bool = False
 ) -> list[dict[str, Any]]:
     log: dict[int, list[tuple[float, ...]]] = {}
+    robot_of: dict[int, str] = {}  # a peer stage's id → its robot's
     cur: dict[str, Any] = {}
     orig_v, orig_o = ps.PeerStage.velocity, ps.orca_velocity
 
@@ -101,7 +123,14 @@ def trace(
 
         def factory(name: str, spec: Any, scen: Any, wm: Any) -> Any:
             kw = {"peers.enabled": True, **overrides}
-            return make_planner(name, robot=scen.robot, world_map=wm, paper_mode=False, **kw)
+            pl = make_planner(
+                name, robot=scen.robot, world_map=wm, paper_mode=scen.paper_mode, **kw
+            )
+            stage = getattr(getattr(pl, "_s", None), "peers", None)
+            if stage is None:
+                raise ValueError(f"{name!r}: no peer stage to trace (a pfoa planner, peers on)")
+            robot_of[id(stage)] = spec.id
+            return pl
 
         res = run_inproc(sc, seed=episode, planner_factory=factory)
     finally:
@@ -110,14 +139,11 @@ def trace(
     tr = res.trajectory
     assert tr is not None
     specs = {r.id: r for r in sc.navigated}
-    # the stages by robot: the one whose first call is nearest the robot's start
-    first = {sid: rows[0] for sid, rows in log.items()}
-    by_robot = {}
-    for rid, spec in specs.items():
-        x0, y0 = spec.start[0], spec.start[1]
-        sid = min(first, key=lambda s: math.hypot(first[s][1] - x0, first[s][2] - y0))
-        by_robot[rid] = np.array(log[sid])
-    vmax = 0.693
+    # each robot's layer calls (none: an empty log of the row's width)
+    by_robot = {rid: np.zeros((0, 17)) for rid in specs}
+    for sid, rows in log.items():
+        by_robot[robot_of[sid]] = np.array(rows)
+    vmax = max_speed_mps(sc.robot)  # the bench's v_max (sim.bench.swap.swap_record)
     out = []
     for i, rid in enumerate(tr.robot_ids):
         if rid not in specs:
@@ -167,15 +193,16 @@ def _profile(by_robot: dict[str, Any]) -> None:
     """Per second, over the robots still moving: the planner's preferred speed, after the
     stage's lag, and the layer's output."""
     print(
-        "| t s | robots | planner's pref m/s | after lag | after turn | layer out | command | "
+        "| t s | robots | planner's pref m/s | after lag | after turn | layer out | last command | "
         "infeasible % | side % |"
     )
     print("|---|---|---|---|---|---|---|---|---|")
-    for t0 in range(0, 20):
+    t_end = max((float(L[-1, 0]) for L in by_robot.values() if len(L)), default=-1.0)
+    for t0 in range(0, math.floor(t_end) + 1):
         rows = [L[(L[:, 0] >= t0) & (L[:, 0] < t0 + 1)] for L in by_robot.values()]
         rows = [r for r in rows if len(r)]
         if not rows:
-            break
+            continue
         a = np.concatenate(rows)
         print(
             f"| {t0}–{t0 + 1} | {len(rows)} | "
@@ -194,7 +221,12 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--set", action="append", default=[], help="planner override key=value")
     a = ap.parse_args()
-    ov = _parse(a.set)
+    try:
+        ov, episodes = _parse(a.set), _episodes(a.episodes)
+    except ValueError as exc:
+        ap.error(str(exc))
+    if a.n < 2:
+        ap.error("--n wants at least 2 robots")
     keys = [
         "T/Tl",
         "wait s",
@@ -210,7 +242,7 @@ def main() -> None:
         "clear m",
     ]
     allr = []
-    for e in [int(s) for s in a.episodes.split(",")]:
+    for e in episodes:
         rows = trace(a.n, e, ov, a.crowd_m, a.profile)
         allr += rows
         print(
