@@ -257,8 +257,8 @@ class PeerStage:
     def forget(self, grid: CertaintyGrid) -> None:
         """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
         of :func:`pfoa.peers.body_cells`, for every peer with a candidate cell in the window at
-        once (in a soccer match about 9 of the 21); a grid not yet centred anywhere holds
-        nothing to forget."""
+        once (in a full soccer match, well under all of them: docs/performance.md); a grid not
+        yet centred anywhere holds nothing to forget."""
         if grid.center_cell is None or not self._masked:
             return
         cs, w = grid.cell_size_m, grid.window_cells
