@@ -21,6 +21,7 @@ import math
 import sys
 import threading
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass
 from typing import Any
 
@@ -116,45 +117,58 @@ class NavInstance:
         self._step_times_s: collections.deque[float] = collections.deque(maxlen=1000)
         self._last_status: dict[str, Any] = {}
         self._session = session
-        self._wheels_pub = declare_msgpack_publisher(
-            session, keys.robot_key(field_name, robot_id, "wheels")
-        )
-        self._status_pub = declare_msgpack_publisher(
-            session, keys.robot_key(field_name, robot_id, "nav_status")
-        )
-        self._debug = NavDebugPublisher(session, field_name, robot_id)
-        name = f"nav {robot_id}"
         # peers (services.peers) only for a planner that takes them; the peer table then hands
         # this robot its own poses too (one pose subscription in the process, not two)
         self._peers = peer_feed if planner_peer_params(planner) is not None else None
-        # the clock from the process's clock feed when there is one (one subscription for all)
-        self._clock_feed = clock_feed
-        subscriptions = [
-            (keys.robot_key(field_name, robot_id, "ir"), "ir", self._on_ir),
-            (keys.robot_key(field_name, robot_id, "goal"), "goal", self._on_goal),
-        ]
-        if clock_feed is None:
-            subscriptions.append((keys.field_key(field_name, "clock"), "clock", self._on_clock))
-        if self._peers is None:
-            subscriptions.append(
-                (keys.robot_key(field_name, robot_id, "pose"), "pose", self._on_pose)
+        self._resources = self._declare(session, clock_feed)
+
+    def _declare(self, session: zenoh.Session, clock_feed: ClockFeed | None) -> ExitStack:
+        """Declare this robot's publishers, subscriptions, feed registrations, state queryable
+        and liveliness token, all or nothing: when one declaration raises, those already made
+        are undone (newest first) and the error propagates.  Returns what undoes them all,
+        newest first (the token first: the sim sees the nav go before its keys do)."""
+        field_name, robot_id = self.field, self.robot_id
+        with ExitStack() as made:
+            self._wheels_pub = declare_msgpack_publisher(
+                session, keys.robot_key(field_name, robot_id, "wheels")
             )
-        self._subs = [
-            declare_decoded_subscriber(session, key, kind, handler, self.drops, name=name)
-            for key, kind, handler in subscriptions
-        ]
-        # before the token: the sim starts once it sees the token
-        if clock_feed is not None:
-            clock_feed.add(robot_id, self._on_clock, self.drops)
-        if self._peers is not None:
-            self._peers.add_listener(self._on_peers, self.drops)
-            self._peers.add_own(robot_id, self._on_pose, self.drops)
-        self._state_q = session.declare_queryable(
-            keys.robot_key(field_name, robot_id, "robot_state"), self._on_state_query
-        )
-        self._token = session.liveliness().declare_token(
-            keys.alive_key(field_name, "nav", robot_id)
-        )
+            made.callback(self._wheels_pub.undeclare)
+            self._status_pub = declare_msgpack_publisher(
+                session, keys.robot_key(field_name, robot_id, "nav_status")
+            )
+            made.callback(self._status_pub.undeclare)
+            self._debug = NavDebugPublisher(session, field_name, robot_id)
+            made.callback(self._debug.close)
+            subscriptions = [
+                (keys.robot_key(field_name, robot_id, "ir"), "ir", self._on_ir),
+                (keys.robot_key(field_name, robot_id, "goal"), "goal", self._on_goal),
+            ]
+            if clock_feed is None:
+                subscriptions.append((keys.field_key(field_name, "clock"), "clock", self._on_clock))
+            if self._peers is None:
+                subscriptions.append(
+                    (keys.robot_key(field_name, robot_id, "pose"), "pose", self._on_pose)
+                )
+            name = f"nav {robot_id}"
+            for key, kind, handler in subscriptions:
+                sub = declare_decoded_subscriber(session, key, kind, handler, self.drops, name=name)
+                made.callback(sub.undeclare)
+            # before the token: the sim starts once it sees the token
+            if clock_feed is not None:
+                clock_feed.add(robot_id, self._on_clock, self.drops)
+                made.callback(clock_feed.remove, robot_id)
+            if self._peers is not None:
+                self._peers.add_listener(self._on_peers, self.drops)
+                made.callback(self._peers.remove_listener, self._on_peers)
+                self._peers.add_own(robot_id, self._on_pose, self.drops)
+                made.callback(self._peers.remove_own, robot_id)
+            state_q = session.declare_queryable(
+                keys.robot_key(field_name, robot_id, "robot_state"), self._on_state_query
+            )
+            made.callback(state_q.undeclare)
+            token = session.liveliness().declare_token(keys.alive_key(field_name, "nav", robot_id))
+            made.callback(token.undeclare)
+            return made.pop_all()
 
     # -- handlers (Zenoh threads) ------------------------------------------------------------
     def _on_ir(self, key: str, msg: dict[str, Any]) -> None:
@@ -319,18 +333,8 @@ class NavInstance:
             log.exception("nav %s: state reply failed", self.robot_id)
 
     def close(self) -> None:
-        if self._clock_feed is not None:
-            self._clock_feed.remove(self.robot_id)
-        if self._peers is not None:
-            self._peers.remove_own(self.robot_id)
-            self._peers.remove_listener(self._on_peers)
-        for s in self._subs:
-            s.undeclare()
-        self._state_q.undeclare()
-        self._token.undeclare()
-        self._wheels_pub.undeclare()
-        self._status_pub.undeclare()
-        self._debug.close()
+        """Undo every declaration and registration, newest first (a second call does nothing)."""
+        self._resources.close()
 
     def _debug_view(
         self, tick: int, t: float, pose: Any, goal: Any, status: dict[str, Any], diag: Any
@@ -429,7 +433,8 @@ def build_instances(
     """One instance per robot of ``config``; when a planner takes peers, one :class:`PeerFeed`
     for them all; with ``feeds``, one :class:`ClockFeed` for them all too (both appended to
     ``feeds``, which the caller closes after the instances; without it, each instance
-    subscribes the clock itself)."""
+    subscribes the clock itself).  All or nothing: when one instance cannot be built, those
+    already built and the feeds are closed and the error propagates."""
     info = fetch_scenario(session, config.field, config.scenario_timeout_s)
     robots_info = {r["id"]: r for r in (info or {}).get("robots", [])}
     robot = config.robot or _robot_params(info)
@@ -448,35 +453,55 @@ def build_instances(
             ),
         )
     feed = _peer_feed(session, config, info, robot, [p for _, p in planners.values()])
-    clock = None if feeds is None else ClockFeed(session, config.field)
+    made: list[PeerFeed | ClockFeed] = [] if feed is None else [feed]
+    out: list[NavInstance] = []
+    try:
+        clock = None if feeds is None else ClockFeed(session, config.field)
+        made += [] if clock is None else [clock]
+        for rid in config.robots:
+            out.append(_instance(session, config, info, rid, planners[rid], feed, clock))
+    except BaseException:
+        # all or nothing: the instances already built, then the feeds, are closed
+        for closable in [*reversed(out), *reversed(made)]:
+            closable.close()
+        raise
     if feeds is not None:
-        feeds += [f for f in (feed, clock) if f is not None]
-    out = []
-    for rid in config.robots:
-        name, planner = planners[rid]
-        goal = config.goal
-        rinfo = robots_info.get(rid, {})
-        if goal is None and rinfo.get("goal") is not None:
-            goal = (float(rinfo["goal"][0]), float(rinfo["goal"][1]))
-        out.append(
-            NavInstance(
-                session,
-                config.field,
-                rid,
-                planner,
-                name,
-                goal=goal,
-                default_dt_s=float((info or {}).get("control_dt_s") or config.default_dt_s),
-                lockstep=(info or {}).get("timing") == "lockstep",
-                safety=config.safety,
-                arrival_tolerance_m=float((info or {}).get("arrival_tolerance_m") or 0.15),
-                peer_feed=feed,
-                step_dt_range_s=(config.min_step_dt_s, config.max_step_dt_s),
-                clock_feed=clock,
-            )
-        )
-        log.info("nav %s: planner %s, goal %s", rid, name, goal)
+        feeds += made
     return out
+
+
+def _instance(
+    session: zenoh.Session,
+    config: NavConfig,
+    info: dict[str, Any] | None,
+    rid: str,
+    planner: tuple[str, PlannerProtocol],
+    feed: PeerFeed | None,
+    clock: ClockFeed | None,
+) -> NavInstance:
+    """``rid``'s instance (``build_instances``): its goal and timing from the scenario
+    ``info`` (none: the config's)."""
+    name, goal = planner[0], config.goal
+    rinfo = next((r for r in (info or {}).get("robots", []) if r["id"] == rid), {})
+    if goal is None and rinfo.get("goal") is not None:
+        goal = (float(rinfo["goal"][0]), float(rinfo["goal"][1]))
+    inst = NavInstance(
+        session,
+        config.field,
+        rid,
+        planner[1],
+        name,
+        goal=goal,
+        default_dt_s=float((info or {}).get("control_dt_s") or config.default_dt_s),
+        lockstep=(info or {}).get("timing") == "lockstep",
+        safety=config.safety,
+        arrival_tolerance_m=float((info or {}).get("arrival_tolerance_m") or 0.15),
+        peer_feed=feed,
+        step_dt_range_s=(config.min_step_dt_s, config.max_step_dt_s),
+        clock_feed=clock,
+    )
+    log.info("nav %s: planner %s, goal %s", rid, name, goal)
+    return inst
 
 
 def _peer_feed(

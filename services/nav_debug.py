@@ -42,7 +42,11 @@ class NavDebugPublisher:
         self._pub = declare_msgpack_publisher(
             session, keys.robot_key(field_name, robot_id, "nav_debug")
         )
-        self._heard = MatchingFlag(self._pub)
+        try:
+            self._heard = MatchingFlag(self._pub)
+        except BaseException:
+            self._pub.undeclare()  # all or nothing
+            raise
 
     def maybe_publish(self, time_s: float, build: Callable[[], Mapping[str, Any]]) -> bool:
         """Publish ``build()`` (a :func:`debug_message`) if someone listens and the interval has
