@@ -120,6 +120,7 @@ class NavInstance:
         # peers (services.peers) only for a planner that takes them; the peer table then hands
         # this robot its own poses too (one pose subscription in the process, not two)
         self._peers = peer_feed if planner_peer_params(planner) is not None else None
+        self._table = peer_feed  # its own drops are published with this robot's (_dropped)
         self._resources = self._declare(session, clock_feed)
 
     def _declare(self, session: zenoh.Session, clock_feed: ClockFeed | None) -> ExitStack:
@@ -249,7 +250,7 @@ class NavInstance:
             f_rep=_finite_or_zero(diag.f_rep if diag else 0.0),
             f_total=_finite_or_zero(diag.f_total if diag else 0.0),
             reached=bool(reached),
-            dropped=self.drops.snapshot(),
+            dropped=self._dropped(),
         )
         self._last_status = status
         # the command first, and on its own: diagnostics that fail to publish never stop it
@@ -322,7 +323,7 @@ class NavInstance:
                 "goal": list(self._goal) if self._goal else None,
                 "steps": self._steps,
                 "step_time_us": _percentiles_us(self._step_times_s),
-                "dropped": self.drops.snapshot(),
+                "dropped": self._dropped(),
                 "status": dict(self._last_status),
             }
         try:
@@ -331,6 +332,13 @@ class NavInstance:
             )
         except Exception:
             log.exception("nav %s: state reply failed", self.robot_id)
+
+    def _dropped(self) -> dict[str, int]:
+        """This robot's drop counts, and the process's peer table's (reasons beginning
+        ``peer table: ``, the same in every robot of the process): nothing is counted where
+        nobody can read it."""
+        own = self.drops.snapshot()
+        return own if self._table is None else {**own, **self._table.table_drops()}
 
     def close(self) -> None:
         """Undo every declaration and registration, newest first (a second call does nothing)."""

@@ -8,7 +8,10 @@ same numbers, as the in-process runner, so a lockstep match over Zenoh plans on 
 
 - The process's own robots get their own poses from the table too (:meth:`PeerFeed.add_own`):
   each pose is received and decoded once in the process; a malformed pose on a hosted robot's
-  key is counted by that robot's nav, any other by the table.
+  key is counted by that robot's nav, any other by the table, whose counts every hosted robot's
+  nav publishes beside its own (``nav/status.dropped`` and its state reply) under reasons
+  beginning ``peer table: `` (:meth:`PeerFeed.table_drops`): the same counts in each robot of
+  the process, so a reader sums them once per process, not once per robot.
 - Robots the scenario lists as scripted (movers) are not peers: they stay IR obstacles.
 - A pose older than ``max_age_s`` (at the asking robot's pose time) or with a position σ above
   ``max_position_sigma_m`` is left out: that robot is then seen by IR only.
@@ -42,9 +45,12 @@ from pfoa.peers import Estimate, Peer, PeerParams, peers_from_estimates
 from schemas import keys
 from services.transport import DropCounter, DropLog, call_each, declare_decoded_subscriber
 
-__all__ = ["PeerFeed", "PoseEntry"]
+__all__ = ["TABLE_REASON", "PeerFeed", "PoseEntry"]
 
 log = logging.getLogger(__name__)
+
+# the table's own drops, as the hosted robots' navs publish them: this prefix, then the reason
+TABLE_REASON = "peer table: "
 
 
 class PoseEntry(NamedTuple):
@@ -239,6 +245,13 @@ class PeerFeed:
         """Per robot: tick and time of its newest pose (for state queries)."""
         with self._lock:
             return {rid: {"tick": e.tick, "time_s": e.time_s} for rid, e in self._table.items()}
+
+    def table_drops(self) -> dict[str, int]:
+        """The table's own drop counts (poses of robots this process does not host that did
+        not decode or whose handling failed), each reason prefixed with :data:`TABLE_REASON`:
+        what every hosted robot's nav publishes beside its own counts, so that they can be
+        read (nothing else publishes them)."""
+        return {TABLE_REASON + reason: n for reason, n in self.drops.snapshot().items()}
 
     def close(self) -> None:
         self._closed.set()

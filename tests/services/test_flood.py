@@ -5,6 +5,11 @@ distinct field names, integers past 64-bit range, oversized payloads) runs while
 under way and while ``nav/status`` is subscribed (the nav encodes its status then).  The
 results must equal the in-process run's, every dropped message must be counted by the service
 that received it, under a bounded set of reasons that carry no text of the messages.
+
+Each robot's nav runs in a process of its own here, so a malformed pose on one robot's key is
+received twice: by that robot's nav (counted as its own drop) and by the other nav process's
+peer table, which subscribes every robot's pose (counted there, and published in that process's
+robot's drops under ``peer table: …`` reasons).
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ import zenoh
 import schemas
 from schemas import keys
 from services.match import run_match
+from services.peers import TABLE_REASON
 from sim.runner import run_inproc, write_results
 from sim.scenarios import load_scenario
 from tests.services.helpers import wait_until
@@ -132,8 +138,14 @@ def _counts(session: zenoh.Session) -> dict[str, int]:
             st = schemas.decode("state", reply.ok.payload.to_bytes())
             who = "sim" if st["source"] == "sim" else f"nav-{rid}"
             # a lockstep tick given up on for a peer's pose is no message received, so it is
-            # left out of the received-message count (the flood's drops are what is counted)
-            out[who] = sum(v for k, v in st["dropped"].items() if k != "peers: late")
+            # left out of the received-message count (the flood's drops are what is counted);
+            # the process's peer table's drops (other robots' poses) are counted apart
+            table = {k: v for k, v in st["dropped"].items() if k.startswith(TABLE_REASON)}
+            out[who] = sum(
+                v for k, v in st["dropped"].items() if k != "peers: late" and k not in table
+            )
+            if who != "sim":
+                out[f"table-{who}"] = sum(table.values())
             out[f"reasons-{who}"] = len(st["dropped"])
             for reason in st["dropped"]:
                 assert MARK not in reason and len(reason) <= 120, reason
@@ -165,9 +177,10 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
     # built before the match, so that the flood's pace is the puts' alone
     rounds = -(-FLOOD_MESSAGES // len(targets))
     payloads = [
-        (key, who, _malformed(kind, i)) for i in range(rounds) for key, kind, who in targets
+        (key, kind, who, _malformed(kind, i)) for i in range(rounds) for key, kind, who in targets
     ]
     sent: collections.Counter[str] = collections.Counter()
+    poses_sent: collections.Counter[str] = collections.Counter()  # per robot's nav
     statuses: list[dict[str, Any]] = []
     clock = {"started": threading.Event(), "ended": threading.Event()}
     flood_done = threading.Event()
@@ -195,13 +208,14 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
             errors.append("the match never started")
             return
         memory["before"] = _rss_mb()
-        for key, who, payload in payloads:
+        for key, kind, who, payload in payloads:
             if clock["ended"].is_set():
                 break
             client_session.put(
                 key, payload, encoding=enc, congestion_control=zenoh.CongestionControl.BLOCK
             )
             sent[who] += 1
+            poses_sent[who] += kind == "pose"
         flood_done.set()
         memory["after"] = _rss_mb()
         # every drop counted: each service's own counters reach what was sent to it
@@ -209,6 +223,11 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
             "sim": sent["sim"],
             "referee": sent["referee"] + sent["clock"],
             **{f"nav-{r}": sent[f"nav-{r}"] + sent["clock"] for r in ROBOTS},
+            # the other robots' poses, in this robot's process's peer table
+            **{
+                f"table-nav-{r}": sum(poses_sent[f"nav-{o}"] for o in ROBOTS if o != r)
+                for r in ROBOTS
+            },
         }
 
         def settled() -> bool:
@@ -245,6 +264,7 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
             scenario_ref="soccer-2",
             extra_sim_args=("--duration", "16", "--command-timeout", "15", "--linger", "3"),
             router=router_endpoint,
+            max_nav_processes=len(ROBOTS),  # one robot per nav process (the module's docstring)
         )
     finally:
         clock["ended"].set()

@@ -399,3 +399,42 @@ def test_a_late_peer_counts_in_the_waiting_navs_published_drops(
         sub.undeclare()
         nav.close()
         feed.close()
+
+
+def test_another_robots_malformed_pose_is_published_in_every_hosted_navs_drops(
+    client_session: zenoh.Session,
+) -> None:
+    """A malformed pose of a robot the process does not host is counted by the peer table,
+    and every robot of the process publishes the table's counts (reasons ``peer table: …``)
+    in its ``nav/status`` and its state reply, beside its own (which stay empty)."""
+    feed = PeerFeed(client_session, "field0", radius_m=0.2, expected=["b1", "b2", "b3"])
+    navs = [
+        NavInstance(client_session, "field0", rid, make_planner("pfoa"), "pfoa", peer_feed=feed)
+        for rid in ("b1", "b3")
+    ]
+    statuses: list[dict[str, Any]] = []
+    sub = client_session.declare_subscriber(
+        keys.robot_key("field0", "b1", "nav_status"),
+        lambda s: statuses.append(schemas.decode("nav_status", s.payload.to_bytes())),
+    )
+    want = {"peer table: pose: <payload>: malformed": 1}
+    try:
+        time.sleep(0.3)  # the subscriptions reach the router
+        bad = b"\xc1 not msgpack"
+        client_session.put(keys.robot_key("field0", "b2", "pose"), bad, encoding=_ENC)
+        assert wait_until(lambda: feed.drops.total == 1, 5.0)
+        assert all(nav.drops.total == 0 for nav in navs)
+        _put(client_session, "b1", _pose(1, 0.02, 0.0))
+        assert wait_until(lambda: len(statuses) == 1, 5.0), statuses
+        assert statuses[0]["dropped"] == want
+        for rid in ("b1", "b3"):
+            key = keys.robot_key("field0", rid, "robot_state")
+            replies = [r for r in client_session.get(key, timeout=2.0) if r.ok is not None]
+            assert len(replies) == 1, rid
+            state = schemas.decode("state", replies[0].ok.payload.to_bytes())  # type: ignore[union-attr]
+            assert state["dropped"] == want, (rid, state)
+    finally:
+        sub.undeclare()
+        for nav in navs:
+            nav.close()
+        feed.close()
