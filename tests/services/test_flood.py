@@ -146,7 +146,8 @@ def _counts(session: zenoh.Session) -> dict[str, int]:
             )
             if who != "sim":
                 out[f"table-{who}"] = sum(table.values())
-            out[f"reasons-{who}"] = len(st["dropped"])
+                out[f"table-reasons-{who}"] = len(table)
+            out[f"reasons-{who}"] = len(st["dropped"]) - len(table)
             for reason in st["dropped"]:
                 assert MARK not in reason and len(reason) <= 120, reason
     sel = keys.field_key(FIELD, "referee_score")
@@ -283,6 +284,7 @@ def test_a_flood_of_malformed_messages_changes_nothing_and_is_counted(
     # a fixed vocabulary: 2000+ distinct invented field names gave a handful of reasons
     last = counted["last"]
     assert all(last[f"reasons-nav-{r}"] <= 40 for r in ROBOTS), last
+    assert all(last[f"table-reasons-nav-{r}"] <= 40 for r in ROBOTS), last
     assert _results(tmp_path / "inproc") == _results(tmp_path / "zenoh")
     # memory stays bounded: no process grew by more than 64 MB over the flood
     growth = {
