@@ -524,3 +524,22 @@ def test_fix_a_reading_at_the_minimum_range_never_pushes_a_peer_away() -> None:
         stage.begin([peer])
         stage.fix(np.array([0.10, math.inf]), 0.0, 0.0, ux, uy)
         assert stage.discs[0][0] == pytest.approx(want, abs=1e-12)
+
+
+def test_fit_disc_degenerate_hits_leave_the_disc() -> None:
+    """No hit, a hit at the centre (no direction: left out even with a gate past the radius),
+    and a stage with no peer or with only readings of no hit (inf) or beyond reach."""
+    from pfoa.peer_stage import fit_disc
+
+    disc = (1.0, 0.0, 0.0, 0.0, 0.2)
+    assert fit_disc(disc, [], 0.05) == disc
+    assert fit_disc(disc, [(1.0, 0.0, False), (1.0, 0.0, True)], 0.5) == disc
+    ux, uy = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    empty = PeerStage(P, 0.2, 1.0)
+    empty.begin([])
+    empty.fix(np.array([0.3, 0.3]), 0.0, 0.0, ux, uy)
+    assert empty.discs == ()
+    stage = PeerStage(P, 0.2, 1.0)
+    stage.begin([Peer(0.8, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
+    stage.fix(np.array([math.inf, 1.9]), 0.0, 0.0, ux, uy)
+    assert stage.discs[0][:2] == (0.8, 0.0)
