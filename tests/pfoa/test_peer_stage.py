@@ -475,3 +475,71 @@ def test_fix_moves_a_near_peer_onto_the_rays_hit() -> None:
     off.begin([Peer(0.8, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
     off.fix(np.array([0.37, math.inf]), 0.0, 0.0, ux, uy)
     assert off.discs[0][:2] == (0.8, 0.0)
+
+
+def test_fit_disc_a_clamped_hit_inside_the_disc_holds_nothing() -> None:
+    """A reading at the sensor's minimum whose hit lies inside the disc says only "the surface
+    is this near or nearer": the disc already is, so the hit is left out — it neither pushes
+    the disc away nor holds back another hit's pull.  Disc at (1, 0), r = 0.2 m; a hit at
+    (0.77, 0) (e = −0.03 m, n̂ = (1, 0)) alone moves the centre by −0.03/1.001 along x; a
+    clamped hit at (0.83, 0.05), 0.177 m from the centre (inside), changes nothing of that,
+    and one deep inside (at the centre's 0.05 m, past the gate of a rim hit) neither."""
+    from pfoa.peer_stage import fit_disc
+
+    disc = (1.0, 0.0, 0.0, 0.0, 0.2)
+    alone = fit_disc(disc, [(0.77, 0.0, False)], 0.05)
+    assert alone[0] == pytest.approx(1.0 - 0.03 / 1.001, abs=1e-12)
+    for inside in ((0.83, 0.05, True), (0.95, 0.0, True)):
+        assert fit_disc(disc, [(0.77, 0.0, False), inside], 0.05) == alone
+        assert fit_disc(disc, [inside], 0.05) == disc
+
+
+def test_fix_gives_a_hit_to_the_peer_whose_rim_is_nearest() -> None:
+    """Robot (r = 0.2 m) at (0, 0), a ray along +x reading 0.40 m: the hit at (0.6, 0).  Two
+    peers (r = 0.2 m, 0.008 m apart) at 0.21 m from the hit (bearing 65°: e = −0.01 m) and at
+    0.24 m (bearing −65°: e = −0.04 m), both within the gate of 0.05 m.  A ray hits one
+    surface: the hit is the first peer's (the rim nearest it), which moves onto it; the other
+    disc stays where its pose puts it."""
+    a = math.radians(65.0)
+    upper = (0.6 + 0.21 * math.cos(a), 0.21 * math.sin(a))
+    lower = (0.6 + 0.24 * math.cos(a), -0.24 * math.sin(a))
+    assert math.hypot(upper[0] - lower[0], upper[1] - lower[1]) > 0.4  # apart
+    stage = PeerStage(P, 0.2, 1.0)
+    stage.begin([Peer(*upper, 0.0, 0.0, 0.2, 0.0, "up"), Peer(*lower, 0.0, 0.0, 0.2, 0.0, "lo")])
+    stage.fix(np.array([0.40]), 0.0, 0.0, np.array([1.0]), np.array([0.0]))
+    assert stage.discs[1][:2] == lower
+    got = stage.discs[0]
+    assert math.hypot(got[0] - 0.6, got[1]) == pytest.approx(0.2, abs=1e-4)
+
+
+def test_fix_a_reading_at_the_minimum_range_never_pushes_a_peer_away() -> None:
+    """Robot (r = 0.2 m) at (0, 0), the published peer at (0.46, 0), r = 0.2 m; ray 0 reads
+    the sensor's minimum, 0.10 m ("this near or nearer"): the hit (0.30, 0) lies 0.04 m inside
+    the disc, which stays.  The same reading with a sensor whose minimum is 0.05 m (so a true
+    0.10 m) pushes the disc out by 0.04/1.001 m."""
+    ux, uy = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    peer = Peer(0.46, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")
+    for d_min, want in ((0.10, 0.46), (0.05, 0.46 + 0.04 / 1.001)):
+        stage = PeerStage(P, 0.2, 1.0, ir_min_range_m=d_min)
+        stage.begin([peer])
+        stage.fix(np.array([0.10, math.inf]), 0.0, 0.0, ux, uy)
+        assert stage.discs[0][0] == pytest.approx(want, abs=1e-12)
+
+
+def test_fit_disc_degenerate_hits_leave_the_disc() -> None:
+    """No hit, a hit at the centre (no direction: left out even with a gate past the radius),
+    and a stage with no peer or with only readings of no hit (inf) or beyond reach."""
+    from pfoa.peer_stage import fit_disc
+
+    disc = (1.0, 0.0, 0.0, 0.0, 0.2)
+    assert fit_disc(disc, [], 0.05) == disc
+    assert fit_disc(disc, [(1.0, 0.0, False), (1.0, 0.0, True)], 0.5) == disc
+    ux, uy = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    empty = PeerStage(P, 0.2, 1.0)
+    empty.begin([])
+    empty.fix(np.array([0.3, 0.3]), 0.0, 0.0, ux, uy)
+    assert empty.discs == ()
+    stage = PeerStage(P, 0.2, 1.0)
+    stage.begin([Peer(0.8, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
+    stage.fix(np.array([math.inf, 1.9]), 0.0, 0.0, ux, uy)
+    assert stage.discs[0][:2] == (0.8, 0.0)
