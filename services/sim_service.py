@@ -52,6 +52,7 @@ from services.transport import (
     open_session,
     put_msg,
     reply_msg,
+    wait_matching,
 )
 from sim.loop import Observer, ProgressObserver, RecorderObserver, TickLoop, n_ticks
 from sim.scenario import Scenario
@@ -199,17 +200,6 @@ def _wait_tokens(
     return missing
 
 
-def _wait_matching(pubs: list[zenoh.Publisher], timeout_s: float, stop: StopFlag) -> list[str]:
-    """Wait until every publisher has a matching subscriber; return the keys still unmatched."""
-    deadline = time.monotonic() + timeout_s
-    missing = pubs
-    while missing and time.monotonic() < deadline and not stop.is_set():
-        missing = [p for p in missing if not p.matching_status.matching]
-        if missing:
-            stop.wait(0.02)
-    return [str(p.key_expr) for p in missing]
-
-
 def main(config: SimServiceConfig, stop: StopFlag | None = None) -> int:
     """Serve ``config``'s match until its last tick (or ``stop``); 0, or 3 when a nav service
     never came up."""
@@ -253,6 +243,7 @@ class _SimService:
         self.counters = SimCounters(sc.robot_ids)
         self.recorder = Recorder(sc, seed=config.seed, planner=config.planner)
         self.loop: TickLoop | None = None
+        self.realtime: RealtimeSource | None = None  # the realtime command source, once running
         self.state_keys = {
             rid: zenoh.KeyExpr(keys.robot_key(config.field, rid, "robot_state"))
             for rid in sc.robot_ids
@@ -344,6 +335,7 @@ class _SimService:
             should_stop=self.stop.is_set,
         )
         if isinstance(source, RealtimeSource):
+            self.realtime = source
             source.start()
         self.loop.run()
 
@@ -377,6 +369,7 @@ class _SimService:
             "dropped": self.drops.snapshot(),
             "late_commands": self.counters.totals("late_commands"),
             "watchdog_stops": self.counters.totals("watchdog_stops"),
+            "realtime_tick_late_s": self.realtime.tick_lateness() if self.realtime else None,
         }
         (out_dir / "sim_stats.json").write_text(json.dumps(stats, indent=2))
 
@@ -396,7 +389,7 @@ class _SimService:
             return False
         # liveliness says a nav is up; matching says its subscriptions have reached us
         sensor_pubs = [publisher.robot[(rid, kind)] for rid in navigated for kind in ("ir", "pose")]
-        unmatched = _wait_matching(sensor_pubs, cfg.wait_for_nav_s, self.stop)
+        unmatched = wait_matching(sensor_pubs, cfg.wait_for_nav_s, self.stop)
         if unmatched:
             log.error("sim: no subscriber for %s", ", ".join(unmatched))
             return False
