@@ -1,8 +1,8 @@
 """Per-robot timeline of a circle swap with fleet awareness on: where each robot's time goes.
 
 Runs ``circle_scenario(N)`` (the swap bench's episode e = world seed e) in process with every
-planner built as the bench builds it (``peers.enabled``; ``--set key=value`` adds planner
-overrides), logs each call of the peer stage's velocity layer, and prints per robot:
+planner built as the bench builds it (``peers.enabled``; ``--set KEY=VALUE``, a JSON value, adds
+planner overrides), logs each call of the peer stage's velocity layer, and prints per robot:
 
 - ``T/Tl``: arrival time over the straight-line time (the bench's T/T_line);
 - ``wait s``: time before the robot is 0.3 m from its start;
@@ -24,6 +24,7 @@ import math
 from typing import Any
 
 import numpy as np
+from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
 
 import pfoa.orca as orca_mod
 import pfoa.peer_stage as ps
@@ -31,27 +32,6 @@ from pfoa import make_planner
 from sim.bench.swap import circle_scenario
 from sim.metrics import max_speed_mps
 from sim.runner import run_inproc
-
-
-def _parse(kv: list[str]) -> dict[str, Any]:
-    """``key=value`` overrides: True/False, an integer, a float, else the string itself."""
-    out: dict[str, Any] = {}
-    for s in kv:
-        k, sep, v = s.partition("=")
-        if not sep or not k:
-            raise ValueError(f"--set wants key=value, not {s!r}")
-        if v in ("True", "False"):
-            out[k] = v == "True"
-            continue
-        for kind in (int, float):
-            try:
-                out[k] = kind(v)
-                break
-            except ValueError:
-                pass
-        else:
-            out[k] = v
-    return out
 
 
 def _episodes(text: str) -> list[int]:
@@ -219,10 +199,17 @@ def main() -> None:
     ap.add_argument("--episodes", default="0,1,2")
     ap.add_argument("--crowd-m", type=float, default=0.8)
     ap.add_argument("--profile", action="store_true")
-    ap.add_argument("--set", action="append", default=[], help="planner override key=value")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="planner override (a JSON value; dotted keys)",
+    )
     a = ap.parse_args()
+    ov = parse_overrides(a.set)
     try:
-        ov, episodes = _parse(a.set), _episodes(a.episodes)
+        episodes = _episodes(a.episodes)
     except ValueError as exc:
         ap.error(str(exc))
     if a.n < 2:
