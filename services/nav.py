@@ -117,8 +117,9 @@ class NavInstance:
         self._step_times_s: collections.deque[float] = collections.deque(maxlen=1000)
         self._last_status: dict[str, Any] = {}
         self._session = session
-        # peers (services.peers) only for a planner that takes them; the peer table then hands
-        # this robot its own poses too (one pose subscription in the process, not two)
+        # peers (services.peers) only for a planner that takes them; the process's peer table,
+        # when it has one, hands every robot its own poses (one pose subscription in the
+        # process, not two, and a bad pose counted once: by this robot's nav, not the table)
         self._peers = peer_feed if planner_peer_params(planner) is not None else None
         self._table = peer_feed  # its own drops are published with this robot's (_dropped)
         self._resources = self._declare(session, clock_feed)
@@ -146,7 +147,7 @@ class NavInstance:
             ]
             if clock_feed is None:
                 subscriptions.append((keys.field_key(field_name, "clock"), "clock", self._on_clock))
-            if self._peers is None:
+            if self._table is None:
                 subscriptions.append(
                     (keys.robot_key(field_name, robot_id, "pose"), "pose", self._on_pose)
                 )
@@ -161,8 +162,9 @@ class NavInstance:
             if self._peers is not None:
                 self._peers.add_listener(self._on_peers, self.drops)
                 made.callback(self._peers.remove_listener, self._on_peers)
-                self._peers.add_own(robot_id, self._on_pose, self.drops)
-                made.callback(self._peers.remove_own, robot_id)
+            if self._table is not None:
+                self._table.add_own(robot_id, self._on_pose, self.drops)
+                made.callback(self._table.remove_own, robot_id)
             state_q = session.declare_queryable(
                 keys.robot_key(field_name, robot_id, "robot_state"), self._on_state_query
             )

@@ -438,3 +438,32 @@ def test_another_robots_malformed_pose_is_published_in_every_hosted_navs_drops(
         for nav in navs:
             nav.close()
         feed.close()
+
+
+def test_a_hosted_ir_only_robots_malformed_pose_is_counted_once_by_its_nav(
+    client_session: zenoh.Session,
+) -> None:
+    """A process hosting a robot whose planner takes peers (b1) and one whose planner does not
+    (b2, apf): b2 is hosted, so a malformed pose on its key counts in b2's nav only, once, and
+    not in the peer table too (b2's status showed it twice: as its own and as the table's)."""
+    feed = PeerFeed(client_session, "field0", radius_m=0.2, expected=["b1", "b2"])
+    navs = [
+        NavInstance(client_session, "field0", "b1", make_planner("pfoa"), "pfoa", peer_feed=feed),
+        NavInstance(client_session, "field0", "b2", make_planner("apf"), "apf", peer_feed=feed),
+    ]
+    try:
+        time.sleep(0.3)  # the subscriptions reach the router
+        bad = b"\xc1 not msgpack"
+        client_session.put(keys.robot_key("field0", "b2", "pose"), bad, encoding=_ENC)
+        assert wait_until(lambda: navs[1].drops.total >= 1, 5.0)
+        time.sleep(0.3)  # a second count (the table's) would have come by now
+        assert feed.drops.total == 0, feed.drops.snapshot()
+        assert navs[1].drops.snapshot() == {"pose: <payload>: malformed": 1}
+        assert navs[0]._dropped() == {} and navs[0].drops.total == 0
+        # b2 still plans on its own poses, from the table
+        _put(client_session, "b2", _pose(1, 0.02, 0.0))
+        assert wait_until(lambda: navs[1]._steps == 1, 5.0)
+    finally:
+        for nav in navs:
+            nav.close()
+        feed.close()
