@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
@@ -91,6 +92,13 @@ def _replay(args: argparse.Namespace) -> int:
     if args.speed < 0:
         print("error: --speed must be >= 0")
         return 2
+    for option, value in (
+        ("--wait-timeout", args.wait_timeout),
+        ("--start-delay", args.start_delay),
+    ):
+        if not (math.isfinite(value) and value >= 0):  # inf: a wait without end (or an overflow)
+            print(f"error: {option} must be a finite number >= 0")
+            return 2
     wait = tuple(k.strip() for k in args.wait_subscribers.split(",") if k.strip())
     for kind in wait:
         try:

@@ -255,3 +255,23 @@ def test_a_replayed_match_scored_by_a_fresh_referee_gives_the_original_score(
     assert again["teams"] == original["teams"]
     assert again["robots"] == original["robots"]
     assert again["events"] == original["events"]
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("--wait-timeout", "-1"), ("--wait-timeout", "inf"), ("--start-delay", "inf"),
+     ("--start-delay", "nan")],
+)  # fmt: skip
+def test_replay_rejects_a_wait_that_is_negative_or_not_finite(
+    tmp_path: Path, router_endpoint: str, capsys: pytest.CaptureFixture[str], option: str,
+    value: str,
+) -> None:  # fmt: skip
+    """A clear error, not a wait that never ends (inf), a traceback (an Event's wait of inf
+    overflows) or a replay that silently does not wait (-1)."""
+    from services.cli import main as cli_main
+
+    rec = tmp_path / "r.mcap"
+    _write_recording(rec, "rec", 3)
+    args = ["replay", str(rec), "--connect", router_endpoint, "--speed", "0", option, value]
+    assert cli_main([*args, "--wait-subscribers", ""]) == 2
+    assert f"error: {option} must be a finite number >= 0" in capsys.readouterr().out
