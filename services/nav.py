@@ -471,9 +471,14 @@ def build_instances(
         for rid in config.robots:
             out.append(_instance(session, config, info, rid, planners[rid], feed, clock))
     except BaseException:
-        # all or nothing: the instances already built, then the feeds, are closed
-        for closable in [*reversed(out), *reversed(made)]:
-            closable.close()
+        # all or nothing: the instances already built, then the feeds, are closed (newest
+        # first, each even when another's close fails); the build's error is what propagates
+        try:
+            with ExitStack() as undo:
+                for closable in [*made, *out]:
+                    undo.callback(closable.close)
+        except Exception:
+            log.exception("nav: closing what was built after a failed build")
         raise
     if feeds is not None:
         feeds += made

@@ -178,3 +178,41 @@ def test_build_instances_closes_those_built_and_the_feeds_when_one_fails(
     assert feeds == []  # nothing left for the caller to close
     for rid in ("b1", "b2"):
         assert _state_replies(client_session, rid) == []
+
+
+def test_build_instances_closes_the_rest_when_one_close_fails_and_keeps_the_error(
+    router_endpoint: str, client_session: zenoh.Session, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """b3 cannot be built and b2's close raises while undoing: b1 and the feeds are closed all
+    the same, and the error that propagates is b3's (not the close's)."""
+    real = nav_module.NavInstance
+    closed: list[str] = []
+
+    class Flaky(real):  # type: ignore[misc, valid-type]
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            if args[2] == "b3":
+                raise RuntimeError("b3 cannot be built")
+            super().__init__(*args, **kwargs)
+
+        def close(self) -> None:
+            super().close()
+            closed.append(self.robot_id)
+            if self.robot_id == "b2":
+                raise OSError("b2's close failed")
+
+    for cls in (PeerFeed, ClockFeed):
+        monkeypatch.setattr(
+            cls,
+            "close",
+            lambda self, close=cls.close: (closed.append(type(self).__name__), close(self)),
+        )
+    monkeypatch.setattr(nav_module, "NavInstance", Flaky)
+    config = NavConfig(
+        robots=("b1", "b2", "b3"),
+        zenoh=ZenohEndpoints(mode="peer", connect=(router_endpoint,)),
+        scenario_timeout_s=0.0,
+    )
+    with pytest.raises(RuntimeError, match="b3 cannot be built"):
+        build_instances(client_session, config, [])
+    assert closed == ["b2", "b1", "ClockFeed", "PeerFeed"]
+    assert _state_replies(client_session, "b1") == []
