@@ -151,6 +151,11 @@ class _ZenohSource:
         """How late past its wall-clock time tick ``frame`` is applied (None: no schedule)."""
         return None
 
+    @property
+    def _period_s(self) -> float:
+        """Wall-clock seconds from one tick to the next (what the watchdog looks ahead)."""
+        return self.control_dt_s
+
     def _apply(self, frame: Frame, active: Sequence[RobotSpec]) -> TickCommands:
         now = time.monotonic()
         late_s = self._tick_late_s(frame, now)
@@ -160,7 +165,7 @@ class _ZenohSource:
                 entry = self.inbox.latest.get(r.id)
                 age = None if entry is None else now - entry[2]
                 stale = age is None or (
-                    self.watchdog_s is not None and age + self.control_dt_s > self.watchdog_s
+                    self.watchdog_s is not None and age + self._period_s > self.watchdog_s
                 )
                 out.wheels[r.id] = ZERO_WHEELS if stale or entry is None else entry[1]
                 self._count(r.id, out.wheels[r.id], age, stale, late_s)
@@ -233,6 +238,10 @@ class RealtimeSource(_ZenohSource):
 
     def start(self) -> None:
         self.t_wall0 = time.monotonic()
+
+    @property
+    def _period_s(self) -> float:
+        return self.control_dt_s / self.realtime_factor  # a control period of wall-clock time
 
     def _due(self, frame: Frame) -> float:
         """Tick ``frame``'s wall-clock time (monotonic): the end of its control period."""

@@ -170,3 +170,18 @@ def test_realtime_waits_for_the_ticks_wall_clock_end() -> None:
     t0 = src.t_wall0
     src.commands(_frame(3), [B1])  # tick 3 ends at 0.2 sim s = 0.1 wall s at 2×
     assert time.monotonic() - t0 >= 0.1
+
+
+def test_realtime_watchdog_looks_one_wall_clock_period_ahead_at_any_factor() -> None:
+    """At half speed the next tick is 2 × DT of wall time away: a command 0.16 s old would be
+    0.26 s old by then (the watchdog is 0.25 s), so it is not applied (it was, looking one DT
+    of wall time ahead); at twice the speed a 0.21 s old one still is (0.235 s by then)."""
+    for factor, age, applied in ((0.5, 0.16, False), (2.0, 0.21, True)):
+        inbox, counters, src = _realtime(factor)
+        src.t_wall0 = time.monotonic() - 1000.0  # every tick is already due: no wait
+        _wheels(inbox, "b1", 0, 1.0)
+        tick, w, _ = inbox.latest["b1"]
+        inbox.latest["b1"] = (tick, w, time.monotonic() - age)
+        got = src.commands(_frame(0), [B1]).wheels["b1"]
+        assert (got != ZERO_WHEELS) is applied, (factor, got)
+        assert counters.robots["b1"].watchdog_stopped is not applied
