@@ -38,7 +38,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from pfoa.discs import fit_disc
 from pfoa.fields import ParamGroup, param
 from pfoa.sums import pairwise_sum
 
@@ -53,7 +52,6 @@ _ROWS = 4 * _RING  # steps the memory's arrays hold before their last _RING move
 # the moving-hit test counts in Python up to this many (hit, ray) pairs near a ray's line, in
 # numpy over the whole array beyond (the counts are the same; the cheaper way is taken)
 _FEW_PAIRS = 32
-_FIT_STEPS = 3  # Gauss–Newton steps of a track's centre fitted to a step's hits (rim_fit_gate_m)
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,10 +62,6 @@ class MoverParams(ParamGroup):
     - ``memory_s``, ``lateral_m``, ``beyond_m``, ``min_passes``, ``pass_fraction``, ``reach_m``:
       what a moving hit is (module docstring); only hits within ``reach_m`` of the rim count.
     - ``radius_m``: a moving obstacle is taken as a disc of this radius (a robot's).
-    - ``rim_fit_gate_m``: a step's centre of a track from two or more hits: 0, the mean of
-      their centres hit + r·û; above 0, that mean moved so that the rim passes through the
-      hits within ±this of it (:func:`pfoa.discs.fit_disc`, a few Gauss–Newton steps).  One
-      hit: hit + r·û either way.
     - ``gate_m``, ``fit_window_s``, ``min_span_s``, ``timeout_s``, ``max_speed_mps``,
       ``min_speed_mps``: the tracks.
     - ``responsibility``: the robot's share of the avoidance (1: the obstacle does not avoid).
@@ -83,7 +77,6 @@ class MoverParams(ParamGroup):
     pass_fraction: float = param(0.25, "fraction")
     reach_m: float = param(1.5, "positive")
     radius_m: float = param(0.20, "positive")
-    rim_fit_gate_m: float = param(0.0, "non_negative")
     gate_m: float = param(0.35, "positive")
     fit_window_s: float = param(0.6, "positive")
     min_span_s: float = param(0.2, "positive")
@@ -356,7 +349,7 @@ class MoverTracker:
         mem = self._memory(t_s)
         if mem is not None:
             moving = _moving_flags(np.array(h, dtype=np.complex128), *mem, p)
-        self._associate(t_s, list(zip(cx, cy, moving, strict=True)), best, h)
+        self._associate(t_s, list(zip(cx, cy, moving, strict=True)), best)
 
     def _memory(self, t_s: float) -> tuple[ComplexArray, ComplexArray, FloatArray] | None:
         """The remembered rays of the last ``_RING`` steps later than ``t_s`` − ``memory_s``
@@ -381,59 +374,34 @@ class MoverTracker:
         return o.ravel(), uc.ravel(), self._reach.reshape(_ROWS, n)[rows].ravel()
 
     def _associate(
-        self,
-        t_s: float,
-        centres: list[tuple[float, float, bool]],
-        best: list[int],
-        hits: list[complex],
+        self, t_s: float, centres: list[tuple[float, float, bool]], best: list[int]
     ) -> None:
         """The step's centres (x, y, moving) to the live tracks (``best``: each one's
-        :func:`_nearest`, −1 for none) or, moving, to new tracks merged within ``gate_m``;
-        each group's centre by :meth:`_centre` (``hits``: the centres' hits, in order)."""
+        :func:`_nearest`, −1 for none) or, moving, to new tracks merged within ``gate_m``."""
         p = self.params
-        groups: dict[int, list[int]] = {}
-        new: list[list[int]] = []
-        for i, ((cx, cy, moving), k) in enumerate(zip(centres, best, strict=True)):
+        groups: dict[int, list[tuple[float, float]]] = {}
+        new: list[list[tuple[float, float]]] = []
+        for (cx, cy, moving), k in zip(centres, best, strict=True):
             if k >= 0:
-                groups.setdefault(k, []).append(i)
+                groups.setdefault(k, []).append((cx, cy))
                 if moving:
                     self._tracks[k].moved_s = t_s
             elif moving:
                 for g in new:
-                    if math.hypot(cx - centres[g[0]][0], cy - centres[g[0]][1]) <= p.gate_m:
-                        g.append(i)
+                    if math.hypot(cx - g[0][0], cy - g[0][1]) <= p.gate_m:
+                        g.append((cx, cy))
                         break
                 else:
-                    new.append([i])
-        for k, group in groups.items():
-            self._tracks[k].add(t_s, *self._centre(group, centres, hits), p)
-        for group in new:
+                    new.append([(cx, cy)])
+        for k, pts in groups.items():
+            n = len(pts)
+            self._tracks[k].add(t_s, sum(a for a, _ in pts) / n, sum(b for _, b in pts) / n, p)
+        for pts in new:
             tr = _Track()
-            tr.add(t_s, *self._centre(group, centres, hits), p)
+            n = len(pts)
+            tr.add(t_s, sum(a for a, _ in pts) / n, sum(b for _, b in pts) / n, p)
             tr.moved_s = t_s
             self._tracks.append(tr)
-
-    def _centre(
-        self, group: list[int], centres: list[tuple[float, float, bool]], hits: list[complex]
-    ) -> tuple[float, float]:
-        """One track's centre of the step from its hits ``group`` (indices into ``centres``
-        and ``hits``): the mean of their centres hit + r·û; with ``rim_fit_gate_m`` > 0 and
-        two hits or more, that mean moved so that the rim of radius r passes through the hits
-        within ±``rim_fit_gate_m`` (:func:`pfoa.discs.fit_disc`, ``_FIT_STEPS`` Gauss–Newton
-        steps: the fixed-radius circle through the hits on the far side, the ray's direction
-        only a start).  One hit on a disc: its centre lies anywhere on the circle of r around
-        it, the ray's axis (hit + r·û) is the one the reading itself allows."""
-        n = len(group)
-        x = sum(centres[i][0] for i in group) / n
-        y = sum(centres[i][1] for i in group) / n
-        gate = self.params.rim_fit_gate_m
-        if gate <= 0.0 or n < 2:
-            return x, y
-        pts = [(hits[i].real, hits[i].imag, False) for i in group]
-        disc = (x, y, 0.0, 0.0, self.params.radius_m)
-        for _ in range(_FIT_STEPS):
-            disc = fit_disc(disc, pts, gate)
-        return disc[0], disc[1]
 
     def discs(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
         """The moving obstacles now, (x, y, vx, vy, radius): tracks faster than
