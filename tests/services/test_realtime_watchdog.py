@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -104,8 +105,14 @@ def test_killed_nav_stops_its_robot_and_a_restart_brings_it_home(
     assert late_s is not None and late_s >= 0.0, st
     assert st["watchdog_stopped_after_s"] <= WATCHDOG_S + late_s + 1e-6, st
     assert st["max_applied_command_age_s"] <= WATCHDOG_S, st
-    # the robot physically comes to rest (wheel acceleration limit) and stays there
-    time.sleep(1.0)
+
+    # the robot physically comes to rest (wheel acceleration limit) and stays there: waited for
+    # on its true speed (a loaded machine's sim may run late), then held for 0.5 s
+    def at_rest() -> bool:
+        st = _state(s, "b1")
+        return st is not None and math.hypot(st["truth"]["vx_mps"], st["truth"]["vy_mps"]) < 1e-3
+
+    assert wait_until(at_rest, 10.0), _state(s, "b1")
     st1 = _state(s, "b1")
     time.sleep(0.5)
     st2 = _state(s, "b1")
