@@ -45,34 +45,30 @@ def translation_first_limits(
     """Translation-first saturation: (scale of the translation, ω') for φ̇ᵢ = aᵢ + cᵢ·ω.
 
     ``trans_radps`` are the translation's wheel speeds aᵢ, ``turn_radps_per_radps`` the wheels'
-    rate per unit ω, cᵢ = L/r.  When max|aᵢ + cᵢ·ω| ≤ φ̇_max nothing changes: (1, ω).  Else,
-    if the translation alone fits (max|aᵢ| ≤ φ̇_max), ω is cut to the largest |ω'| ≤ |ω| of the
-    same sign that fits — per wheel, with u = |ω'| and dᵢ = sign(ω)·cᵢ:
+    rate per unit ω, cᵢ = L/r.  ω' is the largest |ω'| ≤ |ω| of ω's sign with the translation
+    whole that the wheels allow — per wheel, with u = |ω'| ≥ 0, dᵢ = sign(ω)·cᵢ, sᵢ = sign(dᵢ):
 
-        |aᵢ + dᵢ·u| ≤ φ̇_max  ⇔  u ≤ (φ̇_max − sign(dᵢ)·aᵢ) / |dᵢ|   (for u ≥ 0, |aᵢ| ≤ φ̇_max)
+        |aᵢ + dᵢ·u| ≤ φ̇_max  ⇔  (−φ̇_max − sᵢ·aᵢ)/|dᵢ| ≤ u ≤ (φ̇_max − sᵢ·aᵢ)/|dᵢ|
 
-    so u = min(|ω|, minᵢ (φ̇_max − sign(dᵢ)·aᵢ)/|dᵢ|): (1, sign(ω)·u).  Otherwise ω' = 0 and
-    the translation is scaled by φ̇_max / max|aᵢ|: (that, 0).
+    so u = min(|ω|, minᵢ upperᵢ) if that is ≥ max(0, maxᵢ lowerᵢ): (1, sign(ω)·u) — unchanged
+    when the command fits.  If no such u exists (only when the translation alone exceeds the
+    wheels), ω' = 0 and the translation is scaled by φ̇_max / maxᵢ|aᵢ|: (that, 0).
     """
-    a0, a1, a2 = trans_radps
-    c0, c1, c2 = turn_radps_per_radps
-    if (
-        max(abs(a0 + c0 * omega_radps), abs(a1 + c1 * omega_radps), abs(a2 + c2 * omega_radps))
-        <= limit_radps
-    ):
-        return 1.0, omega_radps
-    peak = max(abs(a0), abs(a1), abs(a2))
-    if peak > limit_radps:
-        return limit_radps / peak, 0.0
     sign = 1.0 if omega_radps > 0.0 else -1.0
-    u = abs(omega_radps)
-    for a, c in ((a0, c0), (a1, c1), (a2, c2)):
+    lo, hi = 0.0, abs(omega_radps)
+    for a, c in zip(trans_radps, turn_radps_per_radps, strict=True):
         d = sign * c
-        if d > 0.0:
-            u = min(u, (limit_radps - a) / d)
-        elif d < 0.0:
-            u = min(u, (limit_radps + a) / -d)
-    return 1.0, sign * max(u, 0.0)
+        if d == 0.0:
+            if abs(a) > limit_radps:
+                lo = math.inf
+            continue
+        sa = a if d > 0.0 else -a
+        lo = max(lo, (-limit_radps - sa) / abs(d))
+        hi = min(hi, (limit_radps - sa) / abs(d))
+    if lo <= hi:
+        return 1.0, sign * hi
+    peak = max(abs(a) for a in trans_radps)
+    return limit_radps / peak, 0.0
 
 
 class KiwiDrive:
