@@ -17,7 +17,7 @@ import numpy.typing as npt
 
 from pfoa.command import Command, Diagnostics
 from pfoa.equations import eq8_magnitude
-from pfoa.kinematics import KiwiDrive, field_to_body, translation_first_limits
+from pfoa.kinematics import KiwiDrive, field_to_body
 
 __all__ = [
     "CommandBuilder",
@@ -93,21 +93,18 @@ class CommandBuilder:
     """Field velocity + ω → saturated kiwi wheel speeds, in plain Python floats (fast path).
 
     The 3 × 3 inverse-kinematics matrix is read once from :meth:`KiwiDrive.inverse` (so the
-    two cannot disagree); saturation is KiwiDrive's common scale, or with ``translation_first``
-    :func:`~pfoa.kinematics.translation_first_limits` (ω gives way before the translation does),
-    and vx, vy, ω are reported after it, i.e. what the wheels will actually do.
+    two cannot disagree); saturation is KiwiDrive's common scale, and vx, vy, ω are reported
+    after that scale, i.e. what the wheels will actually do.
     """
 
-    __slots__ = ("_rows", "_turn", "limit", "translation_first")
+    __slots__ = ("_rows", "limit")
 
-    def __init__(self, drive: KiwiDrive, *, translation_first: bool = False) -> None:
+    def __init__(self, drive: KiwiDrive) -> None:
         cols = [
             drive.inverse(*e).tolist() for e in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
         ]
         self._rows = tuple((cols[0][i], cols[1][i], cols[2][i]) for i in range(3))
-        self._turn = (cols[2][0], cols[2][1], cols[2][2])
         self.limit = drive.robot.max_wheel_speed_radps
-        self.translation_first = translation_first
 
     def build(
         self, vx: float, vy: float, omega: float, yaw_rad: float, diagnostics: Diagnostics
@@ -118,13 +115,7 @@ class CommandBuilder:
         w1 = a1 * bx + b1 * by + c1 * omega
         w2 = a2 * bx + b2 * by + c2 * omega
         peak = max(abs(w0), abs(w1), abs(w2))
-        if peak > self.limit and self.translation_first:
-            c0, c1, c2 = self._turn
-            t0, t1, t2 = w0 - c0 * omega, w1 - c1 * omega, w2 - c2 * omega
-            s, omega = translation_first_limits((t0, t1, t2), self._turn, omega, self.limit)
-            w0, w1, w2 = t0 * s + c0 * omega, t1 * s + c1 * omega, t2 * s + c2 * omega
-            vx, vy = vx * s, vy * s
-        elif peak > self.limit:
+        if peak > self.limit:
             s = self.limit / peak
             w0, w1, w2 = w0 * s, w1 * s, w2 * s
             vx, vy, omega = vx * s, vy * s, omega * s

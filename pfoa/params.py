@@ -175,11 +175,6 @@ class MotionParams(ParamGroup):
 
     k_omega: float = param(0.8, "positive")  # eq. 5: k_ω = 0.8
     max_omega_radps: float = param(1.5, "positive")  # rate saturation of eq. 5's ω
-    # addition: when the wheels cannot do both, eq. 5's ω gives way before the translation does
-    # (the largest |ω'| ≤ |ω| that fits, pfoa.kinematics.translation_first_limits; the
-    # translation is scaled only if it alone exceeds the wheels); False: the drive's common
-    # scale of translation and ω (the paper's method).  docs/paper-notes.md
-    translation_first: bool = param(False, "switch")
     # addition: the heading target of eq. 3 sweeps ± this about the goal bearing (a triangle
     # wave, rate fed forward), so the 40° gaps between the IR rays are looked into
     # (paper-notes H5).  0: no sweep.
@@ -321,7 +316,6 @@ class PFOAParams:
             "motion.velocity_smoothing_s": 0.0,
             "motion.stopping_cap": True,
             "motion.goal_braking": True,
-            "motion.translation_first": True,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)

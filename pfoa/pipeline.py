@@ -118,7 +118,7 @@ def build_stages(p: PFOAParams) -> Stages:
         steer=_steering(p, modes),
         translation=_translation_law(p),
         lag=velocity_lag(m.velocity_smoothing_s),
-        command=CommandBuilder(KiwiDrive(p.robot), translation_first=m.translation_first),
+        command=CommandBuilder(KiwiDrive(p.robot)),
         n_ir=p.robot.n_ir,
         goal_fade_m=f.goal_fade_m,
         d0_m=f.d0_m,

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from pfoa.command import Diagnostics
 from pfoa.forces import CommandBuilder
-from pfoa.kinematics import KiwiDrive, body_to_field, field_to_body, translation_first_limits
+from pfoa.kinematics import KiwiDrive, body_to_field, field_to_body
 from pfoa.robot import RobotParams
 
 DRIVE = KiwiDrive(RobotParams())
@@ -97,92 +97,6 @@ def test_command_builder_matches_kiwi_drive(vx: float, vy: float, w: float, yaw:
     """The planner's fast path gives KiwiDrive's saturated wheels and the realised velocity."""
     cmd = CommandBuilder(DRIVE).build(vx, vy, w, yaw, Diagnostics())
     ref = DRIVE.wheels_for_field_velocity(vx, vy, w, yaw)
-    assert cmd.wheel_speeds == pytest.approx(tuple(ref), abs=1e-9)
-    bvx, bvy, bw = DRIVE.forward(cmd.wheel_speeds)
-    fvx, fvy = body_to_field(bvx, bvy, yaw)
-    assert (cmd.vx, cmd.vy, cmd.omega) == pytest.approx((fvx, fvy, bw), abs=1e-9)
-
-
-# --- translation-first saturation ---------------------------------------------------------------
-LIMIT = DRIVE.robot.max_wheel_speed_radps  # 12 rad/s
-C_TURN = 0.17 / 0.05  # L/r: the wheels' rate per rad/s of ω
-
-
-def test_translation_first_cuts_omega_to_the_free_wheel_speed() -> None:
-    # body-forward at 0.6 m/s: wheels (−12·sin 60°, 0, 12·sin 60°); the third has 12 − 10.39
-    # rad/s left, so ω' = (12 − 12·sin 60°)/(L/r) = 0.4729 rad/s of the asked 1.5, either sign
-    w = (12.0 - 12.0 * math.sin(math.radians(60.0))) / C_TURN
-    assert w == pytest.approx(0.47286, abs=1e-5)
-    for sign in (1.0, -1.0):
-        phi = DRIVE.saturate_translation_first(0.6, 0.0, sign * 1.5)
-        assert DRIVE.forward(phi) == pytest.approx((0.6, 0.0, sign * w), abs=1e-12)
-        assert float(np.max(np.abs(phi))) == pytest.approx(LIMIT)
-    # the common scale instead: 12 / (10.39 + 5.1) of everything, 0.46 m/s
-    common = DRIVE.forward(DRIVE.saturate(DRIVE.inverse(0.6, 0.0, 1.5)))
-    assert common[0] == pytest.approx(0.6 * 12.0 / (12.0 * math.sin(math.radians(60.0)) + 5.1))
-    assert common[0] == pytest.approx(0.465, abs=1e-3)
-
-
-def test_translation_first_by_hand_on_a_wheel_at_its_limit() -> None:
-    # body-sideways at 0.6 m/s: wheels (6, −12, 6).  ω = +1.5 fits (11.1, −6.9, 11.1): unchanged;
-    # ω = −1.5 would push the middle wheel past −12, and it has nothing left: ω' = 0
-    assert translation_first_limits((6.0, -12.0, 6.0), (C_TURN,) * 3, 1.5, LIMIT) == (1.0, 1.5)
-    assert translation_first_limits((6.0, -12.0, 6.0), (C_TURN,) * 3, -1.5, LIMIT) == (1.0, 0.0)
-    assert DRIVE.forward(DRIVE.saturate_translation_first(0.0, 0.6, -1.5)) == pytest.approx(
-        (0.0, 0.6, 0.0), abs=1e-12
-    )
-
-
-def test_translation_first_when_the_translation_alone_is_too_fast() -> None:
-    # body-sideways at 0.7 m/s: wheels (7, −14, 7), peak 14 > 12.  ω = +1 brings them within
-    # (10.4, −10.6, 10.4): unchanged; ω = +5 is cut to (12 − 7)/(L/r) = 1.47 (the middle wheel
-    # needs u ≥ (14 − 12)/(L/r) = 0.59); ω = −1 only makes the middle wheel faster: no ω' fits,
-    # ω' = 0 and the translation · 12/14
-    sideways = (7.0, -14.0, 7.0)
-    assert translation_first_limits(sideways, (C_TURN,) * 3, 1.0, LIMIT) == (1.0, 1.0)
-    assert translation_first_limits(sideways, (C_TURN,) * 3, 5.0, LIMIT) == pytest.approx(
-        (1.0, 5.0 / C_TURN)
-    )
-    assert translation_first_limits(sideways, (C_TURN,) * 3, -1.0, LIMIT) == pytest.approx(
-        (12.0 / 14.0, 0.0)
-    )
-    assert DRIVE.forward(DRIVE.saturate_translation_first(0.0, 0.7, -1.0)) == pytest.approx(
-        (0.0, 0.6, 0.0), abs=1e-12
-    )
-
-
-@given(speeds, speeds, omegas)
-def test_translation_first_never_exceeds_the_wheels(vx: float, vy: float, w: float) -> None:
-    phi = DRIVE.saturate_translation_first(vx, vy, w)
-    assert float(np.max(np.abs(phi))) <= LIMIT * (1.0 + 1e-12)
-
-
-@given(speeds, speeds, omegas)
-def test_translation_first_keeps_a_translation_that_fits(vx: float, vy: float, w: float) -> None:
-    bvx, bvy, bw = DRIVE.forward(DRIVE.saturate_translation_first(vx, vy, w))
-    # ω keeps its sign and only shrinks
-    assert bw * w >= -1e-12 and abs(bw) <= abs(w) + 1e-9
-    if float(np.max(np.abs(DRIVE.inverse(vx, vy, 0.0)))) <= LIMIT:
-        assert (bvx, bvy) == pytest.approx((vx, vy), abs=1e-9)
-        if abs(bw) < abs(w) - 1e-9:  # cut: and only as far as needed (a wheel at its limit)
-            assert float(np.max(np.abs(DRIVE.inverse(bvx, bvy, bw)))) == pytest.approx(LIMIT)
-    elif (bvx, bvy) != pytest.approx((vx, vy), abs=1e-9):
-        # the translation alone is too fast and no turn helps: no turn, the direction kept
-        assert bw == pytest.approx(0.0, abs=1e-12)
-        scale = math.hypot(bvx, bvy) / math.hypot(vx, vy)
-        assert (bvx, bvy) == pytest.approx((vx * scale, vy * scale), abs=1e-9)
-        assert float(np.max(np.abs(DRIVE.inverse(bvx, bvy, 0.0)))) == pytest.approx(LIMIT)
-    if float(np.max(np.abs(DRIVE.inverse(vx, vy, w)))) <= LIMIT:  # feasible: untouched
-        assert (bvx, bvy, bw) == pytest.approx((vx, vy, w), abs=1e-9)
-
-
-@settings(max_examples=60)
-@given(speeds, speeds, omegas, angles)
-def test_command_builder_translation_first_matches_kiwi_drive(
-    vx: float, vy: float, w: float, yaw: float
-) -> None:
-    cmd = CommandBuilder(DRIVE, translation_first=True).build(vx, vy, w, yaw, Diagnostics())
-    ref = DRIVE.saturate_translation_first(*field_to_body(vx, vy, yaw), w)
     assert cmd.wheel_speeds == pytest.approx(tuple(ref), abs=1e-9)
     bvx, bvy, bw = DRIVE.forward(cmd.wheel_speeds)
     fvx, fvy = body_to_field(bvx, bvy, yaw)

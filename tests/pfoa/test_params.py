@@ -219,13 +219,6 @@ def test_paper_mode_with_dotted_overrides() -> None:
     assert PFOAParams.paper_mode(robot=RobotParams(radius_m=0.25)).robot.radius_m == 0.25
 
 
-def test_translation_first_is_the_navigators_only() -> None:
-    assert PFOAParams.navigator().motion.translation_first
-    assert PFOAParams.navigator(paper_grid=True).motion.translation_first
-    assert not PFOAParams().motion.translation_first
-    assert not PFOAParams.paper_mode().motion.translation_first
-
-
 def test_make_planner_takes_dotted_keys() -> None:
     pl = make_planner("pfoa", paper_mode=True, **{"forces.k_rep": 0.1})
     params = pl.params  # type: ignore[attr-defined]
