@@ -46,6 +46,9 @@ from sim.runner import run_inproc
 from sim.scenarios import load_scenario
 
 KEYS = ("start", "goal", "speed", "route", "forces", "lag", "peer", "mover", "both", "sat", "ramp")
+# the forces' share by what the nearest ray (within d₀) ends on
+HITS = ("f:wall", "f:mover", "f:peer", "f:other", "f:none")
+D0_M = 1.5  # ForceParams.d0_m (eq. 8's influence distance)
 
 
 class _Log:
@@ -70,9 +73,20 @@ def _install(log: _Log) -> tuple[Any, ...]:
         s = self._s
         row.update(t=ctx.t_s, x=ctx.x_m, y=ctx.y_m, target=ctx.target, cmd=(cmd.vx, cmd.vy))
         row["held"] = self._held
+        rng = np.asarray(ctx.ranges_m, dtype=float)
+        k = int(np.argmin(rng)) if rng.size else 0
+        row["ray"] = (float(rng[k]), ctx.ray_x[k], ctx.ray_y[k]) if rng.size else (math.inf, 0, 0)
+        if s.peers is not None:
+            gaps = [
+                math.hypot(qx - ctx.x_m, qy - ctx.y_m) - qr - s.peers.radius_m
+                for qx, qy, _, _, qr in s.peers.discs
+            ]
+            row["peer_gap"] = min(gaps, default=math.inf)
+            row["radius"] = s.peers.radius_m
         if s.route is not None:
             row["plans"] = s.route.plan_count
             row["reason"] = s.route.last_reason
+            row["route_left"] = s.route._length_m - s.route.progress_m
         rid = log.robot_of.get(id(self))
         if rid is not None:
             log.rows.setdefault(rid, []).append(row)
@@ -156,12 +170,22 @@ def trace(
         if r.id not in log.rows or r.time_s is None or r.t_star_s is None:
             continue
         i = tr.robot_ids.index(r.id)
-        out.append(_split(r, specs[r.id], log.rows[r.id], tr, i, goal_zone_m, seed))
+        nav = [rid in specs for rid in tr.robot_ids]
+        box = (sc.field.x_min_m, sc.field.y_min_m, sc.field.x_max_m, sc.field.y_max_m)
+        out.append(_split(r, specs[r.id], log.rows[r.id], tr, i, goal_zone_m, seed, nav, box))
     return out
 
 
 def _split(
-    r: Any, spec: Any, rows: list[dict[str, Any]], tr: Any, i: int, zone_m: float, seed: int
+    r: Any,
+    spec: Any,
+    rows: list[dict[str, Any]],
+    tr: Any,
+    i: int,
+    zone_m: float,
+    seed: int,
+    navigated: Sequence[bool],
+    tr_field: tuple[float, float, float, float],
 ) -> dict[str, Any]:
     """A robot's lost seconds by mechanism (the module's docstring)."""
     vc = 0.6  # MotionParams.max_speed_mps (the navigator's cruise speed)
@@ -169,7 +193,9 @@ def _split(
     sx, sy = spec.start[:2]
     t_end = r.time_s
     ts = tr.t_s
-    lost = dict.fromkeys(KEYS, 0.0)
+    lost = dict.fromkeys(KEYS + HITS, 0.0)
+    field = tr_field
+    per_s: dict[int, dict[str, float]] = {}  # second → lost s by mechanism (the timeline)
     left = False
     reasons: Counter[str] = Counter()
     last_plans = 0
@@ -186,8 +212,12 @@ def _split(
         ex, ey = gx - x, gy - y
         d = math.hypot(ex, ey)
         ux, uy = (ex / d, ey / d) if d > 1e-9 else (0.0, 0.0)
+        sec = per_s.setdefault(int(t), {"d": d, "v": 0.0, "n": 0, "peers": 0, "movers": 0})
+        sec.setdefault("rl", row.get("route_left", math.nan))
+        sec["pgap"] = min(sec.get("pgap", math.inf), row.get("peer_gap", math.inf))
         if row.get("plans", 0) > last_plans:
             reasons[row.get("reason", "?")] += row["plans"] - last_plans
+            sec["re"] = sec.get("re", "") + row.get("reason", "?")[:2] + " "
             last_plans = row["plans"]
         if not row.get("ok", True):
             infeas += 1
@@ -195,38 +225,16 @@ def _split(
         if not left and math.hypot(x - sx, y - sy) > 0.3:
             left = True
         along = tvx * ux + tvy * uy
-        if not left:
-            lost["start"] += dt * (1.0 - along / vc)
-            continue
-        if d < zone_m:
-            lost["goal"] += dt * (1.0 - along / vc)
-            continue
-        w = row.get("wish", row["cmd"])
-        lag = row.get("lagged", w)
-        lay = row.get("layer", lag)
-        pre = row.get("presat", lay)
-        cmd = row["cmd"]
-
-        def dot(v: tuple[float, float]) -> float:
-            return v[0] * ux + v[1] * uy
-
-        wn = math.hypot(*w)
-        tx, ty = row["target"][0] - x, row["target"][1] - y
-        tn = math.hypot(tx, ty)
-        cos_a = (tx * ux + ty * uy) / tn if tn > 1e-9 else 1.0
-        route = wn * (1.0 - cos_a)
-        lost["speed"] += dt * (vc - wn) / vc
-        lost["route"] += dt * route / vc
-        lost["forces"] += dt * (wn - dot(w) - route) / vc
-        lost["lag"] += dt * (dot(w) - dot(lag)) / vc
-        who = (
-            "both"
-            if row.get("n_peer", 0) and row.get("n_mover", 0)
-            else ("mover" if row.get("n_mover", 0) else "peer")
-        )
-        lost[who] += dt * (dot(lag) - dot(lay)) / vc
-        lost["sat"] += dt * (dot(pre) - dot(cmd)) / vc
-        lost["ramp"] += dt * (dot(cmd) - along) / vc
+        sec["v"] += math.hypot(tvx, tvy)
+        sec["n"] += 1
+        sec["peers"] = max(sec["peers"], row.get("n_peer", 0))
+        sec["movers"] = max(sec["movers"], row.get("n_mover", 0))
+        before = dict(lost)
+        _step_loss(lost, row, (x, y), (ux, uy), along, dt, vc, not left, d < zone_m)
+        hit = _hit_class(row, (x, y), tr.state[k], i, navigated, field)
+        lost[hit] += lost["forces"] - before["forces"]
+        for key in KEYS + HITS:
+            sec[key] = sec.get(key, 0.0) + lost[key] - before[key]
     line = math.hypot(gx - sx, gy - sy)
     return {
         "seed": seed,
@@ -240,7 +248,102 @@ def _split(
         "replans": dict(reasons),
         "infeas": infeas,
         "yields": yields,
+        "per_s": per_s,
     }
+
+
+def _hit_class(
+    row: dict[str, Any],
+    xy: tuple[float, float],
+    state: Any,
+    i: int,
+    navigated: Sequence[bool],
+    field: tuple[float, float, float, float],
+) -> str:
+    """What the step's nearest ray ends on: a wall, a mover, a peer (true bodies), other
+    (none of those: a reading's noise), or no ray within d₀."""
+    r, ux, uy = row["ray"]
+    if not r < D0_M:
+        return "f:none"
+    rad = row.get("radius", 0.09)
+    hx, hy = xy[0] + (rad + r) * ux, xy[1] + (rad + r) * uy
+    x0, y0, x1, y1 = field
+    if min(hx - x0, x1 - hx, hy - y0, y1 - hy) < 0.1:
+        return "f:wall"
+    best, who = math.inf, -1
+    for j in range(state.shape[0]):
+        if j != i:
+            dj = math.hypot(state[j, 0] - hx, state[j, 1] - hy) - rad
+            if dj < best:
+                best, who = dj, j
+    if best < 0.1:
+        return "f:peer" if navigated[who] else "f:mover"
+    return "f:other"
+
+
+def _step_loss(
+    lost: dict[str, float],
+    row: dict[str, Any],
+    xy: tuple[float, float],
+    u: tuple[float, float],
+    along: float,
+    dt: float,
+    vc: float,
+    starting: bool,
+    at_goal: bool,
+) -> None:
+    """One step's lost seconds into ``lost`` (the module's docstring)."""
+    ux, uy = u
+    x, y = xy
+    if starting or at_goal:
+        lost["start" if starting else "goal"] += dt * (1.0 - along / vc)
+        return
+    w = row.get("wish", row["cmd"])
+    lag = row.get("lagged", w)
+    lay = row.get("layer", lag)
+    pre = row.get("presat", lay)
+    cmd = row["cmd"]
+
+    def dot(v: tuple[float, float]) -> float:
+        return v[0] * ux + v[1] * uy
+
+    wn = math.hypot(*w)
+    tx, ty = row["target"][0] - x, row["target"][1] - y
+    tn = math.hypot(tx, ty)
+    cos_a = (tx * ux + ty * uy) / tn if tn > 1e-9 else 1.0
+    route = wn * (1.0 - cos_a)
+    lost["speed"] += dt * (vc - wn) / vc
+    lost["route"] += dt * route / vc
+    lost["forces"] += dt * (wn - dot(w) - route) / vc
+    lost["lag"] += dt * (dot(w) - dot(lag)) / vc
+    who = (
+        "both"
+        if row.get("n_peer", 0) and row.get("n_mover", 0)
+        else ("mover" if row.get("n_mover", 0) else "peer")
+    )
+    lost[who] += dt * (dot(lag) - dot(lay)) / vc
+    lost["sat"] += dt * (dot(pre) - dot(cmd)) / vc
+    lost["ramp"] += dt * (dot(cmd) - along) / vc
+
+
+def _timeline(r: dict[str, Any]) -> None:
+    """A robot's lost seconds per second of its run."""
+    print(f"\n#### seed {r['seed']} {r['id']}: T/T* {r['T/T*']:.2f}\n")
+    head = ["t s", "goal m", "route left m", "speed m/s", "peers", "movers", "peer gap m"]
+    print("| " + " | ".join(head + list(KEYS + HITS)) + " | replans |")
+    print("|---" * (len(head) + len(KEYS) + len(HITS) + 1) + "|")
+    for t, sec in sorted(r["per_s"].items()):
+        cells = [
+            str(t),
+            f"{sec['d']:.2f}",
+            f"{sec['rl']:.2f}",
+            f"{sec['v'] / max(sec['n'], 1):.2f}",
+        ]
+        cells += [str(sec["peers"]), str(sec["movers"]), f"{sec['pgap']:.2f}"]
+        cells += [f"{sec.get(k, 0.0):.2f}" for k in KEYS + HITS]
+        cells += [sec.get("re", "")]
+        print("| " + " | ".join(cells) + " |")
+    print()
 
 
 def _seeds(text: str) -> list[int]:
@@ -257,28 +360,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--above", type=float, default=0.0, help="rows only above this T/T*")
     ap.add_argument("--goal-zone-m", type=float, default=0.6)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--timeline", default="", help="SEED:ROBOT[,...]: lost seconds per second")
     a = ap.parse_args(argv)
     ov = parse_overrides(a.set)
-    head = ["seed", "robot", "T/T*", "L/L*", "v̄ m/s", "line s", *KEYS, "replans", "infeas", "yld"]
+    head = ["seed", "robot", "T/T*", "L/L*", "v̄ m/s", "line s", *KEYS, *HITS]
+    head += ["replans", "infeas", "yld"]
     print("| " + " | ".join(head) + " |")
     print("|---" * len(head) + "|")
     allrows = []
     for seed in _seeds(a.seeds):
         rows = trace(a.scenario, seed, ov, a.goal_zone_m)
         allrows += rows
+        for r in rows:
+            if f"{seed}:{r['id']}" in a.timeline.split(","):
+                _timeline(r)
         for r in sorted(rows, key=lambda r: -r["T/T*"]):
             if r["T/T*"] <= a.above:
                 continue
             cells = [str(r["seed"]), r["id"], f"{r['T/T*']:.2f}", f"{r['L/L*']:.2f}"]
             cells += [f"{r['v mean']:.2f}", f"{r['line s']:.1f}"]
-            cells += [f"{r[k]:.1f}" for k in KEYS]
+            cells += [f"{r[k]:.1f}" for k in KEYS + HITS]
             cells += [" ".join(f"{k}:{v}" for k, v in sorted(r["replans"].items()))]
             cells += [str(r["infeas"]), str(r["yields"])]
             print("| " + " | ".join(cells) + " |", flush=True)
     n = len(allrows)
     print(
         f"\nall {n} runs: mean T/T* {np.mean([r['T/T*'] for r in allrows]):.3f}; mean lost s: "
-        + ", ".join(f"{k} {np.mean([r[k] for r in allrows]):.2f}" for k in KEYS)
+        + ", ".join(f"{k} {np.mean([r[k] for r in allrows]):.2f}" for k in KEYS + HITS)
     )
     return 0
 
