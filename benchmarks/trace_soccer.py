@@ -48,6 +48,8 @@ from sim.scenarios import load_scenario
 KEYS = ("start", "goal", "speed", "route", "forces", "lag", "peer", "mover", "both", "sat", "ramp")
 # the forces' share by what the nearest ray (within d₀) ends on
 HITS = ("f:wall", "f:mover", "f:peer", "f:other", "f:none")
+# (--counterfactual) what the layer's output would gain, step by step, given the wish unlagged
+CF = ("cf:unlagged",)
 D0_M = 1.5  # ForceParams.d0_m (eq. 8's influence distance)
 
 
@@ -58,6 +60,7 @@ class _Log:
         self.rows: dict[str, list[dict[str, Any]]] = {}
         self.robot_of: dict[int, str] = {}  # id(planner) → robot id
         self.cur: dict[str, Any] | None = None  # the step being logged
+        self.counterfactual = False  # also ask the layer with the wish unlagged (``raw``)
 
 
 def _install(log: _Log) -> tuple[Any, ...]:
@@ -117,6 +120,12 @@ def _install(log: _Log) -> tuple[Any, ...]:
             )
             known = a[11] or [0] * len(sides)
             yields = sum(1 for was, s in zip(known, sides, strict=True) if was == -1 and s == 1)
+            w = log.cur.get("wish")
+            if w is not None and log.counterfactual:  # the same layer given the wish unlagged
+                b = list(a)
+                b[5], b[6] = w
+                raw = orca0(*b, **k)
+                log.cur["raw"] = (raw[0], raw[1])
             log.cur.update(
                 lagged=(a[5], a[6]),
                 layer=(vx, vy),
@@ -144,10 +153,15 @@ def _restore(orig: tuple[Any, ...]) -> None:
 
 
 def trace(
-    scenario: str, seed: int, overrides: dict[str, Any], goal_zone_m: float
+    scenario: str,
+    seed: int,
+    overrides: dict[str, Any],
+    goal_zone_m: float,
+    counterfactual: bool = False,
 ) -> list[dict[str, Any]]:
     """One run's per-robot rows (see the module's docstring)."""
     log = _Log()
+    log.counterfactual = counterfactual
     sc = load_scenario(scenario)
 
     def factory(name: str, spec: Any, scen: Any, wm: Any) -> Any:
@@ -193,7 +207,7 @@ def _split(
     sx, sy = spec.start[:2]
     t_end = r.time_s
     ts = tr.t_s
-    lost = dict.fromkeys(KEYS + HITS, 0.0)
+    lost = dict.fromkeys(KEYS + HITS + CF, 0.0)
     field = tr_field
     per_s: dict[int, dict[str, float]] = {}  # second → lost s by mechanism (the timeline)
     left = False
@@ -233,7 +247,7 @@ def _split(
         _step_loss(lost, row, (x, y), (ux, uy), along, dt, vc, not left, d < zone_m)
         hit = _hit_class(row, (x, y), tr.state[k], i, navigated, field)
         lost[hit] += lost["forces"] - before["forces"]
-        for key in KEYS + HITS:
+        for key in KEYS + HITS + CF:
             sec[key] = sec.get(key, 0.0) + lost[key] - before[key]
     line = math.hypot(gx - sx, gy - sy)
     return {
@@ -324,14 +338,16 @@ def _step_loss(
     lost[who] += dt * (dot(lag) - dot(lay)) / vc
     lost["sat"] += dt * (dot(pre) - dot(cmd)) / vc
     lost["ramp"] += dt * (dot(cmd) - along) / vc
+    if "raw" in row:
+        lost["cf:unlagged"] += dt * (dot(row["raw"]) - dot(lay)) / vc
 
 
 def _timeline(r: dict[str, Any]) -> None:
     """A robot's lost seconds per second of its run."""
     print(f"\n#### seed {r['seed']} {r['id']}: T/T* {r['T/T*']:.2f}\n")
     head = ["t s", "goal m", "route left m", "speed m/s", "peers", "movers", "peer gap m"]
-    print("| " + " | ".join(head + list(KEYS + HITS)) + " | replans |")
-    print("|---" * (len(head) + len(KEYS) + len(HITS) + 1) + "|")
+    print("| " + " | ".join(head + list(KEYS + HITS + CF)) + " | replans |")
+    print("|---" * (len(head) + len(KEYS) + len(HITS) + len(CF) + 1) + "|")
     for t, sec in sorted(r["per_s"].items()):
         cells = [
             str(t),
@@ -340,7 +356,7 @@ def _timeline(r: dict[str, Any]) -> None:
             f"{sec['v'] / max(sec['n'], 1):.2f}",
         ]
         cells += [str(sec["peers"]), str(sec["movers"]), f"{sec['pgap']:.2f}"]
-        cells += [f"{sec.get(k, 0.0):.2f}" for k in KEYS + HITS]
+        cells += [f"{sec.get(k, 0.0):.2f}" for k in KEYS + HITS + CF]
         cells += [sec.get("re", "")]
         print("| " + " | ".join(cells) + " |")
     print()
@@ -360,16 +376,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--above", type=float, default=0.0, help="rows only above this T/T*")
     ap.add_argument("--goal-zone-m", type=float, default=0.6)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--counterfactual", action="store_true", help="the cf:unlagged column")
     ap.add_argument("--timeline", default="", help="SEED:ROBOT[,...]: lost seconds per second")
     a = ap.parse_args(argv)
     ov = parse_overrides(a.set)
-    head = ["seed", "robot", "T/T*", "L/L*", "v̄ m/s", "line s", *KEYS, *HITS]
+    head = ["seed", "robot", "T/T*", "L/L*", "v̄ m/s", "line s", *KEYS, *HITS, *CF]
     head += ["replans", "infeas", "yld"]
     print("| " + " | ".join(head) + " |")
     print("|---" * len(head) + "|")
     allrows = []
     for seed in _seeds(a.seeds):
-        rows = trace(a.scenario, seed, ov, a.goal_zone_m)
+        rows = trace(a.scenario, seed, ov, a.goal_zone_m, a.counterfactual)
         allrows += rows
         for r in rows:
             if f"{seed}:{r['id']}" in a.timeline.split(","):
@@ -379,14 +396,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 continue
             cells = [str(r["seed"]), r["id"], f"{r['T/T*']:.2f}", f"{r['L/L*']:.2f}"]
             cells += [f"{r['v mean']:.2f}", f"{r['line s']:.1f}"]
-            cells += [f"{r[k]:.1f}" for k in KEYS + HITS]
+            cells += [f"{r[k]:.1f}" for k in KEYS + HITS + CF]
             cells += [" ".join(f"{k}:{v}" for k, v in sorted(r["replans"].items()))]
             cells += [str(r["infeas"]), str(r["yields"])]
             print("| " + " | ".join(cells) + " |", flush=True)
     n = len(allrows)
     print(
         f"\nall {n} runs: mean T/T* {np.mean([r['T/T*'] for r in allrows]):.3f}; mean lost s: "
-        + ", ".join(f"{k} {np.mean([r[k] for r in allrows]):.2f}" for k in KEYS + HITS)
+        + ", ".join(f"{k} {np.mean([r[k] for r in allrows]):.2f}" for k in KEYS + HITS + CF)
     )
     return 0
 
