@@ -1,0 +1,52 @@
+"""benchmarks/trace_soccer.py: one step's lost seconds, split along the chain of velocities."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+
+import trace_soccer as ts  # noqa: E402  (benchmarks/ is not a package)
+
+
+def _lost() -> dict[str, float]:
+    return dict.fromkeys(ts.KEYS + ts.HITS + ts.CF, 0.0)
+
+
+def test_step_loss_hand_computed() -> None:
+    # goal along +x; the wish 0.5 m/s at 90° − 60° off x is (0.25, 0.433); the target 45° off
+    row = {
+        "wish": (0.25, 0.5 * math.sqrt(3) / 2),
+        "lagged": (0.2, 0.3),
+        "layer": (0.1, 0.3),
+        "presat": (0.1, 0.3),
+        "cmd": (0.09, 0.27),
+        "target": (1.0, 1.0),
+        "n_peer": 1,
+        "n_mover": 0,
+    }
+    lost = _lost()
+    ts._step_loss(lost, row, (0.0, 0.0), (1.0, 0.0), 0.05, 0.05, 0.6, False, False)
+    k = 0.05 / 0.6
+    assert lost["speed"] == pytest.approx(k * 0.1)  # 0.6 − |w| = 0.1
+    assert lost["route"] == pytest.approx(k * 0.5 * (1 - math.sqrt(0.5)))  # |w|(1 − cos 45°)
+    assert lost["forces"] == pytest.approx(k * (0.5 - 0.25) - lost["route"])
+    assert lost["lag"] == pytest.approx(k * 0.05)
+    assert lost["peer"] == pytest.approx(k * 0.1) and lost["mover"] == 0.0
+    assert lost["sat"] == pytest.approx(k * 0.01)
+    assert lost["ramp"] == pytest.approx(k * (0.09 - 0.05))
+    # the links add up to the step's loss dt·(1 − v·ĝ/v_c)
+    assert sum(lost[key] for key in ts.KEYS) == pytest.approx(0.05 * (1 - 0.05 / 0.6))
+
+
+def test_step_loss_start_and_goal_zone_take_the_whole_step() -> None:
+    row = {"cmd": (0.3, 0.0), "target": (1.0, 0.0)}
+    lost = _lost()
+    ts._step_loss(lost, row, (0.0, 0.0), (1.0, 0.0), 0.3, 0.05, 0.6, True, False)
+    ts._step_loss(lost, row, (0.0, 0.0), (1.0, 0.0), 0.15, 0.05, 0.6, False, True)
+    assert lost["start"] == pytest.approx(0.025) and lost["goal"] == pytest.approx(0.0375)
+    assert sum(lost[key] for key in ts.KEYS) == pytest.approx(0.0625)
