@@ -64,7 +64,8 @@ class _Log:
 
 
 def _install(log: _Log) -> tuple[Any, ...]:
-    orig = (Planner.step, TranslationLaw.velocity, ps.orca_velocity, CommandBuilder.build)
+    layer = ps.orca_velocity  # type: ignore[attr-defined]
+    orig = (Planner.step, TranslationLaw.velocity, layer, CommandBuilder.build)
     step0, trans0, orca0, build0 = orig
 
     def step(self: Planner, *a: Any, **k: Any) -> Any:
@@ -77,8 +78,8 @@ def _install(log: _Log) -> tuple[Any, ...]:
         row.update(t=ctx.t_s, x=ctx.x_m, y=ctx.y_m, target=ctx.target, cmd=(cmd.vx, cmd.vy))
         row["held"] = self._held
         rng = np.asarray(ctx.ranges_m, dtype=float)
-        k = int(np.argmin(rng)) if rng.size else 0
-        row["ray"] = (float(rng[k]), ctx.ray_x[k], ctx.ray_y[k]) if rng.size else (math.inf, 0, 0)
+        j = int(np.argmin(rng)) if rng.size else 0
+        row["ray"] = (float(rng[j]), ctx.ray_x[j], ctx.ray_y[j]) if rng.size else (math.inf, 0, 0)
         if s.peers is not None:
             gaps = [
                 math.hypot(qx - ctx.x_m, qy - ctx.y_m) - qr - s.peers.radius_m
@@ -143,13 +144,17 @@ def _install(log: _Log) -> tuple[Any, ...]:
 
     Planner.step = step  # type: ignore[method-assign]
     TranslationLaw.velocity = trans  # type: ignore[method-assign]
-    ps.orca_velocity = orca  # type: ignore[assignment]
+    ps.orca_velocity = orca  # type: ignore[attr-defined]
     CommandBuilder.build = build  # type: ignore[method-assign]
     return orig
 
 
 def _restore(orig: tuple[Any, ...]) -> None:
-    Planner.step, TranslationLaw.velocity, ps.orca_velocity, CommandBuilder.build = orig  # type: ignore[method-assign,assignment]
+    step0, trans0, orca0, build0 = orig
+    Planner.step = step0  # type: ignore[method-assign]
+    TranslationLaw.velocity = trans0  # type: ignore[method-assign]
+    ps.orca_velocity = orca0  # type: ignore[attr-defined]
+    CommandBuilder.build = build0  # type: ignore[method-assign]
 
 
 def trace(

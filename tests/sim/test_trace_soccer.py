@@ -10,7 +10,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 
-import trace_soccer as ts  # noqa: E402  (benchmarks/ is not a package)
+import trace_soccer as ts  # benchmarks/ is not a package: on the path above
 
 
 def _lost() -> dict[str, float]:
