@@ -438,13 +438,12 @@ def _static_map(info: dict[str, Any] | None) -> StaticMap | None:
 
 
 def build_instances(
-    session: zenoh.Session, config: NavConfig, feeds: list[PeerFeed | ClockFeed] | None = None
+    session: zenoh.Session, config: NavConfig, feeds: list[PeerFeed | ClockFeed]
 ) -> list[NavInstance]:
-    """One instance per robot of ``config``; when a planner takes peers, one :class:`PeerFeed`
-    for them all; with ``feeds``, one :class:`ClockFeed` for them all too (both appended to
-    ``feeds``, which the caller closes after the instances; without it, each instance
-    subscribes the clock itself).  All or nothing: when one instance cannot be built, those
-    already built and the feeds are closed and the error propagates."""
+    """One instance per robot of ``config``, one :class:`ClockFeed` for them all and, when a
+    planner takes peers, one :class:`PeerFeed` for them all; the feeds are appended to
+    ``feeds``, which the caller closes after the instances.  All or nothing: when one instance
+    cannot be built, those already built and the feeds are closed and the error propagates."""
     info = fetch_scenario(session, config.field, config.scenario_timeout_s)
     robots_info = {r["id"]: r for r in (info or {}).get("robots", [])}
     robot = config.robot or _robot_params(info)
@@ -466,8 +465,8 @@ def build_instances(
     made: list[PeerFeed | ClockFeed] = [] if feed is None else [feed]
     out: list[NavInstance] = []
     try:
-        clock = None if feeds is None else ClockFeed(session, config.field)
-        made += [] if clock is None else [clock]
+        clock = ClockFeed(session, config.field)
+        made.append(clock)
         for rid in config.robots:
             out.append(_instance(session, config, info, rid, planners[rid], feed, clock))
     except BaseException:
@@ -480,8 +479,7 @@ def build_instances(
         except Exception:
             log.exception("nav: closing what was built after a failed build")
         raise
-    if feeds is not None:
-        feeds += made
+    feeds += made
     return out
 
 
@@ -572,8 +570,9 @@ def main(config: NavConfig, stop: StopFlag | None = None) -> int:
             while not stop.wait(0.5):
                 pass
         finally:
-            for inst in instances:
-                inst.close()
-            for feed in feeds:
-                feed.close()
+            # the instances, then the feeds, each newest first: every close runs even when
+            # another raises (the error propagates once all have run)
+            with ExitStack() as undo:
+                for closable in [*feeds, *instances]:
+                    undo.callback(closable.close)
     return 0

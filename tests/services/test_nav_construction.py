@@ -216,3 +216,38 @@ def test_build_instances_closes_the_rest_when_one_close_fails_and_keeps_the_erro
         build_instances(client_session, config, [])
     assert closed == ["b2", "b1", "ClockFeed", "PeerFeed"]
     assert _state_replies(client_session, "b1") == []
+
+
+def test_main_closes_everything_when_one_close_fails(
+    router_endpoint: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """At the stop, b2's close raises: b1 and both feeds are closed all the same (instances
+    newest first, then the feeds), and the close's error propagates out of ``main``."""
+    from services.lifecycle import StopFlag
+
+    closed: list[str] = []
+    real_close = NavInstance.close
+
+    def close(self: NavInstance) -> None:
+        real_close(self)
+        closed.append(self.robot_id)
+        if self.robot_id == "b2":
+            raise OSError("b2's close failed")
+
+    monkeypatch.setattr(NavInstance, "close", close)
+    for cls in (PeerFeed, ClockFeed):
+        monkeypatch.setattr(
+            cls,
+            "close",
+            lambda self, close=cls.close: (closed.append(type(self).__name__), close(self)),
+        )
+    stop = StopFlag(install_signals=False)
+    stop.set()
+    config = NavConfig(
+        robots=("b1", "b2", "b3"),
+        zenoh=ZenohEndpoints(mode="peer", connect=(router_endpoint,)),
+        scenario_timeout_s=0.0,
+    )
+    with pytest.raises(OSError, match="b2's close failed"):
+        nav_module.main(config, stop)
+    assert closed == ["b3", "b2", "b1", "ClockFeed", "PeerFeed"]
