@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import threading
+from contextlib import ExitStack
 from dataclasses import dataclass
 from typing import Any
 
@@ -234,13 +235,12 @@ def main(config: LocalizeConfig, stop: StopFlag | None = None) -> int:
     for rid in config.robots:
         keys.robot_key(config.field, rid, "ir")  # validates the id
     stop = stop or StopFlag()
-    with open_session(config.zenoh, "localize") as session:
-        locs = [RobotLocalizer(session, config.field, rid, config) for rid in config.robots]
+    with open_session(config.zenoh, "localize") as session, ExitStack() as undo:
+        # every localizer built is closed at the stop, or when a later one cannot be built:
+        # newest first, each even when another's close raises
+        for rid in config.robots:
+            undo.callback(RobotLocalizer(session, config.field, rid, config).close)
         print(f"localize ready: {', '.join(config.robots)}", flush=True)
-        try:
-            while not stop.wait(0.5):
-                pass
-        finally:
-            for loc in locs:
-                loc.close()
+        while not stop.wait(0.5):
+            pass
     return 0

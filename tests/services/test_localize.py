@@ -168,3 +168,58 @@ def test_localize_predicts_with_the_wheel_commands(
     finally:
         sub.undeclare()
     assert np.mean(errs["service"]) < 0.5 * np.mean(errs["cv"])
+
+
+def test_main_closes_every_localizer_when_one_close_fails(
+    router_endpoint: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """At the stop, r2's close raises: r3 (built after it) and r1 (before it) are closed all
+    the same, newest first, and the close's error propagates out of ``main``."""
+    import services.localize as localize_module
+
+    closed: list[str] = []
+    real_close = localize_module.RobotLocalizer.close
+
+    def close(self: Any) -> None:
+        real_close(self)
+        closed.append(self.robot_id)
+        if self.robot_id == "r2":
+            raise OSError("r2's close failed")
+
+    monkeypatch.setattr(localize_module.RobotLocalizer, "close", close)
+    stop = StopFlag(install_signals=False)
+    stop.set()
+    cfg = LocalizeConfig(
+        robots=("r1", "r2", "r3"), field=FIELD, zenoh=ZenohEndpoints(connect=(router_endpoint,))
+    )
+    with pytest.raises(OSError, match="r2's close failed"):
+        main(cfg, stop)
+    assert closed == ["r3", "r2", "r1"]
+
+
+def test_main_closes_the_localizers_built_when_a_later_one_fails(
+    router_endpoint: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """r3 cannot be built: r1 and r2 are closed and r3's error propagates."""
+    import services.localize as localize_module
+
+    closed: list[str] = []
+    real = localize_module.RobotLocalizer
+
+    class Flaky(real):  # type: ignore[misc, valid-type]
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            if args[2] == "r3":
+                raise RuntimeError("r3 cannot be built")
+            super().__init__(*args, **kwargs)
+
+        def close(self) -> None:
+            super().close()
+            closed.append(self.robot_id)
+
+    monkeypatch.setattr(localize_module, "RobotLocalizer", Flaky)
+    cfg = LocalizeConfig(
+        robots=("r1", "r2", "r3"), field=FIELD, zenoh=ZenohEndpoints(connect=(router_endpoint,))
+    )
+    with pytest.raises(RuntimeError, match="r3 cannot be built"):
+        main(cfg, StopFlag(install_signals=False))
+    assert closed == ["r2", "r1"]
