@@ -20,8 +20,12 @@ telescoped along the step's chain of velocities, so the lost seconds add up exac
   was in the layer's range: peers, tracked movers or both), ``sat`` the wheels' common-scale
   saturation (v_layer − v_cmd), ``ramp`` the body's response (v_cmd − v_true).
 
-The per-robot row also gives L/L*, the mean speed v̄ = L/T, the route's replans by reason, the
-steps whose half-planes admit nothing (``infeas``) and the keep-right yields.
+The forces' share is split by what the step's nearest reading within d₀ ends on (``f:wall``,
+``f:mover``, ``f:peer`` by the true bodies, ``f:other``, ``f:none``).  The per-robot row also
+gives L/L*, the mean speed v̄ = L/T, the route's replans by reason, the steps whose half-planes
+admit nothing (``infeas``) and the keep-right yields; ``--timeline SEED:ROBOT[,...]`` prints a
+robot's lost seconds per second of its run, ``--counterfactual`` what the layer's answer would
+gain per step given the wish unlagged (``cf:unlagged``, not part of the sum).
 
     .venv/bin/python benchmarks/trace_soccer.py soccer-movers --seeds 0,3,4 [--above 1.8]
 """
