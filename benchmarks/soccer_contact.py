@@ -1,0 +1,193 @@
+"""A soccer scene's robot contacts, one by one: who drove into whom and what each planner knew.
+
+Runs a soccer scenario in process exactly as ``benchmarks/soccer_seeds.py`` does (world seed
+``--seeds``, the scenario's own planners), logs every planner step of the navigated robots (the
+pose it used, whether it held at its goal, its peers' discs before and after the rays' fix, the
+discs of peers and movers handed to the velocity layer and whether the layer's half-planes
+admitted a velocity) and prints, per contact that involves a navigated robot:
+
+- the pair, the time, each body's speed along the line of centres (toward the other positive)
+  over the last ``--window-s`` (0.5 s) from the true trajectory;
+- per navigated robot of the pair, the last steps: the true gap, the gap by the disc handed to
+  the layer (peer or mover, the nearest to the other body's true centre), the disc's centre
+  error, the fix's correction, the layer's feasibility, held, the command's speed toward the
+  other.
+
+    .venv/bin/python benchmarks/soccer_contact.py soccer-movers --seeds 14
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+import pfoa.peer_stage as ps
+from pfoa import make_planner
+from pfoa.peer_stage import PeerStage
+from pfoa.planner import Planner
+from sim.runner import run_inproc
+from sim.scenarios import load_scenario
+
+
+class _Log:
+    def __init__(self) -> None:
+        self.rows: dict[str, list[dict[str, Any]]] = {}
+        self.robot_of: dict[int, str] = {}
+        self.cur: dict[str, Any] | None = None
+
+
+def _install(log: _Log) -> tuple[Any, ...]:
+    orig = (Planner.step, PeerStage.fix, ps.orca_velocity)  # type: ignore[attr-defined]
+    step0, fix0, orca0 = orig
+
+    def step(self: Planner, *a: Any, **k: Any) -> Any:
+        row: dict[str, Any] = {}
+        log.cur = row
+        cmd = step0(self, *a, **k)
+        log.cur = None
+        row.update(t=self._ctx.t_s, x=self._ctx.x_m, y=self._ctx.y_m, cmd=(cmd.vx, cmd.vy))
+        row["held"] = self._held
+        rid = log.robot_of.get(id(self))
+        if rid is not None:
+            log.rows.setdefault(rid, []).append(row)
+        return cmd
+
+    def fix(self: PeerStage, *a: Any, **k: Any) -> None:
+        before = self.discs
+        fix0(self, *a, **k)
+        if log.cur is not None:
+            log.cur["fix"] = (before, self.discs)
+
+    def orca(*a: Any, **k: Any) -> Any:
+        out = orca0(*a, **k)
+        if log.cur is not None:
+            movers = a[13] if len(a) > 13 else k.get("movers", ())
+            log.cur.update(peers=tuple(a[7]), movers=tuple(movers), ok=out[2], pref=(a[5], a[6]))
+        return out
+
+    Planner.step = step  # type: ignore[method-assign]
+    PeerStage.fix = fix  # type: ignore[method-assign]
+    ps.orca_velocity = orca  # type: ignore[attr-defined]
+    return orig
+
+
+def _restore(orig: tuple[Any, ...]) -> None:
+    Planner.step, PeerStage.fix, ps.orca_velocity = orig  # type: ignore[method-assign]
+
+
+def run(scenario: str, seed: int) -> tuple[Any, Any, _Log]:
+    log = _Log()
+    sc = load_scenario(scenario)
+
+    def factory(name: str, spec: Any, scen: Any, wm: Any) -> Any:
+        pl = make_planner(name, robot=scen.robot, world_map=wm, paper_mode=scen.paper_mode)
+        log.robot_of[id(pl)] = spec.id
+        return pl
+
+    orig = _install(log)
+    try:
+        res = run_inproc(sc, seed=seed, planner_factory=factory)
+    finally:
+        _restore(orig)
+    return sc, res, log
+
+
+def _along(tr: Any, i: int, j: int, k: int) -> tuple[float, float]:
+    """Each body's speed toward the other along the line of centres at record k."""
+    pi, pj = tr.state[k, i, :2], tr.state[k, j, :2]
+    u = (pj - pi) / max(float(np.linalg.norm(pj - pi)), 1e-9)
+    return float(tr.state[k, i, 3:5] @ u), float(-tr.state[k, j, 3:5] @ u)
+
+
+def report(sc: Any, res: Any, log: _Log, window_s: float) -> None:
+    tr = res.trajectory
+    rad = sc.robot.radius_m
+    nav = {r.id for r in sc.navigated}
+    seen: set[tuple[str, str, int]] = set()
+    for ev in res.events:
+        if ev.get("type") != "contact" or ev.get("kind") != "begin":
+            continue
+        a, b = ev.get("a"), ev.get("b")
+        if a not in tr.robot_ids or b not in tr.robot_ids or not ({a, b} & nav):
+            continue
+        i, j = tr.robot_ids.index(a), tr.robot_ids.index(b)
+        # the closest approach within 0.3 s of the event's begin
+        gap = np.hypot(*(tr.state[:, i, :2] - tr.state[:, j, :2]).T) - 2 * rad
+        t_ev = float(ev["time_s"])
+        lo, hi = np.searchsorted(tr.t_s, [t_ev - 0.3, t_ev + 0.3])
+        k = int(lo + np.argmin(gap[lo : max(hi, lo + 1)]))
+        t = float(tr.t_s[k])
+        if (a, b, round(t_ev)) in seen:
+            continue
+        seen.add((a, b, round(t_ev)))
+        kind = "navigated pair" if {a, b} <= nav else "navigated robot and scripted mover"
+        print(
+            f"\n### contact {a}–{b} ({kind}): begins t {t_ev:.2f} s, "
+            f"closest {gap[k]:.4f} m at {t:.2f} s"
+        )
+        print("\n| t s | gap m | " + f"{a} toward m/s | {b} toward m/s |")
+        print("|---|---|---|---|")
+        for kk in range(int(np.searchsorted(tr.t_s, t - window_s)), k + 1, 2):
+            va, vb = _along(tr, i, j, kk)
+            print(f"| {tr.t_s[kk]:.2f} | {gap[kk]:.4f} | {va:.3f} | {vb:.3f} |")
+        for me, oi in ((a, j), (b, i)):
+            if me in nav:
+                _robot_view(log.rows[me], tr, tr.robot_ids.index(me), oi, t, window_s, rad)
+
+
+def _robot_view(
+    rows: list[dict[str, Any]], tr: Any, i: int, j: int, t: float, window_s: float, rad: float
+) -> None:
+    """What robot i's planner handed the layer about body j in the window before t."""
+    print(f"\n{tr.robot_ids[i]}'s planner about {tr.robot_ids[j]}:\n")
+    head = "| t s | true gap m | layer's gap m | disc kind | disc centre err m | fix moved m "
+    print(head + "| LP ok | held | est pose err m | cmd toward m/s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for row in rows:
+        if not t - window_s - 1e-9 <= row["t"] <= t + 0.05:
+            continue
+        k = min(int(np.searchsorted(tr.t_s, row["t"] - 1e-9)), len(tr.t_s) - 1)
+        me, ot = tr.state[k, i, :2], tr.state[k, j, :2]
+        true_gap = float(np.linalg.norm(ot - me)) - 2 * rad
+        cand = [("peer", d) for d in row.get("peers", ())]
+        cand += [("mover", d) for d in row.get("movers", ())]
+        u = (ot - me) / max(float(np.linalg.norm(ot - me)), 1e-9)
+        toward = float(np.dot(row["cmd"], u))
+        est_err = math.hypot(row["x"] - me[0], row["y"] - me[1])
+        if cand:
+            kind, d = min(cand, key=lambda c: math.hypot(c[1][0] - ot[0], c[1][1] - ot[1]))
+            lgap = math.hypot(d[0] - row["x"], d[1] - row["y"]) - rad - d[4]
+            err = math.hypot(d[0] - ot[0], d[1] - ot[1])
+            moved = "-"
+            if kind == "peer" and "fix" in row:
+                b0, b1 = row["fix"]
+                m = [math.hypot(p[0] - q[0], p[1] - q[1]) for p, q in zip(b0, b1, strict=True)]
+                moved = f"{max(m, default=0.0):.3f}"
+            cells = f"{lgap:.3f} | {kind} | {err:.3f} | {moved}"
+        else:
+            cells = "- | none | - | -"
+        ok = row.get("ok", "-")
+        print(
+            f"| {row['t']:.2f} | {true_gap:.3f} | {cells} | {ok} | {row['held']} "
+            f"| {est_err:.3f} | {toward:.3f} |"
+        )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("scenario")
+    ap.add_argument("--seeds", default="14", help="e.g. 14 or 10,14")
+    ap.add_argument("--window-s", type=float, default=0.5)
+    a = ap.parse_args(argv)
+    for seed in [int(s) for s in a.seeds.split(",")]:
+        print(f"\n## {a.scenario} seed {seed}")
+        report(*run(a.scenario, seed), a.window_s)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
