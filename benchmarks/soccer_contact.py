@@ -8,6 +8,9 @@ admitted a velocity) and prints, per contact that involves a navigated robot:
 
 - the pair, the time, each body's speed along the line of centres (toward the other positive)
   over the last ``--window-s`` (0.5 s) from the true trajectory;
+- with ``--below-m M`` and no contact in a seed, the same for its closest pass below M;
+- with ``--inside-m M``, over all the seeds: the planner steps with a scripted mover's true
+  surface nearer than M, and how near the layer's nearest mover disc put it;
 - per navigated robot of the pair, the last steps: the true gap, the gap by the disc handed to
   the layer (peer or mover, the nearest to the other body's true centre), the disc's centre
   error, the fix's correction, the layer's feasibility, held, the command's speed toward the
@@ -76,7 +79,7 @@ def _install(log: _Log) -> tuple[Any, ...]:
 
 
 def _restore(orig: tuple[Any, ...]) -> None:
-    Planner.step, PeerStage.fix, ps.orca_velocity = orig  # type: ignore[method-assign]
+    Planner.step, PeerStage.fix, ps.orca_velocity = orig  # type: ignore[method-assign,attr-defined]
 
 
 def run(scenario: str, seed: int) -> tuple[Any, Any, _Log]:
@@ -103,7 +106,9 @@ def _along(tr: Any, i: int, j: int, k: int) -> tuple[float, float]:
     return float(tr.state[k, i, 3:5] @ u), float(-tr.state[k, j, 3:5] @ u)
 
 
-def report(sc: Any, res: Any, log: _Log, window_s: float) -> None:
+def report(sc: Any, res: Any, log: _Log, window_s: float, below_m: float = -math.inf) -> None:
+    """Each contact involving a navigated robot; with none, the seed's closest pass of a
+    navigated robot when it is nearer than ``below_m``."""
     tr = res.trajectory
     rad = sc.robot.radius_m
     nav = {r.id for r in sc.navigated}
@@ -120,23 +125,78 @@ def report(sc: Any, res: Any, log: _Log, window_s: float) -> None:
         t_ev = float(ev["time_s"])
         lo, hi = np.searchsorted(tr.t_s, [t_ev - 0.3, t_ev + 0.3])
         k = int(lo + np.argmin(gap[lo : max(hi, lo + 1)]))
-        t = float(tr.t_s[k])
         if (a, b, round(t_ev)) in seen:
             continue
         seen.add((a, b, round(t_ev)))
-        kind = "navigated pair" if {a, b} <= nav else "navigated robot and scripted mover"
-        print(
-            f"\n### contact {a}–{b} ({kind}): begins t {t_ev:.2f} s, "
-            f"closest {gap[k]:.4f} m at {t:.2f} s"
-        )
-        print("\n| t s | gap m | " + f"{a} toward m/s | {b} toward m/s |")
-        print("|---|---|---|---|")
-        for kk in range(int(np.searchsorted(tr.t_s, t - window_s)), k + 1, 2):
-            va, vb = _along(tr, i, j, kk)
-            print(f"| {tr.t_s[kk]:.2f} | {gap[kk]:.4f} | {va:.3f} | {vb:.3f} |")
-        for me, oi in ((a, j), (b, i)):
-            if me in nav:
-                _robot_view(log.rows[me], tr, tr.robot_ids.index(me), oi, t, window_s, rad)
+        _pass(tr, log, nav, (i, j), gap, k, f"contact (begins t {t_ev:.2f} s)", window_s, rad)
+    if seen:
+        return
+    best = (math.inf, 0, 0, 0)  # the closest pass: gap, record, i, j
+    for a in nav:
+        i = tr.robot_ids.index(a)
+        for j in range(len(tr.robot_ids)):
+            if j != i:
+                gap = np.hypot(*(tr.state[:, i, :2] - tr.state[:, j, :2]).T) - 2 * rad
+                k = int(np.argmin(gap))
+                best = min(best, (float(gap[k]), k, i, j))
+    if best[0] < below_m:
+        _, k, i, j = best
+        gap = np.hypot(*(tr.state[:, i, :2] - tr.state[:, j, :2]).T) - 2 * rad
+        _pass(tr, log, nav, (i, j), gap, k, "closest pass (no contact)", window_s, rad)
+
+
+def inside_margin(sc: Any, res: Any, log: _Log, margin_m: float) -> list[tuple[float, float]]:
+    """Every planner step of a navigated robot with a scripted mover's true surface nearer than
+    ``margin_m``: (true gap, the gap by the nearest mover disc handed to the layer; nan for
+    none), from the step's own pose estimate as the layer has it."""
+    tr = res.trajectory
+    rad = sc.robot.radius_m
+    movers = [j for j, rid in enumerate(tr.robot_ids) if rid not in {r.id for r in sc.navigated}]
+    out = []
+    for rid, rows in log.rows.items():
+        i = tr.robot_ids.index(rid)
+        for row in rows:
+            k = min(int(np.searchsorted(tr.t_s, row["t"] - 1e-9)), len(tr.t_s) - 1)
+            me = tr.state[k, i, :2]
+            for j in movers:
+                ot = tr.state[k, j, :2]
+                true_gap = float(np.linalg.norm(ot - me)) - 2 * rad
+                if true_gap >= margin_m:
+                    continue
+                discs = row.get("movers", ())
+                lgap = math.nan
+                if discs:
+                    d = min(discs, key=lambda d: math.hypot(d[0] - ot[0], d[1] - ot[1]))
+                    lgap = math.hypot(d[0] - row["x"], d[1] - row["y"]) - rad - d[4]
+                out.append((true_gap, lgap))
+    return out
+
+
+def _pass(
+    tr: Any,
+    log: _Log,
+    nav: set[str],
+    pair: tuple[int, int],
+    gap: Any,
+    k: int,
+    label: str,
+    window_s: float,
+    rad: float,
+) -> None:
+    """One close pass: the bodies' speeds along the line of centres, each planner's view."""
+    i, j = pair
+    a, b = tr.robot_ids[i], tr.robot_ids[j]
+    t = float(tr.t_s[k])
+    kind = "navigated pair" if {a, b} <= nav else "navigated robot and scripted mover"
+    print(f"\n### {label} {a}–{b} ({kind}): closest {gap[k]:.4f} m at {t:.2f} s")
+    print("\n| t s | gap m | " + f"{a} toward m/s | {b} toward m/s |")
+    print("|---|---|---|---|")
+    for kk in range(int(np.searchsorted(tr.t_s, t - window_s)), k + 1, 2):
+        va, vb = _along(tr, i, j, kk)
+        print(f"| {tr.t_s[kk]:.2f} | {gap[kk]:.4f} | {va:.3f} | {vb:.3f} |")
+    for me, oi in ((a, j), (b, i)):
+        if me in nav:
+            _robot_view(log.rows[me], tr, tr.robot_ids.index(me), oi, t, window_s, rad)
 
 
 def _robot_view(
@@ -180,13 +240,54 @@ def _robot_view(
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenario")
-    ap.add_argument("--seeds", default="14", help="e.g. 14 or 10,14")
+    ap.add_argument("--seeds", default="14", help="e.g. 14, 10,14 or 0-9")
     ap.add_argument("--window-s", type=float, default=0.5)
+    ap.add_argument(
+        "--below-m", type=float, default=-math.inf, help="no contact: the closest pass below this"
+    )
+    ap.add_argument(
+        "--inside-m",
+        type=float,
+        default=0.0,
+        help="also summarise the steps with a mover's true surface nearer than this",
+    )
     a = ap.parse_args(argv)
-    for seed in [int(s) for s in a.seeds.split(",")]:
+    steps: list[tuple[float, float]] = []
+    for seed in _seeds(a.seeds):
         print(f"\n## {a.scenario} seed {seed}")
-        report(*run(a.scenario, seed), a.window_s)
+        sc, res, log = run(a.scenario, seed)
+        report(sc, res, log, a.window_s, a.below_m)
+        if a.inside_m > 0.0:
+            steps += inside_margin(sc, res, log, a.inside_m)
+    if a.inside_m > 0.0:
+        _summary(steps, a.inside_m, load_scenario(a.scenario).robot.ir_min_range_m)
     return 0
+
+
+def _seeds(text: str) -> list[int]:
+    if "-" in text and "," not in text:
+        lo, hi = text.split("-")
+        return list(range(int(lo), int(hi) + 1))
+    return [int(s) for s in text.split(",")]
+
+
+def _summary(steps: list[tuple[float, float]], inside_m: float, d_min_m: float) -> None:
+    """The steps inside ``inside_m`` of a mover: how near the layer's disc put it."""
+    n = len(steps)
+    seen = [(t, g) for t, g in steps if not math.isnan(g)]
+    floor = sum(1 for _, g in seen if abs(g - d_min_m) <= 1e-3)
+    under = sum(1 for _, g in seen if g < inside_m - 1e-3)
+    print(f"\n## steps with a scripted mover's true surface nearer than {inside_m} m: {n}")
+    if not seen:
+        return
+    tg = np.array([t for t, _ in seen])
+    lg = np.array([g for _, g in seen])
+    print(
+        f"with a mover disc handed to the layer {len(seen)}; true gap median {np.median(tg):.3f} m"
+        f" (min {tg.min():.3f}); the layer's gap median {np.median(lg):.3f} m"
+        f" (min {lg.min():.3f}); at the IR floor d_min = {d_min_m} m (±1 mm) {floor},"
+        f" nearer than {inside_m} m {under}"
+    )
 
 
 if __name__ == "__main__":
