@@ -70,6 +70,7 @@ def _install(log: _Log) -> tuple[Any, ...]:
         if log.cur is not None:
             movers = a[13] if len(a) > 13 else k.get("movers", ())
             log.cur.update(peers=tuple(a[7]), movers=tuple(movers), ok=out[2], pref=(a[5], a[6]))
+            log.cur.update(args=a, layer=(out[0], out[1]))
         return out
 
     Planner.step = step  # type: ignore[method-assign]
@@ -189,24 +190,43 @@ def _pass(
     t = float(tr.t_s[k])
     kind = "navigated pair" if {a, b} <= nav else "navigated robot and scripted mover"
     print(f"\n### {label} {a}–{b} ({kind}): closest {gap[k]:.4f} m at {t:.2f} s")
-    print("\n| t s | gap m | " + f"{a} toward m/s | {b} toward m/s |")
-    print("|---|---|---|---|")
+    print("\n| t s | gap m | " + f"{a} toward m/s | {b} toward m/s | nearest third body |")
+    print("|---|---|---|---|---|")
     for kk in range(int(np.searchsorted(tr.t_s, t - window_s)), k + 1, 2):
         va, vb = _along(tr, i, j, kk)
-        print(f"| {tr.t_s[kk]:.2f} | {gap[kk]:.4f} | {va:.3f} | {vb:.3f} |")
+        g3, m3, n3 = min(
+            (float(np.linalg.norm(tr.state[kk, m, :2] - tr.state[kk, n, :2])) - 2 * rad, m, n)
+            for n in (i, j)
+            for m in range(len(tr.robot_ids))
+            if m not in (i, j)
+        )
+        toward = _along(tr, n3, m3, kk)[1]
+        near = f"{tr.robot_ids[m3]} ({g3:.3f}; {toward:+.2f} m/s toward {tr.robot_ids[n3]})"
+        print(f"| {tr.t_s[kk]:.2f} | {gap[kk]:.4f} | {va:.3f} | {vb:.3f} | {near} |")
     for me, oi in ((a, j), (b, i)):
         if me in nav:
-            _robot_view(log.rows[me], tr, tr.robot_ids.index(me), oi, t, window_s, rad)
+            movers = [m for m, rid in enumerate(tr.robot_ids) if rid not in nav]
+            view = (tr.robot_ids.index(me), oi)
+            _robot_view(log.rows[me], tr, view, t, window_s, rad, movers)
 
 
 def _robot_view(
-    rows: list[dict[str, Any]], tr: Any, i: int, j: int, t: float, window_s: float, rad: float
+    rows: list[dict[str, Any]],
+    tr: Any,
+    ij: tuple[int, int],
+    t: float,
+    window_s: float,
+    rad: float,
+    movers: Sequence[int],
 ) -> None:
-    """What robot i's planner handed the layer about body j in the window before t."""
+    """What robot i's planner handed the layer about body j in the window before t
+    (``movers``: the scripted movers' indices)."""
+    i, j = ij
     print(f"\n{tr.robot_ids[i]}'s planner about {tr.robot_ids[j]}:\n")
     head = "| t s | true gap m | layer's gap m | disc kind | disc centre err m | fix moved m "
-    print(head + "| LP ok | held | est pose err m | cmd toward m/s |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    head += "| LP ok | held | est pose err m | cmd toward m/s | layer's v "
+    print(head + "| v, true movers | v, true movers, no grid |")
+    print("|---" * 13 + "|")
     for row in rows:
         if not t - window_s - 1e-9 <= row["t"] <= t + 0.05:
             continue
@@ -233,8 +253,26 @@ def _robot_view(
         ok = row.get("ok", "-")
         print(
             f"| {row['t']:.2f} | {true_gap:.3f} | {cells} | {ok} | {row['held']} "
-            f"| {est_err:.3f} | {toward:.3f} |"
+            f"| {est_err:.3f} | {toward:.3f} | {_resolve(row, tr, k, movers)} |"
         )
+
+
+def _resolve(row: dict[str, Any], tr: Any, k: int, movers: Sequence[int]) -> str:
+    """The step's layer as run, then re-solved with the scripted movers' true discs (their
+    true centres and velocities, the tracker's radius) in place of the tracked ones, with and
+    without the grid's hard half-planes: "(vx, vy) ok|INF" each (one step, not closed loop)."""
+    if "args" not in row:
+        return "- | - | -"
+    a = list(row["args"])
+    r = a[13][0][4] if a[13] else 0.2  # the tracker's disc radius (MoverParams.radius_m)
+    a[13] = tuple((*tr.state[k, j, 0:2], *tr.state[k, j, 3:5], r) for j in movers)
+    true = ps.orca_velocity(*a)  # type: ignore[attr-defined]
+    a[12] = []
+    bare = ps.orca_velocity(*a)  # type: ignore[attr-defined]
+    lx, ly = row["layer"]
+    cells = [f"({lx:+.2f}, {ly:+.2f})"]
+    cells += [f"({v[0]:+.2f}, {v[1]:+.2f}) {'ok' if v[2] else 'INF'}" for v in (true, bare)]
+    return " | ".join(cells)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
