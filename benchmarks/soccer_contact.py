@@ -16,7 +16,7 @@ admitted a velocity) and prints, per contact that involves a navigated robot:
   error, the fix's correction, the layer's feasibility, held, the command's speed toward the
   other.
 
-    .venv/bin/python benchmarks/soccer_contact.py soccer-movers --seeds 14
+    .venv/bin/python benchmarks/soccer_contact.py soccer-movers --seeds 14 [--set KEY=VALUE]
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
 
 import pfoa.peer_stage as ps
 from pfoa import make_planner
@@ -83,12 +84,14 @@ def _restore(orig: tuple[Any, ...]) -> None:
     Planner.step, PeerStage.fix, ps.orca_velocity = orig  # type: ignore[method-assign,attr-defined]
 
 
-def run(scenario: str, seed: int) -> tuple[Any, Any, _Log]:
+def run(scenario: str, seed: int, overrides: dict[str, Any] | None = None) -> tuple[Any, Any, _Log]:
+    """One logged run (``overrides``: planner parameters, dotted keys, as ``make_planner``)."""
     log = _Log()
+    kw = overrides or {}
     sc = load_scenario(scenario)
 
     def factory(name: str, spec: Any, scen: Any, wm: Any) -> Any:
-        pl = make_planner(name, robot=scen.robot, world_map=wm, paper_mode=scen.paper_mode)
+        pl = make_planner(name, robot=scen.robot, world_map=wm, paper_mode=scen.paper_mode, **kw)
         log.robot_of[id(pl)] = spec.id
         return pl
 
@@ -289,11 +292,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=0.0,
         help="also summarise the steps with a mover's true surface nearer than this",
     )
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     a = ap.parse_args(argv)
+    overrides = parse_overrides(a.set)
     steps: list[tuple[float, float]] = []
     for seed in _seeds(a.seeds):
         print(f"\n## {a.scenario} seed {seed}")
-        sc, res, log = run(a.scenario, seed)
+        sc, res, log = run(a.scenario, seed, overrides)
+        nav = res.navigated
+        gaps = [r.min_robot_clearance_m for r in nav if r.min_robot_clearance_m is not None]
+        print(
+            f"\n{sum(1 for r in nav if r.reached)}/{len(nav)} arrived, "
+            f"{sum(r.robot_contacts for r in nav)} robot contacts, "
+            f"min robot clearance {min(gaps, default=math.nan):.3f} m"
+        )
         report(sc, res, log, a.window_s, a.below_m)
         if a.inside_m > 0.0:
             steps += inside_margin(sc, res, log, a.inside_m)
