@@ -439,7 +439,9 @@ def fit_disc(disc: Disc, hits: Sequence[tuple[float, float, bool]], gate_m: floa
     A hit h whose residual e = r − |c − h| (c the disc's centre; e > 0: the disc reaches past
     the hit) is within ±``gate_m`` is taken as a point of the rim.  With n̂ = (c − h)/|c − h|
     per hit, one Gauss–Newton step of the fixed-radius fit min Σ(r − |c + δ − h|)² moves c by
-    δ = (Σ n̂n̂ᵀ + λI)⁻¹ Σ e·n̂ (λ = 10⁻³, so that a single hit moves c along its own n̂ only).
+    δ = (Σ n̂n̂ᵀ + λI)⁻¹ Σ e·n̂ (λ = 10⁻³, so that a single hit moves c along its own n̂ only),
+    its length capped at ``gate_m`` (no hit it uses is farther off the rim; two hits on a short
+    arc leave the step across their normals ill-conditioned).
     A hit flagged True (a reading at the sensor's minimum range: "this near or nearer") may
     only bring the disc closer: inside the disc (e > 0) it is left out.  No hit near it: the
     disc unchanged."""
@@ -459,7 +461,11 @@ def fit_disc(disc: Disc, hits: Sequence[tuple[float, float, bool]], gate_m: floa
         return disc
     a11, a22 = a11 + 1e-3, a22 + 1e-3
     det = a11 * a22 - a12 * a12
-    return (qx + (a22 * b1 - a12 * b2) / det, qy + (a11 * b2 - a12 * b1) / det, vx, vy, qr)
+    dx, dy = (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+    step = hypot(dx, dy)
+    if step > gate_m:  # hits on a short arc: the step across their normals is ill-conditioned
+        dx, dy = dx * (gate_m / step), dy * (gate_m / step)
+    return (qx + dx, qy + dy, vx, vy, qr)
 
 
 def _rim_residual(disc: Disc, hit: tuple[float, float, bool]) -> float:

@@ -455,6 +455,26 @@ def test_fit_disc_by_hand() -> None:
     assert fit_disc(disc, [(0.82, 0.0, False)], 0.05)[0] == pytest.approx(1.0 + 0.02 / 1.001)
 
 
+def test_fit_disc_step_on_a_short_arc_is_capped_at_the_gate() -> None:
+    """Two hits 0.1 rad apart on the rim of the disc at (0, 0), r = 0.2 m: one 0.04 m inside
+    (e = +0.04, at bearing 0: the hit (0.16, 0)), one on the rim (e = 0, at bearing 0.1 rad).
+    Their normals differ by 0.1 rad, so Σ n̂n̂ᵀ + λI has a small eigenvalue (≈ 0.005) across
+    them, and the uncapped Gauss–Newton step is ≈ 0.4 m long — ten times the largest residual.
+    The step keeps its direction and is cut to the gate's 0.05 m."""
+    from pfoa.peer_stage import fit_disc
+
+    disc = (0.0, 0.0, 0.0, 0.0, 0.2)
+    hits = [(0.16, 0.0, False), (0.2 * math.cos(0.1), 0.2 * math.sin(0.1), False)]
+    normals = np.array([[-1.0, 0.0], [-math.cos(0.1), -math.sin(0.1)]])
+    e = np.array([0.04, 0.0])
+    uncapped = np.linalg.solve(normals.T @ normals + 1e-3 * np.eye(2), normals.T @ e)
+    assert np.hypot(*uncapped) > 0.3
+    got = fit_disc(disc, hits, 0.05)
+    step = np.array(got[:2])
+    assert np.hypot(*step) == pytest.approx(0.05, abs=1e-12)
+    assert step / 0.05 == pytest.approx(uncapped / np.hypot(*uncapped), abs=1e-12)
+
+
 def test_fix_moves_a_near_peer_onto_the_rays_hit() -> None:
     """Robot (radius 0.2 m) at (0, 0); the published peer at (0.8, 0), r = 0.2 m (a gap of
     0.40 m); ray 0 along +x reads 0.37 m: the hit at (0.57, 0) is 0.23 m from the peer's centre
