@@ -28,12 +28,11 @@ from typing import Any
 
 import numpy as np
 from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
+from trace_soccer import run_logged
 
 import pfoa.peer_stage as ps
-from pfoa import make_planner
 from pfoa.peer_stage import PeerStage
 from pfoa.planner import Planner
-from sim.runner import run_inproc
 from sim.scenarios import load_scenario
 
 
@@ -87,19 +86,9 @@ def _restore(orig: tuple[Any, ...]) -> None:
 def run(scenario: str, seed: int, overrides: dict[str, Any] | None = None) -> tuple[Any, Any, _Log]:
     """One logged run (``overrides``: planner parameters, dotted keys, as ``make_planner``)."""
     log = _Log()
-    kw = overrides or {}
-    sc = load_scenario(scenario)
-
-    def factory(name: str, spec: Any, scen: Any, wm: Any) -> Any:
-        pl = make_planner(name, robot=scen.robot, world_map=wm, paper_mode=scen.paper_mode, **kw)
-        log.robot_of[id(pl)] = spec.id
-        return pl
-
-    orig = _install(log)
-    try:
-        res = run_inproc(sc, seed=seed, planner_factory=factory)
-    finally:
-        _restore(orig)
+    sc, res = run_logged(
+        scenario, seed, overrides or {}, log.robot_of, lambda: _install(log), _restore
+    )
     return sc, res, log
 
 

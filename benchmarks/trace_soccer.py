@@ -35,7 +35,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -161,6 +161,34 @@ def _restore(orig: tuple[Any, ...]) -> None:
     CommandBuilder.build = build0  # type: ignore[method-assign]
 
 
+def run_logged(
+    scenario: str,
+    seed: int,
+    overrides: dict[str, Any],
+    robot_of: dict[int, str],
+    install: Callable[[], Any],
+    restore: Callable[[Any], None],
+) -> tuple[Any, Any]:
+    """The scenario and its in-process run (as ``benchmarks/soccer_seeds.py``), each planner made
+    with ``overrides`` and its robot id kept in ``robot_of`` (by ``id(planner)``), between
+    ``install()`` and ``restore(what install returned)``: the hooks that log the steps."""
+    sc = load_scenario(scenario)
+
+    def factory(name: str, spec: Any, scen: Any, wm: Any) -> Any:
+        pl = make_planner(
+            name, robot=scen.robot, world_map=wm, paper_mode=scen.paper_mode, **overrides
+        )
+        robot_of[id(pl)] = spec.id
+        return pl
+
+    orig = install()
+    try:
+        res = run_inproc(sc, seed=seed, planner_factory=factory)
+    finally:
+        restore(orig)
+    return sc, res
+
+
 def trace(
     scenario: str,
     seed: int,
@@ -171,20 +199,7 @@ def trace(
     """One run's per-robot rows (see the module's docstring)."""
     log = _Log()
     log.counterfactual = counterfactual
-    sc = load_scenario(scenario)
-
-    def factory(name: str, spec: Any, scen: Any, wm: Any) -> Any:
-        pl = make_planner(
-            name, robot=scen.robot, world_map=wm, paper_mode=scen.paper_mode, **overrides
-        )
-        log.robot_of[id(pl)] = spec.id
-        return pl
-
-    orig = _install(log)
-    try:
-        res = run_inproc(sc, seed=seed, planner_factory=factory)
-    finally:
-        _restore(orig)
+    sc, res = run_logged(scenario, seed, overrides, log.robot_of, lambda: _install(log), _restore)
     tr = res.trajectory
     assert tr is not None
     specs = {r.id: r for r in sc.navigated}
