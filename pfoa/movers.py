@@ -28,6 +28,14 @@ velocity is their least-squares slope (once they span ``min_span_s``; capped at
 standing one is left to the grid and eq. 8, and so is one that only standing hits feed — a
 wall's hits, sliding along it as the robot drives, after a ray grazing past the wall's end made
 one of them look moving (all the hits are tested, those near a track too).
+
+**The sensor's floor.**  A surface nearer than the IR sensor's minimum range d_min reads d_min:
+such a reading says "this near or nearer", a bound, not a measurement.  A hit that reads d_min
+(or less) and goes to a live track whose constant-velocity prediction puts the centre nearer
+along the ray than d_min + r (s_pred = (ĉ_pred − o)·û, o the sensor on the rim) takes the
+prediction's depth: its centre is o + clamp(s_pred, r, d_min + r)·û, on the ray as every centre
+(at s = r the surface touches the rim; nothing rigid comes nearer).  A clamped hit without a
+track, or whose prediction is no nearer, is placed at d_min as any hit (``floor_bound``).
 """
 
 from __future__ import annotations
@@ -67,6 +75,8 @@ class MoverParams(ParamGroup):
     - ``responsibility``: the robot's share of the avoidance (1: the obstacle does not avoid).
     - ``margin_m``, ``horizon_s``: the velocity layer's margin added to the radii and its time
       horizon against a moving obstacle (:func:`pfoa.orca.orca_half_plane`).
+    - ``floor_bound``: a reading at the sensor's minimum range is a bound on a tracked
+      obstacle's depth along the ray, not a measurement (module docstring), or off.
     """
 
     enabled: bool = param(True, "switch")
@@ -86,6 +96,7 @@ class MoverParams(ParamGroup):
     responsibility: float = param(1.0, "share")
     margin_m: float = param(0.10, "non_negative")
     horizon_s: float = param(1.0, "positive")
+    floor_bound: bool = param(True, "switch")
 
 
 def moving_hits(
@@ -237,10 +248,17 @@ def _slope(t_s: list[float], x_m: list[float], y_m: list[float]) -> tuple[float,
 class MoverTracker:
     """The rays of the last ``memory_s`` and the tracks of moving IR obstacles."""
 
-    def __init__(self, params: MoverParams, robot_radius_m: float, max_range_m: float) -> None:
+    def __init__(
+        self,
+        params: MoverParams,
+        robot_radius_m: float,
+        max_range_m: float,
+        min_range_m: float = 0.0,
+    ) -> None:
         self.params = params
         self.robot_radius_m = float(robot_radius_m)
         self.max_range_m = float(max_range_m)
+        self.min_range_m = float(min_range_m)  # the sensor's floor (0: none)
         self._tracks: list[_Track] = []
         self._shape(0)
 
@@ -341,6 +359,8 @@ class MoverTracker:
         if self._tracks:
             pred = [tr.predict(t_s) for tr in self._tracks]
             best = [_nearest(pred, a, b, p.gate_m) for a, b in zip(cx, cy, strict=True)]
+            if p.floor_bound:
+                self._floor(idx, rl, o, u, pred, best, cx, cy)
         else:  # no live track: none is nearest
             best = [-1] * len(idx)
         # every hit is tested against the remembered rays: a hit near a live track is the
@@ -350,6 +370,31 @@ class MoverTracker:
         if mem is not None:
             moving = _moving_flags(np.array(h, dtype=np.complex128), *mem, p)
         self._associate(t_s, list(zip(cx, cy, moving, strict=True)), best)
+
+    def _floor(
+        self,
+        idx: list[int],
+        rl: list[float],
+        o: list[complex],
+        u: list[complex],
+        pred: list[tuple[float, float]],
+        best: list[int],
+        cx: list[float],
+        cy: list[float],
+    ) -> None:
+        """The sensor's floor as a bound (module docstring): each hit of ray ``idx[j]`` that
+        reads ≤ d_min and goes to track ``best[j]`` gets the centre (``cx``, ``cy``, in place)
+        o + s·û with s = min(d_min + r, max(r, s_pred)), s_pred = (c_pred − o)·û."""
+        d_min, rad = self.min_range_m, self.params.radius_m
+        for j, k in enumerate(idx):
+            b = best[j]
+            if b < 0 or not rl[k] <= d_min:
+                continue
+            uk, ok = u[k], o[k]
+            s_pred = (pred[b][0] - ok.real) * uk.real + (pred[b][1] - ok.imag) * uk.imag
+            if s_pred < d_min + rad:
+                c = ok + max(rad, s_pred) * uk
+                cx[j], cy[j] = c.real, c.imag
 
     def _memory(self, t_s: float) -> tuple[ComplexArray, ComplexArray, FloatArray] | None:
         """The remembered rays of the last ``_RING`` steps later than ``t_s`` − ``memory_s``

@@ -102,7 +102,7 @@ class PeerStage:
         self._still: dict[str, float] = {}  # peer id → since when it has stood (parked_s)
         self._lag = velocity_lag(smoothing_s)
         self._movers = (
-            MoverTracker(params.movers, self.radius_m, ir_max_range_m)
+            MoverTracker(params.movers, self.radius_m, ir_max_range_m, self._ir_min_m)
             if params.movers.enabled
             else None
         )

@@ -585,3 +585,53 @@ def test_the_peer_stage_asks_the_tracker_once_a_step_with_the_plain_answer() -> 
     assert seen >= 10
     stage.reset()
     assert stage._moving(2.0) == ()
+
+
+def test_a_clamped_hit_takes_a_nearer_prediction_by_hand() -> None:
+    """The sensor's floor as a bound: robot at (0, 0), R = 0.2 m, ray 0 along +x (sensor at
+    o = (0.2, 0)), d_min = 0.10 m, r = 0.2 m.  A reading of d_min puts the centre at
+    o + (0.1 + 0.2)·û = (0.5, 0).  Predicted at (0.45, 0.02) (s_pred = 0.25 < 0.3): the centre
+    takes the prediction's depth, (0.45, 0).  Predicted at (0.3, 0) (s_pred = 0.1 < r): no
+    nearer than the rim, (0.2 + 0.2, 0) = (0.4, 0).  Predicted at (0.6, 0): no nearer, (0.5, 0)."""
+    tr = MoverTracker(P, 0.2, 2.0, 0.10)
+    o, u = [0.2 + 0.0j], [1.0 + 0.0j]
+    for pred, want in (((0.45, 0.02), 0.45), ((0.3, 0.0), 0.4), ((0.6, 0.0), 0.5)):
+        cx, cy = [0.5], [0.0]
+        tr._floor([0], [0.10], o, u, [pred], [0], cx, cy)
+        assert cx == [pytest.approx(want, abs=1e-12)]
+        assert cy == [pytest.approx(0.0, abs=1e-12)]
+
+
+def test_a_clamped_hit_without_a_track_and_a_normal_hit_stay_by_hand() -> None:
+    """A reading of d_min with no track (best −1) stays at d_min: (0.5, 0); a reading of
+    0.15 m (above the floor) with a nearer prediction (0.45, 0) stays a measurement:
+    o + (0.15 + 0.2)·û = (0.55, 0)."""
+    tr = MoverTracker(P, 0.2, 2.0, 0.10)
+    o, u = [0.2 + 0.0j], [1.0 + 0.0j]
+    cx, cy = [0.5], [0.0]
+    tr._floor([0], [0.10], o, u, [(0.45, 0.0)], [-1], cx, cy)
+    assert (cx, cy) == ([0.5], [0.0])
+    cx, cy = [0.55], [0.0]
+    tr._floor([0], [0.15], o, u, [(0.45, 0.0)], [0], cx, cy)
+    assert (cx, cy) == ([0.55], [0.0])
+
+
+@pytest.mark.parametrize("bound", [True, False])
+def test_a_mover_below_the_floor_keeps_approaching(bound: bool) -> None:
+    """A disc of 0.2 m driving at the robot along ray 0 at 0.3 m/s from x = 1.2, the readings
+    clamped at d_min = 0.10 m (its centre below 0.5 m from t ≈ 2.33 s).  At t = 2.6 s the
+    centre is truly at 0.42 m.  Taking the floor as a measurement, the track's centres stop at
+    0.5 m and its disc stays ≥ 0.5 m off; as a bound, they follow the prediction and the disc
+    is nearer than 0.48 m (and never nearer than the rim, x ≥ 0.4)."""
+    ux, uy = _rays()
+    tr = MoverTracker(MoverParams(floor_bound=bound), 0.2, 2.0, 0.10)
+    for k in range(52):
+        t = 0.05 * (k + 1)
+        ranges = _disc_ranges(0.0, 0.0, ux, uy, 1.2 - 0.3 * t, 0.0, 0.2)
+        ranges = np.where(ranges < 0.10, 0.10, ranges)
+        tr.update(t, ranges, 0.0, 0.0, ux + 1j * uy)
+    (got,) = tr.discs(2.6)
+    if bound:
+        assert 0.4 <= got[0] < 0.48
+    else:
+        assert got[0] >= 0.5 - 1e-9
