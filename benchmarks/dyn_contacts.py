@@ -74,6 +74,7 @@ class Tape(Observer):
             if ctx is not None and d is not None:
                 entry["v_cmd"] = tuple(ctx.v_prev)
                 entry["pose"] = (ctx.x_m, ctx.y_m)
+                entry["target"] = tuple(ctx.target) if ctx.target is not None else None
             if st is not None and d is not None:
                 entry["peers"] = [(q.id, *disc) for q, disc in zip(st.peers, st.discs, strict=True)]
                 entry["movers"] = list(st._moving(p._t))
@@ -314,8 +315,57 @@ def stall_row(tape: Tape, nav: str, goal: tuple[float, float]) -> dict[str, Any]
                 else:
                     near_peer += 1
                 break
+    # the goal-ward speed; the layer's calls (changed: |out − pref| > 0.1 m/s)
+    gx, gy = goal[0] - st[:, 0], goal[1] - st[:, 1]
+    gn = np.maximum(np.hypot(gx, gy), 1e-9)
+    toward = (st[:, 3] * gx + st[:, 4] * gy) / gn
+    layer = [k.get(nav, {}).get("orca") for k in tape.know]
+    changed = sum(
+        1 for o in layer if o is not None and math.hypot(o[1][0] - o[2][0], o[1][1] - o[2][1]) > 0.1
+    )
+    infeasible = sum(1 for o in layer if o is not None and not o[0])
+    # the route's look-ahead point more than 90° off the goal's direction: a detour
+    detour = 0
+    for k in tape.know:
+        e = k.get(nav, {})
+        tg, ps = e.get("target"), e.get("pose")
+        if tg is not None and ps is not None:
+            tx, ty = tg[0] - ps[0], tg[1] - ps[1]
+            if tx * (goal[0] - ps[0]) + ty * (goal[1] - ps[1]) < 0.0:
+                detour += 1
+    # going back: the forces' preferred velocity already, or the layer's answer alone
+    pref_back = layer_back = 0
+    for k in tape.know:
+        e = k.get(nav, {})
+        o, ps = e.get("orca"), e.get("pose")
+        if o is None or ps is None:
+            continue
+        dx, dy = goal[0] - ps[0], goal[1] - ps[1]
+        dn = max(math.hypot(dx, dy), 1e-9)
+        pb = (o[1][0] * dx + o[1][1] * dy) / dn < -0.05
+        ob = (o[2][0] * dx + o[2][1] * dy) / dn < -0.05
+        pref_back += pb
+        layer_back += ob and not pb
+    # the commanded velocity against the goal (the planner asked to go back)
+    back_cmd = 0
+    for k in tape.know:
+        e = k.get(nav, {})
+        v, ps = e.get("v_cmd"), e.get("pose")
+        if v is not None and ps is not None:
+            dx, dy = goal[0] - ps[0], goal[1] - ps[1]
+            if (v[0] * dx + v[1] * dy) / max(math.hypot(dx, dy), 1e-9) < -0.05:
+                back_cmd += 1
     return {
         "nav": nav,
+        "progress_s": round(float(np.sum(toward > 0.2) * dt), 2),
+        "retreat_s": round(float(np.sum(toward < -0.05) * dt), 2),
+        "slow_s": round(float(np.sum(sp < 0.1) * dt), 2),
+        "layer_changed_s": round(changed * dt, 2),
+        "layer_infeasible_s": round(infeasible * dt, 2),
+        "route_detour_s": round(detour * dt, 2),
+        "commanded_back_s": round(back_cmd * dt, 2),
+        "forces_back_s": round(pref_back * dt, 2),
+        "layer_back_s": round(layer_back * dt, 2),
         "dist_every_5s": [round(float(d[k]), 2) for k in range(0, n, round(5.0 / dt))],
         "final_dist": round(float(d[-1]), 3),
         "at_rest_s": round(float(np.sum(sp < 0.05) * dt), 2),
