@@ -546,12 +546,14 @@ def latest_contact_velocity(
     max_speed_mps: float,
     horizon_s: float,
 ) -> tuple[float, float]:
-    """When the half-planes cannot all be met: the LP's compromise (vx, vy) if it touches none
-    of ``others`` within ``horizon_s``; else, of the compromise, v = 0, v_pref and
+    """When the half-planes cannot all be met: the LP's compromise (vx, vy) if it comes within
+    R of none of ``others`` within ``horizon_s``; else, of the compromise, v = 0, v_pref and
     ``_ESCAPE_HEADINGS`` headings at full and half ``max_speed_mps`` — those that meet the
     ``hard`` half-planes —, the one whose first contact (:func:`time_to_contact`, each other
     body at constant velocity; ``others``: (p_x, p_y, v_x, v_y, R) relative position, velocity
-    and contact distance) comes latest, capped at the horizon; of equals, the one nearest v_pref.
+    and contact distance, the layer's margin included) comes latest, capped at the horizon; of
+    equals, the one that leaves the bodies already within R fastest (the least of their
+    separating speeds p̂·(v_other − v) is largest), then the one nearest v_pref.
 
     ORCA's half-planes are tangent lines: squeezed between two bodies (or a body and a wall
     that a hard half-plane keeps), the line that cannot be met is crossed least by braking,
@@ -559,30 +561,36 @@ def latest_contact_velocity(
     leave room.
     """
 
-    def first_contact(ux: float, uy: float) -> float:
-        t = horizon_s
+    def key(ux: float, uy: float) -> tuple[float, float, float]:
+        # (first contact capped at the horizon, the slowest separation from a body already
+        # within its R — +∞ when none is —, minus the distance to v_pref): larger is better
+        t, sep = horizon_s, math.inf
         for px, py, ox, oy, r in others:
-            t = min(t, time_to_contact(px, py, ux - ox, uy - oy, r))
-        return t
+            wx, wy = ux - ox, uy - oy
+            tc = time_to_contact(px, py, wx, wy, r)
+            t = min(t, tc)
+            if tc == 0.0:
+                n = math.hypot(px, py)
+                sep = min(sep, -(px * wx + py * wy) / n if n > _EPS else 0.0)
+        return t, sep, -math.hypot(ux - pref_vx, uy - pref_vy)
 
-    t_lp = first_contact(vx, vy)
-    if t_lp >= horizon_s:
+    best, best_key = (vx, vy), key(vx, vy)
+    if best_key[0] >= horizon_s:
         return vx, vy
     n = math.hypot(pref_vx, pref_vy)
     k = max_speed_mps / n if n > max_speed_mps else 1.0
-    cands = [(vx, vy), (0.0, 0.0), (pref_vx * k, pref_vy * k)]
+    cands = [(0.0, 0.0), (pref_vx * k, pref_vy * k)]
     for i in range(_ESCAPE_HEADINGS):
         a = 2.0 * math.pi * i / _ESCAPE_HEADINGS
         c, s = math.cos(a), math.sin(a)
         cands.append((max_speed_mps * c, max_speed_mps * s))
         cands.append((0.5 * max_speed_mps * c, 0.5 * max_speed_mps * s))
-    best, best_key = (vx, vy), (t_lp, -math.hypot(vx - pref_vx, vy - pref_vy))
-    for ux, uy in cands[1:]:
+    for ux, uy in cands:
         if any(h.violation(ux, uy) > _EPS for h in hard):
             continue
-        key = (first_contact(ux, uy), -math.hypot(ux - pref_vx, uy - pref_vy))
-        if key > best_key:
-            best, best_key = (ux, uy), key
+        got = key(ux, uy)
+        if got > best_key:
+            best, best_key = (ux, uy), got
     return best
 
 
@@ -654,13 +662,10 @@ def orca_velocity(
         return pref_vx, pref_vy, True, tuple(out_sides)
     vx, vy, ok = solve(lines, pref_vx, pref_vy, max_speed_mps, hard=len(hard))
     if not ok and params.latest_contact:
-        # the bodies (touching at their radii, no margin) at their velocities now
-        others = [
-            (px, py, vx_mps - rvx, vy_mps - rvy, c - params.margin_m)
-            for px, py, rvx, rvy, c, _ in near
-        ]
+        # the bodies at their velocities now, R with the layer's margins (as the half-planes)
+        others = [(px, py, vx_mps - rvx, vy_mps - rvy, c) for px, py, rvx, rvy, c, _ in near]
         others += [
-            (qx - x_m, qy - y_m, qvx, qvy, radius_m + qr)
+            (qx - x_m, qy - y_m, qvx, qvy, radius_m + qr + mover_layer[1])
             for qx, qy, qvx, qvy, qr in movers
             if math.hypot(qx - x_m, qy - y_m) - (radius_m + qr + mover_layer[1]) <= far
         ]
