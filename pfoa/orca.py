@@ -49,12 +49,10 @@ __all__ = [
     "OrcaParams",
     "encounter_side",
     "keep_lane",
-    "latest_contact_velocity",
     "obstacle_half_plane",
     "orca_half_plane",
     "orca_velocity",
     "solve",
-    "time_to_contact",
 ]
 
 _EPS = 1e-9
@@ -98,10 +96,6 @@ class OrcaParams(ParamGroup):
       back toward the peer's lane (a corridor's walls repelling it to the middle) does not
       undo the sidestep — unless something that is not a peer is nearer than
       ``lane_guard_m`` (then the forces' escape from it is kept whole).
-    - ``latest_contact``: when the half-planes leave nothing and the 3-D LP's compromise would
-      touch a peer or a mover within the horizon, take instead the velocity (of a few in the
-      speed disc that meet the hard half-planes) whose first contact comes latest
-      (:func:`latest_contact_velocity`); off: the compromise as it is.
     """
 
     horizon_s: float = param(1.0, "positive")
@@ -118,7 +112,6 @@ class OrcaParams(ParamGroup):
     obstacle_margin_m: float = param(0.05, "non_negative")
     obstacle_reach_m: float = param(0.5, "positive")
     lane_guard_m: float = param(0.15, "non_negative")
-    latest_contact: bool = param(True, "switch")
 
 
 @dataclass(frozen=True, slots=True)
@@ -513,87 +506,6 @@ def _peer_half_planes(
     ]
 
 
-_ESCAPE_HEADINGS = 24  # the candidates' directions (15° apart), at full and half speed
-
-
-def time_to_contact(px: float, py: float, wx: float, wy: float, contact_m: float) -> float:
-    """The first t ≥ 0 at which |p − w·t| = R (p: the other body relative to the robot, w: the
-    robot's velocity relative to it, R = ``contact_m``): 0 when already within R, ∞ when the
-    relative motion never brings them within R.
-
-    (w·w)t² − 2(p·w)t + (p·p − R²) = 0  →  t = (p·w − √((p·w)² − (w·w)(p·p − R²))) / (w·w)
-    """
-    c = px * px + py * py - contact_m * contact_m
-    if c <= 0.0:
-        return 0.0
-    b = px * wx + py * wy
-    a = wx * wx + wy * wy
-    if b <= 0.0 or a <= _EPS:
-        return math.inf
-    disc = b * b - a * c
-    if disc < 0.0:
-        return math.inf
-    return (b - math.sqrt(disc)) / a
-
-
-def latest_contact_velocity(
-    vx: float,
-    vy: float,
-    pref_vx: float,
-    pref_vy: float,
-    others: Sequence[tuple[float, float, float, float, float]],
-    hard: Sequence[HalfPlane],
-    max_speed_mps: float,
-    horizon_s: float,
-) -> tuple[float, float]:
-    """When the half-planes cannot all be met: the LP's compromise (vx, vy) if it comes within
-    R of none of ``others`` within ``horizon_s``; else, of the compromise, v = 0, v_pref and
-    ``_ESCAPE_HEADINGS`` headings at full and half ``max_speed_mps`` — those that meet the
-    ``hard`` half-planes —, the one whose first contact (:func:`time_to_contact`, each other
-    body at constant velocity; ``others``: (p_x, p_y, v_x, v_y, R) relative position, velocity
-    and contact distance, the layer's margin included) comes latest, capped at the horizon; of
-    equals, the one that leaves the bodies already within R fastest (the least of their
-    separating speeds p̂·(v_other − v) is largest), then the one nearest v_pref.
-
-    ORCA's half-planes are tangent lines: squeezed between two bodies (or a body and a wall
-    that a hard half-plane keeps), the line that cannot be met is crossed least by braking,
-    while the way out runs along the lines, sideways — where the cones, not their tangents,
-    leave room.
-    """
-
-    def key(ux: float, uy: float) -> tuple[float, float, float]:
-        # (first contact capped at the horizon, the slowest separation from a body already
-        # within its R — +∞ when none is —, minus the distance to v_pref): larger is better
-        t, sep = horizon_s, math.inf
-        for px, py, ox, oy, r in others:
-            wx, wy = ux - ox, uy - oy
-            tc = time_to_contact(px, py, wx, wy, r)
-            t = min(t, tc)
-            if tc == 0.0:
-                n = math.hypot(px, py)
-                sep = min(sep, -(px * wx + py * wy) / n if n > _EPS else 0.0)
-        return t, sep, -math.hypot(ux - pref_vx, uy - pref_vy)
-
-    best, best_key = (vx, vy), key(vx, vy)
-    if best_key[0] >= horizon_s:
-        return vx, vy
-    n = math.hypot(pref_vx, pref_vy)
-    k = max_speed_mps / n if n > max_speed_mps else 1.0
-    cands = [(0.0, 0.0), (pref_vx * k, pref_vy * k)]
-    for i in range(_ESCAPE_HEADINGS):
-        a = 2.0 * math.pi * i / _ESCAPE_HEADINGS
-        c, s = math.cos(a), math.sin(a)
-        cands.append((max_speed_mps * c, max_speed_mps * s))
-        cands.append((0.5 * max_speed_mps * c, 0.5 * max_speed_mps * s))
-    for ux, uy in cands:
-        if any(h.violation(ux, uy) > _EPS for h in hard):
-            continue
-        got = key(ux, uy)
-        if got > best_key:
-            best, best_key = (ux, uy), got
-    return best
-
-
 def orca_velocity(
     x_m: float,
     y_m: float,
@@ -661,14 +573,4 @@ def orca_velocity(
             pref_vx, pref_vy = pref_vx * max_speed_mps / n, pref_vy * max_speed_mps / n
         return pref_vx, pref_vy, True, tuple(out_sides)
     vx, vy, ok = solve(lines, pref_vx, pref_vy, max_speed_mps, hard=len(hard))
-    if not ok and params.latest_contact:
-        # the bodies at their velocities now, R with the layer's margins (as the half-planes)
-        others = [(px, py, vx_mps - rvx, vy_mps - rvy, c) for px, py, rvx, rvy, c, _ in near]
-        others += [
-            (qx - x_m, qy - y_m, qvx, qvy, radius_m + qr + mover_layer[1])
-            for qx, qy, qvx, qvy, qr in movers
-            if math.hypot(qx - x_m, qy - y_m) - (radius_m + qr + mover_layer[1]) <= far
-        ]
-        tau = max(params.horizon_s, mover_layer[2])
-        vx, vy = latest_contact_velocity(vx, vy, pref_vx, pref_vy, others, hard, max_speed_mps, tau)
     return vx, vy, ok, tuple(out_sides)

@@ -15,12 +15,9 @@ from pfoa.orca import (
     OrcaParams,
     encounter_side,
     keep_lane,
-    latest_contact_velocity,
-    obstacle_half_plane,
     orca_half_plane,
     orca_velocity,
     solve,
-    time_to_contact,
 )
 from sim.fleet_demo import min_gap_m, simulate_discs
 
@@ -314,68 +311,3 @@ def test_a_peer_moving_alongside_is_passed_in_front_by_hand() -> None:
     peer_v = (-0.2, -0.46)
     assert encounter_side(*args, 0, peer_v, 0.05) == 1
     assert encounter_side(*args, 1, peer_v, 0.05) == 1
-
-
-# ------------------------------------------------------------- squeezed: the latest contact
-
-
-def test_time_to_contact_by_hand() -> None:
-    """|p − w·t| = R: p = (0, 0.6), w = (0, 0.4), R = 0.4 → t = (0.24 − √(0.24² − 0.16·0.2))
-    / 0.16 = (0.24 − 0.16)/0.16 = 0.5 s; moving apart or passing wide: ∞; within R: 0."""
-    assert time_to_contact(0.0, 0.6, 0.0, 0.4, 0.4) == pytest.approx(0.5)
-    assert time_to_contact(0.0, 0.6, 0.0, -0.4, 0.4) == math.inf
-    assert time_to_contact(0.0, 0.6, 0.6, 0.4, 0.4) == math.inf  # (0.24² < 0.52·0.2)
-    assert time_to_contact(0.0, 0.3, 0.0, 0.0, 0.4) == 0.0
-
-
-def _pinned(rule: bool) -> tuple[float, float]:
-    """A robot (r = 0.2 m, v_max 0.6 m/s) moving at (0, −0.2) with a wall 0.02 m to its right
-    (the hard half-plane v_x ≤ 0.02/0.5) and a mover 0.7 m to its left driving at it at
-    (0.45, −0.2); v_pref = (0.6, 0), into the wall: the half-planes leave nothing."""
-    params = dataclasses.replace(OrcaParams(), latest_contact=rule)
-    vx, vy, ok, _ = orca_velocity(
-        0.0, 0.0, 0.0, -0.2, 0.2, 0.6, 0.0, [], params, 0.6, 0.05, None, [(1.0, 0.0, 0.02)],
-        [(-0.7, 0.0, 0.45, -0.2, 0.2)], (1.0, 0.10, 1.0),
-    )  # fmt: skip
-    assert not ok
-    return vx, vy
-
-
-def test_pinned_at_a_wall_the_layer_takes_the_latest_contact_by_hand() -> None:
-    """The 3-D LP's compromise runs down along the wall at full speed, (0, −0.6): relative to
-    the mover w = (−0.45, −0.4), p·w = 0.315, w·w = 0.3625, p·p − R² = 0.24 (R = 0.5 m, the
-    radii and the 0.10 m margin) → within R at (0.315 − √0.012225)/0.3625 = 0.56 s.  With
-    ``latest_contact``: up at half speed, (0, 0.3): w = (−0.45, 0.5), (p·w)² = 0.0992 <
-    0.4525 · 0.24 = 0.1086 — never within R."""
-    vx, vy = _pinned(False)
-    assert (vx, vy) == pytest.approx((0.0, -0.6), abs=1e-9)
-    assert time_to_contact(-0.7, 0.0, vx - 0.45, vy + 0.2, 0.5) == pytest.approx(
-        (0.315 - math.sqrt(0.315**2 - 0.3625 * 0.24)) / 0.3625
-    )
-    vx, vy = _pinned(True)
-    assert (vx, vy) == pytest.approx((0.0, 0.3), abs=1e-9)
-    assert time_to_contact(-0.7, 0.0, vx - 0.45, vy + 0.2, 0.5) == math.inf
-
-
-def test_latest_contact_keeps_a_compromise_that_touches_nothing() -> None:
-    """A compromise that touches no body within the horizon is kept as it is."""
-    got = latest_contact_velocity(0.1, 0.0, 0.6, 0.0, [(0.0, 2.0, 0.0, 0.0, 0.4)], [], 0.6, 1.0)
-    assert got == (0.1, 0.0)
-
-
-def test_latest_contact_meets_the_hard_half_planes() -> None:
-    """A wall 0.05 m to the right (a hard half-plane v_x ≤ 0.05/0.5) and a mover coming from
-    the left at 0.4 m/s: the way out is not through the wall."""
-    hard = [obstacle_half_plane(1.0, 0.0, 0.05, 0.5)]
-    others = [(-0.5, 0.0, 0.4, 0.0, 0.4)]
-    vx, vy = latest_contact_velocity(0.0, 0.0, 0.0, 0.0, others, hard, 0.6, 1.0)
-    assert vx <= 0.1 + 1e-9
-    assert abs(vy) > 0.4  # along the wall
-
-
-def test_latest_contact_within_r_leaves_fastest_by_hand() -> None:
-    """A standing body 0.45 m ahead, already within R = 0.5 m: every candidate's first contact
-    is 0, so the separating speed decides — straight back at full speed, (−0.6, 0)."""
-    others = [(0.45, 0.0, 0.0, 0.0, 0.5)]
-    got = latest_contact_velocity(0.0, 0.0, 0.6, 0.0, others, [], 0.6, 1.0)
-    assert got == pytest.approx((-0.6, 0.0), abs=1e-9)
