@@ -125,11 +125,11 @@ def run(method: str, k_movers: int, episode: int) -> tuple[dict[str, Any], Tape]
     tape = Tape(list(sc.robot_ids), source)
     box = [tape]
     ps, inner, stage_velocity, layer, velocity = _taping_layer(box)
-    ps.orca_velocity, ps.PeerStage.velocity = layer, velocity  # type: ignore[method-assign]
+    ps.orca_velocity, ps.PeerStage.velocity = layer, velocity
     try:
         TickLoop(world, obs, source, [RecorderObserver(recorder), tape]).run()
     finally:
-        ps.orca_velocity, ps.PeerStage.velocity = inner, stage_velocity  # type: ignore[method-assign]
+        ps.orca_velocity, ps.PeerStage.velocity = inner, stage_velocity
     return episode_metrics(recorder.finish()), tape
 
 
