@@ -291,6 +291,12 @@ def loss_rows(
     return rows
 
 
+def _goalward(v: tuple[float, float], ps: tuple[float, float], goal: tuple[float, float]) -> float:
+    """The part of ``v`` toward the goal from ``ps``."""
+    dx, dy = goal[0] - ps[0], goal[1] - ps[1]
+    return (v[0] * dx + v[1] * dy) / max(math.hypot(dx, dy), 1e-9)
+
+
 def stall_row(tape: Tape, nav: str, goal: tuple[float, float]) -> dict[str, Any]:
     """Where a non-arrived run's time went: distance to goal every 5 s, time at rest, modes."""
     i = tape.ids.index(nav)
@@ -324,37 +330,24 @@ def stall_row(tape: Tape, nav: str, goal: tuple[float, float]) -> dict[str, Any]
         1 for o in layer if o is not None and math.hypot(o[1][0] - o[2][0], o[1][1] - o[2][1]) > 0.1
     )
     infeasible = sum(1 for o in layer if o is not None and not o[0])
-    # the route's look-ahead point more than 90° off the goal's direction: a detour
-    detour = 0
+    # per step: the route's look-ahead point more than 90° off the goal's direction (a
+    # detour); the forces' preferred velocity going back, or the layer's answer alone; the
+    # commanded velocity going back
+    detour = pref_back = layer_back = back_cmd = 0
     for k in tape.know:
         e = k.get(nav, {})
-        tg, ps = e.get("target"), e.get("pose")
-        if tg is not None and ps is not None:
-            tx, ty = tg[0] - ps[0], tg[1] - ps[1]
-            if tx * (goal[0] - ps[0]) + ty * (goal[1] - ps[1]) < 0.0:
-                detour += 1
-    # going back: the forces' preferred velocity already, or the layer's answer alone
-    pref_back = layer_back = 0
-    for k in tape.know:
-        e = k.get(nav, {})
-        o, ps = e.get("orca"), e.get("pose")
-        if o is None or ps is None:
+        ps = e.get("pose")
+        if ps is None:
             continue
-        dx, dy = goal[0] - ps[0], goal[1] - ps[1]
-        dn = max(math.hypot(dx, dy), 1e-9)
-        pb = (o[1][0] * dx + o[1][1] * dy) / dn < -0.05
-        ob = (o[2][0] * dx + o[2][1] * dy) / dn < -0.05
-        pref_back += pb
-        layer_back += ob and not pb
-    # the commanded velocity against the goal (the planner asked to go back)
-    back_cmd = 0
-    for k in tape.know:
-        e = k.get(nav, {})
-        v, ps = e.get("v_cmd"), e.get("pose")
-        if v is not None and ps is not None:
-            dx, dy = goal[0] - ps[0], goal[1] - ps[1]
-            if (v[0] * dx + v[1] * dy) / max(math.hypot(dx, dy), 1e-9) < -0.05:
-                back_cmd += 1
+        tg, o, v = e.get("target"), e.get("orca"), e.get("v_cmd")
+        if tg is not None:
+            detour += _goalward((tg[0] - ps[0], tg[1] - ps[1]), ps, goal) < 0.0
+        if o is not None:
+            pb = _goalward(o[1], ps, goal) < -0.05
+            pref_back += pb
+            layer_back += _goalward(o[2], ps, goal) < -0.05 and not pb
+        if v is not None:
+            back_cmd += _goalward(v, ps, goal) < -0.05
     return {
         "nav": nav,
         "progress_s": round(float(np.sum(toward > 0.2) * dt), 2),

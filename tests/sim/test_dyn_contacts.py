@@ -59,3 +59,17 @@ def test_pinned_against_the_wall_by_hand() -> None:
     """At x = −5.65 the wall x = −6 is 0.35 − 0.2 = 0.15 m from the rim straight behind."""
     assert _contact(_tape(-5.65))["pinned_by"] == "wall"
     assert _contact(_tape(-5.35))["pinned_by"] == ""  # 0.45 m: beyond 0.3 m
+
+
+def test_a_run_backing_off_is_counted_going_back_by_hand() -> None:
+    """The goal at +x, the robot moving along −x at 0.1 m/s for 11 ticks of 0.05 s: 0.55 s
+    away from the goal, slow (< 0.1 m/s: no, 0.1 is not below), commanded back 0.55 s; the
+    route's target (4, 0) ahead: no detour."""
+    tape = _tape(0.0)
+    for k in tape.know:
+        k["b1"]["pose"] = (0.0, 0.0)
+        k["b1"]["target"] = (4.0, 0.0)
+    row = dc.stall_row(tape, "b1", (4.0, 0.0))
+    assert row["retreat_s"] == pytest.approx(0.55) and row["progress_s"] == 0.0
+    assert row["slow_s"] == 0.0 and row["commanded_back_s"] == pytest.approx(0.55)
+    assert row["route_detour_s"] == 0.0 and row["final_dist"] == pytest.approx(4.0)
