@@ -218,21 +218,17 @@ def test_build_instances_closes_the_rest_when_one_close_fails_and_keeps_the_erro
     assert _state_replies(client_session, "b1") == []
 
 
-def test_main_closes_everything_when_one_close_fails(
-    router_endpoint: str, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """At the stop, b2's close raises: b1 and both feeds are closed all the same (instances
-    newest first, then the feeds), and the close's error propagates out of ``main``."""
-    from services.lifecycle import StopFlag
-
+def _record_closes(monkeypatch: pytest.MonkeyPatch, failing: str | None = None) -> list[str]:
+    """Every close of an instance (its robot id) and of a feed (its class), in order; the
+    instance ``failing``'s close raises OSError after closing."""
     closed: list[str] = []
     real_close = NavInstance.close
 
     def close(self: NavInstance) -> None:
         real_close(self)
         closed.append(self.robot_id)
-        if self.robot_id == "b2":
-            raise OSError("b2's close failed")
+        if self.robot_id == failing:
+            raise OSError(f"{failing}'s close failed")
 
     monkeypatch.setattr(NavInstance, "close", close)
     for cls in (PeerFeed, ClockFeed):
@@ -241,13 +237,45 @@ def test_main_closes_everything_when_one_close_fails(
             "close",
             lambda self, close=cls.close: (closed.append(type(self).__name__), close(self)),
         )
-    stop = StopFlag(install_signals=False)
-    stop.set()
-    config = NavConfig(
+    return closed
+
+
+def _main_config(router_endpoint: str) -> NavConfig:
+    return NavConfig(
         robots=("b1", "b2", "b3"),
         zenoh=ZenohEndpoints(mode="peer", connect=(router_endpoint,)),
         scenario_timeout_s=0.0,
     )
+
+
+def test_main_closes_everything_when_one_close_fails(
+    router_endpoint: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """At the stop, b2's close raises: b1 and both feeds are closed all the same (instances
+    newest first, then the feeds), and the close's error propagates out of ``main``."""
+    from services.lifecycle import StopFlag
+
+    closed = _record_closes(monkeypatch, failing="b2")
+    stop = StopFlag(install_signals=False)
+    stop.set()
     with pytest.raises(OSError, match="b2's close failed"):
-        nav_module.main(config, stop)
+        nav_module.main(_main_config(router_endpoint), stop)
+    assert closed == ["b3", "b2", "b1", "ClockFeed", "PeerFeed"]
+
+
+def test_main_closes_everything_when_the_ready_line_cannot_be_written(
+    router_endpoint: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The instances are built, then "nav ready" cannot be printed (its reader has gone):
+    every instance and feed is closed and the print's error propagates."""
+    from services.lifecycle import StopFlag
+
+    closed = _record_closes(monkeypatch)
+
+    def broken_pipe(*args: Any, **kwargs: Any) -> None:
+        raise BrokenPipeError("stdout's reader has gone")
+
+    monkeypatch.setattr(nav_module, "print", broken_pipe, raising=False)
+    with pytest.raises(BrokenPipeError):
+        nav_module.main(_main_config(router_endpoint), StopFlag(install_signals=False))
     assert closed == ["b3", "b2", "b1", "ClockFeed", "PeerFeed"]
