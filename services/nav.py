@@ -565,14 +565,13 @@ def main(config: NavConfig, stop: StopFlag | None = None) -> int:
             log.warning("nav: taking over %s", ", ".join(served))
         feeds: list[PeerFeed | ClockFeed] = []
         instances = build_instances(session, config, feeds)
-        print(f"nav ready: {', '.join(config.robots)}", flush=True)
-        try:
+        # from here on, whatever raises (the ready line too): the instances, then the feeds,
+        # each newest first, are closed; every close runs even when another raises (the error
+        # propagates once all have run)
+        with ExitStack() as undo:
+            for closable in [*feeds, *instances]:
+                undo.callback(closable.close)
+            print(f"nav ready: {', '.join(config.robots)}", flush=True)
             while not stop.wait(0.5):
                 pass
-        finally:
-            # the instances, then the feeds, each newest first: every close runs even when
-            # another raises (the error propagates once all have run)
-            with ExitStack() as undo:
-                for closable in [*feeds, *instances]:
-                    undo.callback(closable.close)
     return 0
