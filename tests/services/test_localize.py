@@ -223,3 +223,46 @@ def test_main_closes_the_localizers_built_when_a_later_one_fails(
     with pytest.raises(RuntimeError, match="r3 cannot be built"):
         main(cfg, StopFlag(install_signals=False))
     assert closed == ["r2", "r1"]
+
+
+@pytest.mark.parametrize(
+    "fail", [("subscriber", 1), ("subscriber", 3), ("queryable", 1), ("token", 1)]
+)
+def test_a_failed_localizer_construction_undoes_every_declaration(
+    client_session: zenoh.Session, fail: tuple[str, int]
+) -> None:
+    """A declaration in the constructor raises: those already made are undeclared (the
+    pose publisher, the subscriptions, the state queryable) and the error propagates."""
+    from services.localize import RobotLocalizer
+    from tests.services.test_nav_construction import _Recording
+
+    recording = _Recording(client_session, fail)
+    cfg = LocalizeConfig(robots=("r1",), field=FIELD)
+    with pytest.raises(RuntimeError, match="cannot be declared"):
+        RobotLocalizer(recording, FIELD, "r1", cfg)  # type: ignore[arg-type]
+    assert recording.made, "the failure came before anything was declared"
+    assert [e.kind for e in recording.made if not e.undeclared] == []
+
+
+def test_a_localizer_close_undeclares_the_rest_when_one_undeclare_fails(
+    client_session: zenoh.Session, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The first subscription's undeclare raises: every other declaration is undeclared all
+    the same, and the error propagates."""
+    from services.localize import RobotLocalizer
+    from tests.services.test_nav_construction import _Entity, _Recording
+
+    recording = _Recording(client_session, None)
+    real_undeclare = _Entity.undeclare
+
+    def undeclare(self: _Entity) -> None:
+        real_undeclare(self)
+        if self is next(e for e in recording.made if e.kind == "subscriber"):
+            raise OSError("undeclare failed")
+
+    monkeypatch.setattr(_Entity, "undeclare", undeclare)
+    cfg = LocalizeConfig(robots=("r1",), field=FIELD)
+    loc = RobotLocalizer(recording, FIELD, "r1", cfg)  # type: ignore[arg-type]
+    with pytest.raises(OSError, match="undeclare failed"):
+        loc.close()
+    assert [e.kind for e in recording.made if not e.undeclared] == []
