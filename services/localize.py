@@ -90,25 +90,35 @@ class RobotLocalizer:
         self._fixes = 0
         self._ahead_run = 0  # samples in a row rejected as stamped ahead
         self.clock_resets = 0
-        self._pose_pub = declare_msgpack_publisher(
-            session, keys.robot_key(field_name, robot_id, "pose")
-        )
-        name = f"localize {robot_id}"
-        self._subs = [
-            declare_decoded_subscriber(
-                session, keys.robot_key(field_name, robot_id, kind), kind, handler, self.drops,
-                name=name,
+        self._resources = self._declare(session)
+
+    def _declare(self, session: zenoh.Session) -> ExitStack:
+        """Declare the pose publisher, the subscriptions, the state queryable and the
+        liveliness token, all or nothing: when one declaration raises, those already made are
+        undone (newest first) and the error propagates.  Returns what undoes them all, newest
+        first, each even when another's undeclare raises."""
+        field_name, robot_id = self.field, self.robot_id
+        with ExitStack() as made:
+            self._pose_pub = declare_msgpack_publisher(
+                session, keys.robot_key(field_name, robot_id, "pose")
             )
+            made.callback(self._pose_pub.undeclare)
+            name = f"localize {robot_id}"
             for kind, handler in (
                 ("gps", self._on_gps), ("imu", self._on_imu), ("wheels", self._on_wheels),
+            ):  # fmt: skip
+                key = keys.robot_key(field_name, robot_id, kind)
+                sub = declare_decoded_subscriber(session, key, kind, handler, self.drops, name=name)
+                made.callback(sub.undeclare)
+            state_q = session.declare_queryable(
+                keys.robot_key(field_name, robot_id, "robot_state"), self._on_state
             )
-        ]  # fmt: skip
-        self._q = session.declare_queryable(
-            keys.robot_key(field_name, robot_id, "robot_state"), self._on_state
-        )
-        self._token = session.liveliness().declare_token(
-            keys.alive_key(field_name, "localize", robot_id)
-        )
+            made.callback(state_q.undeclare)
+            token = session.liveliness().declare_token(
+                keys.alive_key(field_name, "localize", robot_id)
+            )
+            made.callback(token.undeclare)
+            return made.pop_all()
 
     def _on_gps(self, key: str, msg: dict[str, Any]) -> None:
         sigma = max(float(msg["sigma_m"]), self.cfg.gps_sigma_floor_m)
@@ -222,11 +232,8 @@ class RobotLocalizer:
             log.exception("localize %s: state reply failed", self.robot_id)
 
     def close(self) -> None:
-        for s in self._subs:
-            s.undeclare()
-        self._q.undeclare()
-        self._token.undeclare()
-        self._pose_pub.undeclare()
+        """Undo every declaration, newest first (a second call does nothing)."""
+        self._resources.close()
 
 
 def main(config: LocalizeConfig, stop: StopFlag | None = None) -> int:
