@@ -6,6 +6,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
@@ -50,3 +51,29 @@ def test_step_loss_start_and_goal_zone_take_the_whole_step() -> None:
     ts._step_loss(lost, row, (0.0, 0.0), (1.0, 0.0), 0.15, 0.05, 0.6, False, True)
     assert lost["start"] == pytest.approx(0.025) and lost["goal"] == pytest.approx(0.0375)
     assert sum(lost[key] for key in ts.KEYS) == pytest.approx(0.0625)
+
+
+def test_the_step_log_keeps_the_planners_own_cruise_speed_and_d0() -> None:
+    """``--set motion.max_speed_mps=0.4 --set forces.d0_m=1.0``: the split's v_c and the
+    forces' d₀ are the planner's, not the defaults (0.6 m/s, 1.5 m)."""
+    from pfoa import make_planner
+
+    log = ts._Log()
+    pl = make_planner("pfoa", **{"motion.max_speed_mps": 0.4, "forces.d0_m": 1.0})
+    log.robot_of[id(pl)] = "b1"
+    orig = ts._install(log)
+    try:
+        pl.step([2.0] * 9, (0.0, 0.0, 0.0), (3.0, 0.0), 0.05)
+    finally:
+        ts._restore(orig)
+    (row,) = log.rows["b1"]
+    assert row["vc"] == 0.4 and row["d0"] == 1.0 and row["radius"] == pl.params.robot.radius_m
+
+
+def test_hit_class_reads_d0_from_the_step() -> None:
+    """A ray of 1.2 m is within the default d₀ (1.5 m) but not within the step's d₀ = 1.0 m."""
+    row = {"ray": (1.2, 1.0, 0.0), "d0": 1.0, "radius": 0.2}
+    state = np.zeros((1, 6))
+    assert ts._hit_class(row, (0.0, 0.0), state, 0, [True], (-6.0, -4.5, 6.0, 4.5)) == "f:none"
+    row["d0"] = 1.5
+    assert ts._hit_class(row, (0.0, 0.0), state, 0, [True], (-6.0, -4.5, 6.0, 4.5)) == "f:other"
