@@ -54,7 +54,6 @@ KEYS = ("start", "goal", "speed", "route", "forces", "lag", "peer", "mover", "bo
 HITS = ("f:wall", "f:mover", "f:peer", "f:other", "f:none")
 # (--counterfactual) what the layer's output would gain, step by step, given the wish unlagged
 CF = ("cf:unlagged",)
-D0_M = 1.5  # ForceParams.d0_m (eq. 8's influence distance)
 
 
 class _Log:
@@ -81,6 +80,9 @@ def _install(log: _Log) -> tuple[Any, ...]:
         s = self._s
         row.update(t=ctx.t_s, x=ctx.x_m, y=ctx.y_m, target=ctx.target, cmd=(cmd.vx, cmd.vy))
         row["held"] = self._held
+        # the planner's own (``--set`` may change them): v_c, eq. 8's d₀, the robot's radius
+        p = self.params
+        row.update(vc=p.motion.max_speed_mps, d0=p.forces.d0_m, radius=p.robot.radius_m)
         rng = np.asarray(ctx.ranges_m, dtype=float)
         j = int(np.argmin(rng)) if rng.size else 0
         row["ray"] = (float(rng[j]), ctx.ray_x[j], ctx.ray_y[j]) if rng.size else (math.inf, 0, 0)
@@ -90,7 +92,6 @@ def _install(log: _Log) -> tuple[Any, ...]:
                 for qx, qy, _, _, qr in s.peers.discs
             ]
             row["peer_gap"] = min(gaps, default=math.inf)
-            row["radius"] = s.peers.radius_m
         if s.route is not None:
             row["plans"] = s.route.plan_count
             row["reason"] = s.route.last_reason
@@ -226,7 +227,7 @@ def _split(
     tr_field: tuple[float, float, float, float],
 ) -> dict[str, Any]:
     """A robot's lost seconds by mechanism (the module's docstring)."""
-    vc = 0.6  # MotionParams.max_speed_mps (the navigator's cruise speed)
+    vc = rows[0]["vc"]  # MotionParams.max_speed_mps (the navigator's cruise speed)
     gx, gy = spec.goal[:2]
     sx, sy = spec.start[:2]
     t_end = r.time_s
@@ -301,9 +302,9 @@ def _hit_class(
     """What the step's nearest ray ends on: a wall, a mover, a peer (true bodies), other
     (none of those: a reading's noise), or no ray within d₀."""
     r, ux, uy = row["ray"]
-    if not r < D0_M:
+    if not r < row["d0"]:
         return "f:none"
-    rad = row.get("radius", 0.09)
+    rad = row["radius"]
     hx, hy = xy[0] + (rad + r) * ux, xy[1] + (rad + r) * uy
     x0, y0, x1, y1 = field
     if min(hx - x0, x1 - hx, hy - y0, y1 - hy) < 0.1:
