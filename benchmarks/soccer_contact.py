@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
-from trace_soccer import run_logged
+from trace_soccer import _seeds, run_logged
 
 import pfoa.peer_stage as ps
 from pfoa.peer_stage import PeerStage
@@ -301,13 +301,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     if a.inside_m > 0.0:
         _summary(steps, a.inside_m, load_scenario(a.scenario).robot.ir_min_range_m)
     return 0
-
-
-def _seeds(text: str) -> list[int]:
-    if "-" in text and "," not in text:
-        lo, hi = text.split("-")
-        return list(range(int(lo), int(hi) + 1))
-    return [int(s) for s in text.split(",")]
 
 
 def _summary(steps: list[tuple[float, float]], inside_m: float, d_min_m: float) -> None:
