@@ -325,6 +325,26 @@ def test_the_stage_lag_acts_only_with_a_peer_near() -> None:
         assert vy == pytest.approx(0.0, abs=1e-12)
 
 
+def test_the_stage_lag_across_the_wish_does_not_hold_back_its_speed() -> None:
+    """The geometry of the test above, the peer at (0, 1.2) (within 1 m): with
+    ``smoothing_across`` the robot standing still leaves at the wish's speed, (0.5, 0), where the
+    plain lag gives 0.07676 m/s; moving at (0.2, 0.3) it keeps 0.3 · e^{−1/6} = 0.25394 m/s of
+    its part across the wish (toward the peer; the peer's half-plane, on its cut-off disc with
+    n̂ = (0.217, −0.976) through (0.154, 0.506), admits (0.5, 0.254), inside the speed disc)."""
+    ctx = StepContext()
+    ctx.dt_s, ctx.t_s = 0.05, 0.05
+    params = PeerParams(smoothing_across=True)
+    stage = PeerStage(params, 0.2, 0.6, smoothing_s=0.3)
+    stage.begin([Peer(0.0, 1.2, 0.0, 0.0, 0.2, 0.0, "b2")])
+    vx, vy = stage.velocity(ctx, 0.5, 0.0)
+    assert (vx, vy) == pytest.approx((0.5, 0.0), abs=1e-12)
+    ctx.v_prev = (0.2, 0.3)
+    stage = PeerStage(params, 0.2, 0.6, smoothing_s=0.3)
+    stage.begin([Peer(0.0, 1.2, 0.0, 0.0, 0.2, 0.0, "b2")])
+    vx, vy = stage.velocity(ctx, 0.5, 0.0)
+    assert (vx, vy) == pytest.approx((0.5, 0.3 * math.exp(-0.05 / 0.3)), abs=1e-9)
+
+
 def test_begin_without_peers_forgets_the_last_steps_and_stays_empty() -> None:
     """No peers after some: none are kept (nor their discs); no peers again: still none."""
     stage = PeerStage(PeerParams(), 0.2, 0.5)
