@@ -87,9 +87,10 @@ class OrcaParams(ParamGroup):
     - ``turn_ratio``: the tie-break turns the preferred velocity toward the committed side by
       up to this × its speed (1: 45°), weighted by how fast the peer comes on (or how blocked
       the robot is).
-    - ``turn_horizon_s``: that weight is scaled by min(1, τ_t·c/g) — g the gap to the contact
-      distance, c the speed at which the wanted relative motion w closes it: the turn acts as
-      the contact comes within τ_t, not for every peer in range at once (in a crowd of eleven,
+    - ``turn_horizon_s``: the approach's weight is scaled by min(1, τ_t·c/g) — g the gap to the
+      contact distance, c the speed at which the wanted relative motion w closes it (the
+      weight of being held up is not): the turn acts as the contact comes within τ_t, not for
+      every peer in range at once (in a crowd of eleven,
       all on collision courses 3 m ahead, the summed turn is full from the first step and the
       crowd turns into a wide roundabout; 0: no scaling).
     - ``obstacle_horizon_s``, ``obstacle_margin_m``, ``obstacle_reach_m``: with a peer in
@@ -438,12 +439,11 @@ def _shape_preference(
         # standing peer — one that has arrived — is passed by ORCA's legs alone)
         qvx, qvy = vx_mps - rvx, vy_mps - rvy
         coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
-        weight = min(max(coming, blocked, 0.0), 1.0)
-        if th > 0.0:  # the turn as the contact nears: within th at the wanted closing speed
-            gap = n - contact
-            if gap > 0.0:
-                closing = ((wish_x - qvx) * px + (wish_y - qvy) * py) / n
-                weight *= min(max(th * closing / gap, 0.0), 1.0)
+        approach, gap = coming, n - contact
+        if th > 0.0 and gap > 0.0:  # the approach counts as the contact nears (within th at
+            closing = ((wish_x - qvx) * px + (wish_y - qvy) * py) / n  # the wanted closing
+            approach *= min(max(th * closing / gap, 0.0), 1.0)  # speed); held up: whole
+        weight = min(max(approach, blocked, 0.0), 1.0)
         if lane and (coming > 0.0 or blocked > 0.5):  # a standing peer: no lane to keep
             pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
         if _passing(px, py, rvx, rvy, side, contact):
