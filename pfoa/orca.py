@@ -90,9 +90,9 @@ class OrcaParams(ParamGroup):
     - ``turn_horizon_s``: the approach's weight is scaled by min(1, τ_t·c/g) — g the gap to the
       contact distance, c the speed at which the wanted relative motion w closes it (the
       weight of being held up is not): the turn acts as the contact comes within τ_t, not for
-      every peer in range at once (in a crowd of eleven,
-      all on collision courses 3 m ahead, the summed turn is full from the first step and the
-      crowd turns into a wide roundabout; 0: no scaling).
+      every peer in range at once (in a crowd of eleven, all on collision courses 3 m ahead,
+      the summed turn is full from the first step and the crowd turns into a wide
+      roundabout).  0, the default: no scaling (docs/results.md §9.29).
     - ``obstacle_horizon_s``, ``obstacle_margin_m``, ``obstacle_reach_m``: with a peer in
       range, what the rays see nearer than the reach (less the margin) may not be reached
       within the horizon (:func:`obstacle_half_plane`, hard constraints).
@@ -118,7 +118,7 @@ class OrcaParams(ParamGroup):
     obstacle_margin_m: float = param(0.05, "non_negative")
     obstacle_reach_m: float = param(0.5, "positive")
     lane_guard_m: float = param(0.15, "non_negative")
-    turn_horizon_s: float = param(3.0, "non_negative")
+    turn_horizon_s: float = param(0.0, "non_negative")
 
 
 @dataclass(frozen=True, slots=True)

@@ -288,16 +288,12 @@ def test_the_lag_across_the_command_reaches_its_direction_at_once() -> None:
     k = math.exp(-0.05 / 0.3)
     assert k == pytest.approx(0.846482, abs=1e-6)
     # from rest: the command itself (the plain lag: 0.6 · (1 − k) = 0.0921 m/s)
-    assert smooth_across((0.6, 0.0), (0.0, 0.0), (0.0, 0.0), 0.05, 0.3) == pytest.approx(
-        (0.6, 0.0)
-    )
+    assert smooth_across((0.6, 0.0), (0.0, 0.0), (0.0, 0.0), 0.05, 0.3) == pytest.approx((0.6, 0.0))
     # last (0.2, 0.4), command (0.6, 0): along x 0.6 at once, across 0.4 · k = 0.338593
     vx, vy = smooth_across((0.6, 0.0), (0.2, 0.4), (0.0, 0.0), 0.05, 0.3)
     assert (vx, vy) == pytest.approx((0.6, 0.338593), abs=1e-6)
     # braking along the command is at once too: last (0.6, 0), command (0.1, 0)
-    assert smooth_across((0.1, 0.0), (0.6, 0.0), (0.0, 0.0), 0.05, 0.3) == pytest.approx(
-        (0.1, 0.0)
-    )
+    assert smooth_across((0.1, 0.0), (0.6, 0.0), (0.0, 0.0), 0.05, 0.3) == pytest.approx((0.1, 0.0))
     # an obstacle toward +y (F_rep along +y): the part kept across may not exceed the command's
     vx, vy = smooth_across((0.6, 0.0), (0.2, 0.4), (0.0, 3.0), 0.05, 0.3)
     assert (vx, vy) == pytest.approx((0.6, 0.0), abs=1e-12)
