@@ -147,43 +147,13 @@ def smooth_velocity(
     return vx, vy
 
 
-def smooth_across(
-    v_cmd: tuple[float, float],
-    v_prev: tuple[float, float],
-    f_rep: tuple[float, float],
-    dt: float,
-    tau_s: float,
-) -> tuple[float, float]:
-    """The lag of :func:`smooth_velocity` across the command only: with ŵ = v_cmd/‖v_cmd‖,
-    v = v_cmd + e^{−dt/τ}·(v_prev − (v_prev·ŵ)ŵ) — the command's own direction is reached at
-    once (speeding up and braking), what the last velocity had across it decays with τ; then
-    the same bound toward the obstacles.  A zero command: :func:`smooth_velocity`."""
-    n = math.hypot(v_cmd[0], v_cmd[1])
-    if n <= 1e-12:
-        return smooth_velocity(v_cmd, v_prev, f_rep, dt, tau_s)
-    wx, wy = v_cmd[0] / n, v_cmd[1] / n
-    keep = math.exp(-dt / tau_s)
-    along = v_prev[0] * wx + v_prev[1] * wy
-    vx = v_cmd[0] + keep * (v_prev[0] - along * wx)
-    vy = v_cmd[1] + keep * (v_prev[1] - along * wy)
-    fn = math.hypot(f_rep[0], f_rep[1])
-    if fn > 1e-12:
-        nx, ny = f_rep[0] / fn, f_rep[1] / fn
-        excess = (vx - v_cmd[0]) * nx + (vy - v_cmd[1]) * ny
-        if excess > 0.0:
-            vx, vy = vx - excess * nx, vy - excess * ny
-    return vx, vy
-
-
 class VelocityLag:
-    """:func:`smooth_velocity` with time constant ``tau_s`` (> 0); ``across``: only across the
-    command (:func:`smooth_across`)."""
+    """:func:`smooth_velocity` with time constant ``tau_s`` (> 0)."""
 
-    __slots__ = ("across", "tau_s")
+    __slots__ = ("tau_s",)
 
-    def __init__(self, tau_s: float, across: bool = False) -> None:
+    def __init__(self, tau_s: float) -> None:
         self.tau_s = tau_s
-        self.across = across
 
     def apply(
         self,
@@ -192,8 +162,6 @@ class VelocityLag:
         f_rep: tuple[float, float],
         dt: float,
     ) -> tuple[float, float]:
-        if self.across:
-            return smooth_across(v_cmd, v_prev, f_rep, dt, self.tau_s)
         return smooth_velocity(v_cmd, v_prev, f_rep, dt, self.tau_s)
 
 
@@ -212,6 +180,6 @@ class NoLag:
         return v_cmd
 
 
-def velocity_lag(tau_s: float, across: bool = False) -> VelocityLag | NoLag:
-    """The velocity lag for a time constant (0: none); ``across``: :func:`smooth_across`."""
-    return VelocityLag(tau_s, across) if tau_s > 0.0 else NoLag()
+def velocity_lag(tau_s: float) -> VelocityLag | NoLag:
+    """The velocity lag for a time constant (0: none)."""
+    return VelocityLag(tau_s) if tau_s > 0.0 else NoLag()

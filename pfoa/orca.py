@@ -87,12 +87,6 @@ class OrcaParams(ParamGroup):
     - ``turn_ratio``: the tie-break turns the preferred velocity toward the committed side by
       up to this × its speed (1: 45°), weighted by how fast the peer comes on (or how blocked
       the robot is).
-    - ``turn_horizon_s``: the approach's weight is scaled by min(1, τ_t·c/g) — g the gap to the
-      contact distance, c the speed at which the wanted relative motion w closes it (the
-      weight of being held up is not): the turn acts as the contact comes within τ_t, not for
-      every peer in range at once (in a crowd of eleven, all on collision courses 3 m ahead,
-      the summed turn is full from the first step and the crowd turns into a wide
-      roundabout).  0, the default: no scaling (docs/results.md §9.29).
     - ``obstacle_horizon_s``, ``obstacle_margin_m``, ``obstacle_reach_m``: with a peer in
       range, what the rays see nearer than the reach (less the margin) may not be reached
       within the horizon (:func:`obstacle_half_plane`, hard constraints).
@@ -118,7 +112,6 @@ class OrcaParams(ParamGroup):
     obstacle_margin_m: float = param(0.05, "non_negative")
     obstacle_reach_m: float = param(0.5, "positive")
     lane_guard_m: float = param(0.15, "non_negative")
-    turn_horizon_s: float = param(0.0, "non_negative")
 
 
 @dataclass(frozen=True, slots=True)
@@ -430,7 +423,6 @@ def _shape_preference(
     # blocked: the robot moves much slower than it wants (at the start, stopped face to face)
     blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
     bx = by = 0.0
-    wish_x, wish_y, th = pref_vx, pref_vy, params.turn_horizon_s
     for px, py, rvx, rvy, contact, side in near:
         if side == 0:
             continue
@@ -439,11 +431,7 @@ def _shape_preference(
         # standing peer — one that has arrived — is passed by ORCA's legs alone)
         qvx, qvy = vx_mps - rvx, vy_mps - rvy
         coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
-        approach, gap = coming, n - contact
-        if th > 0.0 and gap > 0.0:  # the approach counts as the contact nears (within th at
-            closing = ((wish_x - qvx) * px + (wish_y - qvy) * py) / n  # the wanted closing
-            approach *= min(max(th * closing / gap, 0.0), 1.0)  # speed); held up: whole
-        weight = min(max(approach, blocked, 0.0), 1.0)
+        weight = min(max(coming, blocked, 0.0), 1.0)
         if lane and (coming > 0.0 or blocked > 0.5):  # a standing peer: no lane to keep
             pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
         if _passing(px, py, rvx, rvy, side, contact):

@@ -100,7 +100,7 @@ class PeerStage:
         self._masked: tuple[tuple[float, float, float, float], ...] = ()
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
         self._still: dict[str, float] = {}  # peer id → since when it has stood (parked_s)
-        self._lag = velocity_lag(smoothing_s, params.smoothing_across)
+        self._lag = velocity_lag(smoothing_s)
         self._movers = (
             MoverTracker(params.movers, self.radius_m, ir_max_range_m, self._ir_min_m)
             if params.movers.enabled

@@ -92,11 +92,6 @@ class PeerParams(ParamGroup):
       ``smoothing_range_m`` of the robot's (not for a mover alone), for a planner without a
       lag of its own (the navigator): the layer plans from the last command, and an undelayed
       one swings from step to step in a crowd.
-    - ``smoothing_across``: that lag only across the preferred velocity
-      (:func:`pfoa.forces.smooth_across`): its direction is reached at once, at its speed, and
-      only what the last command had across it decays — the swing across is damped, the speed
-      is not held back.  Off by default (the plain lag, which holds a crowd near its last,
-      slow command): docs/results.md §9.29.
     - ``parked_s``, ``parked_speed_mps``: a peer (with an id) whose published speed has stayed
       below ``parked_speed_mps`` for ``parked_s`` is *parked* — a robot that has arrived and
       stands on its goal: its hits and cells stay in the certainty grid like any standing
@@ -118,7 +113,6 @@ class PeerParams(ParamGroup):
     movers: MoverParams = field(default_factory=MoverParams)
     smoothing_s: float = param(0.3, "non_negative")
     smoothing_range_m: float = param(1.0, "non_negative")
-    smoothing_across: bool = param(False, "switch")
     parked_s: float = param(1.0, "non_negative")
     parked_speed_mps: float = param(0.05, "non_negative")
     ir_fix_range_m: float = param(0.5, "non_negative")

@@ -15,7 +15,6 @@ from pfoa.forces import (
     attraction,
     goal_fade,
     repulsion,
-    smooth_across,
     smooth_velocity,
     travel_velocity,
 )
@@ -280,26 +279,6 @@ def test_smoothing_never_delays_backing_off() -> None:
     # sideways components are still smoothed
     vx, vy = smooth_velocity((0.0, 0.6), (0.6, 0.0), (5.0, 0.0), 0.05, 0.3)
     assert vx == pytest.approx(0.0) and vy == pytest.approx(a * 0.6)
-
-
-def test_the_lag_across_the_command_reaches_its_direction_at_once() -> None:
-    """τ = 0.3 s, dt = 0.05 s: k = e^{−1/6} = 0.846482 of the last velocity's part across the
-    command stays; along the command the velocity is the command's at once."""
-    k = math.exp(-0.05 / 0.3)
-    assert k == pytest.approx(0.846482, abs=1e-6)
-    # from rest: the command itself (the plain lag: 0.6 · (1 − k) = 0.0921 m/s)
-    assert smooth_across((0.6, 0.0), (0.0, 0.0), (0.0, 0.0), 0.05, 0.3) == pytest.approx((0.6, 0.0))
-    # last (0.2, 0.4), command (0.6, 0): along x 0.6 at once, across 0.4 · k = 0.338593
-    vx, vy = smooth_across((0.6, 0.0), (0.2, 0.4), (0.0, 0.0), 0.05, 0.3)
-    assert (vx, vy) == pytest.approx((0.6, 0.338593), abs=1e-6)
-    # braking along the command is at once too: last (0.6, 0), command (0.1, 0)
-    assert smooth_across((0.1, 0.0), (0.6, 0.0), (0.0, 0.0), 0.05, 0.3) == pytest.approx((0.1, 0.0))
-    # an obstacle toward +y (F_rep along +y): the part kept across may not exceed the command's
-    vx, vy = smooth_across((0.6, 0.0), (0.2, 0.4), (0.0, 3.0), 0.05, 0.3)
-    assert (vx, vy) == pytest.approx((0.6, 0.0), abs=1e-12)
-    # a zero command: the plain lag, (0.3 · k, 0)
-    vx, vy = smooth_across((0.0, 0.0), (0.3, 0.0), (0.0, 0.0), 0.05, 0.3)
-    assert (vx, vy) == pytest.approx((0.3 * k, 0.0), abs=1e-12)
 
 
 def test_grid_repulsion_ignores_cells_not_hit_lately() -> None:

@@ -311,20 +311,3 @@ def test_a_peer_moving_alongside_is_passed_in_front_by_hand() -> None:
     peer_v = (-0.2, -0.46)
     assert encounter_side(*args, 0, peer_v, 0.05) == 1
     assert encounter_side(*args, 1, peer_v, 0.05) == 1
-
-
-def test_the_keep_right_turn_waits_for_the_contact_by_hand() -> None:
-    """Robot at the origin moving (0.6, 0) and wanting it; a peer 3.5 m ahead coming at
-    (−0.2, 0), side +1 committed, R = 0.5 m.  The turn's weight is the peer's approach over
-    the wish, 0.2/0.6 = 1/3 (not held up: 1 − 0.6/0.6 = 0); the lane takes nothing (the wish
-    has no part across the line of centres).  With ``turn_horizon_s`` 0 the turn is
-    0.6 · (1/3) toward the right: (0.6, −0.2).  With 3 s it is scaled by
-    min(1, 3 · 0.8 / 3.0) = 0.8 (w = (0.8, 0) closes the 3.0 m gap at 0.8 m/s): (0.6, −0.16).
-    At 1.5 m ahead (gap 1.0 m, 3 · 0.8 / 1.0 > 1) the scale is 1, the turn whole again."""
-    from pfoa.orca import _shape_preference
-
-    for th, px, want in ((0.0, 3.5, -0.2), (3.0, 3.5, -0.16), (3.0, 1.5, -0.2)):
-        params = OrcaParams(turn_horizon_s=th)
-        near = [(px, 0.0, 0.8, 0.0, 0.5, 1)]  # p, v_self − v_peer, R, side
-        got = _shape_preference(0.6, 0.0, 0.6, 0.0, near, params, True)
-        assert got == pytest.approx((0.6, want), abs=1e-12)

@@ -313,38 +313,16 @@ def test_velocity_with_only_far_peers_is_the_capped_preference() -> None:
 def test_the_stage_lag_acts_only_with_a_peer_near() -> None:
     """Robot at the origin, standing, wants (0.5, 0); a standing peer straight to its left.
     At (0, 1.2) its surface is 1.2 − 0.4 − 0.1 = 0.7 m ≤ 1 m away: the preferred velocity is
-    lagged (the plain lag, ``smoothing_across`` off), v = (1 − e^{−0.05/0.3})·0.5 = 0.07676 m/s
-    along x (the peer's half-plane admits it:
+    lagged, v = (1 − e^{−0.05/0.3})·0.5 = 0.07676 m/s along x (the peer's half-plane admits it:
     the robot moves across it, not at it).  At (0, 2.0), 1.5 m: unchanged, (0.5, 0)."""
     ctx = StepContext()
     ctx.dt_s, ctx.t_s = 0.05, 0.05
-    plain = PeerParams(smoothing_across=False)  # the plain lag (the default)
     for y, want in ((1.2, 0.5 * (1.0 - math.exp(-0.05 / 0.3))), (2.0, 0.5)):
-        stage = PeerStage(plain, 0.2, 0.6, smoothing_s=0.3)
+        stage = PeerStage(P, 0.2, 0.6, smoothing_s=0.3)
         stage.begin([Peer(0.0, y, 0.0, 0.0, 0.2, 0.0, "b2")])
         vx, vy = stage.velocity(ctx, 0.5, 0.0)
         assert vx == pytest.approx(want, abs=1e-12)
         assert vy == pytest.approx(0.0, abs=1e-12)
-
-
-def test_the_stage_lag_across_the_wish_does_not_hold_back_its_speed() -> None:
-    """The geometry of the test above, the peer at (0, 1.2) (within 1 m): with
-    ``smoothing_across`` the robot standing still leaves at the wish's speed, (0.5, 0), where the
-    plain lag gives 0.07676 m/s; moving at (0.2, 0.3) it keeps 0.3 · e^{−1/6} = 0.25394 m/s of
-    its part across the wish (toward the peer; the peer's half-plane, on its cut-off disc with
-    n̂ = (0.217, −0.976) through (0.154, 0.506), admits (0.5, 0.254), inside the speed disc)."""
-    ctx = StepContext()
-    ctx.dt_s, ctx.t_s = 0.05, 0.05
-    params = PeerParams(smoothing_across=True)
-    stage = PeerStage(params, 0.2, 0.6, smoothing_s=0.3)
-    stage.begin([Peer(0.0, 1.2, 0.0, 0.0, 0.2, 0.0, "b2")])
-    vx, vy = stage.velocity(ctx, 0.5, 0.0)
-    assert (vx, vy) == pytest.approx((0.5, 0.0), abs=1e-12)
-    ctx.v_prev = (0.2, 0.3)
-    stage = PeerStage(params, 0.2, 0.6, smoothing_s=0.3)
-    stage.begin([Peer(0.0, 1.2, 0.0, 0.0, 0.2, 0.0, "b2")])
-    vx, vy = stage.velocity(ctx, 0.5, 0.0)
-    assert (vx, vy) == pytest.approx((0.5, 0.3 * math.exp(-0.05 / 0.3)), abs=1e-9)
 
 
 def test_begin_without_peers_forgets_the_last_steps_and_stays_empty() -> None:
