@@ -1,0 +1,205 @@
+"""Where the navigator's path excess on the generated layouts goes (docs/results.md §9).
+
+For each layout the bench's episode (``sim.layouts.generate_layout_and_graph``, ``EarlyEnd``,
+``run_inproc(..., planner="pfoa")``) is run twice: as the bench runs it, and with the route
+stage's memory seeded with the true obstacles (every cell whose centre lies within a cell's
+half diagonal of an obstacle's surface, never forgotten) — an *oracle* route that never has to
+turn round.  Per run it writes one JSON line:
+
+* ``L``, ``L_star``: the path and the shortest path (m);
+* ``L_oracle``: the path with the oracle route (so ``L − L_oracle`` is what exploring costs);
+* ``R0``: the oracle's first route (the grid route from the start, its corners) and ``R0_taut``:
+  the same route pulled taut inside the inflated space (line of sight kept at the inflation),
+  so ``R0 − R0_taut`` is the grid's zigzag and the price on closeness, and ``R0_taut − L*`` the
+  inflation's margin;
+* ``dev_mean``: the oracle body's mean distance from the route it follows.
+
+    PYTHONPATH=. .venv/bin/python benchmarks/route_decomp.py --layouts 6 [--noise] \
+        [--set route.proximity_weight=0] > D.jsonl
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+import numpy as np
+
+from pfoa.geometry import StaticMap, point_clearance
+from pfoa.params import PFOAParams, with_overrides
+from pfoa.planner import Planner
+from pfoa.route import RouteLayer, RouteParams
+from sim.bench.generalize import EarlyEnd
+from sim.layouts import FAMILIES, generate_layout_and_graph
+from sim.runner import run_inproc
+
+
+class _Logged(RouteLayer):
+    def __init__(
+        self, params: RouteParams, robot_radius_m: float, world: StaticMap | None, log: dict
+    ) -> None:
+        self.world = world
+        self.log = log
+        super().__init__(params, robot_radius_m=robot_radius_m)
+
+    def reset(self) -> None:
+        super().reset()
+        self._seeded = False
+        self._seen_routes = 0
+
+    def _seed(self, grid: Any) -> None:
+        mem = self._memory(grid)
+        cs = grid.cell_size_m
+        w = self.world
+        assert w is not None
+        xs = np.concatenate([w.segments[:, 0], w.segments[:, 2]])
+        ys = np.concatenate([w.segments[:, 1], w.segments[:, 3]])
+        i0, i1 = math.floor(xs.min() / cs) - 2, math.floor(xs.max() / cs) + 3
+        j0, j1 = math.floor(ys.min() / cs) - 2, math.floor(ys.max() / cs) + 3
+        mem.cover(i0, j0, i1, j1)
+        half = 0.5 * cs * math.sqrt(2.0)
+        for i in range(i0, i1):
+            for j in range(j0, j1):
+                c = ((i + 0.5) * cs, (j + 0.5) * cs)
+                if point_clearance(c, w) < half and not mem.occ[i - mem.oi, j - mem.oj]:
+                    mem.occ[i - mem.oi, j - mem.oj] = True
+                    mem.stamp(i, j, +1)
+        self._seeded = True
+
+    def target(self, grid: Any, pose: Any, goal: Any, time_s: float) -> tuple[float, float]:
+        if self.world is not None and not self._seeded and grid.center_cell is not None:
+            self._seed(grid)
+        if self.world is not None:
+            self._forget_s = math.inf  # the oracle never forgets
+        q = super().target(grid, pose, goal, time_s)
+        if self.route_count != self._seen_routes:
+            self._seen_routes = self.route_count
+            assert self.route is not None
+            self.log["routes"].append((time_s, self.route.tolist()))
+        self.log["steps"].append((time_s, float(pose[0]), float(pose[1]), q[0], q[1]))
+        return q
+
+
+def _clear_seg(a: np.ndarray, b: np.ndarray, world: StaticMap, need: float) -> bool:
+    n = max(2, math.ceil(float(np.hypot(*(b - a))) / 0.04) + 1)
+    return all(point_clearance(a + t * (b - a), world) >= need for t in np.linspace(0.0, 1.0, n))
+
+
+def taut(points: np.ndarray, world: StaticMap, need: float) -> float:
+    """The route pulled taut (greedy line of sight at clearance ``need``); its length (m)."""
+    dense = []
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        n = max(1, math.ceil(float(np.hypot(*(b - a))) / 0.1))
+        dense.extend(a + (b - a) * t for t in np.arange(n) / n)
+    dense.append(points[-1])
+    pts = np.asarray(dense)
+    k, length = 0, 0.0
+    while k < len(pts) - 1:
+        j = k + 1
+        for m in range(len(pts) - 1, k + 1, -1):
+            if _clear_seg(pts[k], pts[m], world, need):
+                j = m
+                break
+        length += float(np.hypot(*(pts[j] - pts[k])))
+        k = j
+    return length
+
+
+def run(family: str, k: int, noise: bool, oracle: bool, overrides: dict[str, Any]) -> dict:
+    sc, graph = generate_layout_and_graph(family, k, seed=0, noise=noise)
+    log: dict[str, list] = {"routes": [], "steps": []}
+    world_holder: dict[str, StaticMap] = {}
+
+    def factory(name: str, spec: Any, scenario: Any, world_map: StaticMap) -> Planner:
+        p = with_overrides(PFOAParams.navigator(), {"robot": scenario.robot, **overrides})
+        pl = Planner(p, world_map=None)
+        world_holder["w"] = world_map
+        pl._s.route = _Logged(
+            p.route, p.robot.radius_m, world_map if oracle else None, log
+        )  # the planner's route stage, logged
+        return pl
+
+    res = run_inproc(
+        sc, seed=k, planner="pfoa", graph=graph, stop=EarlyEnd(sc), planner_factory=factory
+    )
+    r = res.navigated[0]
+    out: dict[str, Any] = {
+        "family": family,
+        "layout": k,
+        "oracle": oracle,
+        "success": bool(r.reached),
+        "T_Tstar": r.t_over_tstar,
+        "L_Lstar": r.l_over_lstar,
+        "L_star": r.l_star_m,
+        "clear": min(c for c in (r.min_clearance_m, r.min_wall_clearance_m) if c is not None),
+        "contacts": r.collisions,
+        "routes": len(log["routes"]),
+    }
+    traj = res.trajectory
+    assert traj is not None
+    xy = traj.state[:, 0, 0:2]
+    end = xy.shape[0] if r.arrival_tick is None else int(r.arrival_tick) + 1
+    xy = xy[:end]
+    out["L"] = float(np.hypot(*np.diff(xy, axis=0).T).sum())
+    dt = float(np.median(np.diff(traj.t_s))) if traj.t_s.size > 1 else 0.05
+    for win_s in (0.25, 0.5, 1.0):
+        n = max(1, round(win_s / dt))
+        if xy.shape[0] > n:
+            ker = np.ones(n) / n
+            sm = np.stack(
+                [np.convolve(xy[:, 0], ker, "valid"), np.convolve(xy[:, 1], ker, "valid")], 1
+            )
+            sm = np.vstack([xy[:1], sm, xy[-1:]])
+            out[f"L_sm{win_s}"] = float(np.hypot(*np.diff(sm, axis=0).T).sum())
+    if oracle and log["routes"]:
+        w = world_holder["w"]
+        r0 = np.asarray(log["routes"][0][1])
+        out["R0"] = float(np.hypot(*np.diff(r0, axis=0).T).sum())
+        out["R0_taut"] = taut(r0, w, sc.robot.radius_m + 0.05 - 0.01)
+        # the body's distance from the route it follows (the route adopted last before each tick)
+        devs = []
+        ri = 0
+        routes = log["routes"]
+        for t, x, y, _, _ in log["steps"][::5]:
+            while ri + 1 < len(routes) and routes[ri + 1][0] <= t:
+                ri += 1
+            pts = np.asarray(routes[ri][1])
+            a, e = pts[:-1], np.diff(pts, axis=0)
+            ee = np.maximum((e * e).sum(axis=1), 1e-12)
+            u = np.clip(((x - a[:, 0]) * e[:, 0] + (y - a[:, 1]) * e[:, 1]) / ee, 0, 1)
+            devs.append(
+                float(np.min(np.hypot(a[:, 0] + u * e[:, 0] - x, a[:, 1] + u * e[:, 1] - y)))
+            )
+        out["dev_mean"] = float(np.mean(devs)) if devs else None
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--layouts", type=int, default=6)
+    ap.add_argument("--first", type=int, default=0)
+    ap.add_argument("--families", nargs="*", default=list(FAMILIES))
+    ap.add_argument("--noise", action="store_true")
+    ap.add_argument("--no-oracle", action="store_true")
+    ap.add_argument("--only-oracle", action="store_true")
+    ap.add_argument("--set", action="append", default=[], help="dotted key=value (float/bool)")
+    a = ap.parse_args()
+    ov: dict[str, Any] = {}
+    for s in a.set:
+        key, val = s.split("=", 1)
+        ov[key] = {"true": True, "false": False}.get(val.lower())
+        if ov[key] is None:
+            ov[key] = float(val) if "." in val or "e" in val else int(val)
+    for fam in a.families:
+        for k in range(a.first, a.first + a.layouts):
+            modes = [True] if a.only_oracle else [False] if a.no_oracle else [False, True]
+            for oracle in modes:
+                print(json.dumps(run(fam, k, a.noise, oracle, ov)), flush=True)
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
