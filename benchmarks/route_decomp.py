@@ -21,6 +21,7 @@ turn round.  Per run it writes one JSON line:
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import sys
@@ -91,7 +92,7 @@ def _clear_seg(a: np.ndarray, b: np.ndarray, world: StaticMap, need: float) -> b
 def taut(points: np.ndarray, world: StaticMap, need: float) -> float:
     """The route pulled taut (greedy line of sight at clearance ``need``); its length (m)."""
     dense = []
-    for a, b in zip(points[:-1], points[1:], strict=True):
+    for a, b in itertools.pairwise(points):
         n = max(1, math.ceil(float(np.hypot(*(b - a))) / 0.1))
         dense.extend(a + (b - a) * t for t in np.arange(n) / n)
     dense.append(points[-1])

@@ -115,3 +115,48 @@ def test_the_navigator_passes_a_door_to_the_side() -> None:
     nav = run_episode(Planner(PFOAParams.navigator()), wall, start, goal, time_limit_s=40.0)
     assert nav.reached and nav.contacts == 0
     assert nav.min_clearance_m > 0.1
+
+
+def test_lateral_gives_the_routes_direction_and_the_signed_offset() -> None:
+    """A route along +x from (0.05, 0.05): at (1.0, 0.25) the direction is (1, 0) and the
+    offset +0.20 m (left of the route), at (1.0, −0.15) −0.20 m."""
+    pl = Planner(PFOAParams.navigator())
+    for _ in range(10):
+        pl.step([INF] * 9, (0.0, 0.0, 0.0), (3.0, 0.0), 0.05)
+    route = pl.route
+    assert route is not None and route.route is not None
+    lat = route.lateral(1.0, 0.25)
+    assert lat is not None
+    ux, uy, d = lat
+    assert (ux, uy) == pytest.approx((1.0, 0.0))
+    # the route runs through the cell centres at y = 0.05 m
+    assert d == pytest.approx(0.25 - 0.05)
+    assert route.lateral(1.0, -0.15)[2] == pytest.approx(-0.20)  # type: ignore[index]
+
+
+def _f_rep_on_the_spot(wall_y_m: float, scale: float) -> list[float]:
+    """‖F'_rep‖ (the diagnostics' f_rep) per step for a robot held at the origin, heading +x,
+    goal (3, 0), beside a wall along y = wall_y_m (the same readings every step)."""
+    wall = StaticMap.build([(-1.0, wall_y_m, 4.0, wall_y_m)])
+    pl = Planner(PFOAParams.navigator({"route.clear_rep_scale": scale}))
+    sim = KinematicWorld(wall, pl.robot, (0.0, 0.0, 0.0))
+    out = []
+    for _ in range(20):
+        cmd = pl.step(sim.ranges(), sim.pose, (3.0, 0.0), 0.05)
+        assert cmd.diagnostics is not None
+        out.append(cmd.diagnostics.f_rep)
+    return out
+
+
+def test_the_repulsion_is_scaled_on_a_clear_route_and_whole_near_a_hit() -> None:
+    """Wall 0.6 m to the side (the rays' nearest reading 0.6 − R = 0.4 m ≥ clear_near_m 0.3 m,
+    the route straight along it and its look-ahead line clear): once the route is adopted,
+    ‖F'_rep‖ at scale 0.5 is half of it at scale 1 (the same readings, so the same F'_rep
+    before the scale; the pass-through is linear in it).  Wall 0.45 m to the side (nearest
+    reading 0.25 m < 0.3 m): whole."""
+    half, whole = _f_rep_on_the_spot(0.6, 0.5), _f_rep_on_the_spot(0.6, 1.0)
+    assert whole[-1] > 0.0
+    assert half[-1] == pytest.approx(0.5 * whole[-1])
+    assert half[0] == pytest.approx(whole[0])  # no route yet (the search runs): whole
+    near, near_whole = _f_rep_on_the_spot(0.45, 0.5), _f_rep_on_the_spot(0.45, 1.0)
+    assert near[-1] == pytest.approx(near_whole[-1]) and near[-1] > 0.0
