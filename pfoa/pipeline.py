@@ -54,9 +54,6 @@ class Stages:
     head_to_target: bool  # the heading control turns the body toward the route's target
     # the pass-through's (R, the way's half width, how far ahead), None: no pass-through
     pass_through: tuple[float, float, float] | None
-    # (scale, band, near): the repulsion's scale on a clear route within the band, while no
-    # ray reads nearer than near; None: off
-    clear_rep: tuple[float, float, float] | None
     attraction: Attraction  # eq. 7 (with the route: its magnitude toward the goal, eq. 7)
     repulsions: tuple[ForceTerm, ...]  # eq. 8 terms, summed in this order (rays first)
     weighting: RiskWeighting  # eqs. 9, 13, 14
@@ -105,11 +102,6 @@ def build_stages(p: PFOAParams) -> Stages:
         pass_through=(
             (p.robot.radius_m, inflation_m, f.d0_m)
             if route is not None and p.route.pass_through
-            else None
-        ),
-        clear_rep=(
-            (p.route.clear_rep_scale, p.route.clear_band_m, p.route.clear_near_m)
-            if route is not None and p.route.clear_rep_scale < 1.0
             else None
         ),
         attraction=(

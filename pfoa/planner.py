@@ -169,19 +169,6 @@ class Planner:
         g = goal_fade(ctx.goal_dist_m, s.goal_fade_m)
         ctx.f_rep = (frx * g, fry * g)
         frx, fry = s.weighting.force(ctx)  # eq. 14's F'_rep
-        rep_scale = 1.0
-        if s.clear_rep is not None and s.route is not None and s.route.clear_ahead:
-            lat = s.route.lateral(ctx.x_m, ctx.y_m)
-            if (
-                lat is not None
-                and abs(lat[2]) <= s.clear_rep[1]
-                and float(ctx.ranges_m.min()) >= s.clear_rep[2]
-                and (
-                    s.peers is None or not s.peers.moving_within(ctx.x_m, ctx.y_m, ctx.t_s, s.d0_m)
-                )
-            ):
-                rep_scale = s.clear_rep[0]
-                frx, fry = frx * rep_scale, fry * rep_scale
         cut = None  # the direction whose push back the pass-through removed
         if s.pass_through is not None:
             frx, fry, cut = _pass_through(frx, fry, ctx, *s.pass_through)
@@ -208,7 +195,7 @@ class Planner:
             or s.peers is None
             or not s.peers.moving_within(ctx.x_m, ctx.y_m, ctx.t_s, s.d0_m)
         )
-        v = s.translation.velocity(ctx, dx_, dy_, g * ctx.rep_weight * rep_scale, cut, still)
+        v = s.translation.velocity(ctx, dx_, dy_, g * ctx.rep_weight, cut, still)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
             vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry))

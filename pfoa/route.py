@@ -61,14 +61,6 @@ class RouteParams(ParamGroup):
     # the repulsion (eq. 14's F'_rep) loses its part that pushes back along the direction to
     # the look-ahead point (the sides of an opening still push; its mouth no longer holds)
     pass_through: bool = param(True, "switch")
-    # the repulsion (eq. 14's F'_rep) is multiplied by this while the robot is within
-    # clear_band_m of a route whose line to the full look-ahead point crosses no blocked cell
-    # (the route already keeps the clearance; 1: off; off while a search runs or something
-    # moves near)
-    clear_rep_scale: float = param(0.5, "fraction")
-    clear_band_m: float = param(0.15, "non_negative")
-    # ... and while no ray reads nearer than this (the body's surface to the hit, m)
-    clear_near_m: float = param(0.3, "non_negative")
     # blocked: closer than robot radius + this to an occupied cell centre
     margin_m: float = param(0.05, "non_negative")
     occupied_cv: float = param(0.1, "positive")  # a cell at or above this certainty is occupied
@@ -292,7 +284,6 @@ class RouteLayer:
         self.route_count = 0  # routes adopted since reset
         self.fail_count = 0  # searches that found no route since reset
         self.last_reason = ""  # why the latest search was started
-        self.clear_ahead = False  # the last look-ahead point is the full one (its line clear)
 
     @property
     def route(self) -> FloatArray | None:
@@ -366,7 +357,6 @@ class RouteLayer:
             self._start_search(mem, grid.cell_size_m, x, y, gx, gy, time_s)
         elif self._search is not None:
             self._advance(mem, grid.cell_size_m, x, y, time_s)
-        self.clear_ahead = False
         if self._line is None:
             return gx, gy
         return self._lookahead(mem, grid.cell_size_m, x, y)
@@ -660,21 +650,6 @@ class RouteLayer:
                 best_d, best_s = d, cum[k] + u * le
         return max(from_s, best_s), best_d
 
-    def lateral(self, x: float, y: float) -> tuple[float, float, float] | None:
-        """(ûx, ûy, d): the route's direction at the progress point and the signed offset of
-        (x, y) from that point across it (left of û positive); None without a route or while a
-        search runs (the route may be about to change)."""
-        if self._line is None or self._search is not None or self._pending or not self._segs:
-            return None
-        cum = self._corner_arc
-        k = max(0, min(bisect.bisect_right(cum, self._s) - 1, len(self._segs) - 1))
-        _, _, ex, ey, _, le = self._segs[k]
-        if le <= 0.0:
-            return None
-        ux, uy = ex / le, ey / le
-        px, py = self._point_at(self._s)
-        return ux, uy, ux * (y - py) - uy * (x - px)
-
     def _point_at(self, s: float) -> tuple[float, float]:
         """:meth:`Polyline.point_at` on the corners in plain floats."""
         pts, cum = self._corners, self._corner_arc
@@ -701,7 +676,6 @@ class RouteLayer:
             dx, dy = q[0] - x, q[1] - y
             dist = math.hypot(dx, dy)
             if dist <= skip:
-                self.clear_ahead = frac == 1.0
                 return q
             n = math.ceil((dist - skip) / step)
             ux, uy = dx / dist, dy / dist
@@ -717,13 +691,11 @@ class RouteLayer:
                 and j0 >= 0
                 and not np.count_nonzero(box[i0 : max(ia, ib) + 1, j0 : max(ja, jb) + 1])
             ):
-                self.clear_ahead = frac == 1.0
                 return q
             for k in range(n):
                 t = skip + k * step
                 if infl[floor((x + t * ux) / cs) - oi, floor((y + t * uy) / cs) - oj]:
                     break
             else:
-                self.clear_ahead = frac == 1.0
                 return q
         return q

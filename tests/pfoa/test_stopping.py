@@ -92,15 +92,10 @@ def _corridor_run(cap: bool, width_m: float) -> tuple[float, float, int]:
     the robot's acceleration limit as in the simulator: (progress m, lateral peak-to-peak over
     the last two thirds m, reversals of the lateral motion there).  Fleet awareness off: its
     moving-obstacle tracker, with no movers here, would only add false tracks that switch the
-    cap off while they close in (the still-field rule, tested apart).  The repulsion's scale on
-    a clear route off: the cap's own effect (the scale damps the uncapped weave too)."""
+    cap off while they close in (the still-field rule, tested apart)."""
     h = width_m / 2.0
     world = StaticMap.build([(-0.5, -h, 8.0, -h), (-0.5, h, 8.0, h), (-0.5, -h, -0.5, h)])
-    pl = Planner(
-        PFOAParams.navigator(
-            {"motion.stopping_cap": cap, "peers.enabled": False, "route.clear_rep_scale": 1.0}
-        )
-    )
+    pl = Planner(PFOAParams.navigator({"motion.stopping_cap": cap, "peers.enabled": False}))
     sim = KinematicWorld(world, pl.robot, (0.3, 0.06, 0.0))
     wheels, step = np.zeros(3), pl.robot.max_wheel_accel_radps2 * 0.01
     ys = []
