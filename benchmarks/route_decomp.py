@@ -1,21 +1,23 @@
-"""Where the navigator's path excess on the generated layouts goes (docs/results.md §9).
+"""Where the navigator's path excess on the generated layouts goes (docs/results.md §9.29).
 
-For each layout the bench's episode (``sim.layouts.generate_layout_and_graph``, ``EarlyEnd``,
-``run_inproc(..., planner="pfoa")``) is run twice: as the bench runs it, and with the route
-stage's memory seeded with the true obstacles (every cell whose centre lies within a cell's
-half diagonal of an obstacle's surface, never forgotten) — an *oracle* route that never has to
-turn round.  Per run it writes one JSON line:
+Each layout's episode is run as the bench runs it (``sim.layouts.generate_layout_and_graph``,
+``EarlyEnd``, ``run_inproc(..., planner="pfoa")``) and, unless told otherwise, again with the
+route stage's memory seeded with the true obstacles (every cell whose centre lies within half a
+cell's diagonal of an obstacle's surface, never forgotten): an *oracle* route that never has to
+turn round; the local layer is unchanged.  One JSON line per run:
 
-* ``L``, ``L_star``: the path and the shortest path (m);
-* ``L_oracle``: the path with the oracle route (so ``L − L_oracle`` is what exploring costs);
-* ``R0``: the oracle's first route (the grid route from the start, its corners) and ``R0_taut``:
-  the same route pulled taut inside the inflated space (line of sight kept at the inflation),
-  so ``R0 − R0_taut`` is the grid's zigzag and the price on closeness, and ``R0_taut − L*`` the
-  inflation's margin;
-* ``dev_mean``: the oracle body's mean distance from the route it follows.
+* ``oracle``; ``success``, ``T_Tstar``, ``L_Lstar``, ``L_star``, ``clear`` (m), ``contacts``;
+* ``L``: the path's length up to the arrival (m); ``L_sm0.25`` … ``L_sm1.0``: the same after a
+  moving average of the positions over that many seconds (weaving);
+* oracle runs only: ``R0``, the oracle's first route (its corners, m), ``R0_taut``, that route
+  pulled taut (greedy line of sight keeping R + 0.05 m from the true obstacles), ``dev_mean``,
+  the body's mean distance from the route it follows (m).
+
+``--set KEY=VALUE`` (repeatable) overrides a navigator parameter (dotted key), e.g.
+``--set forces.k_rep=0.02``.
 
     PYTHONPATH=. .venv/bin/python benchmarks/route_decomp.py --layouts 6 [--noise] \
-        [--set route.proximity_weight=0] > D.jsonl
+        [--only-oracle | --no-oracle] [--set KEY=VALUE] > D.jsonl
 """
 
 from __future__ import annotations
