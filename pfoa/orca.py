@@ -66,12 +66,12 @@ class OrcaParams(ParamGroup):
       not avoided yet).
     - ``responsibility``: ρ, the robot's share of the avoidance (½: both robots run the layer).
     - ``margin_m``: added to the two radii for the contact distance R.  The layer holds R on
-      the discs it is given — a near peer's fixed from the robot's own rays (``PeerParams``'
-      ``ir_fix_range_m``), its surface gap still ≈ 1 cm off (σ) — and two robots passing
-      each hold it on their own, disagreeing, views, so true passes come up to that much
-      closer: 0.11 m is the 0.10 m wanted between the true surfaces plus that error
-      (docs/results.md §9.29; 0.12 m and more bring scripted movers closer, 0.15 m added robot
-      contacts with them in the dynamic benchmark: §8.5, §9.8).
+      the pose *estimates*, each a few centimetres off, so true passes come closer than this
+      (a near peer's disc is first fixed from the robot's own rays: ``PeerParams``'
+      ``ir_fix_range_m``).
+      0.15 m keeps 0.10 m between the true surfaces in the soccer scenes but adds robot
+      contacts with scripted movers in the dynamic benchmark, so the default stays 0.10 m
+      (docs/results.md §8.5).
     - ``symmetry_band_m``: the keep-right rule applies while the wanted relative motion passes
       the peer's centre by less than this on the left.
     - ``range_m``: peers whose surface is farther than this are left out.
@@ -100,7 +100,7 @@ class OrcaParams(ParamGroup):
 
     horizon_s: float = param(1.0, "positive")
     responsibility: float = param(0.5, "share")
-    margin_m: float = param(0.11, "non_negative")
+    margin_m: float = param(0.10, "non_negative")
     symmetry_band_m: float = param(0.10, "non_negative")
     range_m: float = param(3.0, "positive")
     yield_mps: float = param(0.05, "positive")

@@ -21,7 +21,7 @@ from pfoa.orca import (
 )
 from sim.fleet_demo import min_gap_m, simulate_discs
 
-# τ = 1 s, ρ = ½, margin 0.15 m (not the default 0.11 m), band 0.1 m, range 3 m, turn ratio 1
+# τ = 1 s, ρ = ½, margin 0.15 m (not the default 0.10 m), band 0.1 m, range 3 m, turn ratio 1
 P = OrcaParams(margin_m=0.15)
 
 # ---------------------------------------------------------------------------- by hand
@@ -141,7 +141,7 @@ def test_near_its_goal_the_robot_keeps_no_side_by_hand() -> None:
     is given up (w clears the peer by 0.59 m ≥ R on the side not committed): v_pref is only
     projected onto the line, (−0.05, −0.5), toward the goal."""
     peer = [(-0.6, 0.0, 0.0, 0.0, 0.2)]
-    q = OrcaParams(margin_m=0.10)  # (the default is 0.11 m)
+    q = OrcaParams()
     assert q.goal_zone_m == 0.6
     args = (0.0, 0.0, 0.0, 0.0, 0.2, -0.1, -0.5, peer, q, 0.6, 0.05, [1])
     vx, vy, ok, sides = orca_velocity(*args, goal_dist_m=1.0)

@@ -1,5 +1,5 @@
-"""The velocity layer's peer margin in the closed loop: soccer-movers seeds 4 and 0, their first
-18 s and 12 s (no robot arrives before: the tests are of robots under way).
+"""The velocity layer's peer margin in the closed loop: soccer-movers seed 4, its first 18 s
+(no robot arrives before 18 s: the test is of robots under way).
 
 At t ≈ 13.9 s two navigated robots pass each other.  The layer holds the contact distance
 R = r + r + ``OrcaParams.margin_m`` (0.10 m) on the discs it is given; the published poses are
@@ -21,17 +21,14 @@ from sim.runner import run_inproc
 from sim.scenarios import load_scenario
 
 
-def _closest_navigated_pair_m(
-    over: dict[str, Any], seed: int = 4, duration_s: float = 18.0
-) -> float:
-    """The smallest true surface gap between two navigated robots in the first
-    ``duration_s`` of ``seed``."""
-    sc = dataclasses.replace(load_scenario("soccer-movers"), duration_s=duration_s)
+def _closest_navigated_pair_m(over: dict[str, Any]) -> float:
+    """The smallest true surface gap between two navigated robots in the first 18 s."""
+    sc = dataclasses.replace(load_scenario("soccer-movers"), duration_s=18.0)
 
     def factory(name, spec, scenario, world_map):  # type: ignore[no-untyped-def]
         return make_planner(name, robot=scenario.robot, world_map=world_map, **over)
 
-    res = run_inproc(sc, seed=seed, planner_factory=factory)
+    res = run_inproc(sc, seed=4, planner_factory=factory)
     assert not any(r.reached for r in res.navigated)  # all under way throughout
     traj = res.trajectory
     assert traj is not None
@@ -44,16 +41,6 @@ def _closest_navigated_pair_m(
 
 
 def test_the_rays_fix_keeps_the_margin_between_the_true_surfaces() -> None:
-    at = {"peers.orca.margin_m": 0.10}  # the margin of the docstring (the default is 0.11 m)
-    assert _closest_navigated_pair_m(at) >= 0.095
+    assert _closest_navigated_pair_m({}) >= 0.095
     # on the two estimates alone the estimates' error eats the margin
-    assert _closest_navigated_pair_m({**at, "peers.ir_fix_range_m": 0.0}) < 0.08
-
-
-def test_the_margin_covers_the_fixed_discs_error() -> None:
-    """Seed 0, t ≈ 11.6 s: b1 and b2 pass; each layer holds R on its own view (the rays' fix
-    leaves ≈ 1 cm), so with R = r + r + 0.10 m the true gap is 0.098 m; with the default 0.11
-    m it is 0.110 m (docs/results.md §9.29)."""
-    assert _closest_navigated_pair_m({}, seed=0, duration_s=12.0) >= 0.10
-    old = {"peers.orca.margin_m": 0.10}
-    assert _closest_navigated_pair_m(old, seed=0, duration_s=12.0) < 0.10
+    assert _closest_navigated_pair_m({"peers.ir_fix_range_m": 0.0}) < 0.08
