@@ -111,6 +111,15 @@ def taut(points: np.ndarray, world: StaticMap, need: float) -> float:
     return length
 
 
+def smoothed_length(xy: np.ndarray, n: int) -> float:
+    """The length (m) of the path ``xy`` (T, 2) after a moving average over ``n`` samples,
+    its first and last points kept."""
+    ker = np.ones(n) / n
+    sm = np.stack([np.convolve(xy[:, 0], ker, "valid"), np.convolve(xy[:, 1], ker, "valid")], 1)
+    sm = np.vstack([xy[:1], sm, xy[-1:]])
+    return float(np.hypot(*np.diff(sm, axis=0).T).sum())
+
+
 def run(family: str, k: int, noise: bool, oracle: bool, overrides: dict[str, Any]) -> dict:
     sc, graph = generate_layout_and_graph(family, k, seed=0, noise=noise)
     log: dict[str, list] = {"routes": [], "steps": []}
@@ -151,12 +160,7 @@ def run(family: str, k: int, noise: bool, oracle: bool, overrides: dict[str, Any
     for win_s in (0.25, 0.5, 1.0):
         n = max(1, round(win_s / dt))
         if xy.shape[0] > n:
-            ker = np.ones(n) / n
-            sm = np.stack(
-                [np.convolve(xy[:, 0], ker, "valid"), np.convolve(xy[:, 1], ker, "valid")], 1
-            )
-            sm = np.vstack([xy[:1], sm, xy[-1:]])
-            out[f"L_sm{win_s}"] = float(np.hypot(*np.diff(sm, axis=0).T).sum())
+            out[f"L_sm{win_s}"] = smoothed_length(xy, n)
     if oracle and log["routes"]:
         w = world_holder["w"]
         r0 = np.asarray(log["routes"][0][1])
