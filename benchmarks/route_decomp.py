@@ -58,8 +58,9 @@ class _Logged(RouteLayer):
         cs = grid.cell_size_m
         w = self.world
         assert w is not None
-        xs = np.concatenate([w.segments[:, 0], w.segments[:, 2]])
-        ys = np.concatenate([w.segments[:, 1], w.segments[:, 3]])
+        cen, rad = w.circles[:, 0:2], w.circles[:, 2]  # the box: every segment and disc
+        xs = np.concatenate([w.segments[:, 0], w.segments[:, 2], cen[:, 0] - rad, cen[:, 0] + rad])
+        ys = np.concatenate([w.segments[:, 1], w.segments[:, 3], cen[:, 1] - rad, cen[:, 1] + rad])
         i0, i1 = math.floor(xs.min() / cs) - 2, math.floor(xs.max() / cs) + 3
         j0, j1 = math.floor(ys.min() / cs) - 2, math.floor(ys.max() / cs) + 3
         mem.cover(i0, j0, i1, j1)

@@ -27,12 +27,18 @@ def _seeded(world: StaticMap) -> set[tuple[int, int]]:
     return {(int(a) + mem.oi, int(b) + mem.oj) for a, b in np.argwhere(mem.occ)}
 
 
-def test_the_oracle_seeds_the_cells_on_a_wall_and_nothing_else_by_hand() -> None:
+def test_the_oracle_seeds_the_cells_on_a_wall_and_a_disc_and_nothing_else_by_hand() -> None:
     # cells of 0.1 m: a cell is seeded when its centre is nearer than half its diagonal
     # (0.0707 m) to a surface.  The wall y = 0 from x = 0.02 to 0.98: the centres at y = ±0.05
     # of columns 0–9 (0.05 m off it); column −1's and 10's are hypot(0.07, 0.05) = 0.086 m off
     wall = {(i, j) for i in range(10) for j in (-1, 0)}
-    assert _seeded(StaticMap.build(segments=[(0.02, 0.0, 0.98, 0.0)])) == wall
+    # the disc r = 0.1 m centred on the corner (0.5, 0.5): the four cells round it (centres
+    # 0.0707 m from the centre, 0.029 m from the surface) and the eight beside them (centres
+    # 0.158 m from it, 0.058 m from the surface); the diagonal ones (0.212 m, 0.112 m) are not
+    disc = {(4, 4), (4, 5), (5, 4), (5, 5)}
+    disc |= {(3, 4), (3, 5), (6, 4), (6, 5), (4, 3), (5, 3), (4, 6), (5, 6)}
+    world = StaticMap.build(segments=[(0.02, 0.0, 0.98, 0.0)], circles=[(0.5, 0.5, 0.1)])
+    assert _seeded(world) == wall | disc  # the disc lies outside the wall's box: seeded too
 
 
 def test_the_moving_average_length_of_a_zigzag_by_hand() -> None:
