@@ -13,7 +13,7 @@ turn round; the local layer is unchanged.  One JSON line per run:
   pulled taut (greedy line of sight keeping R + 0.05 m from the true obstacles), ``dev_mean``,
   the body's mean distance from the route it follows (m).
 
-``--set KEY=VALUE`` (repeatable) overrides a navigator parameter (dotted key), e.g.
+``--set KEY=VALUE`` (repeatable; VALUE as JSON) overrides a navigator parameter (dotted key), e.g.
 ``--set forces.k_rep=0.02``.
 
     PYTHONPATH=. .venv/bin/python benchmarks/route_decomp.py --layouts 6 [--noise] \
@@ -26,10 +26,11 @@ import argparse
 import itertools
 import json
 import math
-import sys
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
 
 from pfoa.geometry import StaticMap, point_clearance
 from pfoa.params import PFOAParams, with_overrides
@@ -185,29 +186,36 @@ def run(family: str, k: int, noise: bool, oracle: bool, overrides: dict[str, Any
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--layouts", type=int, default=6)
-    ap.add_argument("--first", type=int, default=0)
-    ap.add_argument("--families", nargs="*", default=list(FAMILIES))
+def _count(text: str) -> int:
+    n = int(text)
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"wants a count >= 0, got {text}")
+    return n
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--layouts", type=_count, default=6)
+    ap.add_argument("--first", type=_count, default=0)
+    ap.add_argument("--families", nargs="*", choices=FAMILIES, default=list(FAMILIES))
     ap.add_argument("--noise", action="store_true")
-    ap.add_argument("--no-oracle", action="store_true")
-    ap.add_argument("--only-oracle", action="store_true")
-    ap.add_argument("--set", action="append", default=[], help="dotted key=value (float/bool)")
-    a = ap.parse_args()
-    ov: dict[str, Any] = {}
-    for s in a.set:
-        key, val = s.split("=", 1)
-        ov[key] = {"true": True, "false": False}.get(val.lower())
-        if ov[key] is None:
-            ov[key] = float(val) if "." in val or "e" in val else int(val)
+    only = ap.add_mutually_exclusive_group()
+    only.add_argument("--no-oracle", action="store_true")
+    only.add_argument("--only-oracle", action="store_true")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="JSON value")
+    a = ap.parse_args(argv)
+    ov = parse_overrides(a.set)
+    try:
+        with_overrides(PFOAParams.navigator(), ov)  # a bad name or value fails before the runs
+    except (ValueError, TypeError) as exc:
+        raise SystemExit(f"--set: {exc}") from None
+    modes = [True] if a.only_oracle else [False] if a.no_oracle else [False, True]
     for fam in a.families:
         for k in range(a.first, a.first + a.layouts):
-            modes = [True] if a.only_oracle else [False] if a.no_oracle else [False, True]
             for oracle in modes:
                 print(json.dumps(run(fam, k, a.noise, oracle, ov)), flush=True)
-    sys.stdout.flush()
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

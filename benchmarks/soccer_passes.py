@@ -33,6 +33,16 @@ from soccer_contact import run
 from trace_soccer import _seeds
 
 
+def _seed_list(text: str) -> list[int]:
+    try:
+        seeds = _seeds(text)
+    except ValueError:
+        seeds = []
+    if not seeds or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"wants A-B (A <= B) or A,B,..., got {text!r}")
+    return seeds
+
+
 def _rows_by_t(rows: list[dict[str, Any]]) -> dict[int, dict[str, Any]]:
     return {round(r["t"] / 0.05): r for r in rows}
 
@@ -147,7 +157,7 @@ def _layer_gap(r: dict[str, Any], other_xy: Any, rad: float) -> float:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenario")
-    ap.add_argument("--seeds", default="0-9", help="e.g. 0-9 or 0,3,4")
+    ap.add_argument("--seeds", type=_seed_list, default="0-9", help="e.g. 0-9 or 0,3,4")
     ap.add_argument("--below-m", type=float, default=0.10)
     ap.add_argument("--window-s", type=float, default=1.0)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
@@ -157,7 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(head + "layer m, est m, lmin m, infeasible steps, held |")
     print("|---|---|---|---|---|---|---|")
     summary: list[str] = []
-    for seed in _seeds(a.seeds):
+    for seed in a.seeds:
         sc, res, log = run(a.scenario, seed, overrides)
         summary.append(_summary(seed, res))
         for p in sorted(passes(sc, res, log, a.below_m, a.window_s), key=lambda p: p["t"]):

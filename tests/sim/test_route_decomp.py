@@ -70,3 +70,23 @@ def test_the_unchanged_run_is_the_benchs_episode() -> None:
     # the path up to the arrival: within the bench's (which counts to the episode's end)
     assert out["L"] == pytest.approx(rec["l_over_lstar"] * rec["l_star_m"], rel=0.01)
     assert out["L"] >= out["L_sm0.25"] >= out["L_sm1.0"] > 0.9 * out["L_star"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "said"),
+    [
+        (["--set", "forces.k_rep"], "--set wants KEY=VALUE"),
+        (["--set", "forces.k_rep=abc"], "not a JSON value"),
+        (["--set", "forces.nosuch=1"], "nosuch"),
+        (["--families", "nosuch"], "invalid choice"),
+        (["--only-oracle", "--no-oracle"], "not allowed with"),
+        (["--layouts", "-1"], "--layouts"),
+    ],
+)
+def test_bad_arguments_are_refused_before_any_run(
+    argv: list[str], said: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        rd.main(["--layouts", "1", *argv])
+    out, err = capsys.readouterr()
+    assert exc.value.code != 0 and said in f"{exc.value.code}{err}" and out == ""

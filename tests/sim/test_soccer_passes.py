@@ -44,3 +44,13 @@ def test_a_pass_is_counted_once_at_its_minimum_with_its_split_by_hand() -> None:
     # the body's response (a stood: true − command = −0.1 m/s) opens 0.1·0.1 m
     assert first["cmd"] == pytest.approx(0.03) and first["ramp"] == pytest.approx(-0.01)
     assert first["drop"] == pytest.approx(0.12)
+
+
+@pytest.mark.parametrize("seeds", ["abc", "3-1", "0-x", ""])
+def test_bad_seeds_are_refused_before_any_run(
+    seeds: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        sp.main(["soccer-movers", "--seeds", seeds])
+    out, err = capsys.readouterr()
+    assert exc.value.code == 2 and "--seeds" in err and out == ""
