@@ -10,7 +10,7 @@ turn round; the local layer is unchanged.  One JSON line per run:
 * ``L``: the path's length up to the arrival (m); ``L_sm0.25`` … ``L_sm1.0``: the same after a
   moving average of the positions over that many seconds (weaving);
 * oracle runs only: ``R0``, the oracle's first route (its corners, m), ``R0_taut``, that route
-  pulled taut (greedy line of sight keeping R + 0.05 m from the true obstacles), ``dev_mean``,
+  pulled taut (greedy line of sight keeping R + 0.04 m from the true obstacles), ``dev_mean``,
   the body's mean distance from the route it follows (m).
 
 ``--set KEY=VALUE`` (repeatable; VALUE as JSON) overrides a navigator parameter (dotted key), e.g.

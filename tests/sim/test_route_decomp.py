@@ -67,7 +67,7 @@ def test_the_unchanged_run_is_the_benchs_episode() -> None:
     assert (out["success"], out["contacts"]) == (rec["success"], rec["contacts"])
     assert out["T_Tstar"] == rec["t_over_tstar"] and out["L_Lstar"] == rec["l_over_lstar"]
     assert out["L_star"] == rec["l_star_m"] and out["clear"] == rec["min_clearance_m"]
-    # the path up to the arrival: within the bench's (which counts to the episode's end)
+    # the positions' polyline up to the arrival: within 1 % of the bench's ∫|v| dt
     assert out["L"] == pytest.approx(rec["l_over_lstar"] * rec["l_star_m"], rel=0.01)
     assert out["L"] >= out["L_sm0.25"] >= out["L_sm1.0"] > 0.9 * out["L_star"]
 
