@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
 from soccer_contact import run
+from soccer_seeds import result_row
 from trace_soccer import _seeds
 
 
@@ -169,7 +170,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     summary: list[str] = []
     for seed in a.seeds:
         sc, res, log = run(a.scenario, seed, overrides)
-        summary.append(_summary(seed, res))
+        summary.append(result_row(seed, res))
         for p in sorted(passes(sc, res, log, a.below_m, a.window_s), key=lambda p: p["t"]):
             v = "; ".join(
                 f"{k}: {x['layer']:.3f}, {x['est']:+.3f}, {x['lmin']:.3f}, {x['inf']}, {x['held']}"
@@ -184,18 +185,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("|---|---|---|---|---|")
     print("\n".join(summary))
     return 0
-
-
-def _summary(seed: int, res: Any) -> str:
-    """The seed's row of ``benchmarks/soccer_seeds.py`` (without the wall time)."""
-    nav = res.navigated
-    gaps = [r.min_robot_clearance_m for r in nav if r.min_robot_clearance_m is not None]
-    ratios = [r.t_over_tstar for r in nav if r.t_over_tstar is not None]
-    arrived = sum(1 for r in nav if r.reached)
-    contacts = sum(r.robot_contacts for r in nav)
-    gap = f"{min(gaps):.3f}" if gaps else "-"
-    worst = f"{max(ratios):.2f}" if ratios else "-"
-    return f"| {seed} | {arrived}/{len(nav)} | {contacts} | {gap} | {worst} |"
 
 
 if __name__ == "__main__":

@@ -26,6 +26,11 @@ def seed_row(scenario: str, seed: int, planner: str | None = None) -> str:
     t0 = time.monotonic()
     kw: dict[str, Any] = {"planner": planner} if planner is not None else {}
     res = run_inproc(load_scenario(scenario), seed=seed, progress=False, **kw)
+    return f"{result_row(seed, res)}  ({time.monotonic() - t0:.0f} s)"
+
+
+def result_row(seed: int, res: Any) -> str:
+    """The row of a seed's run ``res`` (a :class:`sim.recorder.RunResult`), without the time."""
     nav = res.navigated
     arrived = sum(1 for r in nav if r.reached)
     contacts = sum(r.robot_contacts for r in nav)
@@ -33,8 +38,7 @@ def seed_row(scenario: str, seed: int, planner: str | None = None) -> str:
     ratios = [r.t_over_tstar for r in nav if r.t_over_tstar is not None]
     gap = f"{min(gaps):.3f}" if gaps else "-"
     worst = f"{max(ratios):.2f}" if ratios else "-"
-    wall = time.monotonic() - t0
-    return f"| {seed} | {arrived}/{len(nav)} | {contacts} | {gap} | {worst} |  ({wall:.0f} s)"
+    return f"| {seed} | {arrived}/{len(nav)} | {contacts} | {gap} | {worst} |"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -54,3 +54,12 @@ def test_bad_seeds_are_refused_before_any_run(
         sp.main(["soccer-movers", "--seeds", seeds])
     out, err = capsys.readouterr()
     assert exc.value.code == 2 and "--seeds" in err and out == ""
+
+
+def test_the_summary_row_is_soccer_seeds_row_by_hand() -> None:
+    # two navigated robots: one arrived (T/T* 1.8, 1 robot contact, 0.05 m the nearest), one
+    # not (no T/T*, 0.12 m the nearest)
+    fields = ("reached", "robot_contacts", "min_robot_clearance_m", "t_over_tstar")
+    runs = ((True, 1, 0.05, 1.8), (False, 0, 0.12, None))
+    nav = [SimpleNamespace(**dict(zip(fields, r, strict=True))) for r in runs]
+    assert sp.result_row(3, SimpleNamespace(navigated=nav)) == "| 3 | 1/2 | 1 | 0.050 | 1.80 |"
