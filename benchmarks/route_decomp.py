@@ -38,6 +38,7 @@ from pfoa.planner import Planner
 from pfoa.route import RouteLayer, RouteParams
 from sim.bench.generalize import EarlyEnd
 from sim.layouts import FAMILIES, generate_layout_and_graph
+from sim.metrics import polyline_length_m
 from sim.runner import run_inproc
 
 
@@ -119,7 +120,7 @@ def smoothed_length(xy: np.ndarray, n: int) -> float:
     ker = np.ones(n) / n
     sm = np.stack([np.convolve(xy[:, 0], ker, "valid"), np.convolve(xy[:, 1], ker, "valid")], 1)
     sm = np.vstack([xy[:1], sm, xy[-1:]])
-    return float(np.hypot(*np.diff(sm, axis=0).T).sum())
+    return polyline_length_m(sm)
 
 
 def run(family: str, k: int, noise: bool, oracle: bool, overrides: dict[str, Any]) -> dict:
@@ -157,7 +158,7 @@ def run(family: str, k: int, noise: bool, oracle: bool, overrides: dict[str, Any
     xy = traj.state[:, 0, 0:2]
     end = xy.shape[0] if r.arrival_tick is None else int(r.arrival_tick) + 1
     xy = xy[:end]
-    out["L"] = float(np.hypot(*np.diff(xy, axis=0).T).sum())
+    out["L"] = polyline_length_m(xy)
     dt = float(np.median(np.diff(traj.t_s))) if traj.t_s.size > 1 else 0.05
     for win_s in (0.25, 0.5, 1.0):
         n = max(1, round(win_s / dt))
@@ -166,7 +167,7 @@ def run(family: str, k: int, noise: bool, oracle: bool, overrides: dict[str, Any
     if oracle and log["routes"]:
         w = world_holder["w"]
         r0 = np.asarray(log["routes"][0][1])
-        out["R0"] = float(np.hypot(*np.diff(r0, axis=0).T).sum())
+        out["R0"] = polyline_length_m(r0)
         out["R0_taut"] = taut(r0, w, sc.robot.radius_m + 0.05 - 0.01)
         # the body's distance from the route it follows (the route adopted last before each tick)
         devs = []
