@@ -97,6 +97,9 @@ class MoverParams(ParamGroup):
     margin_m: float = param(0.10, "non_negative")
     horizon_s: float = param(1.0, "positive")
     floor_bound: bool = param(True, "switch")
+    spread_gain: float = param(0.0, "non_negative")
+    spread_cap_m: float = param(0.10, "non_negative")
+    closing_mps: float = param(0.0, "non_negative")
 
 
 def moving_hits(
@@ -201,6 +204,7 @@ class _Track:
     y_m: list[float] = field(default_factory=list)
     vx_mps: float = 0.0
     vy_mps: float = 0.0
+    spread_m: float = 0.0  # the centres' RMS distance from the fitted line (0 before a fit)
     moved_s: float = -math.inf  # when a moving hit last fed it
 
     def predict(self, t_s: float) -> tuple[float, float]:
@@ -214,9 +218,11 @@ class _Track:
         while self.t_s[0] < t_s - params.fit_window_s:
             del self.t_s[0], self.x_m[0], self.y_m[0]
         if self.t_s[-1] - self.t_s[0] < params.min_span_s:  # (float64 either way)
-            self.vx_mps = self.vy_mps = 0.0
+            self.vx_mps = self.vy_mps = self.spread_m = 0.0
             return
         vx, vy = _slope(self.t_s, self.x_m, self.y_m)
+        if params.spread_gain > 0.0:
+            self.spread_m = _spread(self.t_s, self.x_m, self.y_m, vx, vy)
         speed = math.hypot(vx, vy)
         if speed > params.max_speed_mps:
             vx, vy = vx * params.max_speed_mps / speed, vy * params.max_speed_mps / speed
@@ -243,6 +249,19 @@ def _slope(t_s: list[float], x_m: list[float], y_m: list[float]) -> tuple[float,
         sx += c * x
         sy += c * y
     return sx / den, sy / den
+
+
+def _spread(t_s: list[float], x_m: list[float], y_m: list[float], vx: float, vy: float) -> float:
+    """The RMS distance of the centres from the constant-velocity line through their means with
+    slopes (vx, vy): √(Σ ((x − x̄ − vx·t_c)² + (y − ȳ − vy·t_c)²) / n), t_c = t − t̄."""
+    n = len(t_s)
+    tm, xm, ym = sum(t_s) / n, sum(x_m) / n, sum(y_m) / n
+    acc = 0.0
+    for t, x, y in zip(t_s, x_m, y_m, strict=True):
+        c = t - tm
+        ex, ey = x - xm - vx * c, y - ym - vy * c
+        acc += ex * ex + ey * ey
+    return math.sqrt(acc / n)
 
 
 class MoverTracker:
@@ -462,5 +481,6 @@ class MoverTracker:
             if math.hypot(tr.vx_mps, tr.vy_mps) < slow:
                 continue
             x, y = tr.predict(t_s)
-            out.append((x, y, tr.vx_mps, tr.vy_mps, p.radius_m))
+            grow = min(p.spread_cap_m, p.spread_gain * tr.spread_m)
+            out.append((x, y, tr.vx_mps, tr.vy_mps, p.radius_m + grow))
         return tuple(out)

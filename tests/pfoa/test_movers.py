@@ -635,3 +635,47 @@ def test_a_mover_below_the_floor_keeps_approaching(bound: bool) -> None:
         assert 0.4 <= got[0] < 0.48
     else:
         assert got[0] >= 0.5 - 1e-9
+
+
+def test_a_tracks_spread_by_hand() -> None:
+    """Centres at t = 0, 0.1, 0.2, 0.3 s on x = 0.5t (the fitted slope) with y alternately
+    +0.03, −0.03, +0.03, −0.03 m: the least-squares y slope is (Σ t_c·y)/(Σ t_c²) =
+    (−0.15·0.03 − 0.05·(−0.03) + 0.05·0.03 + 0.15·(−0.03))/0.05 = −0.006/0.05 = −0.12 m/s,
+    and the residuals about that line are ±0.03 − (−0.12)·t_c: (0.012, −0.036, 0.036, −0.012),
+    RMS √((2·0.012² + 2·0.036²)/4) = √0.00072 ≈ 0.02683 m.  On a straight line: 0."""
+    tr = _Track()
+    p = MoverParams(spread_gain=1.0, min_span_s=0.2)
+    for k, y in enumerate((0.03, -0.03, 0.03, -0.03)):
+        tr.add(0.1 * k, 0.05 * k, y, p)
+    assert tr.vx_mps == pytest.approx(0.5, abs=1e-12)
+    assert tr.vy_mps == pytest.approx(-0.12, abs=1e-12)
+    assert tr.spread_m == pytest.approx(math.sqrt(0.00072), abs=1e-12)
+    line = _Track()
+    for k in range(4):
+        line.add(0.1 * k, 0.05 * k, 0.2 - 0.03 * k, p)
+    assert line.spread_m == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize(("gain", "grow"), [(0.0, 0.0), (1.0, math.sqrt(0.00072)), (10.0, 0.10)])
+def test_a_disc_grows_by_its_tracks_spread(gain: float, grow: float) -> None:
+    """The handed-on disc's radius is r + min(cap, gain·spread): 0.2 m with the switch off,
+    0.2 + 0.02683 m at gain 1, 0.2 + 0.10 m (the cap) at gain 10 (the centres of
+    :func:`test_a_tracks_spread_by_hand`, a moving hit at the last)."""
+    tr = MoverTracker(MoverParams(spread_gain=gain), 0.2, 2.0)
+    t = _Track()
+    for k, y in enumerate((0.03, -0.03, 0.03, -0.03)):
+        t.add(0.1 * k, 0.05 * k, y, tr.params)
+    t.moved_s = 0.3
+    tr._tracks = [t]
+    (got,) = tr.discs(0.3)
+    assert got[4] == pytest.approx(0.2 + grow, abs=1e-12)
+
+
+def test_a_movers_closing_bound_by_hand() -> None:
+    """A mover at (1, 0) moving (0, 0.3) m/s, the robot at the origin, the bound 0.2 m/s: its
+    velocity in the layer is (0, 0.3) + 0.2·(−1, 0) = (−0.2, 0.3); one at (0, −2): + 0.2·(0, 1)."""
+    from pfoa.peer_stage import _closing
+
+    got = _closing([(1.0, 0.0, 0.0, 0.3, 0.2), (0.0, -2.0, 0.1, 0.0, 0.2)], 0.0, 0.0, 0.2)
+    assert got[0] == pytest.approx((1.0, 0.0, -0.2, 0.3, 0.2), abs=1e-12)
+    assert got[1] == pytest.approx((0.0, -2.0, 0.1, 0.2, 0.2), abs=1e-12)
