@@ -29,6 +29,12 @@ standing one is left to the grid and eq. 8, and so is one that only standing hit
 wall's hits, sliding along it as the robot drives, after a ray grazing past the wall's end made
 one of them look moving (all the hits are tested, those near a track too).
 
+**The track's spread.**  A track's centres scatter about its fitted line (one hit a step, the
+centre put r behind it along the ray: §9.21 of docs/results.md measures 0.1 m off in the
+median).  Their RMS distance from the line, spread = √(Σ |c_k − c̄ − v·t_c,k|² / n), grows
+the handed-on disc by min(``spread_cap_m``, ``spread_gain``·spread): a track that jitters
+is kept farther from.
+
 **The sensor's floor.**  A surface nearer than the IR sensor's minimum range d_min reads d_min:
 such a reading says "this near or nearer", a bound, not a measurement.  A hit that reads d_min
 (or less) and goes to a live track whose constant-velocity prediction puts the centre nearer
@@ -77,6 +83,11 @@ class MoverParams(ParamGroup):
       horizon against a moving obstacle (:func:`pfoa.orca.orca_half_plane`).
     - ``floor_bound``: a reading at the sensor's minimum range is a bound on a tracked
       obstacle's depth along the ray, not a measurement (module docstring), or off.
+    - ``spread_gain``, ``spread_cap_m``: a handed-on disc's radius is ``radius_m`` +
+      min(cap, gain·spread), the spread the RMS distance of the track's centres from their
+      fitted constant-velocity line (module docstring); gain 0: off.
+    - ``closing_mps``: the velocity layer takes each mover as closing on the robot this much
+      faster than tracked (:func:`pfoa.peer_stage._closing`); 0: off.
     """
 
     enabled: bool = param(True, "switch")
@@ -97,7 +108,7 @@ class MoverParams(ParamGroup):
     margin_m: float = param(0.10, "non_negative")
     horizon_s: float = param(1.0, "positive")
     floor_bound: bool = param(True, "switch")
-    spread_gain: float = param(0.0, "non_negative")
+    spread_gain: float = param(3.0, "non_negative")
     spread_cap_m: float = param(0.10, "non_negative")
     closing_mps: float = param(0.0, "non_negative")
 

@@ -679,3 +679,16 @@ def test_a_movers_closing_bound_by_hand() -> None:
     got = _closing([(1.0, 0.0, 0.0, 0.3, 0.2), (0.0, -2.0, 0.1, 0.0, 0.2)], 0.0, 0.0, 0.2)
     assert got[0] == pytest.approx((1.0, 0.0, -0.2, 0.3, 0.2), abs=1e-12)
     assert got[1] == pytest.approx((0.0, -2.0, 0.1, 0.2, 0.2), abs=1e-12)
+
+
+def test_the_default_disc_grows_by_three_spreads() -> None:
+    """With the default parameters the disc of :func:`test_a_tracks_spread_by_hand`'s centres
+    is 0.2 + 3·0.02683 = 0.2805 m (under the 0.10 m cap)."""
+    tr = MoverTracker(MoverParams(), 0.2, 2.0)
+    t = _Track()
+    for k, y in enumerate((0.03, -0.03, 0.03, -0.03)):
+        t.add(0.1 * k, 0.05 * k, y, tr.params)
+    t.moved_s = 0.3
+    tr._tracks = [t]
+    (got,) = tr.discs(0.3)
+    assert got[4] == pytest.approx(0.2 + 3.0 * math.sqrt(0.00072), abs=1e-12)
