@@ -29,12 +29,6 @@ standing one is left to the grid and eq. 8, and so is one that only standing hit
 wall's hits, sliding along it as the robot drives, after a ray grazing past the wall's end made
 one of them look moving (all the hits are tested, those near a track too).
 
-**The track's spread.**  A track's centres scatter about its fitted line (one hit a step, the
-centre put r behind it along the ray: §9.21 of docs/results.md measures 0.1 m off in the
-median).  Their RMS distance from the line, spread = √(Σ |c_k − c̄ − v·t_c,k|² / n), grows
-the handed-on disc by min(``spread_cap_m``, ``spread_gain``·spread): a track that jitters
-is kept farther from.
-
 **The sensor's floor.**  A surface nearer than the IR sensor's minimum range d_min reads d_min:
 such a reading says "this near or nearer", a bound, not a measurement.  A hit that reads d_min
 (or less) and goes to a live track whose constant-velocity prediction puts the centre nearer
@@ -83,11 +77,6 @@ class MoverParams(ParamGroup):
       horizon against a moving obstacle (:func:`pfoa.orca.orca_half_plane`).
     - ``floor_bound``: a reading at the sensor's minimum range is a bound on a tracked
       obstacle's depth along the ray, not a measurement (module docstring), or off.
-    - ``spread_gain``, ``spread_cap_m``: a handed-on disc's radius is ``radius_m`` +
-      min(cap, gain·spread), the spread the RMS distance of the track's centres from their
-      fitted constant-velocity line (module docstring); gain 0: off.
-    - ``closing_mps``: the velocity layer takes each mover as closing on the robot this much
-      faster than tracked (:func:`pfoa.peer_stage._closing`); 0: off.
     """
 
     enabled: bool = param(True, "switch")
@@ -108,9 +97,6 @@ class MoverParams(ParamGroup):
     margin_m: float = param(0.10, "non_negative")
     horizon_s: float = param(1.0, "positive")
     floor_bound: bool = param(True, "switch")
-    spread_gain: float = param(3.0, "non_negative")
-    spread_cap_m: float = param(0.10, "non_negative")
-    closing_mps: float = param(0.0, "non_negative")
 
 
 def moving_hits(
@@ -215,7 +201,6 @@ class _Track:
     y_m: list[float] = field(default_factory=list)
     vx_mps: float = 0.0
     vy_mps: float = 0.0
-    spread_m: float = 0.0  # the centres' RMS distance from the fitted line (0 before a fit)
     moved_s: float = -math.inf  # when a moving hit last fed it
 
     def predict(self, t_s: float) -> tuple[float, float]:
@@ -229,11 +214,9 @@ class _Track:
         while self.t_s[0] < t_s - params.fit_window_s:
             del self.t_s[0], self.x_m[0], self.y_m[0]
         if self.t_s[-1] - self.t_s[0] < params.min_span_s:  # (float64 either way)
-            self.vx_mps = self.vy_mps = self.spread_m = 0.0
+            self.vx_mps = self.vy_mps = 0.0
             return
         vx, vy = _slope(self.t_s, self.x_m, self.y_m)
-        if params.spread_gain > 0.0:
-            self.spread_m = _spread(self.t_s, self.x_m, self.y_m, vx, vy)
         speed = math.hypot(vx, vy)
         if speed > params.max_speed_mps:
             vx, vy = vx * params.max_speed_mps / speed, vy * params.max_speed_mps / speed
@@ -260,19 +243,6 @@ def _slope(t_s: list[float], x_m: list[float], y_m: list[float]) -> tuple[float,
         sx += c * x
         sy += c * y
     return sx / den, sy / den
-
-
-def _spread(t_s: list[float], x_m: list[float], y_m: list[float], vx: float, vy: float) -> float:
-    """The RMS distance of the centres from the constant-velocity line through their means with
-    slopes (vx, vy): √(Σ ((x − x̄ − vx·t_c)² + (y − ȳ − vy·t_c)²) / n), t_c = t − t̄."""
-    n = len(t_s)
-    tm, xm, ym = sum(t_s) / n, sum(x_m) / n, sum(y_m) / n
-    acc = 0.0
-    for t, x, y in zip(t_s, x_m, y_m, strict=True):
-        c = t - tm
-        ex, ey = x - xm - vx * c, y - ym - vy * c
-        acc += ex * ex + ey * ey
-    return math.sqrt(acc / n)
 
 
 class MoverTracker:
@@ -492,6 +462,5 @@ class MoverTracker:
             if math.hypot(tr.vx_mps, tr.vy_mps) < slow:
                 continue
             x, y = tr.predict(t_s)
-            grow = min(p.spread_cap_m, p.spread_gain * tr.spread_m)
-            out.append((x, y, tr.vx_mps, tr.vy_mps, p.radius_m + grow))
+            out.append((x, y, tr.vx_mps, tr.vy_mps, p.radius_m))
         return tuple(out)

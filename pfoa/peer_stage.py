@@ -391,8 +391,6 @@ class PeerStage:
         if not self._discs and not movers:
             return pref_vx, pref_vy
         orca, mp = self.params.orca, self.params.movers
-        if mp.closing_mps > 0.0 and movers:
-            movers = _closing(movers, ctx.x_m, ctx.y_m, mp.closing_mps)
         peers, discs = self._peers, self._discs
         committed = self._sides  # none committed: orca_velocity's default, every side 0
         known = [committed.get(p.id, 0) if p.id else 0 for p in peers] if committed else None
@@ -433,16 +431,6 @@ class PeerStage:
 
 
 Disc = tuple[float, float, float, float, float]
-
-
-def _closing(movers: Sequence[Disc], x_m: float, y_m: float, dv_mps: float) -> tuple[Disc, ...]:
-    """Each mover's velocity plus ``dv_mps`` toward the robot at (x, y)."""
-    out = []
-    for qx, qy, qvx, qvy, qr in movers:
-        dx, dy = x_m - qx, y_m - qy
-        d = max(math.hypot(dx, dy), 1e-9)
-        out.append((qx, qy, qvx + dv_mps * dx / d, qvy + dv_mps * dy / d, qr))
-    return tuple(out)
 
 
 def fit_disc(disc: Disc, hits: Sequence[tuple[float, float, bool]], gate_m: float) -> Disc:
