@@ -94,7 +94,7 @@ class MoverParams(ParamGroup):
     max_speed_mps: float = param(0.6, "positive")
     min_speed_mps: float = param(0.1, "non_negative")
     responsibility: float = param(1.0, "share")
-    margin_m: float = param(0.17, "non_negative")
+    margin_m: float = param(0.10, "non_negative")
     horizon_s: float = param(1.0, "positive")
     floor_bound: bool = param(True, "switch")
 
