@@ -10,10 +10,10 @@ turn round; the local layer is unchanged.  One JSON line per run:
 * ``L``: the path's length up to the arrival (m); ``L_sm0.25`` … ``L_sm1.0``: the same after a
   moving average of the positions over that many seconds (weaving);
 * oracle runs only: ``R0``, the oracle's first route (its corners, m), ``R0_taut``, that route
-  pulled taut (greedy line of sight keeping R + 0.05 m from the true obstacles), ``dev_mean``,
+  pulled taut (greedy line of sight keeping R + 0.04 m from the true obstacles), ``dev_mean``,
   the body's mean distance from the route it follows (m).
 
-``--set KEY=VALUE`` (repeatable) overrides a navigator parameter (dotted key), e.g.
+``--set KEY=VALUE`` (repeatable; VALUE as JSON) overrides a navigator parameter (dotted key), e.g.
 ``--set forces.k_rep=0.02``.
 
     PYTHONPATH=. .venv/bin/python benchmarks/route_decomp.py --layouts 6 [--noise] \
@@ -26,10 +26,11 @@ import argparse
 import itertools
 import json
 import math
-import sys
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
 
 from pfoa.geometry import StaticMap, point_clearance
 from pfoa.params import PFOAParams, with_overrides
@@ -37,6 +38,7 @@ from pfoa.planner import Planner
 from pfoa.route import RouteLayer, RouteParams
 from sim.bench.generalize import EarlyEnd
 from sim.layouts import FAMILIES, generate_layout_and_graph
+from sim.metrics import polyline_length_m
 from sim.runner import run_inproc
 
 
@@ -58,8 +60,9 @@ class _Logged(RouteLayer):
         cs = grid.cell_size_m
         w = self.world
         assert w is not None
-        xs = np.concatenate([w.segments[:, 0], w.segments[:, 2]])
-        ys = np.concatenate([w.segments[:, 1], w.segments[:, 3]])
+        cen, rad = w.circles[:, 0:2], w.circles[:, 2]  # the box: every segment and disc
+        xs = np.concatenate([w.segments[:, 0], w.segments[:, 2], cen[:, 0] - rad, cen[:, 0] + rad])
+        ys = np.concatenate([w.segments[:, 1], w.segments[:, 3], cen[:, 1] - rad, cen[:, 1] + rad])
         i0, i1 = math.floor(xs.min() / cs) - 2, math.floor(xs.max() / cs) + 3
         j0, j1 = math.floor(ys.min() / cs) - 2, math.floor(ys.max() / cs) + 3
         mem.cover(i0, j0, i1, j1)
@@ -111,6 +114,15 @@ def taut(points: np.ndarray, world: StaticMap, need: float) -> float:
     return length
 
 
+def smoothed_length(xy: np.ndarray, n: int) -> float:
+    """The length (m) of the path ``xy`` (T, 2) after a moving average over ``n`` samples,
+    its first and last points kept."""
+    ker = np.ones(n) / n
+    sm = np.stack([np.convolve(xy[:, 0], ker, "valid"), np.convolve(xy[:, 1], ker, "valid")], 1)
+    sm = np.vstack([xy[:1], sm, xy[-1:]])
+    return polyline_length_m(sm)
+
+
 def run(family: str, k: int, noise: bool, oracle: bool, overrides: dict[str, Any]) -> dict:
     sc, graph = generate_layout_and_graph(family, k, seed=0, noise=noise)
     log: dict[str, list] = {"routes": [], "steps": []}
@@ -146,21 +158,16 @@ def run(family: str, k: int, noise: bool, oracle: bool, overrides: dict[str, Any
     xy = traj.state[:, 0, 0:2]
     end = xy.shape[0] if r.arrival_tick is None else int(r.arrival_tick) + 1
     xy = xy[:end]
-    out["L"] = float(np.hypot(*np.diff(xy, axis=0).T).sum())
+    out["L"] = polyline_length_m(xy)
     dt = float(np.median(np.diff(traj.t_s))) if traj.t_s.size > 1 else 0.05
     for win_s in (0.25, 0.5, 1.0):
         n = max(1, round(win_s / dt))
         if xy.shape[0] > n:
-            ker = np.ones(n) / n
-            sm = np.stack(
-                [np.convolve(xy[:, 0], ker, "valid"), np.convolve(xy[:, 1], ker, "valid")], 1
-            )
-            sm = np.vstack([xy[:1], sm, xy[-1:]])
-            out[f"L_sm{win_s}"] = float(np.hypot(*np.diff(sm, axis=0).T).sum())
+            out[f"L_sm{win_s}"] = smoothed_length(xy, n)
     if oracle and log["routes"]:
         w = world_holder["w"]
         r0 = np.asarray(log["routes"][0][1])
-        out["R0"] = float(np.hypot(*np.diff(r0, axis=0).T).sum())
+        out["R0"] = polyline_length_m(r0)
         out["R0_taut"] = taut(r0, w, sc.robot.radius_m + 0.05 - 0.01)
         # the body's distance from the route it follows (the route adopted last before each tick)
         devs = []
@@ -180,29 +187,36 @@ def run(family: str, k: int, noise: bool, oracle: bool, overrides: dict[str, Any
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--layouts", type=int, default=6)
-    ap.add_argument("--first", type=int, default=0)
-    ap.add_argument("--families", nargs="*", default=list(FAMILIES))
+def _count(text: str) -> int:
+    n = int(text)
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"wants a count >= 0, got {text}")
+    return n
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--layouts", type=_count, default=6)
+    ap.add_argument("--first", type=_count, default=0)
+    ap.add_argument("--families", nargs="*", choices=FAMILIES, default=list(FAMILIES))
     ap.add_argument("--noise", action="store_true")
-    ap.add_argument("--no-oracle", action="store_true")
-    ap.add_argument("--only-oracle", action="store_true")
-    ap.add_argument("--set", action="append", default=[], help="dotted key=value (float/bool)")
-    a = ap.parse_args()
-    ov: dict[str, Any] = {}
-    for s in a.set:
-        key, val = s.split("=", 1)
-        ov[key] = {"true": True, "false": False}.get(val.lower())
-        if ov[key] is None:
-            ov[key] = float(val) if "." in val or "e" in val else int(val)
+    only = ap.add_mutually_exclusive_group()
+    only.add_argument("--no-oracle", action="store_true")
+    only.add_argument("--only-oracle", action="store_true")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="JSON value")
+    a = ap.parse_args(argv)
+    ov = parse_overrides(a.set)
+    try:
+        with_overrides(PFOAParams.navigator(), ov)  # a bad name or value fails before the runs
+    except (ValueError, TypeError) as exc:
+        raise SystemExit(f"--set: {exc}") from None
+    modes = [True] if a.only_oracle else [False] if a.no_oracle else [False, True]
     for fam in a.families:
         for k in range(a.first, a.first + a.layouts):
-            modes = [True] if a.only_oracle else [False] if a.no_oracle else [False, True]
             for oracle in modes:
                 print(json.dumps(run(fam, k, a.noise, oracle, ov)), flush=True)
-    sys.stdout.flush()
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -30,7 +30,18 @@ from typing import Any
 import numpy as np
 from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
 from soccer_contact import run
+from soccer_seeds import result_row
 from trace_soccer import _seeds
+
+
+def _seed_list(text: str) -> list[int]:
+    try:
+        seeds = _seeds(text)
+    except ValueError:
+        seeds = []
+    if not seeds or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"wants A-B (A <= B) or A,B,..., got {text!r}")
+    return seeds
 
 
 def _rows_by_t(rows: list[dict[str, Any]]) -> dict[int, dict[str, Any]]:
@@ -147,7 +158,7 @@ def _layer_gap(r: dict[str, Any], other_xy: Any, rad: float) -> float:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenario")
-    ap.add_argument("--seeds", default="0-9", help="e.g. 0-9 or 0,3,4")
+    ap.add_argument("--seeds", type=_seed_list, default="0-9", help="e.g. 0-9 or 0,3,4")
     ap.add_argument("--below-m", type=float, default=0.10)
     ap.add_argument("--window-s", type=float, default=1.0)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
@@ -157,9 +168,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(head + "layer m, est m, lmin m, infeasible steps, held |")
     print("|---|---|---|---|---|---|---|")
     summary: list[str] = []
-    for seed in _seeds(a.seeds):
+    for seed in a.seeds:
         sc, res, log = run(a.scenario, seed, overrides)
-        summary.append(_summary(seed, res))
+        summary.append(result_row(seed, res))
         for p in sorted(passes(sc, res, log, a.below_m, a.window_s), key=lambda p: p["t"]):
             v = "; ".join(
                 f"{k}: {x['layer']:.3f}, {x['est']:+.3f}, {x['lmin']:.3f}, {x['inf']}, {x['held']}"
@@ -174,18 +185,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("|---|---|---|---|---|")
     print("\n".join(summary))
     return 0
-
-
-def _summary(seed: int, res: Any) -> str:
-    """The seed's row of ``benchmarks/soccer_seeds.py`` (without the wall time)."""
-    nav = res.navigated
-    gaps = [r.min_robot_clearance_m for r in nav if r.min_robot_clearance_m is not None]
-    ratios = [r.t_over_tstar for r in nav if r.t_over_tstar is not None]
-    arrived = sum(1 for r in nav if r.reached)
-    contacts = sum(r.robot_contacts for r in nav)
-    gap = f"{min(gaps):.3f}" if gaps else "-"
-    worst = f"{max(ratios):.2f}" if ratios else "-"
-    return f"| {seed} | {arrived}/{len(nav)} | {contacts} | {gap} | {worst} |"
 
 
 if __name__ == "__main__":

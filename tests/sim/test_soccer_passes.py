@@ -44,3 +44,22 @@ def test_a_pass_is_counted_once_at_its_minimum_with_its_split_by_hand() -> None:
     # the body's response (a stood: true − command = −0.1 m/s) opens 0.1·0.1 m
     assert first["cmd"] == pytest.approx(0.03) and first["ramp"] == pytest.approx(-0.01)
     assert first["drop"] == pytest.approx(0.12)
+
+
+@pytest.mark.parametrize("seeds", ["abc", "3-1", "0-x", ""])
+def test_bad_seeds_are_refused_before_any_run(
+    seeds: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        sp.main(["soccer-movers", "--seeds", seeds])
+    out, err = capsys.readouterr()
+    assert exc.value.code == 2 and "--seeds" in err and out == ""
+
+
+def test_the_summary_row_is_soccer_seeds_row_by_hand() -> None:
+    # two navigated robots: one arrived (T/T* 1.8, 1 robot contact, 0.05 m the nearest), one
+    # not (no T/T*, 0.12 m the nearest)
+    fields = ("reached", "robot_contacts", "min_robot_clearance_m", "t_over_tstar")
+    runs = ((True, 1, 0.05, 1.8), (False, 0, 0.12, None))
+    nav = [SimpleNamespace(**dict(zip(fields, r, strict=True))) for r in runs]
+    assert sp.result_row(3, SimpleNamespace(navigated=nav)) == "| 3 | 1/2 | 1 | 0.050 | 1.80 |"
