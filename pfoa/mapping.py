@@ -40,6 +40,7 @@ class GridMapper:
         "_prefix",
         "_radius_m",
         "_ray_r",
+        "_ray_r_upto",
         "_ray_t_list",
         "clearing",
         "decaying",
@@ -70,6 +71,11 @@ class GridMapper:
         k = ray_t.shape[0]
         self._n_cap = bisect_left(self._ray_t_list, self._d_cap_m - cs)  # a reading beyond d_cap
         self._prefix = np.arange(k)[None, :] < np.arange(k + 1)[:, None]
+        # row n ≥ 1: the sample distances t₀ … t_{n−1}, then t_{n−1} repeated to the row's end
+        # (a repeat samples a cell already cleared, and the clearing scales each cell once, so
+        # it changes nothing: a gather instead of the prefix's boolean mask); row 0 unused
+        upto = np.minimum(np.arange(k)[None, :], np.maximum(np.arange(k + 1)[:, None] - 1, 0))
+        self._ray_r_upto: ComplexArray = self._ray_r[0][upto]
         self._dcv_scale = p.grid.cv_max / (p.d_max_m - p.d_min_m)  # eq. 10
         self._flat_w: IntArray = np.array([grid.window_cells, 1], dtype=np.intp)
         # two rays' hits are ≥ 2·(R + d_min)·sin(spacing/2) apart (adjacent rays, both at d_min);
@@ -139,12 +145,15 @@ class GridMapper:
     def _cleared(self, n: list[int], zq: complex, uc: ComplexArray) -> IntArray:
         """Storage flat indices of the cells sampled along each ray, half a cell apart, up to
         one cell before its hit (its first ``n`` samples, t < d − cell; a cell may appear more
-        than once).
+        than once; which repeats is not part of the result: the clearing scales each cell once).
 
         ``uc``: the rays' directions in window cell units, as complex numbers.
         """
-        mask = self._prefix.take(n, axis=0)  # (rays, samples)
-        pts = (zq + self._ray_r * uc.reshape(-1, 1))[mask]
+        if 0 in n:  # a ray with no sample: the prefix's mask
+            mask = self._prefix.take(n, axis=0)  # (rays, samples)
+            pts = (zq + self._ray_r * uc.reshape(-1, 1))[mask]
+        else:  # each ray's first n samples, its last one repeated (the same cells)
+            pts = zq + self._ray_r_upto.take(n, axis=0) * uc[:, None]
         # all ≥ 0 inside the window: truncation = floor; (i, j) · (W, 1) = i·W + j
         flat: IntArray = pts.view(np.float64).astype(np.intp).reshape(-1, 2) @ self._flat_w
         return flat

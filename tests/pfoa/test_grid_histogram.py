@@ -383,12 +383,13 @@ def _update_written_out(
     st.integers(0, 2**32 - 1),
     st.sampled_from(["navigator", "paper", "paper_mode"]),
     st.booleans(),
+    st.booleans(),
 )
 def test_grid_update_equals_its_definition_bit_for_bit(
-    seed: int, which: str, explain: bool
+    seed: int, which: str, explain: bool, near: bool
 ) -> None:
-    """GridMapper.update (hits in Python floats, the clearing's cells as one masked array and a
-    (W, 1) product) gives the very bits of the update written out over numpy arrays, step
+    """GridMapper.update (hits in Python floats, the clearing's cells as one gathered or masked
+    array and a (W, 1) product) gives the very bits of the update written out over numpy arrays, step
     after step, with the window moving."""
     p = {
         "navigator": PFOAParams.navigator(),
@@ -404,9 +405,12 @@ def test_grid_update_equals_its_definition_bit_for_bit(
     body = np.exp(1j * np.asarray(p.robot.ir_angles_rad))
     for k in range(12):
         x, y, yaw = x + rng.uniform(-0.08, 0.08), y + rng.uniform(-0.08, 0.08), yaw + 0.1
-        ranges = rng.choice([0.0, 0.05, 0.3, 0.77, 1.5, 2.5, INF], p.robot.n_ir) + rng.uniform(
-            0.0, 0.02, p.robot.n_ir
+        # near: some rays read ≤ d_min + cell·½ (no clearing sample: the prefix's mask), else
+        # none does (every ray's samples gathered, its last one repeated)
+        readings = (
+            [0.0, 0.05, 0.3, 0.77, 1.5, 2.5, INF] if near else [0.17, 0.3, 0.77, 1.5, 2.5, INF]
         )
+        ranges = rng.choice(readings, p.robot.n_ir) + rng.uniform(0.0, 0.02, p.robot.n_ir)
         u = body * complex(math.cos(yaw), math.sin(yaw))
         explained = rng.random(p.robot.n_ir) < 0.3 if explain else None
         t = 0.05 * (k + 1)
