@@ -33,7 +33,7 @@ class GridMapper:
         "_d_min_m",
         "_dcv_scale",
         "_decay_tau_s",
-        "_flat_w",
+        "_flat_wc",
         "_grid",
         "_inv_cell",
         "_n_cap",
@@ -77,7 +77,7 @@ class GridMapper:
         upto = np.minimum(np.arange(k)[None, :], np.maximum(np.arange(k + 1)[:, None] - 1, 0))
         self._ray_r_upto: ComplexArray = self._ray_r[0][upto]
         self._dcv_scale = p.grid.cv_max / (p.d_max_m - p.d_min_m)  # eq. 10
-        self._flat_w: IntArray = np.array([grid.window_cells, 1], dtype=np.intp)
+        self._flat_wc = complex(grid.window_cells, -1.0)
         # two rays' hits are ≥ 2·(R + d_min)·sin(spacing/2) apart (adjacent rays, both at d_min);
         # beyond a cell diagonal they never share a cell
         r_min = p.robot.radius_m + p.d_min_m
@@ -154,6 +154,9 @@ class GridMapper:
             pts = (zq + self._ray_r * uc.reshape(-1, 1))[mask]
         else:  # each ray's first n samples, its last one repeated (the same cells)
             pts = zq + self._ray_r_upto.take(n, axis=0) * uc[:, None]
-        # all ≥ 0 inside the window: truncation = floor; (i, j) · (W, 1) = i·W + j
-        flat: IntArray = pts.view(np.float64).astype(np.intp).reshape(-1, 2) @ self._flat_w
+        # all ≥ 0 inside the window: truncation = floor; then i·W + j as the real part of
+        # (i + ij)·(W − i), exact in floats (small integers), cast once
+        q = np.trunc(pts.view(np.float64)).view(np.complex128)
+        q *= self._flat_wc
+        flat: IntArray = q.real.astype(np.intp).reshape(-1)
         return flat
