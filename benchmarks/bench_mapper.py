@@ -6,7 +6,8 @@ this tree's against another checkout's, on the same recorded inputs in one proce
 The inputs are each PFOA planner's own calls on ``bench_planner.py``'s scenes; each tree's
 mapper replays them on its own planner's grid (the grid evolves as in the step).  Printed: the
 median over the rounds of each tree's thread-CPU median per call (µs) and of the per-round
-ratio (range).
+ratio (range).  The two trees' mappers are called in turn on each input (which goes first
+alternates call by call), so a change in the machine's load touches both alike.
 """
 
 from __future__ import annotations
@@ -59,20 +60,25 @@ def _calls(kind: str | None, scene: str) -> list[tuple[Any, ...]]:
     return calls
 
 
-def _replay(mod: Any, kind: str | None, calls: list[tuple[Any, ...]]) -> float:
-    pl = _make(mod, kind)
-    update, clock = pl._s.mapper.update, time.thread_time_ns
-    out: list[int] = []
+def _replay(
+    mods: tuple[Any, Any], kind: str | None, calls: list[tuple[Any, ...]]
+) -> tuple[float, float]:
+    """Each tree's median thread CPU time per call (µs), the two trees' mappers called in turn
+    on each input (which first alternates call by call), each on its own planner's grid."""
+    ups = [_make(mod, kind)._s.mapper.update for mod in mods]
+    out: tuple[list[int], list[int]] = ([], [])
+    clock = time.thread_time_ns
     gc.collect()
     gc.disable()
     try:
-        for a in calls:
-            t0 = clock()
-            update(*a)
-            out.append(clock() - t0)
+        for k, a in enumerate(calls):
+            for i in (0, 1) if k % 2 == 0 else (1, 0):
+                t0 = clock()
+                ups[i](*a)
+                out[i].append(clock() - t0)
     finally:
         gc.enable()
-    return float(np.median(out)) / 1000.0
+    return float(np.median(out[0])) / 1000.0, float(np.median(out[1])) / 1000.0
 
 
 def main() -> None:
@@ -84,16 +90,10 @@ def main() -> None:
     calls = {(n, s): _calls(k, s) for n, k in KINDS.items() for s in bp.SCENES}
     res: dict[tuple[str, str], list[tuple[float, float]]] = {}
     loads = []
-    for r in range(args.rounds):
+    for _ in range(args.rounds):
         loads.append(os.getloadavg()[0])
         for (name, scene), c in calls.items():
-            a = b = 0.0
-            for label in ("this", "other") if r % 2 == 0 else ("other", "this"):
-                if label == "this":
-                    a = _replay(here, KINDS[name], c)
-                else:
-                    b = _replay(other, KINDS[name], c)
-            res.setdefault((name, scene), []).append((a, b))
+            res.setdefault((name, scene), []).append(_replay((here, other), KINDS[name], c))
     print(
         f"# grid update alone, {args.rounds} rounds in one process against {args.inproc} "
         f"(load average {min(loads):.2f}–{max(loads):.2f})"
