@@ -105,23 +105,22 @@ class GridMapper:
         grid.recenter(x, y, math.exp(-dt / self._decay_tau_s) if self.decaying else 1.0)
         zq = (complex(x, y) - grid.origin_m) * self._inv_cell  # robot centre, window cell units
         uc = u * self._inv_cell  # ray directions in cell units
-        skip = None if explained is None else explained.tolist()
-        n, flat, dcv = self._hits(ranges.tolist(), zq, uc.view(np.float64).tolist(), skip)
+        n, flat, dcv = self._hits(ranges.tolist(), zq, uc.view(np.float64).tolist())
+        if explained is not None:
+            dcv = [0.0 if e else v for v, e in zip(dcv, explained.tolist(), strict=True)]
         if self.clearing:
             grid.scale_flat(self._cleared(n, zq, uc), self._clear_factor)
         grid.add_flat(flat, dcv, distinct=self.distinct_hits, t=t)
 
     def _hits(
-        self, ranges: list[float], zq: complex, uq: list[float], skip: list[bool] | None = None
+        self, ranges: list[float], zq: complex, uq: list[float]
     ) -> tuple[list[int], list[int], list[float]]:
-        """Each ray's count of clearing samples (those t < d − cell), and the hit cells (storage
-        flat indices) with eq. 10's ΔCV > 0, in ray order, with d a ray's clipped reading:
+        """Each ray's count of clearing samples (those t < d − cell), its hit cell (storage
+        flat index) and eq. 10's ΔCV, with d its clipped reading:
 
             d = min(max(r, d_min), d_max + cell);  q = z + (R + d)·û   (window cell units)
             ΔCV = max(d_max − d, 0) · CV_max / (d_max − d_min)        (eq. 10)
 
-        The rays with ΔCV = 0 (d ≥ d_max) and those in ``skip`` (explained by a peer: no ΔCV)
-        are left out of the hits: adding 0 changed no cell (≥ 0 and ≤ CV_max) and stamped none.
         In Python floats: for nine rays cheaper than numpy's per-call overhead.
         """
         d_min, d_cap, d_max, r0 = self._d_min_m, self._d_cap_m, self._d_max_m, self._radius_m
@@ -131,14 +130,14 @@ class GridMapper:
         flat: list[int] = []
         dcv: list[float] = []
         n_cap = self._n_cap
-        for k, (r, ux, uy) in enumerate(zip(ranges, uq[0::2], uq[1::2], strict=True)):
-            if r >= d_max:  # ΔCV = 0: the cell is left as it is
+        for r, ux, uy in zip(ranges, uq[0::2], uq[1::2], strict=True):
+            if r >= d_max:  # ΔCV = 0: the cell is left as it is (any index in the window does)
                 ns.append(n_cap if r > d_cap else bisect_left(ts, r - cs))
+                flat.append(0)
+                dcv.append(0.0)
                 continue
             d = d_min if r < d_min else r
             ns.append(bisect_left(ts, d - cs))
-            if skip is not None and skip[k]:
-                continue
             flat.append(int(zx + (r0 + d) * ux) * w + int(zy + (r0 + d) * uy))
             dcv.append((d_max - d) * scale)  # eq. 10
         return ns, flat, dcv
