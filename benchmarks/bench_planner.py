@@ -44,7 +44,10 @@ rounds of each tree's CPU median and p99 and of the per-round ratio this / other
 same process, the same inputs and interleaved rounds resolve a few per cent that separate
 processes on a loaded machine do not.  ``--inproc . --set KEY=VALUE`` (JSON values, dotted keys,
 repeatable) replays this tree's planners with the overrides against the same planners without
-them: what a change of parameters would cost or save on the same inputs.
+them: what a change of parameters would cost or save on the same inputs.  ``--interleave``
+gives each recorded input to both trees' planners in turn (which goes first alternates step by
+step) instead of replaying one tree's run after the other's: a change in the machine's load
+within a run then touches both alike.
 """
 
 from __future__ import annotations
@@ -128,6 +131,35 @@ def time_steps(
     finally:
         gc.enable()
     return np.asarray(samples, dtype=np.float64) / 1000.0
+
+
+def time_pair(
+    planners: tuple[PlannerProtocol, PlannerProtocol],
+    inputs: Inputs,
+    repeats: int,
+    clock: Callable[[], int] = time.thread_time_ns,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`time_steps` for two planners at once, step by step: each input goes to both (which
+    goes first alternates step by step), so that the machine's load touches both alike."""
+    samples: tuple[list[int], list[int]] = ([], [])
+    steps = (planners[0].step, planners[1].step)
+    gc.collect()
+    gc.disable()
+    try:
+        for _ in range(repeats):
+            for pl in planners:
+                pl.reset()
+            for k, (ranges, pose, goal) in enumerate(inputs):
+                for i in (0, 1) if k % 2 == 0 else (1, 0):
+                    t0 = clock()
+                    steps[i](ranges, pose, goal, 0.05)
+                    samples[i].append(clock() - t0)
+    finally:
+        gc.enable()
+    return (
+        np.asarray(samples[0], dtype=np.float64) / 1000.0,
+        np.asarray(samples[1], dtype=np.float64) / 1000.0,
+    )
 
 
 Table = dict[tuple[str, str], float]  # (planner, scene) -> CPU median µs (or p99)
@@ -222,9 +254,16 @@ def _other_pfoa(tree: Path) -> Any:
     return importlib.import_module("pfoa_other")
 
 
-def inproc(tree: Path, rounds: int, repeats: int, overrides: dict[str, Any] | None = None) -> None:
+def inproc(
+    tree: Path,
+    rounds: int,
+    repeats: int,
+    overrides: dict[str, Any] | None = None,
+    interleave: bool = False,
+) -> None:
     """This tree's and ``tree``'s planners on the same recorded inputs in one process,
-    alternately (see the module docstring); ``overrides``: for this tree's planners only."""
+    alternately (see the module docstring); ``overrides``: for this tree's planners only;
+    ``interleave``: the two planners step by step in turn (:func:`time_pair`), not run by run."""
     here = sys.modules["pfoa"]
     other = here if overrides else _other_pfoa(tree)
     kinds: dict[str, str | None] = {
@@ -246,6 +285,15 @@ def inproc(tree: Path, rounds: int, repeats: int, overrides: dict[str, Any] | No
         loads.append(os.getloadavg()[0])
         for (name, scene), inp in inputs.items():
             trees = [("this", here, overrides), ("other", other, None)]
+            if interleave:
+                pair = (make(here, kinds[name], overrides), make(other, kinds[name]))
+                for label, cpu in zip(
+                    ("this", "other"), time_pair(pair, inp, repeats), strict=True
+                ):
+                    res.setdefault((name, scene, label), []).append(
+                        (float(np.median(cpu)), float(np.percentile(cpu, 99)))
+                    )
+                continue
             for label, mod, ov in trees if r % 2 == 0 else trees[::-1]:
                 cpu = time_steps(make(mod, kinds[name], ov), inp, repeats, time.thread_time_ns)
                 res.setdefault((name, scene, label), []).append(
@@ -259,8 +307,9 @@ def inproc(tree: Path, rounds: int, repeats: int, overrides: dict[str, Any] | No
                 (float(np.median(cpu)), float(np.percentile(cpu, 99)))
             )
     against = f"this tree without {overrides}" if overrides else str(tree)
+    how = ", step by step in turn" if interleave else ""
     print(
-        f"# {rounds} rounds in one process against {against} (load average "
+        f"# {rounds} rounds in one process{how} against {against} (load average "
         f"{min(loads):.2f}–{max(loads):.2f})"
     )
     print(
@@ -464,6 +513,11 @@ def main() -> None:
         metavar="NAME=OTHER",
         help="with --compare: this tree's planner NAME against the others' OTHER",
     )
+    ap.add_argument(
+        "--interleave",
+        action="store_true",
+        help="with --inproc: the two trees' planners step by step in turn, not run by run",
+    )
     ap.add_argument("--stages", action="store_true", help="each stage's CPU time per step")
     ap.add_argument("--wall", action="store_true", help="with --stages: wall time, not CPU")
     ap.add_argument(
@@ -483,7 +537,13 @@ def main() -> None:
     if args.inproc is not None:
         from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
 
-        inproc(args.inproc.resolve(), args.rounds, args.repeats, parse_overrides(args.set))
+        inproc(
+            args.inproc.resolve(),
+            args.rounds,
+            args.repeats,
+            parse_overrides(args.set),
+            args.interleave,
+        )
         return
     if args.compare:
         here = Path(__file__).resolve().parent.parent
