@@ -389,8 +389,8 @@ def test_grid_update_equals_its_definition_bit_for_bit(
     seed: int, which: str, explain: bool, near: bool
 ) -> None:
     """GridMapper.update (hits in Python floats, the clearing's cells as one gathered or masked
-    array and a (W, 1) product) gives the very bits of the update written out over numpy arrays, step
-    after step, with the window moving."""
+    array, their flat index by one complex product) gives the very bits of the update written
+    out over numpy arrays, step after step, with the window moving."""
     p = {
         "navigator": PFOAParams.navigator(),
         "paper": PFOAParams(),
