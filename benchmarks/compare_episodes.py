@@ -1,0 +1,158 @@
+"""Compare two benches' ``episodes.jsonl`` episode by episode (a change's before and after).
+
+    .venv/bin/python benchmarks/compare_episodes.py BEFORE/episodes.jsonl AFTER/episodes.jsonl \
+        [--show 40]
+
+Episodes are matched by their keys — generated layouts by (family, layout, method, noise), the
+dynamic bench by (K, method, episode), the swaps by (layout, N, method, fleet, episode) — and
+compared without their timing fields (``wall_s``, ``cpu_s``). Prints how many are identical,
+each differing episode's outcome before → after (up to ``--show``), and for generated layouts
+each family's totals before → after: arrivals, runs with a contact, T/T* median over arrivals,
+clearance median and 5th percentile (nearest rank).  The same commit and command give identical
+episodes whatever the machine's load, so "identical" is the test of a change that must not act.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+TIMING = frozenset({"wall_s", "cpu_s"})
+OUTCOME = (
+    "success",
+    "all_arrived",
+    "t_over_tstar",
+    "contacts",
+    "robot_contacts",
+    "min_clearance_m",
+    "min_robot_clearance_m",
+    "time_s",
+    "end_time_s",
+)
+
+Record = Mapping[str, Any]
+Key = tuple[Any, ...]
+
+
+def episode_key(rec: Record) -> Key:
+    """The key that names one episode of any bench's ``episodes.jsonl``."""
+    if "family" in rec:
+        return ("generalize", rec["family"], rec["layout"], rec["method"], rec.get("noise"))
+    if "k_movers" in rec:
+        return ("dynamic", rec["k_movers"], rec["method"], rec["episode"])
+    if "n" in rec and "fleet" in rec:
+        return ("swap", rec["layout"], rec["n"], rec["method"], rec["fleet"], rec["episode"])
+    raise ValueError(f"not an episode of a known bench (keys: {sorted(rec)})")
+
+
+def load(path: Path) -> dict[Key, Record]:
+    """Every episode of an ``episodes.jsonl``, by key (a repeated key: the later line)."""
+    out: dict[Key, Record] = {}
+    with path.open(encoding="utf-8") as fh:
+        for n, line in enumerate(fh, 1):
+            if not line.strip():
+                continue
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError as exc:
+                raise ValueError(f"{path}:{n}: not JSON ({exc.msg})") from None
+            out[episode_key(rec)] = rec
+    return out
+
+
+def untimed(rec: Record) -> dict[str, Any]:
+    return {k: v for k, v in rec.items() if k not in TIMING}
+
+
+def _median(xs: Sequence[float]) -> float:
+    s = sorted(xs)
+    if not s:
+        return math.nan
+    mid = len(s) // 2
+    return s[mid] if len(s) % 2 else 0.5 * (s[mid - 1] + s[mid])
+
+
+def _p5(xs: Sequence[float]) -> float:
+    """The nearest-rank 5th percentile: the ⌈0.05·n⌉-th smallest."""
+    s = sorted(xs)
+    return s[max(math.ceil(0.05 * len(s)), 1) - 1] if s else math.nan
+
+
+def family_totals(recs: Iterable[Record]) -> dict[str, float]:
+    """A generated-layout family's arrivals, runs with contact, T/T* and clearance summary."""
+    rs = list(recs)
+    tt = [r["t_over_tstar"] for r in rs if r["success"] and r["t_over_tstar"] is not None]
+    cl = [r["min_clearance_m"] for r in rs if r["min_clearance_m"] is not None]
+    return {
+        "runs": len(rs),
+        "arrived": sum(1 for r in rs if r["success"]),
+        "contact_runs": sum(1 for r in rs if r["contacts"]),
+        "t_over_tstar_median": _median(tt),
+        "clearance_median_m": _median(cl),
+        "clearance_p5_m": _p5(cl),
+    }
+
+
+def _fmt(t: Mapping[str, float]) -> str:
+    return (
+        f"{t['arrived']:.0f}/{t['runs']:.0f} arrived, {t['contact_runs']:.0f} with contact, "
+        f"T/T* {t['t_over_tstar_median']:.3f}, clearance {t['clearance_median_m']:.3f} / "
+        f"{t['clearance_p5_m']:.3f} m"
+    )
+
+
+def compare(before: Mapping[Key, Record], after: Mapping[Key, Record], show: int) -> list[str]:
+    """The report's lines (see the module's docstring)."""
+    common = sorted(set(before) & set(after), key=repr)
+    differ = [k for k in common if untimed(before[k]) != untimed(after[k])]
+    lines = [
+        f"{len(common)} episodes in both, {len(common) - len(differ)} identical; "
+        f"{len(set(before) - set(after))} only before, {len(set(after) - set(before))} only after"
+    ]
+    for k in differ[:show]:
+        a, b = before[k], after[k]
+        was = {f: a[f] for f in OUTCOME if f in a}
+        now = {f: b[f] for f in OUTCOME if f in b and b[f] != a.get(f)}
+        lines.append(f"{k}: {was} -> {now}")
+    if len(differ) > show:
+        lines.append(f"... and {len(differ) - show} more")
+    gen = [k for k in common if k[0] == "generalize"]
+    groups = sorted({(k[1], k[3], k[4]) for k in gen}, key=repr)
+    for fam, method, noise in groups:
+        ks = [k for k in gen if (k[1], k[3], k[4]) == (fam, method, noise)]
+        lines.append(
+            f"{fam} {method} noise={noise}: {_fmt(family_totals(before[k] for k in ks))} -> "
+            f"{_fmt(family_totals(after[k] for k in ks))}"
+        )
+    if len(groups) > 1:
+        lines.append(
+            f"all: {_fmt(family_totals(before[k] for k in gen))} -> "
+            f"{_fmt(family_totals(after[k] for k in gen))}"
+        )
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("before", type=Path)
+    ap.add_argument("after", type=Path)
+    ap.add_argument("--show", type=int, default=40, help="differing episodes listed (default 40)")
+    args = ap.parse_args(argv)
+    if args.show < 0:
+        ap.error("--show must be ≥ 0")
+    try:
+        before, after = load(args.before), load(args.after)
+    except (OSError, ValueError) as exc:
+        print(f"compare_episodes: {exc}", file=sys.stderr)
+        return 2
+    print("\n".join(compare(before, after, args.show)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
