@@ -7,20 +7,22 @@ Episodes are matched by their keys — generated layouts by (family, layout, met
 dynamic bench by (K, method, episode), the swaps by (layout, N, method, fleet, episode) — and
 compared without their timing fields (``wall_s``, ``cpu_s``). Prints how many are identical,
 each differing episode's outcome before → after (up to ``--show``), and for generated layouts
-each family's totals before → after: arrivals, runs with a contact, T/T* median over arrivals,
-clearance median and 5th percentile (nearest rank).  The same commit and command give identical
-episodes whatever the machine's load, so "identical" is the test of a change that must not act.
+each family's row of the bench's table before → after (``sim.bench.generalize``: arrivals,
+runs with a contact, T/T* median over arrivals, clearance median and 5th percentile).  The
+same commit and command give identical episodes whatever the machine's load, so "identical"
+is the test of a change that must not act.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+from sim.bench.generalize import generalize_rows
 
 TIMING = frozenset({"wall_s", "cpu_s"})
 OUTCOME = (
@@ -69,40 +71,14 @@ def untimed(rec: Record) -> dict[str, Any]:
     return {k: v for k, v in rec.items() if k not in TIMING}
 
 
-def _median(xs: Sequence[float]) -> float:
-    s = sorted(xs)
-    if not s:
-        return math.nan
-    mid = len(s) // 2
-    return s[mid] if len(s) % 2 else 0.5 * (s[mid - 1] + s[mid])
+def _fmt(row: Mapping[str, Any]) -> str:
+    def f(v: float | None) -> str:
+        return "-" if v is None else f"{v:.3f}"
 
-
-def _p5(xs: Sequence[float]) -> float:
-    """The nearest-rank 5th percentile: the ⌈0.05·n⌉-th smallest."""
-    s = sorted(xs)
-    return s[max(math.ceil(0.05 * len(s)), 1) - 1] if s else math.nan
-
-
-def family_totals(recs: Iterable[Record]) -> dict[str, float]:
-    """A generated-layout family's arrivals, runs with contact, T/T* and clearance summary."""
-    rs = list(recs)
-    tt = [r["t_over_tstar"] for r in rs if r["success"] and r["t_over_tstar"] is not None]
-    cl = [r["min_clearance_m"] for r in rs if r["min_clearance_m"] is not None]
-    return {
-        "runs": len(rs),
-        "arrived": sum(1 for r in rs if r["success"]),
-        "contact_runs": sum(1 for r in rs if r["contacts"]),
-        "t_over_tstar_median": _median(tt),
-        "clearance_median_m": _median(cl),
-        "clearance_p5_m": _p5(cl),
-    }
-
-
-def _fmt(t: Mapping[str, float]) -> str:
     return (
-        f"{t['arrived']:.0f}/{t['runs']:.0f} arrived, {t['contact_runs']:.0f} with contact, "
-        f"T/T* {t['t_over_tstar_median']:.3f}, clearance {t['clearance_median_m']:.3f} / "
-        f"{t['clearance_p5_m']:.3f} m"
+        f"{row['arrived']}/{row['runs']} arrived, {row['runs_with_contact']} with contact, "
+        f"T/T* {f(row['t_over_tstar_median'])}, clearance {f(row['min_clearance_median_m'])} / "
+        f"{f(row['min_clearance_p5_m'])} m"
     )
 
 
@@ -122,18 +98,14 @@ def compare(before: Mapping[Key, Record], after: Mapping[Key, Record], show: int
     if len(differ) > show:
         lines.append(f"... and {len(differ) - show} more")
     gen = [k for k in common if k[0] == "generalize"]
-    groups = sorted({(k[1], k[3], k[4]) for k in gen}, key=repr)
-    for fam, method, noise in groups:
-        ks = [k for k in gen if (k[1], k[3], k[4]) == (fam, method, noise)]
-        lines.append(
-            f"{fam} {method} noise={noise}: {_fmt(family_totals(before[k] for k in ks))} -> "
-            f"{_fmt(family_totals(after[k] for k in ks))}"
-        )
-    if len(groups) > 1:
-        lines.append(
-            f"all: {_fmt(family_totals(before[k] for k in gen))} -> "
-            f"{_fmt(family_totals(after[k] for k in gen))}"
-        )
+    for noise in sorted({k[4] for k in gen}, key=repr):
+        ks = [k for k in gen if k[4] == noise]
+        # the bench's own rows (sim.bench.generalize): the same statistics as its table.md
+        rows_a = generalize_rows([before[k] for k in ks])
+        rows_b = {(r["family"], r["method"]): r for r in generalize_rows([after[k] for k in ks])}
+        for ra in rows_a:
+            rb = rows_b[(ra["family"], ra["method"])]
+            lines.append(f"{ra['family']} {ra['method']} noise={noise}: {_fmt(ra)} -> {_fmt(rb)}")
     return lines
 
 

@@ -24,6 +24,8 @@ def _gen(layout: int, *, ok: bool = True, tt: float = 1.2, clear: float = 0.3, *
         "t_over_tstar": tt if ok else None,
         "contacts": 0,
         "min_clearance_m": clear,
+        "sharp_turns": 0,
+        "stuck_s": 0.0,
         "wall_s": 1.0,
         "cpu_s": 0.5,
     }
@@ -57,20 +59,22 @@ def test_timing_alone_leaves_an_episode_identical(tmp_path: Path) -> None:
     )
 
 
-def test_family_totals_by_hand() -> None:
+def test_family_rows_are_the_bench_s_by_hand() -> None:
     # 21 runs: 20 arrive at T/T* 1.0, 1.1, ..., 2.9 (the median of 20 values: the mean of the
-    # 10th and 11th, (1.9 + 2.0)/2 = 1.95), one does not; clearances 0.01 .. 0.21 m: the
-    # nearest-rank p5 is the ⌈0.05·21⌉ = 2nd smallest, 0.02, the median the 11th, 0.11;
+    # 10th and 11th, (1.9 + 2.0)/2 = 1.95), one does not; clearances 0.01 .. 0.21 m: the 5th
+    # percentile at rank 0.05·(21 − 1) = 1, the 2nd smallest, 0.02, the median the 11th, 0.11;
     # two runs with a contact
     recs = [_gen(k, tt=1.0 + 0.1 * k, clear=0.01 * (k + 1)) for k in range(20)]
     recs.append(_gen(20, ok=False, clear=0.21))
     recs[3]["contacts"] = 2
     recs[20]["contacts"] = 1
-    t = ce.family_totals(recs)
-    assert t["runs"] == 21 and t["arrived"] == 20 and t["contact_runs"] == 2
-    assert t["t_over_tstar_median"] == pytest.approx(1.95)
-    assert t["clearance_median_m"] == pytest.approx(0.11)
-    assert t["clearance_p5_m"] == pytest.approx(0.02)
+    eps = {ce.episode_key(r): r for r in recs}
+    row = "20/21 arrived, 2 with contact, T/T* 1.950, clearance 0.110 / 0.020 m"
+    lines = ce.compare(eps, eps, show=0)
+    assert lines[1:] == [
+        f"rooms pfoa noise=False: {row} -> {row}",
+        f"all pfoa noise=False: {row} -> {row}",
+    ]
 
 
 def test_the_command_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -79,7 +83,8 @@ def test_the_command_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     assert ce.main([str(a), str(b)]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0] == "2 episodes in both, 1 identical; 0 only before, 0 only after"
-    assert out[-1].startswith("all: 2/2 arrived, 0 with contact") and "-> 1/2 arrived" in out[-1]
+    assert out[-1].startswith("all pfoa noise=False: 2/2 arrived, 0 with contact")
+    assert "-> 1/2 arrived" in out[-1]
     bad = tmp_path / "bad.jsonl"
     bad.write_text('{"family": \n', encoding="utf-8")
     assert ce.main([str(a), str(bad)]) == 2
