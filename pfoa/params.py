@@ -201,6 +201,11 @@ class MotionParams(ParamGroup):
     # half metre (pfoa.stopping, P15); False: P8's law (the paper's method)
     goal_braking: bool = param(False, "switch")
     goal_decel_mps2: float = param(1.5, "positive")  # half the rim's 3 m/s²: a margin for the pose
+    # addition: on the final approach (the attraction at the goal itself) no faster than the
+    # rate-limited steering can still turn into the goal: v ≤ ω_s·ρ/(2·sin θ), θ the steering
+    # direction's angle off the goal (sin θ taken as 1 past 90°), ω_s steering.steer_rate_radps
+    # (pfoa.stopping.goal_turn_speed); False: no such limit
+    goal_turn_cap: bool = param(False, "switch")
 
     @property
     def stop_distance_m(self) -> float:
@@ -306,9 +311,10 @@ class PFOAParams:
         law has the stopping cap (:mod:`pfoa.stopping`): in the same openings the wheels'
         acceleration limit made it weave across them; and it brakes for the goal by the
         stopping distance (``motion.goal_braking``) rather than slowing in proportion to the
-        distance over the last half metre.  ``paper_grid``:
-        with the paper-mode grid and pose (:meth:`paper_mode`).  ``overrides`` (dotted keys) are
-        applied on top.
+        distance over the last half metre, and on the final approach no faster than its
+        rate-limited steering can still turn into the goal (``motion.goal_turn_cap``).
+        ``paper_grid``: with the paper-mode grid and pose (:meth:`paper_mode`).  ``overrides``
+        (dotted keys) are applied on top.
         """
         base: dict[str, Any] = {
             "route.enabled": True,
@@ -316,6 +322,7 @@ class PFOAParams:
             "motion.velocity_smoothing_s": 0.0,
             "motion.stopping_cap": True,
             "motion.goal_braking": True,
+            "motion.goal_turn_cap": True,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)

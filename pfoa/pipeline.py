@@ -63,6 +63,7 @@ class Stages:
     path: PathCheck | NoPathCheck
     steer: DirectSteering | RateLimitedSteering
     translation: TranslationLaw  # velocity from the driving force (eq. 15), stopping cap or not
+    goal_turn_rate_radps: float | None  # MotionParams.goal_turn_cap: the steering's rate; None: off
     lag: VelocityLag | NoLag
     command: CommandBuilder
     n_ir: int
@@ -117,6 +118,9 @@ def build_stages(p: PFOAParams) -> Stages:
         path=make_path_check(p, grid, hist),
         steer=_steering(p, modes),
         translation=_translation_law(p),
+        goal_turn_rate_radps=(
+            st.steer_rate_radps if m.goal_turn_cap and st.steer_rate_radps > 0.0 else None
+        ),
         lag=velocity_lag(m.velocity_smoothing_s),
         command=CommandBuilder(KiwiDrive(p.robot)),
         n_ir=p.robot.n_ir,

@@ -58,6 +58,7 @@ from pfoa.peers import Peer, PeerParams
 from pfoa.pipeline import build_stages
 from pfoa.robot import RobotParams
 from pfoa.route import RouteLayer
+from pfoa.stopping import goal_turn_speed
 from pfoa.terms import ForceTerm
 from pfoa.validation import validate_step
 
@@ -196,6 +197,13 @@ class Planner:
             or not s.peers.moving_within(ctx.x_m, ctx.y_m, ctx.t_s, s.d0_m)
         )
         v = s.translation.velocity(ctx, dx_, dy_, g * ctx.rep_weight, cut, still)
+        rate = s.goal_turn_rate_radps
+        # on the final approach (the attraction at the goal itself): MotionParams.goal_turn_cap
+        if rate is not None and ang is not None and ctx.target == ctx.goal:
+            cap = goal_turn_speed(ang, ctx.goal_dx_m, ctx.goal_dy_m, rate)
+            speed = math.hypot(v[0], v[1])
+            if speed > cap:
+                v = (v[0] * cap / speed, v[1] * cap / speed)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
             vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry))

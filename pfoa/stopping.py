@@ -46,6 +46,7 @@ from pfoa.forces import travel_velocity
 __all__ = [
     "TranslationLaw",
     "goal_braking",
+    "goal_turn_speed",
     "ray_stiffness",
     "stopping_speed",
     "stopping_velocity",
@@ -129,6 +130,23 @@ def goal_braking(
     limit is the speed from which a braking at a stops at the stop distance."""
     full = min(full_speed_force, f_att_norm) if f_att_norm > 0.0 else full_speed_force
     return full, stopping_speed(max(0.0, goal_dist_m - stop_distance_m), decel_mps2, dt_s)
+
+
+def goal_turn_speed(
+    steer_rad: float, goal_dx_m: float, goal_dy_m: float, rate_radps: float
+) -> float:
+    """The fastest speed from which a direction turning at most ``rate_radps`` still reaches the
+    goal (dx, dy) away: the circle tangent to the direction at the robot that passes through the
+    goal has radius ρ/(2·sin θ) (ρ the goal distance, θ the direction's angle off the goal), and
+    a turn at ω of speed v has radius v/ω — so v ≤ ω·ρ/(2·sin θ); past θ = 90° the tightest
+    circle, sin θ = 1.  Faster, the direction cannot catch the bearing, which swings round as the
+    robot passes: it circles the goal."""
+    rho = math.hypot(goal_dx_m, goal_dy_m)
+    if rho <= 0.0:
+        return math.inf
+    c = (math.cos(steer_rad) * goal_dx_m + math.sin(steer_rad) * goal_dy_m) / rho
+    s = math.sqrt(max(0.0, 1.0 - c * c)) if c > 0.0 else 1.0
+    return math.inf if s <= 0.0 else rate_radps * rho / (2.0 * s)
 
 
 class TranslationLaw:

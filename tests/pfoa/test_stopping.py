@@ -18,6 +18,7 @@ from pfoa.sandbox import KinematicWorld
 from pfoa.stopping import (
     TranslationLaw,
     goal_braking,
+    goal_turn_speed,
     ray_stiffness,
     stopping_speed,
     stopping_velocity,
@@ -199,3 +200,52 @@ def test_goal_braking_arrives_sooner_and_stops_at_the_goal() -> None:
     t1, rest1 = _arrival_time(True)
     assert t1 < t0 - 0.3
     assert rest0 < 0.101 and rest1 < 0.101  # the stop distance, 0.10 m
+
+
+def test_goal_turn_speed_by_hand() -> None:
+    """ω = 1 rad/s, the goal 0.5 m ahead along +y: steering along +x (θ = 90°) v ≤ 1·0.5/2 =
+    0.25 m/s; at θ = 30° (sin ½) 0.5 m/s; straight at it no limit; pointing away (θ = 180°,
+    sin θ taken as 1) 0.25 m/s."""
+    assert goal_turn_speed(0.0, 0.0, 0.5, 1.0) == pytest.approx(0.25)
+    assert goal_turn_speed(math.radians(60.0), 0.0, 0.5, 1.0) == pytest.approx(0.5)
+    assert goal_turn_speed(math.pi / 2, 0.0, 0.5, 1.0) == INF
+    assert goal_turn_speed(-math.pi / 2, 0.0, 0.5, 1.0) == pytest.approx(0.25)
+
+
+def _from_beside_the_goal(cap: bool) -> tuple[float, float]:
+    """The navigator alone, 0.45 m south of its goal, its steering direction along +x (90° off
+    the goal's bearing: as a crowd leaves it when it has pushed the robot past its goal), the
+    wheels ramped as in the simulator: (time until it is within the arrival tolerance, nan if
+    not in 15 s; its largest distance from the goal)."""
+    world = StaticMap.build(StaticMap.box(-4.0, -4.0, 4.0, 4.0))
+    pl = Planner(PFOAParams.navigator({"motion.goal_turn_cap": cap, "peers.enabled": False}))
+    sim = KinematicWorld(world, pl.robot, (0.0, -0.45, 0.0))
+    wheels, step = np.zeros(3), pl.robot.max_wheel_accel_radps2 * 0.01
+    arrived, far = math.nan, 0.0
+    for k in range(300):
+        target = np.asarray(pl.step(sim.ranges(), sim.pose, (0.0, 0.0), 0.05).wheel_speeds)
+        if k == 0:
+            pl._s.modes.state.steer_rad = 0.0  # the rate-limited steering direction, along +x
+        for _ in range(5):
+            diff = target - wheels
+            peak = float(np.abs(diff).max())
+            if peak > 0.0:
+                wheels = wheels + diff * min(1.0, step / peak)
+            sim.step(wheels, 0.01, substeps=1)
+        d = math.hypot(sim.pose[0], sim.pose[1])
+        far = max(far, d)
+        if math.isnan(arrived) and d < 0.15:
+            arrived = 0.05 * (k + 1)
+    return arrived, far
+
+
+def test_the_final_approach_turns_into_the_goal_instead_of_circling_it() -> None:
+    """At full speed (0.6 m/s) a direction turning at 1 rad/s has a radius of 0.6 m: from
+    0.45 m beside the goal it cannot turn in, the bearing swings round as the robot passes, and
+    without the turn's speed limit it circles the goal for the whole 15 s (0.45–0.68 m off);
+    with it (v ≤ ω·ρ/(2·sin θ): 0.225 m/s at first) it turns in and arrives in under 3 s,
+    never farther than it started."""
+    t_off, far_off = _from_beside_the_goal(False)
+    t_on, far_on = _from_beside_the_goal(True)
+    assert math.isnan(t_off) and far_off > 0.6
+    assert t_on < 3.0 and far_on < 0.451
