@@ -19,9 +19,10 @@ a map of the scene:
   start/goal box + ``padding_m``, spread over steps (at most ``expansions_per_step`` node
   expansions per :meth:`RouteLayer.target`); the old route is followed meanwhile.
 * **replanning**: when a cell ahead on the route becomes blocked (new hits), when progress along
-  the route stalls (less than ``stall_progress_m`` in ``stall_window_s``; the route just ahead
-  is then avoided for ``stall_block_s``), when the robot strays more than ``deviation_m`` from
-  it, when the goal moves, and every ``replan_period_s``.
+  the route stalls (what remains of it shrinks by less than ``stall_progress_m`` in
+  ``stall_window_s``, measured across replans but afresh from a longer route that replaced a
+  closed one; the route just ahead is then avoided for ``stall_block_s``), when the robot
+  strays more than ``deviation_m`` from it, when the goal moves, and every ``replan_period_s``.
 * **look-ahead point**: the point ``lookahead_m`` ahead of the robot's (monotone) progress along
   the route, brought closer (to ¾, ½, ¼ of it) while the straight line to it crosses a blocked
   cell; the goal itself when there is no route.
@@ -270,13 +271,15 @@ class RouteLayer:
         self._forget_s = -math.inf  # when the forgetting was last checked
         self._s = 0.0  # progress along the route (m), monotone
         # (route left, time): the last time what remains of the route (whichever route) shrank
-        # by stall_progress_m; kept across replans, reset with the goal
+        # by stall_progress_m; kept across replans, reset with the goal and when a longer route
+        # replaces one found closed (a "blocked" or "stall" search)
         self._best = (math.inf, -math.inf)
         self._search: GridAStar | None = None
         self._search_box: tuple[int, int] = (0, 0)  # field cell of the search array's [0, 0]
         self._search_counts: CountArray = np.zeros((0, 0), dtype=np.int32)
         self._search_relaxed = False  # the search uses the radius alone (the margin closed all)
         self._search_goal = (0.0, 0.0)
+        self._search_reason = ""  # why the search running (or the last one) was started
         self._pending = False  # a replan is wanted (started at the next call)
         self._last_plan_s = -math.inf
         self._marks: list[tuple[float, IntArray, IntArray]] = []  # (expiry, i, j) avoided cells
@@ -569,6 +572,7 @@ class RouteLayer:
         self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, time_s: float
     ) -> None:
         self._pending = False
+        self._search_reason = self.last_reason
         self._last_plan_s = time_s
         self._begin(mem, cs, x, y, gx, gy, relaxed=False)
 
@@ -627,8 +631,16 @@ class RouteLayer:
         self._route_arc_list = self._route_arc.tolist()
         self._route_origin = (i0, j0)
         self._s, _ = self._project(x, y, 0.0, 2.0 * self.params.lookahead_m + 1.0)
-        if not math.isfinite(self._best[0]):
-            self._best = (self._line.length_m - self._s, time_s)
+        left = self._line.length_m - self._s
+        # the stall's reference: what remains of the route at its best, kept across replans (a
+        # route flipping between two ways on the periodic replans is a stall) — but not across
+        # a route found because the old one was closed (new hits on it, or a stall's avoided
+        # stretch): the old remaining length is then no measure, and a longer way round would
+        # fire a stall stall_window_s later while the robot drives along it
+        if not math.isfinite(self._best[0]) or (
+            self._search_reason in ("blocked", "stall") and left > self._best[0]
+        ):
+            self._best = (left, time_s)
         self.route_count += 1
 
     # --- look-ahead ------------------------------------------------------------------

@@ -463,3 +463,57 @@ def test_lookahead_box_test_equals_the_sample_loop_with_cells_anywhere(
         assert layer._lookahead(mem, CELL, x, y) == _lookahead_as_it_was(layer, x, y)
     finally:
         mem.infl, layer._s = kept, kept_s
+
+
+def _drive_along_route(
+    layer: RouteLayer,
+    grid: CertaintyGrid,
+    pose: tuple[float, float],
+    goal: tuple[float, float],
+    t: float,
+    speed_mps: float,
+    duration_s: float,
+) -> tuple[tuple[float, float], float, list[str]]:
+    """Move the robot along the route being followed at ``speed_mps`` for ``duration_s``;
+    returns the last pose, the time and the reason of every search started meanwhile."""
+    reasons: list[str] = []
+    x, y = pose
+    for _ in range(round(duration_s / 0.05)):
+        route = layer.route
+        assert route is not None
+        line = Polyline(route)
+        s, _ = line.project(x, y, 0.0, line.length_m)
+        x, y = (float(c) for c in line.point_at(s + speed_mps * 0.05))
+        t += 0.05
+        n = layer.plan_count
+        grid.recenter(x, y)
+        layer.target(grid, (x, y), goal, t)
+        if layer.plan_count != n:
+            reasons.append(layer.last_reason)
+    return (x, y), t, reasons
+
+
+def test_a_longer_route_round_a_new_wall_is_no_stall_while_the_robot_drives_along_it() -> None:
+    # The robot drives 1 m toward the goal 2.5 m ahead (what remains of the route: 1.5 m);
+    # a wall across its way appears, the new route goes round the wall's end, 3 m longer than
+    # what remained.  Driving along it at 0.5 m/s, the remaining length shrinks by 0.5 m every
+    # second but stays above the old route's 1.5 m for 3 s: that is progress, not a stall (a
+    # stall would close the stretch just ahead, the way round, for stall_block_s).
+    p = RouteParams(replan_period_s=0.0, stall_window_s=1.0, stall_progress_m=0.1)
+    layer = RouteLayer(p, robot_radius_m=0.2)
+    grid = make_grid()
+    goal = (2.5, 0.0)
+    _, t = settle(layer, grid, (0.0, 0.0), goal)
+    pose, t, reasons = _drive_along_route(layer, grid, (0.0, 0.0), goal, t, 0.5, 2.0)
+    assert reasons == [] and pose[0] == pytest.approx(1.0, abs=0.1)
+    wall(grid, 1.4, -1.2, 1.4, 1.2)
+    layer.target(grid, pose, goal, t + 0.05)
+    assert layer.last_reason == "blocked"
+    _, t = settle(layer, grid, pose, goal, t + 0.1)
+    route = layer.route
+    assert route is not None and Polyline(route).length_m > 1.5 + 2.0
+    pose, t, reasons = _drive_along_route(layer, grid, pose, goal, t, 0.5, 2.5)
+    assert "stall" not in reasons
+    # standing still on it is a stall, as before
+    _, _, reasons = _drive_along_route(layer, grid, pose, goal, t, 0.0, 1.5)
+    assert reasons == ["stall"]
