@@ -493,13 +493,22 @@ def _drive_along_route(
     return (x, y), t, reasons
 
 
-def test_a_longer_route_round_a_new_wall_is_no_stall_while_the_robot_drives_along_it() -> None:
+@pytest.mark.parametrize(
+    ("restart_m", "stalls"), [(RouteParams().stall_restart_m, False), (5.0, True), (math.inf, True)]
+)
+def test_a_much_longer_route_round_a_new_wall_is_no_stall_while_the_robot_drives_along_it(
+    restart_m: float, stalls: bool
+) -> None:
     # The robot drives 1 m toward the goal 2.5 m ahead (what remains of the route: 1.5 m);
-    # a wall across its way appears, the new route goes round the wall's end, 3 m longer than
-    # what remained.  Driving along it at 0.5 m/s, the remaining length shrinks by 0.5 m every
-    # second but stays above the old route's 1.5 m for 3 s: that is progress, not a stall (a
-    # stall would close the stretch just ahead, the way round, for stall_block_s).
-    p = RouteParams(replan_period_s=0.0, stall_window_s=1.0, stall_progress_m=0.1)
+    # a wall across its way appears, the new route goes round the wall's end, more than 2 m
+    # longer than what remained.  Driving along it at 0.5 m/s, the remaining length shrinks by
+    # 0.5 m every second but stays above the old route's 1.5 m for 4 s: that is progress, not
+    # a stall (a stall would close the stretch just ahead, the way round, for stall_block_s) —
+    # unless the new route is no longer than the reference by stall_restart_m (5 m), or never
+    # restarts it (inf: the reference is kept across every replan, as before).
+    p = RouteParams(
+        replan_period_s=0.0, stall_window_s=1.0, stall_progress_m=0.1, stall_restart_m=restart_m
+    )
     layer = RouteLayer(p, robot_radius_m=0.2)
     grid = make_grid()
     goal = (2.5, 0.0)
@@ -513,7 +522,7 @@ def test_a_longer_route_round_a_new_wall_is_no_stall_while_the_robot_drives_alon
     route = layer.route
     assert route is not None and Polyline(route).length_m > 1.5 + 2.0
     pose, t, reasons = _drive_along_route(layer, grid, pose, goal, t, 0.5, 2.5)
-    assert "stall" not in reasons
-    # standing still on it is a stall, as before
-    _, _, reasons = _drive_along_route(layer, grid, pose, goal, t, 0.0, 1.5)
-    assert reasons == ["stall"]
+    assert ("stall" in reasons) is stalls
+    if not stalls:  # standing still on it is a stall, as before
+        _, _, reasons = _drive_along_route(layer, grid, pose, goal, t, 0.0, 1.5)
+        assert reasons == ["stall"]
