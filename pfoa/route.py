@@ -19,11 +19,9 @@ a map of the scene:
   start/goal box + ``padding_m``, spread over steps (at most ``expansions_per_step`` node
   expansions per :meth:`RouteLayer.target`); the old route is followed meanwhile.
 * **replanning**: when a cell ahead on the route becomes blocked (new hits), when progress along
-  the route stalls (what remains of it shrinks by less than ``stall_progress_m`` in
-  ``stall_window_s``, measured across replans but afresh from a route longer by more than
-  ``stall_restart_m`` that replaced a closed one; the route just ahead is then avoided for
-  ``stall_block_s``), when the robot strays more than ``deviation_m`` from it, when the goal
-  moves, and every ``replan_period_s``.
+  the route stalls (less than ``stall_progress_m`` in ``stall_window_s``; the route just ahead
+  is then avoided for ``stall_block_s``), when the robot strays more than ``deviation_m`` from
+  it, when the goal moves, and every ``replan_period_s``.
 * **look-ahead point**: the point ``lookahead_m`` ahead of the robot's (monotone) progress along
   the route, brought closer (to ¾, ½, ¼ of it) while the straight line to it crosses a blocked
   cell; the goal itself when there is no route.
@@ -80,12 +78,6 @@ class RouteParams(ParamGroup):
     stall_block_ahead_m: float = param(0.5, "non_negative")
     # ... for this long (0 radius: no avoidance, only a replan)
     stall_block_s: float = param(15.0, "non_negative")
-    # a route found because the old one was closed (a "blocked" or "stall" search) restarts
-    # the stall's reference when what remains of it is longer than the reference by more than
-    # this: a way round that the robot, even at 0.6 m/s, cannot shorten to the reference within
-    # stall_window_s (0.6 × 3 − 0.2 = 1.6 m) — a turn-round out of a dead end — is no stall
-    # while the robot drives along it (inf: the reference is kept across every replan)
-    stall_restart_m: float = param(1.6, "positive_or_inf")
     # the route's price on closeness: a step costs its length × (1 + w·P/(1 + P)), P = Σ over
     # occupied cells of (1 − d/(inflation + reach))⁺ — routes keep off walls, through the middle
     # of openings (0 weight: shortest routes, hugging the inflation)
@@ -278,15 +270,13 @@ class RouteLayer:
         self._forget_s = -math.inf  # when the forgetting was last checked
         self._s = 0.0  # progress along the route (m), monotone
         # (route left, time): the last time what remains of the route (whichever route) shrank
-        # by stall_progress_m; kept across replans, reset with the goal and when a route longer
-        # by stall_restart_m replaces one found closed (a "blocked" or "stall" search)
+        # by stall_progress_m; kept across replans, reset with the goal
         self._best = (math.inf, -math.inf)
         self._search: GridAStar | None = None
         self._search_box: tuple[int, int] = (0, 0)  # field cell of the search array's [0, 0]
         self._search_counts: CountArray = np.zeros((0, 0), dtype=np.int32)
         self._search_relaxed = False  # the search uses the radius alone (the margin closed all)
         self._search_goal = (0.0, 0.0)
-        self._search_reason = ""  # why the search running (or the last one) was started
         self._pending = False  # a replan is wanted (started at the next call)
         self._last_plan_s = -math.inf
         self._marks: list[tuple[float, IntArray, IntArray]] = []  # (expiry, i, j) avoided cells
@@ -579,7 +569,6 @@ class RouteLayer:
         self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, time_s: float
     ) -> None:
         self._pending = False
-        self._search_reason = self.last_reason
         self._last_plan_s = time_s
         self._begin(mem, cs, x, y, gx, gy, relaxed=False)
 
@@ -638,17 +627,8 @@ class RouteLayer:
         self._route_arc_list = self._route_arc.tolist()
         self._route_origin = (i0, j0)
         self._s, _ = self._project(x, y, 0.0, 2.0 * self.params.lookahead_m + 1.0)
-        left = self._line.length_m - self._s
-        # the stall's reference: what remains of the route at its best, kept across replans (a
-        # route flipping between two ways is a stall) — but not across a much longer route
-        # found because the old one was closed (new hits on it, or a stall's avoided stretch):
-        # a way out of a dead end would fire a stall stall_window_s later while the robot
-        # drives along it at full speed, and close the way out for stall_block_s
-        if not math.isfinite(self._best[0]) or (
-            self._search_reason in ("blocked", "stall")
-            and left > self._best[0] + self.params.stall_restart_m
-        ):
-            self._best = (left, time_s)
+        if not math.isfinite(self._best[0]):
+            self._best = (self._line.length_m - self._s, time_s)
         self.route_count += 1
 
     # --- look-ahead ------------------------------------------------------------------
