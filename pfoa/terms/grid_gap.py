@@ -24,7 +24,6 @@ __all__ = ["GridGapRepulsion"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
-IntArray = npt.NDArray[np.intp]
 
 
 class GridGapRepulsion:
@@ -54,8 +53,11 @@ class GridGapRepulsion:
         "_n_ir",
         "_near",
         "_near_dx",
+        "_near_dx_list",
         "_near_dy",
+        "_near_dy_list",
         "_near_flat",
+        "_near_flat_list",
         "_occupied_cv",
         "_radius_m",
         "_reach_m",
@@ -82,6 +84,10 @@ class GridGapRepulsion:
         self._near_flat = grid.flat_offsets(di[near], dj[near])
         self._near_dx: FloatArray = (di[near] * cs).astype(np.float64)
         self._near_dy: FloatArray = (dj[near] * cs).astype(np.float64)
+        # the same as Python lists, for the step's few certain cells
+        self._near_flat_list: list[int] = self._near_flat.tolist()
+        self._near_dx_list: list[float] = self._near_dx.tolist()
+        self._near_dy_list: list[float] = self._near_dy.tolist()
 
     def reset(self) -> None:
         """No memory (the grid is the planner's)."""
@@ -95,18 +101,24 @@ class GridGapRepulsion:
         occ[idx] = True
         return occ
 
-    def _occupied_idx(self, t_s: float) -> IntArray | None:
+    def _occupied_idx(self, t_s: float) -> list[int] | None:
         """:meth:`_occupied` as the indices of its true cells, ascending (the step's form: the
-        age test on the few certain cells only); None: none."""
-        idx: IntArray = (self._grid.cv_flat.take(self._near_flat) >= self._occupied_cv).nonzero()[0]
+        age test on the few certain cells only, in Python floats: the same comparisons as
+        numpy's); None: none."""
+        idx = (self._grid.cv_flat.take(self._near_flat) >= self._occupied_cv).nonzero()[0]
         if not idx.shape[0]:
             return None
+        out: list[int] = idx.tolist()
         if self._max_age_s < math.inf:  # only cells hit recently: no ghosts of movers
-            recent = self._grid.stamp_flat.take(self._near_flat.take(idx))
-            idx = idx[recent >= t_s - self._max_age_s]
-            if not idx.shape[0]:
+            thr, stamp, flat = (
+                t_s - self._max_age_s,
+                self._grid.stamp_flat.item,
+                self._near_flat_list,
+            )
+            out = [k for k in out if stamp(flat[k]) >= thr]
+            if not out:
                 return None
-        return idx
+        return out
 
     def force(self, ctx: StepContext) -> tuple[float, float]:
         return self.at(ctx.x_m, ctx.y_m, ctx.yaw_rad, ctx.ranges_m, ctx.t_s)
@@ -125,23 +137,27 @@ class GridGapRepulsion:
         self, x: float, y: float, yaw: float, ranges: FloatArray, occ: BoolArray
     ) -> tuple[float, float]:
         """The soft-nearest-cell term for the occupied near cells ``occ``."""
-        return self._blend_idx(x, y, yaw, ranges, occ.nonzero()[0])
+        return self._blend_idx(x, y, yaw, ranges, occ.nonzero()[0].tolist())
 
     def _blend_idx(
-        self, x: float, y: float, yaw: float, ranges: FloatArray, idx: IntArray
+        self, x: float, y: float, yaw: float, ranges: FloatArray, idx: list[int]
     ) -> tuple[float, float]:
         """:meth:`blend` for the near cells ``idx`` (ascending).
 
-        The cells' offsets, distances and bearings in numpy, the few cells' weights and eq. 8
-        terms in Python floats (the same operations; cheaper than numpy's per-call overhead),
-        the sums in numpy.
+        In Python floats (a few cells: cheaper than numpy's per-call overhead), the same
+        operations: the offsets' sums; the distances as ``abs`` of a complex number, which is
+        the C library's ``hypot`` as ``np.hypot`` (``math.hypot`` is not: it differs in the last
+        bit now and then); the bearings by ``math.atan2``, the C library's ``atan2`` as
+        ``np.arctan2`` (both pinned by ``tests/pfoa/test_sums.py``).
         """
         center = self._grid.center_cell
         assert center is not None
         cs, r0 = self._cell_m, self._radius_m
-        cx = self._near_dx.take(idx) + ((center[0] + 0.5) * cs - x)
-        cy = self._near_dy.take(idx) + ((center[1] + 0.5) * cs - y)
-        dist_all = np.hypot(cx, cy).tolist()
+        ox, oy = (center[0] + 0.5) * cs - x, (center[1] + 0.5) * cs - y
+        ndx, ndy = self._near_dx_list, self._near_dy_list
+        cx = [ndx[k] + ox for k in idx]
+        cy = [ndy[k] + oy for k in idx]
+        dist_all = [abs(complex(a, b)) for a, b in zip(cx, cy, strict=True)]  # np.hypot
         d_all = [v - r0 for v in dist_all]  # from the robot's surface
         d_near = min(d_all)
         if d_near >= self._reach_m:
@@ -152,12 +168,11 @@ class GridGapRepulsion:
         ]
         if not sel:
             return 0.0, 0.0
-        cxs, cys = cx[sel], cy[sel]
-        bearing = np.arctan2(cys, cxs).tolist()
+        cxs, cys = [cx[k] for k in sel], [cy[k] for k in sel]
+        atan2 = math.atan2
+        bearing = [atan2(b, a) for a, b in zip(cxs, cys, strict=True)]  # np.arctan2
         dist, d = [dist_all[k] for k in sel], [d_all[k] for k in sel]
-        return self._terms(
-            yaw, ranges.tolist(), cxs.tolist(), cys.tolist(), dist, d, bearing, d_near
-        )
+        return self._terms(yaw, ranges.tolist(), cxs, cys, dist, d, bearing, d_near)
 
     def _terms(
         self,
