@@ -121,7 +121,8 @@ def _moving(
     h: ComplexArray, o: ComplexArray, u_conj: ComplexArray, reach: FloatArray, params: MoverParams
 ) -> BoolArray:
     """:func:`moving_hits` on complex points (x + iy; the rays' directions conjugated), as an
-    array of ``h``'s shape (:func:`_moving_flags`)."""
+    array of ``h``'s shape (:func:`_moving_flags`; the rays of any shape, flattened)."""
+    o, u_conj, reach = o.reshape(-1), u_conj.reshape(-1), reach.reshape(-1)
     flags = _moving_flags(h.reshape(-1), o, u_conj, reach, params)
     return np.array(flags, dtype=np.bool_).reshape(h.shape)
 
@@ -130,9 +131,9 @@ def _moving_flags(
     h: ComplexArray, o: ComplexArray, u_conj: ComplexArray, reach: FloatArray, params: MoverParams
 ) -> list[bool]:
     """:func:`moving_hits` per hit of the flat ``h``: with d = h − o, d·ū = s − iℓ' (s = d·û
-    exactly as in the real form, |ℓ'| = ℓ), one product for both.  The rays may come as any
-    array (the tracker's: its memory's rays, flat); each hit is tested against all of them (the
-    counts do not depend on the rays' order).
+    exactly as in the real form, |ℓ'| = ℓ), one product for both.  The rays come as flat arrays
+    (the tracker's: its memory's newest steps, one slice); each hit is tested against all of
+    them (the counts do not depend on the rays' order).
 
     Only the (hit, ray) pairs with ℓ ≤ ``lateral_m`` can count.  When they are few (a moving
     robot: rays from elsewhere seldom pass within a few centimetres of a hit) their tests s > 0,
@@ -144,9 +145,8 @@ def _moving_flags(
     n = h.shape[0]
     if not (n and o.size):
         return _pass_rule([0] * n, [0] * n, params)
-    reach = reach.reshape(-1)
-    r = np.subtract.outer(h, o.reshape(-1))  # hits × rays
-    r *= u_conj.reshape(-1)
+    r = np.subtract.outer(h, o)  # hits × rays
+    r *= u_conj
     near = np.abs(r.imag) <= params.lateral_m
     pairs = near.reshape(-1).nonzero()[0]  # hit k · rays + ray j
     b = params.beyond_m
@@ -162,14 +162,15 @@ def _moving_flags(
         return _pass_rule(looked.sum(axis=1).tolist(), passed.sum(axis=1).tolist(), params)
     looks, passes = [0] * n, [0] * n
     m = reach.shape[0]
-    # each pair's s and reach read as Python floats (``item``: the same values as a gather)
-    rf, reach_at = r.reshape(-1).item, reach.item
+    # each pair's s and reach read as Python floats (``item``, with r's flat index: the same
+    # values as a gather)
+    rf, reach_at = r.item, reach.item
     for f in pairs.tolist():
         sk = rf(f).real
         if sk > 0.0:
-            i, j = divmod(f, m)
-            e = reach_at(j)
+            e = reach_at(f % m)
             if e >= sk - b:  # looked
+                i = f // m
                 looks[i] += 1
                 if e >= sk + b:  # passed
                     passes[i] += 1
@@ -178,9 +179,10 @@ def _moving_flags(
 
 def _pass_rule(looks: list[int], passes: list[int], params: MoverParams) -> list[bool]:
     """Moving: passes ≥ ``min_passes`` and ≥ ``pass_fraction`` × looks (the same IEEE product
-    and comparisons of small integers as numpy's)."""
+    and comparisons of small integers as numpy's; p ≥ max(a, b) as p ≥ b and p ≥ a, neither a
+    NaN)."""
     frac, least = params.pass_fraction, float(params.min_passes)
-    return [p >= max(frac * k, least) for k, p in zip(looks, passes, strict=True)]
+    return [p >= least and p >= frac * k for k, p in zip(looks, passes, strict=True)]
 
 
 def _nearest(pred: list[tuple[float, float]], cx: float, cy: float, gate_m: float) -> int:
@@ -299,7 +301,8 @@ class MoverTracker:
             self._shape(n)
         if not t_s > self._last_t:  # out of time order: the memory tests each step's time
             self._ordered = False
-        row = self._row() * n
+        k = self._new - self._base
+        row = (k if k < _ROWS else self._row()) * n
         # the sensors on the rim, o = (x + iy) + R·û, in Python complex numbers: a real times a
         # complex number (numpy makes the real one complex: the same products), then a sum
         z, rad, ul = complex(x_m, y_m), self.robot_radius_m, u.tolist()
@@ -317,7 +320,8 @@ class MoverTracker:
             reach = [-inf if e else (r if -inf < r < inf else m) for r, e in pairs]
             idx = [k for k, (r, e) in enumerate(pairs) if -inf < r <= lim and not e]
         if idx or self._tracks:
-            self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= t_s - p.timeout_s]
+            alive = t_s - p.timeout_s
+            self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= alive]
             if idx:  # (no hits: nothing to associate)
                 self._hits(t_s, idx, rl, o, ul)
         np.conjugate(u, out=self._uc[row : row + n])
@@ -365,10 +369,11 @@ class MoverTracker:
             best = [-1] * len(idx)
         # every hit is tested against the remembered rays: a hit near a live track is the
         # track's, moving or not, but only a moving one keeps it alive
-        moving = [False] * len(best)
         mem = self._memory(t_s)
         if mem is not None:
             moving = _moving_flags(np.array(h, dtype=np.complex128), *mem, p)
+        else:
+            moving = [False] * len(best)
         self._associate(t_s, list(zip(cx, cy, moving, strict=True)), best)
 
     def _floor(
@@ -440,6 +445,9 @@ class MoverTracker:
                     new.append([(cx, cy)])
         for k, pts in groups.items():
             n = len(pts)
+            if n == 1:  # sum() of one float is 0.0 + it (a −0.0 becomes 0.0); x / 1 is x
+                self._tracks[k].add(t_s, 0.0 + pts[0][0], 0.0 + pts[0][1], p)
+                continue
             self._tracks[k].add(t_s, sum(a for a, _ in pts) / n, sum(b for _, b in pts) / n, p)
         for pts in new:
             tr = _Track()

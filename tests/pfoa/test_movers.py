@@ -635,3 +635,27 @@ def test_a_mover_below_the_floor_keeps_approaching(bound: bool) -> None:
         assert 0.4 <= got[0] < 0.48
     else:
         assert got[0] >= 0.5 - 1e-9
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    looks=st.lists(st.integers(0, 500), min_size=0, max_size=12),
+    passes=st.lists(st.integers(0, 500), min_size=12, max_size=12),
+    frac=st.floats(0.0, 1.0) | st.sampled_from([0.0, 0.25, 1.0 / 3.0, 1.0]),
+    least=st.integers(1, 6),
+)
+def test_pass_rule_is_passes_at_least_the_max(
+    looks: list[int], passes: list[int], frac: float, least: int
+) -> None:
+    """The pass rule in two comparisons is passes ≥ max(fraction × looks, min_passes), the
+    numpy form's, on every count (equal counts included)."""
+    p = MoverParams(pass_fraction=frac, min_passes=least)
+    passes = passes[: len(looks)]
+    want = (np.array(passes) >= np.maximum(frac * np.array(looks), float(least))).tolist()
+    assert movers._pass_rule(looks, passes, p) == want
+
+
+@pytest.mark.parametrize("x", [-0.0, 0.0, 1e-300, -2.5, 0.1 + 0.2, 5e-324])
+def test_one_centres_mean_is_sum_over_one(x: float) -> None:
+    """A track fed one centre takes 0.0 + x, which is ``sum([x]) / 1`` to the bit (−0.0 too)."""
+    assert np.float64(0.0 + x).tobytes() == np.float64(sum([x]) / 1).tobytes()
