@@ -123,14 +123,14 @@ def _moving(
     """:func:`moving_hits` on complex points (x + iy; the rays' directions conjugated), as an
     array of ``h``'s shape (:func:`_moving_flags`; the rays of any shape, flattened)."""
     o, u_conj, reach = o.reshape(-1), u_conj.reshape(-1), reach.reshape(-1)
-    flags = _moving_flags(h.reshape(-1), o, u_conj, reach, params)
+    flags = _moving_flags(h.reshape(-1).tolist(), o, u_conj, reach, params)
     return np.array(flags, dtype=np.bool_).reshape(h.shape)
 
 
 def _moving_flags(
-    h: ComplexArray, o: ComplexArray, u_conj: ComplexArray, reach: FloatArray, params: MoverParams
+    h: list[complex], o: ComplexArray, u_conj: ComplexArray, reach: FloatArray, params: MoverParams
 ) -> list[bool]:
-    """:func:`moving_hits` per hit of the flat ``h``: with d = h − o, d·ū = s − iℓ' (s = d·û
+    """:func:`moving_hits` per hit of ``h``: with d = h − o, d·ū = s − iℓ' (s = d·û
     exactly as in the real form, |ℓ'| = ℓ), one product for both.  The rays come as flat arrays
     (the tracker's: its memory's newest steps, one slice); each hit is tested against all of
     them (the counts do not depend on the rays' order).
@@ -142,10 +142,11 @@ def _moving_flags(
     whole hits × rays array in numpy.  Both are the same IEEE subtractions, additions and
     comparisons, so the counts are the same either way.
     """
-    n = h.shape[0]
+    n = len(h)
     if not (n and o.size):
         return _pass_rule([0] * n, [0] * n, params)
-    r = np.subtract.outer(h, o)  # hits × rays
+    # hits × rays (one hit: its row alone, the same subtractions without the outer's set-up)
+    r = (h[0] - o)[None, :] if n == 1 else np.subtract.outer(h, o)
     r *= u_conj
     near = np.abs(r.imag) <= params.lateral_m
     pairs = near.reshape(-1).nonzero()[0]  # hit k · rays + ray j
@@ -370,10 +371,7 @@ class MoverTracker:
         # every hit is tested against the remembered rays: a hit near a live track is the
         # track's, moving or not, but only a moving one keeps it alive
         mem = self._memory(t_s)
-        if mem is not None:
-            moving = _moving_flags(np.array(h, dtype=np.complex128), *mem, p)
-        else:
-            moving = [False] * len(best)
+        moving = _moving_flags(h, *mem, p) if mem is not None else [False] * len(best)
         self._associate(t_s, list(zip(cx, cy, moving, strict=True)), best)
 
     def _floor(
