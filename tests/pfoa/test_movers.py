@@ -659,3 +659,19 @@ def test_pass_rule_is_passes_at_least_the_max(
 def test_one_centres_mean_is_sum_over_one(x: float) -> None:
     """A track fed one centre takes 0.0 + x, which is ``sum([x]) / 1`` to the bit (−0.0 too)."""
     assert np.float64(0.0 + x).tobytes() == np.float64(sum([x]) / 1).tobytes()
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 400))
+def test_one_hits_row_is_the_outer_products_row(seed: int, m: int) -> None:
+    """The moving-hit test's one-hit form, (h − o) then × ū as a row, has the bits of the
+    hits × rays form's row (the same elementwise subtraction and complex product)."""
+    rng = np.random.default_rng(seed)
+    h = complex(*rng.uniform(-6.0, 6.0, 2))
+    o = rng.uniform(-6.0, 6.0, m) + 1j * rng.uniform(-6.0, 6.0, m)
+    uc = np.exp(-1j * rng.uniform(-math.pi, math.pi, m))
+    row = (h - o)[None, :]
+    row *= uc
+    outer = np.subtract.outer([h, h], o)
+    outer *= uc
+    assert row.tobytes() == outer[:1].tobytes() == outer[1:].tobytes()
