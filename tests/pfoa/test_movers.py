@@ -664,14 +664,30 @@ def test_one_centres_mean_is_sum_over_one(x: float) -> None:
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 400))
 def test_one_hits_row_is_the_outer_products_row(seed: int, m: int) -> None:
-    """The moving-hit test's one-hit form, (h − o) then × ū as a row, has the bits of the
-    hits × rays form's row (the same elementwise subtraction and complex product)."""
+    """The moving-hit test's one-hit form, (h − o) then × ū as a (1, rays) row, has the bits of
+    the hits × rays form for that one hit (the same elementwise subtraction, and the complex
+    product on an array of the same shape)."""
     rng = np.random.default_rng(seed)
     h = complex(*rng.uniform(-6.0, 6.0, 2))
     o = rng.uniform(-6.0, 6.0, m) + 1j * rng.uniform(-6.0, 6.0, m)
     uc = np.exp(-1j * rng.uniform(-math.pi, math.pi, m))
     row = (h - o)[None, :]
     row *= uc
-    outer = np.subtract.outer([h, h], o)
+    outer = np.subtract.outer(np.array([h]), o)
     outer *= uc
-    assert row.tobytes() == outer[:1].tobytes() == outer[1:].tobytes()
+    assert row.tobytes() == outer.tobytes()
+
+
+def test_a_one_element_complex_product_is_not_the_fused_one() -> None:
+    """Why the one-hit form keeps the outer form's shape: numpy's complex product of a single
+    element is the plain a·c − b·d (Python's), of two or more the fused multiply-adds of its
+    SIMD loop on this machine (AVX2 with FMA), which differ in the last bit (seeded values
+    where they do)."""
+    rng = np.random.default_rng(0)
+    a = complex(*rng.uniform(-6.0, 6.0, 2)) - complex(*rng.uniform(-6.0, 6.0, 2))
+    b = complex(np.exp(-1j * rng.uniform(-math.pi, math.pi)))
+    one, two = np.array([a]), np.array([a, a])
+    one *= b
+    two *= b
+    assert complex(one[0]) == a * b
+    assert complex(two[0]) != a * b
