@@ -5,7 +5,8 @@
 
 Episodes are matched by their keys — generated layouts by (family, layout, method, noise), the
 dynamic bench by (K, method, episode), the swaps by (layout, N, method, fleet, episode) — and
-compared without their timing fields (``wall_s``, ``cpu_s``). Prints how many are identical,
+compared without their timing fields (every field ending in ``wall_s`` or ``cpu_s``, such as
+``layout_cpu_s``). Prints how many are identical,
 each differing episode's outcome before → after (up to ``--show``), and for generated layouts
 each family's row of the bench's table before → after (``sim.bench.generalize``: arrivals,
 runs with a contact, T/T* median over arrivals, clearance median and 5th percentile).  The
@@ -24,7 +25,7 @@ from typing import Any
 
 from sim.bench.generalize import generalize_rows
 
-TIMING = frozenset({"wall_s", "cpu_s"})
+TIMING_SUFFIXES = ("wall_s", "cpu_s")  # wall_s, cpu_s, layout_cpu_s, ...
 OUTCOME = (
     "success",
     "all_arrived",
@@ -68,7 +69,7 @@ def load(path: Path) -> dict[Key, Record]:
 
 
 def untimed(rec: Record) -> dict[str, Any]:
-    return {k: v for k, v in rec.items() if k not in TIMING}
+    return {k: v for k, v in rec.items() if not k.endswith(TIMING_SUFFIXES)}
 
 
 def _fmt(row: Mapping[str, Any]) -> str:

@@ -28,6 +28,7 @@ def _gen(layout: int, *, ok: bool = True, tt: float = 1.2, clear: float = 0.3, *
         "stuck_s": 0.0,
         "wall_s": 1.0,
         "cpu_s": 0.5,
+        "layout_cpu_s": 0.25,
     }
     rec.update(kw)
     return rec
@@ -50,7 +51,12 @@ def test_each_bench_s_episodes_have_their_own_key() -> None:
 
 def test_timing_alone_leaves_an_episode_identical(tmp_path: Path) -> None:
     a = ce.load(_write(tmp_path / "a.jsonl", [_gen(0), _gen(1)]))
-    b = ce.load(_write(tmp_path / "b.jsonl", [_gen(0, wall_s=9.0, cpu_s=7.0), _gen(1, tt=1.3)]))
+    b = ce.load(
+        _write(
+            tmp_path / "b.jsonl",
+            [_gen(0, wall_s=9.0, cpu_s=7.0, layout_cpu_s=3.0), _gen(1, tt=1.3)],
+        )
+    )
     lines = ce.compare(a, b, show=5)
     assert lines[0] == "2 episodes in both, 1 identical; 0 only before, 0 only after"
     assert lines[1] == (
