@@ -55,6 +55,7 @@ class PeerStage:
         "_ir_min_m",
         "_lag",
         "_masked",
+        "_moved",
         "_movers",
         "_moving_now",
         "_occupied_cv",
@@ -102,6 +103,7 @@ class PeerStage:
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
         self._still: dict[str, float] = {}  # peer id → since when it has stood (parked_s)
         self._parked_ids: set[str] = set()  # this step's parked peers
+        self._moved = False  # whether the robot has moved at moved_mps since the reset
         self._lag = velocity_lag(smoothing_s)
         self._movers = (
             MoverTracker(params.movers, self.radius_m, ir_max_range_m, self._ir_min_m)
@@ -122,6 +124,7 @@ class PeerStage:
         self._sides = {}
         self._still = {}
         self._parked_ids = set()
+        self._moved = False
         self._moving_now = None
         if self._movers is not None:
             self._movers.reset()
@@ -391,6 +394,8 @@ class PeerStage:
         ``PeerParams.smoothing_range_m``, the preferred velocity first goes through the stage's
         velocity lag (``PeerParams.smoothing_s``, for a planner without its own; ``f_rep``: the
         step's F'_rep, the lag never delays backing off)."""
+        if not self._moved and math.hypot(*ctx.v_prev) >= self.params.moved_mps:
+            self._moved = True
         movers = self._moving(ctx.t_s)
         if not self._discs and not movers:
             return pref_vx, pref_vy
@@ -427,7 +432,7 @@ class PeerStage:
             movers,
             (mp.responsibility, mp.margin_m, mp.horizon_s),
             ctx.goal_dist_m,
-            [p.id in self._parked_ids for p in peers] if self._parked_ids else (),
+            [True] * len(peers) if self._moved else [p.id in self._parked_ids for p in peers],
         )
         self._sides = (
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}

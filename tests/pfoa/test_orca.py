@@ -313,31 +313,41 @@ def test_a_peer_moving_alongside_is_passed_in_front_by_hand() -> None:
     assert encounter_side(*args, 1, peer_v, 0.05) == 1
 
 
-def test_no_lane_is_kept_against_a_standing_peer_whatever_its_velocity_noise() -> None:
-    """A peer standing 2 m ahead (an arrived robot), keep right committed: the robot wants
-    (0.5, 0.3), past the peer's left, and moves so (not held up).  The lane — v less its part
-    toward the other side, here all of +y — is for a peer that comes on: a standing one has no
-    lane, and the robot goes where it wants (the cone of a peer 1.5 m off is far from (0.5,
-    0.3) at τ = 1 s).  A published velocity of 1 mm/s toward the robot (an estimate's noise)
-    is standing too: before, any approach above zero counted, and the lane took the +y away."""
+def test_no_lane_is_kept_against_a_parked_peer_whatever_its_velocity_noise() -> None:
+    """A peer standing 2 m ahead, keep right committed: the robot wants (0.5, 0.3), past the
+    peer's left, and moves so (not held up).  The lane — v less its part toward the other
+    side, here all of +y — is for a peer that comes on.  A parked peer (one that has stood for
+    ``PeerParams.parked_s``: it has arrived) has no lane, whatever its published velocity (an
+    estimate's noise, 1 mm/s toward the robot): the robot goes where it wants (the cone of a
+    peer 1.5 m off is far from (0.5, 0.3) at τ = 1 s).  A peer not parked (it has only just
+    stopped, or not yet started) keeps the rule of every peer: any approach above zero has the
+    lane, and (0.5, 0.3) loses its +y: (0.5, 0)."""
     pref = (0.5, 0.3)
     for noise in (0.0, -0.001, 0.001):
         peer = [(2.0, 0.0, noise, 0.0, 0.2)]
-        got = orca_velocity(0.0, 0.0, *pref, 0.2, *pref, peer, OrcaParams(), 0.6, 0.05, [1])
+        args = (0.0, 0.0, *pref, 0.2, *pref, peer, OrcaParams(), 0.6, 0.05, [1])
+        got = orca_velocity(*args, standing=[True])
         assert got[3] == (1,)
         assert got[:2] == pytest.approx(pref, abs=0.01)
+        if noise < 0.0:  # coming on at 1 mm/s
+            assert orca_velocity(*args)[:2] == pytest.approx((0.5, 0.0), abs=0.01)
 
 
-def test_a_standing_peer_beyond_the_horizon_does_not_hold_the_robot_up() -> None:
+def test_a_parked_peer_beyond_the_horizon_does_not_hold_the_robot_up() -> None:
     """The robot at rest wants (0.6, 0) (blocked = 1 − |v|/|v_pref| = 1), keep right committed
-    against a peer standing 2.5 m ahead: the gap, 2.5 − 0.5 = 2.0 m, is more than the robot can
-    close within the horizon at full speed (0.6 m/s · 1 s), so that peer cannot be what holds it
-    up, and it turns nowhere: (0.6, 0).  Before, the held-up weight counted for every peer in
-    range, and the robot turned 45° right for a peer 2 m away.  Face to face (the same peer
-    0.55 m ahead: gap 0.05 m) it is held up, and turns right."""
+    against a peer standing 2.5 m ahead.  Parked, the peer cannot be what holds the robot up:
+    its gap, 2.5 − 0.5 = 2.0 m, is more than the robot can close within the horizon at full
+    speed (0.6 m/s · 1 s), and the robot turns nowhere: (0.6, 0).  Not parked — at a swap's
+    start every robot stands, and the robots across the circle are the encounters to come —
+    the held-up weight (1) turns it the full ``turn_ratio`` right: (0.6, 0) + 0.6·(0, −1),
+    capped at 0.6 m/s, (0.424, −0.424).  Face to face with the parked peer (0.55 m ahead: gap
+    0.05 m) the robot is held up, and turns right."""
     far = [(2.5, 0.0, 0.0, 0.0, 0.2)]
-    got = orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 0.6, 0.0, far, OrcaParams(), 0.6, 0.05, [1])
-    assert got[:2] == pytest.approx((0.6, 0.0), abs=1e-9)
+    args = (0.0, 0.0, 0.0, 0.0, 0.2, 0.6, 0.0, far, OrcaParams(), 0.6, 0.05, [1])
+    assert orca_velocity(*args, standing=[True])[:2] == pytest.approx((0.6, 0.0), abs=1e-9)
+    h = 0.6 / math.sqrt(2.0)
+    assert orca_velocity(*args)[:2] == pytest.approx((h, -h), abs=1e-9)
+    assert orca_velocity(*args, standing=[False])[:2] == pytest.approx((h, -h), abs=1e-9)
     near = [(0.55, 0.0, 0.0, 0.0, 0.2)]
     got = orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 0.6, 0.0, near, OrcaParams(), 0.6, 0.05, [1])
     assert got[1] < -0.05

@@ -563,3 +563,46 @@ def test_fit_disc_degenerate_hits_leave_the_disc() -> None:
     stage.begin([Peer(0.8, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
     stage.fix(np.array([math.inf, 1.9]), 0.0, 0.0, ux, uy)
     assert stage.discs[0][:2] == (0.8, 0.0)
+
+
+def test_the_layer_is_told_which_peers_are_parked() -> None:
+    """The robot at rest wants (0.6, 0); a peer (b2) stands 2.5 m ahead, the side against it
+    keep right.  Standing since t = 0, it is not parked at t = 0.5 s: the layer's rule of every
+    peer — held up (blocked 1), the robot turns 45° right, (0.424, −0.424) (as
+    test_orca.py::test_a_parked_peer_beyond_the_horizon_does_not_hold_the_robot_up).  Parked
+    from t = 1.0 s on (``parked_s`` 1 s): 2.0 m away it cannot hold the robot up, (0.6, 0)."""
+    stage = PeerStage(PeerParams(parked_s=1.0, parked_speed_mps=0.05), 0.2, 0.6)
+    peer = Peer(2.5, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")
+    h = 0.6 / math.sqrt(2.0)
+    for t, want in ((0.0, (h, -h)), (0.5, (h, -h)), (1.0, (0.6, 0.0)), (2.0, (0.6, 0.0))):
+        stage.begin([peer], t)
+        assert stage.velocity(_ctx(), 0.6, 0.0) == pytest.approx(want, abs=1e-9), t
+        assert stage.sides == {"b2": 1}
+
+
+def test_once_the_robot_has_moved_every_peer_is_under_the_standing_peer_rules() -> None:
+    """As above, the peer b2 standing 2.5 m ahead, not yet parked (t = 0.2 s).  At the start
+    (the robot at rest since its reset) the held-up weight counts for it: 45° right.  Once the
+    robot has moved at ``moved_mps`` (0.3 m/s: a step with last command (0.4, 0)), every peer is
+    under the standing-peer rules: stopped again, the robot is not held up by a peer 2.0 m
+    away, (0.6, 0) — until a reset (a new start)."""
+    stage = PeerStage(PeerParams(parked_s=1.0, moved_mps=0.3), 0.2, 0.6)
+    peer = Peer(2.5, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")
+    h = 0.6 / math.sqrt(2.0)
+    stage.begin([peer], 0.0)
+    assert stage.velocity(_ctx(), 0.6, 0.0) == pytest.approx((h, -h), abs=1e-9)
+    slow = _ctx()
+    slow.v_prev = (0.29, 0.0)  # below moved_mps: not yet moved
+    stage.begin([peer], 0.05)
+    stage.velocity(slow, 0.6, 0.0)
+    stage.begin([peer], 0.1)
+    assert stage.velocity(_ctx(), 0.6, 0.0) == pytest.approx((h, -h), abs=1e-9)
+    moving = _ctx()
+    moving.v_prev = (0.4, 0.0)
+    stage.begin([peer], 0.15)
+    stage.velocity(moving, 0.6, 0.0)
+    stage.begin([peer], 0.2)
+    assert stage.velocity(_ctx(), 0.6, 0.0) == pytest.approx((0.6, 0.0), abs=1e-9)
+    stage.reset()
+    stage.begin([peer], 0.25)
+    assert stage.velocity(_ctx(), 0.6, 0.0) == pytest.approx((h, -h), abs=1e-9)

@@ -51,29 +51,18 @@ def _circle_12() -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
     return starts, goals
 
 
-@pytest.mark.parametrize(
-    ("zone_m", "new"),
-    [(0.0, False), (0.6, False), (0.0, True), (0.6, True)],
-    ids=["sides-everywhere-before", "goal-zone-before", "sides-everywhere", "default"],
-)
-def test_near_the_goal_no_side_ends_the_orbits_of_a_12_swap(zone_m: float, new: bool) -> None:
-    """A 12-disc circle swap.  With every side kept up to the goal (zone 0), the weight of being
-    held up counted for every peer in range and a lane kept against any peer whose approach is
-    above zero (the rule before §9.34: ``new`` False), discs close to their goals are turned
-    round peers beside them and some are still moving after 40 s; with sides given up within
-    0.6 m of the goal once the disc's wanted motion clears the peer on the other side all
-    twelve arrive (docs/results.md §8.8).  With the held-up weight only for a peer within the
-    horizon's reach and no lane against a standing peer (``held_reach``, ``standing_mps``: the
-    defaults) all twelve arrive even with every side kept: the turn round an arrived peer
-    beside the goal came from that weight (docs/results.md §9.34).  None touches another."""
+@pytest.mark.parametrize("zone_m", [0.0, 0.6], ids=["sides-everywhere", "goal-zone"])
+def test_near_the_goal_no_side_ends_the_orbits_of_a_12_swap(zone_m: float) -> None:
+    """A 12-disc circle swap: with every side kept up to the goal (zone 0) discs close to their
+    goals are turned round peers beside them and some are still moving after 40 s; with sides
+    given up within 0.6 m of the goal once the disc's wanted motion clears the peer on the other
+    side (the default) all twelve arrive, none touching another (docs/results.md §8.8)."""
     starts, goals = _circle_12()
     params = dataclasses.replace(OrcaParams(), goal_zone_m=zone_m)
-    if not new:
-        params = dataclasses.replace(params, held_reach=False, standing_mps=0.0)
     traj = simulate_discs(starts, goals, params, duration_s=40.0)
     arrived = int(_arrived(traj, goals).sum())
     assert min_gap_m(traj) > 0.05
-    if zone_m == 0.0 and not new:
+    if zone_m == 0.0:
         assert arrived <= 10
     else:
         assert arrived == 12

@@ -32,16 +32,13 @@ def _contacts(changes: dict[str, object]) -> dict[str, int]:
 
 def test_the_seed_0_mover_contact_is_avoided() -> None:
     # the navigator without the tracker, the stage's lag and the rays' fix of the peers' discs:
-    # the case as diagnosed (with the velocity layer's peer margin of then, 0.10 m, and its
-    # keep-right rule of then: a lane against any approach, the held-up weight for every peer)
+    # the case as diagnosed (with the velocity layer's peer margin of then, 0.10 m)
     before = _contacts(
         {
             "peers.movers.enabled": False,
             "peers.smoothing_s": 0.0,
             "peers.orca.margin_m": 0.10,
             "peers.ir_fix_range_m": 0.0,
-            "peers.orca.standing_mps": 0.0,
-            "peers.orca.held_reach": False,
         }
     )
     assert before["y1"] == 1

@@ -42,7 +42,5 @@ def _closest_navigated_pair_m(over: dict[str, Any]) -> float:
 
 def test_the_rays_fix_keeps_the_margin_between_the_true_surfaces() -> None:
     assert _closest_navigated_pair_m({}) >= 0.095
-    # on the two estimates alone the estimates' error eats the margin (the case as diagnosed:
-    # with the keep-right rule of then, whose course has this pass; docs/results.md §9.34)
-    then = {"peers.orca.standing_mps": 0.0, "peers.orca.held_reach": False}
-    assert _closest_navigated_pair_m({"peers.ir_fix_range_m": 0.0, **then}) < 0.08
+    # on the two estimates alone the estimates' error eats the margin
+    assert _closest_navigated_pair_m({"peers.ir_fix_range_m": 0.0}) < 0.08
