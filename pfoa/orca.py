@@ -102,10 +102,11 @@ class OrcaParams(ParamGroup):
     - ``held_reach``: the weight of being held up (the robot much slower than it wants) counts
       only for a peer whose gap the robot could close within ``horizon_s`` at full speed: a
       peer farther off cannot be what holds it up (False: for every peer in range, as before).
-    - ``standing_gated``: ``standing_mps`` and ``held_reach`` apply only to the peers the
-      caller flags (:func:`orca_velocity`'s ``standing``; the peer stage flags a *parked* peer —
-      one that has arrived — and, once the robot has first moved, every peer:
-      ``PeerParams.moved_mps``); the others keep the rule of before (False: every peer).
+    - ``standing_gated``: ``held_reach`` applies only to a *parked* peer (one that has arrived:
+      :func:`orca_velocity`'s ``parked``, from the peer stage) and, once the robot has first
+      moved (``moved``; the stage's ``PeerParams.moved_mps``), to every peer; ``standing_mps``
+      only to a parked peer, or with ``moved_lane`` to every peer once the robot has moved.
+      The others keep the rule of before (False: both to every peer, always).
     """
 
     horizon_s: float = param(1.0, "positive")
@@ -125,6 +126,7 @@ class OrcaParams(ParamGroup):
     standing_mps: float = param(0.05, "non_negative")
     held_reach: bool = param(True, "switch")
     standing_gated: bool = param(True, "switch")
+    moved_lane: bool = param(True, "switch")
 
 
 @dataclass(frozen=True, slots=True)
@@ -428,15 +430,16 @@ def _shape_preference(
     params: OrcaParams,
     lane: bool,
     reach_m: float = math.inf,
-    standing: Sequence[bool] = (),
+    parked: Sequence[bool] = (),
+    moved: bool = False,
 ) -> tuple[float, float]:
     """The keep-right rule on the preferred velocity: per peer with a committed side, the lane
     (:func:`keep_lane`, against a peer that comes on or while held up) and the turn toward the
     side (weighted by how reciprocal the encounter is), summed and capped at ``turn_ratio`` ×
     the preferred speed.  ``near``: (p, v_self − v_peer, R, side) per peer in range;
     ``reach_m``: the largest gap at which a peer can hold the robot up (``held_reach``: the
-    robot's full speed over the horizon); ``standing``: per peer of ``near``, whether those
-    two rules apply to it (``standing_gated``; none given: to none)."""
+    robot's full speed over the horizon); ``parked``: per peer of ``near``, whether it is parked
+    (none given: none); ``moved``: whether the robot has first moved (``standing_gated``)."""
     speed = math.hypot(pref_vx, pref_vy)
     # blocked: the robot moves much slower than it wants (at the start, stopped face to face)
     blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
@@ -444,19 +447,22 @@ def _shape_preference(
     for k, (px, py, rvx, rvy, contact, side) in enumerate(near):
         if side == 0:
             continue
-        # the standing-peer rules: for every peer, or (standing_gated) the flagged ones
-        rules = not params.standing_gated or (k < len(standing) and standing[k])
+        # the standing-peer rules: for every peer, or (standing_gated) a parked one, and once
+        # the robot has moved every one (the lane: with moved_lane)
+        stands = not params.standing_gated or (k < len(parked) and parked[k])
+        reach_rule = stands or moved
+        lane_rule = stands or (moved and params.moved_lane)
         n = math.hypot(px, py)
         # how reciprocal the encounter is: the peer's own approach, or the robot held up (a
         # standing peer — one that has arrived — is passed by ORCA's legs alone)
         qvx, qvy = vx_mps - rvx, vy_mps - rvy
         coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
         held = blocked
-        if rules and params.held_reach and n - contact > reach_m:
+        if reach_rule and params.held_reach and n - contact > reach_m:
             held = 0.0  # too far to hold the robot up within the horizon
         weight = min(max(coming, held, 0.0), 1.0)
         approach = coming * speed  # m/s
-        slow = params.standing_mps if rules else 0.0
+        slow = params.standing_mps if lane_rule else 0.0
         if lane and (approach > slow or held > 0.5):  # a standing peer: no lane
             pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
         if _passing(px, py, rvx, rvy, side, contact):
@@ -548,7 +554,8 @@ def orca_velocity(
     movers: Sequence[tuple[float, float, float, float, float]] = (),
     mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
     goal_dist_m: float = math.inf,
-    standing: Sequence[bool] = (),
+    parked: Sequence[bool] = (),
+    moved: bool = False,
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -561,10 +568,11 @@ def orca_velocity(
     peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
     each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``goal_dist_m``: the robot's
     distance to its goal; nearer than ``goal_zone_m`` a committed side may be released
-    (:func:`encounter_side`).  ``standing``: per peer, whether the standing-peer rules apply to
-    it (``standing_gated``; none given: to none)."""
+    (:func:`encounter_side`).  ``parked``: per peer, whether it is parked (an arrived robot; none
+    given: none); ``moved``: whether the robot has first moved since its start (both for
+    ``standing_gated``)."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
-    near_standing: list[bool] = []
+    near_parked: list[bool] = []
     out_sides: list[int] = []
     # near the goal a committed side is given up once w clears the peer on the other side
     release = params.goal_zone_m > goal_dist_m
@@ -584,7 +592,7 @@ def orca_velocity(
             side = encounter_side(px, py, *w, rvx, rvy, contact, band, known, *yield_at, release)
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
-        near_standing.append(k < len(standing) and standing[k])
+        near_parked.append(k < len(parked) and parked[k])
     pref_vx, pref_vy = _shape_preference(
         vx_mps,
         vy_mps,
@@ -594,7 +602,8 @@ def orca_velocity(
         params,
         _lane_kept(params, obstacles),
         max_speed_mps * params.horizon_s,
-        near_standing,
+        near_parked,
+        moved,
     )
     v_self, far = (x_m, y_m, vx_mps, vy_mps, radius_m), params.range_m
     moving = _mover_half_planes(*v_self, movers, mover_layer, far, dt_s)

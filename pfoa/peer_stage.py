@@ -432,7 +432,8 @@ class PeerStage:
             movers,
             (mp.responsibility, mp.margin_m, mp.horizon_s),
             ctx.goal_dist_m,
-            [True] * len(peers) if self._moved else [p.id in self._parked_ids for p in peers],
+            [p.id in self._parked_ids for p in peers] if self._parked_ids else (),
+            self._moved,
         )
         self._sides = (
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}

@@ -326,7 +326,7 @@ def test_no_lane_is_kept_against_a_parked_peer_whatever_its_velocity_noise() -> 
     for noise in (0.0, -0.001, 0.001):
         peer = [(2.0, 0.0, noise, 0.0, 0.2)]
         args = (0.0, 0.0, *pref, 0.2, *pref, peer, OrcaParams(), 0.6, 0.05, [1])
-        got = orca_velocity(*args, standing=[True])
+        got = orca_velocity(*args, parked=[True])
         assert got[3] == (1,)
         assert got[:2] == pytest.approx(pref, abs=0.01)
         if noise < 0.0:  # coming on at 1 mm/s
@@ -344,10 +344,10 @@ def test_a_parked_peer_beyond_the_horizon_does_not_hold_the_robot_up() -> None:
     0.05 m) the robot is held up, and turns right."""
     far = [(2.5, 0.0, 0.0, 0.0, 0.2)]
     args = (0.0, 0.0, 0.0, 0.0, 0.2, 0.6, 0.0, far, OrcaParams(), 0.6, 0.05, [1])
-    assert orca_velocity(*args, standing=[True])[:2] == pytest.approx((0.6, 0.0), abs=1e-9)
+    assert orca_velocity(*args, parked=[True])[:2] == pytest.approx((0.6, 0.0), abs=1e-9)
     h = 0.6 / math.sqrt(2.0)
     assert orca_velocity(*args)[:2] == pytest.approx((h, -h), abs=1e-9)
-    assert orca_velocity(*args, standing=[False])[:2] == pytest.approx((h, -h), abs=1e-9)
+    assert orca_velocity(*args, parked=[False])[:2] == pytest.approx((h, -h), abs=1e-9)
     near = [(0.55, 0.0, 0.0, 0.0, 0.2)]
     got = orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 0.6, 0.0, near, OrcaParams(), 0.6, 0.05, [1])
     assert got[1] < -0.05
