@@ -126,7 +126,7 @@ class OrcaParams(ParamGroup):
     standing_mps: float = param(0.05, "non_negative")
     held_reach: bool = param(True, "switch")
     standing_gated: bool = param(True, "switch")
-    moved_lane: bool = param(True, "switch")
+    moved_lane: bool = param(False, "switch")
 
 
 @dataclass(frozen=True, slots=True)
