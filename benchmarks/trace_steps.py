@@ -11,6 +11,8 @@ step and after it.  The true states come from the run's trajectory.
 
 ``--dump FILE`` writes the whole log (a pickle: ``{"seed", "scenario", "rows": {robot: [step,
 ...]}, "truth": {"t", "ids", "state"}, "results": {robot: (T/T*, T s)}}``) for offline reading;
+``SCENARIO`` ``circle-N`` is the swap bench's circle of N (``sim.bench.swap.circle_scenario``,
+episode = ``--seed``, every planner with ``peers.enabled`` as the bench's fleet on).
 ``--robot ID`` prints that robot's steps every ``--every`` steps (its peers in range with
 their sides: ``b3:+1`` right, ``-1`` left, ``0`` none, ``b3:-1>+1`` a change in the step).
 
@@ -31,8 +33,11 @@ from trace_soccer import run_logged
 
 import pfoa.orca as orca_mod
 import pfoa.peer_stage as ps
+from pfoa import make_planner
 from pfoa.planner import Planner
 from pfoa.stopping import TranslationLaw
+from sim.bench.swap import circle_scenario
+from sim.runner import run_inproc
 
 
 class StepLog:
@@ -125,10 +130,37 @@ def restore(orig: tuple[Any, ...]) -> None:
     orca_mod._shape_preference = shape0
 
 
+def swap_size(scenario: str) -> int | None:
+    """N of a ``circle-N`` scenario name (the swap bench's circle), else None."""
+    head, _, n = scenario.partition("-")
+    return int(n) if head == "circle" and n.isdigit() else None
+
+
+def _run_swap(n: int, seed: int, overrides: dict[str, Any], log: StepLog) -> Any:
+    """The swap bench's circle of ``n``, episode ``seed``, fleet on, logged."""
+    sc = circle_scenario(n)
+
+    def factory(name: str, spec: Any, scen: Any, wm: Any) -> Any:
+        kw = {"peers.enabled": True, **overrides}
+        pl = make_planner(name, robot=scen.robot, world_map=wm, paper_mode=scen.paper_mode, **kw)
+        log.robot_of[id(pl)] = spec.id
+        return pl
+
+    orig = install(log)
+    try:
+        return run_inproc(sc, seed=seed, planner_factory=factory)
+    finally:
+        restore(orig)
+
+
 def run(scenario: str, seed: int, overrides: dict[str, Any]) -> dict[str, Any]:
     """One logged run (the pickle's dict of the module's docstring)."""
     log = StepLog()
-    _, res = run_logged(scenario, seed, overrides, log.robot_of, lambda: install(log), restore)
+    n = swap_size(scenario)
+    if n is not None:
+        res = _run_swap(n, seed, overrides, log)
+    else:
+        _, res = run_logged(scenario, seed, overrides, log.robot_of, lambda: install(log), restore)
     tr = res.trajectory
     assert tr is not None
     return {

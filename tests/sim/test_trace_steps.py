@@ -65,3 +65,10 @@ def test_step_line_shows_a_side_change() -> None:
     assert "b3:0.50:+0>+1" in line  # a new side in this step
     assert "y2" not in line  # 1.5 m: beyond the printed 1 m
     assert "INF" in line and "sh (+0.40,-0.30)" in line
+
+
+def test_a_circle_name_is_the_swap_benchs_circle() -> None:
+    assert tsp.swap_size("circle-8") == 8
+    assert tsp.swap_size("circle-12") == 12
+    assert tsp.swap_size("soccer-22") is None
+    assert tsp.swap_size("circle-") is None
