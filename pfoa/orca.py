@@ -102,11 +102,10 @@ class OrcaParams(ParamGroup):
     - ``held_reach``: the weight of being held up (the robot much slower than it wants) counts
       only for a peer whose gap the robot could close within ``horizon_s`` at full speed: a
       peer farther off cannot be what holds it up (False: for every peer in range, as before).
-    - ``standing_gated``: ``held_reach`` applies only to a *parked* peer (one that has arrived:
-      :func:`orca_velocity`'s ``parked``, from the peer stage) and, once the robot has first
-      moved (``moved``; the stage's ``PeerParams.moved_mps``), to every peer; ``standing_mps``
-      only to a parked peer, or with ``moved_lane`` to every peer once the robot has moved.
-      The others keep the rule of before (False: both to every peer, always).
+    - ``parked_only``: ``standing_mps`` and ``held_reach`` apply only to a *parked* peer (one
+      the peer stage has seen standing for ``PeerParams.parked_s``: a robot that has arrived);
+      a peer that has only just stopped, or not yet started, keeps the rule of every peer
+      (False: to every peer).
     """
 
     horizon_s: float = param(1.0, "positive")
@@ -125,8 +124,7 @@ class OrcaParams(ParamGroup):
     lane_guard_m: float = param(0.15, "non_negative")
     standing_mps: float = param(0.05, "non_negative")
     held_reach: bool = param(True, "switch")
-    standing_gated: bool = param(True, "switch")
-    moved_lane: bool = param(False, "switch")
+    parked_only: bool = param(True, "switch")
 
 
 @dataclass(frozen=True, slots=True)
@@ -431,15 +429,14 @@ def _shape_preference(
     lane: bool,
     reach_m: float = math.inf,
     parked: Sequence[bool] = (),
-    moved: bool = False,
 ) -> tuple[float, float]:
     """The keep-right rule on the preferred velocity: per peer with a committed side, the lane
     (:func:`keep_lane`, against a peer that comes on or while held up) and the turn toward the
     side (weighted by how reciprocal the encounter is), summed and capped at ``turn_ratio`` ×
     the preferred speed.  ``near``: (p, v_self − v_peer, R, side) per peer in range;
     ``reach_m``: the largest gap at which a peer can hold the robot up (``held_reach``: the
-    robot's full speed over the horizon); ``parked``: per peer of ``near``, whether it is parked
-    (none given: none); ``moved``: whether the robot has first moved (``standing_gated``)."""
+    robot's full speed over the horizon); ``parked``: per peer of ``near``, whether it is
+    parked (``parked_only``; none given: none parked)."""
     speed = math.hypot(pref_vx, pref_vy)
     # blocked: the robot moves much slower than it wants (at the start, stopped face to face)
     blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
@@ -447,22 +444,19 @@ def _shape_preference(
     for k, (px, py, rvx, rvy, contact, side) in enumerate(near):
         if side == 0:
             continue
-        # the standing-peer rules: for every peer, or (standing_gated) a parked one, and once
-        # the robot has moved every one (the lane: with moved_lane)
-        stands = not params.standing_gated or (k < len(parked) and parked[k])
-        reach_rule = stands or moved
-        lane_rule = stands or (moved and params.moved_lane)
+        # the standing-peer rules: for every peer, or (parked_only) a parked one alone
+        standing = not params.parked_only or (k < len(parked) and parked[k])
         n = math.hypot(px, py)
         # how reciprocal the encounter is: the peer's own approach, or the robot held up (a
         # standing peer — one that has arrived — is passed by ORCA's legs alone)
         qvx, qvy = vx_mps - rvx, vy_mps - rvy
         coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
         held = blocked
-        if reach_rule and params.held_reach and n - contact > reach_m:
+        if standing and params.held_reach and n - contact > reach_m:
             held = 0.0  # too far to hold the robot up within the horizon
         weight = min(max(coming, held, 0.0), 1.0)
         approach = coming * speed  # m/s
-        slow = params.standing_mps if lane_rule else 0.0
+        slow = params.standing_mps if standing else 0.0
         if lane and (approach > slow or held > 0.5):  # a standing peer: no lane
             pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
         if _passing(px, py, rvx, rvy, side, contact):
@@ -555,7 +549,6 @@ def orca_velocity(
     mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
     goal_dist_m: float = math.inf,
     parked: Sequence[bool] = (),
-    moved: bool = False,
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -568,9 +561,8 @@ def orca_velocity(
     peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
     each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``goal_dist_m``: the robot's
     distance to its goal; nearer than ``goal_zone_m`` a committed side may be released
-    (:func:`encounter_side`).  ``parked``: per peer, whether it is parked (an arrived robot; none
-    given: none); ``moved``: whether the robot has first moved since its start (both for
-    ``standing_gated``)."""
+    (:func:`encounter_side`).  ``parked``: per peer, whether it is parked (``parked_only``; none
+    given: none)."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     near_parked: list[bool] = []
     out_sides: list[int] = []
@@ -603,7 +595,6 @@ def orca_velocity(
         _lane_kept(params, obstacles),
         max_speed_mps * params.horizon_s,
         near_parked,
-        moved,
     )
     v_self, far = (x_m, y_m, vx_mps, vy_mps, radius_m), params.range_m
     moving = _mover_half_planes(*v_self, movers, mover_layer, far, dt_s)

@@ -55,7 +55,6 @@ class PeerStage:
         "_ir_min_m",
         "_lag",
         "_masked",
-        "_moved",
         "_movers",
         "_moving_now",
         "_occupied_cv",
@@ -103,7 +102,6 @@ class PeerStage:
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
         self._still: dict[str, float] = {}  # peer id → since when it has stood (parked_s)
         self._parked_ids: set[str] = set()  # this step's parked peers
-        self._moved = False  # whether the robot has moved at moved_mps since the reset
         self._lag = velocity_lag(smoothing_s)
         self._movers = (
             MoverTracker(params.movers, self.radius_m, ir_max_range_m, self._ir_min_m)
@@ -124,7 +122,6 @@ class PeerStage:
         self._sides = {}
         self._still = {}
         self._parked_ids = set()
-        self._moved = False
         self._moving_now = None
         if self._movers is not None:
             self._movers.reset()
@@ -394,8 +391,6 @@ class PeerStage:
         ``PeerParams.smoothing_range_m``, the preferred velocity first goes through the stage's
         velocity lag (``PeerParams.smoothing_s``, for a planner without its own; ``f_rep``: the
         step's F'_rep, the lag never delays backing off)."""
-        if not self._moved and math.hypot(*ctx.v_prev) >= self.params.moved_mps:
-            self._moved = True
         movers = self._moving(ctx.t_s)
         if not self._discs and not movers:
             return pref_vx, pref_vy
@@ -433,7 +428,6 @@ class PeerStage:
             (mp.responsibility, mp.margin_m, mp.horizon_s),
             ctx.goal_dist_m,
             [p.id in self._parked_ids for p in peers] if self._parked_ids else (),
-            self._moved,
         )
         self._sides = (
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}

@@ -97,12 +97,6 @@ class PeerParams(ParamGroup):
       stands on its goal: its hits and cells stay in the certainty grid like any standing
       obstacle's (the route and eq. 8 go round it; the velocity layer still has its disc), and
       it is handed back to the peer bookkeeping once it moves again.  ``parked_s`` 0: never.
-    - ``moved_mps``: the robot has first moved once its last command reached this speed since
-      its reset; from then on the velocity layer's held-up weight counts only within reach for
-      every peer, not only for a parked one (``OrcaParams.standing_gated``, ``held_reach``).
-      Before that — at a start, every robot standing — the weight of being held up (1 at rest)
-      counts for every committed peer in range: the whole fleet turns to its keep-right side
-      at once (docs/results.md §9.36).  0: moved from the first step.
     - ``ir_fix_range_m``, ``ir_fix_gate_m``: the robot's own rays correct where a near peer is
       (:meth:`pfoa.peer_stage.PeerStage.fix`): each reading of at most ``ir_fix_range_m`` whose
       hit lies within ``ir_fix_gate_m`` of the peer's estimated surface moves the peer's disc
@@ -121,7 +115,6 @@ class PeerParams(ParamGroup):
     smoothing_range_m: float = param(1.0, "non_negative")
     parked_s: float = param(1.0, "non_negative")
     parked_speed_mps: float = param(0.05, "non_negative")
-    moved_mps: float = param(0.3, "non_negative")
     ir_fix_range_m: float = param(0.5, "non_negative")
     ir_fix_gate_m: float = param(0.05, "non_negative")
 

@@ -578,31 +578,3 @@ def test_the_layer_is_told_which_peers_are_parked() -> None:
         stage.begin([peer], t)
         assert stage.velocity(_ctx(), 0.6, 0.0) == pytest.approx(want, abs=1e-9), t
         assert stage.sides == {"b2": 1}
-
-
-def test_once_the_robot_has_moved_every_peer_is_under_the_standing_peer_rules() -> None:
-    """As above, the peer b2 standing 2.5 m ahead, not yet parked (t = 0.2 s).  At the start
-    (the robot at rest since its reset) the held-up weight counts for it: 45° right.  Once the
-    robot has moved at ``moved_mps`` (0.3 m/s: a step with last command (0.4, 0)), every peer is
-    under the standing-peer rules: stopped again, the robot is not held up by a peer 2.0 m
-    away, (0.6, 0) — until a reset (a new start)."""
-    stage = PeerStage(PeerParams(parked_s=1.0, moved_mps=0.3), 0.2, 0.6)
-    peer = Peer(2.5, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")
-    h = 0.6 / math.sqrt(2.0)
-    stage.begin([peer], 0.0)
-    assert stage.velocity(_ctx(), 0.6, 0.0) == pytest.approx((h, -h), abs=1e-9)
-    slow = _ctx()
-    slow.v_prev = (0.29, 0.0)  # below moved_mps: not yet moved
-    stage.begin([peer], 0.05)
-    stage.velocity(slow, 0.6, 0.0)
-    stage.begin([peer], 0.1)
-    assert stage.velocity(_ctx(), 0.6, 0.0) == pytest.approx((h, -h), abs=1e-9)
-    moving = _ctx()
-    moving.v_prev = (0.4, 0.0)
-    stage.begin([peer], 0.15)
-    stage.velocity(moving, 0.6, 0.0)
-    stage.begin([peer], 0.2)
-    assert stage.velocity(_ctx(), 0.6, 0.0) == pytest.approx((0.6, 0.0), abs=1e-9)
-    stage.reset()
-    stage.begin([peer], 0.25)
-    assert stage.velocity(_ctx(), 0.6, 0.0) == pytest.approx((h, -h), abs=1e-9)
