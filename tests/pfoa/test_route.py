@@ -463,3 +463,101 @@ def test_lookahead_box_test_equals_the_sample_loop_with_cells_anywhere(
         assert layer._lookahead(mem, CELL, x, y) == _lookahead_as_it_was(layer, x, y)
     finally:
         mem.infl, layer._s = kept, kept_s
+
+
+def _drive_along_route(
+    layer: RouteLayer,
+    grid: CertaintyGrid,
+    pose: tuple[float, float],
+    goal: tuple[float, float],
+    t: float,
+    speed_mps: float,
+    duration_s: float,
+) -> tuple[tuple[float, float], float, list[str]]:
+    """Move the robot along the route being followed at ``speed_mps`` for ``duration_s``;
+    returns the last pose, the time and the reason of every search started meanwhile."""
+    reasons: list[str] = []
+    x, y = pose
+    for _ in range(round(duration_s / 0.05)):
+        route = layer.route
+        assert route is not None
+        line = Polyline(route)
+        s, _ = line.project(x, y, 0.0, line.length_m)
+        x, y = (float(c) for c in line.point_at(s + speed_mps * 0.05))
+        t += 0.05
+        n = layer.plan_count
+        grid.recenter(x, y)
+        layer.target(grid, (x, y), goal, t)
+        if layer.plan_count != n:
+            reasons.append(layer.last_reason)
+    return (x, y), t, reasons
+
+
+@pytest.mark.parametrize(
+    ("turn_deg", "stalls"), [(RouteParams().stall_restart_turn_deg, False), (180.0, True)]
+)
+def test_a_turn_round_out_of_a_dead_end_is_no_stall_while_the_robot_drives_out(
+    turn_deg: float, stalls: bool
+) -> None:
+    # A U open toward the robot (arms y = ±0.6 from x = 0.5 to 2.0, its bottom at x = 2.0);
+    # the goal 3.5 m ahead beyond the bottom.  Only the arms are seen at first: the route goes
+    # in through the unseen bottom.  The robot drives in to x = 1.3 (what remains: 2.2 m), then
+    # the bottom appears; the new route turns round (its way ahead 180° from the old one's) and
+    # goes out round an arm, some 3 m longer.  Driving out at 0.5 m/s, what remains shrinks by
+    # 0.5 m a second but stays above the old 2.2 m for the whole window: progress, not a stall —
+    # unless the reference is kept across every replan (180°, as before: a stall fires and
+    # closes the way out for stall_block_s).
+    p = RouteParams(
+        replan_period_s=0.0,
+        stall_window_s=1.0,
+        stall_progress_m=0.1,
+        stall_restart_turn_deg=turn_deg,
+        proximity_weight=0.0,
+    )
+    layer = RouteLayer(p, robot_radius_m=0.2)
+    grid = make_grid()
+    goal = (3.5, 0.0)
+    wall(grid, 0.5, 0.6, 2.0, 0.6)
+    wall(grid, 0.5, -0.6, 2.0, -0.6)
+    _, t = settle(layer, grid, (0.0, 0.0), goal)
+    route = layer.route
+    assert route is not None and Polyline(route).length_m == pytest.approx(3.5, abs=0.05)
+    pose, t, reasons = _drive_along_route(layer, grid, (0.0, 0.0), goal, t, 0.5, 2.6)
+    assert reasons == [] and pose[0] == pytest.approx(1.3, abs=0.1)
+    wall(grid, 2.0, -0.6, 2.0, 0.6)
+    layer.target(grid, pose, goal, t + 0.05)
+    assert layer.last_reason == "blocked"
+    _, t = settle(layer, grid, pose, goal, t + 0.1)
+    route = layer.route
+    assert route is not None and Polyline(route).length_m > 2.2 + 2.0
+    assert route[1, 0] < pose[0]  # it heads back out first
+    pose, t, reasons = _drive_along_route(layer, grid, pose, goal, t, 0.5, 2.5)
+    assert ("stall" in reasons) is stalls
+    if not stalls:  # standing still on it is a stall, as before
+        _, _, reasons = _drive_along_route(layer, grid, pose, goal, t, 0.0, 1.5)
+        assert reasons == ["stall"]
+
+
+def test_a_longer_detour_sideways_keeps_the_stalls_reference() -> None:
+    # A wall appears across the way 1.2 m ahead of the robot; the new route goes round its end,
+    # forward and sideways (its way ahead less than 90° from the old one's), more than 1.5 m
+    # longer than what remained (2 m).
+    # A detour that does not turn round keeps the reference (a mover's blocked replans, a
+    # route flipping between two ways): a robot driving along it at 0.5 m/s does not bring
+    # what remains below the old 2 m within the window, and a stall fires.
+    p = RouteParams(replan_period_s=0.0, stall_window_s=1.0, stall_progress_m=0.1)
+    layer = RouteLayer(p, robot_radius_m=0.2)
+    grid = make_grid()
+    goal = (3.0, 0.0)
+    _, t = settle(layer, grid, (0.0, 0.0), goal)
+    pose, t, reasons = _drive_along_route(layer, grid, (0.0, 0.0), goal, t, 0.5, 2.0)
+    assert reasons == [] and pose[0] == pytest.approx(1.0, abs=0.1)
+    wall(grid, 2.2, -1.2, 2.2, 1.2)
+    layer.target(grid, pose, goal, t + 0.05)
+    assert layer.last_reason == "blocked"
+    _, t = settle(layer, grid, pose, goal, t + 0.1)
+    route = layer.route
+    assert route is not None and Polyline(route).length_m > 2.0 + 1.5
+    assert route[1, 0] > pose[0]  # it heads forward
+    pose, t, reasons = _drive_along_route(layer, grid, pose, goal, t, 0.5, 2.5)
+    assert "stall" in reasons
