@@ -561,3 +561,59 @@ def test_a_longer_detour_sideways_keeps_the_stalls_reference() -> None:
     assert route[1, 0] > pose[0]  # it heads forward
     pose, t, reasons = _drive_along_route(layer, grid, pose, goal, t, 0.5, 2.5)
     assert "stall" in reasons
+
+
+def _remembered(layer: RouteLayer, i: int, j: int) -> bool:
+    mem = layer._mem
+    assert mem is not None
+    return bool(mem.occ[i - mem.oi, j - mem.oj])
+
+
+@pytest.mark.parametrize("held", [True, False])
+def test_a_thin_walls_end_cleared_by_rays_beyond_it_stays_while_the_wall_is_seen(
+    held: bool,
+) -> None:
+    # A thin wall x = 1.05 from y = −1.0 to 0.35 (cells i = 10, j = −10 … 3), remembered.  Rays
+    # passing just beyond its end scale the end's cell (10, 3) by the ray clearing's 0.6 a tick:
+    # 1.0 → 0.6 → 0.36 → 0.22 → 0.13 → 0.078, under occupied_cv 0.1, while the next cell along
+    # the wall, (10, 2), stays at 1.0.  With held neighbours the end is kept (the wall it ends
+    # is still seen); without, the memory forgets it within forget_radius_m (1.05 m away).
+    p = RouteParams(replan_period_s=0.0, forget_period_s=0.0, forget_held_neighbours=held)
+    layer = RouteLayer(p, robot_radius_m=0.2)
+    grid = make_grid()
+    wall(grid, 1.05, -1.0, 1.05, 0.35)
+    _, t = settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
+    assert _remembered(layer, 10, 3) and _remembered(layer, 10, 2)
+    end = (np.array([10]), np.array([3]))
+    for _ in range(5):
+        grid.scale_cells(*end, 0.6)
+        t += 0.05
+        layer.target(grid, (0.0, 0.0), (2.5, 0.0), t)
+    assert grid.value_at(1.05, 0.35) == pytest.approx(0.6**5)
+    assert _remembered(layer, 10, 3) is held
+    assert _remembered(layer, 10, 2)
+
+
+def test_a_mover_that_went_away_is_forgotten_with_held_neighbours() -> None:
+    # A mover's hits: a 2 × 2 block of cells (7, 7) … (8, 8), 1.1 m from the robot, remembered.
+    # The mover goes; rays clear the block's left column first (CV × 0.6⁵ < occupied_cv): its
+    # right column is still occupied, so the left one stays.  Then the right column is cleared:
+    # no neighbour is occupied in the window any more and the memory forgets all four (§9.6:
+    # forgetting is what drops a mover's marks).
+    p = RouteParams(replan_period_s=0.0, forget_period_s=0.0)
+    assert p.forget_held_neighbours
+    layer = RouteLayer(p, robot_radius_m=0.2)
+    grid = make_grid()
+    wall(grid, 0.75, 0.75, 0.85, 0.75)
+    wall(grid, 0.75, 0.85, 0.85, 0.85)
+    _, t = settle(layer, grid, (0.0, 0.0), (2.5, 0.0))
+    block = [(7, 7), (7, 8), (8, 7), (8, 8)]
+    assert all(_remembered(layer, i, j) for i, j in block)
+    for column in (7, 8):
+        for _ in range(5):
+            grid.scale_cells(np.array([column, column]), np.array([7, 8]), 0.6)
+            t += 0.05
+            layer.target(grid, (0.0, 0.0), (2.5, 0.0), t)
+        if column == 7:
+            assert all(_remembered(layer, i, j) for i, j in block)
+    assert not any(_remembered(layer, i, j) for i, j in block)
