@@ -9,8 +9,9 @@ a map of the scene:
   decay); the layer keeps, in field cells, which cells it has seen occupied (CV ≥
   ``occupied_cv``).  A cell the window shows occupied is remembered; a remembered cell is
   forgotten only when the window shows it free within ``forget_radius_m`` of the robot (a mover
-  that went away), and none of its eight neighbours occupied (``forget_held_neighbours``: rays
-  passing just beyond a thin wall's end clear the end's cell while the wall is still seen).
+  that went away), unless it extends a line of two cells the window shows occupied
+  (``forget_line_ends``: rays passing just beyond a thin wall's end clear the end's cell while
+  the wall is still seen).
   Cells never seen count as free.
 * **inflation**: a cell is blocked when an occupied cell's centre lies closer than the robot's
   radius + ``margin_m`` to its centre (kept incrementally: a count per cell, raised and lowered
@@ -104,9 +105,9 @@ class RouteParams(ParamGroup):
     forget_radius_m: float = param(1.2, "positive")
     # ... checked this often (new hits are remembered every step)
     forget_period_s: float = param(0.25, "non_negative")
-    # ... and only when none of its eight neighbours is occupied in the window (False: the
-    # window's cell alone decides)
-    forget_held_neighbours: bool = param(True, "switch")
+    # ... and only when it does not extend a line of two cells the window shows occupied (a
+    # thin wall's end; False: the window's cell alone decides)
+    forget_line_ends: bool = param(True, "switch")
     # the field-cell memory grows by this beyond what it must hold
     memory_margin_cells: int = param(32, "positive_count")
 
@@ -412,8 +413,8 @@ class RouteLayer:
         hits, so only the cells hit since the last call (:meth:`CertaintyGrid.take_hits`) are
         looked at.  A remembered cell is forgotten only when the window shows it free within
         ``forget_radius_m`` of the robot, where the rays see it (a mover that went away), looked
-        at every ``forget_period_s``, and (``forget_held_neighbours``) only while none of its
-        eight neighbours is occupied in the window; farther away the memory keeps it, whatever
+        at every ``forget_period_s``, and (``forget_line_ends``) only when it does not extend a
+        line of two cells the window shows occupied; farther away the memory keeps it, whatever
         the window's forgetting (time decay, grazing rays) did to it.
         """
         assert grid.center_cell is not None
@@ -446,23 +447,25 @@ class RouteLayer:
             return
         self._forget_s = time_s
         cs = grid.cell_size_m
-        n = min(math.ceil(self.params.forget_radius_m / cs), h - 2)
+        n = min(math.ceil(self.params.forget_radius_m / cs), h - 3)
         near = occ[a + h - n : a + h + n + 1, b + h - n : b + h + n + 1]
         if not np.count_nonzero(near):
             return  # nothing remembered near: nothing to forget
         gone = near & (grid.cv[h - n : h + n + 1, h - n : h + n + 1] < thr)
         gone &= self._forget_disc(n, cs)
-        if self.params.forget_held_neighbours and np.count_nonzero(gone):
-            # a cell beside one the window still shows occupied stays: the end of a thin wall
-            # whose cell the rays passing just beyond it cleared, the wall itself still seen
-            held = grid.cv[h - n - 1 : h + n + 2, h - n - 1 : h + n + 2] >= thr
+        if self.params.forget_line_ends and np.count_nonzero(gone):
+            # a cell that extends a line of two cells the window still shows occupied stays:
+            # the end of a thin wall, whose cell the rays passing just beyond it cleared while
+            # the wall is still seen (a stray hit beside a wall, or a mover's cells, extend no
+            # such line: they go)
+            held = grid.cv[h - n - 2 : h + n + 3, h - n - 2 : h + n + 3] >= thr
             m = 2 * n + 1
-            side = np.zeros((m, m), dtype=bool)
-            for da in (0, 1, 2):
-                for db in (0, 1, 2):
-                    if da != 1 or db != 1:
-                        side |= held[da : da + m, db : db + m]
-            gone &= ~side
+            ends = np.zeros((m, m), dtype=bool)
+            for da, db in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1)):
+                one = held[2 + da : 2 + da + m, 2 + db : 2 + db + m]
+                two = held[2 + 2 * da : 2 + 2 * da + m, 2 + 2 * db : 2 + 2 * db + m]
+                ends |= one & two
+            gone &= ~ends
         flat = np.flatnonzero(gone)
         if flat.size == 0:
             return

@@ -576,9 +576,10 @@ def test_a_thin_walls_end_cleared_by_rays_beyond_it_stays_while_the_wall_is_seen
     # A thin wall x = 1.05 from y = −1.0 to 0.35 (cells i = 10, j = −10 … 3), remembered.  Rays
     # passing just beyond its end scale the end's cell (10, 3) by the ray clearing's 0.6 a tick:
     # 1.0 → 0.6 → 0.36 → 0.22 → 0.13 → 0.078, under occupied_cv 0.1, while the next cell along
-    # the wall, (10, 2), stays at 1.0.  With held neighbours the end is kept (the wall it ends
-    # is still seen); without, the memory forgets it within forget_radius_m (1.05 m away).
-    p = RouteParams(replan_period_s=0.0, forget_period_s=0.0, forget_held_neighbours=held)
+    # the wall, (10, 2), and the one after, (10, 1), stay at 1.0.  The end extends that line of
+    # two occupied cells: it is kept (the wall it ends is still seen); without
+    # forget_line_ends the memory forgets it within forget_radius_m (1.05 m away).
+    p = RouteParams(replan_period_s=0.0, forget_period_s=0.0, forget_line_ends=held)
     layer = RouteLayer(p, robot_radius_m=0.2)
     grid = make_grid()
     wall(grid, 1.05, -1.0, 1.05, 0.35)
@@ -594,14 +595,14 @@ def test_a_thin_walls_end_cleared_by_rays_beyond_it_stays_while_the_wall_is_seen
     assert _remembered(layer, 10, 2)
 
 
-def test_a_mover_that_went_away_is_forgotten_with_held_neighbours() -> None:
+def test_a_mover_that_went_away_is_forgotten() -> None:
     # A mover's hits: a 2 × 2 block of cells (7, 7) … (8, 8), 1.1 m from the robot, remembered.
-    # The mover goes; rays clear the block's left column first (CV × 0.6⁵ < occupied_cv): its
-    # right column is still occupied, so the left one stays.  Then the right column is cleared:
-    # no neighbour is occupied in the window any more and the memory forgets all four (§9.6:
-    # forgetting is what drops a mover's marks).
+    # The mover goes; rays clear the block's left column first (CV × 0.6⁵ < occupied_cv): no
+    # cell of it extends a line of two occupied cells (the right column is one cell wide), so
+    # it is forgotten while the right column stays; then the right column is cleared and goes
+    # too (§9.6: forgetting is what drops a mover's marks).
     p = RouteParams(replan_period_s=0.0, forget_period_s=0.0)
-    assert p.forget_held_neighbours
+    assert p.forget_line_ends
     layer = RouteLayer(p, robot_radius_m=0.2)
     grid = make_grid()
     wall(grid, 0.75, 0.75, 0.85, 0.75)
@@ -614,6 +615,24 @@ def test_a_mover_that_went_away_is_forgotten_with_held_neighbours() -> None:
             grid.scale_cells(np.array([column, column]), np.array([7, 8]), 0.6)
             t += 0.05
             layer.target(grid, (0.0, 0.0), (2.5, 0.0), t)
-        if column == 7:
-            assert all(_remembered(layer, i, j) for i, j in block)
-    assert not any(_remembered(layer, i, j) for i, j in block)
+        assert [_remembered(layer, i, j) for i, j in block] == [False, False] + [column == 7] * 2
+
+
+def test_a_stray_hit_beside_a_wall_is_forgotten() -> None:
+    # A wall x = 1.05 from y = −1.0 to 0.35 (cells i = 10) and a stray hit in front of it, cell
+    # (9, 0) (a noisy short reading); the rays clear the stray cell.  It lies beside the wall,
+    # but extends no line of two occupied cells (the cell behind the wall, (11, 0), was never
+    # hit): forgotten, as a mover's cell beside a wall would be.
+    p = RouteParams(replan_period_s=0.0, forget_period_s=0.0)
+    layer = RouteLayer(p, robot_radius_m=0.2)
+    grid = make_grid()
+    wall(grid, 1.05, -1.0, 1.05, 0.35)
+    grid.add_points(np.array([0.95 + 0.05j]), np.ones(1))
+    _, t = settle(layer, grid, (0.0, -0.8), (2.5, -0.8))
+    assert _remembered(layer, 9, 0)
+    for _ in range(5):
+        grid.scale_cells(np.array([9]), np.array([0]), 0.6)
+        t += 0.05
+        layer.target(grid, (0.0, -0.8), (2.5, -0.8), t)
+    assert not _remembered(layer, 9, 0)
+    assert _remembered(layer, 10, 0)
