@@ -9,10 +9,7 @@ a map of the scene:
   decay); the layer keeps, in field cells, which cells it has seen occupied (CV ≥
   ``occupied_cv``).  A cell the window shows occupied is remembered; a remembered cell is
   forgotten only when the window shows it free within ``forget_radius_m`` of the robot (a mover
-  that went away), unless it extends a line of two cells the window shows occupied
-  (``forget_line_ends``: rays passing just beyond a thin wall's end clear the end's cell while
-  the wall is still seen).
-  Cells never seen count as free.
+  that went away).  Cells never seen count as free.
 * **inflation**: a cell is blocked when an occupied cell's centre lies closer than the robot's
   radius + ``margin_m`` to its centre (kept incrementally: a count per cell, raised and lowered
   by a disc as cells become occupied and free).  Near the start and the goal only the radius
@@ -22,11 +19,9 @@ a map of the scene:
   start/goal box + ``padding_m``, spread over steps (at most ``expansions_per_step`` node
   expansions per :meth:`RouteLayer.target`); the old route is followed meanwhile.
 * **replanning**: when a cell ahead on the route becomes blocked (new hits), when progress along
-  the route stalls (what remains of it shrinks by less than ``stall_progress_m`` in
-  ``stall_window_s``, measured across replans but afresh from a longer route that replaced a
-  closed one and turns round, ``stall_restart_turn_deg``; the route just ahead is then avoided
-  for ``stall_block_s``), when the robot strays more than ``deviation_m`` from it, when the goal
-  moves, and every ``replan_period_s``.
+  the route stalls (less than ``stall_progress_m`` in ``stall_window_s``; the route just ahead
+  is then avoided for ``stall_block_s``), when the robot strays more than ``deviation_m`` from
+  it, when the goal moves, and every ``replan_period_s``.
 * **look-ahead point**: the point ``lookahead_m`` ahead of the robot's (monotone) progress along
   the route, brought closer (to ¾, ½, ¼ of it) while the straight line to it crosses a blocked
   cell; the goal itself when there is no route.
@@ -83,12 +78,6 @@ class RouteParams(ParamGroup):
     stall_block_ahead_m: float = param(0.5, "non_negative")
     # ... for this long (0 radius: no avoidance, only a replan)
     stall_block_s: float = param(15.0, "non_negative")
-    # a route found because the old one was closed (a "blocked" or "stall" search) restarts
-    # the stall's reference when what remains of it is longer than the reference and its way
-    # ahead turns more than this from the old route's: a turn-round out of a dead end, no stall
-    # while the robot drives out along it (a mover's blocked replans detour sideways and keep
-    # the reference, so a route flipping between two ways is still a stall; 180: kept always)
-    stall_restart_turn_deg: float = param(90.0, "non_negative")
     # the route's price on closeness: a step costs its length × (1 + w·P/(1 + P)), P = Σ over
     # occupied cells of (1 − d/(inflation + reach))⁺ — routes keep off walls, through the middle
     # of openings (0 weight: shortest routes, hugging the inflation)
@@ -105,9 +94,6 @@ class RouteParams(ParamGroup):
     forget_radius_m: float = param(1.2, "positive")
     # ... checked this often (new hits are remembered every step)
     forget_period_s: float = param(0.25, "non_negative")
-    # ... and only when it does not extend a line of two cells the window shows occupied (a
-    # thin wall's end; False: the window's cell alone decides)
-    forget_line_ends: bool = param(True, "switch")
     # the field-cell memory grows by this beyond what it must hold
     memory_margin_cells: int = param(32, "positive_count")
 
@@ -284,15 +270,13 @@ class RouteLayer:
         self._forget_s = -math.inf  # when the forgetting was last checked
         self._s = 0.0  # progress along the route (m), monotone
         # (route left, time): the last time what remains of the route (whichever route) shrank
-        # by stall_progress_m; kept across replans, reset with the goal and when a longer route
-        # that turns round replaces one found closed (a "blocked" or "stall" search)
+        # by stall_progress_m; kept across replans, reset with the goal
         self._best = (math.inf, -math.inf)
         self._search: GridAStar | None = None
         self._search_box: tuple[int, int] = (0, 0)  # field cell of the search array's [0, 0]
         self._search_counts: CountArray = np.zeros((0, 0), dtype=np.int32)
         self._search_relaxed = False  # the search uses the radius alone (the margin closed all)
         self._search_goal = (0.0, 0.0)
-        self._search_reason = ""  # why the search running (or the last one) was started
         self._pending = False  # a replan is wanted (started at the next call)
         self._last_plan_s = -math.inf
         self._marks: list[tuple[float, IntArray, IntArray]] = []  # (expiry, i, j) avoided cells
@@ -413,9 +397,8 @@ class RouteLayer:
         hits, so only the cells hit since the last call (:meth:`CertaintyGrid.take_hits`) are
         looked at.  A remembered cell is forgotten only when the window shows it free within
         ``forget_radius_m`` of the robot, where the rays see it (a mover that went away), looked
-        at every ``forget_period_s``, and (``forget_line_ends``) only when it does not extend a
-        line of two cells the window shows occupied; farther away the memory keeps it, whatever
-        the window's forgetting (time decay, grazing rays) did to it.
+        at every ``forget_period_s``; farther away the memory keeps it, whatever the window's
+        forgetting (time decay, grazing rays) did to it.
         """
         assert grid.center_cell is not None
         w = grid.window_cells
@@ -447,25 +430,12 @@ class RouteLayer:
             return
         self._forget_s = time_s
         cs = grid.cell_size_m
-        n = min(math.ceil(self.params.forget_radius_m / cs), h - 3)
+        n = min(math.ceil(self.params.forget_radius_m / cs), h - 1)
         near = occ[a + h - n : a + h + n + 1, b + h - n : b + h + n + 1]
         if not np.count_nonzero(near):
             return  # nothing remembered near: nothing to forget
         gone = near & (grid.cv[h - n : h + n + 1, h - n : h + n + 1] < thr)
         gone &= self._forget_disc(n, cs)
-        if self.params.forget_line_ends and np.count_nonzero(gone):
-            # a cell that extends a line of two cells the window still shows occupied stays:
-            # the end of a thin wall, whose cell the rays passing just beyond it cleared while
-            # the wall is still seen (a stray hit beside a wall, or a mover's cells, extend no
-            # such line: they go)
-            held = grid.cv[h - n - 2 : h + n + 3, h - n - 2 : h + n + 3] >= thr
-            m = 2 * n + 1
-            ends = np.zeros((m, m), dtype=bool)
-            for da, db in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1)):
-                one = held[2 + da : 2 + da + m, 2 + db : 2 + db + m]
-                two = held[2 + 2 * da : 2 + 2 * da + m, 2 + 2 * db : 2 + 2 * db + m]
-                ends |= one & two
-            gone &= ~ends
         flat = np.flatnonzero(gone)
         if flat.size == 0:
             return
@@ -599,7 +569,6 @@ class RouteLayer:
         self, mem: _Memory, cs: float, x: float, y: float, gx: float, gy: float, time_s: float
     ) -> None:
         self._pending = False
-        self._search_reason = self.last_reason
         self._last_plan_s = time_s
         self._begin(mem, cs, x, y, gx, gy, relaxed=False)
 
@@ -639,7 +608,6 @@ class RouteLayer:
         i0, j0 = self._search_box
         pts = (cells + np.array([i0, j0]) + 0.5) * cs
         pts[-1] = self._search_goal
-        before = self._chord() if self._line is not None else None
         self._line = Polyline(_corners(pts))
         self._corners = [(float(u), float(v)) for u, v in self._line.points.tolist()]
         self._corner_arc = self._line.cum.tolist()
@@ -659,40 +627,9 @@ class RouteLayer:
         self._route_arc_list = self._route_arc.tolist()
         self._route_origin = (i0, j0)
         self._s, _ = self._project(x, y, 0.0, 2.0 * self.params.lookahead_m + 1.0)
-        left = self._line.length_m - self._s
-        # the stall's reference: what remains of the route at its best, kept across replans (a
-        # route flipping between two ways is a stall) — but not across a longer route that
-        # turns round, found because the old one was closed (new hits on it, or a stall's
-        # avoided stretch): a way out of a dead end would fire a stall stall_window_s later
-        # while the robot drives along it at full speed, and close the way out for
-        # stall_block_s
-        if not math.isfinite(self._best[0]) or (
-            self._search_reason in ("blocked", "stall")
-            and left > self._best[0]
-            and self._turned(before)
-        ):
-            self._best = (left, time_s)
+        if not math.isfinite(self._best[0]):
+            self._best = (self._line.length_m - self._s, time_s)
         self.route_count += 1
-
-    def _chord(self) -> tuple[float, float]:
-        """The route's way ahead of the robot: from the point of its progress to the point
-        ``lookahead_m`` farther along it."""
-        ax, ay = self._point_at(self._s)
-        bx, by = self._point_at(self._s + self.params.lookahead_m)
-        return bx - ax, by - ay
-
-    def _turned(self, before: tuple[float, float] | None) -> bool:
-        """The route now heads more than ``stall_restart_turn_deg`` away from where the route
-        it replaced headed (``before``: that route's :meth:`_chord`)."""
-        if before is None:
-            return False
-        ux, uy = before
-        vx, vy = self._chord()
-        nu, nv = math.hypot(ux, uy), math.hypot(vx, vy)
-        if nu <= 0.0 or nv <= 0.0:
-            return False
-        ang = math.degrees(math.acos(max(-1.0, min(1.0, (ux * vx + uy * vy) / (nu * nv)))))
-        return ang > self.params.stall_restart_turn_deg
 
     # --- look-ahead ------------------------------------------------------------------
     def _project(self, x: float, y: float, from_s: float, window_m: float) -> tuple[float, float]:
