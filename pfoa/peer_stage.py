@@ -256,44 +256,60 @@ class PeerStage:
 
     def forget(self, grid: CertaintyGrid) -> None:
         """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
-        of :func:`pfoa.peers.body_cells`, for every peer with a candidate cell in the window at
-        once (in a full soccer match, well under all of them: docs/performance.md); a grid not
-        yet centred anywhere holds nothing to forget."""
+        of :func:`pfoa.peers.body_cells`; a grid not yet centred anywhere holds nothing to
+        forget.
+
+        Only a cell that is not 0 changes when emptied (× 0: 0 stays 0 and −0 stays −0), and
+        in a match there are few of those in the window (the peers' cells were emptied the
+        steps before: docs/performance.md), so the test runs over those cells, in Python
+        floats: a cell is a peer's when it is among the peer's candidates (its row ⌊x/c⌋ − k …
+        ⌊x/c⌋ + k, its column likewise) and the squared distance from the peer's centre to the
+        nearest point of its square, an x part plus a y part, is within (radius + margin)² —
+        the same operations on the same operands as the vectorised form over every candidate
+        cell that this replaced (tests/pfoa/test_peer_stage.py), so the same cells."""
         if grid.center_cell is None or not self._masked:
+            return
+        cells = grid.cv_flat
+        held = (cells != 0.0).nonzero()[0].tolist()  # (NaN is not 0 either)
+        if not held:
             return
         cs, w = grid.cell_size_m, grid.window_cells
         ci, cj = grid.center_cell
         lo_i, lo_j = ci - w // 2, cj - w // 2  # the window's first row and column
         k = math.ceil(max(m[2] for m in self._masked) / cs) + 1
-        # the peers with a candidate row ⌊x/c⌋ − k … ⌊x/c⌋ + k among the window's rows lo …
-        # lo + W − 1 and a candidate column among its columns: the others' cells are all
-        # outside it (cut below), so they empty nothing
+        rows: dict[int, list[tuple[int, int]]] = {}  # window row → its held cells (column, index)
+        for f in held:
+            r, c = divmod(f, w)
+            got = rows.get(r)
+            if got is None:
+                rows[r] = [(c, f)]
+            else:
+                got.append((c, f))
+        r_min, r_max = held[0] // w - k, held[-1] // w + k  # (held is in storage order)
         floor = math.floor
-        masked = [
-            m
-            for m in self._masked
-            if lo_i - k <= floor(m[0] / cs) < lo_i + w + k
-            and lo_j - k <= floor(m[1] / cs) < lo_j + w + k
-        ]
-        if not masked:
-            return
-        disc = np.array(masked)  # (peers, 4): x, y, r, r²
-        c = disc[:, 0:2, None]  # (peers, 2, 1): x and y of each peer's centre
-        d = np.arange(-k, k + 1)
-        # candidate cells round each peer's cell, i (x) and j (y) at once: (peers, 2, 2k+1)
-        ij = np.floor(c / cs).astype(np.intp) + d
-        # the squared distance from the peer's centre to the nearest point of each cell's
-        # square is separable: (x part of cell row i) + (y part of cell column j)
-        # (np.clip's value, without its overhead: the lower bound is below the upper one)
-        a2 = (np.minimum(np.maximum(c, ij * cs), (ij + 1) * cs) - c) ** 2
-        # the window's rows and columns (CertaintyGrid.scale_cells' cut: a cell outside the
-        # window holds nothing): the others' parts infinite, so that no sum passes (a row
-        # before the window's is negative, so past W as an unsigned number)
-        ab = ij - np.array([[lo_i], [lo_j]])
-        a2[ab.view(np.uintp) >= w] = np.inf
-        keep = a2[:, 0, :, None] + a2[:, 1, None, :] <= disc[:, 3, None, None]
-        # storage index: row · W + column, of every candidate cell, the kept ones emptied
-        grid.scale_flat((ab[:, 0, :, None] * w + ab[:, 1, None, :])[keep], 0.0)
+        out = []
+        for x, y, _, rr in self._masked:
+            a = floor(x / cs) - lo_i  # the peer's cell, window rows and columns
+            if not r_min <= a <= r_max:
+                continue
+            b = floor(y / cs) - lo_j
+            for r in range(a - k, a + k + 1):
+                got = rows.get(r)
+                if got is None:
+                    continue
+                ax = -1.0  # (not yet: a square is never negative)
+                for c, f in got:
+                    if -k <= c - b <= k:
+                        if ax < 0.0:  # the x part of row i: (min(max(x, i·c), (i + 1)·c) − x)²
+                            i = r + lo_i
+                            ax = min(max(x, i * cs), (i + 1) * cs) - x
+                            ax = ax * ax
+                        j = c + lo_j
+                        ay = min(max(y, j * cs), (j + 1) * cs) - y
+                        if ax + ay * ay <= rr:
+                            out.append(f)
+        if out:
+            grid.scale_flat(np.array(out, dtype=np.intp), 0.0)
 
     def obstacles(self, x_m: float, y_m: float, bins: int = 16) -> list[tuple[float, float, float]]:
         """What the grid holds near the robot (CV ≥ ``occupied_cv`` within ``obstacle_reach_m``

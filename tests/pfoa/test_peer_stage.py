@@ -204,6 +204,63 @@ def test_forget_equals_the_every_peer_form(
     assert np.array_equal(grids[0].cv, before)
 
 
+def test_forget_by_hand_at_the_rim_and_the_signed_zero() -> None:
+    """A peer at (0.05, 0.05), radius 0.2 + margin 0.1: the cells whose square comes within
+    0.3 m are emptied (row 3: 0.25² = 0.0625 ≤ 0.09; row 3, column 2: 0.0625 + 0.15² = 0.085),
+    not those beyond (row 4: 0.35²; row 3, column 3: 0.0625 + 0.0625); a −0 under the peer
+    stays −0 and a NaN stays NaN (× 0), and a grid holding nothing but 0 is left as it was."""
+    grid = CertaintyGrid(0.1, 64, 3.0)
+    grid.recenter(0.0, 0.0)  # world cell (i, j) at storage row i + 32, column j + 32
+    cv = grid.cv
+    for i, j in [(3, 0), (4, 0), (3, 2), (3, 3), (-3, 0)]:
+        cv[i + 32, j + 32] = 1.5
+    cv[32, 33], cv[33, 32] = -0.0, np.nan
+    stage = PeerStage(P, 0.2, 1.0)
+    stage.begin([Peer(0.05, 0.05, 0.0, 0.0, 0.2, 0.0)])
+    stage.forget(grid)
+    got = {(i, j): cv[i + 32, j + 32] for i, j in [(3, 0), (4, 0), (3, 2), (3, 3), (-3, 0)]}
+    assert got == {(3, 0): 0.0, (4, 0): 1.5, (3, 2): 0.0, (3, 3): 1.5, (-3, 0): 0.0}
+    assert math.copysign(1.0, cv[32, 33]) == -1.0 and math.isnan(cv[33, 32])
+    assert np.count_nonzero(cv) == 3  # the two beyond the rim and the NaN
+    empty = CertaintyGrid(0.1, 64, 3.0)
+    empty.recenter(0.0, 0.0)
+    empty.cv[5, 7] = -0.0
+    stage.forget(empty)
+    assert empty.cv.tobytes() == np.where(np.arange(64 * 64) == 5 * 64 + 7, -0.0, 0.0).tobytes()
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    _discs(7.0, 0.05, 0.45, 21),
+    st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)),
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([0.001, 0.01, 0.05, 0.3, 1.0]),
+)
+def test_forget_over_the_held_cells_equals_the_every_cell_form(
+    raw: list[tuple[float, float, float]], centre: tuple[float, float], seed: int, held: float
+) -> None:
+    """forget tests only the cells that are not 0 (the others keep their bits when emptied):
+    over grids holding a few cells to every one (values positive, negative, ±0, NaN, ∞), peers
+    of mixed radii inside, across and beyond the window, the grid is bit for bit that of the
+    vectorised form over every candidate cell of every peer."""
+    rng = np.random.default_rng(seed)
+    values = np.array([0.7, 2.5, 1e-300, -0.4, -0.0, 0.0, np.nan, np.inf])
+    grids = []
+    for _ in range(2):
+        g = CertaintyGrid(0.1, 64, 3.0)
+        g.recenter(*centre)
+        grids.append(g)
+    cv = np.where(rng.random((64, 64)) < held, rng.choice(values, (64, 64)), 0.0)
+    for g in grids:
+        g.cv[...] = cv
+    stage = PeerStage(P, 0.2, 0.6)
+    stage.begin([Peer(x, y, 0.0, 0.0, r, 0.0, f"p{k}") for k, (x, y, r) in enumerate(raw)])
+    with np.errstate(invalid="ignore"):  # ∞ × 0
+        stage.forget(grids[0])
+        _forget_every_peer(stage, grids[1])
+    assert grids[0].cv.tobytes() == grids[1].cv.tobytes()
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     st.lists(_far, min_size=1, max_size=12),
