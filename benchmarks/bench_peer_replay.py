@@ -10,18 +10,33 @@ best round is printed).  Prints µs per step, the mean number of peers, and a SH
 command the replay returned (velocity, turn rate, wheel speeds, bit for bit): two trees whose
 planners give the same digest plan this stretch of the match identically.  ``--profile``: a
 cProfile of one round instead (the top functions by internal time).
+
+In one process:  ``--inproc DIR [--rounds N] [--interleave]`` loads DIR's ``pfoa`` as a second
+package (a renamed copy, as ``bench_planner.py --inproc`` does) and replays the same recording
+on both trees' planners (each made as this tree's factory makes it, from the same scenario's
+robot and map turned into the other tree's classes; the peers likewise, before the timing):
+round by round, the order flipped each round, or with ``--interleave`` step by step in turn
+(each recorded step to both trees' planners of that robot, which goes first alternating),
+the garbage collector off while timing.  Prints each round's µs a step of both trees and their
+ratio, the median over the rounds of each tree's µs and of the ratio (range), and both trees'
+digests: the same digest, the same commands bit for bit.
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
+import gc
 import hashlib
+import importlib
 import os
 import pstats
+import statistics
 import struct
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from pfoa.geometry import StaticMap
@@ -109,6 +124,136 @@ def replay(
     return total, h.hexdigest()
 
 
+def as_other(obj: Any, mod: Any) -> Any:
+    """``obj`` with each of this tree's ``pfoa`` dataclasses in it (tuples and lists gone
+    through) made again as the same-named class of ``mod``, another tree's ``pfoa``."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        home = type(obj).__module__
+        if home == "pfoa" or home.startswith("pfoa."):
+            cls = getattr(importlib.import_module(mod.__name__ + home[4:]), type(obj).__name__)
+            return cls(
+                **{
+                    f.name: as_other(getattr(obj, f.name), mod)
+                    for f in dataclasses.fields(obj)
+                    if f.init
+                }
+            )
+        return obj
+    if isinstance(obj, tuple):
+        return tuple(as_other(x, mod) for x in obj)
+    if isinstance(obj, list):
+        return [as_other(x, mod) for x in obj]
+    return obj
+
+
+def other_factory(mod: Any) -> Callable[..., Any]:
+    """:func:`sim.runner.default_planner_factory` with ``mod``'s (another tree's ``pfoa``)
+    planners."""
+
+    def make(name: str, spec: RobotSpec, scenario: Scenario, world_map: StaticMap) -> Any:
+        return mod.registry.make_planner(
+            name,
+            robot=as_other(scenario.robot, mod),
+            world_map=as_other(world_map, mod),
+            paper_mode=scenario.paper_mode,
+        )
+
+    return make
+
+
+def replay_pair(
+    calls: tuple[dict[str, list[Call]], dict[str, list[Call]]],
+    made: dict[str, Any],
+    ids: Sequence[str],
+    factories: tuple[Callable[..., Any], Callable[..., Any]],
+    interleave: bool,
+    flip: bool,
+) -> tuple[tuple[float, str], tuple[float, str]]:
+    """Both trees' planners on the same recorded inputs (``calls``: each tree's copy, its own
+    peers): (CPU s of the steps, digest) of each.  ``interleave``: step by step in turn (which
+    goes first alternating, starting with the second when ``flip``); else this tree's whole
+    replay then the other's (the other first when ``flip``)."""
+    hs = (hashlib.sha256(), hashlib.sha256())
+    total = [0.0, 0.0]
+    clock = time.thread_time
+    gc.collect()
+    gc.disable()
+    try:
+        if interleave:
+            for rid in ids:
+                steps = tuple(f(*made[rid]).step for f in factories)
+                for k, pair in enumerate(zip(calls[0][rid], calls[1][rid], strict=True)):
+                    for i in (1, 0) if (k % 2 == 1) != flip else (0, 1):
+                        ranges, pose, goal, dt, peers = pair[i]
+                        t = clock()
+                        cmd = (
+                            steps[i](ranges, pose, goal, dt)
+                            if peers is None
+                            else steps[i](ranges, pose, goal, dt, peers=peers)
+                        )
+                        total[i] += clock() - t
+                        hs[i].update(_pack(cmd))
+        else:
+            for i in (1, 0) if flip else (0, 1):
+                for rid in ids:
+                    step = factories[i](*made[rid]).step
+                    for ranges, pose, goal, dt, peers in calls[i][rid]:
+                        t = clock()
+                        cmd = (
+                            step(ranges, pose, goal, dt)
+                            if peers is None
+                            else step(ranges, pose, goal, dt, peers=peers)
+                        )
+                        total[i] += clock() - t
+                        hs[i].update(_pack(cmd))
+    finally:
+        gc.enable()
+    return (total[0], hs[0].hexdigest()), (total[1], hs[1].hexdigest())
+
+
+def inproc(
+    tree: Path,
+    calls: dict[str, list[Call]],
+    made: dict[str, Any],
+    ids: Sequence[str],
+    rounds: int,
+    interleave: bool,
+) -> None:
+    """This tree's and ``tree``'s planners on the same recording in one process (see the
+    module docstring)."""
+    from bench_planner import _other_pfoa  # benchmarks/ is the script's directory
+
+    other = _other_pfoa(tree)
+    theirs = {rid: [(*c[:4], as_other(c[4], other)) for c in cs] for rid, cs in calls.items()}
+    steps = sum(len(calls[r]) for r in ids)
+    factories = (default_planner_factory, other_factory(other))
+    this_us, other_us, ratios, loads = [], [], [], []
+    digests = ("", "")
+    for r in range(rounds):
+        loads.append(os.getloadavg()[0])
+        (a, da), (b, db) = replay_pair(
+            (calls, theirs), made, ids, factories, interleave, flip=r % 2 == 1
+        )
+        digests = (da, db)
+        this_us.append(a / steps * 1e6)
+        other_us.append(b / steps * 1e6)
+        ratios.append(a / b)
+        print(
+            f"# round {r + 1}: this {this_us[-1]:.1f} µs, other {other_us[-1]:.1f} µs a step, "
+            f"this / other {ratios[-1]:.3f}",
+            flush=True,
+        )
+    how = ", step by step in turn" if interleave else ""
+    print(
+        f"{rounds} rounds in one process{how} against {tree} (load average "
+        f"{min(loads):.2f}–{max(loads):.2f}); {len(ids)} robots, {steps} steps; "
+        f"this {statistics.median(this_us):.1f} µs, other {statistics.median(other_us):.1f} µs "
+        f"a step (medians), this / other {statistics.median(ratios):.3f} "
+        f"({min(ratios):.3f}–{max(ratios):.3f}); sha256 this {digests[0][:16]}, other "
+        f"{digests[1][:16]} ({'the same' if digests[0] == digests[1] else 'DIFFERENT'})"
+    )
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="soccer-22")
@@ -116,11 +261,18 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--robots", type=int, default=0, help="replay only the first N robots")
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument(
+        "--inproc", type=Path, help="another checkout's planners replayed beside this tree's"
+    )
+    ap.add_argument("--interleave", action="store_true", help="with --inproc: step by step in turn")
     args = ap.parse_args()
     _, calls, made = record(args.scenario, args.duration)
     ids = sorted(calls)[: args.robots or None]
     steps = sum(len(calls[r]) for r in ids)
     peers = sum(len(c[4] or ()) for r in ids for c in calls[r]) / max(steps, 1)
+    if args.inproc is not None:
+        inproc(args.inproc.resolve(), calls, made, ids, args.rounds, args.interleave)
+        return 0
     if args.profile:
         prof = cProfile.Profile()
         prof.enable()
