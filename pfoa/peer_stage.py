@@ -35,7 +35,7 @@ from pfoa.forces import velocity_lag
 from pfoa.grid import CertaintyGrid
 from pfoa.movers import MoverTracker
 from pfoa.orca import orca_velocity
-from pfoa.peers import Peer, PeerParams, usable
+from pfoa.peers import Peer, PeerParams
 
 __all__ = ["PeerStage", "fit_disc"]
 
@@ -155,34 +155,38 @@ class PeerStage:
             return self._peers
         self._moving_now = None  # _moving leaves out what is near a peer
         params = self.params
+        fin, max_age = math.isfinite, params.max_age_s
+        # with parking on, since when each peer with an id has stood (speed below
+        # parked_speed_mps), by id: parked once that is parked_s ago
+        park, slow, still = params.parked_s > 0.0, params.parked_speed_mps, self._still
+        standing: dict[str, float] = {}
         kept, discs = [], []
-        for p in peers:  # one pass: the usable ones and their discs now (Peer.x_now_m, y_now_m)
-            if usable(p, params):
-                vx, vy, age = p.vx_mps, p.vy_mps, p.age_s
+        for p in peers:  # one pass: the usable ones (pfoa.peers.usable, inline), their discs now
+            x, y, vx, vy, r, age = p.x_m, p.y_m, p.vx_mps, p.vy_mps, p.radius_m, p.age_s
+            if fin(x) and fin(y) and fin(vx) and fin(vy) and fin(r) and 0.0 <= age <= max_age:
                 kept.append(p)
-                discs.append((p.x_m + vx * age, p.y_m + vy * age, vx, vy, p.radius_m))
+                discs.append((x + vx * age, y + vy * age, vx, vy, r))  # Peer.x_now_m, y_now_m
+                if park and p.id and hypot(vx, vy) < slow:
+                    standing[p.id] = still.get(p.id, t_s)
         self._peers, self._discs = tuple(kept), tuple(discs)
         # the discs of the grid mask and forgetting, as (x, y, r, r²) with r = radius +
         # mask_margin_m: the parked peers left out (their hits and cells stay in the grid)
-        parked = self._parked(t_s) if params.parked_s > 0.0 else set()
         margin = params.mask_margin_m
-        self._masked = tuple(
-            (d[0], d[1], d[4] + margin, (d[4] + margin) * (d[4] + margin))
-            for p, d in zip(kept, discs, strict=True)
-            if p.id not in parked
-        )
+        parked: set[str] = set()
+        if park:
+            self._still = standing
+            parked = {k for k, since in standing.items() if t_s - since >= params.parked_s}
+        if parked:
+            self._masked = tuple(
+                (d[0], d[1], d[4] + margin, (d[4] + margin) * (d[4] + margin))
+                for p, d in zip(kept, discs, strict=True)
+                if p.id not in parked
+            )
+        else:
+            self._masked = tuple(
+                [(qx, qy, rm, rm * rm) for qx, qy, _, _, r in discs for rm in (r + margin,)]
+            )
         return self._peers
-
-    def _parked(self, t_s: float) -> set[str]:
-        """The ids of this step's peers that have stood (speed below ``parked_speed_mps``)
-        for at least ``parked_s``; the standing times are kept by id."""
-        params, still = self.params, self._still
-        now = {}
-        for p in self._peers:
-            if p.id and math.hypot(p.vx_mps, p.vy_mps) < params.parked_speed_mps:
-                now[p.id] = still.get(p.id, t_s)
-        self._still = now
-        return {k for k, since in now.items() if t_s - since >= params.parked_s}
 
     def explained_rays(
         self,

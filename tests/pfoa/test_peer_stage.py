@@ -13,7 +13,7 @@ from pfoa.context import StepContext
 from pfoa.grid import CertaintyGrid
 from pfoa.orca import orca_velocity
 from pfoa.peer_stage import PeerStage
-from pfoa.peers import Peer, PeerParams, body_cells, explained_points
+from pfoa.peers import Peer, PeerParams, body_cells, explained_points, usable
 
 P = PeerParams()
 
@@ -620,3 +620,71 @@ def test_fit_disc_degenerate_hits_leave_the_disc() -> None:
     stage.begin([Peer(0.8, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
     stage.fix(np.array([math.inf, 1.9]), 0.0, 0.0, ux, uy)
     assert stage.discs[0][:2] == (0.8, 0.0)
+
+
+def _begin_as_before(stage: PeerStage, peers: list[Peer], t_s: float) -> None:
+    """PeerStage.begin as it was before its one pass: pfoa.peers.usable per peer, then the
+    standing times over the kept peers, then the mask's discs less the parked peers'."""
+    if not peers and not stage._peers:
+        return
+    params = stage.params
+    kept = [p for p in peers if usable(p, params)]
+    discs = [
+        (p.x_m + p.vx_mps * p.age_s, p.y_m + p.vy_mps * p.age_s, p.vx_mps, p.vy_mps, p.radius_m)
+        for p in kept
+    ]
+    stage._peers, stage._discs = tuple(kept), tuple(discs)
+    parked: set[str] = set()
+    if params.parked_s > 0.0:
+        now = {}
+        for p in kept:
+            if p.id and math.hypot(p.vx_mps, p.vy_mps) < params.parked_speed_mps:
+                now[p.id] = stage._still.get(p.id, t_s)
+        stage._still = now
+        parked = {k for k, since in now.items() if t_s - since >= params.parked_s}
+    m = params.mask_margin_m
+    stage._masked = tuple(
+        (d[0], d[1], d[4] + m, (d[4] + m) * (d[4] + m))
+        for p, d in zip(kept, discs, strict=True)
+        if p.id not in parked
+    )
+
+
+_num = st.sampled_from([0.0, 0.02, -0.04, 0.3, 1.7, math.inf, -math.inf, math.nan])
+_peer = st.builds(
+    Peer,
+    st.floats(-5.0, 5.0) | _num,
+    st.floats(-5.0, 5.0) | _num,
+    st.floats(-0.1, 0.1) | _num,
+    st.floats(-0.1, 0.1) | _num,
+    st.floats(0.1, 0.3) | _num,
+    st.sampled_from([0.0, 0.2, 0.5, 0.500001, -0.1, 0.7, math.nan, math.inf]),
+    st.sampled_from(["", "a", "b", "c"]),
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(0.0, 0.8), st.lists(_peer, max_size=8)), max_size=12),
+    st.sampled_from([0.0, 0.3, 1.0]),
+)
+def test_begin_equals_its_form_before(
+    steps: list[tuple[float, list[Peer]]], parked_s: float
+) -> None:
+    """Over sequences of steps (peers with non-finite numbers, ages about max_age_s, speeds
+    about parked_speed_mps, ids repeated or none, parking on and off): the kept peers, their
+    discs, the mask's discs and the standing times are those of begin as it was before."""
+    params = PeerParams(parked_s=parked_s)
+    stages = (PeerStage(params, 0.2, 0.6), PeerStage(params, 0.2, 0.6))
+    t = 0.0
+    for dt, peers in steps:
+        t += dt
+        assert stages[0].begin(peers, t) == stages[0].peers
+        _begin_as_before(stages[1], peers, t)
+        a, b = stages
+        assert (a._peers, a._discs, a._masked, a._still) == (
+            b._peers,
+            b._discs,
+            b._masked,
+            b._still,
+        )
