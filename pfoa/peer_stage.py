@@ -220,7 +220,10 @@ class PeerStage:
         ]
         for k, reach, cx, cy in rays if near else ():
             hx, hy = x_m + reach * cx, y_m + reach * cy
-            out[k] = any((hx - qx) * (hx - qx) + (hy - qy) * (hy - qy) <= rr for qx, qy, rr in near)
+            for qx, qy, rr in near:  # (any() over a generator, without the generator)
+                if (hx - qx) * (hx - qx) + (hy - qy) * (hy - qy) <= rr:
+                    out[k] = True
+                    break
         return np.array(out, dtype=np.bool_)
 
     def fix(
@@ -386,10 +389,11 @@ class PeerStage:
         if not (moving or self._discs):
             return False
         rad = self.radius_m
-        return any(
-            math.hypot(qx - x_m, qy - y_m) - (rad + qr) <= reach_m
-            for qx, qy, _, _, qr in (*self._discs, *moving)
-        )
+        for discs in (self._discs, moving):  # (any() over a generator, without the generator)
+            for qx, qy, _, _, qr in discs:
+                if hypot(qx - x_m, qy - y_m) - (rad + qr) <= reach_m:
+                    return True
+        return False
 
     def velocity(
         self,

@@ -688,3 +688,27 @@ def test_begin_equals_its_form_before(
             b._masked,
             b._still,
         )
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.lists(_far, max_size=8),
+    st.lists(_far, max_size=4),
+    st.floats(0.0, 1.5),
+)
+def test_moving_within_equals_any_over_the_peers_and_movers(
+    raw: list[tuple[float, float, float, float]],
+    movers: list[tuple[float, float, float, float]],
+    reach: float,
+) -> None:
+    """Peers and moving obstacles near and far: moving_within is the plain any() over both of
+    the surface-to-surface test."""
+    stage = PeerStage(P, 0.2, 0.6)
+    stage.begin([Peer(x, y, vx, vy, 0.2, 0.0) for x, y, vx, vy in raw], 1.0)
+    moving = tuple((x, y, vx, vy, 0.15) for x, y, vx, vy in movers)
+    stage._moving_now = (1.0, moving)  # what the tracker would hand on at t = 1 s
+    want = any(
+        math.hypot(qx - 0.3, qy + 0.1) - (0.2 + qr) <= reach
+        for qx, qy, _, _, qr in (*stage.discs, *moving)
+    )
+    assert stage.moving_within(0.3, -0.1, 1.0, reach) is want
