@@ -95,7 +95,11 @@ def compare(before: Mapping[Key, Record], after: Mapping[Key, Record], show: int
         a, b = before[k], after[k]
         was = {f: a[f] for f in OUTCOME if f in a}
         now = {f: b[f] for f in OUTCOME if f in b and b[f] != a.get(f)}
-        lines.append(f"{k}: {was} -> {now}")
+        ua, ub = untimed(a), untimed(b)
+        other = sorted(f for f in set(ua) | set(ub) if f not in OUTCOME and ua.get(f) != ub.get(f))
+        lines.append(
+            f"{k}: {was} -> {now}" + (f"; also differ: {', '.join(other)}" if other else "")
+        )
     if len(differ) > show:
         lines.append(f"... and {len(differ) - show} more")
     gen = [k for k in common if k[0] == "generalize"]

@@ -65,6 +65,17 @@ def test_timing_alone_leaves_an_episode_identical(tmp_path: Path) -> None:
     )
 
 
+def test_a_difference_outside_the_outcome_is_named(tmp_path: Path) -> None:
+    a = ce.load(_write(tmp_path / "a.jsonl", [_gen(0, sharp_turns=3)]))
+    b = ce.load(_write(tmp_path / "b.jsonl", [_gen(0, sharp_turns=4)]))
+    lines = ce.compare(a, b, show=5)
+    assert lines[0] == "1 episodes in both, 0 identical; 0 only before, 0 only after"
+    assert lines[1] == (
+        "('generalize', 'rooms', 0, 'pfoa', False): {'success': True, 't_over_tstar': 1.2, "
+        "'contacts': 0, 'min_clearance_m': 0.3} -> {}; also differ: sharp_turns"
+    )
+
+
 def test_family_rows_are_the_bench_s_by_hand() -> None:
     # 21 runs: 20 arrive at T/T* 1.0, 1.1, ..., 2.9 (the median of 20 values: the mean of the
     # 10th and 11th, (1.9 + 2.0)/2 = 1.95), one does not; clearances 0.01 .. 0.21 m: the 5th
