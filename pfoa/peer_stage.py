@@ -35,7 +35,7 @@ from pfoa.forces import velocity_lag
 from pfoa.grid import CertaintyGrid
 from pfoa.movers import MoverTracker
 from pfoa.orca import orca_velocity
-from pfoa.peers import Peer, PeerParams, usable
+from pfoa.peers import Peer, PeerParams
 
 __all__ = ["PeerStage", "fit_disc"]
 
@@ -155,34 +155,38 @@ class PeerStage:
             return self._peers
         self._moving_now = None  # _moving leaves out what is near a peer
         params = self.params
+        fin, max_age = math.isfinite, params.max_age_s
+        # with parking on, since when each peer with an id has stood (speed below
+        # parked_speed_mps), by id: parked once that is parked_s ago
+        park, slow, still = params.parked_s > 0.0, params.parked_speed_mps, self._still
+        standing: dict[str, float] = {}
         kept, discs = [], []
-        for p in peers:  # one pass: the usable ones and their discs now (Peer.x_now_m, y_now_m)
-            if usable(p, params):
-                vx, vy, age = p.vx_mps, p.vy_mps, p.age_s
+        for p in peers:  # one pass: the usable ones (pfoa.peers.usable, inline), their discs now
+            x, y, vx, vy, r, age = p.x_m, p.y_m, p.vx_mps, p.vy_mps, p.radius_m, p.age_s
+            if fin(x) and fin(y) and fin(vx) and fin(vy) and fin(r) and 0.0 <= age <= max_age:
                 kept.append(p)
-                discs.append((p.x_m + vx * age, p.y_m + vy * age, vx, vy, p.radius_m))
+                discs.append((x + vx * age, y + vy * age, vx, vy, r))  # Peer.x_now_m, y_now_m
+                if park and p.id and hypot(vx, vy) < slow:
+                    standing[p.id] = still.get(p.id, t_s)
         self._peers, self._discs = tuple(kept), tuple(discs)
         # the discs of the grid mask and forgetting, as (x, y, r, r²) with r = radius +
         # mask_margin_m: the parked peers left out (their hits and cells stay in the grid)
-        parked = self._parked(t_s) if params.parked_s > 0.0 else set()
         margin = params.mask_margin_m
-        self._masked = tuple(
-            (d[0], d[1], d[4] + margin, (d[4] + margin) * (d[4] + margin))
-            for p, d in zip(kept, discs, strict=True)
-            if p.id not in parked
-        )
+        parked: set[str] = set()
+        if park:
+            self._still = standing
+            parked = {k for k, since in standing.items() if t_s - since >= params.parked_s}
+        if parked:
+            self._masked = tuple(
+                (d[0], d[1], d[4] + margin, (d[4] + margin) * (d[4] + margin))
+                for p, d in zip(kept, discs, strict=True)
+                if p.id not in parked
+            )
+        else:
+            self._masked = tuple(
+                [(qx, qy, rm, rm * rm) for qx, qy, _, _, r in discs for rm in (r + margin,)]
+            )
         return self._peers
-
-    def _parked(self, t_s: float) -> set[str]:
-        """The ids of this step's peers that have stood (speed below ``parked_speed_mps``)
-        for at least ``parked_s``; the standing times are kept by id."""
-        params, still = self.params, self._still
-        now = {}
-        for p in self._peers:
-            if p.id and math.hypot(p.vx_mps, p.vy_mps) < params.parked_speed_mps:
-                now[p.id] = still.get(p.id, t_s)
-        self._still = now
-        return {k for k, since in now.items() if t_s - since >= params.parked_s}
 
     def explained_rays(
         self,
@@ -216,7 +220,10 @@ class PeerStage:
         ]
         for k, reach, cx, cy in rays if near else ():
             hx, hy = x_m + reach * cx, y_m + reach * cy
-            out[k] = any((hx - qx) * (hx - qx) + (hy - qy) * (hy - qy) <= rr for qx, qy, rr in near)
+            for qx, qy, rr in near:  # (any() over a generator, without the generator)
+                if (hx - qx) * (hx - qx) + (hy - qy) * (hy - qy) <= rr:
+                    out[k] = True
+                    break
         return np.array(out, dtype=np.bool_)
 
     def fix(
@@ -256,44 +263,60 @@ class PeerStage:
 
     def forget(self, grid: CertaintyGrid) -> None:
         """Empty the grid cells under each peer's body (radius + ``mask_margin_m``): the cells
-        of :func:`pfoa.peers.body_cells`, for every peer with a candidate cell in the window at
-        once (in a full soccer match, well under all of them: docs/performance.md); a grid not
-        yet centred anywhere holds nothing to forget."""
+        of :func:`pfoa.peers.body_cells`; a grid not yet centred anywhere holds nothing to
+        forget.
+
+        Only a cell that is not 0 changes when emptied (× 0: 0 stays 0 and −0 stays −0), and
+        in a match there are few of those in the window (the peers' cells were emptied the
+        steps before: docs/performance.md), so the test runs over those cells, in Python
+        floats: a cell is a peer's when it is among the peer's candidates (its row ⌊x/c⌋ − k …
+        ⌊x/c⌋ + k, its column likewise) and the squared distance from the peer's centre to the
+        nearest point of its square, an x part plus a y part, is within (radius + margin)² —
+        the same operations on the same operands as the vectorised form over every candidate
+        cell that this replaced (tests/pfoa/test_peer_stage.py), so the same cells."""
         if grid.center_cell is None or not self._masked:
+            return
+        cells = grid.cv_flat
+        held = (cells != 0.0).nonzero()[0].tolist()  # (NaN is not 0 either)
+        if not held:
             return
         cs, w = grid.cell_size_m, grid.window_cells
         ci, cj = grid.center_cell
         lo_i, lo_j = ci - w // 2, cj - w // 2  # the window's first row and column
         k = math.ceil(max(m[2] for m in self._masked) / cs) + 1
-        # the peers with a candidate row ⌊x/c⌋ − k … ⌊x/c⌋ + k among the window's rows lo …
-        # lo + W − 1 and a candidate column among its columns: the others' cells are all
-        # outside it (cut below), so they empty nothing
+        rows: dict[int, list[tuple[int, int]]] = {}  # window row → its held cells (column, index)
+        for f in held:
+            r, c = divmod(f, w)
+            got = rows.get(r)
+            if got is None:
+                rows[r] = [(c, f)]
+            else:
+                got.append((c, f))
+        r_min, r_max = held[0] // w - k, held[-1] // w + k  # (held is in storage order)
         floor = math.floor
-        masked = [
-            m
-            for m in self._masked
-            if lo_i - k <= floor(m[0] / cs) < lo_i + w + k
-            and lo_j - k <= floor(m[1] / cs) < lo_j + w + k
-        ]
-        if not masked:
-            return
-        disc = np.array(masked)  # (peers, 4): x, y, r, r²
-        c = disc[:, 0:2, None]  # (peers, 2, 1): x and y of each peer's centre
-        d = np.arange(-k, k + 1)
-        # candidate cells round each peer's cell, i (x) and j (y) at once: (peers, 2, 2k+1)
-        ij = np.floor(c / cs).astype(np.intp) + d
-        # the squared distance from the peer's centre to the nearest point of each cell's
-        # square is separable: (x part of cell row i) + (y part of cell column j)
-        # (np.clip's value, without its overhead: the lower bound is below the upper one)
-        a2 = (np.minimum(np.maximum(c, ij * cs), (ij + 1) * cs) - c) ** 2
-        # the window's rows and columns (CertaintyGrid.scale_cells' cut: a cell outside the
-        # window holds nothing): the others' parts infinite, so that no sum passes (a row
-        # before the window's is negative, so past W as an unsigned number)
-        ab = ij - np.array([[lo_i], [lo_j]])
-        a2[ab.view(np.uintp) >= w] = np.inf
-        keep = a2[:, 0, :, None] + a2[:, 1, None, :] <= disc[:, 3, None, None]
-        # storage index: row · W + column, of every candidate cell, the kept ones emptied
-        grid.scale_flat((ab[:, 0, :, None] * w + ab[:, 1, None, :])[keep], 0.0)
+        out = []
+        for x, y, _, rr in self._masked:
+            a = floor(x / cs) - lo_i  # the peer's cell, window rows and columns
+            if not r_min <= a <= r_max:
+                continue
+            b = floor(y / cs) - lo_j
+            for r in range(a - k, a + k + 1):
+                got = rows.get(r)
+                if got is None:
+                    continue
+                ax = -1.0  # (not yet: a square is never negative)
+                for c, f in got:
+                    if -k <= c - b <= k:
+                        if ax < 0.0:  # the x part of row i: (min(max(x, i·c), (i + 1)·c) − x)²
+                            i = r + lo_i
+                            ax = min(max(x, i * cs), (i + 1) * cs) - x
+                            ax = ax * ax
+                        j = c + lo_j
+                        ay = min(max(y, j * cs), (j + 1) * cs) - y
+                        if ax + ay * ay <= rr:
+                            out.append(f)
+        if out:
+            grid.scale_flat(np.array(out, dtype=np.intp), 0.0)
 
     def obstacles(self, x_m: float, y_m: float, bins: int = 16) -> list[tuple[float, float, float]]:
         """What the grid holds near the robot (CV ≥ ``occupied_cv`` within ``obstacle_reach_m``
@@ -366,10 +389,11 @@ class PeerStage:
         if not (moving or self._discs):
             return False
         rad = self.radius_m
-        return any(
-            math.hypot(qx - x_m, qy - y_m) - (rad + qr) <= reach_m
-            for qx, qy, _, _, qr in (*self._discs, *moving)
-        )
+        for discs in (self._discs, moving):  # (any() over a generator, without the generator)
+            for qx, qy, _, _, qr in discs:
+                if hypot(qx - x_m, qy - y_m) - (rad + qr) <= reach_m:
+                    return True
+        return False
 
     def velocity(
         self,

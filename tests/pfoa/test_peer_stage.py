@@ -13,7 +13,7 @@ from pfoa.context import StepContext
 from pfoa.grid import CertaintyGrid
 from pfoa.orca import orca_velocity
 from pfoa.peer_stage import PeerStage
-from pfoa.peers import Peer, PeerParams, body_cells, explained_points
+from pfoa.peers import Peer, PeerParams, body_cells, explained_points, usable
 
 P = PeerParams()
 
@@ -202,6 +202,63 @@ def test_forget_equals_the_every_peer_form(
     stage.begin([Peer(centre[0] + 3.2 + 0.7, centre[1], 0.0, 0.0, 0.3, 0.0, "far")])
     stage.forget(grids[0])  # 0.4 m beyond the window's edge (its last row ends at 3.2 m)
     assert np.array_equal(grids[0].cv, before)
+
+
+def test_forget_by_hand_at_the_rim_and_the_signed_zero() -> None:
+    """A peer at (0.05, 0.05), radius 0.2 + margin 0.1: the cells whose square comes within
+    0.3 m are emptied (row 3: 0.25² = 0.0625 ≤ 0.09; row 3, column 2: 0.0625 + 0.15² = 0.085),
+    not those beyond (row 4: 0.35²; row 3, column 3: 0.0625 + 0.0625); a −0 under the peer
+    stays −0 and a NaN stays NaN (× 0), and a grid holding nothing but 0 is left as it was."""
+    grid = CertaintyGrid(0.1, 64, 3.0)
+    grid.recenter(0.0, 0.0)  # world cell (i, j) at storage row i + 32, column j + 32
+    cv = grid.cv
+    for i, j in [(3, 0), (4, 0), (3, 2), (3, 3), (-3, 0)]:
+        cv[i + 32, j + 32] = 1.5
+    cv[32, 33], cv[33, 32] = -0.0, np.nan
+    stage = PeerStage(P, 0.2, 1.0)
+    stage.begin([Peer(0.05, 0.05, 0.0, 0.0, 0.2, 0.0)])
+    stage.forget(grid)
+    got = {(i, j): cv[i + 32, j + 32] for i, j in [(3, 0), (4, 0), (3, 2), (3, 3), (-3, 0)]}
+    assert got == {(3, 0): 0.0, (4, 0): 1.5, (3, 2): 0.0, (3, 3): 1.5, (-3, 0): 0.0}
+    assert math.copysign(1.0, cv[32, 33]) == -1.0 and math.isnan(cv[33, 32])
+    assert np.count_nonzero(cv) == 3  # the two beyond the rim and the NaN
+    empty = CertaintyGrid(0.1, 64, 3.0)
+    empty.recenter(0.0, 0.0)
+    empty.cv[5, 7] = -0.0
+    stage.forget(empty)
+    assert empty.cv.tobytes() == np.where(np.arange(64 * 64) == 5 * 64 + 7, -0.0, 0.0).tobytes()
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    _discs(7.0, 0.05, 0.45, 21),
+    st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)),
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([0.001, 0.01, 0.05, 0.3, 1.0]),
+)
+def test_forget_over_the_held_cells_equals_the_every_cell_form(
+    raw: list[tuple[float, float, float]], centre: tuple[float, float], seed: int, held: float
+) -> None:
+    """forget tests only the cells that are not 0 (the others keep their bits when emptied):
+    over grids holding a few cells to every one (values positive, negative, ±0, NaN, ∞), peers
+    of mixed radii inside, across and beyond the window, the grid is bit for bit that of the
+    vectorised form over every candidate cell of every peer."""
+    rng = np.random.default_rng(seed)
+    values = np.array([0.7, 2.5, 1e-300, -0.4, -0.0, 0.0, np.nan, np.inf])
+    grids = []
+    for _ in range(2):
+        g = CertaintyGrid(0.1, 64, 3.0)
+        g.recenter(*centre)
+        grids.append(g)
+    cv = np.where(rng.random((64, 64)) < held, rng.choice(values, (64, 64)), 0.0)
+    for g in grids:
+        g.cv[...] = cv
+    stage = PeerStage(P, 0.2, 0.6)
+    stage.begin([Peer(x, y, 0.0, 0.0, r, 0.0, f"p{k}") for k, (x, y, r) in enumerate(raw)])
+    with np.errstate(invalid="ignore"):  # ∞ × 0
+        stage.forget(grids[0])
+        _forget_every_peer(stage, grids[1])
+    assert grids[0].cv.tobytes() == grids[1].cv.tobytes()
 
 
 @settings(max_examples=60, deadline=None)
@@ -563,3 +620,95 @@ def test_fit_disc_degenerate_hits_leave_the_disc() -> None:
     stage.begin([Peer(0.8, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")])
     stage.fix(np.array([math.inf, 1.9]), 0.0, 0.0, ux, uy)
     assert stage.discs[0][:2] == (0.8, 0.0)
+
+
+def _begin_as_before(stage: PeerStage, peers: list[Peer], t_s: float) -> None:
+    """PeerStage.begin as it was before its one pass: pfoa.peers.usable per peer, then the
+    standing times over the kept peers, then the mask's discs less the parked peers'."""
+    if not peers and not stage._peers:
+        return
+    params = stage.params
+    kept = [p for p in peers if usable(p, params)]
+    discs = [
+        (p.x_m + p.vx_mps * p.age_s, p.y_m + p.vy_mps * p.age_s, p.vx_mps, p.vy_mps, p.radius_m)
+        for p in kept
+    ]
+    stage._peers, stage._discs = tuple(kept), tuple(discs)
+    parked: set[str] = set()
+    if params.parked_s > 0.0:
+        now = {}
+        for p in kept:
+            if p.id and math.hypot(p.vx_mps, p.vy_mps) < params.parked_speed_mps:
+                now[p.id] = stage._still.get(p.id, t_s)
+        stage._still = now
+        parked = {k for k, since in now.items() if t_s - since >= params.parked_s}
+    m = params.mask_margin_m
+    stage._masked = tuple(
+        (d[0], d[1], d[4] + m, (d[4] + m) * (d[4] + m))
+        for p, d in zip(kept, discs, strict=True)
+        if p.id not in parked
+    )
+
+
+_num = st.sampled_from([0.0, 0.02, -0.04, 0.3, 1.7, math.inf, -math.inf, math.nan])
+_peer = st.builds(
+    Peer,
+    st.floats(-5.0, 5.0) | _num,
+    st.floats(-5.0, 5.0) | _num,
+    st.floats(-0.1, 0.1) | _num,
+    st.floats(-0.1, 0.1) | _num,
+    st.floats(0.1, 0.3) | _num,
+    st.sampled_from([0.0, 0.2, 0.5, 0.500001, -0.1, 0.7, math.nan, math.inf]),
+    st.sampled_from(["", "a", "b", "c"]),
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(0.0, 0.8), st.lists(_peer, max_size=8)), max_size=12),
+    st.sampled_from([0.0, 0.3, 1.0]),
+)
+def test_begin_equals_its_form_before(
+    steps: list[tuple[float, list[Peer]]], parked_s: float
+) -> None:
+    """Over sequences of steps (peers with non-finite numbers, ages about max_age_s, speeds
+    about parked_speed_mps, ids repeated or none, parking on and off): the kept peers, their
+    discs, the mask's discs and the standing times are those of begin as it was before."""
+    params = PeerParams(parked_s=parked_s)
+    stages = (PeerStage(params, 0.2, 0.6), PeerStage(params, 0.2, 0.6))
+    t = 0.0
+    for dt, peers in steps:
+        t += dt
+        assert stages[0].begin(peers, t) == stages[0].peers
+        _begin_as_before(stages[1], peers, t)
+        a, b = stages
+        assert (a._peers, a._discs, a._masked, a._still) == (
+            b._peers,
+            b._discs,
+            b._masked,
+            b._still,
+        )
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.lists(_far, max_size=8),
+    st.lists(_far, max_size=4),
+    st.floats(0.0, 1.5),
+)
+def test_moving_within_equals_any_over_the_peers_and_movers(
+    raw: list[tuple[float, float, float, float]],
+    movers: list[tuple[float, float, float, float]],
+    reach: float,
+) -> None:
+    """Peers and moving obstacles near and far: moving_within is the plain any() over both of
+    the surface-to-surface test."""
+    stage = PeerStage(P, 0.2, 0.6)
+    stage.begin([Peer(x, y, vx, vy, 0.2, 0.0) for x, y, vx, vy in raw], 1.0)
+    moving = tuple((x, y, vx, vy, 0.15) for x, y, vx, vy in movers)
+    stage._moving_now = (1.0, moving)  # what the tracker would hand on at t = 1 s
+    want = any(
+        math.hypot(qx - 0.3, qy + 0.1) - (0.2 + qr) <= reach
+        for qx, qy, _, _, qr in (*stage.discs, *moving)
+    )
+    assert stage.moving_within(0.3, -0.1, 1.0, reach) is want
