@@ -96,16 +96,6 @@ class OrcaParams(ParamGroup):
       back toward the peer's lane (a corridor's walls repelling it to the middle) does not
       undo the sidestep — unless something that is not a peer is nearer than
       ``lane_guard_m`` (then the forces' escape from it is kept whole).
-    - ``standing_mps``: a peer that comes on toward the robot slower than this stands (an
-      arrived robot's published velocity is its estimate's noise, a few mm/s either way): no
-      lane is kept against it (0: any approach above zero counts, as before).
-    - ``held_reach``: the weight of being held up (the robot much slower than it wants) counts
-      only for a peer whose gap the robot could close within ``horizon_s`` at full speed: a
-      peer farther off cannot be what holds it up (False: for every peer in range, as before).
-    - ``parked_only``: ``standing_mps`` and ``held_reach`` apply only to a *parked* peer (one
-      the peer stage has seen standing for ``PeerParams.parked_s``: a robot that has arrived);
-      a peer that has only just stopped, or not yet started, keeps the rule of every peer
-      (False: to every peer).
     """
 
     horizon_s: float = param(1.0, "positive")
@@ -122,9 +112,6 @@ class OrcaParams(ParamGroup):
     obstacle_margin_m: float = param(0.05, "non_negative")
     obstacle_reach_m: float = param(0.5, "positive")
     lane_guard_m: float = param(0.15, "non_negative")
-    standing_mps: float = param(0.05, "non_negative")
-    held_reach: bool = param(True, "switch")
-    parked_only: bool = param(True, "switch")
 
 
 @dataclass(frozen=True, slots=True)
@@ -427,37 +414,25 @@ def _shape_preference(
     near: Sequence[tuple[float, float, float, float, float, int]],
     params: OrcaParams,
     lane: bool,
-    reach_m: float = math.inf,
-    parked: Sequence[bool] = (),
 ) -> tuple[float, float]:
     """The keep-right rule on the preferred velocity: per peer with a committed side, the lane
     (:func:`keep_lane`, against a peer that comes on or while held up) and the turn toward the
     side (weighted by how reciprocal the encounter is), summed and capped at ``turn_ratio`` ×
-    the preferred speed.  ``near``: (p, v_self − v_peer, R, side) per peer in range;
-    ``reach_m``: the largest gap at which a peer can hold the robot up (``held_reach``: the
-    robot's full speed over the horizon); ``parked``: per peer of ``near``, whether it is
-    parked (``parked_only``; none given: none parked)."""
+    the preferred speed.  ``near``: (p, v_self − v_peer, R, side) per peer in range."""
     speed = math.hypot(pref_vx, pref_vy)
     # blocked: the robot moves much slower than it wants (at the start, stopped face to face)
     blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
     bx = by = 0.0
-    for k, (px, py, rvx, rvy, contact, side) in enumerate(near):
+    for px, py, rvx, rvy, contact, side in near:
         if side == 0:
             continue
-        # the standing-peer rules: for every peer, or (parked_only) a parked one alone
-        standing = not params.parked_only or (k < len(parked) and parked[k])
         n = math.hypot(px, py)
         # how reciprocal the encounter is: the peer's own approach, or the robot held up (a
         # standing peer — one that has arrived — is passed by ORCA's legs alone)
         qvx, qvy = vx_mps - rvx, vy_mps - rvy
         coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
-        held = blocked
-        if standing and params.held_reach and n - contact > reach_m:
-            held = 0.0  # too far to hold the robot up within the horizon
-        weight = min(max(coming, held, 0.0), 1.0)
-        approach = coming * speed  # m/s
-        slow = params.standing_mps if standing else 0.0
-        if lane and (approach > slow or held > 0.5):  # a standing peer: no lane
+        weight = min(max(coming, blocked, 0.0), 1.0)
+        if lane and (coming > 0.0 or blocked > 0.5):  # a standing peer: no lane to keep
             pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
         if _passing(px, py, rvx, rvy, side, contact):
             bx, by = bx + weight * side * py / n, by - weight * side * px / n
@@ -548,7 +523,6 @@ def orca_velocity(
     movers: Sequence[tuple[float, float, float, float, float]] = (),
     mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
     goal_dist_m: float = math.inf,
-    parked: Sequence[bool] = (),
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -561,10 +535,8 @@ def orca_velocity(
     peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
     each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``goal_dist_m``: the robot's
     distance to its goal; nearer than ``goal_zone_m`` a committed side may be released
-    (:func:`encounter_side`).  ``parked``: per peer, whether it is parked (``parked_only``; none
-    given: none)."""
+    (:func:`encounter_side`)."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
-    near_parked: list[bool] = []
     out_sides: list[int] = []
     # near the goal a committed side is given up once w clears the peer on the other side
     release = params.goal_zone_m > goal_dist_m
@@ -584,17 +556,8 @@ def orca_velocity(
             side = encounter_side(px, py, *w, rvx, rvy, contact, band, known, *yield_at, release)
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
-        near_parked.append(k < len(parked) and parked[k])
     pref_vx, pref_vy = _shape_preference(
-        vx_mps,
-        vy_mps,
-        pref_vx,
-        pref_vy,
-        near,
-        params,
-        _lane_kept(params, obstacles),
-        max_speed_mps * params.horizon_s,
-        near_parked,
+        vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
     )
     v_self, far = (x_m, y_m, vx_mps, vy_mps, radius_m), params.range_m
     moving = _mover_half_planes(*v_self, movers, mover_layer, far, dt_s)

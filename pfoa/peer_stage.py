@@ -58,7 +58,6 @@ class PeerStage:
         "_movers",
         "_moving_now",
         "_occupied_cv",
-        "_parked_ids",
         "_peers",
         "_sides",
         "_still",
@@ -101,7 +100,6 @@ class PeerStage:
         self._masked: tuple[tuple[float, float, float, float], ...] = ()
         self._sides: dict[str, int] = {}  # peer id → the side committed in its encounter
         self._still: dict[str, float] = {}  # peer id → since when it has stood (parked_s)
-        self._parked_ids: set[str] = set()  # this step's parked peers
         self._lag = velocity_lag(smoothing_s)
         self._movers = (
             MoverTracker(params.movers, self.radius_m, ir_max_range_m, self._ir_min_m)
@@ -121,7 +119,6 @@ class PeerStage:
         """Forget the committed sides and the moving obstacles."""
         self._sides = {}
         self._still = {}
-        self._parked_ids = set()
         self._moving_now = None
         if self._movers is not None:
             self._movers.reset()
@@ -179,7 +176,6 @@ class PeerStage:
         if park:
             self._still = standing
             parked = {k for k, since in standing.items() if t_s - since >= params.parked_s}
-        self._parked_ids = parked  # the velocity layer's too (OrcaParams.parked_only)
         if parked:
             self._masked = tuple(
                 (d[0], d[1], d[4] + margin, (d[4] + margin) * (d[4] + margin))
@@ -451,7 +447,6 @@ class PeerStage:
             movers,
             (mp.responsibility, mp.margin_m, mp.horizon_s),
             ctx.goal_dist_m,
-            [p.id in self._parked_ids for p in peers] if self._parked_ids else (),
         )
         self._sides = (
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}

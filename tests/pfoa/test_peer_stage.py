@@ -622,21 +622,6 @@ def test_fit_disc_degenerate_hits_leave_the_disc() -> None:
     assert stage.discs[0][:2] == (0.8, 0.0)
 
 
-def test_the_layer_is_told_which_peers_are_parked() -> None:
-    """The robot at rest wants (0.6, 0); a peer (b2) stands 2.5 m ahead, the side against it
-    keep right.  Standing since t = 0, it is not parked at t = 0.5 s: the layer's rule of every
-    peer — held up (blocked 1), the robot turns 45° right, (0.424, −0.424) (as
-    test_orca.py::test_a_parked_peer_beyond_the_horizon_does_not_hold_the_robot_up).  Parked
-    from t = 1.0 s on (``parked_s`` 1 s): 2.0 m away it cannot hold the robot up, (0.6, 0)."""
-    stage = PeerStage(PeerParams(parked_s=1.0, parked_speed_mps=0.05), 0.2, 0.6)
-    peer = Peer(2.5, 0.0, 0.0, 0.0, 0.2, 0.0, "b2")
-    h = 0.6 / math.sqrt(2.0)
-    for t, want in ((0.0, (h, -h)), (0.5, (h, -h)), (1.0, (0.6, 0.0)), (2.0, (0.6, 0.0))):
-        stage.begin([peer], t)
-        assert stage.velocity(_ctx(), 0.6, 0.0) == pytest.approx(want, abs=1e-9), t
-        assert stage.sides == {"b2": 1}
-
-
 def _begin_as_before(stage: PeerStage, peers: list[Peer], t_s: float) -> None:
     """PeerStage.begin as it was before its one pass: pfoa.peers.usable per peer, then the
     standing times over the kept peers, then the mask's discs less the parked peers'."""
