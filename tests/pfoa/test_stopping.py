@@ -171,6 +171,20 @@ def test_goal_braking_in_the_translation_law() -> None:
     assert braking.velocity(ctx, 0.15, 0.0, 1.0, None) == pytest.approx((0.3, 0.0))
 
 
+def _drive_one_tick(
+    sim: KinematicWorld, wheels: np.ndarray, target: np.ndarray, step: float
+) -> np.ndarray:
+    """One 0.05 s control tick in five 0.01 s physics steps, the wheels ramped toward the
+    target by at most ``step`` rad/s a step (as the simulator's drive); the wheels after it."""
+    for _ in range(5):
+        diff = target - wheels
+        peak = float(np.abs(diff).max())
+        if peak > 0.0:
+            wheels = wheels + diff * min(1.0, step / peak)
+        sim.step(wheels, 0.01, substeps=1)
+    return wheels
+
+
 def _arrival_time(braking: bool) -> tuple[float, float]:
     """The navigator alone in an open field, 2.5 m to its goal, the wheels ramped as in the
     simulator: (time until the robot is within the arrival tolerance, its distance from the goal
@@ -182,12 +196,7 @@ def _arrival_time(braking: bool) -> tuple[float, float]:
     arrived = math.nan
     for k in range(160):
         target = np.asarray(pl.step(sim.ranges(), sim.pose, (2.5, 0.0), 0.05).wheel_speeds)
-        for _ in range(5):
-            diff = target - wheels
-            peak = float(np.abs(diff).max())
-            if peak > 0.0:
-                wheels = wheels + diff * min(1.0, step / peak)
-            sim.step(wheels, 0.01, substeps=1)
+        wheels = _drive_one_tick(sim, wheels, target, step)
         if math.isnan(arrived) and math.hypot(sim.pose[0] - 2.5, sim.pose[1]) < 0.15:
             arrived = 0.05 * (k + 1)
     return arrived, math.hypot(sim.pose[0] - 2.5, sim.pose[1])
@@ -226,12 +235,7 @@ def _from_beside_the_goal(cap: bool) -> tuple[float, float]:
         target = np.asarray(pl.step(sim.ranges(), sim.pose, (0.0, 0.0), 0.05).wheel_speeds)
         if k == 0:
             pl._s.modes.state.steer_rad = 0.0  # the rate-limited steering direction, along +x
-        for _ in range(5):
-            diff = target - wheels
-            peak = float(np.abs(diff).max())
-            if peak > 0.0:
-                wheels = wheels + diff * min(1.0, step / peak)
-            sim.step(wheels, 0.01, substeps=1)
+        wheels = _drive_one_tick(sim, wheels, target, step)
         d = math.hypot(sim.pose[0], sim.pose[1])
         far = max(far, d)
         if math.isnan(arrived) and d < 0.15:
