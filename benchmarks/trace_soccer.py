@@ -56,7 +56,7 @@ HITS = ("f:wall", "f:mover", "f:peer", "f:other", "f:none")
 CF = ("cf:unlagged",)
 
 
-class _Log:
+class StepLog:
     """The planner steps of one run, per robot: one dict per step."""
 
     def __init__(self) -> None:
@@ -66,7 +66,7 @@ class _Log:
         self.counterfactual = False  # also ask the layer with the wish unlagged (``raw``)
 
 
-def _install(log: _Log) -> tuple[Any, ...]:
+def _install(log: StepLog) -> tuple[Any, ...]:
     layer = ps.orca_velocity  # type: ignore[attr-defined]
     orig = (Planner.step, TranslationLaw.velocity, layer, CommandBuilder.build)
     step0, trans0, orca0, build0 = orig
@@ -198,7 +198,7 @@ def trace(
     counterfactual: bool = False,
 ) -> list[dict[str, Any]]:
     """One run's per-robot rows (see the module's docstring)."""
-    log = _Log()
+    log = StepLog()
     log.counterfactual = counterfactual
     sc, res = run_logged(scenario, seed, overrides, log.robot_of, lambda: _install(log), _restore)
     tr = res.trajectory

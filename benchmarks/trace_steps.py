@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 from bench_start_offsets import parse_overrides  # benchmarks/ is the script's directory
-from trace_soccer import run_logged
+from trace_soccer import StepLog, run_logged
 
 import pfoa.orca as orca_mod
 import pfoa.peer_stage as ps
@@ -38,15 +38,6 @@ from pfoa.planner import Planner
 from pfoa.stopping import TranslationLaw
 from sim.bench.swap import circle_scenario
 from sim.runner import run_inproc
-
-
-class StepLog:
-    """The planner steps of one run, per robot id: one dict per step."""
-
-    def __init__(self) -> None:
-        self.rows: dict[str, list[dict[str, Any]]] = {}
-        self.robot_of: dict[int, str] = {}  # id(planner) → robot id
-        self.cur: dict[str, Any] | None = None  # the step being logged
 
 
 def install(log: StepLog) -> tuple[Any, ...]:

@@ -58,7 +58,7 @@ def test_the_step_log_keeps_the_planners_own_cruise_speed_and_d0() -> None:
     forces' d₀ are the planner's, not the defaults (0.6 m/s, 1.5 m)."""
     from pfoa import make_planner
 
-    log = ts._Log()
+    log = ts.StepLog()
     pl = make_planner("pfoa", **{"motion.max_speed_mps": 0.4, "forces.d0_m": 1.0})
     log.robot_of[id(pl)] = "b1"
     orig = ts._install(log)
