@@ -323,7 +323,6 @@ class PFOAParams:
             "motion.stopping_cap": True,
             "motion.goal_braking": True,
             "motion.goal_turn_cap": True,
-            "route.expansions_per_step": 100_000,  # EXPERIMENT: searches finish at once
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)
