@@ -50,15 +50,22 @@ class GridAStar:
     :meth:`advance` expands at most a given number of nodes and says whether the search is over;
     :attr:`result` is then the path, or ``None`` when the goal is unreachable or more than
     ``max_expansions`` nodes were expanded in total.
+
+    Cells are kept as flat indices k = (i + 1)·(ny + 2) + j + 1 into lists one cell larger on
+    every side (the border is never free, so no move needs a bounds check); k orders cells as
+    (i, j) does, so the heap's entries (f, g, k) pop in the order (f, g, (i, j)) would.
     """
 
     __slots__ = (
+        "_avail",
         "_cl",
-        "_closed",
+        "_diag",
         "_el",
         "_fl",
         "_g_best",
         "_heap",
+        "_moves",
+        "_ortho",
         "_parent",
         "cell_m",
         "done",
@@ -92,20 +99,52 @@ class GridAStar:
         self.expansions = 0
         self.result: GridPath | None = None
         self.done = False
-        self._g_best = {start: 0.0}
-        self._parent: dict[tuple[int, int], tuple[int, int]] = {}
-        self._closed: set[tuple[int, int]] = set()
-        self._heap = [(self._h(*start), 0.0, start)]
+        self._fl = b""
+        self._avail = bytearray()  # free and not yet expanded
+        self._el: list[list[bool] | None] | None = None
+        self._cl: list[float] | memoryview | None = None
+        self._g_best: list[float] = []
+        self._parent: list[int] = []
+        self._heap: list[tuple[float, float, int]] = []
         inside = all(0 <= q[0] < nx and 0 <= q[1] < ny for q in (start, goal))
         if not (inside and free[start] and free[goal]):
             self.done = True
-            self._fl: list[list[bool]] = []
-            self._el: list[list[list[bool]]] | None = None
-            self._cl: list[list[float]] | None = None
+            self._moves: tuple[tuple[int, int, float, int, int, int, int], ...] = ()
+            self._ortho: list[tuple[int, float, int, int]] = []
+            self._diag: list[tuple[int, float, int, int, int, int]] = []
             return
-        self._fl = free.tolist()
-        self._el = edges.tolist() if edges is not None else None
-        self._cl = (1.0 + np.asarray(cost, dtype=np.float64)).tolist() if cost is not None else None
+        w = int(ny) + 2
+        n = (int(nx) + 2) * w
+        pad = np.zeros((int(nx) + 2, w), dtype=bool)
+        pad[1:-1, 1:-1] = free
+        self._fl = pad.tobytes()  # 1 free, 0 blocked (a byte per cell)
+        self._avail = bytearray(self._fl)
+        if edges is not None:
+            el: list[list[bool] | None] = [None] * n
+            for i, row in enumerate(np.asarray(edges, dtype=bool).tolist()):
+                el[(i + 1) * w + 1 : (i + 1) * w + 1 + ny] = row
+            self._el = el
+        if cost is not None:
+            # read in place (a memoryview: no list of floats to build at the start)
+            cl = np.ones((int(nx) + 2, w))
+            cl[1:-1, 1:-1] = 1.0 + np.asarray(cost, dtype=np.float64)
+            self._cl = cl.ravel().data
+        elif edges is None:
+            self._cl = [1.0] * n  # c·1.0 == c: the same g as without a cost
+        self._g_best = [math.inf] * n
+        self._parent = [-1] * n
+        k0 = (start[0] + 1) * w + start[1] + 1
+        self._g_best[k0] = 0.0
+        self._heap = [(self._h(*start), 0.0, k0)]
+        # per move: its flat offset, its index in NEIGHBOURS, its length, (diagonals) the flat
+        # offsets of the two orthogonal neighbours it passes between (0: an orthogonal move),
+        # and (di, dj)
+        self._moves = tuple(
+            (di * w + dj, d, c, di * w if dj else 0, dj if di else 0, di, dj)
+            for d, (di, dj, c) in enumerate(NEIGHBOURS)
+        )
+        self._ortho = [(off, c, di, dj) for off, _, c, sa, _, di, dj in self._moves if not sa]
+        self._diag = [(off, c, sa, sb, di, dj) for off, _, c, sa, sb, di, dj in self._moves if sa]
 
     def _h(self, i: int, j: int) -> float:  # eq. 17's h(n): admissible, consistent for w = 1
         return self.weight * math.hypot(i - self.goal[0], j - self.goal[1])
@@ -114,44 +153,70 @@ class GridAStar:
         """Expand at most ``budget`` nodes; True once the search is over (see :attr:`result`)."""
         if self.done:
             return True
-        nx, ny = self.shape
-        fl, el, cl, heap, closed = self._fl, self._el, self._cl, self._heap, self._closed
-        g_best, parent, goal, h = self._g_best, self._parent, self.goal, self._h
+        w = self.shape[1] + 2
+        fl, avail, el, cl, heap = self._fl, self._avail, self._el, self._cl, self._heap
+        g_best, parent, moves = self._g_best, self._parent, self._moves
+        gi, gj = self.goal
+        goal = (gi + 1) * w + gj + 1
+        weight, hypot, push, pop = self.weight, math.hypot, heapq.heappush, heapq.heappop
+        ortho, diag = self._ortho, self._diag
+        expansions, limit = self.expansions, self.max_expansions
         used = 0
         while heap:
             if used >= budget:
+                self.expansions = expansions
                 return False
-            _, g, node = heapq.heappop(heap)
-            if node in closed:
-                continue
+            _, g, node = pop(heap)
+            if not avail[node]:
+                continue  # expanded already (a stale entry)
             if node == goal:
                 cells = [node]
-                while cells[-1] in parent:
+                while parent[cells[-1]] >= 0:
                     cells.append(parent[cells[-1]])
-                self.result = GridPath(tuple(reversed(cells)), g * self.cell_m, self.expansions)
+                path = tuple((k // w - 1, k % w - 1) for k in reversed(cells))
+                self.result = GridPath(path, g * self.cell_m, expansions)
                 break
-            closed.add(node)
-            self.expansions += 1
+            avail[node] = False
+            expansions += 1
             used += 1
-            if self.expansions > self.max_expansions:
+            if expansions > limit:
                 break
-            i, j = node
-            for d, (di, dj, c) in enumerate(NEIGHBOURS):
-                a, b = i + di, j + dj
-                if not (0 <= a < nx and 0 <= b < ny) or not fl[a][b] or (a, b) in closed:
-                    continue
-                if el is not None:
-                    if not el[i][j][d]:
-                        continue
-                elif di and dj and not (fl[a][j] or fl[i][b]):
-                    continue
-                ng = g + (c if cl is None else c * cl[a][b])  # eq. 17's g(n): path length
-                if ng < g_best.get((a, b), math.inf):
-                    g_best[(a, b)] = ng
-                    parent[(a, b)] = node
-                    heapq.heappush(heap, (ng + h(a, b), ng, (a, b)))  # eq. 17: f = g + h
+            ui, uj = divmod(node, w)
+            hi, hj = ui - 1 - gi, uj - 1 - gj  # (i − goal i, j − goal j)
+            if el is None:
+                assert cl is not None
+                for off, c, di, dj in ortho:  # the orthogonal moves, then the diagonal ones
+                    m = node + off
+                    if avail[m]:
+                        ng = g + c * cl[m]  # eq. 17's g(n): path length
+                        if ng < g_best[m]:
+                            g_best[m] = ng
+                            parent[m] = node
+                            # eq. 17: f = g + h, h = w·|(a, b) − goal|
+                            push(heap, (ng + weight * hypot(hi + di, hj + dj), ng, m))
+                for off, c, sa, sb, di, dj in diag:
+                    m = node + off
+                    if avail[m] and (fl[node + sa] or fl[node + sb]):
+                        ng = g + c * cl[m]
+                        if ng < g_best[m]:
+                            g_best[m] = ng
+                            parent[m] = node
+                            push(heap, (ng + weight * hypot(hi + di, hj + dj), ng, m))
+                continue
+            allowed = el[node]
+            assert allowed is not None
+            for off, d, c, _, _, di, dj in moves:
+                m = node + off
+                if avail[m] and allowed[d]:
+                    ng = g + (c if cl is None else c * cl[m])
+                    if ng < g_best[m]:
+                        g_best[m] = ng
+                        parent[m] = node
+                        push(heap, (ng + weight * hypot(hi + di, hj + dj), ng, m))
+        self.expansions = expansions
         self.done = True
-        self._heap, self._closed, self._g_best, self._parent = [], set(), {}, {}
+        self._heap, self._avail, self._fl, self._g_best, self._parent = [], bytearray(), b"", [], []
+        self._el = self._cl = None
         return True
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import bisect
 import functools
+import heapq
 import math
 
 import numpy as np
@@ -13,7 +14,7 @@ from hypothesis import strategies as st
 
 from pfoa.grid import CertaintyGrid
 from pfoa.route import RouteLayer, RouteParams, _Memory
-from pfoa.search import GridAStar, Polyline, grid_astar
+from pfoa.search import NEIGHBOURS, GridAStar, Polyline, grid_astar
 
 CELL = 0.1
 
@@ -264,6 +265,121 @@ def test_grid_astar_cost_steers_the_path() -> None:
 def test_grid_astar_weight_must_be_at_least_one() -> None:
     with pytest.raises(ValueError, match="heuristic_weight"):
         GridAStar(np.ones((3, 3), dtype=bool), (0, 0), (2, 2), 10, heuristic_weight=0.5)
+
+
+class _AStarAsItWas:
+    """The search as it was on (i, j) tuples, sets and dicts: the reference for the flat one."""
+
+    def __init__(
+        self,
+        free: np.ndarray,
+        start: tuple[int, int],
+        goal: tuple[int, int],
+        max_expansions: int,
+        edges: np.ndarray | None,
+        weight: float,
+        cost: np.ndarray | None,
+    ) -> None:
+        self.shape, self.goal, self.limit, self.weight = free.shape, goal, max_expansions, weight
+        self.expansions, self.done = 0, False
+        self.result: tuple[tuple[tuple[int, int], ...], float, int] | None = None
+        self.g_best, self.parent = {start: 0.0}, {}  # type: dict[tuple[int, int], float], dict
+        self.closed: set[tuple[int, int]] = set()
+        self.heap = [(self.h(*start), 0.0, start)]
+        self.fl, self.el = free.tolist(), edges.tolist() if edges is not None else None
+        self.cl = (1.0 + cost).tolist() if cost is not None else None
+        ok = all(0 <= q[0] < free.shape[0] and 0 <= q[1] < free.shape[1] for q in (start, goal))
+        self.done = not (ok and free[start] and free[goal])
+
+    def h(self, i: int, j: int) -> float:
+        return self.weight * math.hypot(i - self.goal[0], j - self.goal[1])
+
+    def advance(self, budget: int) -> bool:
+        if self.done:
+            return True
+        (nx, ny), fl, el, cl = self.shape, self.fl, self.el, self.cl
+        used = 0
+        while self.heap:
+            if used >= budget:
+                return False
+            _, g, node = heapq.heappop(self.heap)
+            if node in self.closed:
+                continue
+            if node == self.goal:
+                cells = [node]
+                while cells[-1] in self.parent:
+                    cells.append(self.parent[cells[-1]])
+                self.result = (tuple(reversed(cells)), g, self.expansions)
+                break
+            self.closed.add(node)
+            self.expansions += 1
+            used += 1
+            if self.expansions > self.limit:
+                break
+            i, j = node
+            for d, (di, dj, c) in enumerate(NEIGHBOURS):
+                a, b = i + di, j + dj
+                if not (0 <= a < nx and 0 <= b < ny) or not fl[a][b] or (a, b) in self.closed:
+                    continue
+                if el is not None:
+                    if not el[i][j][d]:
+                        continue
+                elif di and dj and not (fl[a][j] or fl[i][b]):
+                    continue
+                ng = g + (c if cl is None else c * cl[a][b])
+                if ng < self.g_best.get((a, b), math.inf):
+                    self.g_best[(a, b)] = ng
+                    self.parent[(a, b)] = node
+                    heapq.heappush(self.heap, (ng + self.h(a, b), ng, (a, b)))
+        self.done = True
+        return True
+
+
+@settings(max_examples=120, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(1, 40),
+    st.integers(1, 40),
+    st.floats(0.0, 0.5),
+    st.sampled_from(["none", "cost", "edges"]),
+    st.sampled_from([1.0, 1.5, 3.0]),
+    st.integers(1, 80),
+    st.integers(5, 2000),
+)
+def test_grid_astar_on_flat_cells_equals_the_search_as_it_was(
+    seed: int,
+    nx: int,
+    ny: int,
+    blocked: float,
+    kind: str,
+    weight: float,
+    budget: int,
+    limit: int,
+) -> None:
+    """The same answer of every advance, the same expansions, cells and cost (bit for bit) as
+    the search on (i, j) tuples, with and without a cost or edges, out-of-map ends included."""
+    rng = np.random.default_rng(seed)
+    free = rng.random((nx, ny)) >= blocked
+    start = (int(rng.integers(-1, nx + 1)), int(rng.integers(-1, ny + 1)))
+    goal = (int(rng.integers(0, nx)), int(rng.integers(0, ny)))
+    cost = rng.random((nx, ny)) * 3.0 if kind == "cost" else None
+    edges = rng.random((nx, ny, 8)) < 0.8 if kind == "edges" else None
+    new = GridAStar(free, start, goal, limit, 0.1, edges, weight, cost)
+    old = _AStarAsItWas(free, start, goal, limit, edges, weight, cost)
+    while True:
+        over = new.advance(budget)
+        assert over == old.advance(budget)
+        assert new.expansions == old.expansions
+        if over:
+            break
+    if old.result is None:
+        assert new.result is None
+    else:
+        assert new.result is not None
+        cells, g, expansions = old.result
+        assert new.result.cells == cells
+        assert new.result.cost_m == g * 0.1
+        assert new.result.expansions == expansions
 
 
 def test_periodic_replans_do_not_hide_a_stall() -> None:
