@@ -28,6 +28,57 @@ from sim.runner import run_inproc
 STEP_S = 0.05
 
 
+Search = tuple[int, int, bool]  # steps it was advanced in, expansions, found a route
+
+
+def episode_searches(
+    family: str, k: int, noise: bool = False, overrides: dict[str, Any] | None = None
+) -> tuple[list[Search], int]:
+    """The bench's episode ``family`` ``k``: every route search that ended, in order, and the
+    number of searches the route layer started (``RouteLayer.plan_count``)."""
+    done: list[Search] = []
+    steps = [0]
+    layers: list[route.RouteLayer] = []
+    begin, advance = route.RouteLayer._begin, route.RouteLayer._advance
+
+    def spy_begin(self: route.RouteLayer, *a: Any, **kw: Any) -> None:
+        begin(self, *a, **kw)
+        if self not in layers:
+            layers.append(self)
+        steps[0] = 0
+
+    def spy_advance(self: route.RouteLayer, *a: Any, **kw: Any) -> None:
+        s = self._search
+        n = steps[0] + 1
+        steps[0] = n
+        advance(self, *a, **kw)  # a failed search restarted relaxed: spy_begin resets steps
+        if self._search is not s and s is not None:  # over
+            done.append((n, s.expansions, s.result is not None))
+            if self._search is None:
+                steps[0] = 0
+
+    def factory(name: str, spec: Any, scenario: Any, world_map: Any) -> PlannerProtocol:
+        return make_planner(
+            name,
+            robot=scenario.robot,
+            world_map=world_map,
+            paper_mode=scenario.paper_mode,
+            **(overrides or {}),
+        )  # the runner's default factory, with the overrides
+
+    route.RouteLayer._begin = spy_begin  # type: ignore[method-assign]
+    route.RouteLayer._advance = spy_advance  # type: ignore[method-assign]
+    try:
+        sc, graph = generate_layout_and_graph(family, k, seed=0, noise=noise)
+        run_inproc(
+            sc, seed=k, planner="pfoa", graph=graph, stop=EarlyEnd(sc), planner_factory=factory
+        )
+    finally:
+        route.RouteLayer._begin = begin  # type: ignore[method-assign]
+        route.RouteLayer._advance = advance  # type: ignore[method-assign]
+    return done, sum(layer.plan_count for layer in layers)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("families", nargs="+", choices=FAMILIES)
@@ -36,42 +87,11 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
     overrides = parse_overrides(args.set)
-    done: list[tuple[int, int, bool]] = []  # per search: steps it advanced, expansions, found
-    steps = [0]
-    begin, advance = route.RouteLayer._begin, route.RouteLayer._advance
-
-    def spy_begin(self: route.RouteLayer, *a: Any, **k: Any) -> None:
-        begin(self, *a, **k)
-        steps[0] = 0
-
-    def spy_advance(self: route.RouteLayer, *a: Any, **k: Any) -> None:
-        s = self._search
-        advance(self, *a, **k)
-        steps[0] += 1
-        if self._search is not s and s is not None:  # over (a relaxed restart: a new one)
-            done.append((steps[0], s.expansions, s.result is not None))
-            steps[0] = 0
-
-    def factory(name: str, spec: Any, scenario: Any, world_map: Any) -> PlannerProtocol:
-        return make_planner(
-            name,
-            robot=scenario.robot,
-            world_map=world_map,
-            paper_mode=scenario.paper_mode,
-            **overrides,
-        )  # the runner's default factory, with the overrides
-
-    route.RouteLayer._begin = spy_begin  # type: ignore[method-assign]
-    route.RouteLayer._advance = spy_advance  # type: ignore[method-assign]
     for fam in args.families:
         per_run: list[tuple[int, float]] = []  # per run: searches, s with a search under way
-        searches: list[tuple[int, int, bool]] = []
+        searches: list[Search] = []
         for k in range(args.layouts):
-            done.clear()
-            sc, graph = generate_layout_and_graph(fam, k, seed=0, noise=args.noise)
-            run_inproc(
-                sc, seed=k, planner="pfoa", graph=graph, stop=EarlyEnd(sc), planner_factory=factory
-            )
+            done, _ = episode_searches(fam, k, args.noise, overrides)
             per_run.append((len(done), sum(n + 1 for n, _, _ in done) * STEP_S))
             searches += done
         t = np.array([n + 1 for n, _, _ in searches]) * STEP_S  # + the set-up step
