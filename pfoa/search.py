@@ -51,9 +51,11 @@ class GridAStar:
     :attr:`result` is then the path, or ``None`` when the goal is unreachable or more than
     ``max_expansions`` nodes were expanded in total.
 
-    Cells are kept as flat indices k = (i + 1)·(ny + 2) + j + 1 into lists one cell larger on
-    every side (the border is never free, so no move needs a bounds check); k orders cells as
-    (i, j) does, so the heap's entries (f, g, k) pop in the order (f, g, (i, j)) would.
+    Cells are kept as flat indices k = (i + 1)·(ny + 2) + j + 1 into a map one cell larger on
+    every side (the border is never free, so no move needs a bounds check): free and "free and
+    not yet expanded" a byte per cell, g and the parents in lists, the cost read in place.  k
+    orders cells as (i, j) does, so the heap's entries (f, g, k) pop in the order (f, g, (i, j))
+    would: the same expansions and paths as a search on (i, j) tuples.
     """
 
     __slots__ = (
