@@ -46,8 +46,8 @@ def test_a_door_limits_the_ceiling_to_its_half_width_less_the_radius() -> None:
 
 
 def test_a_wider_door_raises_the_ceiling_and_the_start_caps_it() -> None:
-    # a 2.5 m gap (ends at y = 1.25 and 3.75): its middle keeps 1.25 − 0.025 − 0.2 = 1.025 m, more than
-    # the start's own 0.8 m: the start caps every path
+    # a 2.5 m gap (ends at y = 1.25 and 3.75): its middle keeps 1.25 − 0.025 − 0.2 = 1.025 m,
+    # more than the start's own 0.8 m: the start caps every path
     sc = _scene(((3.5, 0.0, 3.5, 1.25), (3.5, 3.75, 3.5, 4.5)))
     c = cc.ceiling(sc)
     assert c.clearance_m == pytest.approx(c.start_m, abs=1e-9)
