@@ -162,6 +162,11 @@ def ceiling(sc: Scenario, params: CeilingParams | None = None) -> Ceiling:
     if not disc.any():
         disc[_index(xs, ys, spec.goal)] = True
     s = _index(xs, ys, spec.start[:2])
+    # the start's cell holds the start's own clearance (its centre may lie up to half a cell's
+    # diagonal nearer a wall than the start itself)
+    st = np.asarray([spec.start[:2]], dtype=np.float64)
+    C[s] = min(m.obstacle_clearance_m(st, sc.obstacles)[0], m.wall_clearance_m(st, sc.field)[0])
+    C[s] -= sc.robot.radius_m
     xs2, ys2, C2 = clearance_field(sc, p.length_cell_m)
     gx2, gy2 = np.meshgrid(xs2, ys2)
     disc2 = np.hypot(gx2 - spec.goal[0], gy2 - spec.goal[1]) <= sc.arrival_tolerance_m
@@ -292,6 +297,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap.add_argument("--families", default=",".join(FAMILIES))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--cell", type=float, default=CeilingParams.cell_m, help="m")
+    ap.add_argument(
+        "--length-cell", type=float, default=CeilingParams.length_cell_m, help="m (path lengths)"
+    )
     ap.add_argument("--episodes", action="append", default=[], help="episodes.jsonl (repeatable)")
     ap.add_argument("--out", help="one JSON line per layout (default: none)")
     a = ap.parse_args(argv)
@@ -303,7 +311,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                 if e.get("method", "pfoa") == "pfoa" and e.get("min_clearance_m") is not None:
                     runs[(e["family"], int(e["layout"]), bool(e["noise"]))] = e["min_clearance_m"]
     noises = sorted({k[2] for k in runs}) or [False]
-    params = CeilingParams(cell_m=a.cell)
+    params = CeilingParams(cell_m=a.cell, length_cell_m=a.length_cell)
     rows: list[dict] = []
     for fam in a.families.split(","):
         for k in range(a.layouts):
