@@ -54,6 +54,7 @@ __all__ = ["MoverParams", "MoverTracker", "moving_hits"]
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 ComplexArray = npt.NDArray[np.complex128]
+_Pt = tuple[float, float, float, float]  # a centre (x, y) and its ray's direction (ux, uy)
 
 _RING = 64  # steps of rays kept at most (the memory is ``memory_s``; 64 steps: 1.6 s at 40 Hz)
 _ROWS = 4 * _RING  # steps the memory's arrays hold before their last _RING move to the front
@@ -77,6 +78,12 @@ class MoverParams(ParamGroup):
       horizon against a moving obstacle (:func:`pfoa.orca.orca_half_plane`).
     - ``floor_bound``: a reading at the sensor's minimum range is a bound on a tracked
       obstacle's depth along the ray, not a measurement (module docstring), or off.
+    - ``velocity_filter``: a track's position and velocity from a constant-velocity Kalman
+      filter of its hits' centres (on; module docstring), or the least-squares slope of its
+      step centres over ``fit_window_s`` (off).  The filter's white acceleration
+      (``accel_noise_m2ps3``, spectral density q), a centre's error along its ray
+      (``radial_sigma_m``) and across it (``lateral_sigma_m``: r/√3, a hit uniform in sin φ
+      over the disc's near half), a new track's speed (``birth_speed_sigma_mps``).
     """
 
     enabled: bool = param(True, "switch")
@@ -97,6 +104,12 @@ class MoverParams(ParamGroup):
     margin_m: float = param(0.10, "non_negative")
     horizon_s: float = param(1.0, "positive")
     floor_bound: bool = param(True, "switch")
+    velocity_filter: bool = param(True, "switch")
+    accel_noise_m2ps3: float = param(0.05, "positive")
+    radial_sigma_m: float = param(0.06, "positive")
+    lateral_sigma_m: float = param(0.2, "positive")
+    birth_speed_sigma_mps: float = param(0.3, "positive")
+    rim_update: bool = param(True, "switch")
 
 
 def moving_hits(
@@ -206,9 +219,28 @@ class _Track:
     vy_mps: float = 0.0
     moved_s: float = -math.inf  # when a moving hit last fed it
 
+    @property
+    def last_s(self) -> float:
+        """When a hit last fed it."""
+        return self.t_s[-1]
+
+    def ready(self, params: MoverParams) -> bool:
+        """Its velocity is estimated (the slope's window spans ``min_span_s``; the slope is 0
+        before)."""
+        return True
+
     def predict(self, t_s: float) -> tuple[float, float]:
         dt = t_s - self.t_s[-1]
         return self.x_m[-1] + self.vx_mps * dt, self.y_m[-1] + self.vy_mps * dt
+
+    def feed(self, t_s: float, pts: list[_Pt], p: MoverParams) -> None:
+        """A step's centres (x, y and the ray's direction ux, uy) of this track: their mean
+        added to the slope's window."""
+        n = len(pts)
+        if n == 1:  # sum() of one float is 0.0 + it (a −0.0 becomes 0.0); x / 1 is x
+            self.add(t_s, 0.0 + pts[0][0], 0.0 + pts[0][1], p)
+            return
+        self.add(t_s, sum(a[0] for a in pts) / n, sum(a[1] for a in pts) / n, p)
 
     def add(self, t_s: float, x_m: float, y_m: float, params: MoverParams) -> None:
         self.t_s.append(t_s)
@@ -224,6 +256,135 @@ class _Track:
         if speed > params.max_speed_mps:
             vx, vy = vx * params.max_speed_mps / speed, vy * params.max_speed_mps / speed
         self.vx_mps, self.vy_mps = vx, vy
+
+
+class _FilterTrack:
+    """A track as a constant-velocity Kalman filter of (x, y, vx, vy) (module docstring):
+    covariance ``cov`` (4 × 4, row-major lists)."""
+
+    __slots__ = ("born_s", "cov", "moved_s", "seen_s", "vx_mps", "vy_mps", "x_m", "y_m")
+
+    def __init__(self, t_s: float, pts: list[_Pt], p: MoverParams):
+        x, y, ux, uy = pts[0]
+        self.born_s = self.seen_s = t_s
+        self.moved_s = -math.inf
+        self.x_m, self.y_m, self.vx_mps, self.vy_mps = x, y, 0.0, 0.0
+        r11, r12, r22 = _centre_cov(ux, uy, p)
+        sv = p.birth_speed_sigma_mps**2
+        self.cov = [
+            [r11, r12, 0.0, 0.0],
+            [r12, r22, 0.0, 0.0],
+            [0.0, 0.0, sv, 0.0],
+            [0.0, 0.0, 0.0, sv],
+        ]
+        for q in pts[1:]:
+            self._correct(q, p)
+        self._cap(p)
+
+    @property
+    def last_s(self) -> float:
+        return self.seen_s
+
+    def ready(self, params: MoverParams) -> bool:
+        """Fed for at least ``min_span_s`` (as the slope needs its window to span it)."""
+        return self.seen_s - self.born_s >= params.min_span_s
+
+    def predict(self, t_s: float) -> tuple[float, float]:
+        dt = t_s - self.seen_s
+        return self.x_m + self.vx_mps * dt, self.y_m + self.vy_mps * dt
+
+    def feed(self, t_s: float, pts: list[_Pt], p: MoverParams) -> None:
+        """Predict to ``t_s`` (x ← F x, P ← F P Fᵀ + Q, F = [[I, dt·I], [0, I]], Q the white
+        acceleration's [[q dt³/3, q dt²/2], [q dt²/2, q dt]] per axis), then correct by each
+        of the step's centres in turn."""
+        dt = t_s - self.seen_s
+        if dt > 0.0:
+            self.x_m += self.vx_mps * dt
+            self.y_m += self.vy_mps * dt
+            c = self.cov
+            # F P: rows 0, 1 gain dt × rows 2, 3
+            r0 = [c[0][j] + dt * c[2][j] for j in range(4)]
+            r1 = [c[1][j] + dt * c[3][j] for j in range(4)]
+            c[0], c[1] = r0, r1
+            for row in c:  # (F P) Fᵀ: columns 0, 1 gain dt × columns 2, 3
+                row[0] += dt * row[2]
+                row[1] += dt * row[3]
+            q = p.accel_noise_m2ps3
+            q3, q2, q1 = q * dt**3 / 3.0, q * dt * dt / 2.0, q * dt
+            c[0][0] += q3
+            c[1][1] += q3
+            c[0][2] += q2
+            c[2][0] += q2
+            c[1][3] += q2
+            c[3][1] += q2
+            c[2][2] += q1
+            c[3][3] += q1
+            self.seen_s = t_s
+        for pt in pts:
+            self._correct(pt, p)
+        self._cap(p)
+
+    def _correct(self, pt: _Pt, p: MoverParams) -> None:
+        """The update by one centre z (H = [I, 0]): S = P₀₀ + R, K = P H ᵀ S⁻¹,
+        x ← x + K (z − H x), P ← P − K H P; with ``rim_update``, when the estimate is behind
+        the hit h = z − r·û, by the hit on the rim instead (:meth:`_rim`)."""
+        zx, zy, ux, uy = pt
+        if p.rim_update:
+            hx, hy = zx - p.radius_m * ux, zy - p.radius_m * uy
+            dx, dy = self.x_m - hx, self.y_m - hy
+            if dx * ux + dy * uy > 0.0:
+                self._rim(dx, dy, p)
+                return
+        r11, r12, r22 = _centre_cov(ux, uy, p)
+        c = self.cov
+        s11, s12, s22 = c[0][0] + r11, c[0][1] + r12, c[1][1] + r22
+        det = s11 * s22 - s12 * s12
+        i11, i12, i22 = s22 / det, -s12 / det, s11 / det
+        ex, ey = zx - self.x_m, zy - self.y_m
+        gain = [(c[i][0] * i11 + c[i][1] * i12, c[i][0] * i12 + c[i][1] * i22) for i in range(4)]
+        self.x_m += gain[0][0] * ex + gain[0][1] * ey
+        self.y_m += gain[1][0] * ex + gain[1][1] * ey
+        self.vx_mps += gain[2][0] * ex + gain[2][1] * ey
+        self.vy_mps += gain[3][0] * ex + gain[3][1] * ey
+        h0, h1 = c[0][:], c[1][:]
+        for i in range(4):
+            a, b = gain[i]
+            row = c[i]
+            for j in range(4):
+                row[j] -= a * h0[j] + b * h1[j]
+
+    def _rim(self, dx: float, dy: float, p: MoverParams) -> None:
+        """The update by a hit h on the rim, |c − h| = r (one dimension; ``(dx, dy)`` =
+        c − h): with n̂ = (c − h)/|c − h|, S = n̂ᵀ P₀₀ n̂ + σ_r², K = P Hᵀ n̂ / S,
+        x ← x + K (r − |c − h|), P ← P − K n̂ᵀ H P."""
+        dist = math.hypot(dx, dy)
+        nx, ny = dx / dist, dy / dist
+        c = self.cov
+        col = [c[i][0] * nx + c[i][1] * ny for i in range(4)]  # P Hᵀ n̂
+        s = col[0] * nx + col[1] * ny + p.radial_sigma_m**2
+        e = p.radius_m - dist
+        gain = [g / s for g in col]
+        self.x_m += gain[0] * e
+        self.y_m += gain[1] * e
+        self.vx_mps += gain[2] * e
+        self.vy_mps += gain[3] * e
+        for i in range(4):
+            row, g = c[i], gain[i]
+            for j in range(4):
+                row[j] -= g * col[j]
+
+    def _cap(self, p: MoverParams) -> None:
+        speed = math.hypot(self.vx_mps, self.vy_mps)
+        if speed > p.max_speed_mps:
+            self.vx_mps *= p.max_speed_mps / speed
+            self.vy_mps *= p.max_speed_mps / speed
+
+
+def _centre_cov(ux: float, uy: float, p: MoverParams) -> tuple[float, float, float]:
+    """A centre's covariance on the ray û = (ux, uy): σ_r² û ûᵀ + σ_t² n̂ n̂ᵀ (n̂ ⊥ û), as
+    (R₁₁, R₁₂, R₂₂)."""
+    a, b = p.radial_sigma_m**2, p.lateral_sigma_m**2
+    return a * ux * ux + b * uy * uy, (a - b) * ux * uy, a * uy * uy + b * ux * ux
 
 
 def _slope(t_s: list[float], x_m: list[float], y_m: list[float]) -> tuple[float, float]:
@@ -262,7 +423,7 @@ class MoverTracker:
         self.robot_radius_m = float(robot_radius_m)
         self.max_range_m = float(max_range_m)
         self.min_range_m = float(min_range_m)  # the sensor's floor (0: none)
-        self._tracks: list[_Track] = []
+        self._tracks: list[_Track | _FilterTrack] = []
         self._shape(0)
 
     def _shape(self, rays: int) -> None:
@@ -322,7 +483,7 @@ class MoverTracker:
             idx = [k for k, (r, e) in enumerate(pairs) if -inf < r <= lim and not e]
         if idx or self._tracks:
             alive = t_s - p.timeout_s
-            self._tracks = [tr for tr in self._tracks if tr.t_s[-1] >= alive]
+            self._tracks = [tr for tr in self._tracks if tr.last_s >= alive]
             if idx:  # (no hits: nothing to associate)
                 self._hits(t_s, idx, rl, o, ul)
         np.conjugate(u, out=self._uc[row : row + n])
@@ -372,7 +533,7 @@ class MoverTracker:
         # track's, moving or not, but only a moving one keeps it alive
         mem = self._memory(t_s)
         moving = _moving_flags(h, *mem, p) if mem is not None else [False] * len(best)
-        self._associate(t_s, list(zip(cx, cy, moving, strict=True)), best)
+        self._associate(t_s, list(zip(cx, cy, moving, strict=True)), best, [u[k] for k in idx])
 
     def _floor(
         self,
@@ -422,35 +583,40 @@ class MoverTracker:
         return o.ravel(), uc.ravel(), self._reach.reshape(_ROWS, n)[rows].ravel()
 
     def _associate(
-        self, t_s: float, centres: list[tuple[float, float, bool]], best: list[int]
+        self,
+        t_s: float,
+        centres: list[tuple[float, float, bool]],
+        best: list[int],
+        rays: list[complex],
     ) -> None:
-        """The step's centres (x, y, moving) to the live tracks (``best``: each one's
-        :func:`_nearest`, −1 for none) or, moving, to new tracks merged within ``gate_m``."""
+        """The step's centres (x, y, moving; ``rays``: each one's ray direction) to the live
+        tracks (``best``: each one's :func:`_nearest`, −1 for none) or, moving, to new tracks
+        merged within ``gate_m``."""
         p = self.params
-        groups: dict[int, list[tuple[float, float]]] = {}
-        new: list[list[tuple[float, float]]] = []
-        for (cx, cy, moving), k in zip(centres, best, strict=True):
+        groups: dict[int, list[tuple[float, float, float, float]]] = {}
+        new: list[list[tuple[float, float, float, float]]] = []
+        for (cx, cy, moving), k, uk in zip(centres, best, rays, strict=True):
+            pt = (cx, cy, uk.real, uk.imag)
             if k >= 0:
-                groups.setdefault(k, []).append((cx, cy))
+                groups.setdefault(k, []).append(pt)
                 if moving:
                     self._tracks[k].moved_s = t_s
             elif moving:
                 for g in new:
                     if math.hypot(cx - g[0][0], cy - g[0][1]) <= p.gate_m:
-                        g.append((cx, cy))
+                        g.append(pt)
                         break
                 else:
-                    new.append([(cx, cy)])
+                    new.append([pt])
         for k, pts in groups.items():
-            n = len(pts)
-            if n == 1:  # sum() of one float is 0.0 + it (a −0.0 becomes 0.0); x / 1 is x
-                self._tracks[k].add(t_s, 0.0 + pts[0][0], 0.0 + pts[0][1], p)
-                continue
-            self._tracks[k].add(t_s, sum(a for a, _ in pts) / n, sum(b for _, b in pts) / n, p)
+            self._tracks[k].feed(t_s, pts, p)
         for pts in new:
-            tr = _Track()
-            n = len(pts)
-            tr.add(t_s, sum(a for a, _ in pts) / n, sum(b for _, b in pts) / n, p)
+            tr: _Track | _FilterTrack
+            if p.velocity_filter:
+                tr = _FilterTrack(t_s, pts, p)
+            else:
+                tr = _Track()
+                tr.feed(t_s, pts, p)
             tr.moved_s = t_s
             self._tracks.append(tr)
 
@@ -465,7 +631,7 @@ class MoverTracker:
         for tr in self._tracks:
             if tr.moved_s < since:  # fed only by standing hits of late
                 continue
-            if math.hypot(tr.vx_mps, tr.vy_mps) < slow:
+            if math.hypot(tr.vx_mps, tr.vy_mps) < slow or not tr.ready(p):
                 continue
             x, y = tr.predict(t_s)
             out.append((x, y, tr.vx_mps, tr.vy_mps, p.radius_m))

@@ -16,6 +16,9 @@ from pfoa.params import PFOAParams
 from pfoa.planner import Planner
 
 P = MoverParams()
+# the least-squares slope over the step centres (the velocity filter off): what the plain
+# reference tracker below computes
+P_SLOPE = MoverParams(velocity_filter=False)
 A = np.array
 
 
@@ -75,7 +78,7 @@ def test_an_approaching_disc_is_tracked_with_its_velocity() -> None:
     the hits are at 2.0 − 0.3t − 0.2 from the centre, so the track's centres (hit + 0.2 m along
     the ray) are exactly the disc's centre and the least-squares slope is −0.3 m/s."""
     ux, uy = _rays()
-    tr = MoverTracker(P, 0.2, 2.0)
+    tr = MoverTracker(P_SLOPE, 0.2, 2.0)
     for k in range(20):
         t = 0.05 * (k + 1)
         cx = 2.0 - 0.3 * t
@@ -361,7 +364,7 @@ def test_the_tracker_equals_the_plain_one_to_the_bit(seed: int) -> None:
     discs of :class:`MoverTracker` are the plain tracker's exactly."""
     rng = np.random.default_rng(seed)
     ux, uy = _rays()
-    fast, ref = MoverTracker(P, 0.2, 2.0), _ReferenceTracker(P, 0.2, 2.0)
+    fast, ref = MoverTracker(P_SLOPE, 0.2, 2.0), _ReferenceTracker(P_SLOPE, 0.2, 2.0)
     x, y, yaw = rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(-math.pi, math.pi)
     discs = [
         [
@@ -491,7 +494,7 @@ def test_the_tracker_replays_a_recorded_run_as_the_plain_one(scene: str) -> None
     then (the memory then tests each step's time): the tracks and discs equal at every step."""
     calls = _recorded_tracker_inputs(scene, 420)
     assert len(calls) > 300
-    fast, ref = MoverTracker(P, 0.2, 2.0), _ReferenceTracker(P, 0.2, 2.0)
+    fast, ref = MoverTracker(P_SLOPE, 0.2, 2.0), _ReferenceTracker(P_SLOPE, 0.2, 2.0)
     for replay in range(4):
         fast.reset()
         ref.reset()
@@ -624,7 +627,7 @@ def test_a_mover_below_the_floor_keeps_approaching(bound: bool) -> None:
     0.5 m and its disc stays ≥ 0.5 m off; as a bound, they follow the prediction and the disc
     is nearer than 0.48 m (and never nearer than the rim, x ≥ 0.4)."""
     ux, uy = _rays()
-    tr = MoverTracker(MoverParams(floor_bound=bound), 0.2, 2.0, 0.10)
+    tr = MoverTracker(MoverParams(floor_bound=bound, velocity_filter=False), 0.2, 2.0, 0.10)
     for k in range(52):
         t = 0.05 * (k + 1)
         ranges = _disc_ranges(0.0, 0.0, ux, uy, 1.2 - 0.3 * t, 0.0, 0.2)
