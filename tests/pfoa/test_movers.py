@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -694,3 +695,42 @@ def test_a_one_element_complex_product_is_not_the_fused_one() -> None:
     two *= b
     assert complex(one[0]) == a * b
     assert complex(two[0]) != a * b
+
+
+def _drive_past(params: MoverParams) -> tuple[list[float], list[float]]:
+    """A disc of 0.2 m driving past a still robot at (0, 0) at v = (−0.1, 0.3) m/s from
+    (0.8, −1.2), its hits from the 9 rays' noiseless ray–circle ranges (``_disc_ranges``) at
+    20 Hz for 7 s: per step with a handed-on disc, its centre's and velocity's errors."""
+    ux, uy = _rays()
+    tr = MoverTracker(params, 0.2, 2.0)
+    pos: list[float] = []
+    vel: list[float] = []
+    for k in range(140):
+        t = 0.05 * (k + 1)
+        cx, cy = 0.8 - 0.1 * t, -1.2 + 0.3 * t
+        tr.update(t, _disc_ranges(0.0, 0.0, ux, uy, cx, cy, 0.2), 0.0, 0.0, ux + 1j * uy)
+        for x, y, vx, vy, _ in tr.discs(t):
+            pos.append(math.hypot(x - cx, y - cy))
+            vel.append(math.hypot(vx + 0.1, vy - 0.3))
+    return pos, vel
+
+
+@pytest.mark.parametrize("rim", [True, False])
+def test_a_disc_driving_past_gets_its_velocity_from_the_filter(rim: bool) -> None:
+    """The disc of ``_drive_past`` (speed |v| = 0.316 m/s).  The slope over the step centres
+    cannot get it: while one ray sees the disc every centre lies on that ray's line, so the
+    slope's part across the ray is 0 where the truth's is v·n̂ (for ray 0, along +x, 0.3 m/s;
+    for ray 8, at −40°, −0.1·sin 40° + 0.3·cos 40° = 0.17 m/s), and the centres jump across
+    by up to r between rays: its median error is above 0.2 m/s (measured 0.28).  The filter of
+    the hits on the rim (with ``rim_update``; the centres alone without it) makes of the same
+    hits a velocity within a quarter of the speed (0.079 m/s) in the median and a centre
+    within 0.05 m (measured 0.032 m/s, 0.012 m; the centres alone 0.19 m/s)."""
+    pos, vel = _drive_past(P if rim else dataclasses.replace(P, rim_update=False))
+    _, slope = _drive_past(P_SLOPE)
+    assert len(vel) > 60
+    assert float(np.median(slope)) > 0.2
+    if rim:
+        assert float(np.median(vel)) < 0.079
+        assert float(np.median(pos)) < 0.05
+    else:  # the centres with their errors across the ray: better than the slope, not enough
+        assert 0.079 < float(np.median(vel)) < float(np.median(slope))
