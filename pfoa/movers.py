@@ -21,13 +21,29 @@ where rays went through a moment ago.
 **Tracks.**  Each moving hit is a disc of ``radius_m`` behind the hit (centre P + r·û).  The
 centres of a step are merged within ``gate_m`` and assigned to the nearest track predicted
 within ``gate_m`` (any finite hit near a live track keeps it: once tracked, the obstacle's hits
-are its own, moving or not); a track keeps the centres of the last ``fit_window_s`` and its
-velocity is their least-squares slope (once they span ``min_span_s``; capped at
-``max_speed_mps``).  A track unseen for ``timeout_s`` is dropped.  Only tracks faster than
-``min_speed_mps`` and fed a moving hit within the last ``timeout_s`` are handed on: a slow or
-standing one is left to the grid and eq. 8, and so is one that only standing hits feed — a
-wall's hits, sliding along it as the robot drives, after a ray grazing past the wall's end made
-one of them look moving (all the hits are tested, those near a track too).
+are its own, moving or not).  A track unseen for ``timeout_s`` is dropped.  Only tracks faster
+than ``min_speed_mps``, fed for ``min_span_s`` and fed a moving hit within the last
+``timeout_s`` are handed on: a slow or standing one is left to the grid and eq. 8, and so is one
+that only standing hits feed — a wall's hits, sliding along it as the robot drives, after a ray
+grazing past the wall's end made one of them look moving (all the hits are tested, those near
+a track too).
+
+**A track's position and velocity** (``velocity_filter``, on) come from a constant-velocity
+Kalman filter of (x, y, vx, vy) (white acceleration of spectral density q,
+``accel_noise_m2ps3``), born at its first centre at rest with speed uncertainty
+``birth_speed_sigma_mps``, and corrected by each of its hits in turn.  One ray sees a mover at
+a time (9 rays 40° apart), and the axis centre P + r·û is wrong *across* the ray by up to r: a
+disc crossing a ray's beam keeps its centres on the ray's line while they jump sideways from
+ray to ray, which a slope over the centres turns into velocity.  What one hit does say is that
+the disc's rim passes through it, |c − P| = r: with ``rim_update`` each hit whose track
+predicts the centre behind it ((c − P)·û > 0) corrects the filter in that one dimension
+(σ ``radial_sigma_m``), so the centre slides round the hit as the constant-velocity motion of
+the hits over time says; a hit the prediction is in front of corrects it by its axis centre
+with an error of ``radial_sigma_m`` along the ray and ``lateral_sigma_m`` across it.  Off, a
+track keeps the step centres of the last ``fit_window_s`` and its velocity is their
+least-squares slope (once they span ``min_span_s``), its position the last centre; either way
+the speed is capped at ``max_speed_mps``.  Measured with ``benchmarks/tracker_error.py``
+(docs/results.md §9.40).
 
 **The sensor's floor.**  A surface nearer than the IR sensor's minimum range d_min reads d_min:
 such a reading says "this near or nearer", a bound, not a measurement.  A hit that reads d_min
