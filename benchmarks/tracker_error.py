@@ -4,16 +4,17 @@ Runs dynamic-bench episodes in this process as ``pfoa-soccer bench dynamic`` doe
 (:func:`sim.bench.dynamic.dynamic_scenario`, world seed = episode, the default fleet) with an
 observer of every body's true state.  Each planner's :class:`pfoa.movers.MoverTracker` is
 shadowed by one tracker per variant (``--variant NAME:field=value,...``: the planner's
-``MoverParams`` with those fields replaced), fed the same readings in the same steps; the
-planner itself drives with its own tracker, so every variant is judged on the same inputs.
+``MoverParams`` with those fields replaced), fed the same readings in the same steps;
+the planner itself drives with its own tracker (``--drive field=value,...``: with those fields
+replaced), so every variant is judged on the same inputs.
 After each step, every disc a tracker hands on (:meth:`~pfoa.movers.MoverTracker.discs`) is
 compared with the nearest true mover within ``--match-m`` of it: the centre's distance and the
 velocity's error; "near" rows are those whose mover is within 0.30 m (surface gap) of the
 tracking robot's pose.  Printed per variant: disc-steps, centre error and velocity error,
 median and p90, all and near.
 
-    .venv/bin/python benchmarks/tracker_error.py --episodes 0-4 \
-        --variant main: --variant window1.2:fit_window_s=1.2
+    .venv/bin/python benchmarks/tracker_error.py --episodes 0-5 --drive velocity_filter=false \
+        --variant slope:velocity_filter=false --variant filter: --variant centres:rim_update=false
 """
 
 from __future__ import annotations
@@ -63,6 +64,10 @@ class Shadows:
     the rows of every handed-on disc against the truth."""
 
     def __init__(self, variants: list[tuple[str, dict[str, Any]]], match_m: float) -> None:
+        self.init = mv.MoverTracker.__init__  # (before :func:`install` wraps it)
+        # per planner tracker: its parameters before ``--drive`` (the shadows' before their
+        # variant's fields)
+        self.base: dict[int, mv.MoverParams] = {}
         self.variants = variants
         self.match_m = match_m
         self.truth: dict[str, Any] = {}
@@ -78,15 +83,12 @@ class Shadows:
     def shadows(self, tr: mv.MoverTracker) -> list[mv.MoverTracker]:
         got = self.trackers.get(id(tr))
         if got is None:
-            got = [
-                mv.MoverTracker(
-                    dataclasses.replace(tr.params, **f),
-                    tr.robot_radius_m,
-                    tr.max_range_m,
-                    tr.min_range_m,
-                )
-                for _, f in self.variants
-            ]
+            got = []
+            for _, f in self.variants:
+                sh = object.__new__(mv.MoverTracker)
+                self.init(sh, dataclasses.replace(self.base[id(tr)], **f), tr.robot_radius_m,
+                          tr.max_range_m, tr.min_range_m)  # fmt: skip
+                got.append(sh)
             self.trackers[id(tr)] = got
         return got
 
@@ -124,13 +126,19 @@ def _first(a: tuple[float, Any]) -> float:
     return a[0]
 
 
-def install(box: Shadows) -> None:
+def install(box: Shadows, drive: dict[str, Any]) -> None:
     """Wrap :class:`MoverTracker`'s ``update``/``reset``/``discs`` (the planner's trackers feed
-    their shadows and log at each hand-on)."""
+    their shadows and log at each hand-on) and its constructor (the planners' own trackers
+    with ``drive``'s fields replaced; the shadows are built from the unwrapped one)."""
     import time
 
     update, reset, discs = mv.MoverTracker.update, mv.MoverTracker.reset, mv.MoverTracker.discs
+    init = mv.MoverTracker.__init__
     own: set[int] = set()
+
+    def w_init(self: mv.MoverTracker, params: mv.MoverParams, *a: Any, **kw: Any) -> None:
+        box.base[id(self)] = params
+        init(self, dataclasses.replace(params, **drive), *a, **kw)
 
     def w_update(self: mv.MoverTracker, t_s: float, ranges_m: Any, x_m: float, y_m: float,
                  u: Any, skip: Any = None) -> None:  # fmt: skip
@@ -156,6 +164,7 @@ def install(box: Shadows) -> None:
             box.log(id(self), t_s)
         return out
 
+    mv.MoverTracker.__init__ = w_init  # type: ignore[method-assign]
     mv.MoverTracker.update = w_update  # type: ignore[method-assign]
     mv.MoverTracker.reset = w_reset  # type: ignore[method-assign]
     mv.MoverTracker.discs = w_discs  # type: ignore[method-assign]
@@ -211,11 +220,14 @@ def main() -> int:
     ap.add_argument("--movers", type=int, default=10)
     ap.add_argument("--variant", action="append", default=None, help="NAME:field=value,...")
     ap.add_argument("--match-m", type=float, default=0.5)
+    ap.add_argument(
+        "--drive", default="", help="field=value,...: the planners' own trackers (default: as is)"
+    )
     ap.add_argument("--dump", default=None, help="the rows per variant (.npy of a dict)")
     args = ap.parse_args()
     variants = [parse_variant(v) for v in (args.variant or ["main:"])]
     box = Shadows(variants, args.match_m)
-    install(box)
+    install(box, dict(parse_variant("drive:" + args.drive)[1]))
     for e in _episodes(args.episodes):
         run_episode(args.movers, e, box)
         print(f"# episode {e} done", file=sys.stderr, flush=True)
