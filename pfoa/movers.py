@@ -95,11 +95,12 @@ class MoverParams(ParamGroup):
     - ``floor_bound``: a reading at the sensor's minimum range is a bound on a tracked
       obstacle's depth along the ray, not a measurement (module docstring), or off.
     - ``velocity_filter``: a track's position and velocity from a constant-velocity Kalman
-      filter of its hits' centres (on; module docstring), or the least-squares slope of its
-      step centres over ``fit_window_s`` (off).  The filter's white acceleration
-      (``accel_noise_m2ps3``, spectral density q), a centre's error along its ray
-      (``radial_sigma_m``) and across it (``lateral_sigma_m``: r/√3, a hit uniform in sin φ
-      over the disc's near half), a new track's speed (``birth_speed_sigma_mps``).
+      filter of its hits (on; module docstring), or the least-squares slope of its step
+      centres over ``fit_window_s`` (off).  The filter's white acceleration
+      (``accel_noise_m2ps3``, spectral density q), a hit's error along its ray
+      (``radial_sigma_m``) and an axis centre's across it (``lateral_sigma_m``), a new
+      track's speed (``birth_speed_sigma_mps``); ``rim_update``: each hit a point on the rim
+      (on) or its axis centre (off).
     """
 
     enabled: bool = param(True, "switch")
