@@ -96,13 +96,15 @@ class OrcaParams(ParamGroup):
       back toward the peer's lane (a corridor's walls repelling it to the middle) does not
       undo the sidestep — unless something that is not a peer is nearer than
       ``lane_guard_m`` (then the forces' escape from it is kept whole).
-    - ``lane_cone_deg``: the lane is kept only against a committed peer whose bearing is within
-      this angle of the preferred velocity (180: every committed peer, as before).  For a peer
-      beside the robot the line of centres runs along its way, and "the wrong side" of it is
-      the way ahead: its lane took away the motion toward the goal, and with a few such peers
-      round a robot in a crowd the lanes left it standing (docs/results.md §9.42).  Within
-      ``goal_zone_m`` of its goal (a robot held there, giving way) the lane is kept against
-      every committed peer, as before: there the wish is no way ahead.
+    - ``lane_cone_deg``, ``lane_cone_below_mps``: while the robot is slower than
+      ``lane_cone_below_mps`` (its last command), the lane is kept only against a committed
+      peer whose bearing is within ``lane_cone_deg`` of the preferred velocity (180°: every
+      committed peer, as at speed).  For a peer beside the robot the line of centres runs along
+      its way, and "the wrong side" of it is the way ahead: its lane took away the motion
+      toward the goal, and with a few such peers round a slow robot in a crowd the lanes left
+      it standing (docs/results.md §9.42).  Within ``goal_zone_m`` of its goal (a robot held
+      there, giving way) the lane is kept against every committed peer: there the wish is no
+      way ahead.
     """
 
     horizon_s: float = param(1.0, "positive")
@@ -120,6 +122,7 @@ class OrcaParams(ParamGroup):
     obstacle_reach_m: float = param(0.5, "positive")
     lane_guard_m: float = param(0.15, "non_negative")
     lane_cone_deg: float = param(60.0, "non_negative")
+    lane_cone_below_mps: float = param(0.3, "non_negative")
 
 
 @dataclass(frozen=True, slots=True)
@@ -425,19 +428,21 @@ def _shape_preference(
     cone: bool = True,
 ) -> tuple[float, float]:
     """The keep-right rule on the preferred velocity: per peer with a committed side, the lane
-    (:func:`keep_lane`, against a peer within ``lane_cone_deg`` of the preference that comes on
-    or while held up) and the turn toward the side (weighted by how reciprocal the encounter
+    (:func:`keep_lane`, against a peer that comes on or while held up — while the robot is
+    slower than ``lane_cone_below_mps``, only one within ``lane_cone_deg`` of the preference)
+    and the turn toward the side (weighted by how reciprocal the encounter
     is), summed and capped at ``turn_ratio`` × the preferred speed.  ``near``: (p, v_self −
     v_peer, R, side) per peer in range; ``cone`` False (the robot in its goal zone): the lane
-    against every committed peer."""
+    against every committed peer, as at speed."""
     speed = math.hypot(pref_vx, pref_vy)
     # blocked: the robot moves much slower than it wants (at the start, stopped face to face)
     blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
     bx = by = 0.0
-    # the lane only against a peer within the cone round the given preference:
-    # p·v_pref ≥ cos(lane_cone_deg)·|p|·|v_pref| (180°: every peer)
+    # slow, the lane only against a peer within the cone round the given preference:
+    # p·v_pref ≥ cos(lane_cone_deg)·|p|·|v_pref| (180°, fast or in the goal zone: every peer)
     deg = params.lane_cone_deg
-    cos_lane = math.cos(math.radians(deg)) if cone and deg < 180.0 else -2.0
+    slow = math.hypot(vx_mps, vy_mps) < params.lane_cone_below_mps
+    cos_lane = math.cos(math.radians(deg)) if cone and slow and deg < 180.0 else -2.0
     ax, ay = pref_vx, pref_vy  # (the lanes below change the preference: the cone is the given's)
     for px, py, rvx, rvy, contact, side in near:
         if side == 0:

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from pfoa.orca import (
     HalfPlane,
     OrcaParams,
+    _shape_preference,
     encounter_side,
     keep_lane,
     orca_half_plane,
@@ -353,3 +354,19 @@ def test_the_lane_is_kept_only_for_a_peer_ahead_by_hand() -> None:
     ahead = orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 0.1, 0.05, peers[:1], q, 0.6, 0.05, [1])
     s = math.hypot(0.1, 0.05)
     assert ahead[:2] == pytest.approx((0.1, -s))  # the lane (0.1, 0), then the turn s·(0, −1)
+
+
+def test_at_speed_the_lane_is_kept_for_every_peer_by_hand() -> None:
+    """The scene above with the robot driving at (0.35, 0) m/s, above ``lane_cone_below_mps``
+    (0.3 m/s): C's lane is kept as before.  v_pref = (0.1, 0); blocked = 1 − 0.35/0.1 < 0, so
+    the weights are the approaches: A stands (0), C comes on at 0.3 m/s, 0.3/0.1 = 3 → 1.  C's
+    lane takes (0.1, 0) to (0, 0); its turn (v = (0.35, −0.3) does not yet pass it by R on the
+    right: −det(p, v)/|v| = −0.525/0.461 < R) adds |v_pref|·(−1, 0): (−0.1, 0).  Slower than
+    0.3 m/s the cone leaves C's lane out: (0.1, 0) + (−0.1, 0) = (0, 0)."""
+    near = [(1.0, 0.0, 0.35, 0.0, 0.5, 1), (0.0, -1.5, 0.35, -0.3, 0.5, 1)]
+    q = OrcaParams()
+    assert q.lane_cone_below_mps == 0.3
+    got = _shape_preference(0.35, 0.0, 0.1, 0.0, near, q, True)
+    assert got == pytest.approx((-0.1, 0.0))
+    slow_rule = dataclasses.replace(q, lane_cone_below_mps=0.4)
+    assert _shape_preference(0.35, 0.0, 0.1, 0.0, near, slow_rule, True) == pytest.approx((0, 0))
