@@ -96,15 +96,6 @@ class OrcaParams(ParamGroup):
       back toward the peer's lane (a corridor's walls repelling it to the middle) does not
       undo the sidestep — unless something that is not a peer is nearer than
       ``lane_guard_m`` (then the forces' escape from it is kept whole).
-    - ``lane_cone_deg``, ``lane_cone_below_mps``: while the robot is slower than
-      ``lane_cone_below_mps`` (its last command), the lane is kept only against a committed
-      peer whose bearing is within ``lane_cone_deg`` of the preferred velocity (180°: every
-      committed peer, as at speed).  For a peer beside the robot the line of centres runs along
-      its way, and "the wrong side" of it is the way ahead: its lane took away the motion
-      toward the goal, and with a few such peers round a slow robot in a crowd the lanes left
-      it standing (docs/results.md §9.42).  Within ``goal_zone_m`` of its goal (a robot held
-      there, giving way) the lane is kept against every committed peer: there the wish is no
-      way ahead.
     """
 
     horizon_s: float = param(1.0, "positive")
@@ -121,8 +112,6 @@ class OrcaParams(ParamGroup):
     obstacle_margin_m: float = param(0.05, "non_negative")
     obstacle_reach_m: float = param(0.5, "positive")
     lane_guard_m: float = param(0.15, "non_negative")
-    lane_cone_deg: float = param(60.0, "non_negative")
-    lane_cone_below_mps: float = param(0.3, "non_negative")
 
 
 @dataclass(frozen=True, slots=True)
@@ -425,25 +414,15 @@ def _shape_preference(
     near: Sequence[tuple[float, float, float, float, float, int]],
     params: OrcaParams,
     lane: bool,
-    cone: bool = True,
 ) -> tuple[float, float]:
     """The keep-right rule on the preferred velocity: per peer with a committed side, the lane
-    (:func:`keep_lane`, against a peer that comes on or while held up — while the robot is
-    slower than ``lane_cone_below_mps``, only one within ``lane_cone_deg`` of the preference)
-    and the turn toward the side (weighted by how reciprocal the encounter
-    is), summed and capped at ``turn_ratio`` × the preferred speed.  ``near``: (p, v_self −
-    v_peer, R, side) per peer in range; ``cone`` False (the robot in its goal zone): the lane
-    against every committed peer, as at speed."""
+    (:func:`keep_lane`, against a peer that comes on or while held up) and the turn toward the
+    side (weighted by how reciprocal the encounter is), summed and capped at ``turn_ratio`` ×
+    the preferred speed.  ``near``: (p, v_self − v_peer, R, side) per peer in range."""
     speed = math.hypot(pref_vx, pref_vy)
     # blocked: the robot moves much slower than it wants (at the start, stopped face to face)
     blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
     bx = by = 0.0
-    # slow, the lane only against a peer within the cone round the given preference:
-    # p·v_pref ≥ cos(lane_cone_deg)·|p|·|v_pref| (180°, fast or in the goal zone: every peer)
-    deg = params.lane_cone_deg
-    slow = math.hypot(vx_mps, vy_mps) < params.lane_cone_below_mps
-    cos_lane = math.cos(math.radians(deg)) if cone and slow and deg < 180.0 else -2.0
-    ax, ay = pref_vx, pref_vy  # (the lanes below change the preference: the cone is the given's)
     for px, py, rvx, rvy, contact, side in near:
         if side == 0:
             continue
@@ -453,8 +432,7 @@ def _shape_preference(
         qvx, qvy = vx_mps - rvx, vy_mps - rvy
         coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
         weight = min(max(coming, blocked, 0.0), 1.0)
-        ahead = px * ax + py * ay >= cos_lane * n * speed
-        if lane and ahead and (coming > 0.0 or blocked > 0.5):  # a standing peer: no lane
+        if lane and (coming > 0.0 or blocked > 0.5):  # a standing peer: no lane to keep
             pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
         if _passing(px, py, rvx, rvy, side, contact):
             bx, by = bx + weight * side * py / n, by - weight * side * px / n
@@ -579,7 +557,7 @@ def orca_velocity(
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
     pref_vx, pref_vy = _shape_preference(
-        vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles), not release
+        vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
     )
     v_self, far = (x_m, y_m, vx_mps, vy_mps, radius_m), params.range_m
     moving = _mover_half_planes(*v_self, movers, mover_layer, far, dt_s)

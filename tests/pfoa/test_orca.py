@@ -13,7 +13,6 @@ from hypothesis import strategies as st
 from pfoa.orca import (
     HalfPlane,
     OrcaParams,
-    _shape_preference,
     encounter_side,
     keep_lane,
     orca_half_plane,
@@ -135,21 +134,18 @@ def test_near_its_goal_the_robot_keeps_no_side_by_hand() -> None:
     0.36² > R²|w′|² = 0.09): n̂ = (1, 0), u = (R/τ − |w′|)n̂ = (−0.1, 0), admissible
     v_x ≥ ½u_x = −0.05.
 
-    Far from its goal (1 m): blocked = 1 (at rest); the peer is 79° off v_pref
-    (p·v_pref/(|p||v_pref|) = 0.06/0.306 = 0.196 < cos 60°), outside ``lane_cone_deg``, so no
-    lane (with every peer's lane, the rule before, the part toward the left of the line of
-    centres went: ŝ = (0, 1), v_pref → (−0.1, 0)); the turn adds |v_pref|·ŝ = 0.5099·(0, 1),
-    and the program moves v_x onto the half-plane's line: (−0.05, 0.0099), the goal's way
-    given up (with the lane it was (−0.05, 0.5099), away from the goal).  Within
-    ``goal_zone_m`` (0.6 m; here 0.3 m) the side is given up (w clears the peer by 0.59 m ≥ R
-    on the side not committed): v_pref is only projected onto the line, (−0.05, −0.5), toward
-    the goal."""
+    Far from its goal (1 m): blocked = 1 (at rest), the lane drops the part toward the left
+    of the line of centres (ŝ = (0, 1), v_pref·ŝ = −0.5: v_pref → (−0.1, 0)), the turn adds
+    |v_pref|·ŝ = 0.5099·(0, 1), and the program moves v_x onto the half-plane's line:
+    (−0.05, 0.5099), away from the goal.  Within ``goal_zone_m`` (0.6 m; here 0.3 m) the side
+    is given up (w clears the peer by 0.59 m ≥ R on the side not committed): v_pref is only
+    projected onto the line, (−0.05, −0.5), toward the goal."""
     peer = [(-0.6, 0.0, 0.0, 0.0, 0.2)]
     q = OrcaParams()
     assert q.goal_zone_m == 0.6
     args = (0.0, 0.0, 0.0, 0.0, 0.2, -0.1, -0.5, peer, q, 0.6, 0.05, [1])
     vx, vy, ok, sides = orca_velocity(*args, goal_dist_m=1.0)
-    assert (vx, vy) == pytest.approx((-0.05, math.hypot(0.1, 0.5) - 0.5))
+    assert (vx, vy) == pytest.approx((-0.05, math.hypot(0.1, 0.5)))
     assert ok and sides == (1,)
     vx, vy, ok, sides = orca_velocity(*args, goal_dist_m=0.3)
     assert (vx, vy) == pytest.approx((-0.05, -0.5))
@@ -163,11 +159,7 @@ def test_near_its_goal_the_robot_keeps_no_side_by_hand() -> None:
     # the zone at 0: sides kept everywhere (the earlier behaviour)
     off = dataclasses.replace(q, goal_zone_m=0.0)
     got = orca_velocity(*args[:8], off, *args[9:], goal_dist_m=0.3)
-    assert got[:2] == pytest.approx((-0.05, math.hypot(0.1, 0.5) - 0.5)) and got[3] == (1,)
-    # every peer's lane (lane_cone_deg 180°, the rule before): turned away from the goal
-    every = dataclasses.replace(q, lane_cone_deg=180.0)
-    got = orca_velocity(*args[:8], every, *args[9:], goal_dist_m=1.0)
-    assert got[:2] == pytest.approx((-0.05, math.hypot(0.1, 0.5)))
+    assert got[:2] == pytest.approx((-0.05, math.hypot(0.1, 0.5))) and got[3] == (1,)
 
 
 def test_no_peer_in_range_caps_the_speed() -> None:
@@ -319,54 +311,3 @@ def test_a_peer_moving_alongside_is_passed_in_front_by_hand() -> None:
     peer_v = (-0.2, -0.46)
     assert encounter_side(*args, 0, peer_v, 0.05) == 1
     assert encounter_side(*args, 1, peer_v, 0.05) == 1
-
-
-def test_the_lane_is_kept_only_for_a_peer_ahead_by_hand() -> None:
-    """soccer-22's centre, reduced to two peers: the robot stands at the origin (v = 0:
-    blocked = 1, every committed peer's weight 1) and the stage's lag asks for v_pref =
-    (0.1, 0) toward its goal; it keeps right (+1) of a standing peer A ahead at (1, 0) and of a
-    crossing peer C at (0, −1.5) (moving (0, 0.3) toward it).  R = 0.2 + 0.2 + 0.1 = 0.5 m.
-
-    C's lane: ŝ = (p̂_y, −p̂_x) = (−1, 0) — the robot's "right of the line of centres" for a
-    peer beside it is *backward* —, v_pref·ŝ = −0.1 < 0, so the lane takes away the whole
-    motion toward the goal: v_pref → (0, 0); A's lane (ŝ = (0, −1)) then finds nothing to
-    remove.  The turns (both still to be made good, v = 0): (0, −1) for A, (−1, 0) for C,
-    b = (−1, −1), |b| = √2, gain = |v_pref|/√2, and the old rule's preference is
-    (−0.1/√2, −0.1/√2): backward.  With the lane only for a peer within ``lane_cone_deg``
-    (60°) of v_pref, C (at 90°) keeps no lane: v_pref + gain·b = (0.1 − 0.1/√2, −0.1/√2),
-    forward and to the right.  Neither half-plane binds: A's (standing, cut-off side,
-    w = −p/τ = (−1, 0)) admits v_x ≤ ½(1 − R/τ) = 0.25, C's (w = (0, −0.3) − p/τ = (0, 1.2))
-    v_y ≥ −½(1.2 − R/τ) = −0.35."""
-    peers = [(1.0, 0.0, 0.0, 0.0, 0.2), (0.0, -1.5, 0.0, 0.3, 0.2)]
-    q = OrcaParams()
-    assert q.lane_cone_deg == 60.0 and q.margin_m == 0.10
-    args = (0.0, 0.0, 0.0, 0.0, 0.2, 0.1, 0.0, peers)
-    g = 0.1 / math.sqrt(2.0)
-    vx, vy, ok, sides = orca_velocity(*args, q, 0.6, 0.05, [1, 1])
-    assert (vx, vy) == pytest.approx((0.1 - g, -g))
-    assert ok and sides == (1, 1)
-    # every committed peer's lane (the rule before): the robot is sent backward
-    every = dataclasses.replace(q, lane_cone_deg=180.0)
-    vx, vy, ok, sides = orca_velocity(*args, every, 0.6, 0.05, [1, 1])
-    assert (vx, vy) == pytest.approx((-g, -g))
-    assert ok and sides == (1, 1)
-    # the peer ahead keeps its lane: a preference toward its left (+y) loses that part
-    ahead = orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 0.1, 0.05, peers[:1], q, 0.6, 0.05, [1])
-    s = math.hypot(0.1, 0.05)
-    assert ahead[:2] == pytest.approx((0.1, -s))  # the lane (0.1, 0), then the turn s·(0, −1)
-
-
-def test_at_speed_the_lane_is_kept_for_every_peer_by_hand() -> None:
-    """The scene above with the robot driving at (0.35, 0) m/s, above ``lane_cone_below_mps``
-    (0.3 m/s): C's lane is kept as before.  v_pref = (0.1, 0); blocked = 1 − 0.35/0.1 < 0, so
-    the weights are the approaches: A stands (0), C comes on at 0.3 m/s, 0.3/0.1 = 3 → 1.  C's
-    lane takes (0.1, 0) to (0, 0); its turn (v = (0.35, −0.3) does not yet pass it by R on the
-    right: −det(p, v)/|v| = −0.525/0.461 < R) adds |v_pref|·(−1, 0): (−0.1, 0).  Slower than
-    0.3 m/s the cone leaves C's lane out: (0.1, 0) + (−0.1, 0) = (0, 0)."""
-    near = [(1.0, 0.0, 0.35, 0.0, 0.5, 1), (0.0, -1.5, 0.35, -0.3, 0.5, 1)]
-    q = OrcaParams()
-    assert q.lane_cone_below_mps == 0.3
-    got = _shape_preference(0.35, 0.0, 0.1, 0.0, near, q, True)
-    assert got == pytest.approx((-0.1, 0.0))
-    slow_rule = dataclasses.replace(q, lane_cone_below_mps=0.4)
-    assert _shape_preference(0.35, 0.0, 0.1, 0.0, near, slow_rule, True) == pytest.approx((0, 0))
