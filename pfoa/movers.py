@@ -277,7 +277,15 @@ class _Track:
 
 class _FilterTrack:
     """A track as a constant-velocity Kalman filter of (x, y, vx, vy) (module docstring):
-    covariance ``cov`` (4 × 4, row-major lists)."""
+    covariance ``cov``, the 4 × 4 P row-major as a flat tuple (P₀₀, P₀₁, …, P₃₃).
+
+    The predict and the updates are written out entry by entry in Python floats (a call on a
+    4 × 4 array, numpy's or a list's loop, costs more than its few multiplications): each entry
+    by the same operations in the same order as the row-by-row form they replaced, so the bits
+    are its bits (``tests/pfoa/test_movers_filter.py`` pins them).  All 16 entries are kept:
+    that form's rounding leaves P a last bit off symmetric (after the predict P₀₁ is
+    (P₀₁ + dt P₂₁) + dt (P₀₃ + dt P₂₃), P₁₀ is (P₁₀ + dt P₃₀) + dt (P₁₂ + dt P₃₂)), and the
+    filter's outputs carry those bits."""
 
     __slots__ = ("born_s", "cov", "moved_s", "seen_s", "vx_mps", "vy_mps", "x_m", "y_m")
 
@@ -288,12 +296,15 @@ class _FilterTrack:
         self.x_m, self.y_m, self.vx_mps, self.vy_mps = x, y, 0.0, 0.0
         r11, r12, r22 = _centre_cov(ux, uy, p)
         sv = p.birth_speed_sigma_mps**2
-        self.cov = [
-            [r11, r12, 0.0, 0.0],
-            [r12, r22, 0.0, 0.0],
-            [0.0, 0.0, sv, 0.0],
-            [0.0, 0.0, 0.0, sv],
-        ]
+        # P = [[R, 0], [0, σ_v² I]]
+        # fmt: off
+        self.cov: tuple[float, ...] = (
+            r11, r12, 0.0, 0.0,
+            r12, r22, 0.0, 0.0,
+            0.0, 0.0, sv, 0.0,
+            0.0, 0.0, 0.0, sv,
+        )
+        # fmt: on
         for q in pts[1:]:
             self._correct(q, p)
         self._cap(p)
@@ -318,31 +329,31 @@ class _FilterTrack:
         if dt > 0.0:
             self.x_m += self.vx_mps * dt
             self.y_m += self.vy_mps * dt
-            c = self.cov
-            # F P: rows 0, 1 gain dt × rows 2, 3
-            r0 = [c[0][j] + dt * c[2][j] for j in range(4)]
-            r1 = [c[1][j] + dt * c[3][j] for j in range(4)]
-            c[0], c[1] = r0, r1
-            for row in c:  # (F P) Fᵀ: columns 0, 1 gain dt × columns 2, 3
-                row[0] += dt * row[2]
-                row[1] += dt * row[3]
+            a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a31, a32, a33 = (
+                self.cov
+            )
+            # F P: rows 0, 1 gain dt × rows 2, 3; (F P) Fᵀ: then columns 0, 1 gain dt ×
+            # columns 2, 3 (b = F P's entries 02, 03, 12, 13, which the columns 0, 1 add)
+            b02, b03 = a02 + dt * a22, a03 + dt * a23
+            b12, b13 = a12 + dt * a32, a13 + dt * a33
             q = p.accel_noise_m2ps3
             q3, q2, q1 = q * dt**3 / 3.0, q * dt * dt / 2.0, q * dt
-            c[0][0] += q3
-            c[1][1] += q3
-            c[0][2] += q2
-            c[2][0] += q2
-            c[1][3] += q2
-            c[3][1] += q2
-            c[2][2] += q1
-            c[3][3] += q1
+            # + Q: q dt³/3 on 00, 11; q dt²/2 on 02, 20, 13, 31; q dt on 22, 33
+            # fmt: off
+            self.cov = (
+                a00 + dt * a20 + dt * b02 + q3, a01 + dt * a21 + dt * b03, b02 + q2, b03,
+                a10 + dt * a30 + dt * b12, a11 + dt * a31 + dt * b13 + q3, b12, b13 + q2,
+                a20 + dt * a22 + q2, a21 + dt * a23, a22 + q1, a23,
+                a30 + dt * a32, a31 + dt * a33 + q2, a32, a33 + q1,
+            )
+            # fmt: on
             self.seen_s = t_s
         for pt in pts:
             self._correct(pt, p)
         self._cap(p)
 
     def _correct(self, pt: _Pt, p: MoverParams) -> None:
-        """The update by one centre z (H = [I, 0]): S = P₀₀ + R, K = P H ᵀ S⁻¹,
+        """The update by one centre z (H = [I, 0]): S = P₀₀ + R, K = P Hᵀ S⁻¹,
         x ← x + K (z − H x), P ← P − K H P; with ``rim_update``, when the estimate is behind
         the hit h = z − r·û, by the hit on the rim instead (:meth:`_rim`)."""
         zx, zy, ux, uy = pt
@@ -353,22 +364,41 @@ class _FilterTrack:
                 self._rim(dx, dy, p)
                 return
         r11, r12, r22 = _centre_cov(ux, uy, p)
-        c = self.cov
-        s11, s12, s22 = c[0][0] + r11, c[0][1] + r12, c[1][1] + r22
+        a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a31, a32, a33 = self.cov
+        # S = H P Hᵀ + R (2 × 2, symmetric), S⁻¹ by its adjugate over det S
+        s11, s12, s22 = a00 + r11, a01 + r12, a11 + r22
         det = s11 * s22 - s12 * s12
         i11, i12, i22 = s22 / det, -s12 / det, s11 / det
         ex, ey = zx - self.x_m, zy - self.y_m
-        gain = [(c[i][0] * i11 + c[i][1] * i12, c[i][0] * i12 + c[i][1] * i22) for i in range(4)]
-        self.x_m += gain[0][0] * ex + gain[0][1] * ey
-        self.y_m += gain[1][0] * ex + gain[1][1] * ey
-        self.vx_mps += gain[2][0] * ex + gain[2][1] * ey
-        self.vy_mps += gain[3][0] * ex + gain[3][1] * ey
-        h0, h1 = c[0][:], c[1][:]
-        for i in range(4):
-            a, b = gain[i]
-            row = c[i]
-            for j in range(4):
-                row[j] -= a * h0[j] + b * h1[j]
+        # K = P Hᵀ S⁻¹: row i is (P_i0, P_i1) S⁻¹
+        g00, g01 = a00 * i11 + a01 * i12, a00 * i12 + a01 * i22
+        g10, g11 = a10 * i11 + a11 * i12, a10 * i12 + a11 * i22
+        g20, g21 = a20 * i11 + a21 * i12, a20 * i12 + a21 * i22
+        g30, g31 = a30 * i11 + a31 * i12, a30 * i12 + a31 * i22
+        # x ← x + K e, e = z − H x
+        self.x_m += g00 * ex + g01 * ey
+        self.y_m += g10 * ex + g11 * ey
+        self.vx_mps += g20 * ex + g21 * ey
+        self.vy_mps += g30 * ex + g31 * ey
+        # P ← P − K H P: entry ij less K_i0 P_0j + K_i1 P_1j (H P: P's rows 0, 1)
+        self.cov = (
+            a00 - (g00 * a00 + g01 * a10),
+            a01 - (g00 * a01 + g01 * a11),
+            a02 - (g00 * a02 + g01 * a12),
+            a03 - (g00 * a03 + g01 * a13),
+            a10 - (g10 * a00 + g11 * a10),
+            a11 - (g10 * a01 + g11 * a11),
+            a12 - (g10 * a02 + g11 * a12),
+            a13 - (g10 * a03 + g11 * a13),
+            a20 - (g20 * a00 + g21 * a10),
+            a21 - (g20 * a01 + g21 * a11),
+            a22 - (g20 * a02 + g21 * a12),
+            a23 - (g20 * a03 + g21 * a13),
+            a30 - (g30 * a00 + g31 * a10),
+            a31 - (g30 * a01 + g31 * a11),
+            a32 - (g30 * a02 + g31 * a12),
+            a33 - (g30 * a03 + g31 * a13),
+        )
 
     def _rim(self, dx: float, dy: float, p: MoverParams) -> None:
         """The update by a hit h on the rim, |c − h| = r (one dimension; ``(dx, dy)`` =
@@ -376,19 +406,27 @@ class _FilterTrack:
         x ← x + K (r − |c − h|), P ← P − K n̂ᵀ H P."""
         dist = math.hypot(dx, dy)
         nx, ny = dx / dist, dy / dist
-        c = self.cov
-        col = [c[i][0] * nx + c[i][1] * ny for i in range(4)]  # P Hᵀ n̂
-        s = col[0] * nx + col[1] * ny + p.radial_sigma_m**2
+        a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a31, a32, a33 = self.cov
+        # k = P Hᵀ n̂ (column i: P_i0 n_x + P_i1 n_y); n̂ᵀ H P = kᵀ only up to P's last-bit
+        # asymmetry, and the row-by-row form took kᵀ: so does this
+        k0, k1 = a00 * nx + a01 * ny, a10 * nx + a11 * ny
+        k2, k3 = a20 * nx + a21 * ny, a30 * nx + a31 * ny
+        s = k0 * nx + k1 * ny + p.radial_sigma_m**2
         e = p.radius_m - dist
-        gain = [g / s for g in col]
-        self.x_m += gain[0] * e
-        self.y_m += gain[1] * e
-        self.vx_mps += gain[2] * e
-        self.vy_mps += gain[3] * e
-        for i in range(4):
-            row, g = c[i], gain[i]
-            for j in range(4):
-                row[j] -= g * col[j]
+        g0, g1, g2, g3 = k0 / s, k1 / s, k2 / s, k3 / s  # K = k / S
+        self.x_m += g0 * e
+        self.y_m += g1 * e
+        self.vx_mps += g2 * e
+        self.vy_mps += g3 * e
+        # P ← P − K kᵀ
+        # fmt: off
+        self.cov = (
+            a00 - g0 * k0, a01 - g0 * k1, a02 - g0 * k2, a03 - g0 * k3,
+            a10 - g1 * k0, a11 - g1 * k1, a12 - g1 * k2, a13 - g1 * k3,
+            a20 - g2 * k0, a21 - g2 * k1, a22 - g2 * k2, a23 - g2 * k3,
+            a30 - g3 * k0, a31 - g3 * k1, a32 - g3 * k2, a33 - g3 * k3,
+        )
+        # fmt: on
 
     def _cap(self, p: MoverParams) -> None:
         speed = math.hypot(self.vx_mps, self.vy_mps)
