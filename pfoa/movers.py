@@ -281,7 +281,10 @@ class _FilterTrack:
 
     __slots__ = ("born_s", "cov", "moved_s", "seen_s", "vx_mps", "vy_mps", "x_m", "y_m")
 
-    def __init__(self, t_s: float, pts: list[_Pt], p: MoverParams):
+    def __init__(self, t_s: float, pts: list[_Pt], p: MoverParams) -> None:
+        """Born at rest at the first centre z₀ (ray û₀): x = (z₀, 0, 0), P = [[R(û₀), 0],
+        [0, σ_v² I]] (R: :func:`_centre_cov`, σ_v ``birth_speed_sigma_mps``), then corrected
+        by the step's other centres in turn."""
         x, y, ux, uy = pts[0]
         self.born_s = self.seen_s = t_s
         self.moved_s = -math.inf
@@ -391,6 +394,7 @@ class _FilterTrack:
                 row[j] -= g * col[j]
 
     def _cap(self, p: MoverParams) -> None:
+        """v ← v·``max_speed_mps``/|v| when faster (the covariance as it is)."""
         speed = math.hypot(self.vx_mps, self.vy_mps)
         if speed > p.max_speed_mps:
             self.vx_mps *= p.max_speed_mps / speed
@@ -610,8 +614,8 @@ class MoverTracker:
         tracks (``best``: each one's :func:`_nearest`, −1 for none) or, moving, to new tracks
         merged within ``gate_m``."""
         p = self.params
-        groups: dict[int, list[tuple[float, float, float, float]]] = {}
-        new: list[list[tuple[float, float, float, float]]] = []
+        groups: dict[int, list[_Pt]] = {}
+        new: list[list[_Pt]] = []
         for (cx, cy, moving), k, uk in zip(centres, best, rays, strict=True):
             pt = (cx, cy, uk.real, uk.imag)
             if k >= 0:
