@@ -620,22 +620,29 @@ def test_a_clamped_hit_without_a_track_and_a_normal_hit_stay_by_hand() -> None:
     assert (cx, cy) == ([0.55], [0.0])
 
 
-@pytest.mark.parametrize("bound", [True, False])
-def test_a_mover_below_the_floor_keeps_approaching(bound: bool) -> None:
+@pytest.mark.parametrize(
+    ("bound", "kalman"), [(True, False), (False, False), (True, True), (False, True)]
+)
+def test_a_mover_below_the_floor_keeps_approaching(bound: bool, kalman: bool) -> None:
     """A disc of 0.2 m driving at the robot along ray 0 at 0.3 m/s from x = 1.2, the readings
     clamped at d_min = 0.10 m (its centre below 0.5 m from t ≈ 2.33 s).  At t = 2.6 s the
-    centre is truly at 0.42 m.  Taking the floor as a measurement, the track's centres stop at
-    0.5 m and its disc stays ≥ 0.5 m off; as a bound, they follow the prediction and the disc
-    is nearer than 0.48 m (and never nearer than the rim, x ≥ 0.4)."""
+    centre is truly at 0.42 m.  Taking the floor as a measurement, the slope's track centres
+    stop at 0.5 m and its disc stays ≥ 0.5 m off; as a bound, they follow the prediction and
+    the disc is nearer than 0.48 m (and never nearer than the rim, x ≥ 0.4).  The velocity
+    filter (``kalman``, the default tracker) of the floor's centres slows down (its disc at
+    0.471 m); of the bound's, it follows the truth (0.420 m): nearer than 0.45 m."""
     ux, uy = _rays()
-    tr = MoverTracker(MoverParams(floor_bound=bound, velocity_filter=False), 0.2, 2.0, 0.10)
+    params = MoverParams(floor_bound=bound, velocity_filter=kalman)
+    tr = MoverTracker(params, 0.2, 2.0, 0.10)
     for k in range(52):
         t = 0.05 * (k + 1)
         ranges = _disc_ranges(0.0, 0.0, ux, uy, 1.2 - 0.3 * t, 0.0, 0.2)
         ranges = np.where(ranges < 0.10, 0.10, ranges)
         tr.update(t, ranges, 0.0, 0.0, ux + 1j * uy)
     (got,) = tr.discs(2.6)
-    if bound:
+    if kalman:
+        assert (0.4 <= got[0] < 0.45) if bound else got[0] >= 0.45
+    elif bound:
         assert 0.4 <= got[0] < 0.48
     else:
         assert got[0] >= 0.5 - 1e-9
@@ -734,3 +741,75 @@ def test_a_disc_driving_past_gets_its_velocity_from_the_filter(rim: bool) -> Non
         assert float(np.median(pos)) < 0.05
     else:  # the centres with their errors across the ray: better than the slope, not enough
         assert 0.079 < float(np.median(vel)) < float(np.median(slope))
+
+
+def _born_and_predicted() -> movers._FilterTrack:
+    """A filter track born at t = 0 at rest at (1, 0) on the ray û = (1, 0), predicted to
+    t = 0.1 s (dt = 0.1, q = 0.05 m²/s³).  Born: P = diag(σ_r², σ_t², σ_v², σ_v²) =
+    diag(0.0036, 0.04, 0.09, 0.09).  Predicted per axis: P_pp + dt²·P_vv + q·dt³/3, P_pv =
+    dt·P_vv + q·dt²/2 = 0.00925, P_vv + q·dt = 0.095: P₀₀ = 0.0036 + 0.0009 + 0.0000167 =
+    0.0045167, P₁₁ = 0.04 + 0.0009 + 0.0000167 = 0.0409167."""
+    tr = movers._FilterTrack(0.0, [(1.0, 0.0, 1.0, 0.0)], P)
+    want = [[0.0036, 0, 0, 0], [0, 0.04, 0, 0], [0, 0, 0.09, 0], [0, 0, 0, 0.09]]
+    assert np.asarray(tr.cov) == pytest.approx(np.asarray(want, dtype=float), abs=1e-15)
+    tr.feed(0.1, [], P)
+    c = tr.cov
+    assert (tr.x_m, tr.y_m, tr.vx_mps, tr.vy_mps) == (1.0, 0.0, 0.0, 0.0)
+    assert (c[0][0], c[1][1], c[2][2], c[3][3]) == pytest.approx(
+        (0.0045167, 0.0409167, 0.095, 0.095), abs=1e-7
+    )
+    assert (c[0][2], c[2][0], c[1][3], c[3][1]) == pytest.approx((0.00925,) * 4)
+    assert c[0][1] == c[0][3] == c[1][2] == c[2][3] == 0.0
+    return tr
+
+
+def test_the_velocity_filter_predicts_and_corrects_by_a_centre_by_hand() -> None:
+    """The track of ``_born_and_predicted`` corrected by the centre z = (1.1, 0) on û = (1, 0)
+    (``rim_update`` off; R = diag(0.0036, 0.04)): S = diag(0.0081167, 0.0809167), x gains
+    P₀₀/S₀₀ = 0.55647 and vx P₀₂/S₀₀ = 1.13963 on the innovation 0.1: x = 1.055647,
+    vx = 0.113963; P₀₀ ← P₀₀·σ_r²/S₀₀ = 0.0020033, P₁₁ ← P₁₁·σ_t²/S₁₁ = 0.0202266,
+    P₀₂ ← P₀₂·σ_r²/S₀₀ = 0.0041027, P₂₂ ← 0.095 − P₀₂²/S₀₀ = 0.0844584.  A feed at the same
+    time (dt = 0, no centres) leaves it as it is."""
+    tr = _born_and_predicted()
+    tr.feed(0.1, [(1.1, 0.0, 1.0, 0.0)], dataclasses.replace(P, rim_update=False))
+    assert (tr.x_m, tr.y_m, tr.vx_mps, tr.vy_mps) == pytest.approx(
+        (1.055647, 0.0, 0.113963, 0.0), abs=1e-6
+    )
+    c = tr.cov
+    assert (c[0][0], c[1][1], c[0][2], c[2][2]) == pytest.approx(
+        (0.0020033, 0.0202266, 0.0041027, 0.0844584), abs=1e-7
+    )
+    assert c[0][2] == pytest.approx(c[2][0], abs=1e-15)
+    before = ((tr.x_m, tr.y_m, tr.vx_mps, tr.vy_mps), [row[:] for row in c])
+    tr.feed(0.1, [], P)
+    assert ((tr.x_m, tr.y_m, tr.vx_mps, tr.vy_mps), tr.cov) == before
+
+
+def test_the_velocity_filter_corrects_by_a_hit_on_the_rim_by_hand() -> None:
+    """The track of ``_born_and_predicted`` (centre predicted at (1, 0)).
+
+    On the ray: the centre z = (1.1, 0) on û = (1, 0) is the hit h = z − 0.2·û = (0.9, 0),
+    the prediction 0.1 behind it: n̂ = (1, 0), e = r − |c − h| = 0.1, S = P₀₀ + σ_r² — the
+    centre update's x and vx (1.055647, 0.113963), but across the ray nothing is measured:
+    P₁₁ stays 0.0409167 (the centre update: 0.0202266).
+
+    Across: the centre z = (1.1, 0) on û = (0, 1) is the hit h = (1.1, −0.2); c − h =
+    (−0.1, 0.2), ·û = 0.2 > 0 (behind it): |c − h| = √0.05 = 0.223607, e = −0.0236068,
+    n̂ = (−0.447214, 0.894427), S = 0.2·P₀₀ + 0.8·P₁₁ + σ_r² = 0.0372367; x ← x + P n̂ e/S:
+    (1.0012806, −0.0232013, 0.0026225, −0.0052451).  The hit at the prediction itself
+    (z = (1.0, 0.2) on û = (0, 1): c − h = 0) is not behind it: the centre update (R across
+    û = (0, 1): σ_t² along x, σ_r² along y) moves y by P₁₁/(P₁₁ + σ_r²)·0.2 = 0.183826."""
+    tr = _born_and_predicted()
+    tr.feed(0.1, [(1.1, 0.0, 1.0, 0.0)], P)
+    assert (tr.x_m, tr.y_m, tr.vx_mps, tr.vy_mps) == pytest.approx(
+        (1.055647, 0.0, 0.113963, 0.0), abs=1e-6
+    )
+    assert tr.cov[1][1] == pytest.approx(0.0409167, abs=1e-7)
+    tr = _born_and_predicted()
+    tr.feed(0.1, [(1.1, 0.0, 0.0, 1.0)], P)
+    assert (tr.x_m, tr.y_m, tr.vx_mps, tr.vy_mps) == pytest.approx(
+        (1.0012806, -0.0232013, 0.0026225, -0.0052451), abs=1e-7
+    )
+    tr = _born_and_predicted()
+    tr.feed(0.1, [(1.0, 0.2, 0.0, 1.0)], P)
+    assert (tr.x_m, tr.y_m) == pytest.approx((1.0, 0.183826), abs=1e-6)
