@@ -439,7 +439,9 @@ def _shape_preference(
     blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
     bx = by = 0.0
     # slow, the lane only against a peer within the cone round the given preference:
-    # p·v_pref ≥ cos(lane_cone_deg)·|p|·|v_pref| (180°, fast or in the goal zone: every peer)
+    # p·v_pref ≥ cos(lane_cone_deg)·|p|·|v_pref| (180°, fast or in the goal zone: every peer;
+    # −2 is below every cosine, rounding included, and finite: × 0 is 0, not a NaN; a cone of
+    # 180° or more is every peer, where the cosine would narrow it again)
     deg = params.lane_cone_deg
     slow = math.hypot(vx_mps, vy_mps) < params.lane_cone_below_mps
     cos_lane = math.cos(math.radians(deg)) if cone and slow and deg < 180.0 else -2.0

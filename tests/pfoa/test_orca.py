@@ -370,3 +370,26 @@ def test_at_speed_the_lane_is_kept_for_every_peer_by_hand() -> None:
     assert got == pytest.approx((-0.1, 0.0))
     slow_rule = dataclasses.replace(q, lane_cone_below_mps=0.4)
     assert _shape_preference(0.35, 0.0, 0.1, 0.0, near, slow_rule, True) == pytest.approx((0, 0))
+
+
+@pytest.mark.parametrize(("bearing_deg", "inside"), [(-55.0, True), (-65.0, False)])
+def test_the_lane_cone_edge_by_hand(bearing_deg: float, inside: bool) -> None:
+    """A standing robot (blocked = 1) wants v_pref = (0.1, 0); a standing peer 1 m off at
+    ``bearing_deg`` (to its right), keep right (+1); no turn (``turn_ratio`` 0), so only the
+    lane acts.  ŝ = (p̂_y, −p̂_x), v_pref·ŝ = 0.1·sin θ < 0: the lane leaves v_pref's part along
+    the line of centres, (v_pref·p̂)p̂ = 0.1·(cos²θ, cos θ sin θ) — for 55° (0.032899,
+    −0.046985), inside the 60° cone; for 65° (0.017861, −0.038302), outside it: v_pref is kept
+    whole while slow, and lane-kept as before with ``cone`` False (the goal zone) or at speed
+    ``lane_cone_below_mps`` 0."""
+    a = math.radians(bearing_deg)
+    near = [(math.cos(a), math.sin(a), 0.0, 0.0, 0.5, 1)]
+    q = dataclasses.replace(OrcaParams(), turn_ratio=0.0)
+    assert q.lane_cone_deg == 60.0
+    lane = (0.1 * math.cos(a) ** 2, 0.1 * math.cos(a) * math.sin(a))
+    want = {-55.0: (0.032899, -0.046985), -65.0: (0.017861, -0.038302)}[bearing_deg]
+    assert lane == pytest.approx(want, abs=1e-6)
+    got = _shape_preference(0.0, 0.0, 0.1, 0.0, near, q, True)
+    assert got == pytest.approx(lane if inside else (0.1, 0.0), abs=1e-12)
+    assert _shape_preference(0.0, 0.0, 0.1, 0.0, near, q, True, False) == pytest.approx(lane)
+    fast = dataclasses.replace(q, lane_cone_below_mps=0.0)
+    assert _shape_preference(0.0, 0.0, 0.1, 0.0, near, fast, True) == pytest.approx(lane)
