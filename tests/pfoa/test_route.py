@@ -341,7 +341,7 @@ class _AStarAsItWas:
     st.integers(1, 40),
     st.integers(1, 40),
     st.floats(0.0, 0.5),
-    st.sampled_from(["none", "cost", "edges"]),
+    st.sampled_from(["none", "cost", "edges", "both"]),
     st.sampled_from([1.0, 1.5, 3.0]),
     st.integers(1, 80),
     st.integers(5, 2000),
@@ -357,13 +357,14 @@ def test_grid_astar_on_flat_cells_equals_the_search_as_it_was(
     limit: int,
 ) -> None:
     """The same answer of every advance, the same expansions, cells and cost (bit for bit) as
-    the search on (i, j) tuples, with and without a cost or edges, out-of-map ends included."""
+    the search on (i, j) tuples, with and without a cost or edges (or both), out-of-map
+    starts and goals included."""
     rng = np.random.default_rng(seed)
     free = rng.random((nx, ny)) >= blocked
     start = (int(rng.integers(-1, nx + 1)), int(rng.integers(-1, ny + 1)))
-    goal = (int(rng.integers(0, nx)), int(rng.integers(0, ny)))
-    cost = rng.random((nx, ny)) * 3.0 if kind == "cost" else None
-    edges = rng.random((nx, ny, 8)) < 0.8 if kind == "edges" else None
+    goal = (int(rng.integers(-1, nx + 1)), int(rng.integers(-1, ny + 1)))
+    cost = rng.random((nx, ny)) * 3.0 if kind in ("cost", "both") else None
+    edges = rng.random((nx, ny, 8)) < 0.8 if kind in ("edges", "both") else None
     new = GridAStar(free, start, goal, limit, 0.1, edges, weight, cost)
     old = _AStarAsItWas(free, start, goal, limit, edges, weight, cost)
     while True:
