@@ -24,6 +24,7 @@ import dataclasses
 import json
 import math
 import sys
+import time
 from typing import Any
 
 import numpy as np
@@ -130,8 +131,6 @@ def install(box: Shadows, drive: dict[str, Any]) -> None:
     """Wrap :class:`MoverTracker`'s ``update``/``reset``/``discs`` (the planner's trackers feed
     their shadows and log at each hand-on) and its constructor (the planners' own trackers
     with ``drive``'s fields replaced; the shadows are built from the unwrapped one)."""
-    import time
-
     update, reset, discs = mv.MoverTracker.update, mv.MoverTracker.reset, mv.MoverTracker.discs
     init = mv.MoverTracker.__init__
     own: set[int] = set()
@@ -150,7 +149,7 @@ def install(box: Shadows, drive: dict[str, Any]) -> None:
         box.pose[id(self)] = (x_m, y_m)
         for (name, _), sh in zip(box.variants, shadows, strict=True):
             c = time.perf_counter()
-            update(sh, t_s, ranges_m.copy(), x_m, y_m, u.copy(), None if skip is None else skip)
+            update(sh, t_s, ranges_m.copy(), x_m, y_m, u.copy(), skip)
             box.cost[name] += time.perf_counter() - c
 
     def w_reset(self: mv.MoverTracker) -> None:
