@@ -813,3 +813,28 @@ def test_the_velocity_filter_corrects_by_a_hit_on_the_rim_by_hand() -> None:
     tr = _born_and_predicted()
     tr.feed(0.1, [(1.0, 0.2, 0.0, 1.0)], P)
     assert (tr.x_m, tr.y_m) == pytest.approx((1.0, 0.183826), abs=1e-6)
+
+
+def test_a_filter_track_is_handed_on_once_fed_for_min_span() -> None:
+    """The disc of ``test_an_approaching_disc_is_tracked_with_its_velocity`` with the filter
+    and ``min_speed_mps`` 0 (so that speed alone would hand a new track on at once): no disc
+    while its track has been fed for less than ``min_span_s`` (0.2 s) since its birth — at
+    20 Hz, the first four steps of its life — and one from the fifth on."""
+    ux, uy = _rays()
+    tr = MoverTracker(dataclasses.replace(P, min_speed_mps=0.0), 0.2, 2.0)
+    handed: list[tuple[float, int]] = []
+    born = math.nan
+    for k in range(20):
+        t = 0.05 * (k + 1)
+        tr.update(
+            t, _disc_ranges(0.0, 0.0, ux, uy, 2.0 - 0.3 * t, 0.0, 0.2), 0.0, 0.0, ux + 1j * uy
+        )
+        if tr._tracks:
+            (track,) = tr._tracks
+            assert isinstance(track, movers._FilterTrack)
+            born = track.born_s
+            handed.append((t - born, len(tr.discs(t))))
+    assert 0.3 < born < 0.6
+    assert [n for _, n in handed[:4]] == [0, 0, 0, 0]
+    assert all(n == 1 for _, n in handed[4:]) and len(handed) > 8
+    assert all((age >= 0.2 - 1e-9) == (n == 1) for age, n in handed)
