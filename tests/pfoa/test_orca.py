@@ -350,6 +350,12 @@ def test_the_lane_is_kept_only_for_a_peer_ahead_by_hand() -> None:
     vx, vy, ok, sides = orca_velocity(*args, every, 0.6, 0.05, [1, 1])
     assert (vx, vy) == pytest.approx((-g, -g))
     assert ok and sides == (1, 1)
+    # within goal_zone_m (0.6 m; here 0.3 m) both sides stay committed (w = (0.1, 0) goes
+    # through A; w = (0.1, −0.3) passes C on the side not committed by only det(p, w)/|w| =
+    # 0.15/0.316 = 0.47 < R) and the lane is kept against every committed peer: backward again
+    vx, vy, ok, sides = orca_velocity(*args, q, 0.6, 0.05, [1, 1], goal_dist_m=0.3)
+    assert (vx, vy) == pytest.approx((-g, -g))
+    assert ok and sides == (1, 1)
     # the peer ahead keeps its lane: a preference toward its left (+y) loses that part
     ahead = orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 0.1, 0.05, peers[:1], q, 0.6, 0.05, [1])
     s = math.hypot(0.1, 0.05)
@@ -393,3 +399,16 @@ def test_the_lane_cone_edge_by_hand(bearing_deg: float, inside: bool) -> None:
     assert _shape_preference(0.0, 0.0, 0.1, 0.0, near, q, True, False) == pytest.approx(lane)
     fast = dataclasses.replace(q, lane_cone_below_mps=0.0)
     assert _shape_preference(0.0, 0.0, 0.1, 0.0, near, fast, True) == pytest.approx(lane)
+
+
+def test_the_lane_cone_is_the_given_preferences_by_hand() -> None:
+    """A standing robot wants v_pref = (0.1, 0.05) (26.6° left of +x); keep right (+1) of a
+    standing peer A ahead at (1, 0) and of B 1 m off at −35°; no turn (``turn_ratio`` 0).  A
+    (26.6° off, in the cone) takes v_pref's part toward its left: (0.1, 0).  B is 61.6° off the
+    given v_pref, outside the 60° cone, though 35° off the one A's lane left: no lane, (0.1, 0)
+    (with the cone round the lane-kept preference B's lane would leave (v·p̂)p̂ =
+    0.1·cos 35°·(cos 35°, −sin 35°) = (0.0671, −0.0470))."""
+    b = math.radians(-35.0)
+    near = [(1.0, 0.0, 0.0, 0.0, 0.5, 1), (math.cos(b), math.sin(b), 0.0, 0.0, 0.5, 1)]
+    q = dataclasses.replace(OrcaParams(), turn_ratio=0.0)
+    assert _shape_preference(0.0, 0.0, 0.1, 0.05, near, q, True) == pytest.approx((0.1, 0.0))
