@@ -838,3 +838,16 @@ def test_a_filter_track_is_handed_on_once_fed_for_min_span() -> None:
     assert [n for _, n in handed[:4]] == [0, 0, 0, 0]
     assert all(n == 1 for _, n in handed[4:]) and len(handed) > 8
     assert all((age >= 0.2 - 1e-9) == (n == 1) for age, n in handed)
+
+
+def test_the_velocity_filter_caps_the_speed_by_hand() -> None:
+    """The track of ``_born_and_predicted`` corrected by the centre z = (2.0, 0) on û = (1, 0)
+    (the prediction 0.8 m in front of its hit h = (1.8, 0): by the centre, with the rim too):
+    the gains of ``test_the_velocity_filter_predicts_and_corrects_by_a_centre_by_hand`` on the
+    innovation 1.0 give x = 1.556468 and vx = 1.13963 m/s, over ``max_speed_mps`` (0.6): the
+    velocity is scaled to 0.6 m/s (the position as it is)."""
+    tr = _born_and_predicted()
+    tr.feed(0.1, [(2.0, 0.0, 1.0, 0.0)], P)
+    assert P.max_speed_mps == 0.6
+    assert (tr.x_m, tr.y_m) == pytest.approx((1.556468, 0.0), abs=1e-6)
+    assert (tr.vx_mps, tr.vy_mps) == pytest.approx((0.6, 0.0), abs=1e-12)
