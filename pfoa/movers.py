@@ -242,8 +242,9 @@ class _Track:
         return self.t_s[-1]
 
     def ready(self, params: MoverParams) -> bool:
-        """Its velocity is estimated (the slope's window spans ``min_span_s``; the slope is 0
-        before)."""
+        """Always: until its window spans ``min_span_s`` the slope is 0, slower than any
+        ``min_speed_mps`` > 0, so :meth:`MoverTracker.discs` holds it back as slow (with
+        ``min_speed_mps`` 0 it is handed on at once, at rest; a filter track waits)."""
         return True
 
     def predict(self, t_s: float) -> tuple[float, float]:
