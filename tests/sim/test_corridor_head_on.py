@@ -5,8 +5,9 @@ on): 3.5 m apart, where the two first see each other in range, b1's estimates pu
 relative motion more than the keep-right band on the left and y1's do not — b1 takes the left,
 y1 keeps right, and both step to +y.  With the yield (``OrcaParams.yield_mps``), b1 sees y1
 step its way and takes keep right: both arrive within 13 s (the straight line takes 8.7 s).
-Without it (a yield speed no robot reaches) they stand face to face for ten seconds and y1
-backs out round the corridor: neither arrives in 16 s.
+Without it (a yield speed no robot reaches) they stand face to face and both arrive only after
+14 s, three seconds later than with it (before the tracks' Kalman filter neither arrived in
+16 s: y1 backed out round the corridor).
 """
 
 from __future__ import annotations
@@ -41,4 +42,4 @@ def test_the_corridor_pair_that_decided_differently_passes() -> None:
     assert all(r.robot_contacts == 0 and r.collisions == 0 for r in res.navigated)
     assert min(r.min_robot_clearance_m or 0.0 for r in res.navigated) > 0.05
     never = run_inproc(sc, seed=2, planner_factory=_factory(**{"peers.orca.yield_mps": 1e9}))
-    assert not any(r.reached for r in never.navigated)
+    assert min(r.time_s or 99.0 for r in never.navigated) > 13.0
