@@ -185,6 +185,8 @@ class GridAStar:
                 break
             ui, uj = divmod(node, w)
             hi, hj = ui - 1 - gi, uj - 1 - gj  # (i − goal i, j − goal j)
+            # the relax step (g, parent, push) is written out in each of the three loops on
+            # purpose: a helper call per neighbour would be most of the search's cost
             if el is None:
                 assert cl is not None
                 for off, c, di, dj in ortho:  # the orthogonal moves, then the diagonal ones
