@@ -311,3 +311,68 @@ def test_a_peer_moving_alongside_is_passed_in_front_by_hand() -> None:
     peer_v = (-0.2, -0.46)
     assert encounter_side(*args, 0, peer_v, 0.05) == 1
     assert encounter_side(*args, 1, peer_v, 0.05) == 1
+
+
+def test_a_peers_turn_weighs_by_its_time_to_contact_by_hand() -> None:
+    """The robot at the origin moves at (0.1, 0) and wants it (not held up: 1 − 0.1/0.1 = 0),
+    committed to keep right (+1) of two peers on its line, R = 0.5 m:
+
+    * ahead at (0.8, 0), coming at (−0.2, 0): v = (0.3, 0), gap 0.3 m closing at 0.3 m/s;
+    * behind at (−2, 0), following at (0.2, 0): v = (−0.1, 0), gap 1.5 m closing at 0.1 m/s.
+
+    Each turn is perpendicular to its own line of centres, side·(p̂_y, −p̂_x): (0, −1) for the
+    peer ahead, (0, +1) for the one behind.  By the speed ratio (``turn_contact_horizon_s`` 0)
+    both peers come faster than the robot's 0.1 m/s (0.2/0.1 = 2, capped at 1): the turns cancel
+    and the preference stays (0.1, 0) — the fixed point of soccer-22's centre pair.  By the
+    time to contact with τ_c = 2 s: ahead 0.3 m / 0.3 m/s = 1 s ≤ τ_c weighs 1, behind
+    min(1, 2 · 0.1 / 1.5) = 2/15; the sum (0, −1 + 2/15) = (0, −13/15) is under 1, so the
+    preference gains 1 · 0.1 · (0, −13/15): (0.1, −0.0866667), a sidestep to the right.  The
+    lane takes nothing (the preference has no part across either line of centres)."""
+    from pfoa.orca import _shape_preference
+
+    near = [(0.8, 0.0, 0.3, 0.0, 0.5, 1), (-2.0, 0.0, -0.1, 0.0, 0.5, 1)]  # p, v, R, side
+    ratio = _shape_preference(0.1, 0.0, 0.1, 0.0, near, OrcaParams(), True)
+    assert ratio == pytest.approx((0.1, 0.0), abs=1e-12)
+    ttc = OrcaParams(turn_contact_horizon_s=2.0)
+    got = _shape_preference(0.1, 0.0, 0.1, 0.0, near, ttc, True)
+    assert got == pytest.approx((0.1, -0.1 * 13.0 / 15.0), abs=1e-12)
+
+
+def test_a_peer_beside_weighs_by_its_time_to_contact_by_hand() -> None:
+    """The robot at the origin moves at (0.1, 0) and wants it; one peer 1.5 m to its right,
+    (0, −1.5), coming across at (0, 0.2), committed +1, R = 0.5 m: v = (0.1, −0.2), closing
+    v·p̂ = 0.2 m/s on a gap of 1.0 m.  The turn (p̂_y, −p̂_x) = (−1, 0) points backward.  By the
+    speed ratio it weighs 0.2/0.1 → 1: the preference (0.1, 0) + 0.1·(−1, 0) = (0, 0), the
+    robot stands.  With τ_c = 2 s: 2 · 0.2 / 1.0 = 0.4, (0.1 − 0.04, 0) = (0.06, 0); with
+    τ_c = 10 s the contact (5 s away) is within the horizon and the weight 1 again.  The lane
+    (unchanged: ŝ = (−1, 0), v_pref·ŝ = −0.1 < 0) first takes the forward part, (0, 0), and the
+    turn then adds 0.1 · weight · (−1, 0): (−0.1, 0), (−0.04, 0), (−0.1, 0)."""
+    from pfoa.orca import _shape_preference
+
+    near = [(0.0, -1.5, 0.1, -0.2, 0.5, 1)]
+    for horizon, weight in ((0.0, 1.0), (2.0, 0.4), (10.0, 1.0)):
+        q = OrcaParams(turn_contact_horizon_s=horizon)
+        got = _shape_preference(0.1, 0.0, 0.1, 0.0, near, q, False)
+        assert got == pytest.approx((0.1 - 0.1 * weight, 0.0), abs=1e-12)
+        got = _shape_preference(0.1, 0.0, 0.1, 0.0, near, q, True)
+        assert got == pytest.approx((-0.1 * weight, 0.0), abs=1e-12)
+
+
+def test_the_time_to_contact_weight_by_hand() -> None:
+    """min(1, τ·c/g): a peer not closing weighs 0, one inside the contact distance and closing
+    1, one whose contact is exactly τ away 1, and 2 s · 0.1 m/s / 0.8 m = 0.25; a robot held up
+    (at rest: 1 − 0/|v_pref| = 1) still turns whole for a peer that does not close."""
+    from pfoa.orca import _contact_soon, _shape_preference
+
+    assert _contact_soon(0.8, 0.0, 2.0) == 0.0
+    assert _contact_soon(0.8, -0.3, 2.0) == 0.0
+    assert _contact_soon(-0.01, 0.05, 2.0) == 1.0
+    assert _contact_soon(-0.01, -0.05, 2.0) == 0.0
+    assert _contact_soon(0.4, 0.2, 2.0) == 1.0
+    assert _contact_soon(0.8, 0.1, 2.0) == pytest.approx(0.25, abs=1e-12)
+    # at rest, a standing peer ahead-left at (1, 1): v = 0, no closing; held up weighs 1, the
+    # turn side·(p̂_y, −p̂_x) = (1, −1)/√2 whole: (0.1, 0) + 0.1·(1, −1)/√2
+    q = OrcaParams(turn_contact_horizon_s=2.0)
+    got = _shape_preference(0.0, 0.0, 0.1, 0.0, [(1.0, 1.0, 0.0, 0.0, 0.5, 1)], q, False)
+    r = 0.1 / math.sqrt(2.0)
+    assert got == pytest.approx((0.1 + r, -r), abs=1e-12)
