@@ -331,7 +331,9 @@ def test_a_peers_turn_weighs_by_its_time_to_contact_by_hand() -> None:
     from pfoa.orca import _shape_preference
 
     near = [(0.8, 0.0, 0.3, 0.0, 0.5, 1), (-2.0, 0.0, -0.1, 0.0, 0.5, 1)]  # p, v, R, side
-    ratio = _shape_preference(0.1, 0.0, 0.1, 0.0, near, OrcaParams(), True)
+    ratio = _shape_preference(
+        0.1, 0.0, 0.1, 0.0, near, OrcaParams(turn_contact_horizon_s=0.0), True
+    )
     assert ratio == pytest.approx((0.1, 0.0), abs=1e-12)
     ttc = OrcaParams(turn_contact_horizon_s=2.0)
     got = _shape_preference(0.1, 0.0, 0.1, 0.0, near, ttc, True)
@@ -360,8 +362,14 @@ def test_a_peer_beside_weighs_by_its_time_to_contact_by_hand() -> None:
 
 def test_the_time_to_contact_weight_by_hand() -> None:
     """min(1, τ·c/g): a peer not closing weighs 0, one inside the contact distance and closing
-    1, one whose contact is exactly τ away 1, and 2 s · 0.1 m/s / 0.8 m = 0.25; a robot held up
-    (at rest: 1 − 0/|v_pref| = 1) still turns whole for a peer that does not close."""
+    1, one whose contact is exactly τ away 1, and 2 s · 0.1 m/s / 0.8 m = 0.25.  By the time to
+    contact a robot held up (at rest: 1 − 0/|v_pref| = 1) no longer turns whole for every peer:
+    at rest, a standing peer ahead-left at (1, 1) (R = 0.5 m, gap √2 − 0.5) does not close
+    (v = 0) and with a zero wish the weight is 0, the preference stays; with the wish (0.1, 0)
+    (given, or by default the preference) the robot wants to close
+    at 0.1/√2 m/s: weight 2 · 0.0707107 / 0.914214 = 0.154692, the turn
+    side·(p̂_y, −p̂_x) = (1, −1)/√2 times 0.1 · 0.154692 (by the speed ratio the held-up weight
+    1: the whole 0.1 · (1, −1)/√2)."""
     from pfoa.orca import _contact_soon, _shape_preference
 
     assert _contact_soon(0.8, 0.0, 2.0) == 0.0
@@ -370,9 +378,17 @@ def test_the_time_to_contact_weight_by_hand() -> None:
     assert _contact_soon(-0.01, -0.05, 2.0) == 0.0
     assert _contact_soon(0.4, 0.2, 2.0) == 1.0
     assert _contact_soon(0.8, 0.1, 2.0) == pytest.approx(0.25, abs=1e-12)
-    # at rest, a standing peer ahead-left at (1, 1): v = 0, no closing; held up weighs 1, the
-    # turn side·(p̂_y, −p̂_x) = (1, −1)/√2 whole: (0.1, 0) + 0.1·(1, −1)/√2
+    near = [(1.0, 1.0, 0.0, 0.0, 0.5, 1)]
     q = OrcaParams(turn_contact_horizon_s=2.0)
-    got = _shape_preference(0.0, 0.0, 0.1, 0.0, [(1.0, 1.0, 0.0, 0.0, 0.5, 1)], q, False)
+    got = _shape_preference(0.0, 0.0, 0.1, 0.0, near, q, False, (0.0, 0.0))
+    assert got == pytest.approx((0.1, 0.0), abs=1e-12)
+    w = 2.0 * (0.1 / math.sqrt(2.0)) / (math.sqrt(2.0) - 0.5)
+    assert w == pytest.approx(0.154692, abs=1e-6)
+    r = 0.1 * w / math.sqrt(2.0)
+    got = _shape_preference(0.0, 0.0, 0.1, 0.0, near, q, False, (0.1, 0.0))
+    assert got == pytest.approx((0.1 + r, -r), abs=1e-12)
+    assert _shape_preference(0.0, 0.0, 0.1, 0.0, near, q, False) == got
+    ratio = OrcaParams(turn_contact_horizon_s=0.0)
+    got = _shape_preference(0.0, 0.0, 0.1, 0.0, near, ratio, False, (0.1, 0.0))
     r = 0.1 / math.sqrt(2.0)
     assert got == pytest.approx((0.1 + r, -r), abs=1e-12)
