@@ -87,15 +87,14 @@ class OrcaParams(ParamGroup):
     - ``turn_ratio``: the tie-break turns the preferred velocity toward the committed side by
       up to this × its speed (1: 45°), weighted by how fast the peer comes on (or how blocked
       the robot is).
-    - ``turn_contact_horizon_s``: above 0, a peer's turn weighs by its time to contact instead
-      of its speed over the robot's own preferred speed: min(1, τ_c·c/g) — g the surface gap
-      less the margin (|p| − R), c the speed at which the robot's *wish* (its preferred
-      velocity before the stage's lag) closes on the peer, (w − v_peer)·p̂; a peer not closing
-      weighs 0, one within τ_c of contact 1 — and the held-up weight 1 − |v|/|v_pref| is not
-      counted.  The speed ratio saturates once the robot is slow: every peer coming faster than
-      it weighs 1, and the turns of peers beside and behind (each perpendicular to its own line
-      of centres) sum backward against the sidestep for the peer ahead (docs/results.md §9.42,
-      §9.44).  0: the speed ratio and the held-up weight.
+    - ``turn_contact_horizon_s``: above 0, a peer's approach weighs by its time to contact
+      instead of its speed over the robot's own preferred speed: min(1, τ_c·c/g) — g the
+      surface gap less the margin (|p| − R), c the peer's own approach −v_peer·p̂ (a standing
+      or receding peer weighs 0, as before; one that reaches the contact within τ_c, 1).  The
+      speed ratio saturates once the robot is slow: every peer coming faster than it weighs 1,
+      and the turns of peers beside and behind (each perpendicular to its own line of centres)
+      sum backward against the sidestep for the peer ahead (docs/results.md §9.42, §9.44).
+      The held-up weight is unchanged.  2 s; 0: the speed ratio.
     - ``obstacle_horizon_s``, ``obstacle_margin_m``, ``obstacle_reach_m``: with a peer in
       range, what the rays see nearer than the reach (less the margin) may not be reached
       within the horizon (:func:`obstacle_half_plane`, hard constraints).
@@ -418,7 +417,7 @@ def _lane_kept(params: OrcaParams, obstacles: Sequence[tuple[float, float, float
 
 def _contact_soon(gap_m: float, closing_mps: float, horizon_s: float) -> float:
     """How soon a peer's contact comes, as a weight in [0, 1]: min(1, τ·c/g) for the gap g
-    closing at c (the time to contact g/c against the horizon τ); 0 for a peer not closing, 1
+    closed at c (the time to contact g/c against the horizon τ); 0 for a peer not closing, 1
     for one within τ of contact (or already inside the contact distance and closing)."""
     if closing_mps <= 0.0:
         return 0.0
@@ -435,7 +434,6 @@ def _shape_preference(
     near: Sequence[tuple[float, float, float, float, float, int]],
     params: OrcaParams,
     lane: bool,
-    wish: tuple[float, float] | None = None,
 ) -> tuple[float, float]:
     """The keep-right rule on the preferred velocity: per peer with a committed side, the lane
     (:func:`keep_lane`, against a peer that comes on or while held up) and the turn toward the
@@ -446,10 +444,6 @@ def _shape_preference(
     blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
     bx = by = 0.0
     horizon = params.turn_contact_horizon_s
-    # the closing speed the robot wants: its wish (before any lag; by default the preferred
-    # velocity) less the peer's velocity, i.e. v_self − v_peer + (wish − v_self)
-    wx, wy = wish if wish is not None else (pref_vx, pref_vy)
-    dwx, dwy = wx - vx_mps, wy - vy_mps
     for px, py, rvx, rvy, contact, side in near:
         if side == 0:
             continue
@@ -457,13 +451,12 @@ def _shape_preference(
         # how reciprocal the encounter is: the peer's own approach, or the robot held up (a
         # standing peer — one that has arrived — is passed by ORCA's legs alone)
         qvx, qvy = vx_mps - rvx, vy_mps - rvy
-        coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
-        closing = ((rvx + dwx) * px + (rvy + dwy) * py) / n
-        approach = _contact_soon(n - contact, closing, horizon)
-        # by the time to contact the weight is the approach alone: being held up is the robot's
-        # own speed again (a robot slow for the peer ahead would turn whole for every peer)
-        held = blocked if horizon <= 0.0 else 0.0
-        weight = min(max(approach if horizon > 0.0 else coming, held, 0.0), 1.0)
+        approach = -(qvx * px + qvy * py) / n  # the peer's own speed toward the robot, m/s
+        if horizon > 0.0:  # against its gap: how soon it reaches the contact distance
+            coming = _contact_soon(n - contact, approach, horizon)
+        else:  # against the robot's preferred speed
+            coming = approach / speed if speed > _EPS else 0.0
+        weight = min(max(coming, blocked, 0.0), 1.0)
         if lane and (coming > 0.0 or blocked > 0.5):  # a standing peer: no lane to keep
             pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
         if _passing(px, py, rvx, rvy, side, contact):
@@ -555,7 +548,6 @@ def orca_velocity(
     movers: Sequence[tuple[float, float, float, float, float]] = (),
     mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
     goal_dist_m: float = math.inf,
-    wish: tuple[float, float] | None = None,
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -590,7 +582,7 @@ def orca_velocity(
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
     pref_vx, pref_vy = _shape_preference(
-        vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles), wish
+        vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
     )
     v_self, far = (x_m, y_m, vx_mps, vy_mps, radius_m), params.range_m
     moving = _mover_half_planes(*v_self, movers, mover_layer, far, dt_s)

@@ -428,7 +428,6 @@ class PeerStage:
         )
         seen = self.obstacles(x, y) if in_range else []
         near = self.params.smoothing_range_m
-        wish = (pref_vx, pref_vy)
         if any(g <= near for g in gaps):  # a peer near: the lag (a mover alone is fled undelayed)
             pref_vx, pref_vy = self._lag.apply((pref_vx, pref_vy), ctx.v_prev, f_rep, ctx.dt_s)
         vx, vy, _, sides = orca_velocity(
@@ -448,7 +447,6 @@ class PeerStage:
             movers,
             (mp.responsibility, mp.margin_m, mp.horizon_s),
             ctx.goal_dist_m,
-            wish,
         )
         self._sides = (
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}

@@ -317,16 +317,16 @@ def test_a_peers_turn_weighs_by_its_time_to_contact_by_hand() -> None:
     """The robot at the origin moves at (0.1, 0) and wants it (not held up: 1 − 0.1/0.1 = 0),
     committed to keep right (+1) of two peers on its line, R = 0.5 m:
 
-    * ahead at (0.8, 0), coming at (−0.2, 0): v = (0.3, 0), gap 0.3 m closing at 0.3 m/s;
-    * behind at (−2, 0), following at (0.2, 0): v = (−0.1, 0), gap 1.5 m closing at 0.1 m/s.
+    * ahead at (0.8, 0), coming at (−0.2, 0): its approach 0.2 m/s on a gap of 0.3 m;
+    * behind at (−2, 0), following at (0.2, 0): its approach 0.2 m/s on a gap of 1.5 m.
 
     Each turn is perpendicular to its own line of centres, side·(p̂_y, −p̂_x): (0, −1) for the
     peer ahead, (0, +1) for the one behind.  By the speed ratio (``turn_contact_horizon_s`` 0)
     both peers come faster than the robot's 0.1 m/s (0.2/0.1 = 2, capped at 1): the turns cancel
     and the preference stays (0.1, 0) — the fixed point of soccer-22's centre pair.  By the
-    time to contact with τ_c = 2 s: ahead 0.3 m / 0.3 m/s = 1 s ≤ τ_c weighs 1, behind
-    min(1, 2 · 0.1 / 1.5) = 2/15; the sum (0, −1 + 2/15) = (0, −13/15) is under 1, so the
-    preference gains 1 · 0.1 · (0, −13/15): (0.1, −0.0866667), a sidestep to the right.  The
+    time to contact with τ_c = 2 s: ahead 0.3 m / 0.2 m/s = 1.5 s ≤ τ_c weighs 1, behind
+    min(1, 2 · 0.2 / 1.5) = 4/15; the sum (0, −1 + 4/15) = (0, −11/15) is under 1, so the
+    preference gains 1 · 0.1 · (0, −11/15): (0.1, −0.0733333), a sidestep to the right.  The
     lane takes nothing (the preference has no part across either line of centres)."""
     from pfoa.orca import _shape_preference
 
@@ -337,18 +337,18 @@ def test_a_peers_turn_weighs_by_its_time_to_contact_by_hand() -> None:
     assert ratio == pytest.approx((0.1, 0.0), abs=1e-12)
     ttc = OrcaParams(turn_contact_horizon_s=2.0)
     got = _shape_preference(0.1, 0.0, 0.1, 0.0, near, ttc, True)
-    assert got == pytest.approx((0.1, -0.1 * 13.0 / 15.0), abs=1e-12)
+    assert got == pytest.approx((0.1, -0.1 * 11.0 / 15.0), abs=1e-12)
 
 
 def test_a_peer_beside_weighs_by_its_time_to_contact_by_hand() -> None:
     """The robot at the origin moves at (0.1, 0) and wants it; one peer 1.5 m to its right,
-    (0, −1.5), coming across at (0, 0.2), committed +1, R = 0.5 m: v = (0.1, −0.2), closing
-    v·p̂ = 0.2 m/s on a gap of 1.0 m.  The turn (p̂_y, −p̂_x) = (−1, 0) points backward.  By the
-    speed ratio it weighs 0.2/0.1 → 1: the preference (0.1, 0) + 0.1·(−1, 0) = (0, 0), the
-    robot stands.  With τ_c = 2 s: 2 · 0.2 / 1.0 = 0.4, (0.1 − 0.04, 0) = (0.06, 0); with
-    τ_c = 10 s the contact (5 s away) is within the horizon and the weight 1 again.  The lane
-    (unchanged: ŝ = (−1, 0), v_pref·ŝ = −0.1 < 0) first takes the forward part, (0, 0), and the
-    turn then adds 0.1 · weight · (−1, 0): (−0.1, 0), (−0.04, 0), (−0.1, 0)."""
+    (0, −1.5), coming across at (0, 0.2), committed +1, R = 0.5 m: its approach 0.2 m/s on a
+    gap of 1.0 m.  The turn (p̂_y, −p̂_x) = (−1, 0) points backward.  By the speed ratio it
+    weighs 0.2/0.1 → 1: the preference (0.1, 0) + 0.1·(−1, 0) = (0, 0), the robot stands.
+    With τ_c = 2 s: 2 · 0.2 / 1.0 = 0.4, (0.1 − 0.04, 0) = (0.06, 0); with τ_c = 10 s the
+    contact (5 s away) is within the horizon and the weight 1 again.  The lane (unchanged:
+    ŝ = (−1, 0), v_pref·ŝ = −0.1 < 0) first takes the forward part, (0, 0), and the turn then
+    adds 0.1 · weight · (−1, 0): (−0.1, 0), (−0.04, 0), (−0.1, 0)."""
     from pfoa.orca import _shape_preference
 
     near = [(0.0, -1.5, 0.1, -0.2, 0.5, 1)]
@@ -362,14 +362,11 @@ def test_a_peer_beside_weighs_by_its_time_to_contact_by_hand() -> None:
 
 def test_the_time_to_contact_weight_by_hand() -> None:
     """min(1, τ·c/g): a peer not closing weighs 0, one inside the contact distance and closing
-    1, one whose contact is exactly τ away 1, and 2 s · 0.1 m/s / 0.8 m = 0.25.  By the time to
-    contact a robot held up (at rest: 1 − 0/|v_pref| = 1) no longer turns whole for every peer:
-    at rest, a standing peer ahead-left at (1, 1) (R = 0.5 m, gap √2 − 0.5) does not close
-    (v = 0) and with a zero wish the weight is 0, the preference stays; with the wish (0.1, 0)
-    (given, or by default the preference) the robot wants to close
-    at 0.1/√2 m/s: weight 2 · 0.0707107 / 0.914214 = 0.154692, the turn
-    side·(p̂_y, −p̂_x) = (1, −1)/√2 times 0.1 · 0.154692 (by the speed ratio the held-up weight
-    1: the whole 0.1 · (1, −1)/√2)."""
+    1, one whose contact is exactly τ away 1, and 2 s · 0.1 m/s / 0.8 m = 0.25.  A standing
+    peer does not approach: one straight ahead at (1, 0) (R = 0.5 m), met at speed (v = v_pref
+    = (0.1, 0)), weighs 0 and the preference stays (it is passed by ORCA's legs alone); one
+    ahead-left at (1, 1) while the robot is held up (at rest: 1 − 0/0.1 = 1) turns it whole as
+    by the speed ratio, side·(p̂_y, −p̂_x) = (1, −1)/√2 times 0.1."""
     from pfoa.orca import _contact_soon, _shape_preference
 
     assert _contact_soon(0.8, 0.0, 2.0) == 0.0
@@ -378,17 +375,10 @@ def test_the_time_to_contact_weight_by_hand() -> None:
     assert _contact_soon(-0.01, -0.05, 2.0) == 0.0
     assert _contact_soon(0.4, 0.2, 2.0) == 1.0
     assert _contact_soon(0.8, 0.1, 2.0) == pytest.approx(0.25, abs=1e-12)
-    near = [(1.0, 1.0, 0.0, 0.0, 0.5, 1)]
     q = OrcaParams(turn_contact_horizon_s=2.0)
-    got = _shape_preference(0.0, 0.0, 0.1, 0.0, near, q, False, (0.0, 0.0))
-    assert got == pytest.approx((0.1, 0.0), abs=1e-12)
-    w = 2.0 * (0.1 / math.sqrt(2.0)) / (math.sqrt(2.0) - 0.5)
-    assert w == pytest.approx(0.154692, abs=1e-6)
-    r = 0.1 * w / math.sqrt(2.0)
-    got = _shape_preference(0.0, 0.0, 0.1, 0.0, near, q, False, (0.1, 0.0))
-    assert got == pytest.approx((0.1 + r, -r), abs=1e-12)
-    assert _shape_preference(0.0, 0.0, 0.1, 0.0, near, q, False) == got
-    ratio = OrcaParams(turn_contact_horizon_s=0.0)
-    got = _shape_preference(0.0, 0.0, 0.1, 0.0, near, ratio, False, (0.1, 0.0))
+    passing = [(1.0, 0.0, 0.1, 0.0, 0.5, 1)]  # v = v_self − 0
+    assert _shape_preference(0.1, 0.0, 0.1, 0.0, passing, q, False) == (0.1, 0.0)
+    held = [(1.0, 1.0, 0.0, 0.0, 0.5, 1)]
     r = 0.1 / math.sqrt(2.0)
+    got = _shape_preference(0.0, 0.0, 0.1, 0.0, held, q, False)
     assert got == pytest.approx((0.1 + r, -r), abs=1e-12)
