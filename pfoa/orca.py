@@ -87,14 +87,6 @@ class OrcaParams(ParamGroup):
     - ``turn_ratio``: the tie-break turns the preferred velocity toward the committed side by
       up to this × its speed (1: 45°), weighted by how fast the peer comes on (or how blocked
       the robot is).
-    - ``turn_contact_horizon_s``: above 0, a peer's approach weighs by its time to contact
-      instead of its speed over the robot's own preferred speed: min(1, τ_c·c/g) — g the
-      surface gap less the margin (|p| − R), c the peer's own approach −v_peer·p̂ (a standing
-      or receding peer weighs 0, as before; one that reaches the contact within τ_c, 1).  The
-      speed ratio saturates once the robot is slow: every peer coming faster than it weighs 1,
-      and the turns of peers beside and behind (each perpendicular to its own line of centres)
-      sum backward against the sidestep for the peer ahead (docs/results.md §9.42, §9.44).
-      The held-up weight is unchanged.  2 s; 0: the speed ratio.
     - ``obstacle_horizon_s``, ``obstacle_margin_m``, ``obstacle_reach_m``: with a peer in
       range, what the rays see nearer than the reach (less the margin) may not be reached
       within the horizon (:func:`obstacle_half_plane`, hard constraints).
@@ -116,7 +108,6 @@ class OrcaParams(ParamGroup):
     goal_zone_m: float = param(0.6, "non_negative")
     keep_lane: bool = param(True, "switch")
     turn_ratio: float = param(1.0, "non_negative")
-    turn_contact_horizon_s: float = param(2.0, "non_negative")
     obstacle_horizon_s: float = param(0.5, "positive")
     obstacle_margin_m: float = param(0.05, "non_negative")
     obstacle_reach_m: float = param(0.5, "positive")
@@ -415,17 +406,6 @@ def _lane_kept(params: OrcaParams, obstacles: Sequence[tuple[float, float, float
     return params.keep_lane and all(gap >= params.lane_guard_m for _, _, gap in obstacles)
 
 
-def _contact_soon(gap_m: float, closing_mps: float, horizon_s: float) -> float:
-    """How soon a peer's contact comes, as a weight in [0, 1]: min(1, τ·c/g) for the gap g
-    closed at c (the time to contact g/c against the horizon τ); 0 for a peer not closing, 1
-    for one within τ of contact (or already inside the contact distance and closing)."""
-    if closing_mps <= 0.0:
-        return 0.0
-    if gap_m <= horizon_s * closing_mps:
-        return 1.0
-    return horizon_s * closing_mps / gap_m
-
-
 def _shape_preference(
     vx_mps: float,
     vy_mps: float,
@@ -443,7 +423,6 @@ def _shape_preference(
     # blocked: the robot moves much slower than it wants (at the start, stopped face to face)
     blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
     bx = by = 0.0
-    horizon = params.turn_contact_horizon_s
     for px, py, rvx, rvy, contact, side in near:
         if side == 0:
             continue
@@ -451,11 +430,7 @@ def _shape_preference(
         # how reciprocal the encounter is: the peer's own approach, or the robot held up (a
         # standing peer — one that has arrived — is passed by ORCA's legs alone)
         qvx, qvy = vx_mps - rvx, vy_mps - rvy
-        approach = -(qvx * px + qvy * py) / n  # the peer's own speed toward the robot, m/s
-        if horizon > 0.0:  # against its gap: how soon it reaches the contact distance
-            coming = _contact_soon(n - contact, approach, horizon)
-        else:  # against the robot's preferred speed
-            coming = approach / speed if speed > _EPS else 0.0
+        coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
         weight = min(max(coming, blocked, 0.0), 1.0)
         if lane and (coming > 0.0 or blocked > 0.5):  # a standing peer: no lane to keep
             pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
