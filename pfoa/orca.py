@@ -523,6 +523,7 @@ def orca_velocity(
     movers: Sequence[tuple[float, float, float, float, float]] = (),
     mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
     goal_dist_m: float = math.inf,
+    gaps: Sequence[float] | None = None,
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -535,15 +536,20 @@ def orca_velocity(
     peers, never into what the rays see).  ``movers`` (:mod:`pfoa.movers`): one more half-plane
     each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``goal_dist_m``: the robot's
     distance to its goal; nearer than ``goal_zone_m`` a committed side may be released
-    (:func:`encounter_side`)."""
+    (:func:`encounter_side`).  ``gaps``: each peer's |p| − (radius + its radius + ``margin_m``)
+    when the caller has worked them out (the same operations: the range test reads them)."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
     # near the goal a committed side is given up once w clears the peer on the other side
     release = params.goal_zone_m > goal_dist_m
+    far = params.range_m
     for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
+        if gaps is not None and gaps[k] > far:  # the range test below, worked out by the caller
+            out_sides.append(0)
+            continue
         px, py = qx - x_m, qy - y_m
         contact = radius_m + qr + params.margin_m
-        if math.hypot(px, py) - contact > params.range_m:
+        if gaps is None and math.hypot(px, py) - contact > far:
             out_sides.append(0)
             continue
         rvx, rvy = vx_mps - qvx, vy_mps - qvy
@@ -559,7 +565,7 @@ def orca_velocity(
     pref_vx, pref_vy = _shape_preference(
         vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
     )
-    v_self, far = (x_m, y_m, vx_mps, vy_mps, radius_m), params.range_m
+    v_self = (x_m, y_m, vx_mps, vy_mps, radius_m)
     moving = _mover_half_planes(*v_self, movers, mover_layer, far, dt_s)
     hard = [
         obstacle_half_plane(ux, uy, gap - params.obstacle_margin_m, params.obstacle_horizon_s)

@@ -190,11 +190,11 @@ class PeerStage:
 
     def explained_rays(
         self,
-        ranges_m: FloatArray,
+        ranges_m: FloatArray | list[float],
         x_m: float,
         y_m: float,
-        ux: FloatArray,
-        uy: FloatArray,
+        ux: FloatArray | list[float],
+        uy: FloatArray | list[float],
     ) -> BoolArray | None:
         """Per ray: its (finite) reading ends on a peer's body (the hit is the sensor on the rim,
         radius + reading along the ray, within the peer's radius + ``mask_margin_m``:
@@ -207,10 +207,10 @@ class PeerStage:
         if not self._masked:
             return None
         rad, isfinite = self.radius_m, math.isfinite
-        ranges = np.asarray(ranges_m).tolist()
+        ranges = _floats(ranges_m)
         rays = [
             (k, rad + d, cx, cy)
-            for k, (d, cx, cy) in enumerate(zip(ranges, ux.tolist(), uy.tolist(), strict=True))
+            for k, (d, cx, cy) in enumerate(zip(ranges, _floats(ux), _floats(uy), strict=True))
             if isfinite(d)
         ]
         out = [False] * len(ranges)
@@ -227,7 +227,12 @@ class PeerStage:
         return np.array(out, dtype=np.bool_)
 
     def fix(
-        self, ranges_m: FloatArray, x_m: float, y_m: float, ux: FloatArray, uy: FloatArray
+        self,
+        ranges_m: FloatArray | list[float],
+        x_m: float,
+        y_m: float,
+        ux: FloatArray | list[float],
+        uy: FloatArray | list[float],
     ) -> None:
         """Correct each peer's disc (the velocity layer's, :attr:`discs`) from the robot's own
         rays: a reading d ≤ ``ir_fix_range_m`` puts a surface at the hit
@@ -242,9 +247,7 @@ class PeerStage:
         rad, d_min = self.radius_m, self._ir_min_m
         hits = [
             (x_m + (rad + d) * cx, y_m + (rad + d) * cy, d <= d_min)
-            for d, cx, cy in zip(
-                np.asarray(ranges_m).tolist(), ux.tolist(), uy.tolist(), strict=True
-            )
+            for d, cx, cy in zip(_floats(ranges_m), _floats(ux), _floats(uy), strict=True)
             if d <= reach  # (inf: no hit)
         ]
         if not hits:
@@ -326,9 +329,12 @@ class PeerStage:
         grid = self._grid
         if grid is None or grid.center_cell is None or self._di.size == 0:
             return []
-        occ = np.flatnonzero(grid.cv_flat.take(self._flat) >= self._occupied_cv)
-        if not occ.size:
+        # (``nonzero()[0]``: np.flatnonzero's answer on a 1-D array without its Python-level
+        # ravel; nothing occupied near on most steps, found by one count)
+        held = grid.cv_flat.take(self._flat) >= self._occupied_cv
+        if not np.count_nonzero(held):
             return []
+        occ = held.nonzero()[0]
         cs = grid.cell_size_m
         ci, cj = grid.center_cell
         dx = (ci + self._di.take(occ) + 0.5) * cs - x_m
@@ -345,7 +351,7 @@ class PeerStage:
         # gap within bin, each bin's first
         order = np.lexsort((gap, b))
         bs = b[order]
-        first = order[np.flatnonzero(np.concatenate(([True], bs[1:] != bs[:-1])))]
+        first = order[np.concatenate(([True], bs[1:] != bs[:-1])).nonzero()[0]]
         out = []
         for ex, ey, ed, eg in zip(
             dx[first].tolist(),
@@ -447,6 +453,7 @@ class PeerStage:
             movers,
             (mp.responsibility, mp.margin_m, mp.horizon_s),
             ctx.goal_dist_m,
+            gaps,
         )
         self._sides = (
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}
@@ -455,6 +462,13 @@ class PeerStage:
 
 
 Disc = tuple[float, float, float, float, float]
+
+
+def _floats(a: FloatArray | list[float]) -> list[float]:
+    """The values as a list of Python floats: a list as it is (the planner hands the step's
+    readings and ray directions over once converted), an array by ``tolist`` (the same
+    floats)."""
+    return a if type(a) is list else np.asarray(a).tolist()
 
 
 def fit_disc(disc: Disc, hits: Sequence[tuple[float, float, bool]], gate_m: float) -> Disc:

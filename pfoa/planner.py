@@ -263,9 +263,13 @@ class Planner:
         t = self._t
         u = s.ir_body * complex(math.cos(yaw), math.sin(yaw))  # field-frame ray directions
         seen = ranges  # the readings the force terms repel from (a peer's: the velocity layer's)
+        xy = u.view(np.float64).tolist()  # x0, y0, x1, y1, …
+        ray_x, ray_y = xy[0::2], xy[1::2]
         if s.peers is not None and s.peers.begin(peers, t):
-            explained = s.peers.explained_rays(ranges, x, y, u.real, u.imag)
-            s.peers.fix(ranges, x, y, u.real, u.imag)  # the layer's discs from the rays
+            # the readings and directions as Python floats once, for both (the same values)
+            rl = ranges.tolist()
+            explained = s.peers.explained_rays(rl, x, y, ray_x, ray_y)
+            s.peers.fix(rl, x, y, ray_x, ray_y)  # the layer's discs from the rays
             s.mapper.update(ranges, x, y, u, dt, t, explained)
             s.peers.forget(s.grid)
             if explained is not None and np.count_nonzero(explained):
@@ -297,8 +301,7 @@ class Planner:
         # sweep
         ctx.goal_bearing_rad = wrap_angle(hs.e_theta_rad - sweep)
         ctx.ranges_m = seen
-        xy = u.view(np.float64).tolist()  # x0, y0, x1, y1, …
-        ctx.ray_x, ctx.ray_y = xy[0::2], xy[1::2]
+        ctx.ray_x, ctx.ray_y = ray_x, ray_y
         ctx.peers = peers if type(peers) is tuple else tuple(peers)
         return ctx
 

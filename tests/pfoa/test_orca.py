@@ -311,3 +311,40 @@ def test_a_peer_moving_alongside_is_passed_in_front_by_hand() -> None:
     peer_v = (-0.2, -0.46)
     assert encounter_side(*args, 0, peer_v, 0.05) == 1
     assert encounter_side(*args, 1, peer_v, 0.05) == 1
+
+
+_peer_disc = st.tuples(
+    st.floats(-4.0, 4.0),
+    st.floats(-4.0, 4.0),
+    st.floats(-0.6, 0.6),
+    st.floats(-0.6, 0.6),
+    st.sampled_from([0.1, 0.2, 0.35]),
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(_peer_disc, max_size=21),
+    st.tuples(
+        st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)
+    ),
+    st.lists(st.sampled_from([-1, 0, 1]), min_size=21, max_size=21),
+    st.sampled_from([0.2, 1.0, math.inf]),
+)
+def test_orca_velocity_with_the_callers_gaps_equals_it_without(
+    discs: list[tuple[float, float, float, float, float]],
+    v: tuple[float, float, float, float],
+    committed: list[int],
+    goal_dist_m: float,
+) -> None:
+    """The range test read from ``gaps`` (each peer's |p| − (R + r + margin), worked out as the
+    peer stage does) gives the same velocity, feasibility and sides, to the bit, as the test
+    worked out inside; peers inside, across and beyond the 3 m range."""
+    x, y, rad = 0.3, -0.2, 0.2
+    gaps = [math.hypot(qx - x, qy - y) - (rad + qr + P.margin_m) for qx, qy, _, _, qr in discs]
+    args = (x, y, v[0], v[1], rad, v[2], v[3], discs, P, 0.5, 0.05, committed[: len(discs)])
+    kw = {"obstacles": [(1.0, 0.0, 0.3)], "movers": [(1.0, 1.0, -0.3, 0.0, 0.2)]}
+    want = orca_velocity(*args, **kw, goal_dist_m=goal_dist_m)  # type: ignore[arg-type]
+    got = orca_velocity(*args, **kw, goal_dist_m=goal_dist_m, gaps=gaps)  # type: ignore[arg-type]
+    assert got == want
+    assert [math.copysign(1.0, a) for a in got[:2]] == [math.copysign(1.0, a) for a in want[:2]]

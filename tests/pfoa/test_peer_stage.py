@@ -712,3 +712,27 @@ def test_moving_within_equals_any_over_the_peers_and_movers(
         for qx, qy, _, _, qr in (*stage.discs, *moving)
     )
     assert stage.moving_within(0.3, -0.1, 1.0, reach) is want
+
+
+def test_explained_rays_and_fix_take_lists_as_arrays() -> None:
+    """The readings and ray directions handed over as lists of floats (as the planner does,
+    converted once) give what the arrays give: the same explained rays and the same discs."""
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        n = 9
+        ranges = rng.uniform(0.1, 1.2, n)
+        ranges[rng.random(n) < 0.2] = math.inf
+        ang = rng.uniform(-math.pi, math.pi, n)
+        ux, uy = np.cos(ang), np.sin(ang)
+        peers = [
+            Peer(float(a), float(b), 0.1, 0.0, 0.2, 0.0, f"b{k}")
+            for k, (a, b) in enumerate(rng.uniform(-1.0, 1.0, (3, 2)))
+        ]
+        stages = (PeerStage(P, 0.2, 1.0), PeerStage(P, 0.2, 1.0))
+        got = []
+        for stage, conv in zip(stages, (lambda a: a, lambda a: a.tolist()), strict=True):
+            stage.begin(peers)
+            e = stage.explained_rays(conv(ranges), 0.1, -0.1, conv(ux), conv(uy))
+            stage.fix(conv(ranges), 0.1, -0.1, conv(ux), conv(uy))
+            got.append((None if e is None else e.tolist(), stage.discs))
+        assert got[0] == got[1]
