@@ -218,6 +218,23 @@ def orca_half_plane(
       −(p_x ℓ + p_y R, −p_x R + p_y ℓ)/|p|² (right), and u = (v·d)d − v.
     - Overlapping (|p| ≤ R): the cut-off of one step: w = v − p/dt, u = (R/dt − |w|)·ŵ.
     """
+    return _half_plane(px, py, vx, vy, contact_m, horizon_s, dt_s, self_vx, self_vy, responsibility)
+
+
+def _half_plane(
+    px: float,
+    py: float,
+    vx: float,
+    vy: float,
+    contact_m: float,
+    horizon_s: float,
+    dt_s: float,
+    self_vx: float,
+    self_vy: float,
+    responsibility: float,
+) -> HalfPlane:
+    """:func:`orca_half_plane` with every argument positional (the layer's own calls: a
+    keyword call costs more)."""
     dist_sq = px * px + py * py
     r_sq = contact_m * contact_m
     if dist_sq > r_sq:
@@ -308,7 +325,7 @@ def _program2(
         n = math.hypot(ox, oy)
         vx, vy = (ox * radius / n, oy * radius / n) if n > radius else (ox, oy)
     for k, ln in enumerate(lines):
-        if ln.violation(vx, vy) > 0.0:
+        if ln.dx * (ln.qy - vy) - ln.dy * (ln.qx - vx) > 0.0:  # ln.violation(vx, vy) > 0
             got = _on_line(lines, k, radius, ox, oy, direction)
             if got is None:
                 return vx, vy, k
@@ -391,15 +408,6 @@ def keep_lane(px: float, py: float, side: int, vx: float, vy: float) -> tuple[fl
     return (vx - a * sx, vy - a * sy) if a < 0.0 else (vx, vy)
 
 
-def _passing(px: float, py: float, vx: float, vy: float, side: int, contact_m: float) -> bool:
-    """A committed ``side`` still to be made good: the current relative velocity v does not yet
-    pass the peer by R on that side (−side·det(p, v)/|v| < R; at a standstill: not yet)."""
-    vv = math.hypot(vx, vy)
-    if side == 0:
-        return False
-    return vv <= _EPS or -side * _det(px, py, vx, vy) / vv < contact_m
-
-
 def _lane_kept(params: OrcaParams, obstacles: Sequence[tuple[float, float, float]]) -> bool:
     """The lane is kept unless something that is not a peer is close (then the forces' escape
     from it goes first)."""
@@ -423,18 +431,26 @@ def _shape_preference(
     # blocked: the robot moves much slower than it wants (at the start, stopped face to face)
     blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > _EPS else 0.0
     bx = by = 0.0
+    hypot = math.hypot
     for px, py, rvx, rvy, contact, side in near:
         if side == 0:
             continue
-        n = math.hypot(px, py)
+        n = hypot(px, py)
         # how reciprocal the encounter is: the peer's own approach, or the robot held up (a
         # standing peer — one that has arrived — is passed by ORCA's legs alone)
         qvx, qvy = vx_mps - rvx, vy_mps - rvy
         coming = -(qvx * px + qvy * py) / (n * speed) if speed > _EPS else 0.0
         weight = min(max(coming, blocked, 0.0), 1.0)
-        if lane and (coming > 0.0 or blocked > 0.5):  # a standing peer: no lane to keep
-            pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
-        if _passing(px, py, rvx, rvy, side, contact):
+        # a standing peer: no lane to keep; :func:`keep_lane` written out (its |p| is n)
+        if lane and (coming > 0.0 or blocked > 0.5) and n > _EPS:
+            sx, sy = side * py / n, -side * px / n
+            a = pref_vx * sx + pref_vy * sy
+            if a < 0.0:
+                pref_vx, pref_vy = pref_vx - a * sx, pref_vy - a * sy
+        # a committed side still to be made good: the current relative velocity v does not yet
+        # pass the peer by R on that side (−side·det(p, v)/|v| < R; at a standstill: not yet)
+        vv = hypot(rvx, rvy)
+        if vv <= _EPS or -side * (px * rvy - py * rvx) / vv < contact:
             bx, by = bx + weight * side * py / n, by - weight * side * px / n
     bn = math.hypot(bx, by)
     if bn > _EPS:
@@ -463,20 +479,8 @@ def _mover_half_planes(
         contact = radius_m + qr + margin_m
         if math.hypot(px, py) - contact > range_m:
             continue
-        out.append(
-            orca_half_plane(
-                px,
-                py,
-                vx_mps - qvx,
-                vy_mps - qvy,
-                contact,
-                tau_s,
-                dt_s,
-                self_vx=vx_mps,
-                self_vy=vy_mps,
-                responsibility=rho,
-            )
-        )
+        rvx, rvy = vx_mps - qvx, vy_mps - qvy
+        out.append(_half_plane(px, py, rvx, rvy, contact, tau_s, dt_s, vx_mps, vy_mps, rho))
     return out
 
 
@@ -489,19 +493,9 @@ def _peer_half_planes(
 ) -> list[HalfPlane]:
     """Each near peer's :func:`orca_half_plane` (``near``: p, v, R, side, as in
     :func:`orca_velocity`), in order."""
+    tau, rho = params.horizon_s, params.responsibility
     return [
-        orca_half_plane(
-            px,
-            py,
-            rvx,
-            rvy,
-            contact,
-            params.horizon_s,
-            dt_s,
-            self_vx=vx_mps,
-            self_vy=vy_mps,
-            responsibility=params.responsibility,
-        )
+        _half_plane(px, py, rvx, rvy, contact, tau, dt_s, vx_mps, vy_mps, rho)
         for px, py, rvx, rvy, contact, _side in near
     ]
 
@@ -542,24 +536,25 @@ def orca_velocity(
     out_sides: list[int] = []
     # near the goal a committed side is given up once w clears the peer on the other side
     release = params.goal_zone_m > goal_dist_m
-    far = params.range_m
+    far, margin, keep_right = params.range_m, params.margin_m, params.keep_right
+    band, yield_mps = params.symmetry_band_m, params.yield_mps
     for k, (qx, qy, qvx, qvy, qr) in enumerate(peers):
         if gaps is not None and gaps[k] > far:  # the range test below, worked out by the caller
             out_sides.append(0)
             continue
         px, py = qx - x_m, qy - y_m
-        contact = radius_m + qr + params.margin_m
+        contact = radius_m + qr + margin
         if gaps is None and math.hypot(px, py) - contact > far:
             out_sides.append(0)
             continue
         rvx, rvy = vx_mps - qvx, vy_mps - qvy
         side = 0
-        if params.keep_right:
+        if keep_right:  # w = v_pref − v_peer; the peer's velocity and the yield speed
             known = sides[k] if sides is not None else 0
-            w = (pref_vx - qvx, pref_vy - qvy)
-            band = params.symmetry_band_m
-            yield_at = ((qvx, qvy), params.yield_mps)  # the peer's velocity, the yield speed
-            side = encounter_side(px, py, *w, rvx, rvy, contact, band, known, *yield_at, release)
+            wx, wy = pref_vx - qvx, pref_vy - qvy
+            side = encounter_side(
+                px, py, wx, wy, rvx, rvy, contact, band, known, (qvx, qvy), yield_mps, release
+            )
         out_sides.append(side)
         near.append((px, py, rvx, rvy, contact, side))
     pref_vx, pref_vy = _shape_preference(

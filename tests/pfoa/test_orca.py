@@ -348,3 +348,79 @@ def test_orca_velocity_with_the_callers_gaps_equals_it_without(
     got = orca_velocity(*args, **kw, goal_dist_m=goal_dist_m, gaps=gaps)  # type: ignore[arg-type]
     assert got == want
     assert [math.copysign(1.0, a) for a in got[:2]] == [math.copysign(1.0, a) for a in want[:2]]
+
+
+def _shape_preference_as_before(
+    vx_mps: float,
+    vy_mps: float,
+    pref_vx: float,
+    pref_vy: float,
+    near: list[tuple[float, float, float, float, float, int]],
+    params: OrcaParams,
+    lane: bool,
+) -> tuple[float, float]:
+    """The keep-right rule as it was written, with :func:`keep_lane` and the passing test as
+    calls (the reference for the form that writes them out)."""
+
+    def passing(px: float, py: float, vx: float, vy: float, side: int, contact_m: float) -> bool:
+        vv = math.hypot(vx, vy)
+        if side == 0:
+            return False
+        return vv <= 1e-9 or -side * (px * vy - py * vx) / vv < contact_m
+
+    speed = math.hypot(pref_vx, pref_vy)
+    blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > 1e-9 else 0.0
+    bx = by = 0.0
+    for px, py, rvx, rvy, contact, side in near:
+        if side == 0:
+            continue
+        n = math.hypot(px, py)
+        qvx, qvy = vx_mps - rvx, vy_mps - rvy
+        coming = -(qvx * px + qvy * py) / (n * speed) if speed > 1e-9 else 0.0
+        weight = min(max(coming, blocked, 0.0), 1.0)
+        if lane and (coming > 0.0 or blocked > 0.5):
+            pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
+        if passing(px, py, rvx, rvy, side, contact):
+            bx, by = bx + weight * side * py / n, by - weight * side * px / n
+    bn = math.hypot(bx, by)
+    if bn > 1e-9:
+        gain = params.turn_ratio * speed / max(bn, 1.0)
+        pref_vx, pref_vy = pref_vx + gain * bx, pref_vy + gain * by
+    return pref_vx, pref_vy
+
+
+_small = st.floats(-0.8, 0.8) | st.sampled_from([0.0, -0.0, 1e-10, -1e-10])
+_near_peer = st.tuples(
+    st.floats(-3.0, 3.0).filter(lambda a: abs(a) > 1e-6),
+    st.floats(-3.0, 3.0),
+    _small,
+    _small,
+    st.sampled_from([0.45, 0.55]),
+    st.sampled_from([-1, 0, 1]),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_near_peer, max_size=10), _small, _small, _small, _small, st.booleans())
+def test_shape_preference_equals_it_with_keep_lane_and_the_passing_test_as_calls(
+    near: list[tuple[float, float, float, float, float, int]],
+    vx: float,
+    vy: float,
+    pvx: float,
+    pvy: float,
+    lane: bool,
+) -> None:
+    """The keep-right rule with the lane and the passing test written out gives the preferred
+    velocity of the rule with them as calls, to the bit (peers ahead, behind, beside; the
+    robot and the relative velocities at rest or nearly)."""
+    from pfoa.orca import _shape_preference
+
+    got = _shape_preference(vx, vy, pvx, pvy, near, P, lane)
+    want = _shape_preference_as_before(vx, vy, pvx, pvy, near, P, lane)
+    assert [struct_bits(a) for a in got] == [struct_bits(a) for a in want]
+
+
+def struct_bits(a: float) -> bytes:
+    import struct
+
+    return struct.pack("<d", a)
