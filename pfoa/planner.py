@@ -270,9 +270,11 @@ class Planner:
             rl = ranges.tolist()
             explained = s.peers.explained_rays(rl, x, y, ray_x, ray_y)
             s.peers.fix(rl, x, y, ray_x, ray_y)  # the layer's discs from the rays
+            if explained is not None and not np.count_nonzero(explained):
+                explained = None  # no ray ends on a peer: the grid and the tracker as without
             s.mapper.update(ranges, x, y, u, dt, t, explained)
             s.peers.forget(s.grid)
-            if explained is not None and np.count_nonzero(explained):
+            if explained is not None:
                 seen = np.where(explained, math.inf, ranges)
         else:
             explained = None

@@ -736,3 +736,34 @@ def test_explained_rays_and_fix_take_lists_as_arrays() -> None:
             stage.fix(conv(ranges), 0.1, -0.1, conv(ux), conv(uy))
             got.append((None if e is None else e.tolist(), stage.discs))
         assert got[0] == got[1]
+
+
+def test_no_ray_on_a_peer_is_as_no_peer_for_the_grid_and_the_tracker() -> None:
+    """The planner hands the grid update and the tracker None when no ray ends on a peer (an
+    all-False mask): over random steps (readings near and far, none and beyond d_max) the grid's
+    cells and stamps and the tracker's discs are those the all-False mask gives, bit for bit."""
+    from pfoa import PFOAParams, Planner
+    from pfoa.mapping import GridMapper
+    from pfoa.movers import MoverTracker
+
+    rng = np.random.default_rng(3)
+    params = PFOAParams()
+    pa, pb = Planner(params), Planner(params)
+    ma, mb = GridMapper(params, pa.grid), GridMapper(params, pb.grid)
+    ta, tb = (MoverTracker(params.peers.movers, 0.2, 2.0, 0.1) for _ in range(2))
+    body = np.exp(1j * np.linspace(0.0, 2.0 * math.pi, 9, endpoint=False))
+    x, y, t = 1.0, 2.0, 0.0
+    for _ in range(120):
+        t += 0.05
+        x, y = x + rng.normal(0.0, 0.03), y + rng.normal(0.0, 0.03)
+        u = body * complex(math.cos(t), math.sin(t))
+        ranges = rng.uniform(0.1, 2.6, 9)
+        ranges[rng.random(9) < 0.2] = math.inf
+        none = np.zeros(9, dtype=np.bool_)
+        ma.update(ranges, x, y, u, 0.05, t, None)
+        mb.update(ranges, x, y, u, 0.05, t, none)
+        ta.update(t, ranges, x, y, u, None)
+        tb.update(t, ranges, x, y, u, none)
+        assert pa.grid.cv.tobytes() == pb.grid.cv.tobytes()
+        assert pa.grid.stamp.tobytes() == pb.grid.stamp.tobytes()
+        assert ta.discs(t) == tb.discs(t)
