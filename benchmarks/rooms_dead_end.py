@@ -42,6 +42,15 @@ SPEED_MPS = 0.6  # the navigator's top speed
 WIDTH_M = 7.0  # the generated layouts' arena
 
 
+def sees_the_corner(x: Any, y: Any, ym: float) -> Any:
+    """Whether an all-round sensor of ``RANGE_M`` at (x, y) reaches both points that close the
+    dead-end room's last 0.5 m: (6.5, ym) on its upper wall and (7.0, ym − 0.5) on the arena
+    wall (arrays or floats)."""
+    return (np.hypot(x - (WIDTH_M - 0.5), y - ym) <= RANGE_M) & (
+        np.hypot(x - WIDTH_M, y - (ym - 0.5)) <= RANGE_M
+    )
+
+
 def dead_end(k: int, noise: bool, overrides: dict[str, Any]) -> dict[str, Any]:
     sc, graph = generate_layout_and_graph("rooms", k, seed=0, noise=noise)
     segs = sc.obstacles.segments
@@ -67,20 +76,13 @@ def dead_end(k: int, noise: bool, overrides: dict[str, Any]) -> dict[str, Any]:
         out["back_at"] = [round(float(xy[ib, 0]), 2), round(float(xy[ib, 1]), 2)]
         out["back_speed_mps"] = round(float(np.hypot(*v[ib])), 2)
         out["back_length_m"] = round(back["length_m"], 2)
-    c1, c2 = (WIDTH_M - 0.5, ym), (WIDTH_M, ym - 0.5)
-
-    def sees(x: Any, y: Any) -> Any:
-        return (np.hypot(x - c1[0], y - c1[1]) <= RANGE_M) & (
-            np.hypot(x - c2[0], y - c2[1]) <= RANGE_M
-        )
-
-    seen = np.flatnonzero(sees(xy[:, 0], xy[:, 1]))
+    seen = np.flatnonzero(sees_the_corner(xy[:, 0], xy[:, 1], ym))
     if seen.size:
         out["seen_s"] = float(t[seen[0]])
     gx, gy = np.meshgrid(
         np.arange(xm + 0.3, WIDTH_M - 0.25, 0.02), np.arange(0.25, ym - 0.25, 0.02)
     )
-    ok = sees(gx, gy)
+    ok = sees_the_corner(gx, gy, ym)
     d = np.where(ok, np.hypot(gx - xy[ie, 0], gy - xy[ie, 1]), math.inf)
     j = np.unravel_index(int(np.argmin(d)), d.shape)
     p = (float(gx[j]), float(gy[j]))

@@ -185,19 +185,12 @@ class RateLimitedSteering:
     starts it afresh.
     """
 
-    __slots__ = ("_modes", "_rate", "_sector_rad", "_turn_round_rad")
+    __slots__ = ("_modes", "_rate", "_sector_rad")
 
-    def __init__(
-        self,
-        sector_width_rad: float,
-        rate_radps: float,
-        modes: ModeMachine,
-        turn_round_rad: float = math.pi,
-    ) -> None:
+    def __init__(self, sector_width_rad: float, rate_radps: float, modes: ModeMachine) -> None:
         self._sector_rad = sector_width_rad
         self._rate = rate_radps
         self._modes = modes
-        self._turn_round_rad = turn_round_rad
 
     def direction(self, sector: int | None, yaw: float, fax: float, fay: float, dt: float) -> float:
         """F_att's bearing (FORCE) or the valley sector's (VALLEY), approached at the rate."""
@@ -208,10 +201,7 @@ class RateLimitedSteering:
         else:
             step = self._rate * dt
             err = wrap_angle(ang - s.steer_rad)
-            if abs(err) > self._turn_round_rad:
-                s.steer_rad = ang  # a turn-round: reverse through zero speed, not round an arc
-            else:
-                s.steer_rad = wrap_angle(s.steer_rad + max(-step, min(step, err)))
+            s.steer_rad = wrap_angle(s.steer_rad + max(-step, min(step, err)))
         return s.steer_rad
 
 

@@ -159,13 +159,6 @@ class SteeringParams(ParamGroup):
     # the steering direction (goal bearing in FORCE, valley sector in VALLEY) that the
     # attraction points along turns at most this fast; repulsion is not delayed (0: no limit)
     steer_rate_radps: float = param(1.0, "non_negative")
-    # a wanted direction more than this off the rate-limited one (a turn-round: the route's
-    # way back) is taken at once — the omnidirectional base reverses through zero speed (its
-    # wheels' acceleration) instead of driving a half circle of radius v/ω_s away; 180: never
-    turn_round_deg: float = param(180.0, "positive")
-    # the attraction along the rate-limited direction is F_att's part along it, ‖F_att‖·cos⁺ of
-    # the lag (a turn-round brakes and turns on the spot instead of an arc); False: ‖F_att‖
-    lag_brake: bool = param(False, "switch")
     valley_min_time_s: float = param(1.5, "non_negative")  # dwell in VALLEY at least this long
     valley_exit_steps: int = param(4, "count")  # goal clear for this many steps to leave VALLEY
     valley_leave_closer: bool = param(True, "switch")  # ... and only once closer than at entry
@@ -330,7 +323,6 @@ class PFOAParams:
             "motion.stopping_cap": True,
             "motion.goal_braking": True,
             "motion.goal_turn_cap": True,
-            "steering.turn_round_deg": 90.0,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)

@@ -62,7 +62,6 @@ class Stages:
     valley: bool  # the FORCE ⇄ VALLEY machine runs (the paper's); False: FORCE only
     path: PathCheck | NoPathCheck
     steer: DirectSteering | RateLimitedSteering
-    lag_brake: bool  # SteeringParams.lag_brake (with a rate limit)
     translation: TranslationLaw  # velocity from the driving force (eq. 15), stopping cap or not
     goal_turn_rate_radps: float | None  # MotionParams.goal_turn_cap: the steering's rate; None: off
     lag: VelocityLag | NoLag
@@ -118,7 +117,6 @@ def build_stages(p: PFOAParams) -> Stages:
         valley=st.valley,
         path=make_path_check(p, grid, hist),
         steer=_steering(p, modes),
-        lag_brake=st.lag_brake and st.steer_rate_radps > 0.0,
         translation=_translation_law(p),
         goal_turn_rate_radps=(
             st.steer_rate_radps if m.goal_turn_cap and st.steer_rate_radps > 0.0 else None
@@ -162,9 +160,7 @@ def _repulsions(p: PFOAParams, grid: CertaintyGrid, hist: PolarHistogram) -> tup
 def _steering(p: PFOAParams, modes: ModeMachine) -> DirectSteering | RateLimitedSteering:
     st, h = p.steering, p.histogram
     if st.steer_rate_radps > 0.0:
-        return RateLimitedSteering(
-            h.sector_width_rad, st.steer_rate_radps, modes, math.radians(st.turn_round_deg)
-        )
+        return RateLimitedSteering(h.sector_width_rad, st.steer_rate_radps, modes)
     return DirectSteering(h.sector_width_rad)
 
 

@@ -187,10 +187,7 @@ class Planner:
             blocked = s.path.blocked(ctx.x_m, ctx.y_m, ctx.goal_dx_m, ctx.goal_dy_m, dist)
             sector = s.modes.update(ctx, balanced=balanced, blocked=blocked)
         ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt)
-        f_att_along = ctx.f_att_norm
-        if s.lag_brake and ang is not None and sector is None:
-            f_att_along *= max(math.cos(ang - math.atan2(fay, fax)), 0.0)
-        dx_, dy_ = driving_force(ang, f_att_along, (frx, fry, damp_x, damp_y), (ftx, fty))
+        dx_, dy_ = driving_force(ang, ctx.f_att_norm, (frx, fry, damp_x, damp_y), (ftx, fty))
         # along the driving force (eq. 15), with the stopping cap or without (pfoa.stopping);
         # the cap assumes a still field: not while something moving is within d₀ (asked only
         # when the cap is on)

@@ -9,8 +9,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pfoa.modes import ModeMachine, RateLimitedSteering
-from pfoa.params import PFOAParams, with_overrides
 from pfoa.steering import (
     StallDetector,
     ValleyFinder,
@@ -188,39 +186,3 @@ def test_keep_margin_finds_the_opening_as_a_sector_by_sector_scan(
             g = sector + round(math.remainder(goal - sector, n))
             want = min(max(g, a + margin), b - margin) % n
         assert keep_margin(np.array(occ), sector, goal, margin) == want
-
-
-def _rate_limited(turn_round_deg: float) -> tuple[RateLimitedSteering, ModeMachine]:
-    p = PFOAParams.navigator()
-    p = with_overrides(p, {"steering.turn_round_deg": turn_round_deg})
-    modes = ModeMachine(p.steering, p.histogram.n_sectors)
-    lim = RateLimitedSteering(
-        p.histogram.sector_width_rad,
-        1.0,  # rad/s
-        modes,
-        math.radians(p.steering.turn_round_deg),
-    )
-    return lim, modes
-
-
-def test_a_turn_round_takes_the_wanted_direction_at_once_by_hand() -> None:
-    """1 rad/s over 0.02 s steps: 0.02 rad a step.  From 0, a wanted bearing of 100° is 1.745
-    rad off: beyond a 90° turn-round it is taken at once; with no turn-round (180°) the
-    direction moves 0.02 rad toward it.  A bearing 80° off moves 0.02 rad either way."""
-    for deg, want_100, want_80 in ((90.0, math.radians(100.0), 0.02), (180.0, 0.02, 0.02)):
-        lim, _ = _rate_limited(deg)
-        assert lim.direction(None, 0.0, 1.0, 0.0, 0.02) == 0.0  # the first call starts at F_att
-        a = math.radians(100.0)
-        got = lim.direction(None, 0.0, math.cos(a), math.sin(a), 0.02)
-        assert got == pytest.approx(want_100, abs=1e-12)
-        lim, _ = _rate_limited(deg)
-        lim.direction(None, 0.0, 1.0, 0.0, 0.02)
-        b = math.radians(80.0)
-        assert lim.direction(None, 0.0, math.cos(b), math.sin(b), 0.02) == pytest.approx(
-            want_80, abs=1e-12
-        )
-    # the other way round: −100° (clockwise) is a turn-round too
-    lim, _ = _rate_limited(90.0)
-    lim.direction(None, 0.0, 1.0, 0.0, 0.02)
-    c = math.radians(-100.0)
-    assert lim.direction(None, 0.0, math.cos(c), math.sin(c), 0.02) == pytest.approx(c, abs=1e-12)
