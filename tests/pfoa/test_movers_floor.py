@@ -1,0 +1,112 @@
+"""pfoa.movers: a floor-bound hit corrects its track across the ray only, and a track reborn
+near a dropped one takes its velocity (hand-computed)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pfoa.movers import MoverParams, MoverTracker, _FilterTrack
+
+U1 = np.array([1.0 + 0.0j])  # one ray, along +x
+
+
+def _track(t_s: float, x: float, y: float, vx: float, vy: float, p: MoverParams) -> _FilterTrack:
+    """A filter track last fed at ``t_s`` at (x, y) with velocity (vx, vy) and covariance
+    diag(0.01, 0.01, 0.09, 0.09) (born then)."""
+    tr = _FilterTrack(t_s, [(x, y, 1.0, 0.0)], p)
+    tr.vx_mps, tr.vy_mps = vx, vy
+    # fmt: off
+    tr.cov = (
+        0.01, 0.0, 0.0, 0.0,
+        0.0, 0.01, 0.0, 0.0,
+        0.0, 0.0, 0.09, 0.0,
+        0.0, 0.0, 0.0, 0.09,
+    )
+    # fmt: on
+    return tr
+
+
+@pytest.mark.parametrize("lateral", [True, False])
+def test_a_floor_bound_hit_corrects_across_its_ray_only_by_hand(lateral: bool) -> None:
+    """Robot at (0, 0), R = 0.2 m, one ray along +x (sensor at (0.2, 0)), d_min = 0.10 m,
+    r = 0.2 m, q = 0.05 m²/s³, σ_t = 0.2 m.  A track at rest at (0.45, 0.02) (P = diag(0.01,
+    0.01, 0.09, 0.09)) at t = 0; at t = 0.1 s the ray reads d_min: s_pred = 0.25 < 0.3, the
+    centre takes the prediction's depth, (0.45, 0).  Predict (dt = 0.1): P₀₀ = P₁₁ = 0.01 +
+    0.1·0.009 + 0.05·0.001/3 = 0.010916667, P₁₃ = 0.009 + 0.00025 = 0.00925.  Across the ray
+    (m̂ = (0, 1)): S = 0.010916667 + 0.04, e = 0 − 0.02, y = 0.02 + (P₁₁/S)·e = 0.015711948,
+    v_y = (P₁₃/S)·e = −0.003633388; x = 0.45 and P₀₀ as predicted (the depth was no
+    measurement).  As any hit (``floor_lateral`` off) the rim update along n̂ ≈ (0.995, 0.0995)
+    shrinks P₀₀ below 0.005."""
+    p = MoverParams(floor_lateral=lateral)
+    tr = MoverTracker(p, 0.2, 2.0, 0.10)
+    track = _track(0.0, 0.45, 0.02, 0.0, 0.0, p)
+    tr._tracks = [track]
+    tr.update(0.1, np.array([0.10]), 0.0, 0.0, U1)
+    assert tr._tracks == [track]
+    p00 = 0.01 + 0.1 * 0.009 + 0.05 * 0.001 / 3.0
+    if lateral:
+        s = p00 + 0.04
+        assert track.x_m == pytest.approx(0.45, abs=1e-12)
+        assert track.y_m == pytest.approx(0.02 - 0.02 * p00 / s, abs=1e-12)
+        assert track.y_m == pytest.approx(0.015711948, abs=1e-9)
+        assert track.vx_mps == pytest.approx(0.0, abs=1e-12)
+        assert track.vy_mps == pytest.approx(-0.003633388, abs=1e-9)
+        assert track.cov[0] == pytest.approx(p00, abs=1e-12)
+        assert track.cov[5] == pytest.approx(p00 - p00 * p00 / s, abs=1e-12)
+    else:
+        assert track.cov[0] < 0.005
+
+
+def _moving_hit_at(tr: MoverTracker, t0: float, reading_m: float) -> None:
+    """Two steps with the ray seeing nothing (t0, t0 + 0.05: it reaches d_max = 2 m), then at
+    t0 + 0.1 one reading ``reading_m``: a moving hit (two rays passed it)."""
+    tr.update(t0, np.array([math.inf]), 0.0, 0.0, U1)
+    tr.update(t0 + 0.05, np.array([math.inf]), 0.0, 0.0, U1)
+    tr.update(t0 + 0.1, np.array([reading_m]), 0.0, 0.0, U1)
+
+
+@pytest.mark.parametrize("memory_s", [1.0, 0.0])
+def test_a_track_reborn_near_a_dropped_one_takes_its_velocity_by_hand(memory_s: float) -> None:
+    """A track last fed at t = 0 at (0.52, 0) moving at (0.3, 0) m/s (P_vv = 0.09 I) is dropped
+    at t = 0.5 s (unseen for more than 0.4 s).  At t = 0.6 s the ray reads 0.3 m, a moving hit:
+    centre (0.2 + 0.3 + 0.2, 0) = (0.7, 0), where the dropped track predicts (0.52 + 0.18, 0).
+    Remembered (``rebirth_memory_s`` 1 s), the new track takes its velocity (0.3, 0), P_vv
+    0.09 + 0.05·0.6 = 0.12 and its birth at 0: ready, its disc handed on at once,
+    (0.7, 0, 0.3, 0, 0.2).  Without the memory it is born at rest, held back (fed for less
+    than ``min_span_s``)."""
+    p = MoverParams(rebirth_memory_s=memory_s)
+    tr = MoverTracker(p, 0.2, 2.0, 0.10)
+    tr._tracks = [_track(0.0, 0.52, 0.0, 0.3, 0.0, p)]
+    _moving_hit_at(tr, 0.5, 0.3)
+    (track,) = tr._tracks
+    assert isinstance(track, _FilterTrack)
+    assert (track.x_m, track.y_m) == (pytest.approx(0.7, abs=1e-12), pytest.approx(0.0))
+    if memory_s:
+        assert (track.vx_mps, track.vy_mps) == (0.3, 0.0)
+        assert track.born_s == 0.0
+        assert track.cov[10] == pytest.approx(0.12, abs=1e-12)
+        assert track.cov[15] == pytest.approx(0.12, abs=1e-12)
+        assert track.cov[2] == track.cov[8] == 0.0
+        (disc,) = tr.discs(0.6)
+        assert disc == pytest.approx((0.7, 0.0, 0.3, 0.0, 0.2), abs=1e-12)
+    else:
+        assert (track.vx_mps, track.vy_mps) == (0.0, 0.0)
+        assert tr.discs(0.6) == ()
+
+
+def test_a_track_born_far_from_a_dropped_one_or_after_its_memory_is_at_rest() -> None:
+    """The same birth at (0.7, 0) with the dropped track at (0.52, 0.5) (its prediction
+    (0.70, 0.5), 0.5 m off: beyond the 0.35 m gate), or with the memory 0.55 s (the dropped
+    track, last fed at 0, forgotten at 0.6 s): born at rest."""
+    for y0, memory_s in ((0.5, 1.0), (0.0, 0.55)):
+        p = MoverParams(rebirth_memory_s=memory_s)
+        tr = MoverTracker(p, 0.2, 2.0, 0.10)
+        tr._tracks = [_track(0.0, 0.52, y0, 0.3, 0.0, p)]
+        _moving_hit_at(tr, 0.5, 0.3)
+        (track,) = tr._tracks
+        assert isinstance(track, _FilterTrack)
+        assert (track.vx_mps, track.vy_mps, track.born_s) == (0.0, 0.0, 0.6)
+        assert tr._lost == ([] if memory_s < 0.6 else tr._lost)
