@@ -56,14 +56,6 @@ Such a centre's depth along the ray is the filter's own prediction, no measureme
 ``floor_lateral`` it corrects the filter across the ray alone — the disc's centre is on the
 ray's line, m̂·c = m̂·o (m̂ ⊥ û) with σ ``lateral_sigma_m`` — and leaves the variance along the
 ray as the predict made it.
-
-**A track lost between two beams.**  Nine rays 40° apart leave gaps a mover can cross unseen
-for longer than ``timeout_s``; its track is dropped and the mover, seen again, is born at rest.
-With ``rebirth_memory_s`` > 0 a dropped filter track is remembered that long after it was last
-fed; a new track whose first centre is within ``gate_m`` of a remembered track's
-constant-velocity prediction (the nearest) is the same mover: it takes that track's velocity,
-the velocity's covariance as the predict carries it (P_vv + q·dt·I), and its birth time (it is
-handed on at once), its position from its own centre as any birth.
 """
 
 from __future__ import annotations
@@ -115,9 +107,6 @@ class MoverParams(ParamGroup):
       (on) or its axis centre (off).
     - ``floor_lateral``: a hit that ``floor_bound`` put at its track's predicted depth corrects
       the filter across its ray only (on; module docstring), or as any hit (off).
-    - ``rebirth_memory_s``: a filter track dropped (unseen for ``timeout_s``) is remembered
-      this long; a track born within ``gate_m`` of such a track's prediction takes its
-      velocity, the velocity's covariance and its birth time (module docstring); 0: off.
     """
 
     enabled: bool = param(True, "switch")
@@ -145,7 +134,6 @@ class MoverParams(ParamGroup):
     birth_speed_sigma_mps: float = param(0.3, "positive")
     rim_update: bool = param(True, "switch")
     floor_lateral: bool = param(True, "switch")
-    rebirth_memory_s: float = param(0.0, "non_negative")
 
 
 def moving_hits(
@@ -333,25 +321,6 @@ class _FilterTrack:
         for q in pts[1:]:
             self._correct(q, p)
         self._cap(p)
-
-    def inherit(self, old: _FilterTrack, p: MoverParams) -> None:
-        """A new track (one centre so far) of the mover ``old`` was tracking: ``old``'s velocity
-        and birth time, its velocity block of P predicted to this track's time (P_vv + q·dt·I,
-        dt since ``old`` was last fed); the position and its covariance as born, no
-        cross-covariance."""
-        dt = self.seen_s - old.seen_s
-        q1 = p.accel_noise_m2ps3 * dt
-        c, o = self.cov, old.cov
-        self.vx_mps, self.vy_mps = old.vx_mps, old.vy_mps
-        self.born_s = old.born_s
-        # fmt: off
-        self.cov = (
-            c[0], c[1], 0.0, 0.0,
-            c[4], c[5], 0.0, 0.0,
-            0.0, 0.0, o[10] + q1, o[11],
-            0.0, 0.0, o[14], o[15] + q1,
-        )
-        # fmt: on
 
     @property
     def last_s(self) -> float:
@@ -559,7 +528,6 @@ class MoverTracker:
         self.max_range_m = float(max_range_m)
         self.min_range_m = float(min_range_m)  # the sensor's floor (0: none)
         self._tracks: list[_Track | _FilterTrack] = []
-        self._lost: list[_FilterTrack] = []  # dropped filter tracks (``rebirth_memory_s``)
         self._shape(0)
 
     def _shape(self, rays: int) -> None:
@@ -579,7 +547,6 @@ class MoverTracker:
 
     def reset(self) -> None:
         self._tracks = []
-        self._lost = []
         self._shape(self._rays)
 
     def update(
@@ -620,29 +587,13 @@ class MoverTracker:
             idx = [k for k, (r, e) in enumerate(pairs) if -inf < r <= lim and not e]
         if idx or self._tracks:
             alive = t_s - p.timeout_s
-            if p.rebirth_memory_s > 0.0:
-                self._drop(t_s, alive)
-            else:
-                self._tracks = [tr for tr in self._tracks if tr.last_s >= alive]
+            self._tracks = [tr for tr in self._tracks if tr.last_s >= alive]
             if idx:  # (no hits: nothing to associate)
                 self._hits(t_s, idx, rl, o, ul)
         np.conjugate(u, out=self._uc[row : row + n])
         self._reach[row : row + n] = reach
         self._times[self._new - self._base] = self._last_t = t_s
         self._new += 1
-
-    def _drop(self, t_s: float, alive: float) -> None:
-        """The tracks unseen since ``alive`` dropped, the filter tracks among them remembered
-        until ``rebirth_memory_s`` after they were last fed (older ones forgotten)."""
-        keep: list[_Track | _FilterTrack] = []
-        for tr in self._tracks:
-            if tr.last_s >= alive:
-                keep.append(tr)
-            elif isinstance(tr, _FilterTrack):
-                self._lost.append(tr)
-        self._tracks = keep
-        since = t_s - self.params.rebirth_memory_s
-        self._lost = [tr for tr in self._lost if tr.seen_s >= since]
 
     def _row(self) -> int:
         """The row of the step to write; a full memory first moves its last ``_RING`` steps to
@@ -752,8 +703,7 @@ class MoverTracker:
         """The step's centres (x, y, moving; ``rays``: each one's ray direction; ``floors``:
         each one's depth its track's prediction, :meth:`_floor`) to the live tracks (``best``:
         each one's :func:`_nearest`, −1 for none) or, moving, to new tracks merged within
-        ``gate_m`` (with ``rebirth_memory_s``, one near a dropped track's prediction takes its
-        velocity: :meth:`_FilterTrack.inherit`)."""
+        ``gate_m``."""
         p = self.params
         groups: dict[int, list[_Pt]] = {}
         flagged: dict[int, list[bool]] = {}
@@ -778,28 +728,12 @@ class MoverTracker:
         for pts in new:
             tr: _Track | _FilterTrack
             if p.velocity_filter:
-                tr = self._reborn(t_s, pts, p) if self._lost else _FilterTrack(t_s, pts, p)
+                tr = _FilterTrack(t_s, pts, p)
             else:
                 tr = _Track()
                 tr.feed(t_s, pts, p)
             tr.moved_s = t_s
             self._tracks.append(tr)
-
-    def _reborn(self, t_s: float, pts: list[_Pt], p: MoverParams) -> _FilterTrack:
-        """A new filter track of the step's centres ``pts``; born within ``gate_m`` of a
-        dropped track's prediction (the nearest, :func:`_nearest`), it takes that track's
-        velocity (:meth:`_FilterTrack.inherit`, before the step's other centres correct it) and
-        the dropped track is forgotten."""
-        k = _nearest([tr.predict(t_s) for tr in self._lost], pts[0][0], pts[0][1], p.gate_m)
-        if k < 0:
-            return _FilterTrack(t_s, pts, p)
-        tr = _FilterTrack(t_s, pts[:1], p)
-        tr.inherit(self._lost.pop(k), p)
-        if len(pts) > 1:
-            tr.feed(t_s, pts[1:], p)
-        else:
-            tr._cap(p)
-        return tr
 
     def discs(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
         """The moving obstacles now, (x, y, vx, vy, radius): tracks faster than

@@ -1,9 +1,6 @@
-"""pfoa.movers: a floor-bound hit corrects its track across the ray only, and a track reborn
-near a dropped one takes its velocity (hand-computed)."""
+"""pfoa.movers: a floor-bound hit corrects its track across the ray only (hand-computed)."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pytest
@@ -58,55 +55,3 @@ def test_a_floor_bound_hit_corrects_across_its_ray_only_by_hand(lateral: bool) -
         assert track.cov[5] == pytest.approx(p00 - p00 * p00 / s, abs=1e-12)
     else:
         assert track.cov[0] < 0.005
-
-
-def _moving_hit_at(tr: MoverTracker, t0: float, reading_m: float) -> None:
-    """Two steps with the ray seeing nothing (t0, t0 + 0.05: it reaches d_max = 2 m), then at
-    t0 + 0.1 one reading ``reading_m``: a moving hit (two rays passed it)."""
-    tr.update(t0, np.array([math.inf]), 0.0, 0.0, U1)
-    tr.update(t0 + 0.05, np.array([math.inf]), 0.0, 0.0, U1)
-    tr.update(t0 + 0.1, np.array([reading_m]), 0.0, 0.0, U1)
-
-
-@pytest.mark.parametrize("memory_s", [1.0, 0.0])
-def test_a_track_reborn_near_a_dropped_one_takes_its_velocity_by_hand(memory_s: float) -> None:
-    """A track last fed at t = 0 at (0.52, 0) moving at (0.3, 0) m/s (P_vv = 0.09 I) is dropped
-    at t = 0.5 s (unseen for more than 0.4 s).  At t = 0.6 s the ray reads 0.3 m, a moving hit:
-    centre (0.2 + 0.3 + 0.2, 0) = (0.7, 0), where the dropped track predicts (0.52 + 0.18, 0).
-    Remembered (``rebirth_memory_s`` 1 s), the new track takes its velocity (0.3, 0), P_vv
-    0.09 + 0.05·0.6 = 0.12 and its birth at 0: ready, its disc handed on at once,
-    (0.7, 0, 0.3, 0, 0.2).  Without the memory it is born at rest, held back (fed for less
-    than ``min_span_s``)."""
-    p = MoverParams(rebirth_memory_s=memory_s)
-    tr = MoverTracker(p, 0.2, 2.0, 0.10)
-    tr._tracks = [_track(0.0, 0.52, 0.0, 0.3, 0.0, p)]
-    _moving_hit_at(tr, 0.5, 0.3)
-    (track,) = tr._tracks
-    assert isinstance(track, _FilterTrack)
-    assert (track.x_m, track.y_m) == (pytest.approx(0.7, abs=1e-12), pytest.approx(0.0))
-    if memory_s:
-        assert (track.vx_mps, track.vy_mps) == (0.3, 0.0)
-        assert track.born_s == 0.0
-        assert track.cov[10] == pytest.approx(0.12, abs=1e-12)
-        assert track.cov[15] == pytest.approx(0.12, abs=1e-12)
-        assert track.cov[2] == track.cov[8] == 0.0
-        (disc,) = tr.discs(0.6)
-        assert disc == pytest.approx((0.7, 0.0, 0.3, 0.0, 0.2), abs=1e-12)
-    else:
-        assert (track.vx_mps, track.vy_mps) == (0.0, 0.0)
-        assert tr.discs(0.6) == ()
-
-
-def test_a_track_born_far_from_a_dropped_one_or_after_its_memory_is_at_rest() -> None:
-    """The same birth at (0.7, 0) with the dropped track at (0.52, 0.5) (its prediction
-    (0.70, 0.5), 0.5 m off: beyond the 0.35 m gate), or with the memory 0.55 s (the dropped
-    track, last fed at 0, forgotten at 0.6 s): born at rest."""
-    for y0, memory_s in ((0.5, 1.0), (0.0, 0.55)):
-        p = MoverParams(rebirth_memory_s=memory_s)
-        tr = MoverTracker(p, 0.2, 2.0, 0.10)
-        tr._tracks = [_track(0.0, 0.52, y0, 0.3, 0.0, p)]
-        _moving_hit_at(tr, 0.5, 0.3)
-        (track,) = tr._tracks
-        assert isinstance(track, _FilterTrack)
-        assert (track.vx_mps, track.vy_mps, track.born_s) == (0.0, 0.0, 0.6)
-        assert tr._lost == ([] if memory_s < 0.6 else tr._lost)
