@@ -5,7 +5,8 @@ per planner (``--variant NAME:field=value,...``; default: the planner's own para
 Each handed-on disc of a filter track is compared with the nearest true mover within 0.5 m,
 and the errors are binned by the track's age (now − its birth) and by how long it has gone
 unseen (now − when a hit last fed it).  The script also counts the filter births, and the
-births that inherited a velocity when the tracker has such a rule.
+births that inherited a velocity when the tracker has such a rule, and the hits that went to a
+live track and the floor-bound ones among them corrected across their ray only (likewise).
 
     PYTHONPATH=.:benchmarks .venv/bin/python benchmarks/tracker_age.py --episodes 0-2
 """
@@ -71,6 +72,24 @@ def main() -> int:
             orig_inherit(self, *a)
 
         mv._FilterTrack.inherit = inherit
+    # the hits that went to a live track, and of them the floor-bound ones corrected across
+    # their ray only (when the tracker has that rule)
+    hits = {"track": 0, "lateral": 0}
+    orig_assoc = mv.MoverTracker._associate
+
+    def assoc(self: mv.MoverTracker, t_s: float, centres: Any, best: list[int], *a: Any) -> None:
+        hits["track"] += sum(1 for k in best if k >= 0)
+        orig_assoc(self, t_s, centres, best, *a)
+
+    mv.MoverTracker._associate = assoc  # type: ignore[method-assign]
+    if hasattr(mv._FilterTrack, "_lateral"):
+        orig_lateral = mv._FilterTrack._lateral
+
+        def lateral(self: mv._FilterTrack, *a: Any) -> None:
+            hits["lateral"] += 1
+            orig_lateral(self, *a)
+
+        mv._FilterTrack._lateral = lateral
     box = te.Shadows([te.parse_variant(args.variant)], 0.5)
     te.install(box, {})
     for e in te._episodes(args.episodes):
@@ -93,6 +112,7 @@ def main() -> int:
             print(f"unseen {lo}–{hi} s: {int(m.sum())} disc-steps, {np.median(a[m, 2]):.3f} m/s")
     # births: the planners' own trackers' and the shadows'
     print(f"filter births {births[0]} (planners and shadows), inherited {inherited[0]}")
+    print(f"hits to a live track {hits['track']}, floor-bound (across only) {hits['lateral']}")
     return 0
 
 
