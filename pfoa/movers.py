@@ -52,10 +52,6 @@ along the ray than d_min + r (s_pred = (ĉ_pred − o)·û, o the sensor on the 
 prediction's depth: its centre is o + clamp(s_pred, r, d_min + r)·û, on the ray as every centre
 (at s = r the surface touches the rim; nothing rigid comes nearer).  A clamped hit without a
 track, or whose prediction is no nearer, is placed at d_min as any hit (``floor_bound``).
-Such a centre's depth along the ray is the filter's own prediction, no measurement: with
-``floor_lateral`` it corrects the filter across the ray alone — the disc's centre is on the
-ray's line, m̂·c = m̂·o (m̂ ⊥ û) with σ ``lateral_sigma_m`` — and leaves the variance along the
-ray as the predict made it.
 """
 
 from __future__ import annotations
@@ -105,8 +101,6 @@ class MoverParams(ParamGroup):
       (``radial_sigma_m``) and an axis centre's across it (``lateral_sigma_m``), a new
       track's speed (``birth_speed_sigma_mps``); ``rim_update``: each hit a point on the rim
       (on) or its axis centre (off).
-    - ``floor_lateral``: a hit that ``floor_bound`` put at its track's predicted depth corrects
-      the filter across its ray only (on; module docstring), or as any hit (off).
     """
 
     enabled: bool = param(True, "switch")
@@ -133,7 +127,6 @@ class MoverParams(ParamGroup):
     lateral_sigma_m: float = param(0.2, "positive")
     birth_speed_sigma_mps: float = param(0.3, "positive")
     rim_update: bool = param(True, "switch")
-    floor_lateral: bool = param(True, "switch")
 
 
 def moving_hits(
@@ -258,11 +251,9 @@ class _Track:
         dt = t_s - self.t_s[-1]
         return self.x_m[-1] + self.vx_mps * dt, self.y_m[-1] + self.vy_mps * dt
 
-    def feed(
-        self, t_s: float, pts: list[_Pt], p: MoverParams, floors: list[bool] | None = None
-    ) -> None:
+    def feed(self, t_s: float, pts: list[_Pt], p: MoverParams) -> None:
         """A step's centres (x, y and the ray's direction ux, uy) of this track: their mean
-        added to the slope's window (``floors``: not used)."""
+        added to the slope's window."""
         n = len(pts)
         if n == 1:  # sum() of one float is 0.0 + it (a −0.0 becomes 0.0); x / 1 is x
             self.add(t_s, 0.0 + pts[0][0], 0.0 + pts[0][1], p)
@@ -334,13 +325,10 @@ class _FilterTrack:
         dt = t_s - self.seen_s
         return self.x_m + self.vx_mps * dt, self.y_m + self.vy_mps * dt
 
-    def feed(
-        self, t_s: float, pts: list[_Pt], p: MoverParams, floors: list[bool] | None = None
-    ) -> None:
+    def feed(self, t_s: float, pts: list[_Pt], p: MoverParams) -> None:
         """Predict to ``t_s`` (x ← F x, P ← F P Fᵀ + Q, F = [[I, dt·I], [0, I]], Q the white
         acceleration's [[q dt³/3, q dt²/2], [q dt²/2, q dt]] per axis), then correct by each
-        of the step's centres in turn (those ``floors`` flags, with ``floor_lateral``, across
-        their ray only: :meth:`_lateral`)."""
+        of the step's centres in turn."""
         dt = t_s - self.seen_s
         if dt > 0.0:
             self.x_m += self.vx_mps * dt
@@ -364,41 +352,9 @@ class _FilterTrack:
             )
             # fmt: on
             self.seen_s = t_s
-        if floors is not None and p.floor_lateral:
-            for pt, fl in zip(pts, floors, strict=True):
-                if fl:
-                    self._lateral(pt, p)
-                else:
-                    self._correct(pt, p)
-        else:
-            for pt in pts:
-                self._correct(pt, p)
+        for pt in pts:
+            self._correct(pt, p)
         self._cap(p)
-
-    def _lateral(self, pt: _Pt, p: MoverParams) -> None:
-        """The update by a centre z on its ray's line across the ray only (H = m̂ᵀ [I, 0],
-        m̂ = (−u_y, u_x)): S = m̂ᵀ P₀₀ m̂ + σ_t², K = P Hᵀ / S, x ← x + K m̂·(z − c),
-        P ← P − K kᵀ (k = P Hᵀ); P along the ray is left as it was."""
-        zx, zy, ux, uy = pt
-        nx, ny = -uy, ux
-        a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a31, a32, a33 = self.cov
-        k0, k1 = a00 * nx + a01 * ny, a10 * nx + a11 * ny
-        k2, k3 = a20 * nx + a21 * ny, a30 * nx + a31 * ny
-        s = k0 * nx + k1 * ny + p.lateral_sigma_m**2
-        e = (zx - self.x_m) * nx + (zy - self.y_m) * ny
-        g0, g1, g2, g3 = k0 / s, k1 / s, k2 / s, k3 / s
-        self.x_m += g0 * e
-        self.y_m += g1 * e
-        self.vx_mps += g2 * e
-        self.vy_mps += g3 * e
-        # fmt: off
-        self.cov = (
-            a00 - g0 * k0, a01 - g0 * k1, a02 - g0 * k2, a03 - g0 * k3,
-            a10 - g1 * k0, a11 - g1 * k1, a12 - g1 * k2, a13 - g1 * k3,
-            a20 - g2 * k0, a21 - g2 * k1, a22 - g2 * k2, a23 - g2 * k3,
-            a30 - g3 * k0, a31 - g3 * k1, a32 - g3 * k2, a33 - g3 * k3,
-        )
-        # fmt: on
 
     def _correct(self, pt: _Pt, p: MoverParams) -> None:
         """The update by one centre z (H = [I, 0]): S = P₀₀ + R, K = P Hᵀ S⁻¹,
@@ -629,17 +585,15 @@ class MoverTracker:
         if self._tracks:
             pred = [tr.predict(t_s) for tr in self._tracks]
             best = [_nearest(pred, a, b, p.gate_m) for a, b in zip(cx, cy, strict=True)]
-            floors = self._floor(idx, rl, o, u, pred, best, cx, cy) if p.floor_bound else None
+            if p.floor_bound:
+                self._floor(idx, rl, o, u, pred, best, cx, cy)
         else:  # no live track: none is nearest
             best = [-1] * len(idx)
-            floors = None
         # every hit is tested against the remembered rays: a hit near a live track is the
         # track's, moving or not, but only a moving one keeps it alive
         mem = self._memory(t_s)
         moving = _moving_flags(h, *mem, p) if mem is not None else [False] * len(best)
-        self._associate(
-            t_s, list(zip(cx, cy, moving, strict=True)), best, [u[k] for k in idx], floors
-        )
+        self._associate(t_s, list(zip(cx, cy, moving, strict=True)), best, [u[k] for k in idx])
 
     def _floor(
         self,
@@ -651,13 +605,11 @@ class MoverTracker:
         best: list[int],
         cx: list[float],
         cy: list[float],
-    ) -> list[bool]:
+    ) -> None:
         """The sensor's floor as a bound (module docstring): each hit of ray ``idx[j]`` that
         reads ≤ d_min and goes to track ``best[j]`` gets the centre (``cx``, ``cy``, in place)
-        o + s·û with s = min(d_min + r, max(r, s_pred)), s_pred = (c_pred − o)·û; per hit,
-        whether its centre was so placed (its depth the prediction's)."""
+        o + s·û with s = min(d_min + r, max(r, s_pred)), s_pred = (c_pred − o)·û."""
         d_min, rad = self.min_range_m, self.params.radius_m
-        flags = [False] * len(idx)
         for j, k in enumerate(idx):
             b = best[j]
             if b < 0 or not rl[k] <= d_min:
@@ -667,8 +619,6 @@ class MoverTracker:
             if s_pred < d_min + rad:
                 c = ok + max(rad, s_pred) * uk
                 cx[j], cy[j] = c.real, c.imag
-                flags[j] = True
-        return flags
 
     def _memory(self, t_s: float) -> tuple[ComplexArray, ComplexArray, FloatArray] | None:
         """The remembered rays of the last ``_RING`` steps later than ``t_s`` − ``memory_s``
@@ -698,22 +648,17 @@ class MoverTracker:
         centres: list[tuple[float, float, bool]],
         best: list[int],
         rays: list[complex],
-        floors: list[bool] | None = None,
     ) -> None:
-        """The step's centres (x, y, moving; ``rays``: each one's ray direction; ``floors``:
-        each one's depth its track's prediction, :meth:`_floor`) to the live tracks (``best``:
-        each one's :func:`_nearest`, −1 for none) or, moving, to new tracks merged within
-        ``gate_m``."""
+        """The step's centres (x, y, moving; ``rays``: each one's ray direction) to the live
+        tracks (``best``: each one's :func:`_nearest`, −1 for none) or, moving, to new tracks
+        merged within ``gate_m``."""
         p = self.params
         groups: dict[int, list[_Pt]] = {}
-        flagged: dict[int, list[bool]] = {}
         new: list[list[_Pt]] = []
-        fl = floors if floors is not None else [False] * len(best)
-        for (cx, cy, moving), k, uk, f in zip(centres, best, rays, fl, strict=True):
+        for (cx, cy, moving), k, uk in zip(centres, best, rays, strict=True):
             pt = (cx, cy, uk.real, uk.imag)
             if k >= 0:
                 groups.setdefault(k, []).append(pt)
-                flagged.setdefault(k, []).append(f)
                 if moving:
                     self._tracks[k].moved_s = t_s
             elif moving:
@@ -724,7 +669,7 @@ class MoverTracker:
                 else:
                     new.append([pt])
         for k, pts in groups.items():
-            self._tracks[k].feed(t_s, pts, p, flagged[k] if floors is not None else None)
+            self._tracks[k].feed(t_s, pts, p)
         for pts in new:
             tr: _Track | _FilterTrack
             if p.velocity_filter:
