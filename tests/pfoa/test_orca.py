@@ -311,3 +311,116 @@ def test_a_peer_moving_alongside_is_passed_in_front_by_hand() -> None:
     peer_v = (-0.2, -0.46)
     assert encounter_side(*args, 0, peer_v, 0.05) == 1
     assert encounter_side(*args, 1, peer_v, 0.05) == 1
+
+
+_peer_disc = st.tuples(
+    st.floats(-4.0, 4.0),
+    st.floats(-4.0, 4.0),
+    st.floats(-0.6, 0.6),
+    st.floats(-0.6, 0.6),
+    st.sampled_from([0.1, 0.2, 0.35]),
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(_peer_disc, max_size=21),
+    st.tuples(
+        st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)
+    ),
+    st.lists(st.sampled_from([-1, 0, 1]), min_size=21, max_size=21),
+    st.sampled_from([0.2, 1.0, math.inf]),
+)
+def test_orca_velocity_with_the_callers_gaps_equals_it_without(
+    discs: list[tuple[float, float, float, float, float]],
+    v: tuple[float, float, float, float],
+    committed: list[int],
+    goal_dist_m: float,
+) -> None:
+    """The range test read from ``gaps`` (each peer's |p| − (R + r + margin), worked out as the
+    peer stage does) gives the same velocity, feasibility and sides, to the bit, as the test
+    worked out inside; peers inside, across and beyond the 3 m range."""
+    x, y, rad = 0.3, -0.2, 0.2
+    gaps = [math.hypot(qx - x, qy - y) - (rad + qr + P.margin_m) for qx, qy, _, _, qr in discs]
+    args = (x, y, v[0], v[1], rad, v[2], v[3], discs, P, 0.5, 0.05, committed[: len(discs)])
+    kw = {"obstacles": [(1.0, 0.0, 0.3)], "movers": [(1.0, 1.0, -0.3, 0.0, 0.2)]}
+    want = orca_velocity(*args, **kw, goal_dist_m=goal_dist_m)  # type: ignore[arg-type]
+    got = orca_velocity(*args, **kw, goal_dist_m=goal_dist_m, gaps=gaps)  # type: ignore[arg-type]
+    assert got == want
+    assert [math.copysign(1.0, a) for a in got[:2]] == [math.copysign(1.0, a) for a in want[:2]]
+
+
+def _shape_preference_as_before(
+    vx_mps: float,
+    vy_mps: float,
+    pref_vx: float,
+    pref_vy: float,
+    near: list[tuple[float, float, float, float, float, int]],
+    params: OrcaParams,
+    lane: bool,
+) -> tuple[float, float]:
+    """The keep-right rule as it was written, with :func:`keep_lane` and the passing test as
+    calls (the reference for the form that writes them out)."""
+
+    def passing(px: float, py: float, vx: float, vy: float, side: int, contact_m: float) -> bool:
+        vv = math.hypot(vx, vy)
+        if side == 0:
+            return False
+        return vv <= 1e-9 or -side * (px * vy - py * vx) / vv < contact_m
+
+    speed = math.hypot(pref_vx, pref_vy)
+    blocked = 1.0 - math.hypot(vx_mps, vy_mps) / speed if speed > 1e-9 else 0.0
+    bx = by = 0.0
+    for px, py, rvx, rvy, contact, side in near:
+        if side == 0:
+            continue
+        n = math.hypot(px, py)
+        qvx, qvy = vx_mps - rvx, vy_mps - rvy
+        coming = -(qvx * px + qvy * py) / (n * speed) if speed > 1e-9 else 0.0
+        weight = min(max(coming, blocked, 0.0), 1.0)
+        if lane and (coming > 0.0 or blocked > 0.5):
+            pref_vx, pref_vy = keep_lane(px, py, side, pref_vx, pref_vy)
+        if passing(px, py, rvx, rvy, side, contact):
+            bx, by = bx + weight * side * py / n, by - weight * side * px / n
+    bn = math.hypot(bx, by)
+    if bn > 1e-9:
+        gain = params.turn_ratio * speed / max(bn, 1.0)
+        pref_vx, pref_vy = pref_vx + gain * bx, pref_vy + gain * by
+    return pref_vx, pref_vy
+
+
+_small = st.floats(-0.8, 0.8) | st.sampled_from([0.0, -0.0, 1e-10, -1e-10])
+_near_peer = st.tuples(
+    st.floats(-3.0, 3.0).filter(lambda a: abs(a) > 1e-6),
+    st.floats(-3.0, 3.0),
+    _small,
+    _small,
+    st.sampled_from([0.45, 0.55]),
+    st.sampled_from([-1, 0, 1]),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_near_peer, max_size=10), _small, _small, _small, _small, st.booleans())
+def test_shape_preference_equals_it_with_keep_lane_and_the_passing_test_as_calls(
+    near: list[tuple[float, float, float, float, float, int]],
+    vx: float,
+    vy: float,
+    pvx: float,
+    pvy: float,
+    lane: bool,
+) -> None:
+    """The keep-right rule with the lane and the passing test written out gives the preferred
+    velocity of the rule with them as calls, to the bit (peers ahead, behind, beside; the
+    robot and the relative velocities at rest or nearly)."""
+    from pfoa.orca import _shape_preference
+
+    got = _shape_preference(vx, vy, pvx, pvy, near, P, lane)
+    want = _shape_preference_as_before(vx, vy, pvx, pvy, near, P, lane)
+    assert [struct_bits(a) for a in got] == [struct_bits(a) for a in want]
+
+
+def struct_bits(a: float) -> bytes:
+    import struct
+
+    return struct.pack("<d", a)
