@@ -80,6 +80,8 @@ class Shadows:
         self.diag: dict[str, list[tuple[float, ...]]] = {n: [] for n, _ in variants}
         # per variant: (robot, mover) steps within NEAR_GAP_M, of them with a disc within match_m
         self.cover: dict[str, list[int]] = {n: [0, 0] for n, _ in variants}
+        # per variant: handed-on discs with no true mover within match_m (a wall's false track)
+        self.false: dict[str, int] = {n: 0 for n, _ in variants}
 
     def shadows(self, tr: mv.MoverTracker) -> list[mv.MoverTracker]:
         got = self.trackers.get(id(tr))
@@ -101,6 +103,8 @@ class Shadows:
         movers = [s for k, s in self.truth.items() if k.startswith("m")]
         others = [s for k, s in self.truth.items() if not k.startswith("m")]
         if not movers:
+            for (name, _), sh in zip(self.variants, self.trackers[key], strict=True):
+                self.false[name] += len(sh.discs(t_s))
             return
         close = [s for s in movers if math.hypot(s.x_m - px, s.y_m - py) - BODY_M < NEAR_GAP_M]
         for (name, _), sh in zip(self.variants, self.trackers[key], strict=True):
@@ -113,6 +117,7 @@ class Shadows:
             for x, y, vx, vy, _r in got:
                 d, s = min(((math.hypot(s.x_m - x, s.y_m - y), s) for s in movers), key=_first)
                 if d > self.match_m:
+                    self.false[name] += 1
                     continue
                 gap = math.hypot(s.x_m - px, s.y_m - py) - BODY_M
                 ev = math.hypot(vx - s.vx_mps, vy - s.vy_mps)
@@ -186,6 +191,17 @@ def run_episode(k_movers: int, episode: int, box: Shadows) -> None:
     TickLoop(world, obs, src, [Truth(box)]).run()
 
 
+def run_layout(family: str, index: int, noise: bool) -> None:
+    """One generated layout (static obstacles only), as ``bench generalize`` runs it: every
+    disc handed on is a false one."""
+    from sim.bench.generalize import EarlyEnd
+    from sim.layouts import generate_layout_and_graph
+    from sim.runner import run_inproc
+
+    sc, graph = generate_layout_and_graph(family, index, seed=0, noise=noise)
+    run_inproc(sc, seed=index, planner="pfoa", graph=graph, stop=EarlyEnd(sc))
+
+
 def _episodes(text: str) -> list[int]:
     out: list[int] = []
     for part in text.split(","):
@@ -223,17 +239,30 @@ def main() -> int:
         "--drive", default="", help="field=value,...: the planners' own trackers (default: as is)"
     )
     ap.add_argument("--dump", default=None, help="the rows per variant (.npy of a dict)")
+    ap.add_argument(
+        "--layouts", default="", help="e.g. 0-3: generated layouts of every family instead"
+    )
+    ap.add_argument("--noise", action="store_true", help="with --layouts: noise on")
     args = ap.parse_args()
     variants = [parse_variant(v) for v in (args.variant or ["main:"])]
     box = Shadows(variants, args.match_m)
     install(box, dict(parse_variant("drive:" + args.drive)[1]))
-    for e in _episodes(args.episodes):
+    if args.layouts:
+        from sim.layouts import FAMILIES
+
+        box.truth = {}
+        for fam in FAMILIES:
+            for i in _episodes(args.layouts):
+                box.trackers, box.pose, box.seen = {}, {}, {}
+                run_layout(fam, i, args.noise)
+            print(f"# {fam} done", file=sys.stderr, flush=True)
+    for e in _episodes(args.episodes) if not args.layouts else []:
         run_episode(args.movers, e, box)
         print(f"# episode {e} done", file=sys.stderr, flush=True)
     print("| variant | disc-steps | centre m, median (p90) | velocity m/s, median (p90) | "
           "near: disc-steps | near: centre m | near: velocity m/s | near movers with a disc | "
-          "shadow s |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|")
+          "false disc-steps | shadow s |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name, _ in variants:
         s = summary(box.rows[name])
         print(
@@ -241,9 +270,10 @@ def main() -> int:
             f"{s['vel_mps'][0]} ({s['vel_mps'][1]}) | {s['near_disc_steps']} | "
             f"{s['near_pos_m'][0]} ({s['near_pos_m'][1]}) | "
             f"{s['near_vel_mps'][0]} ({s['near_vel_mps'][1]}) | "
-            f"{box.cover[name][1]}/{box.cover[name][0]} | {box.cost[name]:.2f} |"
+            f"{box.cover[name][1]}/{box.cover[name][0]} | {box.false[name]} | "
+            f"{box.cost[name]:.2f} |"
         )
-        print(json.dumps({"variant": name, **s}), file=sys.stderr)
+        print(json.dumps({"variant": name, **s, "false": box.false[name]}), file=sys.stderr)
     if args.dump:
         np.save(args.dump, {n: np.asarray(v) for n, v in box.diag.items()}, allow_pickle=True)
     return 0

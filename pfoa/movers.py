@@ -127,6 +127,7 @@ class MoverParams(ParamGroup):
     lateral_sigma_m: float = param(0.2, "positive")
     birth_speed_sigma_mps: float = param(0.3, "positive")
     rim_update: bool = param(True, "switch")
+    birth_history_s: float = param(1.0, "non_negative")
 
 
 def moving_hits(
@@ -290,10 +291,24 @@ class _FilterTrack:
 
     __slots__ = ("born_s", "cov", "moved_s", "seen_s", "vx_mps", "vy_mps", "x_m", "y_m")
 
-    def __init__(self, t_s: float, pts: list[_Pt], p: MoverParams) -> None:
+    def __init__(
+        self,
+        t_s: float,
+        pts: list[_Pt],
+        p: MoverParams,
+        history: list[tuple[float, list[_Pt]]] | None = None,
+    ) -> None:
         """Born at rest at the first centre z₀ (ray û₀): x = (z₀, 0, 0), P = [[R(û₀), 0],
         [0, σ_v² I]] (R: :func:`_centre_cov`, σ_v ``birth_speed_sigma_mps``), then corrected
-        by the step's other centres in turn."""
+        by the step's other centres in turn.  With ``history`` (earlier steps' centres, oldest
+        first): born at its first step's and fed the others and then ``pts`` in turn."""
+        if history:
+            self.__init__(history[0][0], history[0][1], p)  # type: ignore[misc]
+            for t_h, pts_h in history[1:]:
+                self.feed(t_h, pts_h, p)
+            self.feed(t_s, pts, p)
+            self.born_s = t_s  # handed on after ``min_span_s`` as any track
+            return
         x, y, ux, uy = pts[0]
         self.born_s = self.seen_s = t_s
         self.moved_s = -math.inf
@@ -673,12 +688,53 @@ class MoverTracker:
         for pts in new:
             tr: _Track | _FilterTrack
             if p.velocity_filter:
-                tr = _FilterTrack(t_s, pts, p)
+                hist = self._history(t_s, pts) if p.birth_history_s > 0.0 else None
+                tr = _FilterTrack(t_s, pts, p, hist)
             else:
                 tr = _Track()
                 tr.feed(t_s, pts, p)
             tr.moved_s = t_s
             self._tracks.append(tr)
+
+    def _history(self, t_s: float, pts: list[_Pt]) -> list[tuple[float, list[_Pt]]]:
+        """A new track's earlier hits in the memory (``birth_history_s``): going back step by
+        step from its first centres ``pts``, each remembered ray that read a hit (nearer than
+        d_max) whose axis centre lies within ``gate_m`` of the chain's latest point and within
+        ``gate_m`` + ``max_speed_mps`` × age of the new centre; the chain ends at a gap of
+        ``timeout_s``.  Oldest first."""
+        p = self.params
+        n, base, new, times = self._rays, self._base, self._new, self._times
+        if n == 0:
+            return []
+        rad, gate, m = p.radius_m, p.gate_m, self.max_range_m
+        bx = sum(a[0] for a in pts) / len(pts)
+        by = sum(a[1] for a in pts) / len(pts)
+        ax, ay, at = bx, by, t_s
+        out: list[tuple[float, list[_Pt]]] = []
+        for j in range(new - 1, max(new - _RING, base) - 1, -1):
+            tj = times[j - base]
+            if not (t_s - p.birth_history_s <= tj < at) or at - tj > p.timeout_s:
+                break
+            row = (j - base) * n
+            lim = gate + p.max_speed_mps * (t_s - tj)
+            got: list[_Pt] = []
+            for k in range(row, row + n):
+                e = float(self._reach[k])
+                if not -math.inf < e < m:
+                    continue
+                u = self._uc[k].conjugate()
+                c = self._o[k] + (e + rad) * u
+                if math.hypot(c.real - ax, c.imag - ay) <= gate and (
+                    math.hypot(c.real - bx, c.imag - by) <= lim
+                ):
+                    got.append((c.real, c.imag, u.real, u.imag))
+            if got:
+                out.append((tj, got))
+                ax = sum(a[0] for a in got) / len(got)
+                ay = sum(a[1] for a in got) / len(got)
+                at = tj
+        out.reverse()
+        return out
 
     def discs(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
         """The moving obstacles now, (x, y, vx, vy, radius): tracks faster than
