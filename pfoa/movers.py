@@ -31,7 +31,15 @@ a track too).
 **A track's position and velocity** (``velocity_filter``, on) come from a constant-velocity
 Kalman filter of (x, y, vx, vy) (white acceleration of spectral density q,
 ``accel_noise_m2ps3``), born at its first centre at rest with speed uncertainty
-``birth_speed_sigma_mps``, and corrected by each of its hits in turn.  One ray sees a mover at
+``birth_speed_sigma_mps``, and corrected by each of its hits in turn.  **Its history**
+(``birth_history_s``): a mover is often seen before its first moving hit — beyond ``reach_m``
+(the rays read up to d_max), or by hits that did not count as moving.  A new track goes back
+through the memory step by step from its first centre and takes each remembered hit (a ray
+that read nearer than d_max) whose axis centre lies within ``gate_m`` of the chain's latest
+point and within ``gate_m`` + ``max_speed_mps`` × its age of the new centre, back at most
+``birth_history_s`` and across gaps shorter than ``timeout_s``; the filter is born at the
+oldest of them and fed the rest and the new step's in turn (it is handed on ``min_span_s``
+after its first moving hit, as any track).  One ray sees a mover at
 a time (9 rays 40° apart), and the axis centre P + r·û is wrong *across* the ray by up to r: a
 disc crossing a ray's beam keeps its centres on the ray's line while they jump sideways from
 ray to ray, which a slope over the centres turns into velocity.  What one hit does say is that
@@ -100,7 +108,8 @@ class MoverParams(ParamGroup):
       (``accel_noise_m2ps3``, spectral density q), a hit's error along its ray
       (``radial_sigma_m``) and an axis centre's across it (``lateral_sigma_m``), a new
       track's speed (``birth_speed_sigma_mps``); ``rim_update``: each hit a point on the rim
-      (on) or its axis centre (off).
+      (on) or its axis centre (off); ``birth_history_s``: how far back a new track takes its
+      remembered earlier hits (module docstring; 0: born at its first moving hit alone).
     """
 
     enabled: bool = param(True, "switch")
@@ -302,13 +311,17 @@ class _FilterTrack:
         [0, σ_v² I]] (R: :func:`_centre_cov`, σ_v ``birth_speed_sigma_mps``), then corrected
         by the step's other centres in turn.  With ``history`` (earlier steps' centres, oldest
         first): born at its first step's and fed the others and then ``pts`` in turn."""
-        if history:
-            self.__init__(history[0][0], history[0][1], p)  # type: ignore[misc]
-            for t_h, pts_h in history[1:]:
-                self.feed(t_h, pts_h, p)
-            self.feed(t_s, pts, p)
-            self.born_s = t_s  # handed on after ``min_span_s`` as any track
+        if not history:
+            self._start(t_s, pts, p)
             return
+        self._start(history[0][0], history[0][1], p)
+        for t_h, pts_h in history[1:]:
+            self.feed(t_h, pts_h, p)
+        self.feed(t_s, pts, p)
+        self.born_s = t_s  # handed on after ``min_span_s`` as any track
+
+    def _start(self, t_s: float, pts: list[_Pt], p: MoverParams) -> None:
+        """At rest at ``pts[0]``, corrected by the others (:meth:`__init__`)."""
         x, y, ux, uy = pts[0]
         self.born_s = self.seen_s = t_s
         self.moved_s = -math.inf
