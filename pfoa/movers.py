@@ -137,6 +137,7 @@ class MoverParams(ParamGroup):
     birth_speed_sigma_mps: float = param(0.3, "positive")
     rim_update: bool = param(True, "switch")
     birth_history_s: float = param(1.0, "non_negative")
+    history_moving: bool = param(True, "switch")
 
 
 def moving_hits(
@@ -740,6 +741,8 @@ class MoverTracker:
                 if math.hypot(c.real - ax, c.imag - ay) <= gate and (
                     math.hypot(c.real - bx, c.imag - by) <= lim
                 ):
+                    if p.history_moving and not self._was_moving(j, k, e, u):
+                        continue
                     got.append((c.real, c.imag, u.real, u.imag))
             if got:
                 out.append((tj, got))
@@ -748,6 +751,21 @@ class MoverTracker:
                 at = tj
         out.reverse()
         return out
+
+    def _was_moving(self, j: int, k: int, e: float, u: complex) -> bool:
+        """Whether the remembered hit of step ``j``'s ray (flat index ``k``; it read ``e``
+        along ``u``) was a moving one against the rays of the ``memory_s`` before it."""
+        p = self.params
+        n, base, times = self._rays, self._base, self._times
+        tj = times[j - base]
+        lo = j
+        while lo - 1 >= max(self._new - _RING, base) and times[lo - 1 - base] > tj - p.memory_s:
+            lo -= 1
+        if lo == j:
+            return False
+        a, b = (lo - base) * n, (j - base) * n
+        h = self._o[k] + e * u
+        return _moving_flags([h], self._o[a:b], self._uc[a:b], self._reach[a:b], p)[0]
 
     def discs(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
         """The moving obstacles now, (x, y, vx, vy, radius): tracks faster than
