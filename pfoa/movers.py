@@ -39,7 +39,10 @@ that read nearer than d_max) whose axis centre lies within ``gate_m`` of the cha
 point and within ``gate_m`` + ``max_speed_mps`` × its age of the new centre, back at most
 ``birth_history_s`` and across gaps shorter than ``timeout_s``; the filter is born at the
 oldest of them and fed the rest and the new step's in turn (it is handed on ``min_span_s``
-after its first moving hit, as any track).  One ray sees a mover at
+after its first moving hit, as any track).  With ``history_moving`` only the remembered hits
+that were moving hits when read (against the rays of the ``memory_s`` before them) count: a
+wall's hits were read where the rays before had ended, a mover's beyond ``reach_m`` where
+they had gone through.  One ray sees a mover at
 a time (9 rays 40° apart), and the axis centre P + r·û is wrong *across* the ray by up to r: a
 disc crossing a ray's beam keeps its centres on the ray's line while they jump sideways from
 ray to ray, which a slope over the centres turns into velocity.  What one hit does say is that
@@ -109,7 +112,8 @@ class MoverParams(ParamGroup):
       (``radial_sigma_m``) and an axis centre's across it (``lateral_sigma_m``), a new
       track's speed (``birth_speed_sigma_mps``); ``rim_update``: each hit a point on the rim
       (on) or its axis centre (off); ``birth_history_s``: how far back a new track takes its
-      remembered earlier hits (module docstring; 0: born at its first moving hit alone).
+      remembered earlier hits (module docstring; 0: born at its first moving hit alone), and
+      ``history_moving``: only those that were moving hits when read (on) or all.
     """
 
     enabled: bool = param(True, "switch")

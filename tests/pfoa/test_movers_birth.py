@@ -41,8 +41,8 @@ def test_history_chains_back_the_remembered_hits_near_the_new_centre() -> None:
     # (0, 2.0), 2.8 m from the new centre: not the track's).  Centres o + (e + r)·û:
     # 0.2 + 1.9 = 2.1, 2.05, 2.0.  A new centre (1.95, 0) at t = 0.1 chains back to all three
     # (each within gate_m 0.35 of the one after), oldest first; with birth_history_s 0.06 only
-    # the steps from t = 0.04 on.
-    p = MoverParams(birth_history_s=1.0)
+    # the steps from t = 0.04 on.  (Every remembered hit: ``history_moving`` off.)
+    p = MoverParams(birth_history_s=1.0, history_moving=False)
     tm, u = _tracker(p, [0.0, math.pi / 2])
     for k, r in enumerate([1.70, 1.65, math.inf, 1.60]):
         tm.update(k * DT_S, np.array([r, 1.60]), 0.0, 0.0, u)
@@ -55,6 +55,22 @@ def test_history_chains_back_the_remembered_hits_near_the_new_centre() -> None:
     assert [t for t, _ in tm._history(0.1, [(1.95, 0.0, 1.0, 0.0)])] == [3 * DT_S]
 
 
+@pytest.mark.parametrize("moving_only", [False, True])
+def test_history_moving_takes_only_the_hits_that_were_moving_when_read(moving_only: bool) -> None:
+    # the ray along +x reads 1.90, nothing, nothing, 1.60 (remembered reach 1.90, 2.0, 2.0,
+    # 1.60; sensor at x = 0.2).  The hit of t = 0.075 (s = 1.60 along the ray) was looked at
+    # by the three rays before it (reach ≥ 1.50) and passed by all three (reach ≥ 1.70):
+    # moving.  The hit of t = 0 had no ray before it: standing.  Both centres (2.3 and 2.0)
+    # chain back from (1.95, 0) at t = 0.1; with ``history_moving`` only the moving one.
+    p = MoverParams(birth_history_s=1.0, history_moving=moving_only)
+    tm, u = _tracker(p, [0.0])
+    for k, r in enumerate([1.90, math.inf, math.inf, 1.60]):
+        tm.update(k * DT_S, np.array([r]), 0.0, 0.0, u)
+    hist = tm._history(0.1, [(1.95, 0.0, 1.0, 0.0)])
+    assert [t for t, _ in hist] == ([3 * DT_S] if moving_only else [0.0, 3 * DT_S])
+    assert [pts[0][0] for _, pts in hist] == pytest.approx([2.0] if moving_only else [2.3, 2.0])
+
+
 @pytest.mark.parametrize(("history_s", "moving"), [(0.0, False), (1.0, True)])
 def test_a_mover_driving_in_from_beyond_reach_is_born_with_its_velocity(
     history_s: float, moving: bool
@@ -62,7 +78,7 @@ def test_a_mover_driving_in_from_beyond_reach_is_born_with_its_velocity(
     # a disc drives at the robot along its ray at 0.4 m/s: read 1.90, 1.89, ... (0.01 m a
     # step), beyond reach_m 1.5 until 1.50.  The first hit within reach is a moving one (the
     # earlier readings passed it) and is born: at rest (off), or from the 40 remembered hits,
-    # approaching at the true 0.4 m/s (on: −0.404).
+    # approaching at the true 0.4 m/s (on: −0.401, from the hits that were moving).
     p = MoverParams(birth_history_s=history_s)
     tm, u = _tracker(p, [0.0])
     for k in range(41):
