@@ -32,6 +32,9 @@ def main() -> int:
     ap.add_argument("--episodes", default="0-2")
     ap.add_argument("--movers", type=int, default=10)
     ap.add_argument("--variant", default="v:", help="NAME:field=value,...")
+    ap.add_argument(
+        "--drive", default="", help="field=value,...: the planners' own trackers (default: as is)"
+    )
     args = ap.parse_args()
     rows: list[tuple[float, float, float, float]] = []
     births = [0]
@@ -91,7 +94,7 @@ def main() -> int:
 
         mv._FilterTrack._lateral = lateral
     box = te.Shadows([te.parse_variant(args.variant)], 0.5)
-    te.install(box, {})
+    te.install(box, dict(te.parse_variant("drive:" + args.drive)[1]))
     for e in te._episodes(args.episodes):
         te.run_episode(args.movers, e, box)
     a = np.asarray(rows, dtype=float).reshape(-1, 4)

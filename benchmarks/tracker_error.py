@@ -11,10 +11,15 @@ After each step, every disc a tracker hands on (:meth:`~pfoa.movers.MoverTracker
 compared with the nearest true mover within ``--match-m`` of it: the centre's distance and the
 velocity's error; "near" rows are those whose mover is within 0.30 m (surface gap) of the
 tracking robot's pose.  Printed per variant: disc-steps, centre error and velocity error,
-median and p90, all and near.
+median and p90, all and near, and the false disc-steps (handed on with no true mover within
+``--match-m``: a wall's false track, or a track far off its mover).  ``--layouts 0-3`` runs
+the generated layouts of every family instead (static obstacles only, ``--noise`` on or
+off, as ``bench generalize`` runs them): there every handed-on disc is a false one.
 
     .venv/bin/python benchmarks/tracker_error.py --episodes 0-5 --drive velocity_filter=false \
         --variant slope:velocity_filter=false --variant filter: --variant centres:rim_update=false
+    .venv/bin/python benchmarks/tracker_error.py --layouts 0-3 --variant main: \
+        --variant b5:birth_speed_sigma_mps=0.5
 """
 
 from __future__ import annotations

@@ -31,18 +31,7 @@ a track too).
 **A track's position and velocity** (``velocity_filter``, on) come from a constant-velocity
 Kalman filter of (x, y, vx, vy) (white acceleration of spectral density q,
 ``accel_noise_m2ps3``), born at its first centre at rest with speed uncertainty
-``birth_speed_sigma_mps``, and corrected by each of its hits in turn.  **Its history**
-(``birth_history_s``): a mover is often seen before its first moving hit — beyond ``reach_m``
-(the rays read up to d_max), or by hits that did not count as moving.  A new track goes back
-through the memory step by step from its first centre and takes each remembered hit (a ray
-that read nearer than d_max) whose axis centre lies within ``gate_m`` of the chain's latest
-point and within ``gate_m`` + ``max_speed_mps`` × its age of the new centre, back at most
-``birth_history_s`` and across gaps shorter than ``timeout_s``; the filter is born at the
-oldest of them and fed the rest and the new step's in turn (it is handed on ``min_span_s``
-after its first moving hit, as any track).  With ``history_moving`` only the remembered hits
-that were moving hits when read (against the rays of the ``memory_s`` before them) count: a
-wall's hits were read where the rays before had ended, a mover's beyond ``reach_m`` where
-they had gone through.  One ray sees a mover at
+``birth_speed_sigma_mps``, and corrected by each of its hits in turn.  One ray sees a mover at
 a time (9 rays 40° apart), and the axis centre P + r·û is wrong *across* the ray by up to r: a
 disc crossing a ray's beam keeps its centres on the ray's line while they jump sideways from
 ray to ray, which a slope over the centres turns into velocity.  What one hit does say is that
@@ -111,9 +100,7 @@ class MoverParams(ParamGroup):
       (``accel_noise_m2ps3``, spectral density q), a hit's error along its ray
       (``radial_sigma_m``) and an axis centre's across it (``lateral_sigma_m``), a new
       track's speed (``birth_speed_sigma_mps``); ``rim_update``: each hit a point on the rim
-      (on) or its axis centre (off); ``birth_history_s``: how far back a new track takes its
-      remembered earlier hits (module docstring; 0: born at its first moving hit alone), and
-      ``history_moving``: only those that were moving hits when read (on) or all.
+      (on) or its axis centre (off).
     """
 
     enabled: bool = param(True, "switch")
@@ -140,8 +127,6 @@ class MoverParams(ParamGroup):
     lateral_sigma_m: float = param(0.2, "positive")
     birth_speed_sigma_mps: float = param(0.3, "positive")
     rim_update: bool = param(True, "switch")
-    birth_history_s: float = param(1.0, "non_negative")
-    history_moving: bool = param(True, "switch")
 
 
 def moving_hits(
@@ -305,28 +290,10 @@ class _FilterTrack:
 
     __slots__ = ("born_s", "cov", "moved_s", "seen_s", "vx_mps", "vy_mps", "x_m", "y_m")
 
-    def __init__(
-        self,
-        t_s: float,
-        pts: list[_Pt],
-        p: MoverParams,
-        history: list[tuple[float, list[_Pt]]] | None = None,
-    ) -> None:
+    def __init__(self, t_s: float, pts: list[_Pt], p: MoverParams) -> None:
         """Born at rest at the first centre z₀ (ray û₀): x = (z₀, 0, 0), P = [[R(û₀), 0],
         [0, σ_v² I]] (R: :func:`_centre_cov`, σ_v ``birth_speed_sigma_mps``), then corrected
-        by the step's other centres in turn.  With ``history`` (earlier steps' centres, oldest
-        first): born at its first step's and fed the others and then ``pts`` in turn."""
-        if not history:
-            self._start(t_s, pts, p)
-            return
-        self._start(history[0][0], history[0][1], p)
-        for t_h, pts_h in history[1:]:
-            self.feed(t_h, pts_h, p)
-        self.feed(t_s, pts, p)
-        self.born_s = t_s  # handed on after ``min_span_s`` as any track
-
-    def _start(self, t_s: float, pts: list[_Pt], p: MoverParams) -> None:
-        """At rest at ``pts[0]``, corrected by the others (:meth:`__init__`)."""
+        by the step's other centres in turn."""
         x, y, ux, uy = pts[0]
         self.born_s = self.seen_s = t_s
         self.moved_s = -math.inf
@@ -706,70 +673,12 @@ class MoverTracker:
         for pts in new:
             tr: _Track | _FilterTrack
             if p.velocity_filter:
-                hist = self._history(t_s, pts) if p.birth_history_s > 0.0 else None
-                tr = _FilterTrack(t_s, pts, p, hist)
+                tr = _FilterTrack(t_s, pts, p)
             else:
                 tr = _Track()
                 tr.feed(t_s, pts, p)
             tr.moved_s = t_s
             self._tracks.append(tr)
-
-    def _history(self, t_s: float, pts: list[_Pt]) -> list[tuple[float, list[_Pt]]]:
-        """A new track's earlier hits in the memory (``birth_history_s``): going back step by
-        step from its first centres ``pts``, each remembered ray that read a hit (nearer than
-        d_max) whose axis centre lies within ``gate_m`` of the chain's latest point and within
-        ``gate_m`` + ``max_speed_mps`` × age of the new centre; the chain ends at a gap of
-        ``timeout_s``.  Oldest first."""
-        p = self.params
-        n, base, new, times = self._rays, self._base, self._new, self._times
-        if n == 0:
-            return []
-        rad, gate, m = p.radius_m, p.gate_m, self.max_range_m
-        bx = sum(a[0] for a in pts) / len(pts)
-        by = sum(a[1] for a in pts) / len(pts)
-        ax, ay, at = bx, by, t_s
-        out: list[tuple[float, list[_Pt]]] = []
-        for j in range(new - 1, max(new - _RING, base) - 1, -1):
-            tj = times[j - base]
-            if not (t_s - p.birth_history_s <= tj < at) or at - tj > p.timeout_s:
-                break
-            row = (j - base) * n
-            lim = gate + p.max_speed_mps * (t_s - tj)
-            got: list[_Pt] = []
-            for k in range(row, row + n):
-                e = float(self._reach[k])
-                if not -math.inf < e < m:
-                    continue
-                u = self._uc[k].conjugate()
-                c = self._o[k] + (e + rad) * u
-                if math.hypot(c.real - ax, c.imag - ay) <= gate and (
-                    math.hypot(c.real - bx, c.imag - by) <= lim
-                ):
-                    if p.history_moving and not self._was_moving(j, k, e, u):
-                        continue
-                    got.append((c.real, c.imag, u.real, u.imag))
-            if got:
-                out.append((tj, got))
-                ax = sum(a[0] for a in got) / len(got)
-                ay = sum(a[1] for a in got) / len(got)
-                at = tj
-        out.reverse()
-        return out
-
-    def _was_moving(self, j: int, k: int, e: float, u: complex) -> bool:
-        """Whether the remembered hit of step ``j``'s ray (flat index ``k``; it read ``e``
-        along ``u``) was a moving one against the rays of the ``memory_s`` before it."""
-        p = self.params
-        n, base, times = self._rays, self._base, self._times
-        tj = times[j - base]
-        lo = j
-        while lo - 1 >= max(self._new - _RING, base) and times[lo - 1 - base] > tj - p.memory_s:
-            lo -= 1
-        if lo == j:
-            return False
-        a, b = (lo - base) * n, (j - base) * n
-        h = self._o[k] + e * u
-        return _moving_flags([h], self._o[a:b], self._uc[a:b], self._reach[a:b], p)[0]
 
     def discs(self, t_s: float) -> tuple[tuple[float, float, float, float, float], ...]:
         """The moving obstacles now, (x, y, vx, vy, radius): tracks faster than
