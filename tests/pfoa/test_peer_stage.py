@@ -767,3 +767,63 @@ def test_no_ray_on_a_peer_is_as_no_peer_for_the_grid_and_the_tracker() -> None:
         assert pa.grid.cv.tobytes() == pb.grid.cv.tobytes()
         assert pa.grid.stamp.tobytes() == pb.grid.stamp.tobytes()
         assert ta.discs(t) == tb.discs(t)
+
+
+def _disc_readings(
+    x: float, y: float, u: np.ndarray, cx: float, cy: float, r: float, far: float
+) -> np.ndarray:
+    """Distance from the rim (robot radius 0.2 m) along each ray (complex ``u``) to a disc of
+    radius ``r`` at (cx, cy); inf when missed or beyond ``far``."""
+    out = np.full(u.shape, math.inf)
+    for k, uk in enumerate(u.tolist()):
+        ox, oy = x + 0.2 * uk.real, y + 0.2 * uk.imag
+        dx, dy = cx - ox, cy - oy
+        s = dx * uk.real + dy * uk.imag
+        d2 = dx * dx + dy * dy - s * s
+        if s > 0.0 and d2 <= r * r and 0.0 <= s - math.sqrt(r * r - d2) <= far:
+            out[k] = s - math.sqrt(r * r - d2)
+    return out
+
+
+@pytest.mark.parametrize("floor_bound", [True, False])
+def test_no_ray_on_a_peer_is_as_no_peer_with_a_mover_tracked(floor_bound: bool) -> None:
+    """The None the planner hands the grid and the tracker when no ray ends on a peer, with a
+    moving obstacle tracked: a disc of 0.2 m crossing 0.9 m ahead at 0.4 m/s of a robot that
+    creeps on, its readings now and then at the sensor's minimum range, a dropout (inf) and a
+    −inf among them, a −inf also on the rays it crosses (a NaN is refused before the step):
+    the tracker's discs (non-empty on most steps: the mover is tracked) and the grid's cells
+    and stamps are those the all-False mask gives, to the bit."""
+    import dataclasses
+
+    from pfoa import PFOAParams, Planner
+    from pfoa.mapping import GridMapper
+    from pfoa.movers import MoverTracker
+
+    params = PFOAParams()
+    mp = dataclasses.replace(params.peers.movers, floor_bound=floor_bound)
+    pa, pb = Planner(params), Planner(params)
+    ma, mb = GridMapper(params, pa.grid), GridMapper(params, pb.grid)
+    ta, tb = (MoverTracker(mp, 0.2, 2.0, 0.1) for _ in range(2))
+    body = np.exp(1j * np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False))
+    rng = np.random.default_rng(11)
+    tracked = 0
+    for k in range(80):
+        t = 0.05 * (k + 1)
+        x, y = 0.01 * k, 0.0
+        ranges = _disc_readings(x, y, body, 1.1 + x, -1.2 + 0.4 * t, 0.2, 2.0)
+        odd = rng.integers(0, 24, 3)
+        ranges[odd[0]] = 0.1 if rng.random() < 0.5 else ranges[odd[0]]  # the minimum range
+        ranges[odd[1]] = [-math.inf, math.inf][k % 2]  # (NaN: refused before the step)
+        if k % 3 == 0:  # a −inf on a ray the mover crosses
+            ranges[(0, 1, 21, 22, 23)[k % 5]] = -math.inf
+        none = np.zeros(24, dtype=np.bool_)
+        ma.update(ranges, x, y, body, 0.05, t, None)
+        mb.update(ranges, x, y, body, 0.05, t, none)
+        ta.update(t, ranges, x, y, body, None)
+        tb.update(t, ranges, x, y, body, none)
+        assert pa.grid.cv.tobytes() == pb.grid.cv.tobytes()
+        assert pa.grid.stamp.tobytes() == pb.grid.stamp.tobytes()
+        got, want = ta.discs(t), tb.discs(t)
+        assert got == want
+        tracked += bool(got)
+    assert tracked > 20
