@@ -91,8 +91,8 @@ class OrcaParams(ParamGroup):
       range, what the rays see nearer than the reach (less the margin) may not be reached
       within the horizon (:func:`obstacle_half_plane`, hard constraints).
     - ``keep_lane``: while a side is committed, the preferred velocity loses its part across
-      the line of centres toward the other side (:func:`keep_lane`, weighted like the turn:
-      not for a standing peer): what pulls the robot
+      the line of centres toward the other side (:func:`keep_lane`, applied whole
+      against a peer that comes on or while held up; not for a standing peer): what pulls the robot
       back toward the peer's lane (a corridor's walls repelling it to the middle) does not
       undo the sidestep — unless something that is not a peer is nearer than
       ``lane_guard_m`` (then the forces' escape from it is kept whole).

@@ -17,8 +17,8 @@ enough, see :func:`pfoa.peers.usable`):
    publish no pose, :mod:`pfoa.movers`): tracked discs with a velocity, avoided by the same
    layer without reciprocity.
 
-A peer that is not usable is ignored by all three: it stays an IR obstacle, in the grid like any
-other.  With no peers the stage changes nothing.
+A peer that is not usable is ignored by every step above: it stays an IR obstacle, in the grid
+like any other.  With no peers the stage changes nothing.
 """
 
 from __future__ import annotations
