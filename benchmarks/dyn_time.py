@@ -32,9 +32,17 @@ route adopted over the straight distance left.
     .venv/bin/python benchmarks/dyn_time.py --episodes-jsonl DIR/episodes.jsonl \\
         --runs 27:y2 7:y1 [--method pfoa] [--movers 10] [--json OUT.json]
 
-``--set KEY=VALUE ...``: planner overrides (the re-run's own metrics are then reported).
 ``--runs EPISODE:ROBOT ...`` (or ``--worst N``: the N slowest arrived runs of the method;
-``--all``: every run).
+``--all``: every run).  ``--set KEY=VALUE ...``: planner overrides (the re-run's own metrics
+are then reported).  A summary goes to stderr: each part's mean seconds per run (in brackets,
+its share near a chasing mover) over the arrived runs, the ``--tail`` slowest and the rest
+(``--from-json FILE``: the summary of an earlier ``--json`` file alone).
+
+``--pair A B``: method A against method B in the episodes.jsonl alone (no re-run): their T/T*
+quantiles, the difference of the means by rank band, the ``--worst`` (10) largest excesses of
+A over B in the same episode and robot.
+
+    .venv/bin/python benchmarks/dyn_time.py --episodes-jsonl DIR/episodes.jsonl --pair pfoa apf
 """
 
 from __future__ import annotations
@@ -386,7 +394,7 @@ def parse_runs(spec: list[str]) -> list[tuple[int, str]]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--episodes-jsonl", required=True)
+    ap.add_argument("--episodes-jsonl", default=None)
     ap.add_argument("--method", default="pfoa")
     ap.add_argument("--movers", type=int, default=10)
     ap.add_argument("--runs", nargs="*", default=None, help="EPISODE:ROBOT ...")
@@ -396,8 +404,18 @@ def main() -> int:
     ap.add_argument("--approach-m", type=float, default=0.8, help="the final approach's radius")
     ap.add_argument("--top-speed", type=float, default=0.6, help="V, m/s")
     ap.add_argument("--set", nargs="*", default=[], help="planner overrides KEY=VALUE")
+    ap.add_argument("--tail", type=int, default=20, help="the summary's slowest N runs")
+    ap.add_argument("--from-json", default=None, help="summarize a --json file, no re-run")
+    ap.add_argument("--pair", nargs=2, default=None, metavar=("A", "B"), help="compare methods")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
+    if args.pair:
+        recs = [json.loads(line) for line in Path(args.episodes_jsonl).read_text().splitlines()]
+        print(pair_methods(recs, args.movers, *args.pair, args.worst or 10))
+        return 0
+    if args.from_json:
+        print(summary(json.loads(Path(args.from_json).read_text()), args.tail))
+        return 0
     overrides = parse_overrides(args.set)
     recs = [json.loads(line) for line in Path(args.episodes_jsonl).read_text().splitlines()]
     recs = [r for r in recs if r["method"] == args.method and r["k_movers"] == args.movers]
@@ -443,7 +461,90 @@ def main() -> int:
             print(json.dumps(row))
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1))
+    print(summary(out, args.tail), file=sys.stderr)
     return 0
+
+
+def pair_methods(recs: list[dict[str, Any]], k_movers: int, a: str, b: str, show: int) -> str:
+    """Method a against b in the same episodes.jsonl at K = ``k_movers`` (no re-run): the mean
+    and quantiles of each one's T/T* over the arrived runs, the difference of the means split
+    by rank band (the i-th slowest run of a against the i-th of b), and the runs (episode,
+    robot) with the largest excess of a over b in the same episode and robot."""
+    runs: dict[tuple[str, int, str], float] = {}
+    for r in recs:
+        if r["k_movers"] == k_movers and r["method"] in (a, b):
+            for x in r["robots"]:
+                if x["reached"]:
+                    runs[(r["method"], r["episode"], x["id"])] = x["t_over_tstar"]
+    va = sorted(v for (m, _, _), v in runs.items() if m == a)
+    vb = sorted(v for (m, _, _), v in runs.items() if m == b)
+    if not va or not vb:
+        return f"no arrived runs of {a} and {b} at K = {k_movers}"
+    n = min(len(va), len(vb))
+
+    def q(v: list[float], f: float) -> float:
+        return v[min(len(v) - 1, int(f * len(v)))]
+
+    out = [f"K = {k_movers}: {a} {len(va)} runs, mean {sum(va) / len(va):.3f}; "
+           f"{b} {len(vb)} runs, mean {sum(vb) / len(vb):.3f}"]  # fmt: skip
+    fs = (0.1, 0.25, 0.5, 0.75, 0.9, 0.95)
+    out.append("quantiles " + ", ".join(f"{f:.2f}: {q(va, f):.3f} / {q(vb, f):.3f}" for f in fs))
+    # rank bands over the n slowest-aligned ranks (the fastest of the longer list dropped)
+    ra, rb = va[len(va) - n :], vb[len(vb) - n :]
+    bands = [(0.0, 0.5), (0.5, 0.75), (0.75, 0.9), (0.9, 0.95), (0.95, 1.0)]
+    parts = []
+    for lo, hi in bands:
+        i0, i1 = round(lo * n), round(hi * n)
+        d = sum(ra[i] - rb[i] for i in range(i0, i1)) / n
+        parts.append(f"{lo:.0%}–{hi:.0%}: {d:+.3f}")
+    out.append("difference of the means by rank band: " + ", ".join(parts))
+    paired = [
+        (v - runs[(b, e, rid)], e, rid, v, runs[(b, e, rid)])
+        for (m, e, rid), v in runs.items()
+        if m == a and (b, e, rid) in runs
+    ]
+    paired.sort(reverse=True)
+    diffs = [p[0] for p in paired]
+    out.append(
+        f"paired (same episode and robot): {len(paired)}, mean {a} − {b} "
+        f"{sum(diffs) / len(diffs):+.3f}; without the {show} largest "
+        f"{sum(diffs[show:]) / max(1, len(diffs) - show):+.3f}; {a} slower in "
+        f"{sum(d > 0 for d in diffs)}"
+    )
+    for d, e, rid, x, y in paired[:show]:
+        out.append(f"  episode {e} {rid}: {x:.3f} against {y:.3f} ({d:+.3f})")
+    return "\n".join(out)
+
+
+def summary(rows: list[dict[str, Any]], tail: int) -> str:
+    """Mean seconds per run of each part (and of each part near a chasing mover), over the
+    arrived runs, their ``tail`` slowest (by T/T*) and the rest: a markdown table."""
+    arrived = sorted(
+        (r for r in rows if r["t_over_tstar"] is not None), key=lambda r: -r["t_over_tstar"]
+    )
+    if not arrived:
+        return "no arrived run"
+    groups = [("arrived", arrived), (f"slowest {tail}", arrived[:tail]), ("rest", arrived[tail:])]
+    groups = [(n, g) for n, g in groups if g]
+    keys = sorted({k for r in arrived for k in r["seconds"]})
+    head = "| part (s per run) | " + " | ".join(f"{n} ({len(g)})" for n, g in groups) + " |"
+    lines = [head, "|---|" + "---|" * len(groups)]
+
+    def mean(g: list[dict[str, Any]], f: Any) -> float:
+        return sum(f(r) for r in g) / len(g)
+
+    lines.append("| T | " + " | ".join(f"{mean(g, lambda r: r['time_s']):.2f}" for _, g in groups))
+    for k in keys:
+        cells = []
+        for _, g in groups:
+            m = mean(g, lambda r, k=k: r["seconds"].get(k, 0.0))
+            c = mean(g, lambda r, k=k: r["by_near"].get("chasing mover", {}).get(k, 0.0))
+            cells.append(f"{m:.2f} ({c:.2f})")
+        lines.append(f"| {k} | " + " | ".join(cells) + " |")
+    lines.append(
+        "| T/T* | " + " | ".join(f"{mean(g, lambda r: r['t_over_tstar']):.3f}" for _, g in groups)
+    )
+    return "\n".join(line if line.endswith("|") else line + " |" for line in lines)
 
 
 if __name__ == "__main__":

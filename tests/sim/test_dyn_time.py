@@ -95,3 +95,26 @@ def test_a_mover_driving_at_the_robot_counts_as_chasing() -> None:
     assert closing == pytest.approx(0.4) and along == pytest.approx(1.0)
     away = _tape(V, 0.0, (0.0, 0.5, 0.0, 0.4))
     assert dt_.chaser(away, 0, 0, 0.5, 0.1)[0] == 0.0
+
+
+def _rec(method: str, episode: int, tts: list[float]) -> dict[str, object]:
+    robots = [
+        {"id": f"b{i}", "reached": True, "t_over_tstar": v} for i, v in enumerate(tts, start=1)
+    ]
+    return {"k_movers": 10, "method": method, "episode": episode, "robots": robots}
+
+
+def test_pairing_two_methods_finds_the_tail_by_hand() -> None:
+    """Ten episodes of two robots (20 runs, rank bands of 10, 5, 3, 1, 1 runs): a equals b
+    except episode 3's b2 (3.0 against 1.2): the means 1.29 and 1.2, the whole difference
+    +0.09 = (3.0 − 1.2)/20 in the slowest band (95–100 %), that run first among the pairs, and
+    nothing left without it."""
+    recs = []
+    for e in range(10):
+        recs.append(_rec("a", e, [1.2, 3.0 if e == 3 else 1.2]))
+        recs.append(_rec("b", e, [1.2, 1.2]))
+    text = dt_.pair_methods(recs, 10, "a", "b", 1)
+    assert "a 20 runs, mean 1.290; b 20 runs, mean 1.200" in text
+    assert "95%–100%: +0.090" in text and "90%–95%: +0.000" in text
+    assert "mean a − b +0.090; without the 1 largest +0.000; a slower in 1" in text
+    assert "episode 3 b2: 3.000 against 1.200 (+1.800)" in text
