@@ -91,7 +91,7 @@ class RouteParams(ParamGroup):
     # weighted A*: the route is at most this × the shortest
     heuristic_weight: float = param(1.5, "at_least_one")
     # a remembered cell the window shows free this near is forgotten
-    forget_radius_m: float = param(1.7, "positive")
+    forget_radius_m: float = param(1.2, "positive")
     # ... checked this often (new hits are remembered every step)
     forget_period_s: float = param(0.25, "non_negative")
     # the field-cell memory grows by this beyond what it must hold

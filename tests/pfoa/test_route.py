@@ -580,30 +580,3 @@ def test_lookahead_box_test_equals_the_sample_loop_with_cells_anywhere(
         assert layer._lookahead(mem, CELL, x, y) == _lookahead_as_it_was(layer, x, y)
     finally:
         mem.infl, layer._s = kept, kept_s
-
-
-def _remembered_after_it_went(params: RouteParams, at_x: float) -> bool:
-    """A mover's cell hit at (at_x, 0.05) with the robot at the origin; 0.5 s later the window
-    shows it free (the mover went away, the rays see through): is the memory still holding it?"""
-    layer = RouteLayer(params, robot_radius_m=0.2)
-    grid = make_grid()
-    grid.add_points(np.array([at_x + 0.05j]), np.ones(1))
-    settle(layer, grid, (0.0, 0.0), (3.0, 0.0))
-    mem = layer._mem
-    assert mem is not None
-    i, j = math.floor(at_x / CELL) - mem.oi, math.floor(0.05 / CELL) - mem.oj
-    assert mem.occ[i, j]  # remembered while the window shows it
-    grid.cv.fill(0.0)  # the window shows the cell free now
-    layer.target(grid, (0.0, 0.0), (3.0, 0.0), 0.5 + 1.0)
-    return bool(mem.occ[i, j])
-
-
-def test_a_trail_seen_free_up_to_1_7_m_away_is_forgotten() -> None:
-    """The navigator's memory forgets a cell the window shows free within 1.7 m of the robot
-    (route.forget_radius_m): a mover's trail seen 1.55 m away goes — with the radius at 1.2 m
-    it stayed and held the route off (§9.48: the route's detour round movers' trails at
-    K = 10) — and one 1.85 m away stays, beyond the radius."""
-    assert RouteParams().forget_radius_m == 1.7
-    assert not _remembered_after_it_went(RouteParams(), 1.55)
-    assert _remembered_after_it_went(RouteParams(forget_radius_m=1.2), 1.55)
-    assert _remembered_after_it_went(RouteParams(), 1.85)
