@@ -132,7 +132,7 @@ class MoverParams(ParamGroup):
     radial_sigma_m: float = param(0.06, "positive")
     lateral_sigma_m: float = param(0.2, "positive")
     birth_speed_sigma_mps: float = param(0.3, "positive")
-    sidestep_horizon_s: float = param(0.0, "non_negative")
+    sidestep_horizon_s: float = param(1.0, "non_negative")
     rim_update: bool = param(True, "switch")
 
 

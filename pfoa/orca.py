@@ -495,7 +495,9 @@ def sidestep(
         if not 0.0 < ahead <= q_speed * horizon_s or abs(across) >= radius_m + qr + margin_m:
             continue
         nx, ny = (-uy, ux) if across >= 0.0 else (uy, -ux)
-        a = max(pref_vx * ux + pref_vy * uy, 0.0)
+        a = pref_vx * ux + pref_vy * uy
+        if a <= 0.0:  # not fleeing along its path: a head-on pass is the layer's legs' own
+            continue
         sx, sy = pref_vx - a * ux + speed * nx, pref_vy - a * uy + speed * ny
         n = hypot(sx, sy)
         pref_vx, pref_vy = (
