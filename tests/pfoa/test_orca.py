@@ -183,9 +183,11 @@ def test_sidestep_from_a_mover_driving_at_the_robot_by_hand() -> None:
     # fleeing along +x at 0.6: the part along û (0.6) dropped, 0.6·n̂ added: (0, −0.6)
     got = sidestep(0.0, 0.0, 0.2, 0.6, 0.0, mover, 0.1, 3.0)
     assert got == pytest.approx((0.0, -0.6))
-    # straight at the mover: nothing along û to drop, (−0.6, 0) + (0, −0.6) at 0.6 m/s
-    got = sidestep(0.0, 0.0, 0.2, -0.6, 0.0, mover, 0.1, 3.0)
-    assert got == pytest.approx((-0.6 / math.sqrt(2.0), -0.6 / math.sqrt(2.0)))
+    # at 45° ahead, (0.3, −0.3): the 0.3 along û dropped, (0, −0.3) + (0, −0.6·0.3·√2)
+    got = sidestep(0.0, 0.0, 0.2, 0.3, -0.3, mover, 0.1, 3.0)
+    assert got == pytest.approx((0.0, -0.3 * math.sqrt(2.0)))
+    # straight at the mover (nothing along û: a head-on pass is the layer's legs' own): as it is
+    assert sidestep(0.0, 0.0, 0.2, -0.6, 0.0, mover, 0.1, 3.0) == (-0.6, 0.0)
     # on the mover's left (across +0.1): the other side, (0, +0.6)
     left = [(-1.0, -0.1, 0.4, 0.0, 0.2)]
     assert sidestep(0.0, 0.0, 0.2, 0.6, 0.0, left, 0.1, 3.0) == pytest.approx((0.0, 0.6))
@@ -197,10 +199,10 @@ def test_sidestep_from_a_mover_driving_at_the_robot_by_hand() -> None:
     away = [(-1.0, 0.1, -0.4, 0.0, 0.2)]
     assert sidestep(0.0, 0.0, 0.2, 0.6, 0.0, away, 0.1, 3.0) == (0.6, 0.0)
     assert sidestep(0.0, 0.0, 0.2, 0.6, 0.0, mover, 0.1, 0.0) == (0.6, 0.0)
-    # in the layer: off by default (main's answer); on, the preference the layer starts from is
+    # in the layer: off (main's answer); on, the preference the layer starts from is
     # the sidestep, and nothing else constrains it here (the mover's half-plane is met by it)
     v0 = (0.6, 0.0)
-    off = orca_velocity(0.0, 0.0, *v0, 0.2, *v0, [], P, 0.6, 0.05, movers=mover)
+    off = orca_velocity(0.0, 0.0, *v0, 0.2, *v0, [], P, 0.6, 0.05, movers=mover, sidestep_s=0.0)
     on = orca_velocity(0.0, 0.0, *v0, 0.2, *v0, [], P, 0.6, 0.05, movers=mover, sidestep_s=3.0)
     assert off[:2] != pytest.approx(on[:2])
     assert on[1] < -0.3 < 0.0 <= off[1]
