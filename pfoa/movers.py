@@ -101,12 +101,6 @@ class MoverParams(ParamGroup):
       (``radial_sigma_m``) and an axis centre's across it (``lateral_sigma_m``), a new
       track's speed (``birth_speed_sigma_mps``); ``rim_update``: each hit a point on the rim
       (on) or its axis centre (off).
-    - ``sidestep_horizon_s``: a tracked obstacle driving at the robot — its line of motion
-      reaching the robot's place within the layer's contact distance (radii + ``margin_m``)
-      inside this horizon — is left sideways: the velocity layer's preferred velocity loses its
-      part along the obstacle's velocity and turns perpendicular to it, to the side of the
-      obstacle's line the robot is already on (:func:`pfoa.orca.sidestep`); 0: off (the
-      preference as it is).
     """
 
     enabled: bool = param(True, "switch")
@@ -132,7 +126,6 @@ class MoverParams(ParamGroup):
     radial_sigma_m: float = param(0.06, "positive")
     lateral_sigma_m: float = param(0.2, "positive")
     birth_speed_sigma_mps: float = param(0.3, "positive")
-    sidestep_horizon_s: float = param(1.0, "non_negative")
     rim_update: bool = param(True, "switch")
 
 

@@ -52,7 +52,6 @@ __all__ = [
     "obstacle_half_plane",
     "orca_half_plane",
     "orca_velocity",
-    "sidestep",
     "solve",
 ]
 
@@ -460,52 +459,6 @@ def _shape_preference(
     return pref_vx, pref_vy
 
 
-def sidestep(
-    x_m: float,
-    y_m: float,
-    radius_m: float,
-    pref_vx: float,
-    pref_vy: float,
-    movers: Sequence[tuple[float, float, float, float, float]],
-    margin_m: float,
-    horizon_s: float,
-) -> tuple[float, float]:
-    """The preferred velocity stepping aside from each mover that drives at the robot.
-
-    Per mover q (x, y, vx, vy, radius) with speed s_q = |v_q|, û = v_q/s_q and d = robot − q:
-    it drives at the robot when its own line of motion reaches the robot's place within the
-    contact distance R = the radii + ``margin_m`` inside the horizon — the robot ahead of it
-    within s_q·``horizon_s`` (0 < û·d ≤ s_q·horizon) and |det(û, d)| < R (the robot's own
-    motion left out: fleeing ahead does not make the mover miss).  Then, with n̂ ⊥ û on the
-    robot's side of the mover's line (det(û, d) ≥ 0: n̂ = (−û_y, û_x), else its negative) and
-    s = |v_pref|: v_pref ← s·unit(v_pref − max(0, v_pref·û)·û + s·n̂) — the part fleeing along
-    the mover's path dropped, a sidestep of the whole speed added (a preference straight along
-    û becomes s·n̂; one straight at the mover turns 45° toward n̂)."""
-    if horizon_s <= 0.0:
-        return pref_vx, pref_vy
-    hypot = math.hypot
-    for qx, qy, qvx, qvy, qr in movers:
-        q_speed = hypot(qvx, qvy)
-        speed = hypot(pref_vx, pref_vy)
-        if q_speed <= _EPS or speed <= _EPS:
-            continue
-        ux, uy = qvx / q_speed, qvy / q_speed
-        dx, dy = x_m - qx, y_m - qy
-        ahead, across = ux * dx + uy * dy, ux * dy - uy * dx
-        if not 0.0 < ahead <= q_speed * horizon_s or abs(across) >= radius_m + qr + margin_m:
-            continue
-        nx, ny = (-uy, ux) if across >= 0.0 else (uy, -ux)
-        a = pref_vx * ux + pref_vy * uy
-        if a <= 0.0:  # not fleeing along its path: a head-on pass is the layer's legs' own
-            continue
-        sx, sy = pref_vx - a * ux + speed * nx, pref_vy - a * uy + speed * ny
-        n = hypot(sx, sy)
-        pref_vx, pref_vy = (
-            (speed * sx / n, speed * sy / n) if n > _EPS else (speed * nx, speed * ny)
-        )
-    return pref_vx, pref_vy
-
-
 def _mover_half_planes(
     x_m: float,
     y_m: float,
@@ -565,7 +518,6 @@ def orca_velocity(
     mover_layer: tuple[float, float, float] = (1.0, 0.10, 1.0),
     goal_dist_m: float = math.inf,
     gaps: Sequence[float] | None = None,
-    sidestep_s: float = 0.0,
 ) -> tuple[float, float, bool, tuple[int, ...]]:
     """The robot's new velocity, whether every half-plane is met, and each peer's side.
 
@@ -579,9 +531,7 @@ def orca_velocity(
     each, no side (:func:`_mover_half_planes`, ``mover_layer``).  ``goal_dist_m``: the robot's
     distance to its goal; nearer than ``goal_zone_m`` a committed side may be released
     (:func:`encounter_side`).  ``gaps``: each peer's |p| − (radius + its radius + ``margin_m``)
-    when the caller has worked them out (the same operations: the range test reads them).
-    ``sidestep_s``: the horizon of :func:`sidestep` on the preferred velocity (after the peers'
-    shaping; 0: off)."""
+    when the caller has worked them out (the same operations: the range test reads them)."""
     near: list[tuple[float, float, float, float, float, int]] = []  # p, v, R, side
     out_sides: list[int] = []
     # near the goal a committed side is given up once w clears the peer on the other side
@@ -611,10 +561,6 @@ def orca_velocity(
         vx_mps, vy_mps, pref_vx, pref_vy, near, params, _lane_kept(params, obstacles)
     )
     v_self = (x_m, y_m, vx_mps, vy_mps, radius_m)
-    if sidestep_s > 0.0 and movers:
-        pref_vx, pref_vy = sidestep(
-            x_m, y_m, radius_m, pref_vx, pref_vy, movers, mover_layer[1], sidestep_s
-        )
     moving = _mover_half_planes(*v_self, movers, mover_layer, far, dt_s)
     hard = [
         obstacle_half_plane(ux, uy, gap - params.obstacle_margin_m, params.obstacle_horizon_s)

@@ -454,7 +454,6 @@ class PeerStage:
             (mp.responsibility, mp.margin_m, mp.horizon_s),
             ctx.goal_dist_m,
             gaps,
-            mp.sidestep_horizon_s,
         )
         self._sides = (
             {p.id: k for p, k in zip(peers, sides, strict=True) if p.id and k} if any(sides) else {}

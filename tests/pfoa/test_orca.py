@@ -17,7 +17,6 @@ from pfoa.orca import (
     keep_lane,
     orca_half_plane,
     orca_velocity,
-    sidestep,
     solve,
 )
 from sim.fleet_demo import min_gap_m, simulate_discs
@@ -173,39 +172,6 @@ def test_no_peer_in_range_caps_the_speed() -> None:
     )
     got = orca_velocity(0.0, 0.0, 0.0, 0.0, 0.2, 1.2, 0.0, [], P, 0.6, 0.05)
     assert got == (0.6, 0.0, True, ())
-
-
-def test_sidestep_from_a_mover_driving_at_the_robot_by_hand() -> None:
-    # robot r = 0.2 at the origin; mover r = 0.2 at (−1.0, 0.1) driving +x at 0.4 m/s; margin
-    # 0.1: R = 0.5.  d = (1.0, −0.1): ahead 1.0 ≤ 0.4·3 s = 1.2, across det(û, d) = −0.1
-    # (|·| < R; the robot is on the mover's right): n̂ = (0, −1)
-    mover = [(-1.0, 0.1, 0.4, 0.0, 0.2)]
-    # fleeing along +x at 0.6: the part along û (0.6) dropped, 0.6·n̂ added: (0, −0.6)
-    got = sidestep(0.0, 0.0, 0.2, 0.6, 0.0, mover, 0.1, 3.0)
-    assert got == pytest.approx((0.0, -0.6))
-    # at 45° ahead, (0.3, −0.3): the 0.3 along û dropped, (0, −0.3) + (0, −0.6·0.3·√2)
-    got = sidestep(0.0, 0.0, 0.2, 0.3, -0.3, mover, 0.1, 3.0)
-    assert got == pytest.approx((0.0, -0.3 * math.sqrt(2.0)))
-    # straight at the mover (nothing along û: a head-on pass is the layer's legs' own): as it is
-    assert sidestep(0.0, 0.0, 0.2, -0.6, 0.0, mover, 0.1, 3.0) == (-0.6, 0.0)
-    # on the mover's left (across +0.1): the other side, (0, +0.6)
-    left = [(-1.0, -0.1, 0.4, 0.0, 0.2)]
-    assert sidestep(0.0, 0.0, 0.2, 0.6, 0.0, left, 0.1, 3.0) == pytest.approx((0.0, 0.6))
-    # not driving at it: beyond the horizon (0.4·2 s = 0.8 < 1.0), wide (across 0.6 ≥ 0.5),
-    # going away (û·d < 0), or the switch off (horizon 0): the preference as it is
-    assert sidestep(0.0, 0.0, 0.2, 0.6, 0.0, mover, 0.1, 2.0) == (0.6, 0.0)
-    wide = [(-1.0, 0.6, 0.4, 0.0, 0.2)]
-    assert sidestep(0.0, 0.0, 0.2, 0.6, 0.0, wide, 0.1, 3.0) == (0.6, 0.0)
-    away = [(-1.0, 0.1, -0.4, 0.0, 0.2)]
-    assert sidestep(0.0, 0.0, 0.2, 0.6, 0.0, away, 0.1, 3.0) == (0.6, 0.0)
-    assert sidestep(0.0, 0.0, 0.2, 0.6, 0.0, mover, 0.1, 0.0) == (0.6, 0.0)
-    # in the layer: off (main's answer); on, the preference the layer starts from is
-    # the sidestep, and nothing else constrains it here (the mover's half-plane is met by it)
-    v0 = (0.6, 0.0)
-    off = orca_velocity(0.0, 0.0, *v0, 0.2, *v0, [], P, 0.6, 0.05, movers=mover, sidestep_s=0.0)
-    on = orca_velocity(0.0, 0.0, *v0, 0.2, *v0, [], P, 0.6, 0.05, movers=mover, sidestep_s=3.0)
-    assert off[:2] != pytest.approx(on[:2])
-    assert on[1] < -0.3 < 0.0 <= off[1]
 
 
 def test_params_validated() -> None:
