@@ -445,7 +445,7 @@ _near_any = st.tuples(
 
 
 @settings(max_examples=1500, deadline=None)
-@given(st.lists(_near_any, max_size=4), _speed, _speed, _speed, _speed, st.booleans(), _params)
+@given(st.lists(_near_any, max_size=10), _speed, _speed, _speed, _speed, st.booleans(), _params)
 def test_shape_preference_equals_the_form_before_at_any_distance(
     near: list[tuple[float, float, float, float, float, int]],
     vx: float,
