@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -738,6 +739,31 @@ def test_explained_rays_and_fix_take_lists_as_arrays() -> None:
         assert got[0] == got[1]
 
 
+def _step_none_and_all_false(
+    a: tuple[Any, Any, Any],
+    b: tuple[Any, Any, Any],
+    ranges: np.ndarray,
+    x: float,
+    y: float,
+    u: np.ndarray,
+    t: float,
+) -> list[Any]:
+    """One step of two (planner, grid mapper, tracker) triples on the same readings, ``a``
+    given None and ``b`` an all-False mask; their grids' cells and stamps and their tracks'
+    discs must be the same bits.  Returns ``a``'s discs."""
+    (pa, ma, ta), (pb, mb, tb) = a, b
+    none = np.zeros(len(ranges), dtype=np.bool_)
+    ma.update(ranges, x, y, u, 0.05, t, None)
+    mb.update(ranges, x, y, u, 0.05, t, none)
+    ta.update(t, ranges, x, y, u, None)
+    tb.update(t, ranges, x, y, u, none)
+    assert pa.grid.cv.tobytes() == pb.grid.cv.tobytes()
+    assert pa.grid.stamp.tobytes() == pb.grid.stamp.tobytes()
+    got, want = ta.discs(t), tb.discs(t)
+    assert got == want
+    return list(got)
+
+
 def test_no_ray_on_a_peer_is_as_no_peer_for_the_grid_and_the_tracker() -> None:
     """The planner hands the grid update and the tracker None when no ray ends on a peer (an
     all-False mask): over random steps (readings near and far, none and beyond d_max) the grid's
@@ -759,14 +785,7 @@ def test_no_ray_on_a_peer_is_as_no_peer_for_the_grid_and_the_tracker() -> None:
         u = body * complex(math.cos(t), math.sin(t))
         ranges = rng.uniform(0.1, 2.6, 9)
         ranges[rng.random(9) < 0.2] = math.inf
-        none = np.zeros(9, dtype=np.bool_)
-        ma.update(ranges, x, y, u, 0.05, t, None)
-        mb.update(ranges, x, y, u, 0.05, t, none)
-        ta.update(t, ranges, x, y, u, None)
-        tb.update(t, ranges, x, y, u, none)
-        assert pa.grid.cv.tobytes() == pb.grid.cv.tobytes()
-        assert pa.grid.stamp.tobytes() == pb.grid.stamp.tobytes()
-        assert ta.discs(t) == tb.discs(t)
+        _step_none_and_all_false((pa, ma, ta), (pb, mb, tb), ranges, x, y, u, t)
 
 
 def _disc_readings(
@@ -816,14 +835,6 @@ def test_no_ray_on_a_peer_is_as_no_peer_with_a_mover_tracked(floor_bound: bool) 
         ranges[odd[1]] = [-math.inf, math.inf][k % 2]  # (NaN: refused before the step)
         if k % 3 == 0:  # a −inf on a ray the mover crosses
             ranges[(0, 1, 21, 22, 23)[k % 5]] = -math.inf
-        none = np.zeros(24, dtype=np.bool_)
-        ma.update(ranges, x, y, body, 0.05, t, None)
-        mb.update(ranges, x, y, body, 0.05, t, none)
-        ta.update(t, ranges, x, y, body, None)
-        tb.update(t, ranges, x, y, body, none)
-        assert pa.grid.cv.tobytes() == pb.grid.cv.tobytes()
-        assert pa.grid.stamp.tobytes() == pb.grid.stamp.tobytes()
-        got, want = ta.discs(t), tb.discs(t)
-        assert got == want
+        got = _step_none_and_all_false((pa, ma, ta), (pb, mb, tb), ranges, x, y, body, t)
         tracked += bool(got)
     assert tracked > 20
