@@ -206,6 +206,14 @@ class MotionParams(ParamGroup):
     # direction's angle off the goal (sin θ taken as 1 past 90°), ω_s steering.steer_rate_radps
     # (pfoa.stopping.goal_turn_speed); False: no such limit
     goal_turn_cap: bool = param(False, "switch")
+    # addition: the top speed in the direction of travel is what the wheels allow there with
+    # eq. 5's turn (max_speed_mps up to the rim speed / cos 30° = 0.693 m/s straight ahead),
+    # never below max_speed_mps, in full only with nothing sensed (IR, grid cell, peer, mover)
+    # within cruise_full_m of the surface and not at all within cruise_clear_m (a linear ramp
+    # between): pfoa.cruise, docs/paper-notes.md P17; False: max_speed_mps in every direction
+    cruise: bool = param(False, "switch")
+    cruise_clear_m: float = param(0.3, "non_negative")
+    cruise_full_m: float = param(0.6, "non_negative")
 
     @property
     def stop_distance_m(self) -> float:
@@ -221,6 +229,8 @@ class MotionParams(ParamGroup):
     def _validate(self) -> None:
         if self.arrival_pose_margin_m >= self.arrival_tolerance_m:
             raise ValueError("MotionParams.arrival_pose_margin_m must be < arrival_tolerance_m")
+        if self.cruise_full_m <= self.cruise_clear_m:
+            raise ValueError("MotionParams.cruise_full_m must be > cruise_clear_m")
 
 
 @dataclass(frozen=True, slots=True)
@@ -323,6 +333,7 @@ class PFOAParams:
             "motion.stopping_cap": True,
             "motion.goal_braking": True,
             "motion.goal_turn_cap": True,
+            "motion.cruise": True,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pfoa.cruise import CruiseLaw
 from pfoa.forces import CommandBuilder, NoLag, VelocityLag, velocity_lag
 from pfoa.grid import CertaintyGrid
 from pfoa.heading import HeadingController
@@ -64,6 +65,10 @@ class Stages:
     steer: DirectSteering | RateLimitedSteering
     translation: TranslationLaw  # velocity from the driving force (eq. 15), stopping cap or not
     goal_turn_rate_radps: float | None  # MotionParams.goal_turn_cap: the steering's rate; None: off
+    # MotionParams.cruise: the top speed in the direction of travel where clear; None: off
+    cruise: CruiseLaw | None
+    # the gap-filling grid term, whose nearest cell the cruise reads (None: no such term)
+    grid_gap: GridGapRepulsion | None
     lag: VelocityLag | NoLag
     command: CommandBuilder
     n_ir: int
@@ -91,7 +96,7 @@ def build_stages(p: PFOAParams) -> Stages:
     modes = ModeMachine(st, p.histogram.n_sectors)
     route = RouteLayer(p.route, robot_radius_m=p.robot.radius_m) if p.route.enabled else None
     inflation_m = p.robot.radius_m + p.route.margin_m
-    return Stages(
+    stages = Stages(
         heading=HeadingController(m.k_omega, m.max_omega_radps),
         sweep=(math.radians(m.ir_sweep_amplitude_deg), m.ir_sweep_period_s),
         ir_body=np.exp(1j * np.asarray(p.robot.ir_angles_rad)),
@@ -121,6 +126,12 @@ def build_stages(p: PFOAParams) -> Stages:
         goal_turn_rate_radps=(
             st.steer_rate_radps if m.goal_turn_cap and st.steer_rate_radps > 0.0 else None
         ),
+        cruise=(
+            CruiseLaw(p.robot, m.max_speed_mps, m.cruise_clear_m, m.cruise_full_m)
+            if m.cruise
+            else None
+        ),
+        grid_gap=None,
         lag=velocity_lag(m.velocity_smoothing_s),
         command=CommandBuilder(KiwiDrive(p.robot)),
         n_ir=p.robot.n_ir,
@@ -134,6 +145,9 @@ def build_stages(p: PFOAParams) -> Stages:
         full_speed_force=f.k_att * m.slowdown_radius_m,
         peers=_peer_stage(p, grid),
     )
+    gaps = [t for t in stages.repulsions if isinstance(t, GridGapRepulsion)]
+    stages.grid_gap = gaps[0] if gaps else None
+    return stages
 
 
 def _histogram(p: PFOAParams) -> PolarHistogram:

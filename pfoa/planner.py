@@ -196,7 +196,10 @@ class Planner:
             or s.peers is None
             or not s.peers.moving_within(ctx.x_m, ctx.y_m, ctx.t_s, s.d0_m)
         )
-        v = s.translation.velocity(ctx, dx_, dy_, g * ctx.rep_weight, cut, still)
+        top = None  # MotionParams.cruise: this step's top speed (pfoa.cruise)
+        if s.cruise is not None:
+            top = s.cruise.top_speed(dx_, dy_, ctx.yaw_rad, ctx.omega_radps, self._nearest())
+        v = s.translation.velocity(ctx, dx_, dy_, g * ctx.rep_weight, cut, still, top)
         rate = s.goal_turn_rate_radps
         # on the final approach (the attraction at the goal itself): MotionParams.goal_turn_cap
         if rate is not None and ang is not None and ctx.target == ctx.goal:
@@ -206,11 +209,23 @@ class Planner:
                 v = (v[0] * cap / speed, v[1] * cap / speed)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
-            vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry))
+            vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry), top)
         diag = self._diagnostics(s.modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))
         cmd = s.command.build(vx, vy, ctx.omega_radps, ctx.yaw_rad, diag)
         ctx.v_prev = (cmd.vx, cmd.vy)
         return cmd
+
+    def _nearest(self) -> float:
+        """The nearest thing sensed this step from the robot's surface: the IR readings (those
+        on a peer left to the peer), the gap-filling term's nearest certain cell, the peers and
+        the tracked movers (the cruise's gate, :mod:`pfoa.cruise`)."""
+        s, ctx = self._s, self._ctx
+        near = float(ctx.ranges_m.min()) if ctx.ranges_m.size else math.inf
+        if s.grid_gap is not None and s.grid_gap.near_m < near:
+            near = s.grid_gap.near_m
+        if s.peers is not None:
+            near = min(near, s.peers.nearest_gap_m(ctx.x_m, ctx.y_m, ctx.t_s))
+        return near
 
     # --- arrival ---------------------------------------------------------------------------
     def _holds(self, dist: float) -> bool:

@@ -187,19 +187,22 @@ class TranslationLaw:
         weight: float,
         along: tuple[float, float] | None,
         still: bool = True,
+        top_mps: float | None = None,
     ) -> tuple[float, float]:
         """The command for the driving force (fx, fy).  ``weight``: what eq. 15 multiplies
         F_rep by; ``along``: a unit vector t̂ whose part of F_rep was removed (the pass-through),
         whose part of K goes too (K ← P·K·P, P = I − t̂t̂ᵀ); None: K whole.  ``still``: False
         when something moving is near — the force's zero then moves with it, and the explicit
         law's velocity is returned as it is (a capped back-off from a mover that closes in
-        would be caught)."""
+        would be caught).  ``top_mps``: this step's top speed in place of ``max_speed``
+        (:mod:`pfoa.cruise`; the goal's limit stays its own)."""
         full, limit = self._full, math.inf
         if self._goal is not None:
             full, limit = goal_braking(
                 full, ctx.f_att_norm, ctx.goal_dist_m, self._goal[0], self._goal[1], ctx.dt_s
             )
-        vx, vy = self._velocity(ctx, fx, fy, full, weight, along, still)
+        vmax = self._vmax if top_mps is None else top_mps
+        vx, vy = self._velocity(ctx, fx, fy, full, weight, along, still, vmax)
         speed = math.hypot(vx, vy)
         if speed > limit:
             vx, vy = vx * limit / speed, vy * limit / speed
@@ -214,9 +217,10 @@ class TranslationLaw:
         weight: float,
         along: tuple[float, float] | None,
         still: bool,
+        vmax: float,
     ) -> tuple[float, float]:
         if not (self._capped and still):
-            return travel_velocity(fx, fy, self._vmax, full)
+            return travel_velocity(fx, fy, vmax, full)
         kxx, kxy, kyy = ray_stiffness(
             ctx.ranges_m.tolist(), ctx.ray_x, ctx.ray_y, self._k_rep, self._d0_m, self._d_min_m
         )
@@ -225,4 +229,4 @@ class TranslationLaw:
             knn = kxx * ty * ty - 2.0 * kxy * tx * ty + kyy * tx * tx  # n̂ = (−ty, tx)
             kxx, kxy, kyy = knn * ty * ty, -knn * tx * ty, knn * tx * tx
         k = (weight * kxx, weight * kxy, weight * kyy)
-        return stopping_velocity(fx, fy, k, self._vmax, full, self._accel, ctx.dt_s)
+        return stopping_velocity(fx, fy, k, vmax, full, self._accel, ctx.dt_s)

@@ -59,6 +59,7 @@ class GridGapRepulsion:
         "_near_flat",
         "_near_flat_list",
         "_occupied_cv",
+        "near_m",
         "_radius_m",
         "_reach_m",
         "_spacing_rad",
@@ -88,6 +89,8 @@ class GridGapRepulsion:
         self._near_flat_list: list[int] = self._near_flat.tolist()
         self._near_dx_list: list[float] = self._near_dx.tolist()
         self._near_dy_list: list[float] = self._near_dy.tolist()
+        # the last step's nearest certain cell from the robot's surface (inf: none within reach)
+        self.near_m = math.inf
 
     def reset(self) -> None:
         """No memory (the grid is the planner's)."""
@@ -128,6 +131,7 @@ class GridGapRepulsion:
     ) -> tuple[float, float]:
         """The term for a robot at (x, y, yaw) reading ``ranges`` at time ``t_s``, from the
         grid as it is."""
+        self.near_m = math.inf
         idx = self._occupied_idx(t_s)
         if idx is None:
             return 0.0, 0.0
@@ -160,6 +164,7 @@ class GridGapRepulsion:
         dist_all = [abs(complex(a, b)) for a, b in zip(cx, cy, strict=True)]  # np.hypot
         d_all = [v - r0 for v in dist_all]  # from the robot's surface
         d_near = min(d_all)
+        self.near_m = d_near
         if d_near >= self._reach_m:
             return 0.0, 0.0
         lim = d_near + self._blend_m
