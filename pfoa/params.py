@@ -214,6 +214,8 @@ class MotionParams(ParamGroup):
     cruise: bool = param(False, "switch")
     cruise_clear_m: float = param(0.3, "non_negative")
     cruise_full_m: float = param(0.6, "non_negative")
+    # ... a peer's or tracked mover's gap counted less what it closes at its closing speed in this
+    cruise_horizon_s: float = param(1.0, "non_negative")
 
     @property
     def stop_distance_m(self) -> float:

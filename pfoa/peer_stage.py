@@ -401,13 +401,28 @@ class PeerStage:
                     return True
         return False
 
-    def nearest_gap_m(self, x_m: float, y_m: float, t_s: float) -> float:
+    def nearest_gap_m(
+        self,
+        x_m: float,
+        y_m: float,
+        t_s: float,
+        v_mps: tuple[float, float] = (0.0, 0.0),
+        horizon_s: float = 0.0,
+    ) -> float:
         """The nearest peer's or moving IR obstacle's gap from the robot's surface (surface to
-        surface; inf: none)."""
+        surface), less what the two close in ``horizon_s`` at their closing speed (the robot at
+        ``v_mps``, the other at its own velocity; a receding one: its gap); inf: none."""
         rad, out = self.radius_m, math.inf
+        vx, vy = v_mps
         for discs in (self._discs, self._moving(t_s)):
-            for qx, qy, _, _, qr in discs:
-                g = hypot(qx - x_m, qy - y_m) - (rad + qr)
+            for qx, qy, qvx, qvy, qr in discs:
+                px, py = qx - x_m, qy - y_m
+                dist = hypot(px, py)
+                g = dist - (rad + qr)
+                if horizon_s > 0.0 and dist > 1e-9:
+                    closing = ((vx - qvx) * px + (vy - qvy) * py) / dist
+                    if closing > 0.0:
+                        g -= closing * horizon_s
                 if g < out:
                     out = g
         return out

@@ -218,13 +218,17 @@ class Planner:
     def _nearest(self) -> float:
         """The nearest thing sensed this step from the robot's surface: the IR readings (those
         on a peer left to the peer), the gap-filling term's nearest certain cell, the peers and
-        the tracked movers (the cruise's gate, :mod:`pfoa.cruise`)."""
+        the tracked movers, each less what it closes in ``motion.cruise_horizon_s`` (the
+        cruise's gate, :mod:`pfoa.cruise`)."""
         s, ctx = self._s, self._ctx
         near = float(ctx.ranges_m.min()) if ctx.ranges_m.size else math.inf
         if s.grid_gap is not None and s.grid_gap.near_m < near:
             near = s.grid_gap.near_m
         if s.peers is not None:
-            near = min(near, s.peers.nearest_gap_m(ctx.x_m, ctx.y_m, ctx.t_s))
+            near = min(
+                near,
+                s.peers.nearest_gap_m(ctx.x_m, ctx.y_m, ctx.t_s, ctx.v_prev, s.cruise_horizon_s),
+            )
         return near
 
     # --- arrival ---------------------------------------------------------------------------

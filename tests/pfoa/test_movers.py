@@ -173,9 +173,13 @@ def _closed_loop(params: PFOAParams) -> float:
 
 def test_a_robot_gets_out_of_the_way_of_a_mover() -> None:
     """Closed loop: with the moving-obstacle estimate the robot keeps ≥ 0.2 m from a disc that
-    drives at it head-on; without it, the potential field alone lets it come closer."""
-    on = _closed_loop(PFOAParams.navigator())
-    off = _closed_loop(PFOAParams.navigator().replace(**{"peers.movers.enabled": False}))
+    drives at it head-on; without it, the potential field alone lets it come closer.  At the
+    0.6 m/s of every direction: the cruise (P17) reaches the encounter 15 ticks at 0.69 m/s
+    before the mover is tracked, and the side the robot takes is another (docs/results.md
+    §9.51)."""
+    nav = PFOAParams.navigator({"motion.cruise": False})
+    on = _closed_loop(nav)
+    off = _closed_loop(nav.replace(**{"peers.movers.enabled": False}))
     assert on >= 0.2
     assert on > off
 

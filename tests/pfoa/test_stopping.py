@@ -188,9 +188,13 @@ def _drive_one_tick(
 def _arrival_time(braking: bool) -> tuple[float, float]:
     """The navigator alone in an open field, 2.5 m to its goal, the wheels ramped as in the
     simulator: (time until the robot is within the arrival tolerance, its distance from the goal
-    when the planner has stopped)."""
+    when the planner has stopped).  At the 0.6 m/s of every direction (no cruise, P17)."""
     world = StaticMap.build([(-3.0, -3.0, 6.0, -3.0)])
-    pl = Planner(PFOAParams.navigator({"motion.goal_braking": braking, "peers.enabled": False}))
+    pl = Planner(
+        PFOAParams.navigator(
+            {"motion.goal_braking": braking, "peers.enabled": False, "motion.cruise": False}
+        )
+    )
     sim = KinematicWorld(world, pl.robot, (0.0, 0.0, 0.0))
     wheels, step = np.zeros(3), pl.robot.max_wheel_accel_radps2 * 0.01
     arrived = math.nan
