@@ -17,10 +17,17 @@ command is the one without the cruise and the drive's common-scale saturation do
 — and only where it is clear: with the nearest thing sensed (an IR reading, a certain grid cell
 of the gap-filling term, a peer or a tracked mover) at d from the robot's surface,
 
-    v_top = max_speed + (max(max_speed, v_cap) − max_speed)·clip((d − d_clear)/(d_full − d_clear), 0, 1)
+    v_top = v_max + (max(v_max, v_cap) − v_max)·clip((d − d_clear)/(d_full − d_clear), 0, 1)
+
+(v_max = ``max_speed``)
 
 The goal's braking, the stopping cap's and the final approach's limits are speeds of their own
-and stay as they are.  Not in the paper (docs/paper-notes.md P17).
+and stay as they are.  The velocity layer (:class:`pfoa.peer_stage.PeerStage`, ORCA) keeps
+``max_speed`` as its limit, so with any peer or tracked mover known the command is within
+``max_speed`` as without the cruise (the layer's reciprocity assumes every robot within it;
+raising it measured closer passes in soccer-movers, docs/results.md §9.51).  With the cruise
+the steering direction's rate limit grows with the speed above ``max_speed``
+(``motion.cruise_turn``), so that the radius of its turns stays what it is at ``max_speed``.  Not in the paper (docs/paper-notes.md P17).
 """
 
 from __future__ import annotations

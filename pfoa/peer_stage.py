@@ -401,39 +401,12 @@ class PeerStage:
                     return True
         return False
 
-    def nearest_gap_m(
-        self,
-        x_m: float,
-        y_m: float,
-        t_s: float,
-        v_mps: tuple[float, float] = (0.0, 0.0),
-        horizon_s: float = 0.0,
-    ) -> float:
-        """The nearest peer's or moving IR obstacle's gap from the robot's surface (surface to
-        surface), less what the two close in ``horizon_s`` at their closing speed (the robot at
-        ``v_mps``, the other at its own velocity; a receding one: its gap); inf: none."""
-        rad, out = self.radius_m, math.inf
-        vx, vy = v_mps
-        for discs in (self._discs, self._moving(t_s)):
-            for qx, qy, qvx, qvy, qr in discs:
-                px, py = qx - x_m, qy - y_m
-                dist = hypot(px, py)
-                g = dist - (rad + qr)
-                if horizon_s > 0.0 and dist > 1e-9:
-                    closing = ((vx - qvx) * px + (vy - qvy) * py) / dist
-                    if closing > 0.0:
-                        g -= closing * horizon_s
-                if g < out:
-                    out = g
-        return out
-
     def velocity(
         self,
         ctx: StepContext,
         pref_vx: float,
         pref_vy: float,
         f_rep: tuple[float, float] = (0.0, 0.0),
-        top_mps: float | None = None,
     ) -> tuple[float, float]:
         """The velocity nearest to the preferred one that keeps clear of this step's peers
         (:func:`pfoa.orca.orca_velocity`, from the robot's position and last command in
@@ -443,8 +416,7 @@ class PeerStage:
         (:func:`pfoa.orca.encounter_side`).  With a peer within
         ``PeerParams.smoothing_range_m``, the preferred velocity first goes through the stage's
         velocity lag (``PeerParams.smoothing_s``, for a planner without its own; ``f_rep``: the
-        step's F'_rep, the lag never delays backing off).  ``top_mps``: this step's top speed
-        (:mod:`pfoa.cruise`), the layer's limit when above ``max_speed_mps``."""
+        step's F'_rep, the lag never delays backing off)."""
         movers = self._moving(ctx.t_s)
         if not self._discs and not movers:
             return pref_vx, pref_vy
@@ -474,7 +446,7 @@ class PeerStage:
             pref_vy,
             discs,
             orca,
-            self.max_speed_mps if top_mps is None else max(self.max_speed_mps, top_mps),
+            self.max_speed_mps,
             ctx.dt_s,
             known,
             seen,

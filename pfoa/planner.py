@@ -186,7 +186,11 @@ class Planner:
         if s.valley:
             blocked = s.path.blocked(ctx.x_m, ctx.y_m, ctx.goal_dx_m, ctx.goal_dy_m, dist)
             sector = s.modes.update(ctx, balanced=balanced, blocked=blocked)
-        ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt)
+        if s.cruise_turn:  # the cruise: the steering's turn radius as at max_speed (pfoa.cruise)
+            scale = max(1.0, math.hypot(*ctx.v_prev) / s.max_speed_mps)
+            ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt, scale)
+        else:
+            ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt)
         dx_, dy_ = driving_force(ang, ctx.f_att_norm, (frx, fry, damp_x, damp_y), (ftx, fty))
         # along the driving force (eq. 15), with the stopping cap or without (pfoa.stopping);
         # the cap assumes a still field: not while something moving is within d₀ (asked only
@@ -209,7 +213,7 @@ class Planner:
                 v = (v[0] * cap / speed, v[1] * cap / speed)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
-            vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry), top)
+            vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry))
         diag = self._diagnostics(s.modes.state.mode, sector, f_rep, math.hypot(dx_, dy_))
         cmd = s.command.build(vx, vy, ctx.omega_radps, ctx.yaw_rad, diag)
         ctx.v_prev = (cmd.vx, cmd.vy)
@@ -217,18 +221,12 @@ class Planner:
 
     def _nearest(self) -> float:
         """The nearest thing sensed this step from the robot's surface: the IR readings (those
-        on a peer left to the peer), the gap-filling term's nearest certain cell, the peers and
-        the tracked movers, each less what it closes in ``motion.cruise_horizon_s`` (the
-        cruise's gate, :mod:`pfoa.cruise`)."""
+        on a peer left to the peer, whom the velocity layer holds to ``max_speed``) and the
+        gap-filling term's nearest certain cell (the cruise's gate, :mod:`pfoa.cruise`)."""
         s, ctx = self._s, self._ctx
         near = float(ctx.ranges_m.min()) if ctx.ranges_m.size else math.inf
         if s.grid_gap is not None and s.grid_gap.near_m < near:
             near = s.grid_gap.near_m
-        if s.peers is not None:
-            near = min(
-                near,
-                s.peers.nearest_gap_m(ctx.x_m, ctx.y_m, ctx.t_s, ctx.v_prev, s.cruise_horizon_s),
-            )
         return near
 
     # --- arrival ---------------------------------------------------------------------------

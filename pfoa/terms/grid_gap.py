@@ -59,10 +59,10 @@ class GridGapRepulsion:
         "_near_flat",
         "_near_flat_list",
         "_occupied_cv",
-        "near_m",
         "_radius_m",
         "_reach_m",
         "_spacing_rad",
+        "near_m",
     )
 
     def __init__(self, p: PFOAParams, grid: CertaintyGrid, hist: PolarHistogram) -> None:
