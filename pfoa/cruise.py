@@ -27,7 +27,8 @@ and stay as they are.  The velocity layer (:class:`pfoa.peer_stage.PeerStage`, O
 ``max_speed`` as without the cruise (the layer's reciprocity assumes every robot within it;
 raising it measured closer passes in soccer-movers, docs/results.md §9.51).  With the cruise
 the steering direction's rate limit grows with the speed above ``max_speed``
-(``motion.cruise_turn``), so that the radius of its turns stays what it is at ``max_speed``.  Not in the paper (docs/paper-notes.md P17).
+(``motion.cruise_turn``), so that the radius of its turns stays what it is at ``max_speed``.
+Not in the paper (docs/paper-notes.md P17).
 """
 
 from __future__ import annotations
