@@ -19,12 +19,12 @@ wheels' acceleration a at the rim, as P14), never below ``floor`` (so that the r
 and its rays reach the cells), and only taken away (a command already slower is left as it
 is): it composes with any top speed.  The cells that are not known free are a held wall's
 unseen continuation: from each *end* of a held wall inside the lane (a held cell — CV ≥ the
-occupied certainty — whose held neighbours in the 5 × 5 cells round it lie to one side: the
-mean of their offsets at least half a cell from it), the cells that no ray has passed, reached
-from it through such cells (4-connected, inside the lane widened by a cell) in at most
-``extend`` / cell steps — where the wall may go on, toward the robot, unseen.  No end in the
-lane, or none that close: no cap.  The arm of a U seen only at its far end (the back wall's
-corner) is such a continuation.
+occupied certainty — with at least two held neighbours in the 5 × 5 cells round it, all to one
+side: the mean of their offsets at least half a cell from it), the cells that no ray has
+passed, reached from it through such cells (4-connected, inside the lane widened by a cell)
+in at most ``extend`` / cell steps — where the wall may go on, toward the robot, unseen.  No
+end in the lane, or none that close: no cap.  The arm of a U seen only at its far end (the
+back wall's corner) is such a continuation.
 """
 
 from __future__ import annotations
@@ -37,6 +37,8 @@ from pfoa.grid import CertaintyGrid
 from pfoa.stopping import stopping_speed
 
 __all__ = ["LaneCap"]
+
+_END_MIN_CELLS = 2  # a wall's end has at least this many held cells round it (a lone hit: none)
 
 # the wall-end test's 5 × 5 cells round a cell: their index in the grid padded by 2 (first
 # index, second) and their offsets from the middle
@@ -122,7 +124,7 @@ class LaneCap:
         cnt = win.sum(axis=(1, 2)) - 1  # the seed itself is held
         mx = (win * _OI).sum(axis=(1, 2))
         my = (win * _OJ).sum(axis=(1, 2))
-        end = mx * mx + my * my >= 0.25 * cnt * cnt
+        end = (mx * mx + my * my >= 0.25 * cnt * cnt) & (cnt >= _END_MIN_CELLS)
         if not end.any():
             return math.inf
         seeds = np.zeros_like(seeds)

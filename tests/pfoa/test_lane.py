@@ -66,11 +66,15 @@ def test_cells_a_ray_has_passed_are_known_free_and_cut_the_continuation() -> Non
 
 
 def test_the_cap_never_goes_below_its_floor_and_needs_a_wall_end() -> None:
-    """Nothing held: no cap.  A wall across the lane 0.8 m ahead (cells j = −6..6 at i = 8):
-    inside the lane every cell has held neighbours on both sides, no end, no cap.  The wall
-    along the travel 0.4 m nearer: its continuation reaches the body (Δ ≤ 0), the floor."""
+    """Nothing held, or lone hits: no cap.  A wall across the lane 0.8 m ahead (cells j = −6..6
+    at i = 8): inside the lane every cell has held neighbours on both sides, no end, no cap.
+    The wall along the travel 0.4 m nearer: its continuation reaches the body (Δ ≤ 0), the
+    floor."""
     g = _grid()
     assert _cap(g).limit(X, Y, V, 0.0, DT) == math.inf
+    _hold(g, [(5, -1), (6, 1)])  # lone hits (fewer than two held cells round each): no wall
+    assert _cap(g).limit(X, Y, V, 0.0, DT) == math.inf
+    g = _grid()
     _hold(g, [(8, j) for j in range(-6, 7)])
     assert _cap(g).limit(X, Y, V, 0.0, DT) == math.inf
     g = _grid()
