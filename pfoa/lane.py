@@ -32,12 +32,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 from pfoa.grid import CertaintyGrid
 from pfoa.stopping import stopping_speed
 
 __all__ = ["LaneCap"]
 
+_PRE_DEG = 5.0  # the cheap look for held cells near the lane: per this much of direction
 _END_MIN_CELLS = 2  # a wall's end has at least this many held cells round it (a lone hit: none)
 
 # the wall-end test's 5 × 5 cells round a cell: their index in the grid padded by 2 (first
@@ -57,9 +59,11 @@ class LaneCap:
         "_floor",
         "_grid",
         "_half_w",
+        "_hp",
         "_n",
         "_occ",
         "_offs",
+        "_pre",
         "_reach",
         "_steps",
     )
@@ -86,6 +90,23 @@ class LaneCap:
         half = grid.window_cells // 2
         self._n = min(math.ceil(self._reach / grid.cell_size_m) + 1, half - 1)
         self._offs = np.arange(2 * self._n + 1, dtype=np.float64)
+        # per 5° of travel direction, the cells (storage flat indices) that may hold a held cell
+        # of the lane: the lane widened by what the direction's rounding (2.5° over the reach)
+        # and the robot's place in its cell (half a cell diagonal) can move a cell centre
+        d = np.arange(-self._n, self._n + 1)
+        di, dj = np.meshgrid(d, d, indexing="ij")
+        cx, cy = di.ravel() * grid.cell_size_m, dj.ravel() * grid.cell_size_m
+        slack = self._reach * math.sin(math.radians(_PRE_DEG / 2.0)) + 0.75 * grid.cell_size_m
+        flat = grid.flat_offsets(di.ravel(), dj.ravel())
+        self._pre: list[npt.NDArray[np.intp]] = []
+        for k in range(round(360.0 / _PRE_DEG)):
+            a = math.radians(k * _PRE_DEG)
+            ps = cx * math.cos(a) + cy * math.sin(a)
+            pl = np.abs(cy * math.cos(a) - cx * math.sin(a))
+            keep = (ps > -slack) & (ps <= self._reach + slack) & (pl < self._half_w + slack)
+            self._pre.append(flat[keep])
+        # the block's held cells padded by 2 (the wall-end test's 5 × 5 cells), kept
+        self._hp = np.zeros((2 * self._n + 5, 2 * self._n + 5), dtype=np.bool_)
         self._steps = max(1, round(extend_m / grid.cell_size_m))
 
     def limit(
@@ -97,55 +118,69 @@ class LaneCap:
         if speed <= self._floor:
             return math.inf
         g = self._grid
+        tx, ty = vx / speed, vy / speed
+        k = round(math.degrees(math.atan2(ty, tx)) / _PRE_DEG) % len(self._pre)
+        if not (g.cv_flat.take(self._pre[k]) >= self._occ).any():
+            return math.inf  # no held cell in or near the lane (a superset of the candidates)
         cs = g.cell_size_m
         h, n = g.window_cells // 2, self._n
         sl = (slice(h - n, h + n + 1), slice(h - n, h + n + 1))
         held = g.cv[sl] >= self._occ
-        if not held.any():
-            return math.inf
-        tx, ty = vx / speed, vy / speed
+        ai, bj = np.nonzero(held)
         o = g.origin_m
         px = self._offs * cs + (o.real + (h - n + 0.5) * cs - x)  # cell centres − robot, x
         py = self._offs * cs + (o.imag + (h - n + 0.5) * cs - y)
-        s = px[:, None] * tx + py[None, :] * ty
-        lat = py[None, :] * tx - px[:, None] * ty
         w = self._half_w
-        lane = (s > 0.0) & (np.abs(lat) < w) & (s < goal_dist_m + w)
-        # the lane widened by a cell each side: a held cell there may continue into the lane
-        wide = (s > -cs) & (np.abs(lat) < w + cs)
-        seeds = held & lane & (s <= self._reach)
-        if not seeds.any():
+        # the held cells in the lane, short of the goal and within reach: the candidate ends
+        hx, hy = px[ai], py[bj]
+        hs = hx * tx + hy * ty
+        hl = np.abs(hy * tx - hx * ty)
+        cand = (hs > 0.0) & (hl < w) & (hs < goal_dist_m + w) & (hs <= self._reach)
+        if not cand.any():
             return math.inf
         # only a wall's end seeds: its held neighbours (5 × 5) to one side (their mean offset
         # at least half a cell from it); inside a wall they balance
-        si, sj = np.nonzero(seeds)
-        hp = np.pad(held, 2)
-        win = hp[si[:, None, None] + _DI, sj[:, None, None] + _DJ]  # (seeds, 5, 5)
-        cnt = win.sum(axis=(1, 2)) - 1  # the seed itself is held
+        si, sj = ai[cand], bj[cand]
+        hp = self._hp
+        hp[2:-2, 2:-2] = held
+        win = hp[si[:, None, None] + _DI, sj[:, None, None] + _DJ]  # (candidates, 5, 5)
+        cnt = win.sum(axis=(1, 2)) - 1  # the candidate itself is held
         mx = (win * _OI).sum(axis=(1, 2))
         my = (win * _OJ).sum(axis=(1, 2))
         end = (mx * mx + my * my >= 0.25 * cnt * cnt) & (cnt >= _END_MIN_CELLS)
         if not end.any():
             return math.inf
-        seeds = np.zeros_like(seeds)
-        seeds[si[end], sj[end]] = True
-        bound = float(s[seeds].min()) - self._extend - w
+        bound = float(hs[cand][end].min()) - self._extend - w
         if bound > 0.0 and stopping_speed(bound, self._accel, dt) >= speed:
             return math.inf  # no continuation can come close enough to bind
-        unknown = wide & (g.seen[sl] == -math.inf) & ~held
-        # the held cells' unseen continuation: flooded through unknown cells of the wide lane
-        reach = seeds.copy()
-        for _ in range(self._steps):
-            grow = reach.copy()
-            grow[1:] |= reach[:-1]
-            grow[:-1] |= reach[1:]
-            grow[:, 1:] |= reach[:, :-1]
-            grow[:, :-1] |= reach[:, 1:]
-            grow &= unknown | seeds
-            if np.array_equal(grow, reach):
+        s = px[:, None] * tx + py[None, :] * ty
+        lat = py[None, :] * tx - px[:, None] * ty
+        lane = (s > 0.0) & (np.abs(lat) < w) & (s < goal_dist_m + w)
+        # the lane widened by a cell each side: a held cell there may continue into the lane
+        wide = (s > -cs) & (np.abs(lat) < w + cs)
+        seeds = np.zeros(held.shape, dtype=np.bool_)
+        seeds[si[end], sj[end]] = True
+        # the flood runs inside the wide lane's bounding box (no cell outside it can be reached)
+        rows, cols = np.flatnonzero(wide.any(axis=1)), np.flatnonzero(wide.any(axis=0))
+        r0, r1, c0, c1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+        bb = (slice(r0, r1), slice(c0, c1))
+        seeds, s, lat, lane = seeds[bb], s[bb], lat[bb], lane[bb]
+        allowed = (wide[bb] & (g.seen[sl][bb] == -math.inf) & ~held[bb]) | seeds
+        # the held ends' unseen continuation: flooded through the unknown cells of the wide
+        # lane, a 4-connected step at a time
+        pad = np.zeros((r1 - r0 + 2, c1 - c0 + 2), dtype=np.bool_)
+        inner = pad[1:-1, 1:-1]
+        inner[:] = seeds
+        count = np.count_nonzero(seeds)
+        for _ in range(self._steps):  # each step only adds cells: the same count, the same set
+            grow = inner | pad[:-2, 1:-1] | pad[2:, 1:-1] | pad[1:-1, :-2] | pad[1:-1, 2:]
+            grow &= allowed
+            grown = np.count_nonzero(grow)
+            if grown == count:
                 break
-            reach = grow
-        hit = reach & lane
+            inner[:] = grow
+            count = grown
+        hit = inner & lane
         if not hit.any():
             return math.inf
         ls = lat[hit]
