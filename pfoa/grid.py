@@ -31,8 +31,8 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 ComplexArray = npt.NDArray[np.complex128]
 
-# a cleared cell, for the three layers of the store: certainty 0, never hit, never passed
-_CLEARED: FloatArray = np.array([0.0, -np.inf, -np.inf]).reshape(3, 1, 1)
+# a cleared cell, for both layers of the store: certainty 0, never hit
+_CLEARED: FloatArray = np.array([0.0, -np.inf]).reshape(2, 1, 1)
 
 
 def _spans(delta: int, n: int) -> tuple[slice, slice, slice]:
@@ -44,7 +44,7 @@ def _spans(delta: int, n: int) -> tuple[slice, slice, slice]:
 
 
 def _shift_into(src: FloatArray, dst: FloatArray, di: int, dj: int, factor: float) -> None:
-    """``dst`` = the (3, W, W) ``src`` shifted by (−di, −dj) cells, its certainty × ``factor``
+    """``dst`` = the (2, W, W) ``src`` shifted by (−di, −dj) cells, its certainty × ``factor``
     (the time decay, 1: none); the cells that enter are cleared (certainty 0, never hit)."""
     n = src.shape[1]
     if abs(di) >= n or abs(dj) >= n:
@@ -56,7 +56,7 @@ def _shift_into(src: FloatArray, dst: FloatArray, di: int, dj: int, factor: floa
         dst[:, ti, tj] = src[:, si, sj]
     else:
         np.multiply(src[0, si, sj], factor, out=dst[0, ti, tj])
-        dst[1:, ti, tj] = src[1:, si, sj]
+        dst[1, ti, tj] = src[1, si, sj]
     if di:
         dst[:, ni] = _CLEARED
     if dj:
@@ -79,8 +79,6 @@ class CertaintyGrid:
         "cv",
         "cv_flat",
         "cv_max",
-        "seen",
-        "seen_flat",
         "stamp",
         "stamp_flat",
     )
@@ -92,20 +90,16 @@ class CertaintyGrid:
         self.cv_max = float(cv_max)
         self._w = int(window_cells)
         self._half = self._w // 2
-        # one block, so one slice copy shifts all three: [0] certainty, [1] time of the last
-        # hit, [2] time a ray last passed through the cell before its hit (written only by a
-        # mapper asked to: :meth:`mark_passed`; −inf: never, as far as the window knows); a
-        # shift copies it into the spare block, which then becomes the grid (no overlap)
-        self._store: FloatArray = np.zeros((3, self._w, self._w))
-        self._store[1:] = -np.inf  # never hit, never passed
+        # one block, so one slice copy shifts both: [0] certainty, [1] time of the last hit;
+        # a shift copies it into the spare block, which then becomes the grid (no overlap)
+        self._store: FloatArray = np.zeros((2, self._w, self._w))
+        self._store[1] = -np.inf  # never hit
         self._spare: FloatArray = self._store.copy()
         self.cv: FloatArray = self._store[0]
         self.stamp: FloatArray = self._store[1]
-        self.seen: FloatArray = self._store[2]
         # the same storage as flat vectors
         self.cv_flat: FloatArray = self.cv.reshape(-1)
         self.stamp_flat: FloatArray = self.stamp.reshape(-1)
-        self.seen_flat: FloatArray = self.seen.reshape(-1)
         self._inv_cell = 1.0 / self.cell_size_m
         self._center: tuple[int, int] | None = None
         self._origin_m = 0j  # field position of the window's lower-left corner, x + iy
@@ -135,7 +129,6 @@ class CertaintyGrid:
     def reset(self) -> None:
         self.cv.fill(0.0)
         self.stamp.fill(-np.inf)
-        self.seen.fill(-np.inf)
         self._center = None
         self._hits.clear()
 
@@ -155,13 +148,11 @@ class CertaintyGrid:
         if old is None:
             self.cv.fill(0.0)
             self.stamp.fill(-np.inf)
-            self.seen.fill(-np.inf)
             return ci, cj
         _shift_into(self._store, self._spare, ci - old[0], cj - old[1], decay)
         self._store, self._spare = self._spare, self._store
-        self.cv, self.stamp, self.seen = self._store[0], self._store[1], self._store[2]
+        self.cv, self.stamp = self._store[0], self._store[1]
         self.cv_flat, self.stamp_flat = self.cv.reshape(-1), self.stamp.reshape(-1)
-        self.seen_flat = self.seen.reshape(-1)
         return ci, cj
 
     def flat_offsets(self, di: IntArray, dj: IntArray) -> IntArray:
@@ -292,11 +283,6 @@ class CertaintyGrid:
         duplicates or not)."""
         cells = self.cv_flat
         cells[flat] *= factor  # duplicates: each cell scaled once
-
-    def mark_passed(self, flat: IntArray, t: float) -> None:
-        """Record that a ray passed through the cells at storage flat indices ``flat`` (before
-        its hit) at time ``t``: the cells known free, as distinct from never observed."""
-        self.seen_flat[flat] = t
 
     def add_flat(
         self, flat: list[int], delta_cv: list[float], *, distinct: bool, t: float | None

@@ -45,7 +45,6 @@ class GridMapper:
         "clearing",
         "decaying",
         "distinct_hits",
-        "marking",
     )
 
     def __init__(self, p: PFOAParams, grid: CertaintyGrid) -> None:
@@ -62,9 +61,6 @@ class GridMapper:
         self._decay_tau_s = p.grid.decay_tau_s
         self.clearing = p.grid.ray_clearing
         self.decaying = p.grid.time_decay
-        # the cells the rays pass are recorded as known free (the lane's unseen-wall cap reads
-        # them, pfoa.lane); only with the cap, so nothing else pays for it
-        self.marking = p.motion.lane_cap and p.grid.ray_clearing
         # sample distances along a ray from its sensor, half a cell apart, and from the centre
         # (as complex numbers r + 0i: numpy multiplies a real array by a complex one by making
         # it complex first, so the products are the same and the cast is done here, once)
@@ -113,10 +109,7 @@ class GridMapper:
         if explained is not None:
             dcv = [0.0 if e else v for v, e in zip(dcv, explained.tolist(), strict=True)]
         if self.clearing:
-            cleared = self._cleared(n, zq, uc)
-            grid.scale_flat(cleared, self._clear_factor)
-            if self.marking:
-                grid.mark_passed(cleared, t)
+            grid.scale_flat(self._cleared(n, zq, uc), self._clear_factor)
         grid.add_flat(flat, dcv, distinct=self.distinct_hits, t=t)
 
     def _hits(

@@ -206,14 +206,6 @@ class MotionParams(ParamGroup):
     # direction's angle off the goal (sin θ taken as 1 past 90°), ω_s steering.steer_rate_radps
     # (pfoa.stopping.goal_turn_speed); False: no such limit
     goal_turn_cap: bool = param(False, "switch")
-    # addition: no faster than the wheels can stop before what is not known free in the lane the
-    # body sweeps (R + lane_cap_margin_m each side): the grid's held cells and a held wall
-    # line's continuation toward the robot that no ray has passed (up to lane_cap_extend_m),
-    # never below lane_cap_floor_mps (pfoa.lane, P17); False: no such cap
-    lane_cap: bool = param(False, "switch")
-    lane_cap_margin_m: float = param(0.05, "non_negative")
-    lane_cap_extend_m: float = param(1.2, "positive")
-    lane_cap_floor_mps: float = param(0.4, "positive")
 
     @property
     def stop_distance_m(self) -> float:
@@ -320,9 +312,7 @@ class PFOAParams:
         acceleration limit made it weave across them; and it brakes for the goal by the
         stopping distance (``motion.goal_braking``) rather than slowing in proportion to the
         distance over the last half metre, and on the final approach no faster than its
-        rate-limited steering can still turn into the goal (``motion.goal_turn_cap``), nor faster
-        than it can stop before a held wall's unseen continuation in its lane
-        (``motion.lane_cap``).
+        rate-limited steering can still turn into the goal (``motion.goal_turn_cap``).
         ``paper_grid``: with the paper-mode grid and pose (:meth:`paper_mode`).  ``overrides``
         (dotted keys) are applied on top.
         """
@@ -333,7 +323,6 @@ class PFOAParams:
             "motion.stopping_cap": True,
             "motion.goal_braking": True,
             "motion.goal_turn_cap": True,
-            "motion.lane_cap": True,
         }
         base.update(overrides or {})
         return cls.paper_mode(base) if paper_grid else with_overrides(cls(), base)

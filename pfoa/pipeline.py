@@ -20,7 +20,6 @@ from pfoa.grid import CertaintyGrid
 from pfoa.heading import HeadingController
 from pfoa.histogram import PolarHistogram
 from pfoa.kinematics import KiwiDrive
-from pfoa.lane import LaneCap
 from pfoa.mapping import GridMapper
 from pfoa.modes import DirectSteering, ModeMachine, RateLimitedSteering
 from pfoa.params import PFOAParams
@@ -65,7 +64,6 @@ class Stages:
     steer: DirectSteering | RateLimitedSteering
     translation: TranslationLaw  # velocity from the driving force (eq. 15), stopping cap or not
     goal_turn_rate_radps: float | None  # MotionParams.goal_turn_cap: the steering's rate; None: off
-    lane: LaneCap | None  # MotionParams.lane_cap: the lane's unseen-wall cap; None: off
     lag: VelocityLag | NoLag
     command: CommandBuilder
     n_ir: int
@@ -122,19 +120,6 @@ def build_stages(p: PFOAParams) -> Stages:
         translation=_translation_law(p),
         goal_turn_rate_radps=(
             st.steer_rate_radps if m.goal_turn_cap and st.steer_rate_radps > 0.0 else None
-        ),
-        lane=(
-            LaneCap(
-                grid,
-                p.robot.radius_m,
-                m.lane_cap_margin_m,
-                m.lane_cap_extend_m,
-                m.lane_cap_floor_mps,
-                p.robot.max_rim_accel_mps2,
-                p.grid.occupied_cv,
-            )
-            if m.lane_cap
-            else None
         ),
         lag=velocity_lag(m.velocity_smoothing_s),
         command=CommandBuilder(KiwiDrive(p.robot)),

@@ -204,11 +204,6 @@ class Planner:
             speed = math.hypot(v[0], v[1])
             if speed > cap:
                 v = (v[0] * cap / speed, v[1] * cap / speed)
-        if s.lane is not None:  # MotionParams.lane_cap: stop before the lane's unseen walls
-            cap = s.lane.limit(ctx.x_m, ctx.y_m, v[0], v[1], dt, ctx.goal_dist_m)
-            speed = math.hypot(v[0], v[1])
-            if speed > cap:
-                v = (v[0] * cap / speed, v[1] * cap / speed)
         vx, vy = s.lag.apply(v, ctx.v_prev, (frx, fry), dt)
         if s.peers is not None:  # the reciprocal velocity layer against the peers (pfoa.orca)
             vx, vy = s.peers.velocity(ctx, vx, vy, (frx, fry))

@@ -96,11 +96,7 @@ def _corridor_run(cap: bool, width_m: float) -> tuple[float, float, int]:
     cap off while they close in (the still-field rule, tested apart)."""
     h = width_m / 2.0
     world = StaticMap.build([(-0.5, -h, 8.0, -h), (-0.5, h, 8.0, h), (-0.5, -h, -0.5, h)])
-    pl = Planner(
-        PFOAParams.navigator(
-            {"motion.stopping_cap": cap, "motion.lane_cap": False, "peers.enabled": False}
-        )
-    )
+    pl = Planner(PFOAParams.navigator({"motion.stopping_cap": cap, "peers.enabled": False}))
     sim = KinematicWorld(world, pl.robot, (0.3, 0.06, 0.0))
     wheels, step = np.zeros(3), pl.robot.max_wheel_accel_radps2 * 0.01
     ys = []
