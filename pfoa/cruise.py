@@ -25,9 +25,7 @@ The goal's braking, the stopping cap's and the final approach's limits are speed
 and stay as they are.  The velocity layer (:class:`pfoa.peer_stage.PeerStage`, ORCA) keeps
 ``max_speed`` as its limit, so with any peer or tracked mover known the command is within
 ``max_speed`` as without the cruise (the layer's reciprocity assumes every robot within it;
-raising it measured closer passes in soccer-movers, docs/results.md §9.51).  With the cruise
-the steering direction's rate limit grows with the speed above ``max_speed``
-(``motion.cruise_turn``), so that the radius of its turns stays what it is at ``max_speed``.
+raising it measured closer passes in soccer-movers, docs/results.md §9.51).
 Not in the paper (docs/paper-notes.md P17).
 """
 

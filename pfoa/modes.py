@@ -172,13 +172,7 @@ class DirectSteering:
         self._sector_rad = sector_width_rad
 
     def direction(
-        self,
-        sector: int | None,
-        yaw: float,
-        fax: float,
-        fay: float,
-        dt: float,
-        rate_scale: float = 1.0,
+        self, sector: int | None, yaw: float, fax: float, fay: float, dt: float
     ) -> float | None:
         """The valley sector's field bearing in VALLEY; None in FORCE (drive along F_total)."""
         return None if sector is None else yaw + sector * self._sector_rad
@@ -198,23 +192,14 @@ class RateLimitedSteering:
         self._rate = rate_radps
         self._modes = modes
 
-    def direction(
-        self,
-        sector: int | None,
-        yaw: float,
-        fax: float,
-        fay: float,
-        dt: float,
-        rate_scale: float = 1.0,
-    ) -> float:
-        """F_att's bearing (FORCE) or the valley sector's (VALLEY), approached at the rate
-        (× ``rate_scale``: the cruise keeps the turn's radius, :mod:`pfoa.cruise`)."""
+    def direction(self, sector: int | None, yaw: float, fax: float, fay: float, dt: float) -> float:
+        """F_att's bearing (FORCE) or the valley sector's (VALLEY), approached at the rate."""
         ang = math.atan2(fay, fax) if sector is None else yaw + sector * self._sector_rad
         s = self._modes.state
         if s.steer_rad is None:
             s.steer_rad = ang
         else:
-            step = self._rate * dt if rate_scale == 1.0 else self._rate * rate_scale * dt
+            step = self._rate * dt
             err = wrap_angle(ang - s.steer_rad)
             s.steer_rad = wrap_angle(s.steer_rad + max(-step, min(step, err)))
         return s.steer_rad

@@ -214,9 +214,6 @@ class MotionParams(ParamGroup):
     cruise: bool = param(False, "switch")
     cruise_clear_m: float = param(0.3, "non_negative")
     cruise_full_m: float = param(0.6, "non_negative")
-    # ... and the steering direction's rate (steering.steer_rate_radps) grows with the speed above
-    # max_speed_mps, so that its turn's radius stays the one at max_speed_mps
-    cruise_turn: bool = param(True, "switch")
 
     @property
     def stop_distance_m(self) -> float:

@@ -69,7 +69,6 @@ class Stages:
     cruise: CruiseLaw | None
     # the gap-filling grid term, whose nearest cell the cruise reads (None: no such term)
     grid_gap: GridGapRepulsion | None
-    cruise_turn: bool  # MotionParams.cruise_turn (with the cruise on)
     lag: VelocityLag | NoLag
     command: CommandBuilder
     n_ir: int
@@ -133,7 +132,6 @@ def build_stages(p: PFOAParams) -> Stages:
             else None
         ),
         grid_gap=None,
-        cruise_turn=m.cruise and m.cruise_turn,
         lag=velocity_lag(m.velocity_smoothing_s),
         command=CommandBuilder(KiwiDrive(p.robot)),
         n_ir=p.robot.n_ir,

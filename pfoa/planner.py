@@ -186,11 +186,7 @@ class Planner:
         if s.valley:
             blocked = s.path.blocked(ctx.x_m, ctx.y_m, ctx.goal_dx_m, ctx.goal_dy_m, dist)
             sector = s.modes.update(ctx, balanced=balanced, blocked=blocked)
-        if s.cruise_turn:  # the cruise: the steering's turn radius as at max_speed (pfoa.cruise)
-            scale = max(1.0, math.hypot(*ctx.v_prev) / s.max_speed_mps)
-            ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt, scale)
-        else:
-            ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt)
+        ang = s.steer.direction(sector, ctx.yaw_rad, fax, fay, dt)
         dx_, dy_ = driving_force(ang, ctx.f_att_norm, (frx, fry, damp_x, damp_y), (ftx, fty))
         # along the driving force (eq. 15), with the stopping cap or without (pfoa.stopping);
         # the cap assumes a still field: not while something moving is within d₀ (asked only

@@ -99,24 +99,3 @@ def test_with_a_peer_known_the_layer_holds_the_command_to_max_speed() -> None:
     open_world = StaticMap.build([(-3.0, -3.0, 6.0, -3.0)])
     peer = (Peer(-4.0, 0.0, 0.0, 0.0, 0.2, 0.0, "b9"),)
     assert _top_speed(open_world, (0.0, 0.0, 0.0), True, peers=peer) <= 0.6 + 1e-9
-
-
-def test_the_steering_rate_grows_with_the_speed_above_max_speed() -> None:
-    """``motion.cruise_turn``: the steering direction (rate 1 rad/s) turns toward a bearing
-    90° off by 1·0.1 s = 0.1 rad per step at ≤ 0.6 m/s and by 0.1·0.69/0.6 = 0.115 rad with
-    the last command at 0.69 m/s (the turn's radius v/ω stays 0.6 m); the planner scales
-    only with the switch and the cruise on."""
-    from pfoa.modes import ModeMachine, RateLimitedSteering
-    from pfoa.params import SteeringParams
-
-    modes = ModeMachine(SteeringParams(), 72)
-    steer = RateLimitedSteering(math.radians(5.0), 1.0, modes)
-    modes.state.steer_rad = 0.0
-    assert steer.direction(None, 0.0, 0.0, 1.0, 0.1) == pytest.approx(0.1)
-    modes.state.steer_rad = 0.0
-    assert steer.direction(None, 0.0, 0.0, 1.0, 0.1, 0.69 / 0.6) == pytest.approx(0.115)
-
-    for turn, on in ((True, True), (False, False)):
-        pl = Planner(PFOAParams.navigator({"motion.cruise_turn": turn}))
-        assert pl._s.cruise_turn is on
-    assert Planner(PFOAParams.navigator({"motion.cruise": False}))._s.cruise_turn is False
