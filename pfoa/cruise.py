@@ -49,7 +49,7 @@ def wheel_speed_cap(
 ) -> float:
     """The fastest translation along body direction β with the turn ω that keeps every wheel
     within the rim speed: minᵢ (v_rim − L·ω·sign sᵢ)/|sᵢ|, sᵢ = sin(β − θᵢ) (0 when the turn
-    alone exceeds a wheel)."""
+    alone exceeds a wheel, and for a β or ω that is not a number: it allows nothing)."""
     lw = wheel_base_m * omega_radps
     cap = math.inf
     for th in wheel_angles_rad:
@@ -59,7 +59,8 @@ def wheel_speed_cap(
         c = (rim_mps - lw * math.copysign(1.0, si)) / abs(si)
         if c < cap:
             cap = c
-    return max(0.0, cap)
+    # a NaN c never lowers the cap: all of them NaN leaves it at inf, which no wheel allows
+    return max(0.0, cap) if cap < math.inf else 0.0
 
 
 class CruiseLaw:
@@ -76,7 +77,7 @@ class CruiseLaw:
 
     def gate(self, near_m: float) -> float:
         """The share of the extra speed allowed with the nearest thing ``near_m`` away."""
-        if near_m <= self._clear:
+        if not near_m > self._clear:  # NaN: nothing allowed
             return 0.0
         if near_m >= self._full:
             return 1.0
