@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from pfoa.cruise import CruiseLaw, wheel_speed_cap
@@ -120,3 +121,131 @@ def test_the_steering_rate_grows_with_the_speed_above_max_speed() -> None:
         pl = Planner(PFOAParams.navigator({"motion.cruise_turn": turn}))
         assert pl._s.cruise_turn is on
     assert Planner(PFOAParams.navigator({"motion.cruise": False}))._s.cruise_turn is False
+
+
+def test_the_ramp_off_its_middle_and_the_gate_itself() -> None:
+    """Clear 0.3 m, full 0.6 m: at 0.36 m a fifth of the way, 0.6 + 0.2·(0.6928 − 0.6) =
+    0.6186 m/s (its middle, 0.45 m, reads ½ whichever way the ramp runs); at 0.54 m four
+    fifths; the gate itself is 0 inside the clear distance, never negative."""
+    law = CruiseLaw(ROBOT, 0.6, 0.3, 0.6)
+    extra = 0.6 / COS30 - 0.6
+    assert law.top_speed(1.0, 0.0, 0.0, 0.0, 0.36) == pytest.approx(0.6 + 0.2 * extra)
+    assert law.top_speed(1.0, 0.0, 0.0, 0.0, 0.54) == pytest.approx(0.6 + 0.8 * extra)
+    assert law.gate(0.36) == pytest.approx(0.2)
+    assert law.gate(0.2) == 0.0
+    assert law.gate(0.3) == 0.0
+    assert law.gate(0.6) == 1.0
+
+
+def test_the_body_direction_is_the_field_direction_less_the_yaw() -> None:
+    """Travel along 45° (field) at yaw 45°: β = 0, straight ahead, 0.6928 m/s; at yaw −45°
+    β = 90°, across, 0.6 m/s (the cap is even in β and repeats every 60° at ω = 0, so a yaw
+    of 90° cannot tell β = α − yaw from α + yaw)."""
+    law = CruiseLaw(ROBOT, 0.6, 0.3, 0.6)
+    c = math.cos(math.pi / 4)
+    assert law.top_speed(c, c, math.pi / 4, 0.0, 1.0) == pytest.approx(0.6 / COS30)
+    assert law.top_speed(c, c, -math.pi / 4, 0.0, 1.0) == pytest.approx(0.6)
+
+
+@pytest.mark.parametrize("bad", [(math.nan, 0.0), (0.0, math.nan), (math.nan, math.nan)])
+def test_a_direction_or_turn_that_is_not_a_number_allows_nothing_more(
+    bad: tuple[float, float],
+) -> None:
+    """A NaN β or ω makes every wheel's bound NaN: the cap is 0 (not inf), the top speed
+    ``max_speed``; a NaN distance closes the gate."""
+    assert wheel_speed_cap(bad[0], bad[1], ANGLES, 0.6, 0.17) == 0.0
+    law = CruiseLaw(ROBOT, 0.6, 0.3, 0.6)
+    assert law.top_speed(1.0, 0.0, bad[0], bad[1], 1.0) == 0.6
+    assert law.gate(math.nan) == 0.0
+    assert law.top_speed(1.0, 0.0, 0.0, 0.0, math.nan) == 0.6
+
+
+def test_a_certain_grid_cell_the_rays_miss_closes_the_gate() -> None:
+    """A certain cell 20° off every ray, ~0.2 m from the surface (the rays read nothing): the
+    gap-filling term's nearest cell is the cruise's nearest thing, below the 0.3 m of
+    ``motion.cruise_clear_m``; without the cell nothing is near."""
+    kw = {"grid.time_decay": False, "grid.ray_clearing": False, "peers.enabled": False}
+    pl = Planner(PFOAParams.navigator(kw))
+    pl.step([math.inf] * 9, (0.0, 0.0, 0.0), (5.0, 0.0), 0.05)
+    assert pl._nearest() == math.inf
+    b, r = math.radians(20.0), ROBOT.radius_m + 0.2
+    pl.grid.add_hits(
+        np.array([0.05 + r * math.cos(b)]),
+        np.array([0.05 + r * math.sin(b)]),
+        np.array([1.0]),
+        t=pl.time_s,
+    )
+    pl.step([math.inf] * 9, (0.05, 0.05, 0.0), (5.05, 0.05), 0.05)
+    gap = pl._s.grid_gap
+    assert gap is not None
+    assert 0.1 < gap.near_m < 0.3
+    assert pl._nearest() == gap.near_m
+
+
+@pytest.mark.parametrize(
+    ("overrides", "v_prev", "step_rad"),
+    [
+        ({}, 0.69, 0.05 * 0.69 / 0.6),  # above max_speed: the rate × v/max_speed
+        ({}, 0.3, 0.05),  # below: the rate itself, never less
+        ({"motion.cruise_turn": False}, 0.69, 0.05),
+        ({"motion.cruise": False}, 0.69, 0.05),
+    ],
+)
+def test_the_planner_scales_the_steering_rate_by_the_last_speed(
+    overrides: dict[str, bool], v_prev: float, step_rad: float
+) -> None:
+    """The steering direction 0.5 rad off its target, the last command at ``v_prev``: one
+    0.05 s step at 1 rad/s turns it by 0.05 rad, × 0.69/0.6 with the cruise's turn above
+    max_speed."""
+    pl = Planner(PFOAParams.navigator({"peers.enabled": False, **overrides}))
+    pl.step([math.inf] * 9, (0.0, 0.0, 0.0), (4.0, 0.0), 0.05)
+    pl._s.modes.state.steer_rad = -0.5
+    pl._ctx.v_prev = (v_prev, 0.0)
+    pl.step([math.inf] * 9, (0.0, 0.0, 0.0), (4.0, 0.0), 0.05)
+    assert pl._s.modes.state.steer_rad == pytest.approx(-0.5 + step_rad)
+
+
+def test_without_the_stopping_cap_the_plain_law_cruises_too() -> None:
+    """``motion.stopping_cap`` off (P8's law as it is): 0.69 m/s in the open as with the cap."""
+    open_world = StaticMap.build([(-3.0, -3.0, 6.0, -3.0)])
+    pl = Planner(PFOAParams.navigator({"motion.stopping_cap": False}))
+    sim = KinematicWorld(open_world, pl.robot, (0.0, 0.0, 0.0))
+    top = 0.0
+    for _ in range(40):
+        cmd = pl.step(sim.ranges(), sim.pose, (4.0, 0.0), 0.05)
+        top = max(top, cmd.speed_mps)
+        sim.step(cmd.wheel_speeds, 0.05)
+    assert top == pytest.approx(0.6 / COS30, abs=1e-3)
+
+
+def _arrival(cruise: bool) -> tuple[float, float]:
+    """The navigator alone in the open, 2.5 m to its goal, goal braking on, the wheels ramped
+    at 3 m/s² as in the simulator: (time until within the arrival tolerance, the distance from
+    the goal where it came to rest)."""
+    world = StaticMap.build([(-3.0, -3.0, 6.0, -3.0)])
+    pl = Planner(PFOAParams.navigator({"peers.enabled": False, "motion.cruise": cruise}))
+    sim = KinematicWorld(world, pl.robot, (0.0, 0.0, 0.0))
+    wheels, step = np.zeros(3), pl.robot.max_wheel_accel_radps2 * 0.01
+    arrived = math.nan
+    for k in range(160):
+        target = np.asarray(pl.step(sim.ranges(), sim.pose, (2.5, 0.0), 0.05).wheel_speeds)
+        for _ in range(5):
+            diff = target - wheels
+            peak = float(np.abs(diff).max())
+            if peak > 0.0:
+                wheels = wheels + diff * min(1.0, step / peak)
+            sim.step(wheels, 0.01, substeps=1)
+        if math.isnan(arrived) and math.hypot(sim.pose[0] - 2.5, sim.pose[1]) < 0.15:
+            arrived = 0.05 * (k + 1)
+    return arrived, math.hypot(sim.pose[0] - 2.5, sim.pose[1])
+
+
+def test_goal_braking_from_the_cruise_still_stops_at_the_goal() -> None:
+    """P15's braking is a speed of its own: from 0.69 m/s as from 0.6 it comes to rest at the
+    0.10 m stop distance (c·dt + c²/2a = ρ − 0.10; P8's proportional law alone would let it
+    come closer), and the ≈ 2 m cruised save ≈ 2·(1/0.6 − 1/0.693) = 0.45 s."""
+    t0, rest0 = _arrival(False)
+    t1, rest1 = _arrival(True)
+    assert t1 < t0 - 0.35
+    assert rest0 == pytest.approx(0.10, abs=1e-3)
+    assert rest1 == pytest.approx(0.10, abs=1e-3)
