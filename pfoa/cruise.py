@@ -14,8 +14,9 @@ takes L·|ω|/cos 30° = 0.196 m/s straight ahead.
 The cruise raises the translation law's top speed from ``max_speed`` to v_cap(β, ω) — never
 below ``max_speed``, so where the wheels cannot give more (a worst direction, a hard turn) the
 command is the one without the cruise and the drive's common-scale saturation does what it did
-— and only where it is clear: with the nearest thing sensed (an IR reading, a certain grid cell
-of the gap-filling term, a peer or a tracked mover) at d from the robot's surface,
+— and only where it is clear: with the nearest thing sensed (an IR reading not on a peer, or a
+certain grid cell of the gap-filling term; peers and movers: the velocity layer, below) at d
+from the robot's surface,
 
     v_top = v_max + (max(v_max, v_cap) − v_max)·clip((d − d_clear)/(d_full − d_clear), 0, 1)
 

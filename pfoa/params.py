@@ -208,9 +208,10 @@ class MotionParams(ParamGroup):
     goal_turn_cap: bool = param(False, "switch")
     # addition: the top speed in the direction of travel is what the wheels allow there with
     # eq. 5's turn (max_speed_mps up to the rim speed / cos 30° = 0.693 m/s straight ahead),
-    # never below max_speed_mps, in full only with nothing sensed (IR, grid cell, peer, mover)
-    # within cruise_full_m of the surface and not at all within cruise_clear_m (a linear ramp
-    # between): pfoa.cruise, docs/paper-notes.md P17; False: max_speed_mps in every direction
+    # never below max_speed_mps, in full only with nothing sensed (IR, grid cell) within
+    # cruise_full_m of the surface and not at all within cruise_clear_m (a linear ramp between);
+    # with a peer or tracked mover known the velocity layer keeps max_speed_mps: pfoa.cruise,
+    # docs/paper-notes.md P17; False: max_speed_mps in every direction
     cruise: bool = param(False, "switch")
     cruise_clear_m: float = param(0.3, "non_negative")
     cruise_full_m: float = param(0.6, "non_negative")
