@@ -860,3 +860,32 @@ def test_the_velocity_filter_caps_the_speed_by_hand() -> None:
     assert P.max_speed_mps == 0.6
     assert (tr.x_m, tr.y_m) == pytest.approx((1.556468, 0.0), abs=1e-6)
     assert (tr.vx_mps, tr.vy_mps) == pytest.approx((0.6, 0.0), abs=1e-12)
+
+
+def _closed_loop_off_line(params: PFOAParams, start_m: float, offset_m: float) -> float:
+    """:func:`_closed_loop` with the disc starting at (``start_m``, ``offset_m``)."""
+    planner = Planner(params)
+    ux0, uy0 = _rays()
+    x = y = 0.0
+    cx, cy = start_m, offset_m
+    gap = math.inf
+    for _ in range(120):
+        ranges = _disc_ranges(x, y, ux0, uy0, cx, cy, 0.2)
+        cmd = planner.step(ranges.tolist(), (x, y, 0.0), (4.0, 0.0), 0.05)
+        x, y = x + cmd.vx * 0.05, y + cmd.vy * 0.05
+        cx -= 0.45 * 0.05
+        gap = min(gap, math.hypot(cx - x, cy - y) - 0.4)
+    return gap
+
+
+def test_with_the_cruise_a_robot_gets_out_of_the_way_of_a_mover_off_its_line() -> None:
+    """The navigator as it ships (the cruise on, P17): a disc driving at it 5 or 10 cm off its
+    line from 2, 2.5 or 3 m is kept ≥ 0.2 m away; without the moving-obstacle estimate one of
+    these passes (2.5 m, 5 cm) comes to 0.19 m.  (Exactly head-on the side taken is a coin
+    flip either way: :func:`test_a_robot_gets_out_of_the_way_of_a_mover` runs without the
+    cruise.)"""
+    nav = PFOAParams.navigator()
+    scenes = [(s, o) for s in (2.0, 2.5, 3.0) for o in (0.05, 0.1)]
+    assert min(_closed_loop_off_line(nav, s, o) for s, o in scenes) >= 0.2
+    off = nav.replace(**{"peers.movers.enabled": False})
+    assert _closed_loop_off_line(off, 2.5, 0.05) < 0.2
