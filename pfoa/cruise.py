@@ -14,8 +14,9 @@ takes L·|ω|/cos 30° = 0.196 m/s straight ahead.
 The cruise raises the translation law's top speed from ``max_speed`` to v_cap(β, ω) — never
 below ``max_speed``, so where the wheels cannot give more (a worst direction, a hard turn) the
 command is the one without the cruise and the drive's common-scale saturation does what it did
-— and only where it is clear: with the nearest thing sensed (an IR reading, a certain grid cell
-of the gap-filling term, a peer or a tracked mover) at d from the robot's surface,
+— and only where it is clear: with the nearest thing sensed (an IR reading not on a peer, or a
+certain grid cell of the gap-filling term; peers and movers: the velocity layer, below) at d
+from the robot's surface,
 
     v_top = v_max + (max(v_max, v_cap) − v_max)·clip((d − d_clear)/(d_full − d_clear), 0, 1)
 
@@ -47,7 +48,7 @@ def wheel_speed_cap(
 ) -> float:
     """The fastest translation along body direction β with the turn ω that keeps every wheel
     within the rim speed: minᵢ (v_rim − L·ω·sign sᵢ)/|sᵢ|, sᵢ = sin(β − θᵢ) (0 when the turn
-    alone exceeds a wheel)."""
+    alone exceeds a wheel, and for a β or ω that is not a number: it allows nothing)."""
     lw = wheel_base_m * omega_radps
     cap = math.inf
     for th in wheel_angles_rad:
@@ -57,7 +58,8 @@ def wheel_speed_cap(
         c = (rim_mps - lw * math.copysign(1.0, si)) / abs(si)
         if c < cap:
             cap = c
-    return max(0.0, cap)
+    # a NaN c never lowers the cap: all of them NaN leaves it at inf, which no wheel allows
+    return max(0.0, cap) if cap < math.inf else 0.0
 
 
 class CruiseLaw:
@@ -74,7 +76,7 @@ class CruiseLaw:
 
     def gate(self, near_m: float) -> float:
         """The share of the extra speed allowed with the nearest thing ``near_m`` away."""
-        if near_m <= self._clear:
+        if not near_m > self._clear:  # NaN: nothing allowed
             return 0.0
         if near_m >= self._full:
             return 1.0
