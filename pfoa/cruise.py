@@ -20,7 +20,10 @@ from the robot's surface,
 
     v_top = v_max + (max(v_max, v_cap) − v_max)·clip((d − d_clear)/(d_full − d_clear), 0, 1)
 
-(v_max = ``max_speed``)
+(v_max = ``max_speed``).  ``max_speed`` stays the limit in the worst direction: on a robot whose
+wheels are faster (a raised ``max_wheel_speed_radps``) v_rim is taken as ``max_speed`` (equal
+within 10⁻⁹: the default 12 rad/s × 0.05 m is 0.6000000000000001 m/s), so the cruise gives at
+most ``max_speed``/cos 30° = 0.693 m/s there too, never the faster drive's own top speed.
 
 The goal's braking, the stopping cap's and the final approach's limits are speeds of their own
 and stay as they are.  The velocity layer (:class:`pfoa.peer_stage.PeerStage`, ORCA) keeps
@@ -71,7 +74,10 @@ class CruiseLaw:
         self, robot: RobotParams, max_speed_mps: float, clear_m: float, full_m: float
     ) -> None:
         self._angles = tuple(robot.wheel_angles_rad)
-        self._rim, self._base = robot.max_rim_speed_mps, robot.wheel_base_m
+        rim = robot.max_rim_speed_mps
+        if rim > max_speed_mps and not math.isclose(rim, max_speed_mps, rel_tol=1e-9):
+            rim = max_speed_mps  # wheels faster than the limit: the limit is the rim speed
+        self._rim, self._base = rim, robot.wheel_base_m
         self._vmax, self._clear, self._full = max_speed_mps, clear_m, full_m
 
     def gate(self, near_m: float) -> float:

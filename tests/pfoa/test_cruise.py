@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -205,3 +206,15 @@ def test_goal_braking_from_the_cruise_still_stops_at_the_goal() -> None:
     assert t1 < t0 - 0.35
     assert rest0 == pytest.approx(0.10, abs=1e-3)
     assert rest1 == pytest.approx(0.10, abs=1e-3)
+
+
+def test_wheels_faster_than_max_speed_cruise_to_max_speed_over_cos_30() -> None:
+    """A robot with 40 rad/s wheels (2 m/s at the rim) keeps ``max_speed`` = 0.6 m/s as its
+    limit in the worst direction: straight ahead the cruise allows 0.6/cos 30° = 0.6928 m/s,
+    not the drive's 2/cos 30° = 2.309 m/s; across, 0.6 m/s."""
+    fast = dataclasses.replace(ROBOT, max_wheel_speed_radps=40.0)
+    law = CruiseLaw(fast, 0.6, 0.3, 0.6)
+    assert law.top_speed(1.0, 0.0, 0.0, 0.0, 1.0) == pytest.approx(0.6 / COS30)
+    assert law.top_speed(0.0, 1.0, 0.0, 0.0, 1.0) == pytest.approx(0.6)
+    # the default robot's rim, 12 × 0.05 = 0.6000000000000001 m/s, is max_speed itself
+    assert CruiseLaw(ROBOT, 0.6, 0.3, 0.6)._rim == ROBOT.max_rim_speed_mps

@@ -31,7 +31,8 @@ def _contacts(changes: dict[str, object]) -> dict[str, int]:
 
 
 def test_the_seed_0_mover_contact_is_avoided() -> None:
-    # the navigator without the tracker, the stage's lag and the rays' fix of the peers' discs:
+    # the navigator without the tracker, the stage's lag, the rays' fix of the peers' discs and
+    # the cruise:
     # the case as diagnosed (with the velocity layer's peer margin of then, 0.10 m)
     before = _contacts(
         {
@@ -39,6 +40,7 @@ def test_the_seed_0_mover_contact_is_avoided() -> None:
             "peers.smoothing_s": 0.0,
             "peers.orca.margin_m": 0.10,
             "peers.ir_fix_range_m": 0.0,
+            "motion.cruise": False,  # at 0.6 m/s, as every planner drove then
         }
     )
     assert before["y1"] == 1
