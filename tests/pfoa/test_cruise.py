@@ -16,6 +16,7 @@ from pfoa.peers import Peer
 from pfoa.planner import Planner
 from pfoa.robot import RobotParams
 from pfoa.sandbox import KinematicWorld
+from tests.pfoa.test_stopping import _arrival_time
 
 ROBOT = RobotParams()
 ANGLES = ROBOT.wheel_angles_rad  # 60°, 180°, 300°
@@ -179,22 +180,7 @@ def _arrival(cruise: bool) -> tuple[float, float]:
     """The navigator alone in the open, 2.5 m to its goal, goal braking on, the wheels ramped
     at 3 m/s² as in the simulator: (time until within the arrival tolerance, the distance from
     the goal where it came to rest)."""
-    world = StaticMap.build([(-3.0, -3.0, 6.0, -3.0)])
-    pl = Planner(PFOAParams.navigator({"peers.enabled": False, "motion.cruise": cruise}))
-    sim = KinematicWorld(world, pl.robot, (0.0, 0.0, 0.0))
-    wheels, step = np.zeros(3), pl.robot.max_wheel_accel_radps2 * 0.01
-    arrived = math.nan
-    for k in range(160):
-        target = np.asarray(pl.step(sim.ranges(), sim.pose, (2.5, 0.0), 0.05).wheel_speeds)
-        for _ in range(5):
-            diff = target - wheels
-            peak = float(np.abs(diff).max())
-            if peak > 0.0:
-                wheels = wheels + diff * min(1.0, step / peak)
-            sim.step(wheels, 0.01, substeps=1)
-        if math.isnan(arrived) and math.hypot(sim.pose[0] - 2.5, sim.pose[1]) < 0.15:
-            arrived = 0.05 * (k + 1)
-    return arrived, math.hypot(sim.pose[0] - 2.5, sim.pose[1])
+    return _arrival_time(True, cruise)
 
 
 def test_goal_braking_from_the_cruise_still_stops_at_the_goal() -> None:

@@ -185,14 +185,14 @@ def _drive_one_tick(
     return wheels
 
 
-def _arrival_time(braking: bool) -> tuple[float, float]:
+def _arrival_time(braking: bool, cruise: bool = False) -> tuple[float, float]:
     """The navigator alone in an open field, 2.5 m to its goal, the wheels ramped as in the
     simulator: (time until the robot is within the arrival tolerance, its distance from the goal
-    when the planner has stopped).  At the 0.6 m/s of every direction (no cruise, P17)."""
+    when the planner has stopped).  At the 0.6 m/s of every direction unless ``cruise`` (P17)."""
     world = StaticMap.build([(-3.0, -3.0, 6.0, -3.0)])
     pl = Planner(
         PFOAParams.navigator(
-            {"motion.goal_braking": braking, "peers.enabled": False, "motion.cruise": False}
+            {"motion.goal_braking": braking, "peers.enabled": False, "motion.cruise": cruise}
         )
     )
     sim = KinematicWorld(world, pl.robot, (0.0, 0.0, 0.0))
